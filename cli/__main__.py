@@ -1,0 +1,3 @@
+from skypoint.cli.main import main
+
+main()

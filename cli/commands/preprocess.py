@@ -1,0 +1,11 @@
+"""`skypoint preprocess` — not built yet (issue 5)."""
+import click
+
+from skypoint.errors import SkypointError
+
+
+@click.command(name="preprocess", context_settings={"ignore_unknown_options": True})
+@click.argument("args", nargs=-1, type=click.UNPROCESSED)
+def command(args: tuple[str, ...]) -> None:
+    """Not built yet (issue 5)."""
+    raise SkypointError("'skypoint preprocess' is not built yet (issue 5)")

@@ -1,0 +1,55 @@
+"""The one place that creates moderngl contexts.
+
+Headless work (shadow maps, ID buffers, export) uses EGL, which Mesa's
+llvmpipe provides on machines without a GPU or display. `play` gets its
+context from its window instead. Compute shaders need OpenGL 4.3.
+"""
+from __future__ import annotations
+
+import functools
+import os
+
+from skypoint.errors import GLUnavailableError
+
+#: OpenGL version every skypoint program needs (compute shaders, SSBOs).
+REQUIRED_GL = 430
+
+INSTALL_HINT = ("install an OpenGL 4.3 driver with EGL, e.g. on Debian: "
+                "apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri (Mesa's llvmpipe works without a GPU)")
+
+
+def create_context(require: int = REQUIRED_GL):
+    """A new standalone (offscreen) moderngl context: EGL first, then the
+    platform default (GLX/WGL). Raises GLUnavailableError with what to install."""
+    import moderngl
+
+    errors = []
+    backends = ["egl", None]
+    if os.environ.get("SKYPOINT_GL_BACKEND"):
+        backends = [os.environ["SKYPOINT_GL_BACKEND"] or None]
+    for backend in backends:
+        try:
+            kwargs = {"backend": backend} if backend else {}
+            ctx = moderngl.create_standalone_context(require=require, **kwargs)
+            return ctx
+        except Exception as exc:  # glcontext raises plain Exceptions
+            errors.append(f"{backend or 'default'}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}")
+    raise GLUnavailableError(f"no OpenGL {require // 100}.{require % 100 // 10} context could be made "
+                             f"({'; '.join(errors)}); {INSTALL_HINT}")
+
+
+@functools.lru_cache(maxsize=1)
+def shared_context():
+    """One offscreen context per process, reused by every headless renderer."""
+    return create_context()
+
+
+def renderer_name(ctx) -> str:
+    """The GL renderer string, e.g. 'llvmpipe (LLVM 15.0.6, 256 bits)'."""
+    return str(ctx.info.get("GL_RENDERER", "unknown"))
+
+
+def is_software(ctx) -> bool:
+    """True on Mesa's software rasterisers (llvmpipe, softpipe)."""
+    name = renderer_name(ctx).lower()
+    return "llvmpipe" in name or "softpipe" in name or "swrast" in name

@@ -1,0 +1,190 @@
+"""The scene: triangles with albedo and labels, read from OBJ/PLY/glTF files.
+
+Scene is plain numpy data (no GL). Several files combine into one scene (a city
+plus its terrain). Readers are registered by extension; an unknown extension is
+an error listing the known ones.
+"""
+from __future__ import annotations
+
+import hashlib
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from skypoint.defaults import DEFAULT_ALBEDO, DEGENERATE_AREA_M2
+from skypoint.errors import InputError
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A triangle soup with per-triangle material data.
+
+    vertices: (V, 3) float64 metres, z up.
+    triangles: (T, 3) int64 indices into vertices, counter-clockwise seen from
+        the front, so (v1 - v0) x (v2 - v0) is the front normal.
+    albedo: (T, 3) float32 linear RGB reflectance of each triangle.
+    material: (T,) int32 index into material_names.
+    group: (T,) int32 index into group_names (OBJ `g`/`o`, or the file name).
+    sources: the files it was read from.
+    """
+
+    vertices: np.ndarray
+    triangles: np.ndarray
+    albedo: np.ndarray
+    material: np.ndarray
+    group: np.ndarray
+    material_names: tuple[str, ...]
+    group_names: tuple[str, ...]
+    sources: tuple[str, ...] = ()
+
+    @property
+    def n_triangles(self) -> int:
+        return int(self.triangles.shape[0])
+
+    @property
+    def corners(self) -> np.ndarray:
+        """(T, 3, 3) float64 corner positions of every triangle."""
+        return self.vertices[self.triangles]
+
+    @property
+    def face_normals(self) -> np.ndarray:
+        """(T, 3) float64 unit front normals."""
+        c = self.corners
+        n = np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0])
+        return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+    @property
+    def areas(self) -> np.ndarray:
+        """(T,) float64 triangle areas in m^2."""
+        c = self.corners
+        return 0.5 * np.linalg.norm(np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]), axis=1)
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """(2, 3) float64 [min, max] corner of the used vertices."""
+        used = self.vertices[np.unique(self.triangles)]
+        return np.stack([used.min(axis=0), used.max(axis=0)])
+
+    def fingerprint(self) -> str:
+        """A stable hash of the geometry and albedo: a database remembers the
+        scene it was made from and refuses another."""
+        h = hashlib.sha256()
+        for a in (self.vertices.astype(np.float64), self.triangles.astype(np.int64), self.albedo.astype(np.float32)):
+            h.update(np.ascontiguousarray(a).tobytes())
+        return h.hexdigest()[:32]
+
+
+Reader = Callable[[Path], Scene]
+_READERS: dict[str, Reader] = {}
+
+
+def register_reader(*extensions: str) -> Callable[[Reader], Reader]:
+    """Register a scene reader for file extensions (lower case, with the dot)."""
+
+    def wrap(fn: Reader) -> Reader:
+        for ext in extensions:
+            _READERS[ext] = fn
+        return fn
+
+    return wrap
+
+
+def known_extensions() -> list[str]:
+    _ensure_readers()
+    return sorted(_READERS)
+
+
+def _ensure_readers() -> None:
+    # Importing the modules registers their readers.
+    from skypoint import scene_obj, scene_open3d  # noqa: F401
+
+
+def load_scene(paths: str | Path | Sequence[str | Path]) -> Scene:
+    """Read one or more scene files into one Scene (vertices in metres, z up).
+
+    Drops degenerate triangles with a warning giving their count; raises
+    InputError naming the file for a missing file, unknown extension,
+    malformed content, NaN/inf vertices or an empty scene.
+    """
+    _ensure_readers()
+    if isinstance(paths, (str, Path)):
+        paths = [paths]
+    if not paths:
+        raise InputError("no scene file given")
+    parts = []
+    for p in map(Path, paths):
+        if not p.is_file():
+            raise InputError("no such file" if not p.exists() else "not a file", p)
+        reader = _READERS.get(p.suffix.lower())
+        if reader is None:
+            raise InputError(f"unknown scene extension '{p.suffix}'; known: {', '.join(known_extensions())}", p)
+        parts.append(clean_scene(reader(p), p))
+    return combine_scenes(parts)
+
+
+def clean_scene(scene: Scene, path: Path) -> Scene:
+    """Reject NaN/inf vertices and empty scenes; drop degenerate triangles."""
+    if scene.n_triangles == 0:
+        raise InputError("the scene has no triangles", path)
+    if not np.all(np.isfinite(scene.vertices)):
+        bad = int(np.count_nonzero(~np.all(np.isfinite(scene.vertices), axis=1)))
+        raise InputError(f"{bad} vertices are NaN or infinite", path)
+    t = scene.triangles
+    repeated = (t[:, 0] == t[:, 1]) | (t[:, 1] == t[:, 2]) | (t[:, 0] == t[:, 2])
+    keep = ~repeated & (scene.areas > DEGENERATE_AREA_M2)
+    dropped = int(np.count_nonzero(~keep))
+    if dropped:
+        warnings.warn(f"{path}: dropped {dropped} degenerate triangles (zero area or repeated vertices)", stacklevel=2)
+        if dropped == scene.n_triangles:
+            raise InputError("every triangle is degenerate (zero area)", path)
+        scene = Scene(scene.vertices, t[keep], scene.albedo[keep], scene.material[keep], scene.group[keep],
+                      scene.material_names, scene.group_names, scene.sources)
+    return scene
+
+
+def combine_scenes(parts: Sequence[Scene]) -> Scene:
+    """Concatenate scenes, offsetting indices and merging label names."""
+    if len(parts) == 1:
+        return parts[0]
+    verts, tris, alb, mats, grps = [], [], [], [], []
+    mat_names: list[str] = []
+    grp_names: list[str] = []
+    offset = 0
+    for s in parts:
+        verts.append(s.vertices)
+        tris.append(s.triangles + offset)
+        offset += s.vertices.shape[0]
+        alb.append(s.albedo)
+        mats.append(_remap(s.material, s.material_names, mat_names))
+        grps.append(_remap(s.group, s.group_names, grp_names))
+    return Scene(np.concatenate(verts), np.concatenate(tris), np.concatenate(alb), np.concatenate(mats),
+                 np.concatenate(grps), tuple(mat_names), tuple(grp_names),
+                 tuple(src for s in parts for src in s.sources))
+
+
+def _remap(index: np.ndarray, names: Sequence[str], merged: list[str]) -> np.ndarray:
+    lut = np.empty(len(names), dtype=np.int32)
+    for i, name in enumerate(names):
+        if name not in merged:
+            merged.append(name)
+        lut[i] = merged.index(name)
+    return lut[index] if len(names) else index.astype(np.int32)
+
+
+def make_scene(vertices: np.ndarray, triangles: np.ndarray, albedo: np.ndarray | None = None,
+               material: np.ndarray | None = None, material_names: Sequence[str] = ("default",),
+               source: str = "<memory>") -> Scene:
+    """Build a Scene from arrays (tests, samples); albedo defaults to grey."""
+    triangles = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    t = triangles.shape[0]
+    if albedo is None:
+        albedo = np.tile(np.asarray(DEFAULT_ALBEDO, np.float32), (t, 1))
+    albedo = np.broadcast_to(np.asarray(albedo, np.float32), (t, 3)).copy()
+    if material is None:
+        material = np.zeros(t, np.int32)
+    return Scene(np.asarray(vertices, np.float64).reshape(-1, 3), triangles, albedo,
+                 np.asarray(material, np.int32), np.zeros(t, np.int32), tuple(material_names), (Path(source).stem,),
+                 (source,))
