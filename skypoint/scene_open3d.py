@@ -45,7 +45,7 @@ def read_gltf(path: Path) -> Scene:
     if not model.meshes:
         raise InputError("no meshes could be read", path)
     verts, tris, albedo, mats, grps = [], [], [], [], []
-    mat_names = [m.name or f"material{i}" for i, m in enumerate(model.materials)] or ["default"]
+    mat_names = [getattr(m, "name", "") or f"material{i}" for i, m in enumerate(model.materials)] or ["default"]
     grp_names = []
     offset = 0
     for gi, info in enumerate(model.meshes):
