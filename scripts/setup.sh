@@ -34,6 +34,5 @@ fi
 extra=""
 [ "${1:-}" = "--test" ] && extra="[test]"
 # A wheel install, not -e: shaders and the CLI must come from the installed package.
-.venv/bin/python -m pip install -q --upgrade --force-reinstall --no-deps ".${extra}"
 .venv/bin/python -m pip install -q ".${extra}"
 echo "skypoint installed in $(pwd)/.venv ($(.venv/bin/skypoint --version))"

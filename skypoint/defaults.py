@@ -23,6 +23,59 @@ RADIANCE_EFFICACY: float = 179.0
 #: Solid angle of the sun's disk (sr): radius 0.2666 deg (mean), pi*r^2.
 SUN_SOLID_ANGLE_SR: float = 6.8e-5
 
+# --- sky (issue 3) -----------------------------------------------------------
+
+#: Gauss-Legendre nodes per axis inside each sky cell (in cos Z and azimuth).
+#: The CIE luminance is smooth inside a cell except at the sun's cusp; 6x6 nodes
+#: integrate a cell of the 471-element split to ~1e-7 relative (tests check 1e-3).
+SKY_CELL_GAUSS_NODES: int = 6
+
+#: Gauss-Legendre nodes per axis for the whole-hemisphere sky integral (four
+#: blocks meeting at the sun, so the circumsolar cusp sits on block corners).
+SKY_HEMISPHERE_GAUSS_NODES: int = 96
+
+#: Most elements an epsilon may ask for: 200k directional lights is far past
+#: any shadow-map budget; a smaller epsilon is almost surely a typo.
+MAX_SKY_ELEMENTS: int = 200_000
+
+#: Delta T = TT - UT (s) when a sky file gives none: IERS value for 2024-2026
+#: is 69.1-69.3 s; 1 s of error moves the sun by 0.004 deg.
+DEFAULT_DELTA_T_S: float = 69.2
+
+#: Standard atmosphere for solar refraction when the sky file gives none (SPA).
+DEFAULT_PRESSURE_MBAR: float = 1013.25
+DEFAULT_TEMPERATURE_C: float = 12.0
+
+#: Solar position accuracy required by issue 3 against published reference
+#: values (NREL SPA claims +-0.0003 deg; NOAA's spreadsheet ~0.0167 deg).
+SOLAR_POSITION_TOL_DEG: float = 0.02
+
+#: Sum of L*cos(Z)*dw over ~471 elements vs a fine quadrature (issue 3).
+SKY_ELEMENT_INTEGRAL_REL_TOL: float = 1e-3
+
+#: Radiance rtrace vs skypoint, unobstructed horizontal point. Sky: -ad 8192
+#: stratified hemisphere samples; plain Monte Carlo would have ~1/sqrt(8192)
+#: = 1.1 % noise, stratification lowers it, the clear sky's circumsolar peak
+#: raises it, so 2 %. Sun: one deterministic source ray, only the disk's
+#: solid-angle and cosine rounding remain, so 1 %.
+RADIANCE_SKY_REL_TOL: float = 0.02
+RADIANCE_SUN_REL_TOL: float = 0.01
+
+#: Default chromaticity (correlated colour temperature, K, CIE daylight locus)
+#: of the sky by CIE type group: overcast skies are near D65, clear blue skies
+#: 10 000-25 000 K (Henderson, "Daylight and its spectrum"); uniform is neutral.
+SKY_CCT_OVERCAST_K: float = 7000.0
+SKY_CCT_INTERMEDIATE_K: float = 9000.0
+SKY_CCT_CLEAR_K: float = 12000.0
+SKY_CCT_UNIFORM_K: float = 6504.0
+
+#: Direct sunlight CCT (K, Planckian locus) at the horizon and high in the sky,
+#: and the altitude scale (deg) of the change: ~2000 K at sunrise rising to
+#: ~5800 K above ~40 deg, the shape of measured beam CCTs.
+SUN_CCT_HORIZON_K: float = 2000.0
+SUN_CCT_HIGH_K: float = 5800.0
+SUN_CCT_ALTITUDE_SCALE_DEG: float = 12.0
+
 # --- point renderer (issue 6) ------------------------------------------------
 
 #: Points whose view depth is within this fraction of a pixel's nearest depth

@@ -57,6 +57,9 @@ class SkyElements:
     colour: (n, 3) float64 linear RGB with luminance 1.
     epsilon: the energy threshold the split used (cd/m^2 * sr), or nan for fixed splits.
     method: "adaptive", "tregenza", "reinhart:N" ...
+    mean_luminance: (n,) float64 plain mean of L over the element (cd/m^2), or
+        None. `luminance` may differ from it by the element's cosine spread when
+        the split stores the illuminance-vector luminance (see sky/elements.py).
     """
 
     directions: np.ndarray
@@ -66,6 +69,7 @@ class SkyElements:
     colour: np.ndarray
     epsilon: float = float("nan")
     method: str = "adaptive"
+    mean_luminance: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.solid_angle.shape[0])
