@@ -118,3 +118,41 @@ SKY_MAP_WIDTH: int = 1024
 #: where the mesh is but no point was drawn.
 EXPORT_MEAN_ABS_TOL_8BIT: float = 2.0
 EXPORT_HOLE_FRACTION_TOL: float = 0.005
+
+# --- point database (issue 5) ----------------------------------------------
+
+#: zlib level for point columns: level 1 is ~3x faster than 6 and within ~10 %
+#: of its size on shuffled float columns (measured on the boxes sample).
+DB_COMPRESS_LEVEL: int = 1
+
+#: A column is stored compressed only if that saves at least this fraction:
+#: below it, decompression time buys too little disk.
+DB_COMPRESS_MIN_SAVING: float = 0.05
+
+#: Coverage rule (paper §4.1, "already in the database"): a stored point covers
+#: the pixel it projects into when its eye depth is within
+#: z * (COVER_DEPTH_REL + pixel_angle * min(tan(theta), COVER_MAX_TAN)) of the
+#: mesh depth z there. 0.5 % is ~4x the 24-bit depth buffer's error at 5 km
+#: with a 0.5 m near plane (z/near * 2^-24 = 6e-4); the tan term is how far a
+#: surface tilted by theta moves in depth across one pixel.
+COVER_DEPTH_REL: float = 0.005
+COVER_MAX_TAN: float = 20.0
+
+#: A stored point also covers only if it faces the camera: cos(normal, to-eye)
+#: >= this. Slightly negative so octahedral rounding (~1e-4) of a grazing
+#: normal does not uncover it; a point on the far side of a wall has ~ -cos.
+COVER_MIN_FACING_COS: float = -0.02
+
+#: Pixels whose view ray meets its triangle at |cos| below this are grazing:
+#: their footprint d^2 * omega / |cos| is clamped here (1/0.01 = 100 pixels
+#: stretched along the surface is already far past any splat size).
+FOOTPRINT_MIN_COS: float = 0.01
+
+#: Points coloured per call of the illuminance engine (the issue's 256k): keeps
+#: memory bounded (~0.5 KB per point with 471 elements of LOD scratch) and lets
+#: one shadow-map set serve many small per-frame chunks.
+COLOUR_BATCH_POINTS: int = 262_144
+
+#: Point-segment pairs per block in the nearest-distance search: 4M float64
+#: pairs is ~32 MB per temporary array.
+NEAREST_BLOCK_PAIRS: int = 4_000_000
