@@ -156,3 +156,70 @@ COLOUR_BATCH_POINTS: int = 262_144
 #: Point-segment pairs per block in the nearest-distance search: 4M float64
 #: pairs is ~32 MB per temporary array.
 NEAREST_BLOCK_PAIRS: int = 4_000_000
+
+# --- illuminance at points (issue 4) ----------------------------------------
+
+#: Ray origins move this far (m) along the normal before a visibility ray is
+#: cast: ~8 float32 ulps at 2 km from the origin (ulp 1.2e-4 m), so Embree
+#: never re-hits the point's own surface, yet far under any wall thickness
+#: or gap in the city models (vertices on a 1 mm grid, walls >= 0.1 m apart).
+RAY_ORIGIN_OFFSET_M: float = 1e-3
+
+#: Jittered directions tabulated per sky element (a 4 x 4 stratified grid in
+#: cos Z and azimuth); each (point, element) pair takes one by a per-point
+#: hash, so visibility is sampled over the element's area, not only its
+#: centre (one direction gives +-20 % in narrow openings at ~500 elements).
+ELEMENT_STRATA: int = 16
+
+#: Points per internal chunk of the engine: 8192 points x 471 elements of
+#: float32 scratch is ~15 MB per array and <= 3.9M rays per Embree batch.
+ENGINE_CHUNK_POINTS: int = 8192
+
+#: Default pixel solid angle (sr) behind alpha = 1/Omega_pixel of the LOD rule:
+#: the paper's 512 px high view at a 60 deg vertical field of view,
+#: (2 tan(30 deg) / 512)^2.
+LOD_PIXEL_SOLID_ANGLE_SR: float = (2.0 * 0.5773502691896258 / 512.0) ** 2
+
+#: Default mu as a fraction of the exposure white (the lux of an unshadowed
+#: white horizontal surface, sky + sun, which tonemap maps to 0.8): a
+#: residual of white/204 lux over one pixel is one 8-bit step of linear
+#: display value (0.8 / 204 = 1/255), and the ambient term recovers most of
+#: it, so the image error stays well under 1/255 (bench/illuminance.py).
+LOD_MU_WHITE_FRACTION: float = 1.0 / 204.0
+
+#: Normal quantisation for the shared LOD order: an octahedral grid of
+#: LOD_NORMAL_BINS^2 cells (~1.4 deg at 64); points in one cell share the
+#: element order of the cell's mean normal (their own E_i still decide j_p).
+LOD_NORMAL_BINS: int = 64
+
+#: Shadow-map tile size (texels) per sky element and per region, and for the
+#: sun (sharper: the sun's shadow edge is the one a viewer sees).
+SHADOW_TILE_TEXELS: int = 256
+SUN_TILE_TEXELS: int = 2048
+
+#: Depth atlas side (texels): 16 x 16 tiles of 256^2 per pass (4096^2 float
+#: depth is 64 MB, within any GL 4.3 driver's texture limit of >= 16384).
+SHADOW_ATLAS_TEXELS: int = 4096
+
+#: Spatial grid regions (paper §3.2) split until a region holds at most this
+#: many points or is this small (m): with 256 texels a 24 m region gives
+#: ~10 cm texels on the ground for high elements (more for grazing light).
+REGION_MAX_POINTS: int = 65_536
+REGION_MIN_SIZE_M: float = 24.0
+
+#: Shadow-map bias in texels: the receiver moves NORMAL_OFFSET texels along
+#: its normal and the depth test allows SLOPE texels * tan(incidence) more,
+#: which removes self-shadow acne on flat ground and walls at 1.5 texels while
+#: a receiver behind a wall more than ~2 texels away stays shadowed.
+SHADOW_NORMAL_OFFSET_TEXELS: float = 1.0
+SHADOW_SLOPE_BIAS_TEXELS: float = 1.0
+SHADOW_CONSTANT_BIAS_M: float = 2e-3
+
+#: Triangle buckets for per-map culling: the scene's triangles sorted into a
+#: grid of about this many cells in plan, each cell one contiguous index range.
+SHADOW_BUCKETS: int = 1024
+
+#: Tolerances of the illuminance tests, from physics: the analytic canyon
+#: view factor is exact for an infinite canyon, the finite one is made long
+#: enough that its own error is < 0.1 %, so 1 % is the sampling budget.
+ILLUMINANCE_ANALYTIC_REL_TOL: float = 0.01
