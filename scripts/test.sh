@@ -7,6 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh --test
 export SKYPOINT_TEST_INSTALLED=1
+export PYTHONSAFEPATH=1  # `python -m` in subprocesses: no source tree on sys.path either
 # The pytest script (not `python -m pytest`) keeps the source tree off sys.path,
 # so `import skypoint` finds the installed wheel.
 exec .venv/bin/pytest -q -p no:cacheprovider "$@"

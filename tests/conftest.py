@@ -10,6 +10,9 @@ import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
+# Subprocesses (`python -m skypoint ...`) must not put the source tree first
+# on sys.path: the tests exercise the installed package.
+os.environ["PYTHONSAFEPATH"] = "1"
 CITIES = Path(os.environ.get("SKYPOINT_CITIES", REPO.parent / "shared" / "data" / "cities"))
 
 
