@@ -223,3 +223,11 @@ SHADOW_BUCKETS: int = 1024
 #: view factor is exact for an infinite canyon, the finite one is made long
 #: enough that its own error is < 0.1 %, so 1 % is the sampling budget.
 ILLUMINANCE_ANALYTIC_REL_TOL: float = 0.01
+
+#: The aureole round the sun where the adaptive sky split uses a threshold
+#: SKY_CIRCUMSOLAR_TIGHTENING times smaller than epsilon. The CIE indicatrix
+#: exp(d*chi), d = -3, drops by half every 13 deg and has a cusp at the sun: the
+#: paper (§3.1) samples finely there "because the luminance changes rapidly",
+#: which an energy threshold alone does not do when the horizon is as bright.
+SKY_CIRCUMSOLAR_DEG: float = 10.0
+SKY_CIRCUMSOLAR_TIGHTENING: float = 4.0
