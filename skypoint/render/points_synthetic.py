@@ -1,0 +1,130 @@
+"""Synthetic point sets and ID-buffer references for the point renderer's
+tests and benchmark, made the paper's way (§4.3 point acquisition): render
+triangle IDs per frame, turn each newly covered pixel into a point.
+
+Colours are the mesh's albedo x an unshadowed light that depends on the
+normal only, so every point of a triangle has its triangle's colour and the
+reference image of a frame is the ID buffer mapped to those colours.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from skypoint.camera_path import CameraPath
+from skypoint.render.points_view import View
+from skypoint.scene import Scene
+
+
+@dataclass(frozen=True)
+class GBuffer:
+    """One frame of the mesh: world (h, w, 3) float32 m, depth (h, w) float32
+    view depth m, triangle (h, w) int64 index or -1 where no geometry; top row first."""
+
+    world: np.ndarray
+    depth: np.ndarray
+    triangle: np.ndarray
+
+
+class MeshIDRenderer:
+    """Renders a Scene's triangle IDs and positions offscreen at one resolution."""
+
+    def __init__(self, ctx, scene: Scene, resolution: tuple[int, int]):
+        from skypoint.gl.programs import load_program
+
+        self.ctx, self.size = ctx, (int(resolution[0]), int(resolution[1]))
+        self.prog = load_program(ctx, "points_gbuffer.glsl")
+        corners = scene.corners.astype(np.float32).reshape(-1, 3)
+        self.vbo = ctx.buffer(corners.tobytes())
+        self.vao = ctx.vertex_array(self.prog, [(self.vbo, "3f", "in_pos")])
+        self.fbo = ctx.framebuffer([ctx.texture(self.size, 4, dtype="f4"), ctx.texture(self.size, 1, dtype="u4")],
+                                   ctx.depth_renderbuffer(self.size))
+
+    def render(self, view: View) -> GBuffer:
+        ctx, (w, h) = self.ctx, self.size
+        self.fbo.use()
+        self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        ctx.enable(ctx.DEPTH_TEST)
+        ctx.disable(ctx.CULL_FACE)
+        self.prog["view_proj"].value = tuple(view.view_projection().T.astype(np.float32).ravel())
+        self.vao.render()
+        ctx.disable(ctx.DEPTH_TEST)
+        rgba = np.frombuffer(self.fbo.read(components=4, dtype="f4", attachment=0), np.float32).reshape(h, w, 4)
+        tri = np.frombuffer(self.fbo.read(components=1, dtype="u4", attachment=1), np.uint32).reshape(h, w)
+        return GBuffer(rgba[::-1, :, :3].copy(), rgba[::-1, :, 3].copy(), tri[::-1].astype(np.int64) - 1)
+
+    def release(self) -> None:
+        for obj in (self.fbo, self.vao, self.vbo, self.prog):
+            obj.release()
+
+
+def triangle_colours(scene: Scene, sky) -> tuple[np.ndarray, np.ndarray]:
+    """Per-triangle (T, 3) float32 linear colour cd/m^2 and (T,) float32 lux
+    under an unshadowed sky: E_sky = Dv (1 + n_z)/2 (an isotropic-sky view
+    factor), E_sun = DNI max(0, n.s); colour = albedo (E_sky sky + E_sun sun)/pi."""
+    n = scene.face_normals
+    e_sky = sky.horizontal_illuminance * (1.0 + n[:, 2]) / 2.0
+    e_sun = np.zeros(len(n))
+    sun_rgb = np.ones(3)
+    if sky.sun is not None:
+        e_sun = sky.sun.direct_normal_illuminance * np.maximum(0.0, n @ np.asarray(sky.sun.direction))
+        sun_rgb = np.asarray(sky.sun.colour, np.float64)
+    sky_rgb = np.asarray(sky.colour(np.array([[0.0, 0.0, 1.0]]))[0], np.float64)
+    light = e_sky[:, None] * sky_rgb + e_sun[:, None] * sun_rgb
+    rgb = scene.albedo.astype(np.float64) * light / np.pi
+    return rgb.astype(np.float32), (e_sky + e_sun).astype(np.float32)
+
+
+def pixel_footprint(view: View, world: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """(n,) m^2 surface area one pixel covers at world points (n, 3) with unit
+    normals (n, 3): distance^2 x pixel solid angle / |cos incidence|."""
+    t = np.tan(np.radians(view.fov_y) / 2.0)
+    ray = world - view.eye
+    dist = np.linalg.norm(ray, axis=1)
+    fwd = (view.target - view.eye) / np.linalg.norm(view.target - view.eye)
+    cos_axis = np.clip(ray @ fwd / dist, 1e-3, 1.0)
+    solid = (2.0 * t / view.resolution[1]) ** 2 * cos_axis**3
+    cos_inc = np.maximum(np.abs(np.sum(ray / dist[:, None] * normal, axis=1)), 0.05)
+    return (dist**2 * solid / cos_inc).astype(np.float32)
+
+
+def acquire_points(ctx, scene: Scene, path: CameraPath, sky, frames=None, dedupe: bool = True,
+                   limit: int | None = None) -> dict[str, np.ndarray]:
+    """Points (position, rgb, footprint, lux, triangle, frame) at the pixel
+    centres' surface points of each frame's newly covered pixels. With dedupe,
+    pixels already covered by earlier points (drawn with PointRenderer) add
+    nothing, as in the paper; `limit` stops at that many points."""
+    from skypoint.render.points import PointRenderer
+    from skypoint.render.points_cloud import make_cloud
+
+    frames = range(path.n_frames) if frames is None else frames
+    tri_rgb, tri_lux = triangle_colours(scene, sky)
+    normals = scene.face_normals
+    ids = MeshIDRenderer(ctx, scene, path.resolution)
+    blank = np.zeros((4, 8, 3), np.float32)
+    parts: list[dict[str, np.ndarray]] = []
+    total = 0
+    for k in frames:
+        view = View.from_path(path, k)
+        g = ids.render(view)
+        take = g.triangle >= 0
+        if dedupe and parts:
+            cat = {f: np.concatenate([p[f] for p in parts]) for f in ("position", "rgb", "footprint")}
+            r = PointRenderer(ctx, make_cloud(cat["position"], cat["rgb"], cat["footprint"]), path.resolution, blank)
+            take &= r.render(view, 1.0).coverage == 0.0
+            r.release()
+        tri = g.triangle[take]
+        world = g.world[take].astype(np.float64)
+        part = {"position": world.astype(np.float32), "rgb": tri_rgb[tri], "lux": tri_lux[tri], "triangle": tri,
+                "footprint": pixel_footprint(view, world, normals[tri]),
+                "frame": np.full(len(tri), k, np.int32)}
+        parts.append(part)
+        total += len(tri)
+        if limit is not None and total >= limit:
+            break
+    ids.release()
+    out = {f: np.concatenate([p[f] for p in parts]) for f in parts[0]}
+    if limit is not None:
+        out = {f: v[:limit] for f, v in out.items()}
+    return out
