@@ -1,0 +1,184 @@
+"""Point acquisition on the GPU (paper §4.1) — GL tier.
+
+Per frame: draw every triangle with its ID (shaders/id_buffer.glsl), clear
+the pixels that stored points already cover (shaders/coverage.glsl), read the
+IDs back and turn each remaining pixel into a surface point by intersecting
+its view ray with its triangle exactly (intersect.py). The coverage state is
+the set of stored points, uploaded in their stored encoding, so a run resumed
+at frame k sees exactly what an uninterrupted run saw.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from skypoint import defaults
+from skypoint.camera_path import CameraPath
+from skypoint.db.codec import decode_octahedral, encode_octahedral
+from skypoint.db.intersect import footprint, intersect_rays, pixel_solid_angle
+from skypoint.db.nearest import nearest_on_polyline, view_cosine
+from skypoint.scene import Scene
+
+#: Points per SSBO grows by doubling from this many (24 B each).
+_INITIAL_CAPACITY = 1 << 16
+#: Work groups per dispatch are limited to 65535 in x; 256 invocations each.
+_GROUP = 256
+#: Bytes per stored point in the coverage SSBO (shaders/coverage.glsl).
+_STRIDE = 24
+_MAX_GROUPS = 65535
+
+
+class Acquirer:
+    """Owns the GL objects of acquisition for one scene and camera path."""
+
+    def __init__(self, scene: Scene, path: CameraPath, ctx=None):
+        import moderngl
+
+        from skypoint.gl.context import shared_context
+        from skypoint.gl.programs import load_compute, load_program
+
+        self.ctx = ctx or shared_context()
+        self.scene, self.path = scene, path
+        self._normals = scene.face_normals
+        w, h = path.resolution
+        ctx = self.ctx
+        self.id_program = load_program(ctx, "id_buffer.glsl")
+        self.coverage = load_compute(ctx, "coverage.glsl")
+        self._vbo = ctx.buffer(np.ascontiguousarray(scene.vertices, np.float32).tobytes())
+        self._ibo = ctx.buffer(np.ascontiguousarray(scene.triangles, np.uint32).tobytes())
+        self._vao = ctx.vertex_array(self.id_program, [(self._vbo, "3f", "in_pos")], index_buffer=self._ibo,
+                                     index_element_size=4)
+        self.id_tex = ctx.texture((w, h), 1, dtype="u4")
+        self.id_tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.depth_tex = ctx.depth_texture((w, h))
+        self.depth_tex.compare_func = ""
+        self.fbo = ctx.framebuffer(color_attachments=[self.id_tex], depth_attachment=self.depth_tex)
+        self._zeros = bytes(4 * w * h)
+        self._capacity = _INITIAL_CAPACITY
+        self._points = ctx.buffer(reserve=_STRIDE * self._capacity)
+        eyes = np.zeros((path.n_frames, 4), np.float32)
+        eyes[:, :3] = path.eyes
+        self._eyes = ctx.buffer(eyes.tobytes())
+        self.n_points = 0
+
+    # --- coverage state ----------------------------------------------------
+    def add_points(self, position: np.ndarray, normal_oct: np.ndarray, area: np.ndarray, frame: int) -> None:
+        """Append stored points of one frame: position (n, 3) float32 m,
+        normal_oct (n, 2) int16, area (n,) float32 footprint m^2."""
+        n = int(position.shape[0])
+        if n == 0:
+            return
+        if self.n_points + n > self._capacity:
+            cap = self._capacity
+            while cap < self.n_points + n:
+                cap *= 2
+            bigger = self.ctx.buffer(reserve=_STRIDE * cap)
+            if self.n_points:
+                self.ctx.copy_buffer(bigger, self._points, _STRIDE * self.n_points)
+            self._points.release()
+            self._points, self._capacity = bigger, cap
+        packed = np.empty((n, 6), np.float32)
+        packed[:, :3] = position
+        packed[:, 3] = np.ascontiguousarray(normal_oct, "<i2").view("<f4").reshape(n)
+        packed[:, 4] = area
+        packed[:, 5] = np.full(n, frame, "<u4").view("<f4")
+        self._points.write(packed.tobytes(), offset=_STRIDE * self.n_points)
+        self.n_points += n
+
+    # --- one frame -----------------------------------------------------------
+    def _mvp(self, k: int) -> bytes:
+        return self.path.view_projection(k).T.astype("f4").tobytes()
+
+    def render_ids(self, k: int, cover: bool = True) -> np.ndarray:
+        """(h, w) uint32 triangle index + 1 seen at each pixel of frame k, top
+        row first; with `cover`, 0 also where stored points cover the pixel."""
+        import moderngl
+
+        ctx = self.ctx
+        self.fbo.use()
+        self.id_tex.write(self._zeros)     # ID 0 = nothing (an explicit write: integer target)
+        self.fbo.clear(depth=1.0)
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.disable(moderngl.CULL_FACE)
+        ctx.depth_func = "<"
+        self.id_program["mvp"].write(self._mvp(k))
+        self.id_program["first_id"].value = 0
+        self._vao.render(moderngl.TRIANGLES)
+        if cover and self.n_points:
+            self._run_coverage(k)
+        w, h = self.path.resolution
+        return np.frombuffer(self.id_tex.read(), np.uint32).reshape(h, w)[::-1].copy()
+
+    def depth(self) -> np.ndarray:
+        """(h, w) float32 window depth [0, 1] of the last rendered frame, top row first."""
+        w, h = self.path.resolution
+        return np.frombuffer(self.depth_tex.read(), np.float32).reshape(h, w)[::-1].copy()
+
+    def _run_coverage(self, k: int) -> None:
+        import moderngl  # noqa: F401  (GL tier)
+
+        cs, path = self.coverage, self.path
+        w, h = path.resolution
+        right, up, fwd = path.basis(k)
+        tan = float(np.tan(np.radians(path.fov_y) / 2))
+        cs["mvp"].write(self._mvp(k))
+        for name, vec in (("eye", path.eyes[k]), ("right", right), ("up", up), ("forward", fwd)):
+            cs[name].value = tuple(float(x) for x in vec)
+        cs["half_extent"].value = (tan * path.aspect, tan)
+        cs["n_points"].value = self.n_points
+        cs["size"].value = (w, h)
+        cs["near_plane"].value = path.near
+        cs["far_plane"].value = path.far
+        cs["depth_rel"].value = defaults.COVER_DEPTH_REL
+        cs["pixel_angle"].value = pixel_angle(path)
+        cs["min_facing"].value = defaults.COVER_MIN_FACING_COS
+        cs["min_cos"].value = defaults.FOOTPRINT_MIN_COS
+        cs["max_radius"].value = defaults.COVER_MAX_SPLAT_PX
+        self.depth_tex.use(location=1)
+        cs["depth_tex"].value = 1
+        self._points.bind_to_storage_buffer(0)
+        self._eyes.bind_to_storage_buffer(1)
+        self.id_tex.bind_to_image(0, read=False, write=True)
+        step = _GROUP * _MAX_GROUPS
+        for first in range(0, self.n_points, step):
+            cs["first_point"].value = first
+            cs.run(group_x=(min(step, self.n_points - first) + _GROUP - 1) // _GROUP)
+        self.ctx.memory_barrier()
+
+    def acquire(self, k: int) -> dict[str, np.ndarray]:
+        """The new points of frame k in their stored encoding (schema.POINT_COLUMNS),
+        in pixel order (top row first); does not add them to the coverage state."""
+        ids = self.render_ids(k)
+        return points_from_ids(self.scene, self.path, k, ids, self._normals)
+
+    def release(self) -> None:
+        for obj in (self._vao, self._vbo, self._ibo, self.fbo, self.id_tex, self.depth_tex, self._points, self._eyes,
+                    self.id_program, self.coverage):
+            obj.release()
+
+
+def pixel_angle(path: CameraPath) -> float:
+    """Angular size (rad) of one pixel at the image centre."""
+    return float(2 * np.tan(np.radians(path.fov_y) / 2) / path.resolution[1])
+
+
+def points_from_ids(scene: Scene, path: CameraPath, k: int, ids: np.ndarray,
+                    face_normals: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Stored columns of the points behind the non-zero pixels of `ids` (h, w)."""
+    rows, cols = np.nonzero(ids)
+    tri = ids[rows, cols].astype(np.int64) - 1
+    dirs = path.pixel_directions(k, rows, cols)
+    eye = path.eyes[k]
+    hits = intersect_rays(eye, dirs, scene.vertices[scene.triangles[tri]])
+    keep = hits.valid
+    tri, dirs = tri[keep], dirs[keep]
+    normals = (scene.face_normals if face_normals is None else face_normals)[tri]
+    normals = np.where((np.einsum("ij,ij->i", normals, dirs) > 0)[:, None], -normals, normals)
+    position = hits.points[keep].astype(np.float32)
+    normal_oct = encode_octahedral(normals)
+    # LOD inputs from the stored (rounded) values, so a resumed run matches.
+    dist, near = nearest_on_polyline(position, path.polyline)
+    cos_view = view_cosine(position, decode_octahedral(normal_oct), near)
+    fp = footprint(hits.t[keep], pixel_solid_angle(path, k, dirs), hits.cos[keep])
+    return {"position": position, "normal_oct": normal_oct, "albedo": scene.albedo[tri].astype(np.float32),
+            "triangle": tri.astype(np.int32), "footprint": fp.astype(np.float32),
+            "nearest_distance": dist.astype(np.float32), "cos_view": cos_view.astype(np.float16)}

@@ -1,0 +1,427 @@
+"""PointDatabase: the on-disk point store (SQLite, WAL) and its reader API.
+
+Readers (mode "r") open the file read-only and may do so while `preprocess`
+writes: WAL gives each query a consistent snapshot, and a chunk never changes
+once committed. The writer (mode "w") commits each frame's chunk together with
+its frames row, so a crash leaves whole frames only. No GL here.
+"""
+from __future__ import annotations
+
+import contextlib
+import datetime as dt
+import json
+import os
+import sqlite3
+import struct
+from pathlib import Path
+from typing import Any, Iterator, Sequence
+from urllib.parse import quote
+
+import numpy as np
+
+from skypoint.db import schema
+from skypoint.db.codec import decode_column, decode_octahedral, encode_column
+from skypoint.errors import DatabaseError, OutputError
+
+SQLITE_MAGIC = b"SQLite format 3\x00"
+
+
+def _now() -> str:
+    return dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
+
+
+def check_header(path: Path) -> None:
+    """Refuse a file that is not SQLite or is shorter than its header says
+    (a truncated copy): SQLite itself would only notice on touching a lost page."""
+    try:
+        size = path.stat().st_size
+        with open(path, "rb") as f:
+            head = f.read(100)
+    except OSError as exc:
+        raise DatabaseError(f"cannot read the database ({exc.strerror})", path) from None
+    if len(head) < 100 or head[:16] != SQLITE_MAGIC:
+        raise DatabaseError("not a skypoint database (not an SQLite file)", path)
+    page_size = struct.unpack(">H", head[16:18])[0]
+    page_size = 65536 if page_size == 1 else page_size
+    pages = struct.unpack(">I", head[28:32])[0]
+    if page_size * pages > size:
+        raise DatabaseError(f"the database is truncated ({size} bytes, its header says {page_size * pages})", path)
+
+
+def open_database(path: str | os.PathLike, mode: str = "r") -> "PointDatabase":
+    """Open a point database: "r" read-only (works while a writer commits),
+    "w" read-write, created empty if missing. DatabaseError naming the file for
+    a missing, foreign, corrupt, truncated or newer-schema file; OutputError if
+    it cannot be created."""
+    if mode not in ("r", "w"):
+        raise ValueError(f"mode must be 'r' or 'w', got {mode!r}")
+    p = Path(path)
+    if not p.exists():
+        if mode == "r":
+            raise DatabaseError("no such database", p)
+        _create(p)
+    elif not p.is_file():
+        raise DatabaseError("not a skypoint database (not a file)", p)
+    check_header(p)
+    try:
+        if mode == "r":
+            conn = sqlite3.connect(f"file:{quote(str(p.resolve()))}?mode=ro", uri=True, timeout=30.0,
+                                   isolation_level=None, check_same_thread=False)
+        else:
+            conn = sqlite3.connect(str(p), timeout=30.0, isolation_level=None, check_same_thread=False)
+    except sqlite3.Error as exc:
+        raise DatabaseError(f"cannot open the database ({exc})", p) from None
+    db = PointDatabase(conn, p, mode)
+    try:
+        db._check()
+    except BaseException:
+        conn.close()
+        raise
+    return db
+
+
+def _create(path: Path) -> None:
+    """Write an empty database under a temporary name, then rename it into
+    place, so a failed creation leaves nothing behind."""
+    if not path.parent.is_dir():
+        raise OutputError("cannot create the database: its folder does not exist or is not a folder", path)
+    tmp = path.with_name(f".{path.name}.creating-{os.getpid()}")
+    try:
+        conn = sqlite3.connect(str(tmp), isolation_level=None)
+        try:
+            conn.execute(f"PRAGMA application_id = {schema.APPLICATION_ID}")
+            conn.executescript("BEGIN;" + schema.DDL + "COMMIT;")
+            conn.execute("INSERT INTO meta VALUES ('schema_version', ?), ('created', ?)",
+                         (str(schema.SCHEMA_VERSION), _now()))
+            conn.execute(f"PRAGMA user_version = {schema.SCHEMA_VERSION}")
+        finally:
+            conn.close()
+        os.replace(tmp, path)
+    except (sqlite3.Error, OSError) as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise OutputError(f"cannot create the database ({exc})", path) from None
+
+
+class PointDatabase:
+    """A point database file; see the module docstring and schema.py."""
+
+    def __init__(self, conn: sqlite3.Connection, path: Path, mode: str):
+        self._conn = conn
+        self.path = path
+        self.mode = mode
+
+    # --- opening ---------------------------------------------------------
+    def _check(self) -> None:
+        try:
+            app = self._one("PRAGMA application_id")
+            version = self._one("PRAGMA user_version")
+            if app != schema.APPLICATION_ID:
+                raise DatabaseError("not a skypoint database (an SQLite file of another program)", self.path)
+            if version > schema.SCHEMA_VERSION:
+                raise DatabaseError(f"made by a newer skypoint (schema version {version}, this one reads up to "
+                                    f"{schema.SCHEMA_VERSION}); upgrade skypoint", self.path)
+            if version < 1:
+                raise DatabaseError(f"unknown schema version {version}", self.path)
+            if self.mode == "w":
+                self._conn.execute("PRAGMA journal_mode = WAL")
+                # FULL: a committed frame survives power loss, not only a crash.
+                self._conn.execute("PRAGMA synchronous = FULL")
+                ok = self._one("PRAGMA quick_check")
+                if ok != "ok":
+                    raise DatabaseError(f"the database is corrupt ({ok})", self.path)
+            self._meta = dict(self._conn.execute("SELECT key, value FROM meta").fetchall())
+        except sqlite3.Error as exc:
+            raise DatabaseError(f"not a readable skypoint database ({exc})", self.path) from None
+
+    def _one(self, sql: str, args: Sequence = ()) -> Any:
+        row = self._conn.execute(sql, args).fetchone()
+        return None if row is None else row[0]
+
+    def _q(self, sql: str, args: Sequence = ()) -> list[tuple]:
+        try:
+            return self._conn.execute(sql, args).fetchall()
+        except sqlite3.Error as exc:
+            raise DatabaseError(f"the database is corrupt or unreadable ({exc})", self.path) from None
+
+    @contextlib.contextmanager
+    def transaction(self) -> Iterator[sqlite3.Connection]:
+        """One atomic write: BEGIN IMMEDIATE ... COMMIT, rolled back on error."""
+        if self.mode != "w":
+            raise DatabaseError("opened read-only", self.path)
+        try:
+            self._conn.execute("BEGIN IMMEDIATE")
+        except sqlite3.Error as exc:
+            raise DatabaseError(f"cannot write the database ({exc})", self.path) from None
+        try:
+            yield self._conn
+        except BaseException:
+            with contextlib.suppress(sqlite3.Error):
+                self._conn.execute("ROLLBACK")
+            raise
+        try:
+            self._conn.execute("COMMIT")
+        except sqlite3.Error as exc:
+            raise DatabaseError(f"cannot write the database ({exc})", self.path) from None
+
+    def close(self) -> None:
+        self._conn.close()
+
+    def __enter__(self) -> "PointDatabase":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # --- meta ------------------------------------------------------------
+    def meta(self, key: str, default: str | None = None) -> str | None:
+        row = self._q("SELECT value FROM meta WHERE key = ?", (key,))
+        return row[0][0] if row else default
+
+    def initialise(self, scene_fingerprint: str, path_fingerprint: str, path_json: dict,
+                   extra: dict[str, str] | None = None) -> bool:
+        """Record the scene and path of a new database, or check an existing
+        one was made from the same; True if it was new. DatabaseError, before
+        any write, for another scene or path."""
+        have_scene, have_path = self.meta("scene_fingerprint"), self.meta("path_fingerprint")
+        if have_scene is not None:
+            if have_scene != scene_fingerprint:
+                raise DatabaseError(f"made from another scene (fingerprint {have_scene}, this scene "
+                                    f"{scene_fingerprint}); use another --db or delete this one", self.path)
+            if have_path != path_fingerprint:
+                raise DatabaseError(f"made from another camera path (fingerprint {have_path}, this path "
+                                    f"{path_fingerprint}); use another --db or delete this one", self.path)
+            return False
+        rows = {"scene_fingerprint": scene_fingerprint, "path_fingerprint": path_fingerprint,
+                "path_json": json.dumps(path_json), **(extra or {})}
+        with self.transaction() as c:
+            c.executemany("INSERT OR REPLACE INTO meta VALUES (?, ?)", list(rows.items()))
+        return True
+
+    @property
+    def n_points(self) -> int:
+        return int(self._q("SELECT COALESCE(SUM(n), 0) FROM chunks")[0][0])
+
+    @property
+    def frames_done(self) -> int:
+        """Frames acquired, counted from frame 0 (frames commit in order)."""
+        return int(self._q("SELECT COUNT(*) FROM frames")[0][0])
+
+    @property
+    def n_frames(self) -> int:
+        text = self.meta("path_json")
+        return 0 if text is None else len(json.loads(text)["cameras"])
+
+    def camera_path(self):
+        """The CameraPath the database was made for."""
+        from skypoint.camera_path import path_from_dict
+
+        text = self.meta("path_json")
+        if text is None:
+            raise DatabaseError("the database holds no camera path yet (preprocess never ran)", self.path)
+        return path_from_dict(json.loads(text), self.path)
+
+    def info(self) -> dict[str, Any]:
+        """Summary for `skypoint info` (see the reader API in the package docstring)."""
+        path = json.loads(self.meta("path_json") or "null")
+        b = self._q("SELECT MIN(min_x), MIN(min_y), MIN(min_z), MAX(max_x), MAX(max_y), MAX(max_z) FROM chunk_bounds")[0]
+        size = sum(f.stat().st_size for f in (self.path, Path(str(self.path) + "-wal")) if f.exists())
+        return {"path": str(self.path),
+                "points": self.n_points,
+                "frames": 0 if path is None else len(path["cameras"]),
+                "frames_done": self.frames_done,
+                "resolution": None if path is None else list(path["resolution"]),
+                "schema_version": int(self._one("PRAGMA user_version")),
+                "bounds": None if b[0] is None else [list(b[:3]), list(b[3:])],
+                "colourings": self.colourings(),
+                "scene_fingerprint": self.meta("scene_fingerprint"),
+                "path_fingerprint": self.meta("path_fingerprint"),
+                "scene_sources": json.loads(self.meta("scene_sources", "[]")),
+                "created": self.meta("created"),
+                "size_bytes": size}
+
+    # --- chunks ----------------------------------------------------------
+    def chunks(self, frames: range | None = None) -> list[tuple[int, int, int, int]]:
+        """(chunk id, frame, n, first_point) in frame order."""
+        rows = self._q("SELECT id, frame, n, first_point FROM chunks ORDER BY frame")
+        if frames is not None:
+            rows = [r for r in rows if r[1] in frames]
+        return rows
+
+    def add_frame(self, frame: int, columns: dict[str, np.ndarray], seconds: float) -> int:
+        """Commit frame `frame`'s new points (the stored POINT_COLUMNS) and its
+        frames row in one transaction; returns the point count."""
+        n = int(columns["position"].shape[0])
+        with self.transaction() as c:
+            try:
+                if n:
+                    first = int(c.execute("SELECT COALESCE(SUM(n), 0) FROM chunks").fetchone()[0])
+                    cid = c.execute("INSERT INTO chunks(frame, n, first_point) VALUES (?, ?, ?)",
+                                    (frame, n, first)).lastrowid
+                    for name, (dtype, width) in schema.POINT_COLUMNS.items():
+                        codec, blob = encode_column(np.asarray(columns[name], dtype))
+                        c.execute("INSERT INTO chunk_columns VALUES (?, ?, ?, ?, ?, ?)",
+                                  (cid, name, dtype, width, codec, blob))
+                    p = columns["position"]
+                    lo, hi = p.min(axis=0).astype(float), p.max(axis=0).astype(float)
+                    c.execute("INSERT INTO chunk_bounds VALUES (?, ?, ?, ?, ?, ?, ?)",
+                              (cid, lo[0], hi[0], lo[1], hi[1], lo[2], hi[2]))
+                c.execute("INSERT INTO frames VALUES (?, ?, ?, ?)", (frame, n, float(seconds), _now()))
+            except sqlite3.IntegrityError:
+                raise DatabaseError(f"frame {frame} is already in the database", self.path) from None
+        return n
+
+    def read_chunk_columns(self, chunk_id: int, n: int, names: Sequence[str]) -> dict[str, np.ndarray]:
+        """Stored point columns of one chunk, decoded to their stored dtypes."""
+        out = {}
+        for name in names:
+            rows = self._q("SELECT dtype, width, codec, data FROM chunk_columns WHERE chunk = ? AND name = ?",
+                           (chunk_id, name))
+            if not rows:
+                raise DatabaseError(f"a point chunk has no '{name}' column (corrupt database?)", self.path)
+            dtype, width, codec, blob = rows[0]
+            out[name] = decode_column(codec, blob, dtype, n, width, str(self.path))
+        return out
+
+    def chunks_in_box(self, lo: Sequence[float], hi: Sequence[float]) -> list[int]:
+        """Ids of chunks whose bounds meet the box [lo, hi] (R*Tree query)."""
+        rows = self._q("SELECT id FROM chunk_bounds WHERE max_x >= ? AND min_x <= ? AND max_y >= ? AND min_y <= ? "
+                       "AND max_z >= ? AND min_z <= ?", (lo[0], hi[0], lo[1], hi[1], lo[2], hi[2]))
+        return sorted(r[0] for r in rows)
+
+    # --- colourings ------------------------------------------------------
+    def colourings(self) -> list[dict[str, Any]]:
+        """Every colouring, oldest first, with how many points it has coloured."""
+        out = []
+        for cid, key, fp, lod, mu, el, eps, backend, created, completed in self._q(
+                "SELECT id, key, sky_fingerprint, lod, mu, elements, epsilon, backend, created, completed "
+                "FROM colourings ORDER BY id"):
+            done = self._q("SELECT COALESCE(SUM(c.n), 0) FROM chunks c WHERE c.id IN "
+                           "(SELECT chunk FROM colour_columns WHERE colouring = ? AND name = 'sky_lux')", (cid,))[0][0]
+            out.append({"id": cid, "key": key, "sky_fingerprint": fp, "lod": bool(lod), "mu": mu, "elements": el,
+                        "epsilon": eps, "backend": backend, "points_coloured": int(done), "created": created,
+                        "completed": completed})
+        return out
+
+    def _colouring_row(self, colouring: str | None) -> tuple[int, str, str]:
+        """(id, key, sky_toml) of a named colouring, or the latest complete one."""
+        if colouring is None:
+            rows = self._q("SELECT id, key, sky_toml FROM colourings WHERE completed IS NOT NULL ORDER BY id DESC LIMIT 1")
+            if not rows:
+                raise DatabaseError("the database has no colours; run `skypoint preprocess ... --sky SKY.toml`",
+                                    self.path)
+        else:
+            rows = self._q("SELECT id, key, sky_toml, completed FROM colourings WHERE key = ? OR CAST(id AS TEXT) = ?",
+                           (colouring, str(colouring)))
+            if not rows:
+                raise DatabaseError(f"no colouring '{colouring}' in the database", self.path)
+            if rows[0][3] is None:
+                raise DatabaseError(f"colouring '{colouring}' is incomplete; rerun `skypoint preprocess` to finish it",
+                                    self.path)
+        return rows[0][:3]
+
+    def sky(self, colouring: str | None = None):
+        """The Sky of a colouring (default: the latest complete one), or None
+        if the database has no colours."""
+        import tomllib
+
+        from skypoint.sky import sky_from_dict
+
+        if colouring is None and not self._q("SELECT 1 FROM colourings WHERE completed IS NOT NULL"):
+            return None
+        _, _, text = self._colouring_row(colouring)
+        return sky_from_dict(tomllib.loads(text))
+
+    def find_colouring(self, key: str) -> dict[str, Any] | None:
+        return next((c for c in self.colourings() if c["key"] == key), None)
+
+    def begin_colouring(self, key: str, sky_fingerprint: str, lod: bool, mu: float | None, elements: int,
+                        epsilon: float | None, sky_toml: str, backend: str) -> int:
+        """Id of the colouring `key`, created if new (resuming an unfinished one)."""
+        have = self.find_colouring(key)
+        if have is not None:
+            return int(have["id"])
+        with self.transaction() as c:
+            return int(c.execute("INSERT INTO colourings(key, sky_fingerprint, lod, mu, elements, epsilon, sky_toml, "
+                                 "backend, created) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                                 (key, sky_fingerprint, int(lod), mu, elements, epsilon, sky_toml, backend,
+                                  _now())).lastrowid)
+
+    def coloured_chunks(self, colouring_id: int) -> set[int]:
+        return {r[0] for r in self._q("SELECT chunk FROM colour_columns WHERE colouring = ? AND name = 'sky_lux'",
+                                      (colouring_id,))}
+
+    def write_colours(self, colouring_id: int, colours: dict[int, dict[str, np.ndarray]]) -> None:
+        """Commit the colour columns of several point chunks in one transaction."""
+        with self.transaction() as c:
+            for chunk, cols in colours.items():
+                for name, (dtype, width) in schema.COLOUR_COLUMNS.items():
+                    codec, blob = encode_column(np.asarray(cols[name], dtype))
+                    c.execute("INSERT INTO colour_columns VALUES (?, ?, ?, ?, ?, ?, ?)",
+                              (colouring_id, chunk, name, dtype, width, codec, blob))
+
+    def complete_colouring(self, colouring_id: int) -> None:
+        with self.transaction() as c:
+            c.execute("UPDATE colourings SET completed = ? WHERE id = ?", (_now(), colouring_id))
+
+    # --- reading points --------------------------------------------------
+    def iter_chunks(self, fields: Sequence[str], colouring: str | None = None,
+                    frames: range | None = None) -> Iterator[dict[str, np.ndarray]]:
+        """One dict of `fields` per stored chunk, in frame order (bounded memory).
+
+        Fields: position (n,3) f32 m, normal (n,3) f32 unit, albedo (n,3) f32
+        linear, triangle (n,) i32, frame (n,) i32, nearest_distance (n,) f32 m,
+        footprint (n,) f32 m^2, cos_view (n,) f32, and with a colouring sky_lux,
+        sun_lux, lux (n,) f32 lux, rgb (n,3) f32 cd/m^2, elements_used (n,) i32.
+        """
+        unknown = [f for f in fields if f not in schema.FIELDS]
+        if unknown:
+            raise DatabaseError(f"unknown point field(s) {', '.join(unknown)}; known: {', '.join(schema.FIELDS)}",
+                                self.path)
+        colour_id = None
+        if any(f in schema.COLOUR_FIELDS for f in fields):
+            colour_id = self._colouring_row(colouring)[0]
+        stored = {"normal": "normal_oct"}
+        for cid, frame, n, _ in self.chunks(frames):
+            names = sorted({stored.get(f, f) for f in fields if f in schema.POINT_FIELDS and f != "frame"})
+            cols = self.read_chunk_columns(cid, n, names)
+            out: dict[str, np.ndarray] = {}
+            if colour_id is not None:
+                light = self._read_colours(colour_id, cid, n)
+            for f in fields:
+                if f == "frame":
+                    out[f] = np.full(n, frame, np.int32)
+                elif f == "normal":
+                    out[f] = decode_octahedral(cols["normal_oct"])
+                elif f == "cos_view":
+                    out[f] = cols[f].astype(np.float32)
+                elif f == "lux":
+                    out[f] = light["sky_lux"] + light["sun_lux"]
+                elif f in schema.COLOUR_FIELDS:
+                    out[f] = light[f]
+                else:
+                    out[f] = cols[f]
+            yield out
+
+    def _read_colours(self, colouring_id: int, chunk: int, n: int) -> dict[str, np.ndarray]:
+        rows = self._q("SELECT name, dtype, width, codec, data FROM colour_columns WHERE colouring = ? AND chunk = ?",
+                       (colouring_id, chunk))
+        out = {name: decode_column(codec, blob, dtype, n, width, str(self.path))
+               for name, dtype, width, codec, blob in rows}
+        if set(out) != set(schema.COLOUR_COLUMNS):
+            raise DatabaseError("a colour chunk is missing (corrupt database?)", self.path)
+        return out
+
+    def read(self, fields: Sequence[str], colouring: str | None = None,
+             frames: range | None = None) -> dict[str, np.ndarray]:
+        """iter_chunks concatenated (empty arrays of the right shape if no points)."""
+        parts = list(self.iter_chunks(fields, colouring, frames))
+        if parts:
+            return {f: np.concatenate([p[f] for p in parts]) for f in fields}
+        return {f: _empty(f) for f in fields}
+
+
+def _empty(field: str) -> np.ndarray:
+    wide = {"position", "normal", "albedo", "rgb"}
+    dtype = np.int32 if field in ("triangle", "frame", "elements_used") else np.float32
+    return np.zeros((0, 3) if field in wide else (0,), dtype)
