@@ -1,11 +1,39 @@
-"""`skypoint info` — not built yet (issue 5)."""
+"""`skypoint info DB [--json]`: what a point database holds."""
+from __future__ import annotations
+
+import json
+
 import click
 
-from skypoint.errors import SkypointError
 
+@click.command(name="info")
+@click.argument("db_file", type=click.Path(dir_okay=False))
+@click.option("--json", "as_json", is_flag=True, help="Print JSON (points, frames, frames_done, resolution, ...).")
+def command(db_file: str, as_json: bool) -> None:
+    """Summary of a point database."""
+    from skypoint.db import open_database
 
-@click.command(name="info", context_settings={"ignore_unknown_options": True})
-@click.argument("args", nargs=-1, type=click.UNPROCESSED)
-def command(args: tuple[str, ...]) -> None:
-    """Not built yet (issue 5)."""
-    raise SkypointError("'skypoint info' is not built yet (issue 5)")
+    with open_database(db_file, "r") as db:
+        info = db.info()
+    if as_json:
+        click.echo(json.dumps(info, indent=2))
+        return
+    res = info["resolution"]
+    lines = [f"{info['path']}: skypoint point database, schema {info['schema_version']}",
+             f"  points:      {info['points']}",
+             f"  frames:      {info['frames_done']} of {info['frames']} acquired"
+             + (f" at {res[0]}x{res[1]}" if res else ""),
+             f"  size:        {info['size_bytes'] / 1e6:.1f} MB"
+             + (f" ({info['size_bytes'] / info['points']:.1f} B/point)" if info["points"] else "")]
+    if info["bounds"]:
+        lo, hi = info["bounds"]
+        lines.append("  bounds:      " + " .. ".join("(" + ", ".join(f"{x:.1f}" for x in b) + ")" for b in (lo, hi)))
+    lines.append(f"  scene:       {info['scene_fingerprint']} {' '.join(info['scene_sources'])}".rstrip())
+    lines.append(f"  path:        {info['path_fingerprint']}")
+    if not info["colourings"]:
+        lines.append("  colourings:  none")
+    for c in info["colourings"]:
+        state = "complete" if c["completed"] else f"incomplete ({c['points_coloured']} points)"
+        lod = f"LOD mu={c['mu']:.4g}" if c["lod"] else "no LOD"
+        lines.append(f"  colouring:   {c['key']}  {c['elements']} elements, {lod}, {c['backend']}, {state}")
+    click.echo("\n".join(lines))

@@ -1,11 +1,19 @@
-"""`skypoint points` — not built yet (issue 5)."""
+"""`skypoint points DB --out OUT.npz|OUT.ply`: export a database's points."""
+from __future__ import annotations
+
 import click
 
-from skypoint.errors import SkypointError
 
+@click.command(name="points")
+@click.argument("db_file", type=click.Path(dir_okay=False))
+@click.option("--out", required=True, type=click.Path(dir_okay=False),
+              help="OUT.npz (every field) or OUT.ply (positions, normals, sRGB colours).")
+@click.option("--colouring", default=None, help="Colouring key (default: the latest complete one).")
+def command(db_file: str, out: str, colouring: str | None) -> None:
+    """Export the points of a database."""
+    from skypoint.db import open_database
+    from skypoint.db.export_points import export_points
 
-@click.command(name="points", context_settings={"ignore_unknown_options": True})
-@click.argument("args", nargs=-1, type=click.UNPROCESSED)
-def command(args: tuple[str, ...]) -> None:
-    """Not built yet (issue 5)."""
-    raise SkypointError("'skypoint points' is not built yet (issue 5)")
+    with open_database(db_file, "r") as db:
+        n = export_points(db, out, colouring)
+    click.echo(f"wrote {out}: {n} points")

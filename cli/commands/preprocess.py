@@ -1,11 +1,82 @@
-"""`skypoint preprocess` — not built yet (issue 5)."""
+"""`skypoint preprocess SCENE... --path PATH.json --sky SKY.toml --db DB`:
+acquire the points a camera path sees, measure their nearest approach to it,
+and colour them under a sky (paper §4). Rerunning resumes an interrupted run;
+another sky recolours the same points."""
+from __future__ import annotations
+
+import sys
+import time
+
 import click
 
-from skypoint.errors import SkypointError
 
+@click.command(name="preprocess")
+@click.argument("scene", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("--path", "path_file", required=True, type=click.Path(dir_okay=False), help="Camera path (JSON).")
+@click.option("--sky", "sky_file", type=click.Path(dir_okay=False), default=None,
+              help="Sky file (TOML). Without it the points are acquired but not coloured.")
+@click.option("--db", "db_file", required=True, type=click.Path(dir_okay=False),
+              help="Point database (created if missing, resumed or recoloured if not).")
+@click.option("--backend", type=click.Choice(["auto", "gpu", "raycast"]), default="auto", show_default=True,
+              help="Shadow visibility: GPU shadow maps or exact ray casting.")
+@click.option("--no-lod", is_flag=True, help="Evaluate every sky element at every point (no LOD).")
+@click.option("--mu", type=float, default=None, help="LOD error bound (lux x pixels); default from the sky.")
+@click.option("--elements", type=click.IntRange(min=1), default=None,
+              help="Number of sky elements (default: the sky file's [sampling], else 471).")
+@click.option("--quiet", is_flag=True, help="No progress bars.")
+def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_file: str, backend: str,
+            no_lod: bool, mu: float | None, elements: int | None, quiet: bool) -> None:
+    """Preprocess a camera path into an on-disk point database."""
+    from pathlib import Path
 
-@click.command(name="preprocess", context_settings={"ignore_unknown_options": True})
-@click.argument("args", nargs=-1, type=click.UNPROCESSED)
-def command(args: tuple[str, ...]) -> None:
-    """Not built yet (issue 5)."""
-    raise SkypointError("'skypoint preprocess' is not built yet (issue 5)")
+    from skypoint.camera_path import load_path
+    from skypoint.db import preprocess
+    from skypoint.errors import InputError
+    from skypoint.scene import load_scene
+
+    if mu is not None and not (mu > 0 and mu < float("inf")):
+        raise InputError(f"--mu must be a positive number, got {mu}")
+    # Read every input before the database is touched: a bad file creates nothing.
+    scene_data = load_scene(list(scene))
+    path = load_path(path_file)
+    sky = sky_text = None
+    if sky_file is not None:
+        from skypoint.sky import load_sky
+
+        sky = load_sky(sky_file)
+        sky_text = Path(sky_file).read_text(encoding="utf-8")
+    bars: dict = {}
+
+    def progress(stage: str, done: int, total: int) -> None:
+        if quiet:
+            return
+        from tqdm import tqdm
+
+        bar = bars.get(stage)
+        if bar is None:
+            unit = "frame" if stage == "frames" else "pt"
+            bar = bars[stage] = tqdm(total=total, initial=done, desc=stage, unit=unit, file=sys.stderr,
+                                     unit_scale=stage != "frames", leave=True)
+        bar.update(done - bar.n)
+
+    t0 = time.perf_counter()
+    try:
+        report = preprocess(scene_data, path, db_file, sky=sky, sky_toml=sky_text, lod=not no_lod, mu=mu,
+                            elements=elements, backend=backend, progress=progress)
+    finally:
+        for bar in bars.values():
+            bar.close()
+    total = time.perf_counter() - t0
+    parts = [f"{report.points} points ({report.new_points} new, {report.frames_acquired} of {report.frames} "
+             f"frames acquired in {report.seconds['acquire']:.1f} s)"]
+    if report.colour is not None:
+        c = report.colour
+        took = f" in {report.seconds['colour']:.1f} s" if c.status != "already coloured" else ""
+        parts.append(f"colour: {c.status}{took} ({c.elements} sky elements, "
+                     f"{'LOD mu=%.4g' % c.mu if c.mu is not None else 'no LOD'})")
+    else:
+        parts.append("colour: none (no --sky)")
+    per = report.size_bytes / report.points if report.points else 0.0
+    parts.append(f"database {report.db}: {report.size_bytes / 1e6:.1f} MB ({per:.1f} B/point); "
+                 f"total {total:.1f} s")
+    click.echo("\n".join(parts))

@@ -1,0 +1,129 @@
+"""Colouring a point database (paper §4.2): light every stored point with the
+sky and the sun, with the LOD decided at the point's nearest approach to the
+camera trajectory, and store sky_lux, sun_lux, linear rgb and elements_used.
+
+A colouring is keyed by the sky's fingerprint and the LOD settings; the same
+key again is a no-op, another key recolours the same points. Work goes in
+batches of whole point chunks (about COLOUR_BATCH_POINTS points), each batch
+committed in one transaction, so an interrupted colouring resumes where it
+stopped. The illuminance function is a parameter so that tests (and a farm of
+workers) can supply their own.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from skypoint import defaults
+from skypoint.db.store import PointDatabase
+from skypoint.light.result import Illuminance, LodInputs
+from skypoint.scene import Scene
+
+Illuminate = Callable[..., Illuminance]
+
+
+@dataclass(frozen=True)
+class ColourReport:
+    """What colour_database did: status is "coloured", "resumed" or "already coloured"."""
+
+    key: str
+    status: str
+    points: int
+    elements: int
+    mu: float | None
+
+
+def colouring_key(sky_fingerprint: str, lod: bool, mu: float | None, elements: int, epsilon: float | None) -> str:
+    """Stable key of a colouring: the sky and every setting that changes the light."""
+    eps = None if epsilon is None or not np.isfinite(epsilon) else float(f"{epsilon:.9g}")
+    text = json.dumps({"sky": sky_fingerprint, "lod": bool(lod), "mu": None if not lod or mu is None else
+                       float(f"{mu:.9g}"), "elements": int(elements), "epsilon": eps}, sort_keys=True)
+    return f"{sky_fingerprint}-{hashlib.sha256(text.encode()).hexdigest()[:12]}"
+
+
+def batches(chunks: list[tuple[int, int, int, int]], limit: int) -> list[list[tuple[int, int, int, int]]]:
+    """Consecutive chunks grouped into batches of at most `limit` points (a
+    bigger chunk is a batch of its own). Depends only on the chunk list, so a
+    resumed colouring batches exactly as an uninterrupted one."""
+    out: list[list] = []
+    size = 0
+    for c in chunks:
+        if not out or size + c[2] > limit:
+            out.append([])
+            size = 0
+        out[-1].append(c)
+        size += c[2]
+    return out
+
+
+def colour_database(db: PointDatabase, scene: Scene, sky, sky_toml: str, *, lod: bool = True,
+                    mu: float | None = None, elements: int | None = None, epsilon: float | None = None,
+                    backend: str = "auto", illuminate: Illuminate | None = None,
+                    batch_points: int = defaults.COLOUR_BATCH_POINTS,
+                    progress: Callable[[int, int], None] | None = None) -> ColourReport:
+    """Colour every point of `db` under `sky` (a skypoint.sky.Sky whose file
+    text is `sky_toml`); progress(done, total) counts points."""
+    from skypoint.sky import split_sky
+
+    if illuminate is None:
+        from skypoint.light.illuminance import compute_illuminance as illuminate
+    sky_elements = split_sky(sky, elements=elements, epsilon=epsilon)
+    sun = sky.sun if sky.sun is not None and sky.sun.direct_normal_illuminance > 0 else None
+    if lod and mu is None:
+        from skypoint.light.lod import default_mu
+
+        mu = default_mu(sky_elements, sun)
+    eps = float(sky_elements.epsilon) if np.isfinite(sky_elements.epsilon) else None
+    key = colouring_key(sky.fingerprint(), lod, mu, len(sky_elements), eps)
+    have = db.find_colouring(key)
+    total = db.n_points
+    if have is not None and have["completed"] is not None:
+        return ColourReport(key, "already coloured", total, len(sky_elements), mu)
+    cid = db.begin_colouring(key, sky.fingerprint(), lod, mu if lod else None, len(sky_elements), eps,
+                             sky_toml, backend)
+    done_chunks = db.coloured_chunks(cid)
+    chunks = db.chunks()
+    done = sum(c[2] for c in chunks if c[0] in done_chunks)
+    if progress is not None:
+        progress(done, total)
+    path = db.camera_path()
+    omega = _pixel_solid_angle(path)
+    sun_colour = np.zeros(3) if sun is None else np.asarray(sun.colour, np.float64)
+    for group in batches(chunks, batch_points):
+        if all(c[0] in done_chunks for c in group):
+            continue
+        cols = [db.read_chunk_columns(c[0], c[2], ("position", "normal_oct", "albedo", "footprint",
+                                                    "nearest_distance", "cos_view")) for c in group]
+        cat = {k: np.concatenate([c[k] for c in cols]) for k in cols[0]}
+        from skypoint.db.codec import decode_octahedral
+
+        normals = decode_octahedral(cat["normal_oct"]).astype(np.float64)
+        lod_in = LodInputs(cat["nearest_distance"].astype(np.float64), cat["footprint"].astype(np.float64),
+                           cat["cos_view"].astype(np.float64)) if lod else None
+        light = illuminate(scene, sky_elements, sun, cat["position"].astype(np.float64), normals, lod_in,
+                           backend=backend, mu=mu if lod else None, pixel_solid_angle=omega)
+        rgb = cat["albedo"].astype(np.float64) * (np.asarray(light.sky_rgb, np.float64)
+                                                  + np.asarray(light.sun_lux, np.float64)[:, None] * sun_colour) / np.pi
+        out, s = {}, 0
+        for c in group:
+            sl = slice(s, s + c[2])
+            out[c[0]] = {"sky_lux": light.sky_lux[sl], "sun_lux": light.sun_lux[sl], "rgb": rgb[sl],
+                         "elements_used": light.elements_used[sl]}
+            s += c[2]
+        db.write_colours(cid, out)
+        done += s
+        if progress is not None:
+            progress(done, total)
+    db.complete_colouring(cid)
+    return ColourReport(key, "resumed" if done_chunks else "coloured", total, len(sky_elements), mu)
+
+
+def _pixel_solid_angle(path) -> float:
+    """Omega of the path's centre pixel (sr): alpha = 1 / Omega in the LOD rule."""
+    w, h = path.resolution
+    t = np.tan(np.radians(path.fov_y) / 2)
+    return float((2 * t * path.aspect / w) * (2 * t / h))

@@ -1,0 +1,83 @@
+"""The coverage rule in numpy: which pixels of frame k the stored points cover.
+
+The twin of shaders/coverage.glsl (read its header for the rule): each point
+is a surfel, the ellipse through the corners of the pixel it was acquired
+from, on its tangent plane; a pixel is covered when its centre ray meets a
+surfel within COVER_DEPTH_REL of the mesh depth there. Used by tests as an
+independent check of the GPU acquisition, and by anyone who wants to know how
+densely a database covers a view. float64 throughout.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from skypoint import defaults
+from skypoint.camera_path import CameraPath
+
+
+def surfel_axes(position: np.ndarray, normal: np.ndarray, footprint: np.ndarray,
+                acquired_from: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(u (N,3), v (N,3), ru (N,), rv (N,)): the surfel ellipse's unit axes and
+    semi-axes (m) from the footprint and the eye (N, 3) that acquired each point."""
+    p, n = np.asarray(position, np.float64), np.asarray(normal, np.float64)
+    ray0 = p - acquired_from
+    ray0 /= np.linalg.norm(ray0, axis=1, keepdims=True)
+    dn = np.einsum("ij,ij->i", ray0, n)
+    cos0 = np.maximum(np.abs(dn), defaults.FOOTPRINT_MIN_COS)
+    a = np.sqrt(np.asarray(footprint, np.float64) * cos0)
+    u = ray0 - dn[:, None] * n
+    ulen = np.linalg.norm(u, axis=1)
+    alt = np.where((np.abs(n[:, 2]) < 0.9)[:, None], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
+    u = np.where((ulen ** 2 > 1e-12)[:, None], u / np.maximum(ulen, 1e-300)[:, None], np.cross(n, alt))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    return u, np.cross(n, u), np.sqrt(0.5) * a / cos0, np.sqrt(0.5) * a
+
+
+def covered_pixels(path: CameraPath, k: int, mesh_depth: np.ndarray, position: np.ndarray, normal: np.ndarray,
+                   footprint: np.ndarray, frame: np.ndarray) -> np.ndarray:
+    """(h, w) bool, top row first: pixels of frame k covered by the points.
+
+    mesh_depth: (h, w) eye depth (m, along the view axis) of the mesh in each
+    pixel, inf where there is none. position, normal (N, 3); footprint (N,) m^2;
+    frame (N,) the frame that acquired each point.
+    """
+    w, h = path.resolution
+    eye = path.eyes[k]
+    right, up, fwd = path.basis(k)
+    tan = np.tan(np.radians(path.fov_y) / 2)
+    p = np.asarray(position, np.float64)
+    n = np.asarray(normal, np.float64)
+    to_eye = eye - p
+    dist = np.linalg.norm(to_eye, axis=1)
+    z = (p - eye) @ fwd
+    keep = (np.einsum("ij,ij->i", n, to_eye) >= defaults.COVER_MIN_FACING_COS * dist) & (z > path.near)
+    p, n, dist, z = p[keep], n[keep], dist[keep], z[keep]
+    u, v, ru, rv = surfel_axes(p, n, np.asarray(footprint)[keep], path.eyes[np.asarray(frame)[keep]])
+    pixel_angle = 2 * tan / h
+    r = np.minimum(np.ceil(ru * dist / (z * z * pixel_angle) + 1.0), defaults.COVER_MAX_SPLAT_PX).astype(int)
+    # pixel coordinates with the origin at the bottom-left, as in GL
+    cx = np.floor(((p - eye) @ right / (z * tan * path.aspect) * 0.5 + 0.5) * w).astype(int)
+    cy = np.floor(((p - eye) @ up / (z * tan) * 0.5 + 0.5) * h).astype(int)
+    pn = np.einsum("ij,ij->i", n, p - eye)
+    covered = np.zeros((h, w), bool)   # GL rows (bottom first) until the end
+    depth_gl = mesh_depth[::-1]
+    for dy in range(-defaults.COVER_MAX_SPLAT_PX, defaults.COVER_MAX_SPLAT_PX + 1):
+        for dx in range(-defaults.COVER_MAX_SPLAT_PX, defaults.COVER_MAX_SPLAT_PX + 1):
+            sel = np.nonzero((np.abs(dx) <= r) & (np.abs(dy) <= r))[0]
+            x, y = cx[sel] + dx, cy[sel] + dy
+            inside = (x >= 0) & (x < w) & (y >= 0) & (y < h)
+            sel, x, y = sel[inside], x[inside], y[inside]
+            ndx = (x + 0.5) / w * 2 - 1
+            ndy = (y + 0.5) / h * 2 - 1
+            d = fwd + (ndx * tan * path.aspect)[:, None] * right + (ndy * tan)[:, None] * up
+            dn = np.einsum("ij,ij->i", n[sel], d)
+            ok = np.abs(dn) >= 1e-8
+            s = np.where(ok, pn[sel] / np.where(ok, dn, 1.0), 0.0)
+            off = eye + s[:, None] * d - p[sel]
+            cu = np.einsum("ij,ij->i", off, u[sel]) / ru[sel]
+            cv = np.einsum("ij,ij->i", off, v[sel]) / rv[sel]
+            zm = depth_gl[y, x]
+            hit = ok & (s > path.near) & (cu * cu + cv * cv <= 1.0) & np.isfinite(zm) & \
+                (np.abs(s - zm) <= defaults.COVER_DEPTH_REL * zm)
+            covered[y[hit], x[hit]] = True
+    return covered[::-1]

@@ -1,0 +1,97 @@
+"""`preprocess` = acquire -> nearest approach -> colour, all into the database.
+
+Acquisition commits one transaction per frame (the chunk and its frames row);
+a rerun of the same command resumes at the first missing frame after
+rebuilding the coverage state from the stored points, so an interrupted run
+ends with exactly the points of an uninterrupted one. Colouring then resumes
+per batch (colour.py).
+"""
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from skypoint.camera_path import CameraPath
+from skypoint.db.colour import ColourReport, Illuminate, colour_database
+from skypoint.db.store import PointDatabase, open_database
+from skypoint.scene import Scene
+
+#: progress(stage, done, total): stage "frames" (frames) or "colour" (points).
+Progress = Callable[[str, int, int], None]
+
+
+@dataclass
+class PreprocessReport:
+    """What one preprocess run did. seconds: per stage ("acquire", "colour")."""
+
+    db: str
+    points: int
+    new_points: int
+    frames: int
+    frames_acquired: int
+    seconds: dict[str, float] = field(default_factory=dict)
+    colour: ColourReport | None = None
+    size_bytes: int = 0
+
+
+def acquire_frames(db: PointDatabase, scene: Scene, path: CameraPath, progress: Progress | None = None,
+                   ctx=None, stop_after: int | None = None) -> int:
+    """Acquire the frames not yet in `db`; returns how many were acquired.
+    stop_after: acquire at most this many frames (tests of resumption)."""
+    from skypoint.db.acquire import Acquirer
+
+    start, n = db.frames_done, path.n_frames
+    if progress is not None:
+        progress("frames", start, n)
+    if start >= n:
+        return 0
+    acq = Acquirer(scene, path, ctx)
+    try:
+        # The coverage state of frame `start`: every point stored so far, as stored.
+        for cid, frame, count, _ in db.chunks(range(start)):
+            cols = db.read_chunk_columns(cid, count, ("position", "normal_oct", "footprint"))
+            acq.add_points(cols["position"], cols["normal_oct"], cols["footprint"], frame)
+        end = n if stop_after is None else min(n, start + stop_after)
+        for k in range(start, end):
+            t0 = time.perf_counter()
+            cols = acq.acquire(k)
+            db.add_frame(k, cols, time.perf_counter() - t0)
+            acq.add_points(cols["position"], cols["normal_oct"], cols["footprint"], k)
+            if progress is not None:
+                progress("frames", k + 1, n)
+    finally:
+        acq.release()
+    return end - start
+
+
+def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None, sky_toml: str | None = None,
+               lod: bool = True, mu: float | None = None, elements: int | None = None, backend: str = "auto",
+               illuminate: Illuminate | None = None, progress: Progress | None = None) -> PreprocessReport:
+    """Build or resume the point database `db_path` for `scene` seen along
+    `path`, and colour it under `sky` (a Sky, with its file text `sky_toml`)
+    if given. DatabaseError, before anything is written, for a database of
+    another scene or path."""
+    db = open_database(db_path, "w")
+    try:
+        before = db.n_points
+        db.initialise(scene.fingerprint(), path.fingerprint(), path.to_json(),
+                      {"scene_sources": json.dumps(list(scene.sources)), "triangles": str(scene.n_triangles)})
+        t0 = time.perf_counter()
+        acquired = acquire_frames(db, scene, path, progress)
+        seconds = {"acquire": time.perf_counter() - t0}
+        report = PreprocessReport(str(db_path), db.n_points, db.n_points - before, path.n_frames, acquired, seconds)
+        if sky is not None:
+            t0 = time.perf_counter()
+            report.colour = colour_database(
+                db, scene, sky, sky_toml if sky_toml is not None else "", lod=lod, mu=mu, elements=elements,
+                backend=backend, illuminate=illuminate,
+                progress=None if progress is None else (lambda d, t: progress("colour", d, t)))
+            seconds["colour"] = time.perf_counter() - t0
+    finally:
+        db.close()
+    # after close: the WAL is checkpointed into the file
+    report.size_bytes = sum(f.stat().st_size for f in (Path(db_path), Path(str(db_path) + "-wal")) if f.exists())
+    return report
