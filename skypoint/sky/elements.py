@@ -148,6 +148,10 @@ def adaptive_cells(luminance, *, elements: int | None = None, epsilon: float | N
     start = np.array([[0.0, HALF_PI, 0.0, TWO_PI]])
     tree = _Tree(luminance, nodes, start, circumsolar_weight(sun_direction))
     if epsilon is not None:
+        total = float(tree.parts[0].energy)  # the whole hemisphere; each element holds <= epsilon
+        if total / epsilon > max_elements:
+            raise ValueError(f"epsilon {epsilon:g} would need more than {max_elements} elements "
+                             f"(the sky's energy is {total:.4g} cd/m^2 sr)")
         while tree.top()[0] > epsilon:
             if tree.count + tree.next_gain() > max_elements:
                 raise ValueError(f"epsilon {epsilon:g} would need more than {max_elements} elements")
