@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -37,7 +37,10 @@ class Sky:
     default_elements: int | None = None
     default_epsilon: float | None = None
     source: str | None = None
-    _params: cie.CIEParameters = field(default=cie.UNIFORM, repr=False)
+
+    @property
+    def _params(self) -> cie.CIEParameters:
+        return cie.parameters(self.type)
 
     def relative_luminance(self, directions: np.ndarray) -> np.ndarray:
         """L/Lz (N,) for unit directions (N, 3); 0 below the horizon."""
@@ -105,8 +108,8 @@ def make_sky(sky_type: int | str, *, zenith_luminance: float | None = None,
     params = cie.parameters(sky_type)
     if (zenith_luminance is None) == (horizontal_illuminance is None):
         raise ValueError("give exactly one of zenith_luminance or horizontal_illuminance")
-    if params.sun_relative and sun is None:
-        raise ValueError(f"CIE sky type {sky_type} is relative to the sun and needs its position")
+    if params.sun_relative and (sun is None or sun.altitude_deg < 0.0):
+        raise ValueError(f"CIE sky type {sky_type} is relative to the sun and needs it above the horizon")
     ratio = relative_horizontal_integral(sky_type, None if sun is None else sun.direction)
     if zenith_luminance is not None:
         lz, dv = float(zenith_luminance), float(zenith_luminance) * ratio
@@ -115,4 +118,4 @@ def make_sky(sky_type: int | str, *, zenith_luminance: float | None = None,
     rgb = default_sky_colour(sky_type) if colour is None else normalise(colour)
     return Sky(type=sky_type, zenith_luminance=lz, horizontal_illuminance=dv, sun=sun,
                sky_colour=rgb, default_elements=default_elements,
-               default_epsilon=default_epsilon, source=source, _params=params)
+               default_epsilon=default_epsilon, source=source)

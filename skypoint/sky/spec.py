@@ -14,7 +14,6 @@ import math
 import re
 import tomllib
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
