@@ -1,0 +1,179 @@
+"""Sky and sun illuminance at surface points with shadows (paper §3.1-3.3).
+
+    engine = IlluminanceEngine(scene, elements, sun, backend="auto")
+    result = engine.evaluate(points, normals, lod)     # Illuminance, lux
+
+E_sky(p) = sum_i H_i(p) E_i(p) over the elements LOD keeps, plus the residual
+of the rest as ambient light; E_i = max(0, n . v_i) with v_i = L_i w_i d_i the
+element's illuminance vector (exact for a plane that sees the whole element),
+H_i visibility sampled inside the element (skypoint/light/sampling.py).
+E_sun(p) = DNI * max(0, n . s) * H_sun(p).
+
+Backends: "raycast" (open3d/Embree, exact, the reference) and "gpu" (one shadow
+map per element and region in a depth atlas, moderngl). "auto" takes gpu on a
+hardware GL renderer and raycast on a software one (llvmpipe): on this 2-core
+llvmpipe machine raycast is the faster (bench/illuminance.py measures both).
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from skypoint import defaults
+from skypoint.errors import InputError
+from skypoint.light.inputs import check_lod, check_points
+from skypoint.light.lod import default_mu, plan_lod, screen_weight
+from skypoint.light.result import Illuminance, LodInputs
+from skypoint.scene import Scene
+from skypoint.sky.types import SkyElements, Sun
+
+BACKENDS = ("auto", "gpu", "raycast")
+#: Rec.709 luminance weights: colours have luminance 1, so Y(rgb lux) = lux.
+LUMA = np.array([0.2126, 0.7152, 0.0722])
+
+
+def choose_backend(backend: str) -> str:
+    """Resolve "auto": gpu when a hardware OpenGL 4.3 context exists, else raycast."""
+    if backend not in BACKENDS:
+        raise InputError(f"unknown backend '{backend}'; valid: {', '.join(BACKENDS)}")
+    if backend != "auto":
+        return backend
+    try:
+        from skypoint.gl.context import is_software, shared_context
+
+        return "raycast" if is_software(shared_context()) else "gpu"
+    except Exception:  # no GL at all: the ray caster always works
+        return "raycast"
+
+
+def morton_order(points: np.ndarray) -> np.ndarray:
+    """(N,) int64 permutation sorting points along a Z-order curve (coherent rays and regions)."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    q = ((points - lo) / np.maximum(hi - lo, 1e-9) * 1023).astype(np.uint64)
+    code = np.zeros(len(points), np.uint64)
+    for bit in range(10):
+        for axis in range(3):
+            code |= ((q[:, axis] >> np.uint64(bit)) & np.uint64(1)) << np.uint64(3 * bit + axis)
+    return np.argsort(code, kind="stable")
+
+
+class IlluminanceEngine:
+    """Keeps the scene's BVH or shadow-map resources alive across evaluate() calls.
+
+    scene, elements, sun: what to light with (sun None or DNI 0: no sun).
+    backend: "auto" | "gpu" | "raycast".
+    mu: LOD error bound in lux x pixels (default: lod.default_mu, 1/204 of the
+        exposure white); pixel_solid_angle: Omega_pixel (sr), alpha = 1/Omega.
+    samples: visibility samples per (point, element) pair, 1..ELEMENT_STRATA
+        (raycast: jittered rays; gpu: shadow maps per element at jittered directions).
+    ambient: "scaled" (the residual times the visible fraction of the evaluated
+        elements) or "plain" (the unshadowed residual, as in the paper).
+    gpu_options: keyword arguments of GpuVisibility (regions="grid"|"view",
+        viewer=eye, n_regions=2, tile=..., sun_tile=...).
+    """
+
+    def __init__(self, scene: Scene, elements: SkyElements, sun: Sun | None, backend: str = "auto", *,
+                 mu: float | None = None, pixel_solid_angle: float = defaults.LOD_PIXEL_SOLID_ANGLE_SR,
+                 ambient: str = "scaled", chunk: int = defaults.ENGINE_CHUNK_POINTS,
+                 samples: int = 1, **gpu_options):
+        if scene.n_triangles == 0:
+            raise InputError("the scene has no triangles", scene.sources[0] if scene.sources else None)
+        if ambient not in ("scaled", "plain"):
+            raise ValueError(f"ambient must be 'scaled' or 'plain', got {ambient!r}")
+        self.scene, self.elements = scene, elements
+        self.sun = sun if sun is not None and sun.direct_normal_illuminance > 0 else None
+        self.backend = choose_backend(backend)
+        self.mu = default_mu(elements, self.sun) if mu is None else float(mu)
+        self.alpha = 1.0 / float(pixel_solid_angle)
+        self.ambient, self.chunk = ambient, int(chunk)
+        self.vectors = (elements.directions * elements.energy[:, None]).astype(np.float32)  # (n, 3) v_i
+        self.colour = np.asarray(elements.colour, np.float64)
+        if self.backend == "raycast":
+            from skypoint.light.raycast import RaycastBackend
+
+            self.visibility = RaycastBackend(scene, elements, self.sun, chunk=self.chunk, samples=samples)
+        else:
+            from skypoint.light.gpu import GpuVisibility
+
+            self.visibility = GpuVisibility(scene, elements, self.sun, samples=samples, **gpu_options)
+
+    def unshadowed(self, normals: np.ndarray) -> np.ndarray:
+        """(N, n) float32 E_i = max(0, n . v_i) in lux."""
+        return np.maximum(normals.astype(np.float32) @ self.vectors.T, 0.0)
+
+    def evaluate(self, points, normals, lod: LodInputs | None = None, *, source: str | None = None,
+                 progress: Callable[[int], None] | None = None) -> Illuminance:
+        """Illuminance at points (N, 3) m with unit normals (N, 3); lod None = every element."""
+        points, normals = check_points(points, normals, source)
+        lod = check_lod(lod, len(points), source)
+        n = len(points)
+
+        sky_rgb = np.zeros((n, 3))
+        sun_lux = np.zeros(n)
+        used = np.zeros(n, np.int32)
+        if n == 0:
+            return Illuminance(np.zeros(0), sun_lux, sky_rgb, used)
+        order = morton_order(points)
+        p, nn = points[order], normals[order]
+        weight = None if lod is None else screen_weight(lod, self.alpha)[order]
+        threshold = np.zeros(n, np.float32)
+        all_rgb = np.zeros((n, 3))
+        eval_rgb = np.zeros((n, 3))
+        for s in range(0, n, self.chunk):
+            sl = slice(s, s + self.chunk)
+            e = self.unshadowed(nn[sl])
+            plan = plan_lod(e, nn[sl], None if weight is None else weight[sl], self.mu)
+            threshold[sl], used[sl] = plan.threshold, plan.used
+            mask = (e >= plan.threshold[:, None]) & (e > 0)
+            all_rgb[sl] = e @ self.colour
+            eval_rgb[sl] = np.where(mask, e, 0.0) @ self.colour
+        vis_rgb, sun_vis = self.visibility.evaluate(p, nn, threshold, progress=progress)
+        residual = all_rgb - eval_rgb
+        if self.ambient == "scaled":
+            ev, vi = eval_rgb @ LUMA, vis_rgb @ LUMA
+            frac = np.where(ev > 0, vi / np.where(ev > 0, ev, 1.0), 1.0)
+            residual = residual * frac[:, None]
+        rgb = vis_rgb + residual
+        if self.sun is not None:
+            cos = np.maximum(nn @ self.sun.direction, 0.0)
+            sun_sorted = self.sun.direct_normal_illuminance * cos * sun_vis
+        else:
+            sun_sorted = np.zeros(n)
+        sky_rgb[order], sun_lux[order] = rgb, sun_sorted
+        used_out = np.empty_like(used)
+        used_out[order] = used
+        return Illuminance(sky_rgb @ LUMA, sun_lux, sky_rgb, used_out)
+
+    def close(self) -> None:
+        """Release GL resources (raycast: nothing)."""
+        close = getattr(self.visibility, "close", None)
+        if close is not None:
+            close()
+
+
+def compute_illuminance(scene: Scene, elements: SkyElements, sun: Sun | None, points: np.ndarray,
+                        normals: np.ndarray, lod: LodInputs | None = None, *, backend: str = "auto",
+                        mu: float | None = None, progress: Callable[[int], None] | None = None,
+                        batch: int = defaults.COLOUR_BATCH_POINTS, source: str | None = None,
+                        **options) -> Illuminance:
+    """Illuminance (lux) at N points, in batches of `batch` so memory stays bounded for any N.
+
+    points (N, 3) m, normals (N, 3) unit; lod None evaluates every element;
+    progress(k) is called with the number of points finished so far.
+    """
+    points, normals = check_points(points, normals, source)
+    lod = check_lod(lod, len(points), source)
+    engine = IlluminanceEngine(scene, elements, sun, backend, mu=mu, **options)
+    try:
+        parts = []
+        for s in range(0, max(len(points), 1), batch):
+            sl = slice(s, s + batch)
+            sub = None if lod is None else LodInputs(lod.distance[sl], lod.footprint[sl], lod.cos_view[sl])
+            parts.append(engine.evaluate(points[sl], normals[sl], sub))
+            if progress is not None:
+                progress(min(s + batch, len(points)))
+    finally:
+        engine.close()
+    return Illuminance(*(np.concatenate([getattr(r, f) for r in parts])
+                         for f in ("sky_lux", "sun_lux", "sky_rgb", "elements_used")))
