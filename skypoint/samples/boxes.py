@@ -33,14 +33,17 @@ elements = {PAPER_ELEMENTS}
 
 
 def boxes_sample(triangles: int = 300_000, seed: int = 0) -> Sample:
-    """Random boxes (10 triangles each) on a 2-triangle ground plane."""
-    if triangles < 12:
-        raise ValueError("the boxes sample needs at least 12 triangles")
+    """Random boxes (10 triangles each) on a ground plane tiled in one cell per
+    block (2 triangles each): a city's terrain is a mesh too, and per-polygon
+    LOD needs ground polygons of street size, not one quad under the city."""
     rng = np.random.default_rng(seed)
-    n = (triangles - 2) // BOX_TRIANGLES
     pitch = BLOCK + STREET
-    blocks_per_side = max(1, int(np.ceil(np.sqrt(n / BOXES_PER_BLOCK))))
+    blocks_per_side = max(1, int(np.ceil(np.sqrt((triangles - 2) / BOX_TRIANGLES / BOXES_PER_BLOCK))))
     half = blocks_per_side * pitch / 2
+    cells = blocks_per_side + 2  # one block of margin all round
+    n = (triangles - 2 * cells * cells) // BOX_TRIANGLES
+    if n < 1:
+        raise ValueError(f"the boxes sample needs at least {2 * cells * cells + BOX_TRIANGLES} triangles")
     # block index of each box, its position inside the block
     b = rng.integers(0, blocks_per_side, size=(n, 2))
     size = rng.uniform(4.0, 16.0, size=(n, 2))
@@ -52,7 +55,10 @@ def boxes_sample(triangles: int = 300_000, seed: int = 0) -> Sample:
     mb = MeshBuilder()
     grey = rng.uniform(0.25, 0.6, size=n)
     g = mb.material("ground", (0.2, 0.2, 0.2))
-    mb.add(*quad(-half - 50, -half - 50, half + 50, half + 50), g)
+    edges = np.linspace(-half - pitch, half + pitch, cells + 1)
+    for x0, x1 in zip(edges[:-1], edges[1:]):
+        for y0, y1 in zip(edges[:-1], edges[1:]):
+            mb.add(*quad(x0, y0, x1, y1), g)
     # four facade greys as materials keep the MTL short
     levels = np.array([0.3, 0.4, 0.5, 0.6])
     for i, lv in enumerate(levels):
@@ -62,7 +68,7 @@ def boxes_sample(triangles: int = 300_000, seed: int = 0) -> Sample:
     mb.add(v, t, np.repeat(mat, BOX_TRIANGLES))
     scene = mb.build("boxes")
     # camera: along the street x = 0 (between block columns), eye 1.6 m, 30 frames
-    street_x = -half + blocks_per_side // 2 * pitch + (STREET / 2 - STREET / 2)
+    street_x = -half + blocks_per_side // 2 * pitch  # centre line of a street between block columns
     frames = PAPER_FRAMES
     ys = np.linspace(-60.0, 0.0, frames)
     eyes = np.column_stack([np.full(frames, street_x), ys, np.full(frames, 1.6)])
