@@ -1,0 +1,131 @@
+"""The GPU backend (paper §3.1-3.2): shadow maps per sky element and region,
+looked up for the points by a compute shader (moderngl tier; import lazily).
+
+For each region of receivers (skypoint/light/regions.py) the elements are
+rendered in passes of atlas tiles (one tile per element and jittered copy,
+fitted to the region), then shaders/illuminance_lookup.glsl adds each kept
+element's E_i times its visibility into a float accumulator per point. The
+sun gets its own larger tile per region.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from skypoint import defaults
+from skypoint.light.regions import make_regions
+from skypoint.light.sampling import class_directions, element_offsets, strata_directions
+from skypoint.light.shadow_maps import DepthAtlas, TriangleBuckets, box_corners, fit_tile, pack_tiles
+
+LOCAL_SIZE = 64
+
+
+class GpuVisibility:
+    """Shadow-map visibility; keeps the context, buckets and atlas across calls.
+
+    samples: shadow maps per element, at jittered directions inside it
+    (1: the element's representative direction). regions: "grid" or "view"
+    (with viewer=eye, n_regions). tile / sun_tile: texels per map side.
+    """
+
+    def __init__(self, scene, elements, sun, *, samples: int = 1, regions: str = "grid", viewer=None,
+                 n_regions: int = 2, tile: int = defaults.SHADOW_TILE_TEXELS,
+                 sun_tile: int = defaults.SUN_TILE_TEXELS, atlas: int = defaults.SHADOW_ATLAS_TEXELS,
+                 max_points: int = defaults.REGION_MAX_POINTS, min_size: float = defaults.REGION_MIN_SIZE_M):
+        from skypoint.gl.context import shared_context
+        from skypoint.gl.programs import load_compute
+
+        self.ctx = shared_context()
+        self.sun = sun
+        self.tile, self.sun_tile = int(tile), int(min(sun_tile, atlas))
+        self.region_options = dict(regions=regions, viewer=viewer, n_regions=n_regions,
+                                   max_points=max_points, min_size=min_size)
+        self.buckets = TriangleBuckets(scene)
+        self.atlas = DepthAtlas(self.ctx, self.buckets, atlas)
+        self.program = load_compute(self.ctx, "illuminance_lookup.glsl")
+        self.program["u_normal_offset"] = defaults.SHADOW_NORMAL_OFFSET_TEXELS
+        self.program["u_slope"] = defaults.SHADOW_SLOPE_BIAS_TEXELS
+        self.program["u_constant"] = defaults.SHADOW_CONSTANT_BIAS_M
+        vectors = (elements.directions * elements.energy[:, None]).astype(np.float64)
+        # light directions of every map: `samples` jittered copies per element
+        if samples == 1:
+            dirs = elements.directions[:, None, :]
+        else:
+            table = strata_directions(elements)
+            dirs = class_directions(table, element_offsets(len(elements), table.shape[1]), samples)[:, :, 0]
+            dirs = np.transpose(dirs, (1, 0, 2))
+        self.map_dirs = dirs.reshape(-1, 3).astype(np.float64)
+        self.map_vectors = np.repeat(vectors, samples, axis=0)
+        self.map_weights = np.full(len(self.map_dirs), 1.0 / samples)
+        self.map_colours = np.repeat(np.asarray(elements.colour, np.float64), samples, axis=0)
+        self.texel_sizes: list[float] = []      # of every sky tile rendered, for reports
+
+    def evaluate(self, points: np.ndarray, normals: np.ndarray, threshold: np.ndarray,
+                 progress=None) -> tuple[np.ndarray, np.ndarray]:
+        """vis_rgb (N, 3) float64 and sun visibility (N,) float32, like RaycastBackend."""
+        n = len(points)
+        vis = np.zeros((n, 3))
+        sun = np.zeros(n, np.float32)
+        rel = points - self.buckets.origin
+        done = 0
+        for idx in make_regions(points, **self.region_options):
+            acc = self._region(rel[idx], normals[idx], threshold[idx])
+            vis[idx], sun[idx] = acc[:, :3], acc[:, 3]
+            done += len(idx)
+            if progress is not None:
+                progress(done)
+        return vis, sun
+
+    def _region(self, p: np.ndarray, nrm: np.ndarray, thr: np.ndarray) -> np.ndarray:
+        ctx = self.ctx
+        recv = np.zeros((len(p), 8), np.float32)
+        recv[:, :3], recv[:, 3] = p, np.minimum(thr, np.float32(3e38))
+        recv[:, 4:7] = nrm
+        pts = ctx.buffer(recv.tobytes())
+        acc = ctx.buffer(np.zeros((len(p), 4), np.float32).tobytes())
+        corners = box_corners(p.min(axis=0), p.max(axis=0))
+        try:
+            pts.bind_to_storage_buffer(0)
+            acc.bind_to_storage_buffer(1)
+            # which maps any point of the region needs (E_i > 0 for some normal, kept by LOD)
+            e = nrm.astype(np.float32) @ self.map_vectors.T.astype(np.float32)
+            need = np.flatnonzero(((e > 0) & (e >= recv[:, 3:4])).any(axis=0))
+            per_pass = (self.atlas.size // self.tile) ** 2
+            for s in range(0, len(need), per_pass):
+                self._pass(need[s:s + per_pass], corners, self.tile, len(p), kind=0)
+            if self.sun is not None:
+                self._pass(np.array([-1]), corners, self.sun_tile, len(p), kind=1)
+            out = np.frombuffer(acc.read(), np.float32).reshape(-1, 4).astype(np.float64)
+        finally:
+            pts.release()
+            acc.release()
+        return out
+
+    def _pass(self, maps: np.ndarray, corners: np.ndarray, size: int, count: int, kind: int) -> None:
+        if kind == 1:
+            dirs = self.sun.direction[None, :]
+            vectors, weights, colours = dirs, np.ones(1), np.ones((1, 3))
+        else:
+            dirs = self.map_dirs[maps]
+            vectors, weights, colours = self.map_vectors[maps], self.map_weights[maps], self.map_colours[maps]
+        # margin: the receivers move up to SHADOW_NORMAL_OFFSET texels along their normals
+        tiles = [fit_tile(corners, d, self.buckets.scene_corners, size) for d in dirs]
+        tiles = [fit_tile(corners, d, self.buckets.scene_corners, size,
+                          margin=2 * defaults.SHADOW_NORMAL_OFFSET_TEXELS * t.texel) for d, t in zip(dirs, tiles)]
+        if kind == 0:
+            self.texel_sizes.extend(t.texel for t in tiles)
+        origins = self.atlas.render(tiles, dirs, size)
+        data = pack_tiles(tiles, vectors, weights, colours, origins, size, np.full(len(tiles), kind))
+        buf = self.ctx.buffer(data)
+        try:
+            buf.bind_to_storage_buffer(2)
+            self.atlas.texture.use(location=0)
+            self.program["u_atlas"] = 0
+            self.program["u_count"] = count
+            self.program["u_tiles"] = len(tiles)
+            self.program.run(group_x=(count + LOCAL_SIZE - 1) // LOCAL_SIZE)
+        finally:
+            buf.release()
+
+    def close(self) -> None:
+        self.atlas.release()
+        self.program.release()
