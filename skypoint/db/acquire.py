@@ -151,6 +151,9 @@ class Acquirer:
         return points_from_ids(self.scene, self.path, k, ids, self._normals)
 
     def release(self) -> None:
+        # Bind framebuffer 0 first: moderngl re-binds the "current" framebuffer
+        # when it makes a new one, which must not be this released one.
+        self.ctx.detect_framebuffer(0).use()
         for obj in (self._vao, self._vbo, self._ibo, self.fbo, self.id_tex, self.depth_tex, self._points, self._eyes,
                     self.id_program, self.coverage):
             obj.release()

@@ -50,7 +50,11 @@ def covered_pixels(path: CameraPath, k: int, mesh_depth: np.ndarray, position: n
     to_eye = eye - p
     dist = np.linalg.norm(to_eye, axis=1)
     z = (p - eye) @ fwd
-    keep = (np.einsum("ij,ij->i", n, to_eye) >= defaults.COVER_MIN_FACING_COS * dist) & (z > path.near)
+    # in front, facing the eye, and projecting within a splat of the image
+    margin = 1.0 + 2.0 * (defaults.COVER_MAX_SPLAT_PX + 1) / min(w, h)
+    zs = np.maximum(z, path.near)
+    keep = (np.einsum("ij,ij->i", n, to_eye) >= defaults.COVER_MIN_FACING_COS * dist) & (z > path.near) & \
+        (np.abs((p - eye) @ right) <= margin * zs * tan * path.aspect) & (np.abs((p - eye) @ up) <= margin * zs * tan)
     p, n, dist, z = p[keep], n[keep], dist[keep], z[keep]
     u, v, ru, rv = surfel_axes(p, n, np.asarray(footprint)[keep], path.eyes[np.asarray(frame)[keep]])
     pixel_angle = 2 * tan / h
@@ -61,8 +65,9 @@ def covered_pixels(path: CameraPath, k: int, mesh_depth: np.ndarray, position: n
     pn = np.einsum("ij,ij->i", n, p - eye)
     covered = np.zeros((h, w), bool)   # GL rows (bottom first) until the end
     depth_gl = mesh_depth[::-1]
-    for dy in range(-defaults.COVER_MAX_SPLAT_PX, defaults.COVER_MAX_SPLAT_PX + 1):
-        for dx in range(-defaults.COVER_MAX_SPLAT_PX, defaults.COVER_MAX_SPLAT_PX + 1):
+    rmax = int(r.max(initial=0))
+    for dy in range(-rmax, rmax + 1):
+        for dx in range(-rmax, rmax + 1):
             sel = np.nonzero((np.abs(dx) <= r) & (np.abs(dy) <= r))[0]
             x, y = cx[sel] + dx, cy[sel] + dy
             inside = (x >= 0) & (x < w) & (y >= 0) & (y < h)

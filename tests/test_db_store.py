@@ -1,0 +1,150 @@
+"""The point store: codecs, schema checks, concurrent readers, and the one-line
+errors of `skypoint info/points/preprocess` for bad databases."""
+from __future__ import annotations
+
+import json
+import sqlite3
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from skypoint.camera_path import make_path
+from skypoint.db import open_database
+from skypoint.db.codec import decode_column, decode_octahedral, encode_column, encode_octahedral
+from skypoint.errors import DatabaseError
+
+
+def _fake_columns(rng, n: int) -> dict[str, np.ndarray]:
+    normals = rng.normal(size=(n, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return {"position": rng.uniform(-50, 50, (n, 3)).astype(np.float32), "normal_oct": encode_octahedral(normals),
+            "albedo": np.full((n, 3), 0.3, np.float32), "triangle": rng.integers(0, 100, n).astype(np.int32),
+            "footprint": rng.uniform(1e-4, 1e-2, n).astype(np.float32),
+            "nearest_distance": rng.uniform(1, 100, n).astype(np.float32),
+            "cos_view": rng.uniform(0, 1, n).astype(np.float16)}
+
+
+def _fake_db(path: Path, rng, frames=(0, 1, 2), n=500):
+    cam = make_path([(0, 0, 2), (0, 10, 2), (0, 20, 2)], [(0, 50, 2)] * 3)
+    db = open_database(path, "w")
+    db.initialise("scene-a", cam.fingerprint(), cam.to_json())
+    for k in frames:
+        db.add_frame(k, _fake_columns(rng, n), 0.0)
+    return db
+
+
+def test_column_codec_roundtrip(rng):
+    for a in (rng.normal(size=(1000, 3)).astype(np.float32), np.repeat(np.arange(10, dtype=np.int32), 100),
+              rng.normal(size=(0,)).astype(np.float16)):
+        codec, blob = encode_column(a)
+        back = decode_column(codec, blob, a.dtype.str, a.shape[0], 1 if a.ndim == 1 else a.shape[1], "x")
+        assert back.tobytes() == a.tobytes()
+    codec, blob = encode_column(np.repeat(np.arange(10, dtype=np.int32), 100))
+    assert codec == "shuffle-zlib" and len(blob) < 400   # runs compress ~10x
+
+
+def test_octahedral_normals(rng):
+    n = rng.normal(size=(10000, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    back = decode_octahedral(encode_octahedral(n)).astype(np.float64)
+    angle = np.arctan2(np.linalg.norm(np.cross(back, n), axis=1), np.sum(back * n, axis=1))
+    # snorm16 steps of 2/65534 = 3e-5 on the octahedron, stretched at most ~2x
+    # on the sphere, rounded to half a step: angles under 1e-4 rad (0.006 deg)
+    assert angle.max() < 1e-4
+
+
+def test_read_back_and_info(tmp_path, rng):
+    db = _fake_db(tmp_path / "a.db", rng)
+    info = db.info()
+    assert info["points"] == 1500 and info["frames"] == 3 and info["frames_done"] == 3
+    assert info["schema_version"] == 1 and info["resolution"] == [64, 64]
+    data = db.read(["position", "frame", "normal"], frames=range(1, 3))
+    assert data["position"].shape == (1000, 3) and set(data["frame"]) == {1, 2}
+    assert db.chunks_in_box((-100, -100, -100), (100, 100, 100)) == [1, 2, 3]
+    with pytest.raises(DatabaseError, match="has no colours"):
+        db.read(["rgb"])
+    with pytest.raises(DatabaseError, match="already in the database"):
+        db.add_frame(1, _fake_columns(rng, 3), 0.0)
+    assert db.n_points == 1500          # the refused frame wrote nothing
+    db.close()
+
+
+def test_concurrent_reader(tmp_path, rng):
+    """A reader opened while the writer commits sees each committed frame and,
+    during a write transaction, the last committed state."""
+    writer = _fake_db(tmp_path / "c.db", rng, frames=(0,))
+    reader = open_database(tmp_path / "c.db", "r")
+    assert reader.n_points == 500
+    writer.add_frame(1, _fake_columns(rng, 200), 0.0)
+    assert reader.n_points == 700 and reader.frames_done == 2
+    with writer.transaction() as c:
+        c.execute("INSERT INTO frames VALUES (2, 0, 0.0, 'now')")
+        assert reader.frames_done == 2       # uncommitted: not visible
+        assert len(reader.read(["position"])["position"]) == 700
+    assert reader.frames_done == 3
+    reader.close()
+    writer.close()
+
+
+def test_newer_schema_refused(tmp_path, rng):
+    _fake_db(tmp_path / "n.db", rng).close()
+    c = sqlite3.connect(tmp_path / "n.db")
+    c.execute("PRAGMA user_version = 99")
+    c.close()
+    with pytest.raises(DatabaseError, match="newer skypoint"):
+        open_database(tmp_path / "n.db")
+
+
+def _run(argv, capsys):
+    """The real entry point: (exit code, stderr)."""
+    from skypoint.cli.main import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    return exc.value.code, capsys.readouterr().err
+
+
+def test_cli_info_json(tmp_path, rng, capsys):
+    _fake_db(tmp_path / "i.db", rng).close()
+    from skypoint.cli.main import main
+
+    main(["info", str(tmp_path / "i.db"), "--json"])
+    info = json.loads(capsys.readouterr().out)
+    assert info["points"] == 1500 and info["frames_done"] == 3 and len(info["bounds"]) == 2
+
+
+@pytest.mark.parametrize("damage", ["garbage", "truncated", "newer", "missing", "sqlite-other"])
+def test_bad_database_one_line(tmp_path, rng, capsys, damage):
+    f = tmp_path / "bad.db"
+    if damage == "garbage":
+        f.write_bytes(b"this is not a database\n" * 100)
+    elif damage != "missing":
+        _fake_db(f, rng, frames=range(20), n=2000).close()
+        if damage == "truncated":
+            f.write_bytes(f.read_bytes()[: f.stat().st_size // 2])
+        elif damage == "newer":
+            c = sqlite3.connect(f)
+            c.execute("PRAGMA user_version = 7")
+            c.close()
+        elif damage == "sqlite-other":
+            f.unlink()
+            c = sqlite3.connect(f)
+            c.execute("CREATE TABLE t(x)")
+            c.close()
+    before = f.read_bytes() if f.exists() else None
+    messages = {"garbage": "not a skypoint database", "truncated": "truncated", "newer": "newer skypoint",
+                "missing": "no such database", "sqlite-other": "not a skypoint database"}
+    for argv in (["info", str(f)], ["points", str(f), "--out", str(tmp_path / "o.npz")]):
+        code, err = _run(argv, capsys)
+        assert code == 2
+        assert err.count("\n") == 1 and err.startswith(f"skypoint: error: {f}: ") and messages[damage] in err
+    assert (f.read_bytes() if f.exists() else None) == before
+    assert not (tmp_path / "o.npz").exists()
+
+
+def test_points_bad_extension(tmp_path, rng, capsys):
+    _fake_db(tmp_path / "e.db", rng).close()
+    code, err = _run(["points", str(tmp_path / "e.db"), "--out", str(tmp_path / "o.xyz")], capsys)
+    assert code == 2 and "unknown points format '.xyz'" in err and err.count("\n") == 1
+    assert list(tmp_path.iterdir()) == [tmp_path / "e.db"] or not (tmp_path / "o.xyz").exists()
