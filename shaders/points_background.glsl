@@ -13,6 +13,6 @@ uniform ivec2 size;
 uniform float exposure;
 void main() {
     ivec2 pix = ivec2(int(gl_FragCoord.x), size.y - 1 - int(gl_FragCoord.y));
-    emit(vec4(sky_at(pix, size, exposure), 0.0), 0.0, exposure);
+    emit(vec4(sky_at(pix, size, exposure), 0.0), 0.0, 0.0, exposure);
 }
 #endif

@@ -5,8 +5,8 @@
 #include "points_raster.glsl"
 
 void splat(uint i) {
-    ivec2 p0; int s; float d;
-    if (!project(i, p0, s, d)) return;
+    ivec2 p0; int s; float d; vec2 px;
+    if (!project(i, p0, s, d, px)) return;
     uint bits = floatBitsToUint(d);
     ivec2 lo = max(p0, ivec2(0)), hi = min(p0 + s, size);
     for (int y = lo.y; y < hi.y; ++y)

@@ -4,28 +4,36 @@
 // rasteriser (points_raster.glsl), hardware depth test, no averaging.
 #include "common.glsl"
 #if defined VERTEX_SHADER
-in vec4 in_pos_size;   // xyz m, w = sqrt(footprint) m
+in vec3 in_pos;        // m
+in uint in_packed;     // half sqrt(footprint) m | snorm8 octahedral normal << 16
 in uvec2 in_colour;    // half (r, g), half (b, lux/pi)
 uniform mat4 view_proj;
 uniform float splat_k;
 uniform int max_splat;
 uniform float exposure;
+uniform vec3 eye;
+uniform int has_normal;
+uniform float min_cos;
+#include "points_splat.glsl"
 out vec4 v_value;      // display-linear rgb, lux/pi x exposure
+out float v_depth;     // view depth (m)
 void main() {
-    gl_Position = view_proj * vec4(in_pos_size.xyz, 1.0);
-    gl_PointSize = float(clamp(int(splat_k * in_pos_size.w / max(gl_Position.w, 1e-6) + 0.5), 1, max_splat));
+    gl_Position = view_proj * vec4(in_pos, 1.0);
+    gl_PointSize = float(splat_side(in_pos, in_packed, gl_Position.w));
+    v_depth = gl_Position.w;
     v_value = min(vec4(unpackHalf2x16(in_colour.x), unpackHalf2x16(in_colour.y)) * exposure, vec4(ACCUM_MAX));
 }
 #endif
 #if defined FRAGMENT_SHADER
 in vec4 v_value;
+in float v_depth;
 #if defined DISPLAY
 layout(location = 0) out vec4 frag;
 void main() { frag = vec4(linear_to_srgb(v_value.rgb), 1.0); }
 #else
 uniform float exposure;
 layout(location = 0) out vec4 frag;
-layout(location = 1) out float coverage;
-void main() { frag = vec4(v_value.rgb / exposure, v_value.a * 3.14159265358979 / exposure); coverage = 1.0; }
+layout(location = 1) out vec2 coverage;
+void main() { frag = vec4(v_value.rgb / exposure, v_value.a * 3.14159265358979 / exposure); coverage = vec2(1.0, v_depth); }
 #endif
 #endif

@@ -29,7 +29,7 @@ vec4 mean_at(int p) {
 void main() {
     ivec2 pix = ivec2(int(gl_FragCoord.x), size.y - 1 - int(gl_FragCoord.y));
     int p = pix.y * size.x + pix.x;
-    if (accum[5 * p + 4] > 0u) { emit(mean_at(p), 1.0, exposure); return; }
+    if (accum[5 * p + 4] > 0u) { emit(mean_at(p), 1.0, uintBitsToFloat(depth[p]), exposure); return; }
     int covered = 0;
     float nearest = 3.0e38;
     for (int dy = -1; dy <= 1; ++dy)
@@ -53,9 +53,9 @@ void main() {
                 sum += mean_at(qi);
                 m += 1.0;
             }
-        emit(sum / m, 0.5, exposure);
+        emit(sum / m, 0.5, nearest, exposure);
         return;
     }
-    emit(vec4(sky_at(pix, size, exposure), 0.0), 0.0, exposure);
+    emit(vec4(sky_at(pix, size, exposure), 0.0), 0.0, 0.0, exposure);
 }
 #endif

@@ -17,16 +17,16 @@ vec3 sky_at(ivec2 pix, ivec2 size, float exposure) {
 }
 
 // The frame's outputs. DISPLAY: sRGB for a window or a screenshot. Otherwise
-// linear cd/m^2 + lux (attachment 0) and coverage (attachment 1: 1 point,
-// 0.5 crack filled, 0 sky).
+// linear cd/m^2 + lux (attachment 0) and (coverage, view depth m) (attachment
+// 1; coverage 1 a point, 0.5 a filled crack, 0 sky with depth 0).
 #if defined DISPLAY
 layout(location = 0) out vec4 frag;
-void emit(vec4 v, float cover, float exposure) { frag = vec4(linear_to_srgb(v.rgb), 1.0); }
+void emit(vec4 v, float cover, float depth, float exposure) { frag = vec4(linear_to_srgb(v.rgb), 1.0); }
 #else
 layout(location = 0) out vec4 frag;
-layout(location = 1) out float coverage;
-void emit(vec4 v, float cover, float exposure) {
+layout(location = 1) out vec2 coverage;
+void emit(vec4 v, float cover, float depth, float exposure) {
     frag = vec4(v.rgb / exposure, v.a * PI / exposure);
-    coverage = cover;
+    coverage = vec2(cover, depth);
 }
 #endif

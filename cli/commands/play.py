@@ -1,11 +1,33 @@
-"""`skypoint play` — not built yet (issue 6)."""
+"""`skypoint play DB [--benchmark]`: the flythrough in a window, or its speed offscreen."""
+from __future__ import annotations
+
+import json
+
 import click
 
-from skypoint.errors import SkypointError
 
+@click.command(name="play")
+@click.argument("db", type=click.Path(dir_okay=False))
+@click.option("--benchmark", is_flag=True, help='Render the path offscreen as fast as possible; print JSON {"fps", "points"}.')
+@click.option("--exposure", "stops", default=0.0, show_default=True, type=float,
+              help="Exposure change in stops from the path's automatic exposure.")
+@click.option("--colouring", default=None, help="Which colouring of the database (default: the latest).")
+@click.option("--method", default="compute", show_default=True, type=click.Choice(["compute", "points"]),
+              help="Point renderer: compute rasteriser or plain GL_POINTS.")
+@click.option("--screenshots", "shots", default=".", show_default=True, type=click.Path(file_okay=False),
+              help="Folder for S screenshots.")
+def command(db: str, benchmark: bool, stops: float, colouring: str | None, method: str, shots: str) -> None:
+    """Play the stored flythrough at its fps. Keys: space play/pause, left/right
+    step, [ ] speed, mouse drag + W/A/D (Z back, Q/E down/up) fly, R back to
+    the path, - = exposure, S screenshot, H HUD, Esc quit."""
+    from skypoint.render.export import open_source
 
-@click.command(name="play", context_settings={"ignore_unknown_options": True})
-@click.argument("args", nargs=-1, type=click.UNPROCESSED)
-def command(args: tuple[str, ...]) -> None:
-    """Not built yet (issue 6)."""
-    raise SkypointError("'skypoint play' is not built yet (issue 6)")
+    source = open_source(db, colouring)
+    if benchmark:
+        from skypoint.render.play import benchmark as run_benchmark
+
+        click.echo(json.dumps(run_benchmark(source, method)))
+        return
+    from skypoint.render.play import PlayWindow
+
+    PlayWindow(source, stops, method, shots, log=lambda line: click.echo(line, err=True)).run()

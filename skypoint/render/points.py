@@ -35,14 +35,31 @@ LOCAL = 128
 PER_THREAD = 8
 
 
+def octahedral8(normal: np.ndarray) -> np.ndarray:
+    """(n, 3) unit vectors -> (n, 2) int8 octahedral coordinates (snorm8, ~1
+    degree: plenty for sizing splats; GLSL unpackSnorm4x8 reads them)."""
+    v = np.asarray(normal, np.float64)
+    v = v / np.maximum(np.abs(v).sum(axis=1, keepdims=True), 1e-300)
+    x, y, z = v[:, 0], v[:, 1], v[:, 2]
+    fx = np.where(z < 0, (1 - np.abs(y)) * np.where(x >= 0, 1.0, -1.0), x)
+    fy = np.where(z < 0, (1 - np.abs(x)) * np.where(y >= 0, 1.0, -1.0), y)
+    return np.round(np.clip(np.stack([fx, fy], axis=1), -1, 1) * 127.0).astype(np.int8)
+
+
 def pack_points(cloud: PointCloud) -> tuple[np.ndarray, np.ndarray]:
-    """GPU layout: (n, 4) float32 [x, y, z, sqrt(footprint)] and (n, 2) uint32
-    half-float pairs (r, g), (b, lux/pi). Lux is divided by pi so that sunlit
-    values (~1e5 lux) fit a half float (max 65504)."""
+    """GPU layout: (n, 4) uint32 [x, y, z float bits, half sqrt(footprint) |
+    snorm8 octahedral normal << 16] and (n, 2) uint32 half-float pairs (r, g),
+    (b, lux/pi). Lux is divided by pi so that sunlit values (~1e5 lux) fit a
+    half float (max 65504). No normal: (0, 0) octahedral = +z, and the
+    shader's `has_normal` = 0 makes every splat face the viewer."""
     n = cloud.n_points
-    pos = np.empty((n, 4), np.float32)
-    pos[:, :3] = cloud.position
-    pos[:, 3] = np.sqrt(np.maximum(cloud.footprint, 0.0))
+    pos = np.empty((n, 4), np.uint32)
+    pos[:, :3] = cloud.position.astype(np.float32).view(np.uint32)
+    w = np.zeros((n, 4), np.uint8)
+    w[:, :2] = np.sqrt(np.maximum(cloud.footprint, 0.0)).astype(np.float16).reshape(n, 1).view(np.uint8)
+    if cloud.normal is not None:
+        w[:, 2:] = octahedral8(cloud.normal).view(np.uint8)
+    pos[:, 3] = w.view(np.uint32).reshape(n)
     lux = np.zeros(n, np.float32) if cloud.lux is None else cloud.lux / np.float32(np.pi)
     halves = np.empty((n, 4), np.float16)
     halves[:, :3] = np.minimum(cloud.rgb, 65000.0)
@@ -54,10 +71,11 @@ class Frame:
     """One rendered frame, top row first.
 
     linear: (h, w, 3) float32 cd/m^2; lux: (h, w) float32 (0 where sky);
-    coverage: (h, w) float32, 1 a point, 0.5 a filled crack, 0 sky."""
+    coverage: (h, w) float32, 1 a point, 0.5 a filled crack, 0 sky;
+    depth: (h, w) float32 view depth (m) of the nearest point, 0 where sky."""
 
-    def __init__(self, linear: np.ndarray, lux: np.ndarray, coverage: np.ndarray):
-        self.linear, self.lux, self.coverage = linear, lux, coverage
+    def __init__(self, linear: np.ndarray, lux: np.ndarray, coverage: np.ndarray, depth: np.ndarray):
+        self.linear, self.lux, self.coverage, self.depth = linear, lux, coverage, depth
 
 
 class PointRenderer:
@@ -124,7 +142,7 @@ class PointRenderer:
             if display:
                 colour = [ctx.texture(size, 4, dtype="f1")]
             else:
-                colour = [ctx.texture(size, 4, dtype="f4"), ctx.texture(size, 1, dtype="f4")]
+                colour = [ctx.texture(size, 4, dtype="f4"), ctx.texture(size, 2, dtype="f4")]
             depth = ctx.depth_renderbuffer(size) if self.method == "points" else None
             self._targets[display] = ctx.framebuffer(colour, depth)
         return self._targets[display]
@@ -144,6 +162,9 @@ class PointRenderer:
         # mat3 uniform is column-major: columns = our rows, so ray_basis[i] is row i
         self._set(prog, "ray_basis", tuple(view.ray_basis().astype(np.float32).ravel()))
         self._set(prog, "sky_map", 0)
+        self._set(prog, "eye", tuple(np.asarray(view.eye, np.float32)))
+        self._set(prog, "has_normal", int(self.cloud.normal is not None))
+        self._set(prog, "min_cos", float(defaults.FOOTPRINT_MIN_COS))
 
     # --- drawing ---------------------------------------------------------------
     def draw(self, view: View, exposure: float, display: bool = True, framebuffer=None) -> None:
@@ -204,7 +225,7 @@ class PointRenderer:
         self._uniforms(prog, view, exposure)
         if display not in self._point_vaos:
             self._point_vaos[display] = ctx.vertex_array(
-                prog, [(self._pos, "4f", "in_pos_size"), (self._col, "2u", "in_colour")])
+                prog, [(self._pos, "3f u", "in_pos", "in_packed"), (self._col, "2u", "in_colour")])
         ctx.enable(ctx.DEPTH_TEST | ctx.PROGRAM_POINT_SIZE)
         self._point_vaos[display].render(ctx.POINTS, vertices=self.cloud.n_points)
         ctx.disable(ctx.DEPTH_TEST | ctx.PROGRAM_POINT_SIZE)
@@ -219,15 +240,15 @@ class PointRenderer:
         return data.reshape(h, w, 3)[::-1]
 
     def render(self, view: View, exposure: float) -> Frame:
-        """Linear frame (cd/m^2, lux, coverage), top row first. `exposure` sets
+        """Linear frame (cd/m^2, lux, coverage, depth), top row first. `exposure` sets
         the fixed-point range only (values above POINT_ACCUM_MAX/exposure clip)."""
         self.draw(view, exposure, display=False)
         w, h = self.size
         fbo = self._target(False)
         rgba = np.frombuffer(fbo.read(components=4, dtype="f4", attachment=0), np.float32).reshape(h, w, 4)[::-1]
-        cover = np.frombuffer(fbo.read(components=1, dtype="f4", attachment=1), np.float32).reshape(h, w)[::-1]
+        cd = np.frombuffer(fbo.read(components=2, dtype="f4", attachment=1), np.float32).reshape(h, w, 2)[::-1]
         return Frame(np.ascontiguousarray(rgba[..., :3]), np.ascontiguousarray(rgba[..., 3]),
-                     np.ascontiguousarray(cover))
+                     np.ascontiguousarray(cd[..., 0]), np.ascontiguousarray(cd[..., 1]))
 
     def release(self) -> None:
         """Free the GL objects (the context itself stays)."""

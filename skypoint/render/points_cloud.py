@@ -13,7 +13,7 @@ import numpy as np
 from skypoint.defaults import POINT_CHUNK
 
 #: Database fields a PointCloud is read from.
-CLOUD_FIELDS = ("position", "rgb", "footprint", "lux")
+CLOUD_FIELDS = ("position", "normal", "rgb", "footprint", "lux")
 
 
 @dataclass(frozen=True)
@@ -23,6 +23,8 @@ class PointCloud:
     position: (n, 3) float32 metres. rgb: (n, 3) float32 linear pixel value,
     cd/m^2. footprint: (n,) float32 m^2, the surface area a point stands for.
     lux: (n,) float32 illuminance (sky + sun), or None.
+    normal: (n, 3) float32 unit normals, or None (splats then assume the
+    surface faces the viewer).
     chunk_start: (c + 1,) int64 offsets of the culling chunks (consecutive runs).
     chunk_bounds: (c, 2, 3) float32 [min, max] corner of each chunk.
     """
@@ -33,6 +35,7 @@ class PointCloud:
     lux: np.ndarray | None
     chunk_start: np.ndarray
     chunk_bounds: np.ndarray
+    normal: np.ndarray | None = None
 
     @property
     def n_points(self) -> int:
@@ -59,7 +62,7 @@ def morton_order(position: np.ndarray, bits: int = 10) -> np.ndarray:
 
 
 def make_cloud(position: np.ndarray, rgb: np.ndarray, footprint: np.ndarray, lux: np.ndarray | None = None,
-               chunk: int = POINT_CHUNK) -> PointCloud:
+               normal: np.ndarray | None = None, chunk: int = POINT_CHUNK) -> PointCloud:
     """Sort points in Morton order and chunk them. Arrays as in PointCloud
     (any float dtype; copied to float32)."""
     position = np.asarray(position, np.float32).reshape(-1, 3)
@@ -70,6 +73,8 @@ def make_cloud(position: np.ndarray, rgb: np.ndarray, footprint: np.ndarray, lux
     position, rgb, footprint = position[order], rgb[order], footprint[order]
     if lux is not None:
         lux = np.asarray(lux, np.float32).reshape(n)[order]
+    if normal is not None:
+        normal = np.asarray(normal, np.float32).reshape(n, 3)[order]
     starts = np.arange(0, n, chunk, dtype=np.int64)
     chunk_start = np.append(starts, n).astype(np.int64)
     if n:
@@ -78,11 +83,11 @@ def make_cloud(position: np.ndarray, rgb: np.ndarray, footprint: np.ndarray, lux
         bounds = np.stack([lo, hi], axis=1).astype(np.float32)
     else:
         bounds = np.zeros((0, 2, 3), np.float32)
-    return PointCloud(position, rgb, footprint, lux, chunk_start, bounds)
+    return PointCloud(position, rgb, footprint, lux, chunk_start, bounds, normal)
 
 
 def cloud_from_database(db, colouring: str | None = None, frames=None) -> PointCloud:
     """Read every committed point of an open skypoint database into a PointCloud.
     Raises DatabaseError (from the reader) when it has no colours."""
     data = db.read(list(CLOUD_FIELDS), colouring=colouring, frames=frames)
-    return make_cloud(data["position"], data["rgb"], data["footprint"], data.get("lux"))
+    return make_cloud(data["position"], data["rgb"], data["footprint"], data.get("lux"), data.get("normal"))

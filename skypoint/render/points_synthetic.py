@@ -16,6 +16,10 @@ from skypoint.camera_path import CameraPath
 from skypoint.render.points_view import View
 from skypoint.scene import Scene
 
+#: Depth agreement (relative) for a drawn point to cover a mesh pixel: the
+#: renderer's own depth tolerance, so averaging and coverage agree.
+COVER_REL = 0.01
+
 
 @dataclass(frozen=True)
 class GBuffer:
@@ -89,12 +93,25 @@ def pixel_footprint(view: View, world: np.ndarray, normal: np.ndarray) -> np.nda
     return (dist**2 * solid / cos_inc).astype(np.float32)
 
 
+def _pixel_angle(view: View) -> float:
+    return 2.0 * np.tan(np.radians(view.fov_y) / 2.0) / view.resolution[1]
+
+
+def _tan_incidence(view: View, g: GBuffer, normals: np.ndarray) -> np.ndarray:
+    """(h, w) tan of the angle between each pixel's ray and its surface normal,
+    at most 20: how far depth changes across one pixel, in pixel angles."""
+    ray = g.world - view.eye
+    ray /= np.maximum(np.linalg.norm(ray, axis=-1, keepdims=True), 1e-9)
+    c = np.abs(np.sum(ray * normals[np.maximum(g.triangle, 0)], axis=-1))
+    return np.minimum(np.sqrt(np.maximum(1 - c**2, 0)) / np.maximum(c, 1e-3), 20.0)
+
+
 def acquire_points(ctx, scene: Scene, path: CameraPath, sky, frames=None, dedupe: bool = True,
                    limit: int | None = None) -> dict[str, np.ndarray]:
-    """Points (position, rgb, footprint, lux, triangle, frame) at the pixel
+    """Points (position, normal, rgb, footprint, lux, triangle, frame) at the pixel
     centres' surface points of each frame's newly covered pixels. With dedupe,
-    pixels already covered by earlier points (drawn with PointRenderer) add
-    nothing, as in the paper; `limit` stops at that many points."""
+    pixels already covered by earlier points (drawn with PointRenderer at the
+    mesh's depth) add nothing, as in the paper; `limit` stops at that many points."""
     from skypoint.render.points import PointRenderer
     from skypoint.render.points_cloud import make_cloud
 
@@ -110,13 +127,18 @@ def acquire_points(ctx, scene: Scene, path: CameraPath, sky, frames=None, dedupe
         g = ids.render(view)
         take = g.triangle >= 0
         if dedupe and parts:
-            cat = {f: np.concatenate([p[f] for p in parts]) for f in ("position", "rgb", "footprint")}
-            r = PointRenderer(ctx, make_cloud(cat["position"], cat["rgb"], cat["footprint"]), path.resolution, blank)
-            take &= r.render(view, 1.0).coverage == 0.0
+            cat = {f: np.concatenate([p[f] for p in parts]) for f in ("position", "rgb", "footprint", "normal")}
+            cloud = make_cloud(cat["position"], cat["rgb"], cat["footprint"], normal=cat["normal"])
+            r = PointRenderer(ctx, cloud, path.resolution, blank)
+            drawn = r.render(view, 1.0)
+            # covered: a point drawn at the mesh's depth there (one behind a wall covers nothing)
+            tol = g.depth * (COVER_REL + _pixel_angle(view) * _tan_incidence(view, g, normals))
+            take &= ~((drawn.coverage > 0) & (np.abs(drawn.depth - g.depth) <= tol))
             r.release()
         tri = g.triangle[take]
         world = g.world[take].astype(np.float64)
         part = {"position": world.astype(np.float32), "rgb": tri_rgb[tri], "lux": tri_lux[tri], "triangle": tri,
+                "normal": normals[tri].astype(np.float32),
                 "footprint": pixel_footprint(view, world, normals[tri]),
                 "frame": np.full(len(tri), k, np.int32)}
         parts.append(part)

@@ -1,0 +1,134 @@
+"""`export`: render the stored flythrough to an MP4, a PNG sequence or linear
+EXR frames, with one exposure for the whole path (tonemap.exposure_for_sky)
+so exported frames and `skypoint render` of the same frame compare.
+
+Works on arrays (PlaybackSource) so it is testable without a database;
+`open_source` builds one from a database file.
+"""
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from skypoint.camera_path import CameraPath
+from skypoint.errors import DatabaseError, InputError
+from skypoint.render.points_cloud import PointCloud
+
+
+@dataclass(frozen=True)
+class PlaybackSource:
+    """What play and export draw: the points, the path and the sky (or None)."""
+
+    cloud: PointCloud
+    path: CameraPath
+    sky: object | None
+    name: str = "<memory>"
+    frames_done: int | None = None
+
+
+@dataclass(frozen=True)
+class ExportResult:
+    """out: the file or folder written; frames: how many; seconds: wall time."""
+
+    out: Path
+    frames: int
+    seconds: float
+
+
+def open_source(db_path: str | Path, colouring: str | None = None) -> PlaybackSource:
+    """Read a database's committed points, path and sky. DatabaseError when it
+    has no points or no colours (the reader names the file)."""
+    from skypoint.db import open_database
+    from skypoint.render.points_cloud import cloud_from_database
+
+    with open_database(db_path, mode="r") as db:
+        info = db.info()
+        if db.n_points == 0:
+            raise DatabaseError("the database has no points yet (run skypoint preprocess)", db_path)
+        path = db.camera_path()
+        sky = db.sky(colouring)
+        cloud = cloud_from_database(db, colouring)
+        done = int(info.get("frames_done", path.n_frames))
+    if done < path.n_frames:
+        warnings.warn(f"{db_path}: still being written ({done} of {path.n_frames} frames committed); "
+                      "showing the committed points")
+    return PlaybackSource(cloud, path, sky, str(db_path), done)
+
+
+def parse_frames(spec: str | None, n_frames: int, where: str = "--frames") -> range:
+    """'A:B' (Python slice: A included, B excluded, either may be empty) or a
+    single frame 'K' -> range of frame numbers within [0, n_frames)."""
+    if spec is None:
+        return range(n_frames)
+    try:
+        if ":" in spec:
+            a, b = spec.split(":", 1)
+            start = int(a) if a.strip() else 0
+            stop = int(b) if b.strip() else n_frames
+        else:
+            start = int(spec)
+            stop = start + 1
+    except ValueError:
+        raise InputError(f"--frames must be A:B or K (whole numbers), got '{spec}'", where) from None
+    if not (0 <= start < stop <= n_frames):
+        raise InputError(f"--frames {spec} is outside the path's frames 0:{n_frames}", where)
+    return range(start, stop)
+
+
+def path_exposure(sky, cloud: PointCloud, stops: float = 0.0) -> float:
+    """The one exposure of the whole path: tonemap.exposure_for_sky, or with no
+    sky the rule's fallback on the points' 95th-percentile luminance."""
+    from skypoint.render.tonemap import WHITE_POINT, exposure_for_sky
+
+    if sky is not None:
+        return exposure_for_sky(sky, stops)
+    lum = cloud.rgb @ np.array([0.2126, 0.7152, 0.0722], np.float32) if cloud.n_points else np.ones(1)
+    return float(WHITE_POINT / max(float(np.percentile(lum, 95)), 1e-6) * 2.0**stops)
+
+
+def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", frames: range | None = None,
+                  stops: float = 0.0, method: str = "compute", progress: bool = True, ctx=None) -> ExportResult:
+    """Render `frames` (default all) of the source's path and write them.
+
+    mp4: one H.264 file at the path's fps; png: out/frame_K.png sRGB; exr:
+    out/frame_K.exr linear cd/m^2 + lux. Nothing half-written remains."""
+    from tqdm import tqdm
+
+    from skypoint.gl.context import shared_context
+    from skypoint.render.frames_io import MP4Writer, SequenceWriter, check_format, write_exr, write_png
+    from skypoint.render.points import PointRenderer
+    from skypoint.render.points_sky import sky_map
+    from skypoint.render.points_view import View
+    from skypoint.render.tonemap import to_8bit
+
+    t0 = time.perf_counter()
+    out = Path(out)
+    fmt = check_format(fmt, out)
+    path = source.path
+    frames = range(path.n_frames) if frames is None else frames
+    k_exp = path_exposure(source.sky, source.cloud, stops)
+    ctx = ctx or shared_context()
+    renderer = PointRenderer(ctx, source.cloud, path.resolution, sky_map(source.sky), method)
+    writer = MP4Writer(out, path.fps, path.resolution) if fmt == "mp4" else SequenceWriter(out, fmt)
+    try:
+        for k in tqdm(frames, desc=f"export {out.name}", unit="frame", disable=not progress, leave=False):
+            frame = renderer.render(View.from_path(path, k), k_exp)
+            if fmt == "mp4":
+                writer.write(to_8bit(frame.linear, k_exp))
+            elif fmt == "png":
+                write_png(writer.name(k), to_8bit(frame.linear, k_exp))
+            else:
+                write_exr(writer.name(k), frame.linear, frame.lux)
+        if fmt == "mp4":
+            writer.close()
+    except BaseException:
+        if fmt == "mp4":
+            writer.abort()
+        raise
+    finally:
+        renderer.release()
+    return ExportResult(out, len(frames), time.perf_counter() - t0)

@@ -1,0 +1,157 @@
+"""`play`: the stored flythrough in a window at the path's fps (paper §4.3
+playback), and its offscreen benchmark.
+
+Window: pyglet (works under Xvfb) with a moderngl context made on it; the
+point renderer draws straight into the window's framebuffer. Keys: space
+play/pause, left/right step a frame, [ / ] slower/faster, mouse drag + W/A/D
+(Z back, Q/E down/up) fly freely, R back to the path, - / = exposure, S
+screenshot, H HUD, Esc quit. S is the screenshot key, so backwards is Z.
+Every key's effect is reported through `log` as one `state ...` line.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from skypoint.errors import GLUnavailableError
+from skypoint.render.export import PlaybackSource, path_exposure
+from skypoint.render.play_camera import PlayState
+
+
+def benchmark(source: PlaybackSource, method: str = "compute", min_seconds: float = 2.0, ctx=None) -> dict:
+    """Render the path offscreen (sRGB frames read back, as a window shows
+    them) as fast as possible: {"fps", "points", "points_per_second",
+    "frames", "method", "renderer", "resolution"}."""
+    from skypoint.gl.context import renderer_name, shared_context
+    from skypoint.render.points import PointRenderer
+    from skypoint.render.points_sky import sky_map
+    from skypoint.render.points_view import View
+
+    ctx = ctx or shared_context()
+    path = source.path
+    k_exp = path_exposure(source.sky, source.cloud)
+    r = PointRenderer(ctx, source.cloud, path.resolution, sky_map(source.sky), method)
+    views = [View.from_path(path, k) for k in range(path.n_frames)]
+    r.render_srgb(views[0], k_exp)  # compile and warm up
+    n, drawn, t0 = 0, 0, time.perf_counter()
+    while n < path.n_frames or time.perf_counter() - t0 < min_seconds:
+        r.render_srgb(views[n % len(views)], k_exp)
+        drawn += r.points_drawn
+        n += 1
+    dt = time.perf_counter() - t0
+    r.release()
+    return {"fps": n / dt, "points": source.cloud.n_points, "points_per_second": drawn / dt, "frames": n,
+            "method": method, "renderer": renderer_name(ctx), "resolution": list(path.resolution)}
+
+
+class PlayWindow:
+    """The window app; `run()` blocks until the window closes."""
+
+    def __init__(self, source: PlaybackSource, stops: float = 0.0, method: str = "compute",
+                 screenshot_dir: str | Path = ".", log: Callable[[str], None] | None = None):
+        import pyglet
+
+        pyglet.options["shadow_window"] = False
+        self.pyglet = pyglet
+        self.source, self.log = source, log or (lambda line: None)
+        self.state = PlayState(source.path, stops=stops)
+        self.screenshot_dir = Path(screenshot_dir)
+        w, h = source.path.resolution
+        config = pyglet.gl.Config(major_version=4, minor_version=3, forward_compatible=True, double_buffer=True)
+        try:
+            self.window = pyglet.window.Window(w, h, caption="skypoint", config=config, vsync=False)
+        except Exception as exc:  # NoSuchDisplayException, NoSuchConfigException
+            raise GLUnavailableError(f"cannot open a window ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__}); "
+                                     "set DISPLAY (or run under Xvfb), or use --benchmark offscreen") from None
+        import moderngl
+
+        from skypoint.render.points import PointRenderer
+        from skypoint.render.points_sky import sky_map
+
+        self.ctx = moderngl.create_context(require=430)
+        self.renderer = PointRenderer(self.ctx, source.cloud, (w, h), sky_map(source.sky), method)
+        self.base_exposure = path_exposure(source.sky, source.cloud)
+        self.keys = pyglet.window.key.KeyStateHandler()
+        self.window.push_handlers(self.keys)
+        self.window.push_handlers(on_draw=self.on_draw, on_key_press=self.on_key_press,
+                                  on_mouse_drag=self.on_mouse_drag)
+        self.hud = False
+        self.label = pyglet.text.Label("", x=8, y=h - 8, anchor_y="top", font_size=11, color=(255, 255, 255, 255))
+        self._want_shot = False
+        self._times: list[float] = []
+        self._last_title = 0.0
+
+    # --- events ------------------------------------------------------------------
+    def on_key_press(self, symbol: int, modifiers: int) -> None:
+        key, s = self.pyglet.window.key, self.state
+        actions = {key.SPACE: s.toggle, key.LEFT: lambda: s.step(-1), key.RIGHT: lambda: s.step(1),
+                   key.BRACKETLEFT: lambda: s.faster(-1), key.BRACKETRIGHT: lambda: s.faster(1),
+                   key.MINUS: lambda: s.expose(-1), key.EQUAL: lambda: s.expose(1),
+                   key.R: s.back_to_path, key.H: self._toggle_hud}
+        if symbol == key.S:
+            self._want_shot = True
+        elif symbol in actions:
+            actions[symbol]()
+        elif symbol in (key.ESCAPE, key.Q) and not s.free:
+            self.window.close()
+            return
+        self.report()
+
+    def _toggle_hud(self) -> None:
+        self.hud = not self.hud
+
+    def on_mouse_drag(self, x, y, dx, dy, buttons, modifiers) -> None:
+        self.state.look(dx, dy)
+
+    def report(self) -> None:
+        s = self.state
+        self.log(f"state frame={s.k} playing={int(s.playing)} free={int(s.free)} speed={s.speed:g} "
+                 f"stops={s.stops:+g}")
+
+    def tick(self, dt: float) -> None:
+        key, s = self.pyglet.window.key, self.state
+        fwd = float(self.keys[key.W]) - float(self.keys[key.Z])
+        right = float(self.keys[key.D]) - float(self.keys[key.A])
+        up = float(self.keys[key.E]) - float(self.keys[key.Q]) if s.free else 0.0
+        if fwd or right or up:
+            s.fly(fwd, right, up, dt)
+        s.advance(dt)
+
+    def on_draw(self) -> None:
+        s = self.state
+        k_exp = self.base_exposure * 2.0 ** s.stops
+        self.ctx.screen.use()
+        self.renderer.draw(s.view(), k_exp, display=True, framebuffer=self.ctx.screen)
+        if self._want_shot:
+            self._want_shot = False
+            self._screenshot()
+        now = time.perf_counter()
+        self._times = [t for t in self._times if now - t < 1.0] + [now]
+        if self.hud:
+            self.label.text = (f"{len(self._times)} fps  frame {s.k}/{s.path.n_frames}  "
+                               f"{self.renderer.points_drawn:,} points  {s.stops:+g} EV")
+            _ = self.ctx.error  # pyglet checks glGetError after each call: start clean
+            self.label.draw()
+        if now - self._last_title > 0.5:
+            self._last_title = now
+            where = "free" if s.free else f"frame {s.k}/{s.path.n_frames}"
+            self.window.set_caption(f"skypoint - {where} - {len(self._times)} fps")
+
+    def _screenshot(self) -> None:
+        from skypoint.render.frames_io import write_png
+
+        w, h = self.source.path.resolution
+        data = np.frombuffer(self.ctx.screen.read(viewport=(0, 0, w, h), components=3, alignment=1), np.uint8)
+        out = self.screenshot_dir / f"skypoint_frame_{self.state.k:05d}.png"
+        write_png(out, data.reshape(h, w, 3)[::-1].copy())
+        self.log(f"screenshot {out}")
+
+    def run(self) -> None:
+        self.pyglet.clock.schedule_interval(self.tick, 1.0 / 120.0)
+        self.log(f"ready {self.source.cloud.n_points} points, {self.source.path.n_frames} frames")
+        self.report()
+        self.pyglet.app.run(interval=0)
+        self.renderer.release()
