@@ -1,11 +1,39 @@
-"""`skypoint illuminance` — not built yet (issue 4)."""
+"""`skypoint illuminance`: sky and sun lux at sensor points, with shadows."""
+from __future__ import annotations
+
 import click
 
-from skypoint.errors import SkypointError
 
+@click.command(name="illuminance")
+@click.argument("scene_files", metavar="SCENE...", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("--sky", "sky_file", required=True, type=click.Path(dir_okay=False), help="Sky file (TOML).")
+@click.option("--points", "points_file", required=True, type=click.Path(dir_okay=False),
+              help="IN.npz with points (N,3) and normals (N,3); optional distance, footprint, cos_view for LOD.")
+@click.option("--out", "out_file", required=True, type=click.Path(dir_okay=False),
+              help="OUT.npz: sky_lux, sun_lux, elements_used, sky_rgb (written atomically).")
+@click.option("--backend", type=click.Choice(["auto", "gpu", "raycast"]), default="auto", show_default=True,
+              help="auto: gpu on a hardware OpenGL renderer, raycast on a software one (llvmpipe).")
+@click.option("--no-lod", is_flag=True, help="Evaluate every sky element (LOD is also off when IN.npz has no LOD arrays).")
+@click.option("--elements", type=int, default=None, help="Sky elements (default: the sky file's [sampling], else 471).")
+@click.option("--mu", type=float, default=None, help="LOD error bound, lux x screen pixels (default: exposure white / 204).")
+@click.option("--samples", type=click.IntRange(1, 16), default=1, show_default=True,
+              help="Visibility samples per (point, element): jittered rays / shadow maps inside the element.")
+def command(scene_files: tuple[str, ...], sky_file: str, points_file: str, out_file: str, backend: str,
+            no_lod: bool, elements: int | None, mu: float | None, samples: int) -> None:
+    """Illuminance (lux) from the sky and the sun, with shadows, at the points in IN.npz (paper §3)."""
+    from skypoint.light.io import read_points, write_result
+    from skypoint.light.illuminance import compute_illuminance
+    from skypoint.scene import load_scene
+    from skypoint.sky import load_sky, split_sky
 
-@click.command(name="illuminance", context_settings={"ignore_unknown_options": True})
-@click.argument("args", nargs=-1, type=click.UNPROCESSED)
-def command(args: tuple[str, ...]) -> None:
-    """Not built yet (issue 4)."""
-    raise SkypointError("'skypoint illuminance' is not built yet (issue 4)")
+    points, normals, lod = read_points(points_file)
+    scene = load_scene(list(scene_files))
+    sky = load_sky(sky_file)
+    split = split_sky(sky, elements=elements)
+    result = compute_illuminance(scene, split, sky.sun, points, normals, None if no_lod else lod,
+                                 backend=backend, mu=mu, source=points_file, samples=samples)
+    write_result(out_file, result)
+    lod_state = "off" if no_lod or lod is None else "on"
+    click.echo(f"{len(result)} points, {len(split)} elements, LOD {lod_state}: "
+               f"mean sky {result.sky_lux.mean() if len(result) else 0:.6g} lx, "
+               f"mean sun {result.sun_lux.mean() if len(result) else 0:.6g} lx -> {out_file}")
