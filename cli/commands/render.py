@@ -1,11 +1,73 @@
-"""`skypoint render` — not built yet (issue 7)."""
+"""`skypoint render`: a direct still image of one frame (paper §3), the reference."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
 import click
 
-from skypoint.errors import SkypointError
+EXTENSIONS = (".png", ".exr")
 
 
-@click.command(name="render", context_settings={"ignore_unknown_options": True})
-@click.argument("args", nargs=-1, type=click.UNPROCESSED)
-def command(args: tuple[str, ...]) -> None:
-    """Not built yet (issue 7)."""
-    raise SkypointError("'skypoint render' is not built yet (issue 7)")
+@click.command(name="render")
+@click.argument("scene", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("--sky", "sky_file", required=True, type=click.Path(dir_okay=False), help="Sky file (TOML).")
+@click.option("--path", "path_file", required=True, type=click.Path(dir_okay=False), help="Camera path (JSON).")
+@click.option("--frame", required=True, type=int, help="Frame index of the path (0-based).")
+@click.option("--out", required=True, type=click.Path(dir_okay=False), help="OUT.png (tone-mapped) or OUT.exr (linear + lux).")
+@click.option("--no-lod", is_flag=True, help="Evaluate every sky element for every polygon.")
+@click.option("--mu", type=click.FloatRange(min=0.0), default=None, help="LOD error bound, lux x pixels (default: exposure white / 204).")
+@click.option("--elements", type=click.IntRange(min=1), default=None, help="Sky elements (default: the sky file's [sampling], else 471).")
+@click.option("--backend", type=click.Choice(["auto", "gpu", "raycast"]), default="auto", show_default=True)
+@click.option("--regions", type=click.IntRange(min=1), default=2, show_default=True, help="Adaptive shadow-map regions, near to far (gpu).")
+@click.option("--exposure", type=float, default=0.0, show_default=True, help="Exposure shift in stops (PNG).")
+@click.option("--falsecolour", is_flag=True, help="PNG: illuminance in false colour with a lux legend.")
+@click.option("--scale", type=click.FloatRange(min=0.0, min_open=True), default=None, help="False colour: lux at the top of the scale.")
+@click.option("--log", "log_decades", type=click.FloatRange(min=0.0), default=0.0, help="False colour: log scale over this many decades.")
+@click.option("--contour", is_flag=True, help="False colour: contour lines at the legend steps.")
+def command(scene, sky_file, path_file, frame, out, no_lod, mu, elements, backend, regions, exposure, falsecolour,
+            scale, log_decades, contour) -> None:
+    """Render frame K of PATH lit by the sky and the sun with shadows (adaptive shadow maps, per-polygon LOD)."""
+    from skypoint.camera_path import load_path
+    from skypoint.errors import InputError, OutputError
+    from skypoint.render.still import check_frame, render_frame
+    from skypoint.scene import load_scene
+    from skypoint.sky import load_sky
+
+    out_path = Path(out)
+    ext = out_path.suffix.lower()
+    if ext not in EXTENSIONS:
+        raise InputError(f"unknown output extension '{out_path.suffix}'; valid: {', '.join(EXTENSIONS)}", out)
+    if falsecolour and ext != ".png":
+        raise InputError("--falsecolour writes a PNG", out)
+    parent = out_path.parent if str(out_path.parent) else Path(".")
+    if not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise OutputError("cannot write: the folder does not exist or is not writable", out)
+    cam = load_path(path_file)
+    check_frame(cam, frame)
+    sky = load_sky(sky_file)
+    mesh = load_scene(list(scene))
+    img = render_frame(mesh, sky, cam, frame, lod=not no_lod, elements=elements, mu=mu, backend=backend,
+                       n_regions=regions)
+    write_still(img, sky, out_path, exposure, falsecolour, scale, log_decades, contour)
+    used = img.elements_used[img.elements_used > 0]
+    click.echo(f"wrote {out}: frame {frame}, {img.seconds['total']:.2f} s, "
+               f"mean {used.mean() if used.size else 0:.0f} sky elements per pixel", err=True)
+
+
+def write_still(img, sky, out: Path, exposure: float, falsecolour: bool, scale, log_decades: float,
+                contour: bool) -> None:
+    """EXR: linear RGB + lux; PNG: the common tone map, or false colour."""
+    import numpy as np
+
+    from skypoint.render.falsecolour import FalseColourScale, falsecolour_image, nice_maximum
+    from skypoint.render.frames_io import write_exr, write_png
+    from skypoint.render.tonemap import exposure_for_sky, to_8bit
+
+    if out.suffix.lower() == ".exr":
+        write_exr(out, img.linear, np.nan_to_num(img.lux, nan=0.0))
+    elif falsecolour:
+        fc = FalseColourScale(scale or nice_maximum(img.lux), log_decades=log_decades)
+        write_png(out, falsecolour_image(img.lux, fc, contours=contour))
+    else:
+        write_png(out, to_8bit(img.linear, exposure_for_sky(sky, exposure)))

@@ -50,7 +50,7 @@ def townscape_sample(seed: int = 0) -> Sample:
     roof_mats = [mb.material("roof_tile", (0.30, 0.12, 0.08)), mb.material("roof_slate", (0.12, 0.13, 0.15))]
     facade_mats = [mb.material(name, rgb) for name, rgb in FACADES.items()]
     lo_ext = -extent / 2 - STREET / 2
-    mb.add(*quad(lo_ext - 60, lo_ext - 60, -lo_ext + 60, -lo_ext + 60, 0.0), road)
+    mb.add(*quad(lo_ext - 500, lo_ext - 500, -lo_ext + 500, -lo_ext + 500, 0.0), road)  # reaches the far plane
     for bx in range(BLOCKS):
         for by in range(BLOCKS):
             x0 = -extent / 2 + bx * pitch
@@ -68,12 +68,14 @@ def townscape_sample(seed: int = 0) -> Sample:
                     if h <= 16.0 and rng.random() < 0.6:
                         mb.add(*gable_roofs(lo, hi, np.array([rng.uniform(2.5, 4.5)])), roof_mats[rng.integers(2)])
     scene = mb.build("townscape")
-    # The path: down the street between block columns 1 and 2, then turning east.
+    # The path: up the street between block columns 1 and 2 (x = sx), then
+    # round the corner into the street between block rows 2 and 3 (y = sy).
     sx = -extent / 2 + 2 * pitch - STREET / 2
-    keys_e = np.array([[sx, -extent / 2 - 20, 3.0], [sx, -20.0, 4.0], [sx + 2, 18.0, 5.5],
-                       [sx + 18, 28.0, 7.0], [sx + 50, 32.0, 8.0]])
-    keys_t = np.array([[sx, 40.0, 6.0], [sx + 4, 60.0, 8.0], [sx + 40, 60.0, 7.0],
-                       [sx + 90, 34.0, 6.0], [sx + 140, 30.0, 5.0]])
+    sy = -extent / 2 + 3 * pitch - STREET / 2
+    keys_e = np.array([[sx, -extent / 2 - 20, 3.0], [sx, -45.0, 4.0], [sx, sy - 13, 5.0],
+                       [sx + 8, sy - 1, 6.0], [sx + 70, sy, 8.0]])
+    keys_t = np.array([[sx, 0.0, 5.0], [sx, 45.0, 6.0], [sx + 25, sy + 15, 6.0],
+                       [sx + 60, sy + 1, 6.0], [sx + 140, sy, 5.0]])
     eyes = interpolate(keys_e, FRAMES, "catmull-rom")
     targets = interpolate(keys_t, FRAMES, "catmull-rom")
     path = make_path(eyes, targets, RESOLUTION, fov_y=55.0, near=0.3, far=600.0, fps=FPS)

@@ -1,0 +1,144 @@
+"""Direct still renders with skylight (paper §3) — the reference image.
+
+The mesh is seen through an ID buffer (the acquisition's, paper §4.1), each
+pixel's view ray meets its triangle exactly, and the light at that surface
+point comes from the illuminance engine: every sky element through its shadow
+map (or ray cast) plus the sun, summed in float — the modern form of the
+paper's accumulation buffer — with the paper's adaptive shadow maps for a
+view (regions from near to far, §3.2) and per-polygon LOD (§3.3): the polygon's
+distance d_p from the eye, M_p = area x |cos| towards the eye, the same alpha
+(1 / pixel solid angle) and mu as the point database, the residual as ambient.
+Pixels without geometry show the sky's own luminance in that direction.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from skypoint.camera_path import CameraPath
+from skypoint.errors import InputError
+from skypoint.light.result import LodInputs
+from skypoint.scene import Scene
+from skypoint.sky.types import SkyElements
+
+#: Shadow-map regions for a still, near to far from the eye (the paper used 2).
+STILL_REGIONS = 2
+
+
+@dataclass(frozen=True)
+class SurfacePixels:
+    """The surface seen at each covered pixel of one frame.
+
+    rows, cols: (N,) int pixel coordinates (top row 0); triangle: (N,) int64;
+    points: (N, 3) float64 m on the triangle; normals: (N, 3) unit, facing the eye.
+    """
+
+    rows: np.ndarray
+    cols: np.ndarray
+    triangle: np.ndarray
+    points: np.ndarray
+    normals: np.ndarray
+
+
+@dataclass(frozen=True)
+class StillImage:
+    """A rendered frame.
+
+    linear: (h, w, 3) float32 cd/m^2 (albedo x light / pi; sky where empty).
+    lux: (h, w) float32 sky + sun illuminance at the surface; NaN where no geometry.
+    sky_lux, sun_lux: (h, w) float32 the two parts (NaN where no geometry).
+    elements_used: (h, w) int32 sky elements evaluated (0 where no geometry).
+    seconds: time per stage.
+    """
+
+    linear: np.ndarray
+    lux: np.ndarray
+    sky_lux: np.ndarray
+    sun_lux: np.ndarray
+    elements_used: np.ndarray
+    seconds: dict[str, float]
+
+
+def check_frame(path: CameraPath, k: int) -> None:
+    """Reject a frame index outside the path."""
+    if not 0 <= k < path.n_frames:
+        raise InputError(f"frame {k} is out of range: the path has frames 0..{path.n_frames - 1}", path.source)
+
+
+def surface_pixels(scene: Scene, path: CameraPath, k: int, ctx=None) -> SurfacePixels:
+    """ID-buffer render of frame k, then exact ray-triangle hits per pixel."""
+    from skypoint.db.acquire import Acquirer
+    from skypoint.db.intersect import intersect_rays
+
+    acq = Acquirer(scene, path, ctx)
+    try:
+        ids = acq.render_ids(k, cover=False)
+    finally:
+        acq.release()
+    rows, cols = np.nonzero(ids)
+    tri = ids[rows, cols].astype(np.int64) - 1
+    dirs = path.pixel_directions(k, rows, cols)
+    hits = intersect_rays(path.eyes[k], dirs, scene.vertices[scene.triangles[tri]])
+    keep = hits.valid
+    rows, cols, tri, dirs = rows[keep], cols[keep], tri[keep], dirs[keep]
+    normals = scene.face_normals[tri]
+    normals = np.where((np.einsum("ij,ij->i", normals, dirs) > 0)[:, None], -normals, normals)
+    return SurfacePixels(rows, cols, tri, hits.points[keep], normals)
+
+
+def polygon_lod(scene: Scene, triangles: np.ndarray, eye: np.ndarray) -> LodInputs:
+    """Per-polygon LOD inputs (paper §3.3) for the pixels' triangles: d_p from the
+    polygon's centre to the eye, footprint = its area, cos towards the eye."""
+    centre = scene.corners[triangles].mean(axis=1)
+    to_eye = np.asarray(eye, np.float64) - centre
+    d = np.linalg.norm(to_eye, axis=1)
+    cos = np.abs(np.einsum("ij,ij->i", scene.face_normals[triangles], to_eye)) / np.maximum(d, 1e-9)
+    return LodInputs(d, scene.areas[triangles], cos)
+
+
+def pixel_solid_angle(path: CameraPath) -> float:
+    """Solid angle (sr) of a pixel at the image centre: alpha = 1 / this."""
+    return float((2 * np.tan(np.radians(path.fov_y) / 2) / path.resolution[1]) ** 2)
+
+
+def sky_background(sky, path: CameraPath, k: int) -> np.ndarray:
+    """(h, w, 3) float32 linear sky luminance x colour along each pixel's ray."""
+    d = path.pixel_directions(k).reshape(-1, 3)
+    w, h = path.resolution
+    return (sky.luminance(d)[:, None] * sky.colour(d)).reshape(h, w, 3).astype(np.float32)
+
+
+def render_frame(scene: Scene, sky, path: CameraPath, k: int, *, lod: bool = True,
+                 elements: SkyElements | int | None = None, mu: float | None = None, backend: str = "auto",
+                 n_regions: int = STILL_REGIONS, samples: int = 1, ctx=None) -> StillImage:
+    """Render frame k of `path`: the paper's still image, lit by `sky` (a skypoint.sky.Sky)."""
+    from skypoint.light.illuminance import IlluminanceEngine
+    from skypoint.sky import split_sky
+
+    check_frame(path, k)
+    t0 = time.perf_counter()
+    if not isinstance(elements, SkyElements):
+        elements = split_sky(sky, elements=elements)
+    surf = surface_pixels(scene, path, k, ctx)
+    t1 = time.perf_counter()
+    eye = path.eyes[k]
+    engine = IlluminanceEngine(scene, elements, sky.sun, backend, mu=mu, pixel_solid_angle=pixel_solid_angle(path),
+                               samples=samples, regions="view", viewer=eye, n_regions=n_regions)
+    try:
+        light = engine.evaluate(surf.points, surf.normals, polygon_lod(scene, surf.triangle, eye) if lod else None)
+    finally:
+        engine.close()
+    t2 = time.perf_counter()
+    w, h = path.resolution
+    linear = sky_background(sky, path, k)
+    sun_rgb = 0.0 if engine.sun is None else light.sun_lux[:, None] * np.asarray(engine.sun.colour)[None, :]
+    linear[surf.rows, surf.cols] = scene.albedo[surf.triangle] * (light.sky_rgb + sun_rgb) / np.pi
+    sky_lux, sun_lux = np.full((h, w), np.nan, np.float32), np.full((h, w), np.nan, np.float32)
+    used = np.zeros((h, w), np.int32)
+    sky_lux[surf.rows, surf.cols] = light.sky_lux
+    sun_lux[surf.rows, surf.cols] = light.sun_lux
+    used[surf.rows, surf.cols] = light.elements_used
+    seconds = {"surface": t1 - t0, "light": t2 - t1, "total": time.perf_counter() - t0}
+    return StillImage(linear, sky_lux + sun_lux, sky_lux, sun_lux, used, seconds)
