@@ -1,0 +1,65 @@
+"""The paper's still experiment (§5): 300k-triangle boxes, 471 sky elements,
+512x512, two shadow-map regions; the full image against the LOD image.
+
+Prints seconds for each, the speed-up and the mean 8-bit difference beside the
+paper's figures (107.2 s vs 69.8 s, 1.5x, mean difference 7.2).
+Run: python bench/still.py [--backend auto|gpu|raycast] [--triangles N] [--frame K] [--out DIR]
+"""
+from __future__ import annotations
+
+import argparse
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from skypoint.render.still import render_frame
+from skypoint.render.tonemap import exposure_for_sky, to_8bit
+from skypoint.samples.boxes import boxes_sample
+from skypoint.sky import sky_from_dict, split_sky
+
+
+def run(backend: str, triangles: int, frame: int, out: Path | None, mu: float | None = None) -> dict:
+    sample = boxes_sample(triangles)
+    sky = sky_from_dict(tomllib.loads(sample.sky_toml))
+    elements = split_sky(sky, elements=471)
+    k = exposure_for_sky(sky)
+    render_frame(sample.scene, sky, sample.path, frame, lod=True, elements=elements, backend=backend)  # warm-up
+    full = render_frame(sample.scene, sky, sample.path, frame, lod=False, elements=elements, backend=backend)
+    lod = render_frame(sample.scene, sky, sample.path, frame, lod=True, elements=elements, backend=backend, mu=mu)
+    a, b = to_8bit(full.linear, k), to_8bit(lod.linear, k)
+    diff = np.abs(a.astype(int) - b.astype(int))
+    used = lod.elements_used[lod.elements_used > 0]
+    if out is not None:
+        from PIL import Image
+
+        out.mkdir(parents=True, exist_ok=True)
+        Image.fromarray(a).save(out / "still_full.png")
+        Image.fromarray(b).save(out / "still_lod.png")
+    return {"elements": len(elements), "full_s": full.seconds["total"], "lod_s": lod.seconds["total"],
+            "speedup": full.seconds["total"] / lod.seconds["total"], "mean_diff_8bit": float(diff.mean()),
+            "max_diff_8bit": int(diff.max()), "mean_elements_lod": float(used.mean()) if used.size else 0.0,
+            "backend": backend}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--backend", default="auto")
+    ap.add_argument("--triangles", type=int, default=300_000)
+    ap.add_argument("--frame", type=int, default=15)
+    ap.add_argument("--mu", type=float, default=None)
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args()
+    r = run(args.backend, args.triangles, args.frame, args.out, args.mu)
+    print(f"still image, {args.triangles} triangles, {r['elements']} elements, 512x512, 2 regions, backend {r['backend']}")
+    print(f"{'':24s} {'skypoint':>10s} {'paper':>8s}")
+    print(f"{'full image (s)':24s} {r['full_s']:10.2f} {107.2:8.1f}")
+    print(f"{'LOD image (s)':24s} {r['lod_s']:10.2f} {69.8:8.1f}")
+    print(f"{'speed-up':24s} {r['speedup']:10.2f} {1.5:8.1f}")
+    print(f"{'mean 8-bit difference':24s} {r['mean_diff_8bit']:10.3f} {7.2:8.1f}")
+    print(f"{'max 8-bit difference':24s} {r['max_diff_8bit']:10d}")
+    print(f"{'mean elements (LOD)':24s} {r['mean_elements_lod']:10.1f}")
+
+
+if __name__ == "__main__":
+    main()
