@@ -143,6 +143,7 @@ class DepthAtlas:
         """Render each tile's map into its rectangle; returns their origins."""
         ctx = self.ctx
         origins = self.layout(tile_size)[:len(tiles)]
+        previous = ctx.fbo                       # restored below: other renderers share the context
         self.fbo.use()
         ctx.disable(ctx.CULL_FACE)
         ctx.enable(ctx.DEPTH_TEST)
@@ -154,6 +155,10 @@ class DepthAtlas:
             u_light.write(tile.light.T.astype(np.float32).tobytes())
             for first, count in self.buckets.ranges(tile, d):
                 self.vao.render(self.ctx.TRIANGLES, vertices=3 * count, first=3 * first)
+        if isinstance(previous, type(self.fbo)):
+            previous.use()
+        else:                                    # a standalone context: the default framebuffer
+            ctx.detect_framebuffer(0).use()
         return origins
 
     def release(self) -> None:

@@ -1,0 +1,91 @@
+"""Illuminance against analytic answers, both backends (paper §3.1-3.2).
+
+Tolerances: ILLUMINANCE_ANALYTIC_REL_TOL (1 %) is the sampling budget; the
+element split itself is exact for planes that see whole elements (the
+illuminance-vector directions of skypoint/sky/elements.py) and within 0.1 % for
+a vertical plane at 471 elements (elements it cuts).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from skypoint.defaults import ILLUMINANCE_ANALYTIC_REL_TOL as TOL
+from skypoint.light.illuminance import IlluminanceEngine, compute_illuminance
+from skypoint.sky import make_sky, make_sun, split_sky
+from test_light_helpers import box, canyon, canyon_end_error, far_triangle, ground, merge
+
+BACKENDS = ["raycast", pytest.param("gpu", marks=pytest.mark.gl)]
+L = 1000.0   # cd/m^2
+
+
+@pytest.fixture(scope="module")
+def uniform():
+    return split_sky(make_sky("uniform", zenith_luminance=L), elements=471)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_unobstructed_horizontal_and_vertical(backend, uniform):
+    pts = np.array([[0, 0, 0.0], [1, 2, 0.0], [0, 0, 0.0]])
+    nrm = np.array([[0, 0, 1.0], [0, 0, 1.0], [np.sin(0.3), np.cos(0.3), 0.0]])
+    r = compute_illuminance(far_triangle(), uniform, None, pts, nrm, backend=backend)
+    # uniform sky: pi L on a horizontal plane, pi L / 2 on a vertical one (no ground light)
+    np.testing.assert_allclose(r.sky_lux, [np.pi * L, np.pi * L, np.pi * L / 2], rtol=TOL)
+    assert np.all(r.sun_lux == 0) and np.all(r.elements_used > 0)
+    # sky_rgb carries the same lux (colours have luminance 1)
+    np.testing.assert_allclose(r.sky_rgb @ [0.2126, 0.7152, 0.0722], r.sky_lux, rtol=1e-9)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_cie_type5_horizontal_equals_its_integral(backend):
+    sky = make_sky(5, horizontal_illuminance=12000.0, sun=make_sun(30.0, 180.0, 0.0))
+    el = split_sky(sky, elements=471)
+    r = compute_illuminance(far_triangle(), el, sky.sun, np.zeros((1, 3)), np.array([[0, 0, 1.0]]), backend=backend)
+    assert r.sky_lux[0] == pytest.approx(12000.0, rel=TOL)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("ratio", [0.5, 1.0, 2.0])
+def test_street_canyon_floor_centre(backend, ratio, uniform):
+    height = 10.0
+    width, half = ratio * height, 40 * height
+    # 400 m either way: the finite length changes the view factor by < 0.1 %
+    assert canyon_end_error(width, height, half) < 1e-3
+    expected = np.pi * L * width / np.sqrt(width**2 + 4 * height**2)
+    # 16 visibility samples per element: the strip's edge elements are partly
+    # visible, and one sample each would leave several % of sampling noise
+    r = compute_illuminance(canyon(width, height, half), uniform, None, np.array([[0.0, 0.0, 0.0]]),
+                            np.array([[0, 0, 1.0]]), backend=backend, samples=16)
+    assert r.sky_lux[0] == pytest.approx(expected, rel=TOL)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_sun_on_plane_and_in_the_shadow_of_a_box(backend, uniform):
+    sun = make_sun(35.0, 200.0, 80000.0)
+    scene = merge(ground(200.0), box((-5, -5, 0), (5, 5, 20)))
+    # north-east of the box, away from the sun (azimuth 200 deg: south-south-west)
+    d = sun.direction
+    behind = -np.array([d[0], d[1], 0]) / np.hypot(d[0], d[1])
+    pts = np.array([[60.0, 60.0, 0.0], *(behind * s + [0, 0, 0] for s in (8.0, 15.0))])
+    r = compute_illuminance(scene, uniform, sun, pts, np.tile([0, 0, 1.0], (3, 1)), backend=backend)
+    # open ground: DNI sin(alt); ground 8-15 m behind a 20 m box: shadow (reaches 28 m)
+    assert r.sun_lux[0] == pytest.approx(80000.0 * np.sin(np.radians(35.0)), rel=1e-6)
+    assert np.all(r.sun_lux[1:] == 0.0)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_engine_is_reusable_and_independent_of_chunking(backend, uniform):
+    rng = np.random.default_rng(5)
+    scene = canyon(10.0, 10.0, 100.0)
+    pts = np.column_stack([rng.uniform(-50, 50, 300), rng.uniform(-4.5, 4.5, 300), np.zeros(300)])
+    nrm = np.tile([0, 0, 1.0], (300, 1))
+    eng = IlluminanceEngine(scene, uniform, None, backend=backend)
+    whole = eng.evaluate(pts, nrm)
+    parts = [eng.evaluate(pts[s:s + 70], nrm[s:s + 70]) for s in range(0, 300, 70)]
+    eng.close()
+    joined = np.concatenate([p.sky_lux for p in parts])
+    # the raycast samples depend on the point alone: equal up to float summation
+    # order (1e-12); shadow maps are
+    # fitted per region, so the gpu agrees to the texel (a fraction of a %)
+    tol = 1e-12 if backend == "raycast" else 0.01
+    np.testing.assert_allclose(joined, whole.sky_lux, rtol=tol)

@@ -1,0 +1,81 @@
+"""LOD maths (paper §3.3) and sampling helpers: pure numpy, no GL."""
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from skypoint.light.lod import octahedral_cell, plan_lod, screen_weight
+from skypoint.light.regions import grid_regions, view_regions
+from skypoint.light.result import LodInputs
+from skypoint.light.sampling import point_hash, strata_directions
+from skypoint.sky import make_sky, split_sky
+
+
+def test_plan_lod_keeps_the_smallest_j_meeting_mu():
+    # one point, contributions 50, 30, 15, 5 lux (sum 100), weight 1 pixel
+    e = np.array([[5.0, 50.0, 15.0, 30.0]], np.float32)
+    n = np.array([[0.0, 0.0, 1.0]])
+    # residuals after keeping 1, 2, 3: 50, 20, 5 -> mu = 21 keeps 2 (R = 20 < 21)
+    plan = plan_lod(e, n, np.array([1.0]), mu=21.0)
+    assert plan.used[0] == 2
+    kept = e[0] >= plan.threshold[0]
+    assert set(np.flatnonzero(kept)) == {1, 3}
+    # without LOD every positive element is evaluated
+    assert plan_lod(e, n, None, 21.0).used[0] == 4
+    # a point 10x farther has 1/100 the weight: R < 2100 lets it keep none
+    assert plan_lod(e, n, np.array([0.01]), mu=21.0).used[0] == 0
+
+
+def test_screen_weight_is_pixels_covered():
+    # 1 m^2 facing the viewer at 100 m subtends 1e-4 sr; at 1e-6 sr per pixel: 100 pixels
+    w = screen_weight(LodInputs(np.array([100.0]), np.array([1.0]), np.array([1.0])), alpha=1e6)
+    assert np.isclose(w[0], 100.0, rtol=1e-12)
+
+
+def test_octahedral_cells_separate_opposite_normals_and_join_near_ones():
+    n = np.array([[0, 0, 1.0], [0, 0, -1.0], [1, 0, 0], [0.9999, 0.01, 0]])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    c = octahedral_cell(n)
+    assert c[0] != c[1] and c[2] == c[3]
+
+
+def test_strata_directions_lie_inside_their_elements():
+    el = split_sky(make_sky("uniform", zenith_luminance=1.0), elements=145)
+    t = strata_directions(el)
+    z = np.arccos(np.clip(t[..., 2], -1, 1))
+    assert np.all(z >= el.bounds[:, None, 0] - 1e-6) and np.all(z <= el.bounds[:, None, 1] + 1e-6)
+
+
+def test_point_hash_depends_on_position_only():
+    rng = np.random.default_rng(3)
+    p = rng.uniform(-500, 500, (1000, 3))
+    h = point_hash(p)
+    perm = rng.permutation(len(p))
+    assert np.array_equal(point_hash(p[perm]), h[perm])
+    # 16 classes are used about equally (1000/16 = 62 each, Poisson sd ~8)
+    counts = np.bincount(h % 16, minlength=16)
+    assert counts.min() > 30 and counts.max() < 100
+
+
+def test_regions_partition_the_points():
+    rng = np.random.default_rng(4)
+    p = rng.uniform(-300, 300, (20000, 3))
+    regions = grid_regions(p, max_points=3000, min_size=1.0)
+    allidx = np.sort(np.concatenate(regions))
+    assert np.array_equal(allidx, np.arange(len(p))) and max(map(len, regions)) <= 3000
+    near, far = view_regions(p, np.zeros(3), 2)
+    assert np.linalg.norm(p[near], axis=1).max() <= np.linalg.norm(p[far], axis=1).min()
+
+
+def test_lod_maths_and_raycast_need_no_gl():
+    # STYLE: two tiers; the engine, LOD maths and raycast backend import no moderngl
+    import subprocess
+
+    code = ("import sys, numpy as np; from skypoint.light.illuminance import IlluminanceEngine; "
+            "from skypoint.sky import make_sky, split_sky; from skypoint.scene import make_scene; "
+            "e = IlluminanceEngine(make_scene(np.eye(3), np.array([[0, 1, 2]])), "
+            "split_sky(make_sky('uniform', zenith_luminance=1.0), elements=20), None, backend='raycast'); "
+            "e.evaluate(np.zeros((1, 3)) + 5, np.array([[0, 0, 1.0]])); print('moderngl' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
