@@ -129,14 +129,12 @@ DB_COMPRESS_LEVEL: int = 1
 #: below it, decompression time buys too little disk.
 DB_COMPRESS_MIN_SAVING: float = 0.05
 
-#: Coverage rule (paper §4.1, "already in the database"): a stored point covers
-#: the pixel it projects into when its eye depth is within
-#: z * (COVER_DEPTH_REL + pixel_angle * min(tan(theta), COVER_MAX_TAN)) of the
-#: mesh depth z there. 0.5 % is ~4x the 24-bit depth buffer's error at 5 km
-#: with a 0.5 m near plane (z/near * 2^-24 = 6e-4); the tan term is how far a
-#: surface tilted by theta moves in depth across one pixel.
+#: Coverage rule (paper §4.1, "already in the database"): a stored point is a
+#: surfel (the ellipse through its acquisition pixel's corners, coverage.py)
+#: and covers a pixel whose ray meets it within z * COVER_DEPTH_REL of the
+#: mesh eye depth z there. 0.5 % is ~4x the 24-bit depth buffer's error at
+#: 5 km with a 0.5 m near plane (z/near * 2^-24 = 6e-4).
 COVER_DEPTH_REL: float = 0.005
-COVER_MAX_TAN: float = 20.0
 
 #: A stored point also covers only if it faces the camera: cos(normal, to-eye)
 #: >= this. Slightly negative so octahedral rounding (~1e-4) of a grazing
@@ -231,3 +229,8 @@ ILLUMINANCE_ANALYTIC_REL_TOL: float = 0.01
 #: which an energy threshold alone does not do when the horizon is as bright.
 SKY_CIRCUMSOLAR_DEG: float = 10.0
 SKY_CIRCUMSOLAR_TIGHTENING: float = 4.0
+
+#: Largest splat half-size (pixels) the coverage test draws for one stored
+#: point; a surfel projecting larger (the camera came within a few pixel
+#: footprints of it) covers only this much and new points fill the rest.
+COVER_MAX_SPLAT_PX: int = 8
