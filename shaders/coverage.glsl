@@ -52,15 +52,17 @@ void main() {
     if (i >= n_points) return;
     uint b = 6u * i;
     vec3 p = vec3(points[b], points[b + 1u], points[b + 2u]);
+    vec4 clip = mvp * vec4(p, 1.0);
+    if (clip.w <= near_plane) return;                 // clip.w = eye depth along the axis
+    // cheap frustum test first: most stored points are out of view
+    vec2 margin = vec2(1.0) + 2.0 * float(max_radius + 1) / vec2(size);
+    if (any(greaterThan(abs(clip.xy), margin * clip.w))) return;
     vec3 n = decode_octahedral(floatBitsToUint(points[b + 3u]));
-    float area = points[b + 4u];
-    vec3 e0 = eyes[floatBitsToUint(points[b + 5u])].xyz;
-
     vec3 to_eye = eye - p;
     float dist = length(to_eye);
     if (dot(n, to_eye) < min_facing * dist) return;   // the back of a wall covers nothing
-    vec4 clip = mvp * vec4(p, 1.0);
-    if (clip.w <= near_plane) return;                 // clip.w = eye depth along the axis
+    float area = points[b + 4u];
+    vec3 e0 = eyes[floatBitsToUint(points[b + 5u])].xyz;
 
     // The acquisition pixel on the surface: side a across the acquisition ray,
     // a / cos0 along its projection u onto the tangent plane.
@@ -73,13 +75,13 @@ void main() {
     // Ellipse through the rectangle's corners: semi-axes sqrt(2) * half sides.
     float ru = 0.70710678 * a / cos0, rv = 0.70710678 * a;
 
-    // Bounding square in pixels: the long semi-axis at this distance, off-axis
-    // pixels being smaller by cos(alpha) = clip.w / dist.
-    float r_px = ru * dist / (clip.w * clip.w * pixel_angle) + 1.0;
-    int r = min(int(ceil(r_px)), max_radius);
+    // Pixels whose centres can fall inside: within the long semi-axis R (in
+    // pixels at this distance; off-axis pixels are smaller by cos(alpha) =
+    // clip.w / dist) of the projected centre, 10 % margin for perspective.
+    float R = min(1.1 * ru * dist / (clip.w * clip.w * pixel_angle), float(max_radius));
     vec2 centre = (clip.xy / clip.w * 0.5 + 0.5) * vec2(size);
-    ivec2 c = ivec2(floor(centre));
-    ivec2 lo = max(c - ivec2(r), ivec2(0)), hi = min(c + ivec2(r), size - 1);
+    ivec2 lo = max(ivec2(ceil(centre - R - 0.5)), ivec2(0));
+    ivec2 hi = min(ivec2(floor(centre + R - 0.5)), size - 1);
     float pn = dot(n, p - eye);
     for (int y = lo.y; y <= hi.y; ++y) {
         for (int x = lo.x; x <= hi.x; ++x) {

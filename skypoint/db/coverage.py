@@ -58,17 +58,19 @@ def covered_pixels(path: CameraPath, k: int, mesh_depth: np.ndarray, position: n
     p, n, dist, z = p[keep], n[keep], dist[keep], z[keep]
     u, v, ru, rv = surfel_axes(p, n, np.asarray(footprint)[keep], path.eyes[np.asarray(frame)[keep]])
     pixel_angle = 2 * tan / h
-    r = np.minimum(np.ceil(ru * dist / (z * z * pixel_angle) + 1.0), defaults.COVER_MAX_SPLAT_PX).astype(int)
-    # pixel coordinates with the origin at the bottom-left, as in GL
-    cx = np.floor(((p - eye) @ right / (z * tan * path.aspect) * 0.5 + 0.5) * w).astype(int)
-    cy = np.floor(((p - eye) @ up / (z * tan) * 0.5 + 0.5) * h).astype(int)
+    big_r = np.minimum(1.1 * ru * dist / (z * z * pixel_angle), defaults.COVER_MAX_SPLAT_PX)
+    # projected centre in pixels with the origin at the bottom-left, as in GL
+    fx = ((p - eye) @ right / (z * tan * path.aspect) * 0.5 + 0.5) * w
+    fy = ((p - eye) @ up / (z * tan) * 0.5 + 0.5) * h
+    cx, cy = np.floor(fx).astype(int), np.floor(fy).astype(int)
+    lo_x, hi_x = np.ceil(fx - big_r - 0.5).astype(int) - cx, np.floor(fx + big_r - 0.5).astype(int) - cx
+    lo_y, hi_y = np.ceil(fy - big_r - 0.5).astype(int) - cy, np.floor(fy + big_r - 0.5).astype(int) - cy
     pn = np.einsum("ij,ij->i", n, p - eye)
     covered = np.zeros((h, w), bool)   # GL rows (bottom first) until the end
     depth_gl = mesh_depth[::-1]
-    rmax = int(r.max(initial=0))
-    for dy in range(-rmax, rmax + 1):
-        for dx in range(-rmax, rmax + 1):
-            sel = np.nonzero((np.abs(dx) <= r) & (np.abs(dy) <= r))[0]
+    for dy in range(int(lo_y.min(initial=0)), int(hi_y.max(initial=0)) + 1):
+        for dx in range(int(lo_x.min(initial=0)), int(hi_x.max(initial=0)) + 1):
+            sel = np.nonzero((lo_x <= dx) & (dx <= hi_x) & (lo_y <= dy) & (dy <= hi_y))[0]
             x, y = cx[sel] + dx, cy[sel] + dy
             inside = (x >= 0) & (x < w) & (y >= 0) & (y < h)
             sel, x, y = sel[inside], x[inside], y[inside]
