@@ -205,11 +205,13 @@ SHADOW_ATLAS_TEXELS: int = 4096
 REGION_MAX_POINTS: int = 65_536
 REGION_MIN_SIZE_M: float = 24.0
 
-#: Shadow-map bias in texels: the receiver moves NORMAL_OFFSET texels along
-#: its normal and the depth test allows SLOPE texels * tan(incidence) more,
-#: which removes self-shadow acne on flat ground and walls at 1.5 texels while
-#: a receiver behind a wall more than ~2 texels away stays shadowed.
-SHADOW_NORMAL_OFFSET_TEXELS: float = 1.0
+#: Shadow-map bias in texels: the receiver moves NORMAL_OFFSET * sin(incidence)
+#: texels along its normal and the depth test allows SLOPE texels *
+#: tan(incidence) more. Measured on a 10 m canyon with 0.3 m texels: offset 0
+#: leaves 0.1 % acne on flat ground, 0.25 none, and each further 0.25 texel
+#: lifts floor points into ~0.7 % more sky; so 0.25. A receiver more than ~2
+#: texels behind a thin wall stays shadowed.
+SHADOW_NORMAL_OFFSET_TEXELS: float = 0.25
 SHADOW_SLOPE_BIAS_TEXELS: float = 1.0
 SHADOW_CONSTANT_BIAS_M: float = 2e-3
 
