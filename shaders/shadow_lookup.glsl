@@ -11,21 +11,24 @@ struct ShadowTile {
 
 // 1.0 where the receiver at p (normal n, unit direction to the light d) sees
 // the light in `tile`, else 0.0. Bias (defaults.py SHADOW_*): the receiver is
-// moved `normal_offset` texels along its normal (removes acne on flat ground
-// and walls), and the depth test allows `slope` texels times tan(incidence)
-// plus a constant more; both are in texels so a receiver more than ~2 texels
-// behind a thin wall stays in its shadow.
+// moved `normal_offset` texels times sin(incidence) along its normal (the
+// depth error across a texel grows with sin; a receiver facing the light needs
+// none, so ground under a high sky element is not lifted into more sky), and
+// the depth test allows `slope` texels times tan(incidence) plus a constant
+// more; both are in texels so a receiver more than ~2 texels behind a thin
+// wall stays in its shadow.
 float shadow_visible(sampler2D atlas, ShadowTile tile, vec3 p, vec3 n, vec3 d,
                      float normal_offset, float slope, float constant_bias) {
     float texel = tile.colour.w;
     float cos_i = clamp(dot(n, d), 0.0, 1.0);
-    vec3 q = p + n * (normal_offset * texel);
+    float sin_i = sqrt(max(1.0 - cos_i * cos_i, 0.0));
+    vec3 q = p + n * (normal_offset * texel * sin_i);
     vec4 c = tile.light * vec4(q, 1.0);
     vec2 uv = c.xy * 0.5 + 0.5;
     if (any(lessThan(uv, vec2(0.0))) || any(greaterThanEqual(uv, vec2(1.0)))) return 1.0;
     ivec2 t = tile.rect.xy + ivec2(uv * vec2(tile.rect.zw));
     float stored = texelFetch(atlas, t, 0).r;
-    float tan_i = min(sqrt(max(1.0 - cos_i * cos_i, 0.0)) / max(cos_i, 1e-3), 10.0);
+    float tan_i = min(sin_i / max(cos_i, 1e-3), 10.0);
     float bias = (slope * texel * tan_i + constant_bias) / tile.params.x;
     float depth = c.z * 0.5 + 0.5;
     return depth - bias <= stored ? 1.0 : 0.0;
