@@ -5,12 +5,12 @@
 #include "points_raster.glsl"
 
 void splat(uint i) {
-    ivec2 p0; int s; float d; vec2 px;
-    if (!project(i, p0, s, d, px)) return;
-    uint bits = floatBitsToUint(d);
-    ivec2 lo = max(p0, ivec2(0)), hi = min(p0 + s, size);
-    for (int y = lo.y; y < hi.y; ++y)
-        for (int x = lo.x; x < hi.x; ++x)
-            atomicMin(depth[y * size.x + x], bits);
+    Splat sp;
+    if (!project(i, sp)) return;
+    for (int y = sp.lo.y; y < sp.hi.y; ++y)
+        for (int x = sp.lo.x; x < sp.hi.x; ++x) {
+            float d, r2;
+            if (covers(sp, ivec2(x, y), d, r2)) atomicMin(depth[y * size.x + x], floatBitsToUint(d));
+        }
 }
 #endif

@@ -1,25 +1,32 @@
 // Plain GL_POINTS drawing of the stored points (paper §4.3 playback as the
 // paper did it): the fallback where compute shaders are missing, and the
 // baseline of bench/playback.py. Same splat size rule as the compute
-// rasteriser (points_raster.glsl), hardware depth test, no averaging.
+// rasteriser's squares (points_raster.glsl), a square as wide as the surfel's
+// major axis for surfels; hardware depth test, no averaging.
 #include "common.glsl"
 #if defined VERTEX_SHADER
 in vec3 in_pos;        // m
-in uint in_packed;     // half sqrt(footprint) m | snorm8 octahedral normal << 16
+in uint in_axes;       // snorm8 octahedral normal | surfel axis << 16 (0: none)
+in uint in_radii;      // half semi-axes (m), or half sqrt(footprint) without normals
 in uvec2 in_colour;    // half (r, g), half (b, lux/pi)
 uniform mat4 view_proj;
+uniform ivec2 size;
 uniform float splat_k;
-uniform int max_splat;
+uniform int max_half;
 uniform float exposure;
 uniform vec3 eye;
 uniform int has_normal;
-uniform float min_cos;
-#include "points_splat.glsl"
 out vec4 v_value;      // display-linear rgb, lux/pi x exposure
 out float v_depth;     // view depth (m)
 void main() {
     gl_Position = view_proj * vec4(in_pos, 1.0);
-    gl_PointSize = float(splat_side(in_pos, in_packed, gl_Position.w));
+    float w = max(gl_Position.w, 1e-6);
+    // a square as wide as the surfel's larger axis would be seen face-on
+    float side = splat_k * unpackHalf2x16(in_radii).x / w;
+    if (has_normal != 0) {
+        side = 2.0 * splat_k * max(unpackHalf2x16(in_radii).x, unpackHalf2x16(in_radii).y) / w;
+    }
+    gl_PointSize = clamp(floor(side + 0.5), 1.0, 2.0 * float(max_half));
     v_depth = gl_Position.w;
     v_value = min(vec4(unpackHalf2x16(in_colour.x), unpackHalf2x16(in_colour.y)) * exposure, vec4(ACCUM_MAX));
 }

@@ -1,10 +1,17 @@
-// Splat side in pixels of one stored point (paper §4.3 playback), shared by
-// the compute rasteriser and the GL_POINTS fallback: the side of the square
-// whose area is the point's footprint projected on screen,
-// round(splat_k * sqrt(footprint * max(|cos v|, min_cos)) / depth), in [1, max_splat].
-// Needs uniforms splat_k, max_splat, eye, has_normal, min_cos.
-vec3 decode_octahedral8(uint word) {
-    vec2 f = unpackSnorm4x8(word).zw;    // bytes 2 and 3 of the word
+// The footprint of one stored point on screen (paper §4.3 playback), shared
+// by the compute rasteriser and the GL_POINTS fallback.
+//
+// With normals, a point is a surfel: the ellipse through the corners of the
+// pixel that acquired it, on its tangent plane (semi-axes ru along axis u, rv
+// along n x u) -- the rule the database's acquisition used to decide that a
+// pixel was already covered (shaders/coverage.glsl), so on the path the
+// surfels close every pixel that acquisition skipped. A pixel belongs to the
+// splat when its centre ray meets the ellipse; the hit's depth is the depth.
+// Without normals, a square of side splat_k * sqrt(footprint) / depth px.
+// Needs uniforms eye, ray_basis (points_sky.glsl's), has_normal, min_facing,
+// splat_k, max_half, size.
+
+vec3 decode_octahedral8(vec2 f) {
     vec3 v = vec3(f, 1.0 - abs(f.x) - abs(f.y));
     float t = max(-v.z, 0.0);
     v.x -= v.x >= 0.0 ? t : -t;
@@ -12,11 +19,39 @@ vec3 decode_octahedral8(uint word) {
     return normalize(v);
 }
 
-int splat_side(vec3 pos, uint word, float depth) {
-    float side = unpackHalf2x16(word).x;  // sqrt(footprint), m
-    if (has_normal != 0) {
-        float c = abs(dot(decode_octahedral8(word), normalize(eye - pos)));
-        side *= sqrt(max(c, min_cos));
-    }
-    return clamp(int(splat_k * side / max(depth, 1e-6) + 0.5), 1, max_splat);
+struct Surfel {
+    vec3 p, n, u, v;   // centre (m), normal, unit axes
+    vec2 inv_r;        // 1 / semi-axes (1/m)
+};
+
+Surfel unpack_surfel(vec3 p, uint axes, uint radii) {
+    vec4 f = unpackSnorm4x8(axes);
+    Surfel s;
+    s.p = p;
+    s.n = decode_octahedral8(f.xy);
+    vec3 u = decode_octahedral8(f.zw);
+    s.u = normalize(u - dot(u, s.n) * s.n);   // re-orthogonalise after rounding
+    s.v = cross(s.n, s.u);
+    s.inv_r = 1.0 / max(unpackHalf2x16(radii), vec2(1e-6));
+    return s;
+}
+
+// Ray through the centre of pixel (col, row), row 0 = top, not normalised:
+// its component along the view axis is 1, so a hit at eye + t*dir has depth t.
+vec3 pixel_ray(ivec2 pix) {
+    vec2 ndc = vec2((float(pix.x) + 0.5) / float(size.x) * 2.0 - 1.0, 1.0 - (float(pix.y) + 0.5) / float(size.y) * 2.0);
+    return ndc.x * ray_basis[0] + ndc.y * ray_basis[1] + ray_basis[2];
+}
+
+// Where pixel pix's ray meets the surfel: false if outside the ellipse; d its
+// depth (m), r2 its squared elliptic radius (0 centre, 1 rim).
+bool surfel_hit(Surfel s, ivec2 pix, out float d, out float r2) {
+    vec3 dir = pixel_ray(pix);
+    float dn = dot(dir, s.n);
+    if (abs(dn) < 1e-8) return false;
+    d = dot(s.p - eye, s.n) / dn;
+    vec3 q = eye + d * dir - s.p;
+    vec2 e = vec2(dot(q, s.u), dot(q, s.v)) * s.inv_r;
+    r2 = dot(e, e);
+    return r2 <= 1.0 && d > 0.0;
 }

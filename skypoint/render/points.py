@@ -47,19 +47,22 @@ def octahedral8(normal: np.ndarray) -> np.ndarray:
 
 
 def pack_points(cloud: PointCloud) -> tuple[np.ndarray, np.ndarray]:
-    """GPU layout: (n, 4) uint32 [x, y, z float bits, half sqrt(footprint) |
-    snorm8 octahedral normal << 16] and (n, 2) uint32 half-float pairs (r, g),
-    (b, lux/pi). Lux is divided by pi so that sunlit values (~1e5 lux) fit a
-    half float (max 65504). No normal: (0, 0) octahedral = +z, and the
-    shader's `has_normal` = 0 makes every splat face the viewer."""
+    """GPU layout: (n, 5) uint32 [x, y, z float bits, snorm8 octahedral normal
+    | octahedral surfel axis << 16, half major | half minor semi-axis << 16]
+    and (n, 2) uint32 half-float pairs (r, g), (b, lux/pi). Lux is divided by
+    pi so sunlit values (~1e5 lux) fit a half float (max 65504). Without
+    normals word 3 is 0 and word 4 holds half sqrt(footprint) (a facing square)."""
     n = cloud.n_points
-    pos = np.empty((n, 4), np.uint32)
+    pos = np.zeros((n, 5), np.uint32)
     pos[:, :3] = cloud.position.astype(np.float32).view(np.uint32)
-    w = np.zeros((n, 4), np.uint8)
-    w[:, :2] = np.sqrt(np.maximum(cloud.footprint, 0.0)).astype(np.float16).reshape(n, 1).view(np.uint8)
     if cloud.normal is not None:
-        w[:, 2:] = octahedral8(cloud.normal).view(np.uint8)
-    pos[:, 3] = w.view(np.uint32).reshape(n)
+        oct_ = np.concatenate([octahedral8(cloud.normal), octahedral8(cloud.axis_u)], axis=1)
+        pos[:, 3] = oct_.view(np.uint32).reshape(n)
+        pos[:, 4] = np.minimum(cloud.radii, 65000.0).astype(np.float16).view(np.uint32).reshape(n)
+    else:
+        half = np.zeros((n, 2), np.float16)
+        half[:, 0] = np.sqrt(np.maximum(cloud.footprint, 0.0))
+        pos[:, 4] = half.view(np.uint32).reshape(n)
     lux = np.zeros(n, np.float32) if cloud.lux is None else cloud.lux / np.float32(np.pi)
     halves = np.empty((n, 4), np.float16)
     halves[:, :3] = np.minimum(cloud.rgb, 65000.0)
@@ -157,14 +160,14 @@ class PointRenderer:
         self._set(prog, "view_proj", tuple(vp.ravel()))
         self._set(prog, "size", self.size)
         self._set(prog, "splat_k", float(defaults.SPLAT_SCALE * view.focal_px()))
-        self._set(prog, "max_splat", int(defaults.MAX_SPLAT_PX))
+        self._set(prog, "max_half", int(defaults.MAX_SPLAT_PX))
         self._set(prog, "exposure", float(exposure))
         # mat3 uniform is column-major: columns = our rows, so ray_basis[i] is row i
         self._set(prog, "ray_basis", tuple(view.ray_basis().astype(np.float32).ravel()))
         self._set(prog, "sky_map", 0)
         self._set(prog, "eye", tuple(np.asarray(view.eye, np.float32)))
         self._set(prog, "has_normal", int(self.cloud.normal is not None))
-        self._set(prog, "min_cos", float(defaults.FOOTPRINT_MIN_COS))
+        self._set(prog, "min_facing", float(defaults.COVER_MIN_FACING_COS))
 
     # --- drawing ---------------------------------------------------------------
     def draw(self, view: View, exposure: float, display: bool = True, framebuffer=None) -> None:
@@ -225,7 +228,7 @@ class PointRenderer:
         self._uniforms(prog, view, exposure)
         if display not in self._point_vaos:
             self._point_vaos[display] = ctx.vertex_array(
-                prog, [(self._pos, "3f u", "in_pos", "in_packed"), (self._col, "2u", "in_colour")])
+                prog, [(self._pos, "3f u u", "in_pos", "in_axes", "in_radii"), (self._col, "2u", "in_colour")])
         ctx.enable(ctx.DEPTH_TEST | ctx.PROGRAM_POINT_SIZE)
         self._point_vaos[display].render(ctx.POINTS, vertices=self.cloud.n_points)
         ctx.disable(ctx.DEPTH_TEST | ctx.PROGRAM_POINT_SIZE)

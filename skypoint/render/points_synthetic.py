@@ -127,8 +127,9 @@ def acquire_points(ctx, scene: Scene, path: CameraPath, sky, frames=None, dedupe
         g = ids.render(view)
         take = g.triangle >= 0
         if dedupe and parts:
-            cat = {f: np.concatenate([p[f] for p in parts]) for f in ("position", "rgb", "footprint", "normal")}
-            cloud = make_cloud(cat["position"], cat["rgb"], cat["footprint"], normal=cat["normal"])
+            cat = {f: np.concatenate([p[f] for p in parts]) for f in ("position", "rgb", "footprint", "normal", "frame")}
+            cloud = make_cloud(cat["position"], cat["rgb"], cat["footprint"], normal=cat["normal"],
+                               acquired_from=path.eyes[cat["frame"]])
             r = PointRenderer(ctx, cloud, path.resolution, blank)
             drawn = r.render(view, 1.0)
             # covered: a point drawn at the mesh's depth there (one behind a wall covers nothing)
