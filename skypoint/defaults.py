@@ -181,9 +181,12 @@ LOD_PIXEL_SOLID_ANGLE_SR: float = (2.0 * 0.5773502691896258 / 512.0) ** 2
 #: Default mu as a fraction of the exposure white (the lux of an unshadowed
 #: white horizontal surface, sky + sun, which tonemap maps to 0.8): a
 #: residual of white/204 lux over one pixel is one 8-bit step of linear
-#: display value (0.8 / 204 = 1/255), and the ambient term recovers most of
-#: it, so the image error stays well under 1/255 (bench/illuminance.py).
-LOD_MU_WHITE_FRACTION: float = 1.0 / 204.0
+#: display value (0.8 / 204 = 1/255). Measured on the boxes sample (street
+#: points, 1-pixel footprints): white/204 gives 1.5 % mean sky error (the
+#: dropped near-horizon elements are mostly hidden in streets, which the
+#: scaled ambient only partly captures), white/408 0.9 %, white/816 0.6 %;
+#: so a quarter of an 8-bit step, well under 1/255 in the image.
+LOD_MU_WHITE_FRACTION: float = 1.0 / 816.0
 
 #: Normal quantisation for the shared LOD order: an octahedral grid of
 #: LOD_NORMAL_BINS^2 cells (~1.4 deg at 64); points in one cell share the
@@ -236,3 +239,9 @@ SKY_CIRCUMSOLAR_TIGHTENING: float = 4.0
 #: point; a surfel projecting larger (the camera came within a few pixel
 #: footprints of it) covers only this much and new points fill the rest.
 COVER_MAX_SPLAT_PX: int = 8
+
+#: Fewest elements LOD keeps at a point (the brightest): the ambient residual
+#: is scaled by the visible fraction of the kept elements, which needs some;
+#: with none kept a far point in a shaded street got its whole unshadowed sky
+#: (2 % mean error on the boxes sample), with 16 the error is under 1 %.
+LOD_MIN_ELEMENTS: int = 16
