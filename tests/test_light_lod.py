@@ -17,14 +17,16 @@ def test_plan_lod_keeps_the_smallest_j_meeting_mu():
     e = np.array([[5.0, 50.0, 15.0, 30.0]], np.float32)
     n = np.array([[0.0, 0.0, 1.0]])
     # residuals after keeping 1, 2, 3: 50, 20, 5 -> mu = 21 keeps 2 (R = 20 < 21)
-    plan = plan_lod(e, n, np.array([1.0]), mu=21.0)
+    plan = plan_lod(e, n, np.array([1.0]), mu=21.0, min_elements=0)
     assert plan.used[0] == 2
     kept = e[0] >= plan.threshold[0]
     assert set(np.flatnonzero(kept)) == {1, 3}
     # without LOD every positive element is evaluated
     assert plan_lod(e, n, None, 21.0).used[0] == 4
     # a point 10x farther has 1/100 the weight: R < 2100 lets it keep none
-    assert plan_lod(e, n, np.array([0.01]), mu=21.0).used[0] == 0
+    assert plan_lod(e, n, np.array([0.01]), mu=21.0, min_elements=0).used[0] == 0
+    # ... unless min_elements keeps the brightest ones for the ambient estimate
+    assert plan_lod(e, n, np.array([0.01]), mu=21.0, min_elements=2).used[0] == 2
 
 
 def test_screen_weight_is_pixels_covered():

@@ -57,12 +57,14 @@ def screen_weight(lod: LodInputs, alpha: float) -> np.ndarray:
 
 
 def plan_lod(unshadowed: np.ndarray, normals: np.ndarray, weight: np.ndarray | None,
-             mu: float) -> LodPlan:
+             mu: float, min_elements: int = defaults.LOD_MIN_ELEMENTS) -> LodPlan:
     """Choose j_p per point.
 
     unshadowed: (N, n) float32 E_i (lux); normals: (N, 3) unit; weight: (N,)
     alpha*M_p/d_p^2 from screen_weight, or None for no LOD (every element with
-    E_i > 0 is evaluated); mu: the error bound in lux x pixels.
+    E_i > 0 is evaluated); mu: the error bound in lux x pixels; min_elements:
+    j_p is at least this (so the ambient residual can be scaled by a measured
+    visible fraction; the paper's rule alone may keep none for a far point).
     """
     positive = unshadowed > 0.0
     if weight is None:
@@ -85,7 +87,7 @@ def plan_lod(unshadowed: np.ndarray, normals: np.ndarray, weight: np.ndarray | N
         # j_p = 1 + number of j in 1..n-1 with R_p(j) >= allowed; 0 if E_all < allowed
         j = (residual[:, :-1] >= allowed[idx, None]).sum(axis=1) + 1
         j = np.where(total < allowed[idx], 0, j)
-        j = np.minimum(j, (es > 0).sum(axis=1))
+        j = np.minimum(np.maximum(j, min_elements), (es > 0).sum(axis=1))
         # threshold = the smallest E among the first j in the shared order, so the
         # evaluated set {E_i >= thr} holds those j (the same set when the cell's
         # order matches the point's own, a few more otherwise): R_sp < mu holds
