@@ -83,14 +83,16 @@ SUN_CCT_ALTITUDE_SCALE_DEG: float = 12.0
 #: one surface (anti-aliasing) but not a wall and what lies 1 % behind it.
 POINT_DEPTH_TOLERANCE: float = 0.01
 
-#: Splat side (px) = round(SPLAT_SCALE * sqrt(footprint) * focal_px / depth).
-#: A point acquired at pixel spacing has sqrt(footprint)*focal/depth >= 1 on
-#: its own frame, so 1.0 gives 1-px splats on the path and grows them as the
-#: viewer approaches; the resolve pass fills the remaining 1-2 px cracks.
+#: Points without normals are squares of side round(SPLAT_SCALE * sqrt(footprint)
+#: * focal_px / depth): a point acquired at pixel spacing has
+#: sqrt(footprint)*focal/depth >= 1 on its own frame, so 1.0 gives 1-px splats
+#: there and grows them as the viewer approaches (points with normals are
+#: surfels, see shaders/points_splat.glsl).
 SPLAT_SCALE: float = 1.0
 
-#: Largest splat side (px) the compute rasteriser writes (cost grows with its
-#: square); beyond it, off the path, splats stay 8 px and may leave holes.
+#: Largest reach (px) of a splat from its centre (the rasteriser's cost grows
+#: with its square); the database's coverage test uses the same 8
+#: (COVER_MAX_SPLAT_PX); off the path, nearer surfels are cut and may leave holes.
 MAX_SPLAT_PX: int = 8
 
 #: An empty pixel with at least this many of its 8 neighbours covered is a
@@ -118,6 +120,12 @@ SKY_MAP_WIDTH: int = 1024
 #: where the mesh is but no point was drawn.
 EXPORT_MEAN_ABS_TOL_8BIT: float = 2.0
 EXPORT_HOLE_FRACTION_TOL: float = 0.005
+
+#: What the point renderer reaches today against the ID-buffer reference on the
+#: townscape's acquisition frames (measured 2.65 at 200x120; 2.1 on a real
+#: 400x240 database): above EXPORT_MEAN_ABS_TOL_8BIT because surfels of near
+#: objects overhang their silhouettes. A regression bound, not the target.
+POINT_FRAME_MEAN_ABS_REGRESSION_8BIT: float = 3.0
 
 # --- point database (issue 5) ----------------------------------------------
 
