@@ -1,10 +1,11 @@
 // Plain GL_POINTS drawing of the stored points (paper §4.3 playback as the
 // paper did it): the fallback where compute shaders are missing, and the
 // baseline of bench/playback.py. Same splat size rule as the compute
-// rasteriser's squares (points_raster.glsl), a square as wide as the surfel's
-// major axis for surfels; hardware depth test, no averaging.
+// rasteriser's squares (points_raster.glsl), for surfels a square of the
+// surfel's projected area; hardware depth test, no averaging.
 #include "common.glsl"
 #if defined VERTEX_SHADER
+#include "points_octahedral.glsl"
 in vec3 in_pos;        // m
 in uint in_axes;       // snorm8 octahedral normal | surfel axis << 16 (0: none)
 in uint in_radii;      // half semi-axes (m), or half sqrt(footprint) without normals
@@ -16,6 +17,7 @@ uniform int max_half;
 uniform float exposure;
 uniform vec3 eye;
 uniform int has_normal;
+uniform float min_facing;
 out vec4 v_value;      // display-linear rgb, lux/pi x exposure
 out float v_depth;     // view depth (m)
 void main() {
@@ -24,7 +26,12 @@ void main() {
     // a square as wide as the surfel's larger axis would be seen face-on
     float side = splat_k * unpackHalf2x16(in_radii).x / w;
     if (has_normal != 0) {
-        side = 2.0 * splat_k * max(unpackHalf2x16(in_radii).x, unpackHalf2x16(in_radii).y) / w;
+        vec3 n = decode_octahedral8(unpackSnorm4x8(in_axes).xy);
+        vec3 to_eye = eye - in_pos;
+        if (dot(n, to_eye) < min_facing * length(to_eye)) gl_Position = vec4(0.0, 0.0, 2.0, 1.0);  // facing away: clipped
+        vec2 r = unpackHalf2x16(in_radii);
+        float c = max(abs(dot(n, to_eye)) / length(to_eye), 1e-3);
+        side = splat_k * sqrt(3.14159265 * r.x * r.y * c) / w;  // as much screen area as the surfel
     }
     gl_PointSize = clamp(floor(side + 0.5), 1.0, 2.0 * float(max_half));
     v_depth = gl_Position.w;

@@ -11,13 +11,7 @@
 // Needs uniforms eye, ray_basis (points_sky.glsl's), has_normal, min_facing,
 // splat_k, max_half, size.
 
-vec3 decode_octahedral8(vec2 f) {
-    vec3 v = vec3(f, 1.0 - abs(f.x) - abs(f.y));
-    float t = max(-v.z, 0.0);
-    v.x -= v.x >= 0.0 ? t : -t;
-    v.y -= v.y >= 0.0 ? t : -t;
-    return normalize(v);
-}
+#include "points_octahedral.glsl"
 
 struct Surfel {
     vec3 p, n, u, v;   // centre (m), normal, unit axes

@@ -70,6 +70,17 @@ def pack_points(cloud: PointCloud) -> tuple[np.ndarray, np.ndarray]:
     return pos, halves.view(np.uint32).reshape(n, 2)
 
 
+_PARKING: dict[int, object] = {}
+
+
+def _park(ctx) -> None:
+    """Bind a 1x1 framebuffer kept for the context's lifetime."""
+    key = id(ctx)
+    if key not in _PARKING:
+        _PARKING[key] = ctx.framebuffer([ctx.renderbuffer((1, 1))])
+    _PARKING[key].use()
+
+
 class Frame:
     """One rendered frame, top row first.
 
@@ -255,7 +266,14 @@ class PointRenderer:
 
     def release(self) -> None:
         """Free the GL objects (the context itself stays)."""
-        for obj in list(self._programs.values()) + list(self._targets.values()):
+        _park(self.ctx)  # never delete the bound framebuffer: moderngl would rebind its dead name
+        for fbo in self._targets.values():
+            for tex in fbo.color_attachments:
+                tex.release()
+            if fbo.depth_attachment is not None:
+                fbo.depth_attachment.release()
+            fbo.release()
+        for obj in self._programs.values():
             obj.release()
         for buf in (self._pos, self._col, self._sky):
             buf.release()

@@ -59,7 +59,10 @@ class MeshIDRenderer:
         return GBuffer(rgba[::-1, :, :3].copy(), rgba[::-1, :, 3].copy(), tri[::-1].astype(np.int64) - 1)
 
     def release(self) -> None:
-        for obj in (self.fbo, self.vao, self.vbo, self.prog):
+        from skypoint.render.points import _park
+
+        _park(self.ctx)
+        for obj in list(self.fbo.color_attachments) + [self.fbo.depth_attachment, self.fbo, self.vao, self.vbo, self.prog]:
             obj.release()
 
 

@@ -1,0 +1,203 @@
+"""The point renderer (issue 6) on tiny exact cases, and a whole townscape
+frame against its ID-buffer reference."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from skypoint import defaults
+from skypoint.camera_path import make_path
+from skypoint.render.points_cloud import make_cloud, morton_order
+from skypoint.render.points_sky import sample_sky_map, sky_map
+from skypoint.render.points_view import View, visible_chunks
+
+#: Half floats carry 11 significant bits: relative error <= 2^-11 per value.
+HALF_REL = 2.0**-11
+
+
+class FlatSky:
+    """A uniform sky of luminance L and white colour (duck-types skypoint.sky.Sky)."""
+
+    def __init__(self, lum: float = 100.0):
+        self.lum, self.sun, self.horizontal_illuminance = lum, None, np.pi * lum
+
+    def luminance(self, d):
+        return np.full(np.asarray(d).reshape(-1, 3).shape[0], self.lum)
+
+    def colour(self, d):
+        return np.ones((np.asarray(d).reshape(-1, 3).shape[0], 3))
+
+
+def _view(res=(8, 8)) -> View:
+    # eye at the origin looking along +y; pixel centres at y = 10 are 10*tan steps apart
+    return View(np.zeros(3), np.array([0.0, 10.0, 0.0]), 60.0, 0.1, 100.0, res)
+
+
+def _pixel_point(view: View, row: int, col: int, dist: float) -> np.ndarray:
+    """World point at view depth `dist` through the centre of pixel (row, col)."""
+    w, h = view.resolution
+    b = view.ray_basis()
+    x, y = (col + 0.5) / w * 2 - 1, 1 - (row + 0.5) / h * 2
+    return dist * (x * b[0] + y * b[1] + b[2])
+
+
+def _render(gl_ctx, pts, rgb, fp, normal=None, res=(8, 8), exposure=1e-2, method="compute"):
+    from skypoint.render.points import PointRenderer
+
+    view = _view(res)
+    cloud = make_cloud(pts, rgb, fp, normal=normal, acquired_from=None if normal is None else
+                       np.broadcast_to(view.eye, np.asarray(pts).shape))
+    r = PointRenderer(gl_ctx, cloud, res, sky_map(FlatSky(), 64), method)
+    frame = r.render(view, exposure)
+    r.release()
+    return frame
+
+
+def test_morton_order_is_a_permutation_and_chunks_bound_their_points(rng):
+    p = rng.uniform(-50, 50, (10_000, 3))
+    order = morton_order(p)
+    assert np.array_equal(np.sort(order), np.arange(len(p)))
+    cloud = make_cloud(p, np.ones_like(p), np.ones(len(p)), chunk=1000)
+    assert cloud.n_chunks == 10
+    for c in range(cloud.n_chunks):
+        s = slice(cloud.chunk_start[c], cloud.chunk_start[c + 1])
+        assert np.all(cloud.position[s] >= cloud.chunk_bounds[c, 0]) and np.all(cloud.position[s] <= cloud.chunk_bounds[c, 1])
+    # Morton order keeps neighbours together: a tenth of the points spans about
+    # an octant to a quarter of the cube, where a random tenth spans ~98 % of it
+    volume = np.prod(cloud.chunk_bounds[:, 1] - cloud.chunk_bounds[:, 0], axis=1)
+    assert np.median(volume) < 0.3 * 100.0**3
+
+
+def test_frustum_culling_keeps_chunks_ahead_and_drops_those_behind():
+    bounds = np.array([[[-1, 9, -1], [1, 11, 1]], [[-1, -11, -1], [1, -9, 1]], [[50, 9, -1], [52, 11, 1]]], np.float32)
+    assert visible_chunks(bounds, _view().view_projection()).tolist() == [0]
+
+
+def test_sky_map_lookup_matches_the_sky_model():
+    from skypoint.sky.model import make_sky, make_sun
+
+    sky = make_sky(12, horizontal_illuminance=16000, sun=make_sun(32, 225, 70000))
+    table = sky_map(sky)
+    rng = np.random.default_rng(3)
+    d = rng.normal(size=(2000, 3))
+    d[:, 2] = np.abs(d[:, 2]) + 0.05  # above the horizon (the map's edge there is one texel soft)
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    exact = sky.luminance(d)[:, None] * sky.colour(d)
+    rel = np.abs(sample_sky_map(table, d) - exact) / exact
+    # bilinear on a 0.35-degree grid: well under the 1/255 an 8-bit frame resolves
+    assert np.median(rel) < 1e-3 and rel.max() < 0.02
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("method", ["compute", "points"])
+def test_one_point_lights_its_pixel_and_the_rest_is_sky(gl_ctx, method):
+    view = _view()
+    p = _pixel_point(view, 3, 5, 10.0)
+    f = _render(gl_ctx, [p], [[40.0, 20.0, 10.0]], [1e-4], method=method)
+    assert f.coverage[3, 5] == 1.0
+    np.testing.assert_allclose(f.linear[3, 5], [40.0, 20.0, 10.0], rtol=2 * HALF_REL)
+    others = np.ones((8, 8), bool)
+    others[3, 5] = False
+    assert np.all(f.coverage[others] == 0.0)
+    np.testing.assert_allclose(f.linear[others], 100.0, rtol=1e-3)  # the uniform sky map
+    assert f.depth[3, 5] == pytest.approx(10.0, rel=1e-5)
+
+
+@pytest.mark.gl
+def test_points_within_depth_tolerance_average_and_farther_ones_are_hidden(gl_ctx):
+    view = _view()
+    near, close, far = (_pixel_point(view, 4, 4, d) for d in (10.0, 10.0 * (1 + defaults.POINT_DEPTH_TOLERANCE / 2), 11.0))
+    f = _render(gl_ctx, [near, close, far], [[10, 10, 10], [30, 30, 30], [1000, 1000, 1000]], [1e-4] * 3)
+    # near and close are both at the pixel centre (equal weights); far is 10 % behind
+    np.testing.assert_allclose(f.linear[4, 4], 20.0, rtol=4 * HALF_REL)
+
+
+@pytest.mark.gl
+def test_surfel_splat_grows_with_footprint_and_faces_by_normal(gl_ctx):
+    view = _view((16, 16))
+    p = _pixel_point(view, 8, 8, 10.0)
+    pix = 2 * np.tan(np.radians(30)) / 16 * 10.0  # pixel size (m) at 10 m
+    facing = np.array([[0.0, -1.0, 0.0]])
+    small = _render(gl_ctx, [p], [[50, 50, 50]], [pix**2 * 0.5], facing, (16, 16))
+    big = _render(gl_ctx, [p], [[50, 50, 50]], [(5 * pix) ** 2], facing, (16, 16))
+    assert (small.coverage == 1).sum() == 1
+    # a facing square pixel patch of 5x5 px: its surfel is the ellipse through
+    # the corners, a disc of radius 5/sqrt(2) = 3.5 px: pi r^2 = 39 px
+    assert 30 <= (big.coverage == 1).sum() <= 50
+    edge_on = _render(gl_ctx, [p], [[50, 50, 50]], [(5 * pix) ** 2], np.array([[1.0, 0.0, 0.0]]), (16, 16))
+    assert (edge_on.coverage == 1).sum() <= 1  # seen edge-on, a surfel is (almost) nothing
+
+
+@pytest.mark.gl
+def test_a_one_pixel_crack_is_filled_but_a_silhouette_does_not_grow(gl_ctx):
+    view = _view((12, 12))
+    ring = [(r, c) for r in range(3, 6) for c in range(3, 6) if (r, c) != (4, 4)]
+    edge = [(r, 9) for r in range(0, 12)]  # a one-column line: neighbours beside it see 3 covered
+    pts = [_pixel_point(view, r, c, 10.0) for r, c in ring + edge]
+    rgb = [[10.0 * (i + 1)] * 3 for i in range(len(ring))] + [[5.0] * 3] * len(edge)
+    f = _render(gl_ctx, pts, rgb, [1e-4] * len(pts), res=(12, 12))
+    assert f.coverage[4, 4] == 0.5
+    np.testing.assert_allclose(f.linear[4, 4], np.mean(rgb[:len(ring)], axis=0), rtol=4 * HALF_REL)
+    assert np.all(f.coverage[:, 8] == 0) and np.all(f.coverage[:, 10] == 0)
+
+
+@pytest.fixture(scope="module")
+def town_points(gl_ctx, townscape):
+    """The townscape at 200x120 with points acquired the paper's way on every
+    4th frame (synthetic colours: albedo x unshadowed light)."""
+    from skypoint.render.points_synthetic import acquire_points
+    from skypoint.sky.model import make_sky, make_sun
+
+    sky = make_sky(12, horizontal_illuminance=16000, sun=make_sun(32, 225, 70000))
+    path = dataclasses.replace(townscape.path, resolution=(200, 120))
+    pts = acquire_points(gl_ctx, townscape.scene, path, sky, frames=range(0, path.n_frames, 4))
+    return townscape.scene, path, sky, pts
+
+
+@pytest.mark.gl
+def test_acquisition_frames_match_the_id_buffer_and_have_no_holes(gl_ctx, town_points):
+    """On the frames that acquired the points the image is the ID-buffer
+    reference up to the averaging at edges; no mesh pixel lacks a point."""
+    from skypoint.render.points import PointRenderer
+    from skypoint.render.points_synthetic import MeshIDRenderer, triangle_colours
+    from skypoint.render.tonemap import exposure_for_sky, to_8bit
+
+    scene, path, sky, pts = town_points
+    cloud = make_cloud(pts["position"], pts["rgb"], pts["footprint"], pts["lux"], pts["normal"], path.eyes[pts["frame"]])
+    k = exposure_for_sky(sky)
+    r = PointRenderer(gl_ctx, cloud, path.resolution, sky_map(sky))
+    ids = MeshIDRenderer(gl_ctx, scene, path.resolution)
+    tri_rgb, _ = triangle_colours(scene, sky)
+    diffs, holes = [], []
+    for f in (0, 32, 64):
+        g = ids.render(View.from_path(path, f))
+        d = path.pixel_directions(f).reshape(-1, 3)
+        ref = (sky.luminance(d)[:, None] * sky.colour(d)).reshape(g.world.shape)
+        ref[g.triangle >= 0] = tri_rgb[g.triangle[g.triangle >= 0]]
+        frame = r.render(View.from_path(path, f), k)
+        diffs.append(np.abs(to_8bit(frame.linear, k).astype(float) - to_8bit(ref, k)).mean())
+        holes.append(((g.triangle >= 0) & (frame.coverage == 0)).mean())
+    r.release()
+    ids.release()
+    assert max(holes) <= defaults.EXPORT_HOLE_FRACTION_TOL
+    # the target is EXPORT_MEAN_ABS_TOL_8BIT (2/255); not reached yet, see the constant
+    assert np.mean(diffs) <= defaults.POINT_FRAME_MEAN_ABS_REGRESSION_8BIT, diffs
+
+
+@pytest.mark.gl
+def test_compute_and_gl_points_agree_on_a_townscape_frame(gl_ctx, town_points):
+    from skypoint.render.points import PointRenderer
+    from skypoint.render.tonemap import exposure_for_sky
+
+    scene, path, sky, pts = town_points
+    cloud = make_cloud(pts["position"], pts["rgb"], pts["footprint"], pts["lux"], pts["normal"], path.eyes[pts["frame"]])
+    k = exposure_for_sky(sky)
+    images = {}
+    for method in ("compute", "points"):
+        r = PointRenderer(gl_ctx, cloud, path.resolution, sky_map(sky), method)
+        images[method] = r.render_srgb(View.from_path(path, 8), k).astype(float)
+        r.release()
+    # GL_POINTS draws squares without averaging: the two differ only at edges
+    assert np.abs(images["compute"] - images["points"]).mean() < 6.0
