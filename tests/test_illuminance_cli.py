@@ -1,0 +1,74 @@
+"""`skypoint illuminance`: a run, and one clear line + exit 2 for each bad input."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from skypoint.cli.main import cli, main
+from skypoint.samples.boxes import boxes_sample
+from skypoint.samples.writer import write_sample
+
+
+@pytest.fixture(scope="module")
+def sample(tmp_path_factory):
+    d = tmp_path_factory.mktemp("boxes")
+    write_sample(boxes_sample(300, seed=1), d)
+    return d
+
+
+def run(args, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(args)
+    return exc.value.code, capsys.readouterr()
+
+
+def test_illuminance_writes_the_contract_arrays(sample, tmp_path):
+    pts = np.array([[0.0, 0.0, 0.0], [3.0, 2.0, 0.0]])
+    np.savez(tmp_path / "in.npz", points=pts, normals=np.tile([0, 0, 1.0], (2, 1)),
+             distance=np.array([5.0, 50.0]), footprint=np.array([0.01, 0.01]), cos_view=np.array([0.5, 0.5]))
+    out = tmp_path / "out.npz"
+    main_args = ["illuminance", str(sample / "scene.obj"), "--sky", str(sample / "sky.toml"),
+                 "--points", str(tmp_path / "in.npz"), "--out", str(out), "--backend", "raycast"]
+    result = CliRunner().invoke(cli, main_args,
+                                standalone_mode=False, catch_exceptions=False)
+    assert result.exit_code == 0
+    data = np.load(out)
+    assert set(data.files) >= {"sky_lux", "sun_lux", "elements_used", "sky_rgb"}
+    assert data["sky_lux"].shape == (2,) and data["sky_rgb"].shape == (2, 3)
+    # the sample's sky: 15 000 lx horizontal; an open point on the ground gets at most that
+    assert 0 < data["sky_lux"][0] <= 15000.0 * 1.001
+    assert np.all(data["elements_used"] >= 16)
+
+
+BAD = {
+    "lengths": (dict(points=np.zeros((2, 3)), normals=np.tile([0, 0, 1.0], (1, 1))), "'points' has 2 rows but 'normals' has 1"),
+    "zero": (dict(points=np.zeros((2, 3)), normals=np.zeros((2, 3))), "2 normals have zero length"),
+    "nan": (dict(points=np.full((2, 3), np.nan), normals=np.tile([0, 0, 1.0], (2, 1))), "NaN or infinite"),
+    "missing": (dict(points=np.zeros((2, 3))), "missing array(s) 'normals'"),
+    "lod": (dict(points=np.zeros((2, 3)), normals=np.tile([0, 0, 1.0], (2, 1)), distance=np.ones(2)),
+            "LOD needs distance, footprint, cos_view together"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_points_file(case, sample, tmp_path, capsys):
+    arrays, message = BAD[case]
+    np.savez(tmp_path / "in.npz", **arrays)
+    out = tmp_path / "out.npz"
+    code, cap = run(["illuminance", str(sample / "scene.obj"), "--sky", str(sample / "sky.toml"),
+                     "--points", str(tmp_path / "in.npz"), "--out", str(out)], capsys)
+    lines = cap.err.strip().splitlines()
+    assert code == 2 and len(lines) == 1
+    assert lines[0].startswith(f"skypoint: error: {tmp_path / 'in.npz'}: ") and message in lines[0]
+    assert not out.exists() and not list(tmp_path.glob(".skypoint-*"))
+
+
+def test_empty_scene(tmp_path, capsys):
+    (tmp_path / "empty.obj").write_text("# nothing\nv 0 0 0\n")
+    (tmp_path / "sky.toml").write_text('[sky]\ntype = "uniform"\nzenith_luminance = 1000.0\n')
+    np.savez(tmp_path / "in.npz", points=np.zeros((1, 3)), normals=np.array([[0, 0, 1.0]]))
+    code, cap = run(["illuminance", str(tmp_path / "empty.obj"), "--sky", str(tmp_path / "sky.toml"),
+                     "--points", str(tmp_path / "in.npz"), "--out", str(tmp_path / "o.npz")], capsys)
+    assert code == 2 and len(cap.err.strip().splitlines()) == 1 and "empty.obj" in cap.err
+    assert not (tmp_path / "o.npz").exists()
