@@ -1,8 +1,8 @@
 // Plain GL_POINTS drawing of the stored points (paper §4.3 playback as the
 // paper did it): the fallback where compute shaders are missing, and the
 // baseline of bench/playback.py. Same splat size rule as the compute
-// rasteriser's squares (points_raster.glsl), for surfels a square of the
-// surfel's projected area; hardware depth test, no averaging.
+// rasteriser's squares (points_raster.glsl), for surfels the square around
+// the surfel's projected ellipse; hardware depth test, no averaging.
 #include "common.glsl"
 #if defined VERTEX_SHADER
 #include "points_octahedral.glsl"
@@ -29,9 +29,17 @@ void main() {
         vec3 n = decode_octahedral8(unpackSnorm4x8(in_axes).xy);
         vec3 to_eye = eye - in_pos;
         if (dot(n, to_eye) < min_facing * length(to_eye)) gl_Position = vec4(0.0, 0.0, 2.0, 1.0);  // facing away: clipped
+        // the square around the surfel's projected ellipse (as the compute
+        // rasteriser's box, points_raster.glsl)
+        vec3 u = decode_octahedral8(unpackSnorm4x8(in_axes).zw);
+        u = normalize(u - dot(u, n) * n);
         vec2 r = unpackHalf2x16(in_radii);
-        float c = max(abs(dot(n, to_eye)) / length(to_eye), 1e-3);
-        side = splat_k * sqrt(3.14159265 * r.x * r.y * c) / w;  // as much screen area as the surfel
+        vec2 to_px = 0.5 * vec2(size);
+        vec4 cu = view_proj * vec4(u * r.x, 0.0), cv = view_proj * vec4(cross(n, u) * r.y, 0.0);
+        vec2 du = (cu.xy - gl_Position.xy * cu.w / w) / w * to_px;
+        vec2 dv = (cv.xy - gl_Position.xy * cv.w / w) / w * to_px;
+        vec2 ext = sqrt(du * du + dv * dv);
+        side = 2.0 * max(ext.x, ext.y);
     }
     gl_PointSize = clamp(floor(side + 0.5), 1.0, 2.0 * float(max_half));
     v_depth = gl_Position.w;

@@ -199,5 +199,7 @@ def test_compute_and_gl_points_agree_on_a_townscape_frame(gl_ctx, town_points):
         r = PointRenderer(gl_ctx, cloud, path.resolution, sky_map(sky), method)
         images[method] = r.render_srgb(View.from_path(path, 8), k).astype(float)
         r.release()
-    # GL_POINTS draws squares without averaging: the two differ only at edges
-    assert np.abs(images["compute"] - images["points"]).mean() < 6.0
+    # GL_POINTS draws squares around each surfel's ellipse without averaging,
+    # overhanging silhouettes (measured 6.2/255); a blank, shifted or unlit
+    # frame differs by > 40
+    assert np.abs(images["compute"] - images["points"]).mean() < 8.0
