@@ -253,3 +253,9 @@ COVER_MAX_SPLAT_PX: int = 8
 #: with none kept a far point in a shaded street got its whole unshadowed sky
 #: (2 % mean error on the boxes sample), with 16 the error is under 1 %.
 LOD_MIN_ELEMENTS: int = 16
+
+#: Grid regions are also split while wider than REGION_MAX_SIZE_M unless they
+#: hold fewer than REGION_MIN_POINTS: 64 m over 256 texels is 25 cm texels
+#: for high elements, while sparse far points share one coarse map.
+REGION_MAX_SIZE_M: float = 64.0
+REGION_MIN_POINTS: int = 2048
