@@ -1,7 +1,8 @@
 """Receiver regions for adaptive shadow maps (paper §3.2, Fig. 4), pure numpy.
 
 "grid": database points split recursively at the median of their longest
-plan axis until a region holds at most `max_points` or is `min_size` across,
+plan axis until a region holds at most `max_points` and is at most
+`max_size` across (or is sparse: under `min_points`),
 so each region's shadow maps cover only its own receivers.
 "view": points sorted by distance from a viewer's eye and cut into
 `n_regions` bands from near to far (the paper used 2), for one still view.
@@ -14,15 +15,20 @@ from skypoint import defaults
 
 
 def grid_regions(points: np.ndarray, max_points: int = defaults.REGION_MAX_POINTS,
-                 min_size: float = defaults.REGION_MIN_SIZE_M) -> list[np.ndarray]:
-    """Index arrays (into points (N, 3)) of the regions, each spatially compact."""
+                 min_size: float = defaults.REGION_MIN_SIZE_M, max_size: float = defaults.REGION_MAX_SIZE_M,
+                 min_points: int = defaults.REGION_MIN_POINTS) -> list[np.ndarray]:
+    """Index arrays (into points (N, 3)) of the regions, each spatially compact:
+    split while over max_points (down to min_size across), or while wider than
+    max_size and holding at least min_points."""
     out: list[np.ndarray] = []
     stack = [np.arange(len(points))]
     while stack:
         idx = stack.pop()
         p = points[idx, :2]
         extent = p.max(axis=0) - p.min(axis=0) if len(idx) else np.zeros(2)
-        if len(idx) <= max_points or extent.max() <= min_size:
+        too_many = len(idx) > max_points and extent.max() > min_size
+        too_wide = extent.max() > max_size and len(idx) >= min_points
+        if not (too_many or too_wide):
             if len(idx):
                 out.append(idx)
             continue
