@@ -93,9 +93,13 @@ class PlayWindow:
                    key.R: s.back_to_path, key.H: self._toggle_hud}
         if symbol == key.S:
             self._want_shot = True
+            return  # the screenshot line is the report
+        elif symbol in (key.W, key.A, key.D, key.Z) or (symbol in (key.Q, key.E) and s.free):
+            s.leave_path()  # flying starts at the press; tick() moves while held
         elif symbol in actions:
             actions[symbol]()
         elif symbol in (key.ESCAPE, key.Q) and not s.free:
+            _ = self.ctx.error  # pyglet checks glGetError after its own calls: start clean
             self.window.close()
             return
         self.report()
@@ -135,6 +139,7 @@ class PlayWindow:
                                f"{self.renderer.points_drawn:,} points  {s.stops:+g} EV")
             _ = self.ctx.error  # pyglet checks glGetError after each call: start clean
             self.label.draw()
+        _ = self.ctx.error  # moderngl leaves GL errors unread; pyglet would raise them as its own
         if now - self._last_title > 0.5:
             self._last_title = now
             where = "free" if s.free else f"frame {s.k}/{s.path.n_frames}"
@@ -153,5 +158,4 @@ class PlayWindow:
         self.pyglet.clock.schedule_interval(self.tick, 1.0 / 120.0)
         self.log(f"ready {self.source.cloud.n_points} points, {self.source.path.n_frames} frames")
         self.report()
-        self.pyglet.app.run(interval=0)
-        self.renderer.release()
+        self.pyglet.app.run(interval=0)  # the window's context, and with it the renderer, ends here

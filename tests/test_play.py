@@ -1,0 +1,170 @@
+"""`skypoint play`: the window under Xvfb driven by real key events (xdotool;
+CI needs `apt-get install xvfb xdotool`), and --benchmark offscreen."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from test_export import make_tiny_db, skypoint
+
+
+@pytest.fixture(scope="module")
+def tiny_db(tmp_path_factory) -> Path:
+    return make_tiny_db(tmp_path_factory.mktemp("tinyplay"))
+
+
+@pytest.fixture
+def xvfb():
+    """A private X display: Xvfb on the first free :N, killed afterwards."""
+    assert shutil.which("Xvfb") and shutil.which("xdotool"), "needs Xvfb and xdotool (apt-get install xvfb xdotool)"
+    for n in range(90, 130):
+        if not Path(f"/tmp/.X11-unix/X{n}").exists() and not Path(f"/tmp/.X{n}-lock").exists():
+            break
+    proc = subprocess.Popen(["Xvfb", f":{n}", "-screen", "0", "1280x1024x24"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    for _ in range(100):
+        if Path(f"/tmp/.X11-unix/X{n}").exists():
+            break
+        time.sleep(0.05)
+    yield f":{n}"
+    proc.kill()
+    proc.wait()
+
+
+class Player:
+    """`skypoint play` on a display; reads its `state ...` log lines."""
+
+    def __init__(self, db: Path, display: str, shots: Path):
+        env = dict(os.environ, DISPLAY=display)
+        self.env = env
+        self.proc = subprocess.Popen([sys.executable, "-m", "skypoint", "play", str(db), "--screenshots", str(shots)],
+                                     stderr=subprocess.PIPE, text=True, env=env)
+        self.lines: list[str] = []
+        self.wait_for("ready")
+        self.wait_for("state")  # the initial state line
+        out = subprocess.run(["xdotool", "search", "--sync", "--name", "^skypoint"], capture_output=True, text=True,
+                             env=env, timeout=20)
+        self.window = out.stdout.split()[-1]
+        subprocess.run(["xdotool", "windowfocus", "--sync", self.window], env=env, timeout=10)
+
+    def wait_for(self, prefix: str, timeout: float = 30.0) -> str:
+        t0 = time.time()
+        while time.time() - t0 < timeout:
+            line = self.proc.stderr.readline()
+            if not line:
+                raise AssertionError(f"play exited: {''.join(self.lines)}")
+            self.lines.append(line)
+            if line.startswith(prefix):
+                return line.strip()
+        raise AssertionError(f"no '{prefix}' line in {timeout} s: {''.join(self.lines)}")
+
+    def key(self, name: str) -> str:
+        subprocess.run(["xdotool", "key", "--window", self.window, name], env=self.env, timeout=10)
+        return self.wait_for("state" if name.lower() != "s" else "screenshot")
+
+    def close(self) -> int:
+        subprocess.run(["xdotool", "key", "--window", self.window, "Escape"], env=self.env, timeout=10)
+        rc = self.proc.wait(timeout=20)
+        self.lines += self.proc.stderr.readlines()
+        assert rc == 0, "".join(self.lines)
+        return rc
+
+
+def _state(line: str) -> dict[str, str]:
+    return dict(kv.split("=") for kv in line.split()[1:])
+
+
+@pytest.mark.gl
+@pytest.mark.window
+def test_window_pause_step_speed_exposure_and_screenshot(tiny_db, xvfb, tmp_path):
+    """Real key events: pause, step, speed, exposure; the S screenshot equals
+    the offscreen render of the same frame."""
+    from PIL import Image
+
+    from skypoint.render.export import open_source, path_exposure
+    from skypoint.render.points import PointRenderer
+    from skypoint.render.points_sky import sky_map
+    from skypoint.render.points_view import View
+    from skypoint.gl.context import shared_context
+
+    p = Player(tiny_db, xvfb, tmp_path)
+    try:
+        s = _state(p.key("space"))
+        assert s["playing"] == "0"
+        k0 = int(s["frame"])
+        assert int(_state(p.key("Right"))["frame"]) == (k0 + 1) % 6
+        assert int(_state(p.key("Right"))["frame"]) == (k0 + 2) % 6
+        assert int(_state(p.key("Left"))["frame"]) == (k0 + 1) % 6
+        assert _state(p.key("bracketright"))["speed"] == "2"
+        assert _state(p.key("bracketleft"))["speed"] == "1"
+        assert _state(p.key("equal"))["stops"] == "+0.5"
+        assert _state(p.key("minus"))["stops"] == "+0"
+        shot = p.key("s").split(" ", 1)[1]
+        frame = (k0 + 1) % 6
+        assert shot.endswith(f"skypoint_frame_{frame:05d}.png")
+    finally:
+        assert p.close() == 0
+    src = open_source(tiny_db)
+    r = PointRenderer(shared_context(), src.cloud, src.path.resolution, sky_map(src.sky))
+    offscreen = r.render_srgb(View.from_path(src.path, frame), path_exposure(src.sky, src.cloud)).astype(float)
+    r.release()
+    window = np.asarray(Image.open(shot).convert("RGB")).astype(float)
+    # the same shaders on the same llvmpipe: identical up to the last bit of rounding
+    assert window.shape == offscreen.shape and np.abs(window - offscreen).mean() < 0.05
+
+
+@pytest.mark.gl
+@pytest.mark.window
+def test_flying_leaves_the_path_and_r_returns(tiny_db, xvfb, tmp_path):
+    p = Player(tiny_db, xvfb, tmp_path)
+    try:
+        assert _state(p.key("w"))["free"] == "1"  # W leaves the path at once
+        assert _state(p.key("h"))["free"] == "1"
+        back = _state(p.key("r"))
+        assert back["free"] == "0" and back["playing"] == "0"
+    finally:
+        assert p.close() == 0
+
+
+def test_window_without_display_is_one_line(tiny_db, tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    r = subprocess.run([sys.executable, "-m", "skypoint", "play", str(tiny_db)], capture_output=True, text=True, env=env)
+    assert r.returncode == 2 and "cannot open a window" in r.stderr and "--benchmark" in r.stderr
+
+
+@pytest.mark.gl
+def test_benchmark_prints_fps_and_points(tiny_db):
+    from skypoint.db import open_database
+
+    r = skypoint("play", str(tiny_db), "--benchmark")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    with open_database(tiny_db) as db:
+        assert out["points"] == db.n_points
+    assert out["fps"] > 1.0 and out["frames"] >= 6
+
+
+def test_play_state_steps_and_loops():
+    from skypoint.camera_path import make_path
+    from skypoint.render.play_camera import PlayState
+
+    path = make_path([[0, 0, 2], [1, 0, 2], [2, 0, 2]], [[0, 1, 2], [1, 1, 2], [2, 1, 2]], fps=10.0)
+    s = PlayState(path)
+    s.advance(0.25)  # 2.5 frames at 10 fps, looping over 3
+    assert s.k == 2
+    s.advance(0.1)
+    assert s.k == 0 and s.playing
+    s.step(-1)
+    assert s.k == 2 and not s.playing
+    s.fly(1.0, 0.0, 0.0, 0.5)  # leaves the path at frame 2 looking north (+y), 5 m forward
+    np.testing.assert_allclose(s.view().eye, [2.0, 5.0, 2.0], atol=1e-9)
+    s.back_to_path()
+    np.testing.assert_allclose(s.view().eye, path.eyes[2])
