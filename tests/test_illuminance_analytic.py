@@ -94,3 +94,19 @@ def test_engine_is_reusable_and_independent_of_chunking(backend, uniform):
         # errors have no sign: the mean agrees within 0.5 %
         rel = (joined - whole.sky_lux) / whole.sky_lux
         assert abs(rel.mean()) < 0.005 and np.median(np.abs(rel)) < 0.02
+
+
+@pytest.mark.gl
+def test_view_regions_match_grid_regions(uniform):
+    # the still renderer's strategy (paper Fig. 4: near and far regions from the eye)
+    sun = make_sun(35.0, 200.0, 80000.0)
+    scene = merge(ground(200.0), box((-5, -5, 0), (5, 5, 20)))
+    rng = np.random.default_rng(8)
+    pts = np.column_stack([rng.uniform(-60, 60, (400, 2)), np.zeros(400)])
+    nrm = np.tile([0, 0, 1.0], (400, 1))
+    grid = compute_illuminance(scene, uniform, sun, pts, nrm, backend="gpu")
+    view = compute_illuminance(scene, uniform, sun, pts, nrm, backend="gpu", regions="view",
+                               viewer=np.array([0.0, -80.0, 1.6]), n_regions=2)
+    # the same shadows up to texels at the box's shadow edge (< 2 % of points)
+    assert np.mean((grid.sun_lux > 0) != (view.sun_lux > 0)) < 0.02
+    assert np.median(np.abs(view.sky_lux / grid.sky_lux - 1)) < 0.01
