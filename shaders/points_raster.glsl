@@ -60,16 +60,21 @@ bool project(uint i, out Splat sp) {
         vec4 cu = view_proj * vec4(sp.s.u * r.x, 0.0), cv = view_proj * vec4(sp.s.v * r.y, 0.0);
         vec2 du = (cu.xy - clip.xy * cu.w / sp.d) / sp.d * to_px;
         vec2 dv = (cv.xy - clip.xy * cv.w / sp.d) / sp.d * to_px;
-        ext = min(sqrt(du * du + dv * dv) + 0.5, vec2(float(max_half)));
+        // 5 % for the perspective the linearisation misses on near surfels
+        ext = min(1.05 * sqrt(du * du + dv * dv), vec2(float(max_half)));
     } else {
         sp.half_side = 0.5 * clamp(floor(splat_k * unpackHalf2x16(points[b + 4u]).x / sp.d + 0.5), 1.0,
                                    2.0 * float(max_half));
         ext = vec2(sp.half_side);
     }
     sp.inv_area = 1.0 / max(1.0, ext.x * ext.y);
-    sp.lo = max(ivec2(floor(sp.px - ext + 0.5)), ivec2(0));
-    sp.hi = min(ivec2(floor(sp.px + ext + 0.5)), size);
-    if (has_normal == 0) sp.hi = max(sp.hi, min(sp.lo + 1, size));  // a 1-px square: the pixel holding it
+    // pixels whose centres (x + 0.5) lie within ext of the centre
+    sp.lo = max(ivec2(ceil(sp.px - ext - 0.5)), ivec2(0));
+    sp.hi = min(ivec2(floor(sp.px + ext - 0.5)) + 1, size);
+    if (has_normal == 0) {  // squares always hold at least the pixel the point is in
+        sp.lo = max(min(sp.lo, ivec2(floor(sp.px))), ivec2(0));
+        sp.hi = min(max(sp.hi, ivec2(floor(sp.px)) + 1), size);
+    }
     return all(lessThan(sp.lo, sp.hi));
 }
 
