@@ -34,6 +34,7 @@ def test_selftest_shader_draws_exact_bytes(gl_ctx):
     vao.render()
     px = np.frombuffer(fbo.read(components=4), np.uint8).reshape(4, 4, 4)
     assert np.all(px[..., :3] == 188) and np.all(px[..., 3] == 255)
+    gl_ctx.detect_framebuffer(0).use()  # never leave a released framebuffer bound
     for o in (fbo, vao, vbo, prog):
         o.release()
 
