@@ -1,0 +1,349 @@
+"""Reproduce the paper's §5 experiments end to end and publish the figures.
+
+On `skypoint sample boxes` (300k triangles, 471 elements, 512x512, 30 frames),
+or on a real city with --scene FILE... --path PATH.json:
+  * the still image, full vs LOD (time, mean 8-bit difference);
+  * the animation: re-rendering every frame directly vs preprocess + point
+    playback (points acquired, acquisition time, colouring time, playback fps);
+  * LOD vs --no-lod colouring of the database (time, mean |dE|/E), and a mu sweep.
+Each figure is measured in the same run as its baseline and printed as a ratio
+beside the paper's number. Results go to bench/results/<name>.json; RESULTS.md
+(one column per results file) and the plots are rewritten from all of them.
+
+Run: python bench/paper.py                      # the paper workload
+     python bench/paper.py --name denhaag --scene ../shared/data/cities/denhaag/denhaag.obj \
+         --scene ../shared/data/cities/denhaag/denhaag_terrain.obj --path city_path.json --sky SKY.toml
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import shutil
+import sys
+import tempfile
+import time
+import tomllib
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+RESULTS = HERE / "results"
+
+#: The paper's figures (section 5), for the table's first column.
+PAPER = {"still_full_s": 107.2, "still_lod_s": 69.8, "still_speedup": 1.5, "still_mean_diff_8bit": 7.2,
+         "rerender_s_per_frame": 120.0, "rerender_total_s": 3600.0, "points": 720_000,
+         "colour_s": 45 * 60.0, "playback_fps": 9.5, "elements": 471}
+
+
+def machine() -> dict:
+    """What the figures were measured on."""
+    from skypoint.gl.context import renderer_name, shared_context
+
+    cpu = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "gl": renderer_name(shared_context()),
+            "python": platform.python_version(), "load_average": os.getloadavg()[0]}
+
+
+def still_experiment(scene, sky, path, elements, frame: int) -> dict:
+    """§5 still image: every element vs LOD, same frame, same exposure."""
+    from skypoint.render.still import render_frame
+    from skypoint.render.tonemap import exposure_for_sky, to_8bit
+
+    k = exposure_for_sky(sky)
+    render_frame(scene, sky, path, frame, lod=True, elements=elements)  # warm-up (compile, BVH)
+    full = render_frame(scene, sky, path, frame, lod=False, elements=elements)
+    lod = render_frame(scene, sky, path, frame, lod=True, elements=elements)
+    a, b = to_8bit(full.linear, k), to_8bit(lod.linear, k)
+    return {"still_full_s": full.seconds["total"], "still_lod_s": lod.seconds["total"],
+            "still_speedup": full.seconds["total"] / lod.seconds["total"],
+            "still_mean_diff_8bit": float(np.abs(a.astype(int) - b.astype(int)).mean()),
+            "still_frame": frame, "_images": (a, b)}
+
+
+def rerender_experiment(scene, sky, path, elements, n_timed: int) -> dict:
+    """The animation by re-rendering frames directly (LOD on), timed on n_timed
+    evenly spaced frames and scaled to the whole path."""
+    from skypoint.render.still import render_frame
+
+    frames = np.unique(np.linspace(0, path.n_frames - 1, max(1, min(n_timed, path.n_frames))).astype(int))
+    t = time.perf_counter()
+    for k in frames:
+        render_frame(scene, sky, path, int(k), lod=True, elements=elements)
+    per = (time.perf_counter() - t) / len(frames)
+    return {"rerender_s_per_frame": per, "rerender_total_s": per * path.n_frames,
+            "rerender_frames_timed": int(len(frames))}
+
+
+def database_experiment(scene, sky, sky_toml, path, n_elements: int, db_path: Path) -> dict:
+    """preprocess (acquire + LOD colouring), --no-lod recolouring, playback fps."""
+    from skypoint.db import open_database, preprocess
+    from skypoint.render.export import open_source
+    from skypoint.render.play import benchmark
+
+    t = time.perf_counter()
+    rep = preprocess(scene, path, db_path, sky=sky, sky_toml=sky_toml, lod=True, elements=n_elements)
+    whole = time.perf_counter() - t
+    t = time.perf_counter()
+    rep_full = preprocess(scene, path, db_path, sky=sky, sky_toml=sky_toml, lod=False, elements=n_elements)
+    full_colour = time.perf_counter() - t
+    with open_database(db_path, "r") as db:
+        info = db.info()
+        keys = {c["lod"]: c["key"] for c in info["colourings"]}
+        lod_cols = db.read(["sky_lux", "sun_lux", "elements_used"], colouring=keys[True])
+        full_cols = db.read(["sky_lux", "sun_lux", "elements_used"], colouring=keys[False])
+        per_frame = [count for _, _, count, _ in db.chunks(range(path.n_frames))]
+    e_full = full_cols["sky_lux"].astype(np.float64) + full_cols["sun_lux"]
+    e_lod = lod_cols["sky_lux"].astype(np.float64) + lod_cols["sun_lux"]
+    ok = e_full > 1.0
+    sky_err = np.abs(lod_cols["sky_lux"].astype(np.float64) - full_cols["sky_lux"])[ok] / np.maximum(
+        full_cols["sky_lux"][ok], 1e-9)
+    source = open_source(db_path, keys[True])
+    fast = benchmark(source, "compute")
+    naive = benchmark(source, "points")
+    return {"points": rep.points, "acquire_s": rep.seconds.get("acquire", float("nan")),
+            "colour_s": rep.seconds.get("colour", float("nan")), "preprocess_s": whole,
+            "colour_nolod_s": full_colour, "colour_lod_speedup": full_colour / max(rep.seconds.get("colour", 1e-9), 1e-9),
+            "colour_lod_mean_rel_err": float(np.mean(np.abs(e_lod - e_full)[ok] / e_full[ok])),
+            "colour_lod_sky_mean_rel_err": float(sky_err.mean()),
+            "elements_used_lod": float(lod_cols["elements_used"].mean()),
+            "elements_used_nolod": float(full_cols["elements_used"].mean()),
+            "playback_fps": fast["fps"], "playback_naive_fps": naive["fps"],
+            "playback_ratio": fast["fps"] / naive["fps"], "db_bytes": os.path.getsize(db_path),
+            "points_per_frame": per_frame, "_db_keys": keys}
+
+
+def mu_sweep(scene, sky, path, elements, db_path: Path, keys: dict, factors=(0.25, 1, 4, 16, 64, 256),
+             sample: int = 40_000) -> list[dict]:
+    """LOD error vs speed-up as mu varies, on a random sample of the database's points."""
+    from skypoint.db import open_database
+    from skypoint.light.illuminance import compute_illuminance
+    from skypoint.light.lod import default_mu
+    from skypoint.light.result import LodInputs
+    from skypoint.render.still import pixel_solid_angle
+
+    with open_database(db_path, "r") as db:
+        cols = db.read(["position", "normal", "nearest_distance", "footprint", "cos_view"])
+    rng = np.random.default_rng(0)
+    idx = rng.choice(len(cols["position"]), min(sample, len(cols["position"])), replace=False)
+    p, n = cols["position"][idx].astype(np.float64), cols["normal"][idx].astype(np.float64)
+    lod = LodInputs(cols["nearest_distance"][idx].astype(np.float64), cols["footprint"][idx].astype(np.float64),
+                    cols["cos_view"][idx].astype(np.float64))
+    omega = pixel_solid_angle(path)
+    t = time.perf_counter()
+    full = compute_illuminance(scene, elements, sky.sun, p, n, None, pixel_solid_angle=omega)
+    t_full = time.perf_counter() - t
+    e_full = full.sky_lux + full.sun_lux
+    ok = e_full > 1.0
+    mu0 = default_mu(elements, sky.sun)
+    out = []
+    for f in factors:
+        t = time.perf_counter()
+        r = compute_illuminance(scene, elements, sky.sun, p, n, lod, mu=mu0 * f, pixel_solid_angle=omega)
+        dt = time.perf_counter() - t
+        e = r.sky_lux + r.sun_lux
+        out.append({"mu": mu0 * f, "mu_factor": f, "speedup": t_full / dt, "seconds": dt,
+                    "mean_rel_err": float(np.mean(np.abs(e - e_full)[ok] / e_full[ok])),
+                    "elements_used": float(r.elements_used.mean())})
+    return out
+
+
+def plots(all_results: dict[str, dict], out: Path) -> list[Path]:
+    """Time per stage, LOD error vs speed-up, points added per frame."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    files = []
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    names = list(all_results)
+    stages = [("acquire_s", "acquisition"), ("colour_s", "colouring (LOD)"), ("colour_nolod_s", "colouring (no LOD)"),
+              ("still_full_s", "still, full"), ("still_lod_s", "still, LOD"), ("rerender_total_s", "re-render all frames")]
+    width = 0.8 / max(1, len(names))
+    for i, name in enumerate(names):
+        vals = [all_results[name].get(k, np.nan) for k, _ in stages]
+        ax.barh(np.arange(len(stages)) + i * width, vals, width, label=name)
+    ax.set_yticks(np.arange(len(stages)) + width * (len(names) - 1) / 2, [s for _, s in stages])
+    ax.set_xscale("log")
+    ax.set_xlabel("seconds (log)")
+    ax.legend()
+    ax.set_title("Time per stage")
+    fig.tight_layout()
+    files.append(out / "paper_stages.png")
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(5, 3.6))
+    for name, r in all_results.items():
+        sweep = r.get("mu_sweep") or []
+        if sweep:
+            ax.plot([s["speedup"] for s in sweep], [100 * s["mean_rel_err"] for s in sweep], "o-", label=name)
+            for s in sweep:
+                ax.annotate(f"μ×{s['mu_factor']:g}", (s["speedup"], 100 * s["mean_rel_err"]), fontsize=7)
+    ax.axhline(1.0, color="grey", lw=0.8, ls="--")
+    ax.axvline(3.0, color="grey", lw=0.8, ls="--")
+    ax.set_xlabel("LOD speed-up (×)")
+    ax.set_ylabel("mean |ΔE|/E (%)")
+    ax.set_title("LOD error vs speed-up as μ varies")
+    ax.legend()
+    fig.tight_layout()
+    files.append(out / "paper_lod_sweep.png")
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6, 3.2))
+    for name, r in all_results.items():
+        ppf = r.get("points_per_frame") or []
+        ax.plot(np.arange(len(ppf)), ppf, "o-", ms=3, label=name)
+    ax.set_yscale("log")
+    ax.set_xlabel("frame")
+    ax.set_ylabel("points added")
+    ax.set_title("Points added per frame (ID-buffer acquisition)")
+    ax.legend()
+    fig.tight_layout()
+    files.append(out / "paper_points_per_frame.png")
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+    return files
+
+
+ROWS = [("points", "points acquired", "{:,.0f}"), ("acquire_s", "acquisition (s)", "{:.1f}"),
+        ("colour_s", "colouring, LOD (s)", "{:.1f}"), ("preprocess_s", "whole preprocess (s)", "{:.1f}"),
+        ("colour_nolod_s", "colouring, no LOD (s)", "{:.1f}"), ("colour_lod_speedup", "colouring LOD speed-up (×)", "{:.2f}"),
+        ("colour_lod_mean_rel_err", "colouring LOD mean |ΔE|/E", "{:.2%}"),
+        ("playback_fps", "point playback (fps)", "{:.1f}"), ("playback_naive_fps", "naive GL_POINTS (fps)", "{:.1f}"),
+        ("playback_ratio", "playback / naive (×)", "{:.2f}"),
+        ("rerender_s_per_frame", "re-render one frame directly (s)", "{:.1f}"),
+        ("rerender_total_s", "re-render the whole path (s)", "{:.0f}"),
+        ("still_full_s", "still, every element (s)", "{:.1f}"), ("still_lod_s", "still, LOD (s)", "{:.1f}"),
+        ("still_speedup", "still LOD speed-up (×)", "{:.2f}"),
+        ("still_mean_diff_8bit", "still LOD mean 8-bit difference", "{:.2f}"),
+        ("db_bytes", "database size (bytes)", "{:,.0f}")]
+
+
+def results_markdown(all_results: dict[str, dict]) -> str:
+    names = list(all_results)
+    lines = ["# skypoint: the paper's experiments, reproduced", "",
+             "Written by `python bench/paper.py` (one column per run in `bench/results/`). The paper's column is "
+             "Takada, Dobashi & Yamamoto §5 (Athlon XP 1700+, GeForce3). Each skypoint figure was measured in the "
+             "same run as its baseline.", "",
+             "| | paper | " + " | ".join(names) + " |", "|---|---|" + "---|" * len(names)]
+    for key, label, fmt in ROWS:
+        paper = PAPER.get(key)
+        cells = [fmt.format(paper) if paper is not None else "—"]
+        for n in names:
+            v = all_results[n].get(key)
+            cells.append(fmt.format(v) if isinstance(v, (int, float)) and np.isfinite(v) else "—")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    lines += ["", "## Machines", ""]
+    for n in names:
+        m = all_results[n].get("machine", {})
+        w = all_results[n].get("workload", {})
+        lines.append(f"- **{n}**: {w.get('triangles', '?'):,} triangles, {w.get('frames', '?')} frames at "
+                     f"{w.get('resolution', '?')}, {w.get('elements', '?')} sky elements; {m.get('cpu', '?')}, "
+                     f"{m.get('cores', '?')} cores, GL: {m.get('gl', '?')}, load average {m.get('load_average', 0):.1f} "
+                     f"at the start, {all_results[n].get('date', '')}; re-render timed on "
+                     f"{all_results[n].get('rerender_frames_timed', '?')} frames and scaled to the path.")
+    lines += ["", "## Figures", "", "![time per stage](paper_stages.png)", "",
+              "![LOD error vs speed-up](paper_lod_sweep.png)", "", "![points per frame](paper_points_per_frame.png)", ""]
+    for n in names:
+        for pic in ("sky", "still_lod", "playback"):
+            if (HERE / f"paper_{n}_{pic}.png").exists():
+                lines.append(f"![{n} {pic}](paper_{n}_{pic}.png)")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--name", default="boxes", help="column name (results/<name>.json)")
+    ap.add_argument("--scene", action="append", help="scene files (default: the boxes sample)")
+    ap.add_argument("--path", dest="path_file", help="camera path JSON (with --scene)")
+    ap.add_argument("--sky", dest="sky_file", help="sky TOML (default: the boxes sample's clear sky)")
+    ap.add_argument("--elements", type=int, default=471)
+    ap.add_argument("--frame", type=int, default=None, help="frame of the still experiment (default: middle)")
+    ap.add_argument("--rerender-frames", type=int, default=6, help="frames timed for the direct re-render")
+    ap.add_argument("--keep-db", type=Path, default=None, help="keep the database here")
+    args = ap.parse_args(argv)
+
+    from skypoint.camera_path import load_path
+    from skypoint.samples.boxes import boxes_sample
+    from skypoint.scene import load_scene
+    from skypoint.sky import sky_from_dict, split_sky
+    from skypoint.sky.plot import plot_sky
+
+    warnings.simplefilter("ignore")
+    sample = boxes_sample()
+    if args.scene:
+        if not args.path_file:
+            sys.exit("--scene needs --path")
+        scene, path = load_scene(args.scene), load_path(args.path_file)
+    else:
+        scene, path = sample.scene, sample.path
+    sky_toml = Path(args.sky_file).read_text() if args.sky_file else sample.sky_toml
+    sky = sky_from_dict(tomllib.loads(sky_toml), args.sky_file)
+    elements = split_sky(sky, elements=args.elements)
+    frame = path.n_frames // 2 if args.frame is None else args.frame
+    res: dict = {"machine": machine(), "date": time.strftime("%Y-%m-%d %H:%M"),
+                 "workload": {"triangles": scene.n_triangles, "frames": path.n_frames,
+                              "resolution": "x".join(map(str, path.resolution)), "elements": len(elements)}}
+    print(f"[{args.name}] {scene.n_triangles} triangles, {path.n_frames} frames, {len(elements)} elements", flush=True)
+    tmp = Path(tempfile.mkdtemp(prefix="skypoint-paper-"))
+    db_path = args.keep_db or tmp / "paper.db"
+    if db_path.exists():
+        db_path.unlink()
+    try:
+        res.update(database_experiment(scene, sky, sky_toml, path, len(elements), db_path))
+        print(f"  database: {res['points']:,} points, acquire {res['acquire_s']:.1f} s, colour {res['colour_s']:.1f} s "
+              f"(no LOD {res['colour_nolod_s']:.1f} s), playback {res['playback_fps']:.1f} fps", flush=True)
+        res["mu_sweep"] = mu_sweep(scene, sky, path, elements, db_path, res.pop("_db_keys"))
+        print(f"  mu sweep: " + ", ".join(f"×{s['mu_factor']:g}: {s['speedup']:.2f}x {s['mean_rel_err']:.2%}"
+                                          for s in res["mu_sweep"]), flush=True)
+        still = still_experiment(scene, sky, path, elements, frame)
+        a, b = still.pop("_images")
+        res.update(still)
+        print(f"  still: full {res['still_full_s']:.1f} s, LOD {res['still_lod_s']:.1f} s, "
+              f"diff {res['still_mean_diff_8bit']:.2f}/255", flush=True)
+        res.update(rerender_experiment(scene, sky, path, elements, args.rerender_frames))
+        print(f"  re-render: {res['rerender_s_per_frame']:.1f} s per frame", flush=True)
+        from PIL import Image
+
+        Image.fromarray(b).save(HERE / f"paper_{args.name}_still_lod.png")
+        plot_sky(sky, elements, HERE / f"paper_{args.name}_sky.png")
+        from skypoint.render.export import open_source
+        from skypoint.render.points import PointRenderer
+        from skypoint.render.points_sky import sky_map
+        from skypoint.render.points_view import View
+        from skypoint.render.export import path_exposure
+        from skypoint.gl.context import shared_context
+
+        src = open_source(db_path)
+        r = PointRenderer(shared_context(), src.cloud, path.resolution, sky_map(src.sky), "compute")
+        Image.fromarray(r.render_srgb(View.from_path(path, frame), path_exposure(src.sky, src.cloud))).save(
+            HERE / f"paper_{args.name}_playback.png")
+        r.release()
+    finally:
+        if args.keep_db is None:
+            shutil.rmtree(tmp, ignore_errors=True)
+    res["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    RESULTS.mkdir(exist_ok=True)
+    (RESULTS / f"{args.name}.json").write_text(json.dumps(res, indent=1, default=float))
+    all_results = {p.stem: json.loads(p.read_text()) for p in sorted(RESULTS.glob("*.json"))}
+    plots(all_results, HERE)
+    (HERE / "RESULTS.md").write_text(results_markdown(all_results))
+    print(results_markdown({args.name: res}))
+
+
+if __name__ == "__main__":
+    main()
