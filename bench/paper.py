@@ -32,7 +32,6 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
-RESULTS = HERE / "results"
 
 #: The paper's figures (section 5), for the table's first column.
 PAPER = {"still_full_s": 107.2, "still_lod_s": 69.8, "still_speedup": 1.5, "still_mean_diff_8bit": 7.2,
@@ -233,7 +232,7 @@ ROWS = [("points", "points acquired", "{:,.0f}"), ("acquire_s", "acquisition (s)
         ("db_bytes", "database size (bytes)", "{:,.0f}")]
 
 
-def results_markdown(all_results: dict[str, dict]) -> str:
+def results_markdown(all_results: dict[str, dict], out: Path = HERE) -> str:
     names = list(all_results)
     lines = ["# skypoint: the paper's experiments, reproduced", "",
              "Written by `python bench/paper.py` (one column per run in `bench/results/`). The paper's column is "
@@ -260,7 +259,7 @@ def results_markdown(all_results: dict[str, dict]) -> str:
               "![LOD error vs speed-up](paper_lod_sweep.png)", "", "![points per frame](paper_points_per_frame.png)", ""]
     for n in names:
         for pic in ("sky", "still_lod", "playback"):
-            if (HERE / f"paper_{n}_{pic}.png").exists():
+            if (out / f"paper_{n}_{pic}.png").exists():
                 lines.append(f"![{n} {pic}](paper_{n}_{pic}.png)")
     return "\n".join(lines) + "\n"
 
@@ -275,7 +274,13 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--frame", type=int, default=None, help="frame of the still experiment (default: middle)")
     ap.add_argument("--rerender-frames", type=int, default=6, help="frames timed for the direct re-render")
     ap.add_argument("--keep-db", type=Path, default=None, help="keep the database here")
+    ap.add_argument("--out", type=Path, default=HERE, help="folder for RESULTS.md, plots and results/")
+    ap.add_argument("--smoke", action="store_true",
+                    help="a tiny run (3k triangles, 8 frames at 96x96, 40 elements) that checks the script works")
     args = ap.parse_args(argv)
+    out = args.out
+    results_dir = out / "results"
+    out.mkdir(parents=True, exist_ok=True)
 
     from skypoint.camera_path import load_path
     from skypoint.samples.boxes import boxes_sample
@@ -284,7 +289,13 @@ def main(argv: list[str] | None = None) -> None:
     from skypoint.sky.plot import plot_sky
 
     warnings.simplefilter("ignore")
-    sample = boxes_sample()
+    sample = boxes_sample(3000 if args.smoke else 300_000)
+    if args.smoke:
+        import dataclasses
+
+        sample = dataclasses.replace(sample, path=dataclasses.replace(
+            sample.path, eyes=sample.path.eyes[::4], targets=sample.path.targets[::4], resolution=(96, 96)))
+        args.elements, args.rerender_frames = 40, 2
     if args.scene:
         if not args.path_file:
             sys.exit("--scene needs --path")
@@ -319,8 +330,8 @@ def main(argv: list[str] | None = None) -> None:
         print(f"  re-render: {res['rerender_s_per_frame']:.1f} s per frame", flush=True)
         from PIL import Image
 
-        Image.fromarray(b).save(HERE / f"paper_{args.name}_still_lod.png")
-        plot_sky(sky, elements, HERE / f"paper_{args.name}_sky.png")
+        Image.fromarray(b).save(out / f"paper_{args.name}_still_lod.png")
+        plot_sky(sky, elements, out / f"paper_{args.name}_sky.png")
         from skypoint.render.export import open_source
         from skypoint.render.points import PointRenderer
         from skypoint.render.points_sky import sky_map
@@ -331,18 +342,18 @@ def main(argv: list[str] | None = None) -> None:
         src = open_source(db_path)
         r = PointRenderer(shared_context(), src.cloud, path.resolution, sky_map(src.sky), "compute")
         Image.fromarray(r.render_srgb(View.from_path(path, frame), path_exposure(src.sky, src.cloud))).save(
-            HERE / f"paper_{args.name}_playback.png")
+            out / f"paper_{args.name}_playback.png")
         r.release()
     finally:
         if args.keep_db is None:
             shutil.rmtree(tmp, ignore_errors=True)
     res["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / f"{args.name}.json").write_text(json.dumps(res, indent=1, default=float))
-    all_results = {p.stem: json.loads(p.read_text()) for p in sorted(RESULTS.glob("*.json"))}
-    plots(all_results, HERE)
-    (HERE / "RESULTS.md").write_text(results_markdown(all_results))
-    print(results_markdown({args.name: res}))
+    results_dir.mkdir(parents=True, exist_ok=True)
+    (results_dir / f"{args.name}.json").write_text(json.dumps(res, indent=1, default=float))
+    all_results = {p.stem: json.loads(p.read_text()) for p in sorted(results_dir.glob("*.json"))}
+    plots(all_results, out)
+    (out / "RESULTS.md").write_text(results_markdown(all_results, out))
+    print(results_markdown({args.name: res}, out))
 
 
 if __name__ == "__main__":
