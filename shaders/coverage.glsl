@@ -9,21 +9,25 @@
 // ray meets the surfel at the depth of the mesh seen there: a point hidden
 // behind a wall never blocks the wall's new surface.
 // The numpy twin of this rule is skypoint/db/coverage.py.
+// Work: one work group per block of <= 256 stored points (skypoint/db/blocks.py,
+// BLOCK_POINTS) whose bounds the CPU found able to reach the image; the
+// dispatch lists only those, so out-of-view points cost nothing.
 #if defined COMPUTE_SHADER
-layout(local_size_x = 256) in;
+layout(local_size_x = 256) in;                 // = blocks.BLOCK_POINTS
 
 // 6 floats per point: x, y, z (m), the octahedral normal's two snorm16 as
 // float bits, footprint (m^2), and the frame that acquired it as uint bits.
 layout(std430, binding = 0) readonly buffer Points { float points[]; };
 layout(std430, binding = 1) readonly buffer Eyes { vec4 eyes[]; };   // eye of every frame
+layout(std430, binding = 2) readonly buffer Blocks { uvec2 blocks[]; };  // (first point, count)
+layout(std430, binding = 3) readonly buffer Visible { uint visible[]; };  // this frame's blocks
 layout(r32ui, binding = 0) uniform writeonly uimage2D id_image;
 uniform sampler2D depth_tex;     // this frame's mesh depth, window depth [0, 1]
 
 uniform mat4 mvp;                // projection * view
 uniform vec3 eye, right, up, forward;
 uniform vec2 half_extent;        // (tan(fov_y/2) * aspect, tan(fov_y/2))
-uniform uint first_point;
-uniform uint n_points;
+uniform uint first_visible;      // offset of this dispatch in `visible` (<= 65535 groups each)
 uniform ivec2 size;              // (w, h)
 uniform float near_plane;
 uniform float far_plane;
@@ -48,8 +52,9 @@ float mesh_depth(ivec2 px) {                   // eye depth (m) of the mesh at p
 }
 
 void main() {
-    uint i = gl_GlobalInvocationID.x + first_point;
-    if (i >= n_points) return;
+    uvec2 blk = blocks[visible[gl_WorkGroupID.x + first_visible]];
+    if (gl_LocalInvocationID.x >= blk.y) return;
+    uint i = blk.x + gl_LocalInvocationID.x;
     uint b = 6u * i;
     vec3 p = vec3(points[b], points[b + 1u], points[b + 2u]);
     vec4 clip = mvp * vec4(p, 1.0);
@@ -82,6 +87,25 @@ void main() {
     vec2 centre = (clip.xy / clip.w * 0.5 + 0.5) * vec2(size);
     ivec2 lo = max(ivec2(ceil(centre - R - 0.5)), ivec2(0));
     ivec2 hi = min(ivec2(floor(centre + R - 0.5)), size - 1);
+    // Tighter: the ellipse lies in the rectangle p +- ru u +- rv v, and a
+    // pixel it covers has its centre inside the rectangle's projection, so
+    // only pixels in the bounding box of the projected corners can pass (a
+    // grazing surfel is long in u but thin on screen; R is its long side).
+    // Needs all corners in front of the eye; 0.01 px of slack for rounding.
+    vec2 bmin = vec2(1e30), bmax = vec2(-1e30);
+    bool front = true;
+    for (int c = 0; c < 4; ++c) {
+        vec3 q = p + ((c & 1) == 0 ? ru : -ru) * u + ((c & 2) == 0 ? rv : -rv) * v;
+        vec4 qc = mvp * vec4(q, 1.0);
+        front = front && qc.w > 0.5 * near_plane;
+        vec2 s = (qc.xy / qc.w * 0.5 + 0.5) * vec2(size);
+        bmin = min(bmin, s);
+        bmax = max(bmax, s);
+    }
+    if (front) {
+        lo = max(lo, ivec2(ceil(bmin - 0.51)));
+        hi = min(hi, ivec2(floor(bmax - 0.49)));
+    }
     float pn = dot(n, p - eye);
     for (int y = lo.y; y <= hi.y; ++y) {
         for (int x = lo.x; x <= hi.x; ++x) {

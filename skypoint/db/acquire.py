@@ -13,17 +13,17 @@ import numpy as np
 
 from skypoint import defaults
 from skypoint.camera_path import CameraPath
+from skypoint.db.blocks import BLOCK_POINTS, block_bounds, blocks_in_view, frustum_planes, morton_order
 from skypoint.db.codec import decode_octahedral, encode_octahedral
 from skypoint.db.intersect import footprint, intersect_rays, pixel_solid_angle
-from skypoint.db.nearest import nearest_on_polyline, view_cosine
+from skypoint.db.nearest import PolylineDistance, view_cosine
 from skypoint.scene import Scene
 
 #: Points per SSBO grows by doubling from this many (24 B each).
 _INITIAL_CAPACITY = 1 << 16
-#: Work groups per dispatch are limited to 65535 in x; 256 invocations each.
-_GROUP = 256
 #: Bytes per stored point in the coverage SSBO (shaders/coverage.glsl).
 _STRIDE = 24
+#: Work groups per dispatch are limited to 65535 in x; one block each.
 _MAX_GROUPS = 65535
 
 
@@ -39,6 +39,8 @@ class Acquirer:
         self.ctx = ctx or shared_context()
         self.scene, self.path = scene, path
         self._normals = scene.face_normals
+        self._corners = scene.vertices[scene.triangles]          # (T, 3, 3) float64, once
+        self._trajectory = PolylineDistance(path.polyline)
         w, h = path.resolution
         ctx = self.ctx
         self.id_program = load_program(ctx, "id_buffer.glsl")
@@ -53,8 +55,14 @@ class Acquirer:
         self.depth_tex.compare_func = ""
         self.fbo = ctx.framebuffer(color_attachments=[self.id_tex], depth_attachment=self.depth_tex)
         self._zeros = bytes(4 * w * h)
-        self._capacity = _INITIAL_CAPACITY
-        self._points = ctx.buffer(reserve=_STRIDE * self._capacity)
+        self._points = ctx.buffer(reserve=_STRIDE * _INITIAL_CAPACITY)
+        # Blocks of the coverage pass (blocks.py): (first point, count) per
+        # block on the GPU, bounds on the CPU, and this frame's visible list.
+        self._blocks = ctx.buffer(reserve=8 * (_INITIAL_CAPACITY // BLOCK_POINTS))
+        self._visible = ctx.buffer(reserve=4 * (_INITIAL_CAPACITY // BLOCK_POINTS))
+        self._block_lo = np.zeros((0, 3))
+        self._block_hi = np.zeros((0, 3))
+        self.blocks_dispatched = 0
         eyes = np.zeros((path.n_frames, 4), np.float32)
         eyes[:, :3] = path.eyes
         self._eyes = ctx.buffer(eyes.tobytes())
@@ -63,26 +71,45 @@ class Acquirer:
     # --- coverage state ----------------------------------------------------
     def add_points(self, position: np.ndarray, normal_oct: np.ndarray, area: np.ndarray, frame: int) -> None:
         """Append stored points of one frame: position (n, 3) float32 m,
-        normal_oct (n, 2) int16, area (n,) float32 footprint m^2."""
+        normal_oct (n, 2) int16, area (n,) float32 footprint m^2. They go to
+        the GPU in Morton order, in blocks of BLOCK_POINTS (blocks.py); the
+        order does not change which pixels they cover."""
         n = int(position.shape[0])
         if n == 0:
             return
-        if self.n_points + n > self._capacity:
-            cap = self._capacity
-            while cap < self.n_points + n:
-                cap *= 2
-            bigger = self.ctx.buffer(reserve=_STRIDE * cap)
-            if self.n_points:
-                self.ctx.copy_buffer(bigger, self._points, _STRIDE * self.n_points)
-            self._points.release()
-            self._points, self._capacity = bigger, cap
+        order = morton_order(position)
+        position = np.asarray(position)[order]
         packed = np.empty((n, 6), np.float32)
         packed[:, :3] = position
-        packed[:, 3] = np.ascontiguousarray(normal_oct, "<i2").view("<f4").reshape(n)
-        packed[:, 4] = area
+        packed[:, 3] = np.ascontiguousarray(np.asarray(normal_oct)[order], "<i2").view("<f4").reshape(n)
+        packed[:, 4] = np.asarray(area)[order]
         packed[:, 5] = np.full(n, frame, "<u4").view("<f4")
+        self._points = self._fit(self._points, _STRIDE * self.n_points, _STRIDE * n)
         self._points.write(packed.tobytes(), offset=_STRIDE * self.n_points)
+        first, lo, hi = block_bounds(position)
+        table = np.empty((len(first), 2), "<u4")
+        table[:, 0] = first + self.n_points
+        table[:, 1] = np.diff(np.append(first, n))
+        n_blocks = len(self._block_lo)
+        self._blocks = self._fit(self._blocks, 8 * n_blocks, table.nbytes)
+        self._blocks.write(table.tobytes(), offset=8 * n_blocks)
+        self._block_lo = np.concatenate([self._block_lo, lo])
+        self._block_hi = np.concatenate([self._block_hi, hi])
         self.n_points += n
+
+    def _fit(self, buf, used: int, more: int):
+        """`buf` if it has room for `more` bytes after `used`, else a buffer
+        of twice the size or more holding its first `used` bytes."""
+        if used + more <= buf.size:
+            return buf
+        size = buf.size
+        while size < used + more:
+            size *= 2
+        bigger = self.ctx.buffer(reserve=size)
+        if used:
+            self.ctx.copy_buffer(bigger, buf, used)
+        buf.release()
+        return bigger
 
     # --- one frame -----------------------------------------------------------
     def _mvp(self, k: int) -> bytes:
@@ -114,17 +141,26 @@ class Acquirer:
         return np.frombuffer(self.depth_tex.read(), np.float32).reshape(h, w)[::-1].copy()
 
     def _run_coverage(self, k: int) -> None:
-        import moderngl  # noqa: F401  (GL tier)
-
+        """Clear the pixels of frame k that stored points cover: one work
+        group per block whose bounds can reach the image (blocks.py)."""
         cs, path = self.coverage, self.path
         w, h = path.resolution
         right, up, fwd = path.basis(k)
         tan = float(np.tan(np.radians(path.fov_y) / 2))
+        half = (tan * path.aspect, tan)
+        # the shader's own per-point frustum margin: a splat reaches max_radius + 1 px out
+        margin = tuple(1.0 + 2.0 * (defaults.COVER_MAX_SPLAT_PX + 1) / s for s in (w, h))
+        planes = frustum_planes(path.eyes[k], right, up, fwd, half, margin, path.near)
+        visible = blocks_in_view(self._block_lo, self._block_hi, path.eyes[k], planes).astype("<u4")
+        self.blocks_dispatched = len(visible)
+        if len(visible) == 0:
+            return
+        self._visible = self._fit(self._visible, 0, visible.nbytes)
+        self._visible.write(visible.tobytes())
         cs["mvp"].write(self._mvp(k))
         for name, vec in (("eye", path.eyes[k]), ("right", right), ("up", up), ("forward", fwd)):
             cs[name].value = tuple(float(x) for x in vec)
-        cs["half_extent"].value = (tan * path.aspect, tan)
-        cs["n_points"].value = self.n_points
+        cs["half_extent"].value = half
         cs["size"].value = (w, h)
         cs["near_plane"].value = path.near
         cs["far_plane"].value = path.far
@@ -137,24 +173,26 @@ class Acquirer:
         cs["depth_tex"].value = 1
         self._points.bind_to_storage_buffer(0)
         self._eyes.bind_to_storage_buffer(1)
+        self._blocks.bind_to_storage_buffer(2)
+        self._visible.bind_to_storage_buffer(3)
         self.id_tex.bind_to_image(0, read=False, write=True)
-        step = _GROUP * _MAX_GROUPS
-        for first in range(0, self.n_points, step):
-            cs["first_point"].value = first
-            cs.run(group_x=(min(step, self.n_points - first) + _GROUP - 1) // _GROUP)
+        for first in range(0, len(visible), _MAX_GROUPS):
+            cs["first_visible"].value = first
+            cs.run(group_x=min(_MAX_GROUPS, len(visible) - first))
         self.ctx.memory_barrier()
 
     def acquire(self, k: int) -> dict[str, np.ndarray]:
         """The new points of frame k in their stored encoding (schema.POINT_COLUMNS),
         in pixel order (top row first); does not add them to the coverage state."""
         ids = self.render_ids(k)
-        return points_from_ids(self.scene, self.path, k, ids, self._normals)
+        return points_from_ids(self.scene, self.path, k, ids, self._normals, self._trajectory, self._corners)
 
     def release(self) -> None:
         # Bind framebuffer 0 first: moderngl re-binds the "current" framebuffer
         # when it makes a new one, which must not be this released one.
         self.ctx.detect_framebuffer(0).use()
         for obj in (self._vao, self._vbo, self._ibo, self.fbo, self.id_tex, self.depth_tex, self._points, self._eyes,
+                    self._blocks, self._visible,
                     self.id_program, self.coverage):
             obj.release()
 
@@ -165,13 +203,18 @@ def pixel_angle(path: CameraPath) -> float:
 
 
 def points_from_ids(scene: Scene, path: CameraPath, k: int, ids: np.ndarray,
-                    face_normals: np.ndarray | None = None) -> dict[str, np.ndarray]:
-    """Stored columns of the points behind the non-zero pixels of `ids` (h, w)."""
-    rows, cols = np.nonzero(ids)
-    tri = ids[rows, cols].astype(np.int64) - 1
+                    face_normals: np.ndarray | None = None, trajectory: PolylineDistance | None = None,
+                    corners: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Stored columns of the points behind the non-zero pixels of `ids` (h, w).
+    face_normals (T, 3), trajectory (the path's polyline index) and corners
+    (T, 3, 3): the scene's and path's, passed in when already built."""
+    flat = np.flatnonzero(ids)
+    rows, cols = np.divmod(flat, ids.shape[1])
+    tri = ids.reshape(-1)[flat].astype(np.int64) - 1
     dirs = path.pixel_directions(k, rows, cols)
     eye = path.eyes[k]
-    hits = intersect_rays(eye, dirs, scene.vertices[scene.triangles[tri]])
+    corners = scene.vertices[scene.triangles[tri]] if corners is None else corners[tri]
+    hits = intersect_rays(eye, dirs, corners)
     keep = hits.valid
     tri, dirs = tri[keep], dirs[keep]
     normals = (scene.face_normals if face_normals is None else face_normals)[tri]
@@ -179,7 +222,7 @@ def points_from_ids(scene: Scene, path: CameraPath, k: int, ids: np.ndarray,
     position = hits.points[keep].astype(np.float32)
     normal_oct = encode_octahedral(normals)
     # LOD inputs from the stored (rounded) values, so a resumed run matches.
-    dist, near = nearest_on_polyline(position, path.polyline)
+    dist, near = (trajectory or PolylineDistance(path.polyline)).query(position)
     cos_view = view_cosine(position, decode_octahedral(normal_oct), near)
     fp = footprint(hits.t[keep], pixel_solid_angle(path, k, dirs), hits.cos[keep])
     return {"position": position, "normal_oct": normal_oct, "albedo": scene.albedo[tri].astype(np.float32),
