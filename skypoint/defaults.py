@@ -104,11 +104,18 @@ HOLE_FILL_NEIGHBOURS: int = 5
 #: paper's 720k points, so CPU frustum tests cost well under a millisecond.
 POINT_CHUNK: int = 4096
 
-#: Display values accumulate in 32-bit fixed point with this many steps per
-#: unit (1 = white after exposure): 1/65536 is far below 1/255 (and below half
-#: float precision), and 1024 points of value 64 fit in 2^32 before overflow.
-POINT_ACCUM_SCALE: float = 65536.0
-POINT_ACCUM_MAX: float = 64.0
+#: A pixel shows the nearest depth bucket's point centred nearest the pixel
+#: centre; buckets keep this many float mantissa bits of the view depth, so
+#: they are 2^-7 = 0.4-0.8 % of the depth wide (Schuetz et al. 2021 average
+#: within ~1 %): points of one surface, hit by a pixel ray 1/2 px off at up
+#: to 75 degrees incidence (depth change < 0.5 % at 512 px, 60 deg fov),
+#: share a bucket, a wall 1 % in front of another does not.
+POINT_DEPTH_KEY_MANTISSA_BITS: int = 7
+
+#: A surfel whose bounding sphere projects under this radius (px) covers at
+#: most the pixel its centre is in, and is drawn as that one pixel without
+#: the ellipse test (the fast path, most points on the path).
+POINT_FAST_SPLAT_PX: float = 0.5
 
 #: Width (px) of the lat-long sky map sampled for pixels without points; the
 #: CIE clear sky changes by < 4 % per 0.35-deg texel, so bilinear lookup stays
@@ -159,9 +166,14 @@ FOOTPRINT_MIN_COS: float = 0.01
 #: one shadow-map set serve many small per-frame chunks.
 COLOUR_BATCH_POINTS: int = 262_144
 
-#: Point-segment pairs per block in the nearest-distance search: 4M float64
-#: pairs is ~32 MB per temporary array.
-NEAREST_BLOCK_PAIRS: int = 4_000_000
+#: Nearest-distance search (nearest.py): points per block, so the (points x
+#: segments) temporaries stay in cache (1 MB at 4096 x 32; 4M pairs per block
+#: was 5x slower), and consecutive path segments per bounding-sphere group (32
+#: segments of a 300-frame street path are ~60 m; measured on a 600 m path
+#: with points up to ~150 m off it: 8 -> 250 ms, 16 -> 165, 32 -> 135 per 100k
+#: points, all segments 270).
+NEAREST_BLOCK_POINTS: int = 4096
+NEAREST_GROUP_SEGMENTS: int = 32
 
 # --- illuminance at points (issue 4) ----------------------------------------
 
@@ -259,3 +271,14 @@ LOD_MIN_ELEMENTS: int = 16
 #: for high elements, while sparse far points share one coarse map.
 REGION_MAX_SIZE_M: float = 64.0
 REGION_MIN_POINTS: int = 2048
+
+#: Coarse sky cells for the LOD residual (skypoint/light/cells.py): altitude
+#: band edges (deg) and azimuth sectors per band. Finer near the horizon,
+#: where the dropped (grazing) elements of street points lie and buildings
+#: cut the sky sector by sector.
+LOD_CELL_ALTITUDES_DEG: tuple = (0.0, 10.0, 25.0, 45.0, 90.0)
+LOD_CELL_SECTORS: tuple = (16, 12, 8, 4)
+
+#: Default mu with the coarse-cell residual, as a fraction of the exposure
+#: white (see LOD_MU_WHITE_FRACTION).
+LOD_MU_CELLS_WHITE_FRACTION: float = 1.0 / 32.0
