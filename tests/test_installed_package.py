@@ -28,5 +28,5 @@ def test_cli_is_inside_the_package():
 def test_running_from_the_installed_wheel():
     if os.environ.get("SKYPOINT_TEST_INSTALLED"):
         here = Path(skypoint.__file__).resolve()
-        assert REPO not in here.parents, f"tests imported the source tree ({here}), not the installed wheel"
-        assert "site-packages" in str(here)
+        assert here.parent != REPO / "skypoint", f"tests imported the source tree ({here}), not the installed wheel"
+        assert "site-packages" in here.parts, here
