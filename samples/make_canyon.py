@@ -30,11 +30,11 @@ def main(out: Path) -> None:
     mb.add(*boxes(lo, hi), wall)
     write_obj(mb.build("canyon"), out / "scene.obj")
     # sensors: across the floor at 0.01 m height, and up the east wall's inner face
-    xs = np.linspace(-W / 2 + 0.5, W / 2 - 0.5, 10)
+    xs = np.linspace(-W / 2 + 0.5, W / 2 - 0.5, 11)  # x = 0, the floor centre, is sensor 5
     floor = np.column_stack([xs, np.zeros_like(xs), np.full_like(xs, 0.01)])
     zs = np.linspace(0.5, H - 0.5, 10)
     wallp = np.column_stack([np.full_like(zs, W / 2 - 0.01), np.zeros_like(zs), zs])
-    normals = np.concatenate([np.tile([0.0, 0.0, 1.0], (10, 1)), np.tile([-1.0, 0.0, 0.0], (10, 1))])
+    normals = np.concatenate([np.tile([0.0, 0.0, 1.0], (11, 1)), np.tile([-1.0, 0.0, 0.0], (10, 1))])
     np.savez(out / "sensors.npz", points=np.concatenate([floor, wallp]), normals=normals)
 
 
