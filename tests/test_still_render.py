@@ -104,28 +104,34 @@ def test_lod_on_vs_off_differ_by_at_most_2_of_255(small_boxes):
 
 
 def test_adaptive_shadow_maps_sharpen_near_shadows():
-    """Two view regions (near, far) against one map over the whole view: the near sun
-    shadow of a box disagrees with the exact (ray-cast) shadow on fewer pixels."""
+    """Two view regions (near, far) against one map over the whole view: near the eye the
+    band along the sun-shadow edge where the map disagrees with the exact (ray-cast)
+    shadow is narrower — the edge is sharper."""
     from skypoint.samples.geometry import boxes
 
     rng = np.random.default_rng(3)
     lo = np.column_stack([rng.uniform(-400, 400, (60, 2)), np.zeros(60)])
     hi = lo + np.column_stack([rng.uniform(3, 8, (60, 2)), rng.uniform(4, 20, 60)])
-    near_lo, near_hi = np.array([[-0.5, 12.0, 0.0]]), np.array([[0.5, 13.0, 3.0]])
+    near_lo, near_hi = np.array([[-1.0, 12.0, 0.0]]), np.array([[1.0, 13.0, 3.0]])
     bv, bt = boxes(np.concatenate([lo, near_lo]), np.concatenate([hi, near_hi]))
     pv, pt = plane(800.0)
     scene = make_scene(np.concatenate([pv, bv]), np.concatenate([pt, bt + 4]))
-    sun = make_sun(35.0, 200.0, 80000.0)
+    sun = make_sun(35.0, 340.0, 80000.0)  # behind the box: its shadow falls towards the eye
     sky = make_sky(12, horizontal_illuminance=15000.0, sun=sun)
     elements = split_sky(sky, elements=8)
     path = make_path([[0, 0, 2.0]], [[0, 14, 0.0]], resolution=(128, 96), fov_y=60, near=0.3, far=2000)
     exact = render_frame(scene, sky, path, 0, lod=False, elements=elements, backend="raycast").sun_lux < 1
-    near_rows = slice(48, 96)  # the lower half of the image: the ground near the eye
-    errors = {}
+    near = np.zeros_like(exact)
+    near[48:] = True  # the lower half of the image: the ground near the eye
+    # edge pixels of the exact shadow in the near half: where a neighbour differs
+    edge = near & ((exact != np.roll(exact, 1, 0)) | (exact != np.roll(exact, 1, 1)))
+    assert edge.sum() > 20
+    width = {}
     for regions in (1, 2):
         gpu = render_frame(scene, sky, path, 0, lod=False, elements=elements, backend="gpu", n_regions=regions)
-        errors[regions] = np.sum((gpu.sun_lux < 1)[near_rows] != exact[near_rows])
-    assert errors[2] < errors[1], errors
+        wrong = np.sum((gpu.sun_lux < 1)[near] != exact[near])
+        width[regions] = wrong / edge.sum()  # mean width (pixels) of the band where the map is wrong
+    assert width[2] < width[1], width
 
 
 def run_cli(*args):
