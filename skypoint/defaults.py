@@ -104,11 +104,18 @@ HOLE_FILL_NEIGHBOURS: int = 5
 #: paper's 720k points, so CPU frustum tests cost well under a millisecond.
 POINT_CHUNK: int = 4096
 
-#: Display values accumulate in 32-bit fixed point with this many steps per
-#: unit (1 = white after exposure): 1/65536 is far below 1/255 (and below half
-#: float precision), and 1024 points of value 64 fit in 2^32 before overflow.
-POINT_ACCUM_SCALE: float = 65536.0
-POINT_ACCUM_MAX: float = 64.0
+#: A pixel shows the nearest depth bucket's point centred nearest the pixel
+#: centre; buckets keep this many float mantissa bits of the view depth, so
+#: they are 2^-7 = 0.4-0.8 % of the depth wide (Schuetz et al. 2021 average
+#: within ~1 %): points of one surface, hit by a pixel ray 1/2 px off at up
+#: to 75 degrees incidence (depth change < 0.5 % at 512 px, 60 deg fov),
+#: share a bucket, a wall 1 % in front of another does not.
+POINT_DEPTH_KEY_MANTISSA_BITS: int = 7
+
+#: A surfel whose bounding sphere projects under this radius (px) covers at
+#: most the pixel its centre is in, and is drawn as that one pixel without
+#: the ellipse test (the fast path, most points on the path).
+POINT_FAST_SPLAT_PX: float = 0.5
 
 #: Width (px) of the lat-long sky map sampled for pixels without points; the
 #: CIE clear sky changes by < 4 % per 0.35-deg texel, so bilinear lookup stays
