@@ -1,12 +1,16 @@
 """Playback speed on the paper workload (issue 6): ~720k points at 512x512
-on the boxes sample's 30-frame path. Prints the compute rasteriser's and
-naive GL_POINTS' fps measured in the same run, their ratio, points/s, and
-the time to export the 30 frames to MP4.
+on the boxes sample's 30-frame path. Prints, from one run: fps of the compute
+rasteriser and of naive GL_POINTS on the same data and their ratio, points/s,
+the compute renderer's per-stage milliseconds (the bottleneck), the time to
+export the 30 frames to MP4, and the machine's load average.
 
-    python bench/playback.py [--points 720000] [--db DB] [--seconds 3]
+    python bench/playback.py [--points 720000] [--db DB] [--seconds 3] [--repeat 3]
 
 Without --db the points are acquired from the mesh the paper's way
-(skypoint.render.points_synthetic; cached under the system temp folder).
+(skypoint.render.points_synthetic; cached under the system temp folder);
+with --db the same figures are printed for the synthetic workload and the
+database. fps are the best of --repeat runs, compute and GL_POINTS
+alternating, so load from other processes hits both alike.
 Targets: >= 60 fps without a GPU (2 cores, llvmpipe), >= 7x naive; on a
 GPU >= 1e9 points/s; export of 30 frames <= 5 s.
 """
@@ -14,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -43,28 +48,75 @@ def workload(n_points: int):
     return PlaybackSource(cloud, path, sky, "boxes_sample")
 
 
+def stage_breakdown(source) -> dict[str, float]:
+    """Mean ms per frame of each compute stage over the path (GPU waited for
+    after every stage, so the sum is a little above a frame's time)."""
+    from skypoint.gl.context import shared_context
+    from skypoint.render.export import path_exposure
+    from skypoint.render.points import PointRenderer
+    from skypoint.render.points_sky import sky_map
+    from skypoint.render.points_view import View
+
+    path = source.path
+    k = path_exposure(source.sky, source.cloud)
+    r = PointRenderer(shared_context(), source.cloud, path.resolution, sky_map(source.sky))
+    r.render_srgb(View.from_path(path, 0), k)
+    r.profile = True
+    for f in range(path.n_frames):
+        r.render_srgb(View.from_path(path, f), k)
+    r.release()
+    return {name: round(ms / path.n_frames, 2) for name, ms in r.stage_ms.items() if name != "before"}
+
+
+def measure_playback(source, seconds: float = 3.0, repeat: int = 3, export: bool = True) -> dict:
+    """Playback figures of one PlaybackSource (points + path + sky), e.g.
+    from workload() or skypoint.render.export.open_source(db):
+    {"points", "resolution", "frames", "renderer", "compute_fps",
+    "gl_points_fps", "ratio", "compute_points_per_second", "stages_ms",
+    "export_seconds", "load_average"}. fps: best of `repeat` alternating runs."""
+    from skypoint.render.export import export_frames
+    from skypoint.render.play import benchmark
+
+    load0 = os.getloadavg()[0]
+    compute, naive = [], []
+    for _ in range(repeat):
+        compute.append(benchmark(source, "compute", seconds / repeat))
+        naive.append(benchmark(source, "points", seconds / repeat))
+    best_c = max(compute, key=lambda b: b["fps"])
+    best_n = max(naive, key=lambda b: b["fps"])
+    out = {"points": source.cloud.n_points, "resolution": best_c["resolution"], "frames": source.path.n_frames,
+           "renderer": best_c["renderer"], "compute_fps": round(best_c["fps"], 1),
+           "compute_fps_runs": [round(b["fps"], 1) for b in compute],
+           "gl_points_fps": round(best_n["fps"], 1), "gl_points_fps_runs": [round(b["fps"], 1) for b in naive],
+           "ratio": round(best_c["fps"] / best_n["fps"], 2),
+           "compute_points_per_second": round(best_c["points_per_second"]),
+           "stages_ms": stage_breakdown(source)}
+    if export:
+        with tempfile.TemporaryDirectory() as tmp:
+            exp = export_frames(source, Path(tmp) / "bench.mp4", "mp4", progress=False)
+        out["export_seconds"] = round(exp.seconds, 2)
+        out["export_frames"] = exp.frames
+    out["load_average"] = [round(load0, 2), round(os.getloadavg()[0], 2)]
+    out["cores"] = os.cpu_count()
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--points", type=int, default=720_000)
-    ap.add_argument("--db", default=None, help="a skypoint database instead of synthetic points")
+    ap.add_argument("--db", default=None, help="also measure this skypoint database")
     ap.add_argument("--seconds", type=float, default=3.0)
+    ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    from skypoint.render.export import export_frames, open_source
-    from skypoint.render.play import benchmark
+    from skypoint.render.export import open_source
 
     t0 = time.perf_counter()
-    source = open_source(args.db) if args.db else workload(args.points)
-    prep = time.perf_counter() - t0
-    compute = benchmark(source, "compute", args.seconds)
-    naive = benchmark(source, "points", args.seconds)
-    with tempfile.TemporaryDirectory() as tmp:
-        exp = export_frames(source, Path(tmp) / "bench.mp4", "mp4", progress=False)
-    report = {"points": source.cloud.n_points, "resolution": compute["resolution"], "frames": source.path.n_frames,
-              "renderer": compute["renderer"], "compute_fps": round(compute["fps"], 1),
-              "gl_points_fps": round(naive["fps"], 1), "ratio": round(compute["fps"] / naive["fps"], 2),
-              "compute_points_per_second": round(compute["points_per_second"]),
-              "export_seconds": round(exp.seconds, 2), "export_frames": exp.frames,
-              "workload_seconds": round(prep, 1)}
+    source = workload(args.points)
+    report = {"synthetic": measure_playback(source, args.seconds, args.repeat)}
+    report["synthetic"]["workload_seconds"] = round(time.perf_counter() - t0, 1)
+    if args.db:
+        report["database"] = measure_playback(open_source(args.db), args.seconds, args.repeat)
+        report["database"]["db"] = str(args.db)
     print(json.dumps(report, indent=1))
 
 

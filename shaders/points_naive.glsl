@@ -6,10 +6,12 @@
 #include "common.glsl"
 #if defined VERTEX_SHADER
 #include "points_octahedral.glsl"
+#include "points_rgb9e5.glsl"
 in vec3 in_pos;        // m
+in uint in_rgb;        // RGB9E5 cd/m^2
 in uint in_axes;       // snorm8 octahedral normal | surfel axis << 16 (0: none)
 in uint in_radii;      // half semi-axes (m), or half sqrt(footprint) without normals
-in uvec2 in_colour;    // half (r, g), half (b, lux/pi)
+in float in_lux;       // lux
 uniform mat4 view_proj;
 uniform ivec2 size;
 uniform float splat_k;
@@ -43,7 +45,7 @@ void main() {
     }
     gl_PointSize = clamp(floor(side + 0.5), 1.0, 2.0 * float(max_half));
     v_depth = gl_Position.w;
-    v_value = min(vec4(unpackHalf2x16(in_colour.x), unpackHalf2x16(in_colour.y)) * exposure, vec4(ACCUM_MAX));
+    v_value = vec4(decode_rgb9e5(in_rgb), in_lux / 3.14159265358979) * exposure;
 }
 #endif
 #if defined FRAGMENT_SHADER

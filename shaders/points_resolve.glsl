@@ -1,12 +1,14 @@
 // Resolve of the compute point rasteriser (paper §4.3 playback): one
-// fullscreen triangle; each pixel averages its accumulated points, fills a
-// crack from its neighbours, or shows the sky.
+// fullscreen triangle; each pixel shows the colour its winning point wrote,
+// fills a crack from its neighbours, or shows the sky.
 //
 // Crack fill (depth-aware, screen space): an empty pixel with at least
 // FILL_MIN of its 8 neighbours covered takes the mean of the neighbours whose
 // depth is within DEPTH_TOL of the nearest of them (so a crack in a wall takes
 // the wall, not what shows through it). Beside a straight silhouette at most 3
 // neighbours are covered, so outlines against the sky do not grow.
+// Depths here are the keys' depth buckets (2^-DEPTH_MANTISSA relative), except
+// the one written out (LINEAR: the exact depth of the winning hit).
 #include "common.glsl"
 #if defined VERTEX_SHADER
 void main() {
@@ -16,46 +18,72 @@ void main() {
 #endif
 #if defined FRAGMENT_SHADER
 #include "points_sky.glsl"
-layout(std430, binding = 2) readonly buffer Depth { uint depth[]; };
-layout(std430, binding = 3) readonly buffer Accum { uint accum[]; };
+#include "points_rgb9e5.glsl"
+layout(std430, binding = 2) readonly buffer Keys { uint keys[]; };       // ~key, 0 = empty
+layout(std430, binding = 3) readonly buffer Colour { uint colour[]; };   // RGB9E5 cd/m^2
+#if defined LINEAR
+layout(std430, binding = 6) readonly buffer PixelLux { float pixel_lux[]; };
+layout(std430, binding = 7) readonly buffer PixelDepth { float pixel_depth[]; };
+#endif
 uniform ivec2 size;
 uniform float exposure;
 
-vec4 mean_at(int p) {
-    return vec4(accum[5 * p], accum[5 * p + 1], accum[5 * p + 2], accum[5 * p + 3])
-         / (float(accum[5 * p + 4]) * ACCUM_SCALE);
+// Display-linear rgb and lux/pi x exposure of covered pixel p.
+vec4 value_at(int p) {
+#if defined LINEAR
+    float lux = pixel_lux[p] / PI;
+#else
+    float lux = 0.0;
+#endif
+    return vec4(decode_rgb9e5(colour[p]), lux) * exposure;
 }
 
-void main() {
-    ivec2 pix = ivec2(int(gl_FragCoord.x), size.y - 1 - int(gl_FragCoord.y));
-    int p = pix.y * size.x + pix.x;
-    if (accum[5 * p + 4] > 0u) { emit(mean_at(p), 1.0, uintBitsToFloat(depth[p]), exposure); return; }
+// Depth bucket (m) of a complemented key.
+float key_depth(uint stored) { return uintBitsToFloat(~stored & ~((1u << uint(23 - DEPTH_MANTISSA)) - 1u)); }
+
+// Crack fill of empty pixel pix (see the header); false if it is no crack.
+bool fill(ivec2 pix) {
     int covered = 0;
     float nearest = 3.0e38;
     for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {
             ivec2 q = pix + ivec2(dx, dy);
             if ((dx == 0 && dy == 0) || any(lessThan(q, ivec2(0))) || any(greaterThanEqual(q, size))) continue;
-            int qi = q.y * size.x + q.x;
-            if (accum[5 * qi + 4] == 0u) continue;
+            uint k = keys[q.y * size.x + q.x];
+            if (k == 0u) continue;
             covered += 1;
-            nearest = min(nearest, uintBitsToFloat(depth[qi]));
+            nearest = min(nearest, key_depth(k));
         }
-    if (covered >= FILL_MIN) {
-        vec4 sum = vec4(0.0);
-        float m = 0.0;
-        for (int dy = -1; dy <= 1; ++dy)
-            for (int dx = -1; dx <= 1; ++dx) {
-                ivec2 q = pix + ivec2(dx, dy);
-                if (any(lessThan(q, ivec2(0))) || any(greaterThanEqual(q, size))) continue;
-                int qi = q.y * size.x + q.x;
-                if (accum[5 * qi + 4] == 0u || uintBitsToFloat(depth[qi]) > nearest * (1.0 + DEPTH_TOL)) continue;
-                sum += mean_at(qi);
-                m += 1.0;
-            }
-        emit(sum / m, 0.5, nearest, exposure);
-        return;
-    }
-    emit(vec4(sky_at(pix, size, exposure), 0.0), 0.0, 0.0, exposure);
+    if (covered < FILL_MIN) return false;
+    vec4 sum = vec4(0.0);
+    float m = 0.0;
+    for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+            ivec2 q = pix + ivec2(dx, dy);
+            if (any(lessThan(q, ivec2(0))) || any(greaterThanEqual(q, size))) continue;
+            int qi = q.y * size.x + q.x;
+            uint k = keys[qi];
+            if (k == 0u || key_depth(k) > nearest * (1.0 + DEPTH_TOL)) continue;
+            sum += value_at(qi);
+            m += 1.0;
+        }
+    emit(sum / m, 0.5, nearest, exposure);
+    return true;
+}
+
+void main() {
+    ivec2 pix = ivec2(int(gl_FragCoord.x), size.y - 1 - int(gl_FragCoord.y));
+    int p = pix.y * size.x + pix.x;
+    bool covered = keys[p] != 0u;
+#if defined LINEAR
+    if (covered) emit(value_at(p), 1.0, pixel_depth[p], exposure);
+#else
+    if (covered) emit(value_at(p), 1.0, 0.0, exposure);
+#endif
+    // loops, not ifs: llvmpipe runs both sides of an if under a lane mask but
+    // skips a loop no lane enters, so covered blocks pay for neither branch
+    bool sky = false;
+    for (bool empty = !covered; empty; empty = false) sky = !fill(pix);
+    for (bool go = sky; go; go = false) emit(vec4(sky_at(pix, size, exposure), 0.0), 0.0, 0.0, exposure);
 }
 #endif

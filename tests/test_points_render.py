@@ -13,8 +13,8 @@ from skypoint.render.points_cloud import make_cloud, morton_order
 from skypoint.render.points_sky import sample_sky_map, sky_map
 from skypoint.render.points_view import View, visible_chunks
 
-#: Half floats carry 11 significant bits: relative error <= 2^-11 per value.
-HALF_REL = 2.0**-11
+#: RGB9E5 keeps 9 significant bits of a pixel's largest channel: <= 2^-9.
+RGB9E5_REL = 2.0**-9
 
 
 class FlatSky:
@@ -97,7 +97,7 @@ def test_one_point_lights_its_pixel_and_the_rest_is_sky(gl_ctx, method):
     p = _pixel_point(view, 3, 5, 10.0)
     f = _render(gl_ctx, [p], [[40.0, 20.0, 10.0]], [1e-4], method=method)
     assert f.coverage[3, 5] == 1.0
-    np.testing.assert_allclose(f.linear[3, 5], [40.0, 20.0, 10.0], rtol=2 * HALF_REL)
+    np.testing.assert_allclose(f.linear[3, 5], [40.0, 20.0, 10.0], rtol=RGB9E5_REL)
     others = np.ones((8, 8), bool)
     others[3, 5] = False
     assert np.all(f.coverage[others] == 0.0)
@@ -106,12 +106,18 @@ def test_one_point_lights_its_pixel_and_the_rest_is_sky(gl_ctx, method):
 
 
 @pytest.mark.gl
-def test_points_within_depth_tolerance_average_and_farther_ones_are_hidden(gl_ctx):
+def test_nearest_surface_wins_and_on_it_the_point_centred_nearest_the_pixel(gl_ctx):
     view = _view()
-    near, close, far = (_pixel_point(view, 4, 4, d) for d in (10.0, 10.0 * (1 + defaults.POINT_DEPTH_TOLERANCE / 2), 11.0))
-    f = _render(gl_ctx, [near, close, far], [[10, 10, 10], [30, 30, 30], [1000, 1000, 1000]], [1e-4] * 3)
-    # near and close are both at the pixel centre (equal weights); far is 10 % behind
-    np.testing.assert_allclose(f.linear[4, 4], 20.0, rtol=4 * HALF_REL)
+    w, h = view.resolution
+    centred = _pixel_point(view, 4, 4, 10.0)
+    off = 10.0 * (0.3 / w * 2) * view.ray_basis()[0]  # 0.3 px to the right at 10 m: same pixel
+    behind = _pixel_point(view, 4, 4, 11.0)            # 10 % behind, centred
+    f = _render(gl_ctx, [centred, centred + off, behind], [[10, 10, 10], [30, 30, 30], [1000, 1000, 1000]], [1e-4] * 3)
+    # same depth bucket: the point nearer the pixel centre; the one behind is hidden
+    np.testing.assert_allclose(f.linear[4, 4], 10.0, rtol=RGB9E5_REL)
+    f = _render(gl_ctx, [centred + off, behind], [[30, 30, 30], [1000, 1000, 1000]], [1e-4] * 2)
+    np.testing.assert_allclose(f.linear[4, 4], 30.0, rtol=RGB9E5_REL)  # nearer wins though off-centre
+    assert f.depth[4, 4] == pytest.approx(10.0, rel=1e-5)
 
 
 @pytest.mark.gl
@@ -139,7 +145,7 @@ def test_a_one_pixel_crack_is_filled_but_a_silhouette_does_not_grow(gl_ctx):
     rgb = [[10.0 * (i + 1)] * 3 for i in range(len(ring))] + [[5.0] * 3] * len(edge)
     f = _render(gl_ctx, pts, rgb, [1e-4] * len(pts), res=(12, 12))
     assert f.coverage[4, 4] == 0.5
-    np.testing.assert_allclose(f.linear[4, 4], np.mean(rgb[:len(ring)], axis=0), rtol=4 * HALF_REL)
+    np.testing.assert_allclose(f.linear[4, 4], np.mean(rgb[:len(ring)], axis=0), rtol=RGB9E5_REL)
     assert np.all(f.coverage[:, 8] == 0) and np.all(f.coverage[:, 10] == 0)
 
 

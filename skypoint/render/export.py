@@ -103,7 +103,6 @@ def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", fra
     from skypoint.render.points import PointRenderer
     from skypoint.render.points_sky import sky_map
     from skypoint.render.points_view import View
-    from skypoint.render.tonemap import to_8bit
 
     t0 = time.perf_counter()
     out = Path(out)
@@ -116,13 +115,18 @@ def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", fra
     writer = MP4Writer(out, path.fps, path.resolution) if fmt == "mp4" else SequenceWriter(out, fmt)
     try:
         for k in tqdm(frames, desc=f"export {out.name}", unit="frame", disable=not progress, leave=False):
-            frame = renderer.render(View.from_path(path, k), k_exp)
-            if fmt == "mp4":
-                writer.write(to_8bit(frame.linear, k_exp))
-            elif fmt == "png":
-                write_png(writer.name(k), to_8bit(frame.linear, k_exp))
-            else:
+            view = View.from_path(path, k)
+            if fmt == "exr":
+                frame = renderer.render(view, k_exp)
                 write_exr(writer.name(k), frame.linear, frame.lux)
+                continue
+            # the renderer's sRGB target is tonemap.to_8bit done on the GPU (clamp
+            # of k*L, IEC sRGB, round to nearest): one 3-byte readback per frame
+            image = renderer.render_srgb(view, k_exp)
+            if fmt == "mp4":
+                writer.write(image)
+            else:
+                write_png(writer.name(k), image)
         if fmt == "mp4":
             writer.close()
     except BaseException:

@@ -2,25 +2,29 @@
 with the sky behind it, fast on llvmpipe and on real GPUs.
 
 Two methods, chosen by name:
-- "compute": a compute-shader rasteriser after Schuetz et al. (2021) in its
-  32-bit two-pass form (depth by atomicMin, then colour averaged over the
-  points within POINT_DEPTH_TOLERANCE of the nearest), then a fullscreen
-  resolve that fills 1-2 px cracks and shows the sky. 64-bit atomics would
-  save one pass, but llvmpipe lacks them and the two-pass form anti-aliases.
+- "compute": a compute-shader rasteriser after Schuetz et al. (2021) in a
+  32-bit two-pass form (llvmpipe has no 64-bit atomics): pass 1 keeps per
+  pixel the smallest key (depth bucket of 2^-POINT_DEPTH_KEY_MANTISSA_BITS,
+  then distance to the pixel centre), pass 2 lets the point holding it write
+  its colour (no averaging: the point-sampled image a direct render gives),
+  then a fullscreen resolve fills 1-2 px cracks and shows the sky.
 - "points": plain GL_POINTS with the same splat size, the fallback where
   compute shaders are missing and the baseline of bench/playback.py.
 
-Splats: a point covers a square of round(sqrt(footprint) * focal / depth)
-pixels (1 on the frame that acquired it, more when the viewer comes closer,
-at most MAX_SPLAT_PX). Writing the whole square from the compute shader keeps
-surfaces closed near the viewer at a cost that grows only for the few points
-close to it; the cheap depth-aware crack fill in the resolve catches the
-1-px gaps that sub-pixel camera motion leaves between 1-px splats.
+Splats: a point is its surfel (the database's coverage ellipse). One whose
+bounding sphere projects under POINT_FAST_SPLAT_PX takes the fast path (the
+pixel its centre is in, no ellipse test); larger ones are ray-tested over
+their screen box (at most MAX_SPLAT_PX from the centre), which keeps surfaces
+closed near the viewer; the depth-aware crack fill catches the 1-px gaps
+that sub-pixel camera motion leaves between 1-px splats.
 
-Data stays resident: positions and colours are uploaded once; per frame only
+Per point 16 bytes are read by every pass (position, RGB9E5 colour) plus 8
+of surfel; lux (4) only for linear frames. Data stays resident: positions and colours are uploaded once; per frame only
 the list of visible chunks goes up and only the final image comes back.
 """
 from __future__ import annotations
+
+import time
 
 import numpy as np
 
@@ -46,28 +50,42 @@ def octahedral8(normal: np.ndarray) -> np.ndarray:
     return np.round(np.clip(np.stack([fx, fy], axis=1), -1, 1) * 127.0).astype(np.int8)
 
 
-def pack_points(cloud: PointCloud) -> tuple[np.ndarray, np.ndarray]:
-    """GPU layout: (n, 5) uint32 [x, y, z float bits, snorm8 octahedral normal
-    | octahedral surfel axis << 16, half major | half minor semi-axis << 16]
-    and (n, 2) uint32 half-float pairs (r, g), (b, lux/pi). Lux is divided by
-    pi so sunlit values (~1e5 lux) fit a half float (max 65504). Without
-    normals word 3 is 0 and word 4 holds half sqrt(footprint) (a facing square)."""
+def rgb9e5(rgb: np.ndarray) -> np.ndarray:
+    """(n, 3) linear colour (cd/m^2, >= 0) -> (n,) uint32 RGB9E5 (GL's shared-
+    exponent format: 9-bit mantissas, exponent biased by 15; values clip at
+    65408). The largest channel keeps 9 significant bits (relative error
+    <= 2^-9), the others the same absolute step."""
+    c = np.clip(np.nan_to_num(np.asarray(rgb, np.float64)), 0.0, 511.0 / 512.0 * 2.0**16)
+    top = c.max(axis=1)
+    exp = np.maximum(np.floor(np.log2(np.maximum(top, 2.0**-16))), -16.0) + 16.0  # biased by 15, +1
+    step = np.exp2(exp - 24.0)
+    bump = np.floor(top / step + 0.5) >= 512.0  # rounding reached 2^9: one exponent up
+    exp, step = exp + bump, step * np.where(bump, 2.0, 1.0)
+    m = np.minimum(np.floor(c / step[:, None] + 0.5), 511.0).astype(np.uint32)
+    return m[:, 0] | (m[:, 1] << 9) | (m[:, 2] << 18) | (exp.astype(np.uint32) << 27)
+
+
+def pack_points(cloud: PointCloud) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """GPU layout, three arrays: (n, 4) uint32 [x, y, z float bits (m), RGB9E5
+    colour (cd/m^2)] read by every pass; (n, 2) uint32 [snorm8 octahedral
+    normal | octahedral surfel axis << 16, half major | half minor semi-axis
+    << 16 (m)] (without normals word 0 is 0 and word 1 holds half sqrt(footprint),
+    a facing square); (n,) float32 lux, read only for linear frames."""
     n = cloud.n_points
-    pos = np.zeros((n, 5), np.uint32)
-    pos[:, :3] = cloud.position.astype(np.float32).view(np.uint32)
+    pts = np.zeros((n, 4), np.uint32)
+    pts[:, :3] = cloud.position.astype(np.float32).view(np.uint32)
+    pts[:, 3] = rgb9e5(cloud.rgb)
+    surf = np.zeros((n, 2), np.uint32)
     if cloud.normal is not None:
         oct_ = np.concatenate([octahedral8(cloud.normal), octahedral8(cloud.axis_u)], axis=1)
-        pos[:, 3] = oct_.view(np.uint32).reshape(n)
-        pos[:, 4] = np.minimum(cloud.radii, 65000.0).astype(np.float16).view(np.uint32).reshape(n)
+        surf[:, 0] = oct_.view(np.uint32).reshape(n)
+        surf[:, 1] = np.minimum(cloud.radii, 65000.0).astype(np.float16).view(np.uint32).reshape(n)
     else:
         half = np.zeros((n, 2), np.float16)
         half[:, 0] = np.sqrt(np.maximum(cloud.footprint, 0.0))
-        pos[:, 4] = half.view(np.uint32).reshape(n)
-    lux = np.zeros(n, np.float32) if cloud.lux is None else cloud.lux / np.float32(np.pi)
-    halves = np.empty((n, 4), np.float16)
-    halves[:, :3] = np.minimum(cloud.rgb, 65000.0)
-    halves[:, 3] = np.minimum(lux, 65000.0)
-    return pos, halves.view(np.uint32).reshape(n, 2)
+        surf[:, 1] = half.view(np.uint32).reshape(n)
+    lux = np.zeros(n, np.float32) if cloud.lux is None else np.asarray(cloud.lux, np.float32)
+    return pts, surf, lux
 
 
 _PARKING: dict[int, object] = {}
@@ -108,10 +126,15 @@ class PointRenderer:
         self.ctx, self.cloud, self.method = ctx, cloud, method
         self.size = (int(resolution[0]), int(resolution[1]))
         self.points_drawn = 0
-        pos, col = pack_points(cloud)
+        #: set True to have each compute draw wait for the GPU after every stage
+        #: and add its milliseconds to stage_ms (bench/playback.py's breakdown)
+        self.profile = False
+        self.stage_ms: dict[str, float] = {}
+        pts, surf, lux = pack_points(cloud)
         # at least 16 bytes: GL buffers may not be empty
-        self._pos = ctx.buffer(pos.tobytes() or bytes(16))
-        self._col = ctx.buffer(col.tobytes() or bytes(16))
+        self._pts = ctx.buffer(pts.tobytes() or bytes(16))
+        self._surf = ctx.buffer(surf.tobytes() or bytes(16))
+        self._lux = ctx.buffer(lux.tobytes() or bytes(16))
         h, w = sky_table.shape[:2]
         self._sky = ctx.texture((w, h), 3, np.ascontiguousarray(sky_table, np.float32).tobytes(), dtype="f4")
         self._sky.repeat_y = False
@@ -119,23 +142,22 @@ class PointRenderer:
         self._targets: dict[bool, object] = {}
         if method == "compute":
             w, h = self.size
-            self._depth = ctx.buffer(reserve=4 * w * h)
-            self._accum = ctx.buffer(reserve=20 * w * h)
+            # per pixel: ~key, RGB9E5 colour, then (linear frames only) lux, depth
+            self._pixels = [ctx.buffer(reserve=4 * w * h) for _ in range(4)]
             self._work = ctx.buffer(reserve=8 * max(cloud.n_chunks, 1))
-            self._groups_per_chunk = defaults.POINT_CHUNK // (LOCAL * PER_THREAD)
+            self._groups_per_chunk = max(defaults.POINT_CHUNK // (LOCAL * PER_THREAD), 1)
         else:
             self._point_vaos: dict[bool, object] = {}
 
     # --- programs and targets ------------------------------------------------
     def _defines(self, display: bool) -> dict[str, object]:
         d: dict[str, object] = {"LOCAL": LOCAL, "PER_THREAD": PER_THREAD,
-                                "GROUPS_PER_CHUNK": defaults.POINT_CHUNK // (LOCAL * PER_THREAD),
+                                "GROUPS_PER_CHUNK": max(defaults.POINT_CHUNK // (LOCAL * PER_THREAD), 1),
                                 "DEPTH_TOL": f"{defaults.POINT_DEPTH_TOLERANCE:.6f}",
-                                "ACCUM_SCALE": f"{defaults.POINT_ACCUM_SCALE:.1f}",
-                                "ACCUM_MAX": f"{defaults.POINT_ACCUM_MAX:.1f}",
+                                "DEPTH_MANTISSA": defaults.POINT_DEPTH_KEY_MANTISSA_BITS,
+                                "FAST_PX": f"{defaults.POINT_FAST_SPLAT_PX:.6f}",
                                 "FILL_MIN": defaults.HOLE_FILL_NEIGHBOURS}
-        if display:
-            d["DISPLAY"] = 1
+        d["DISPLAY" if display else "LINEAR"] = 1
         return d
 
     def _program(self, name: str, display: bool):
@@ -144,7 +166,9 @@ class PointRenderer:
             from skypoint.gl.programs import load_compute, load_program
 
             if name in ("depth", "colour"):
-                self._programs[key] = load_compute(self.ctx, f"points_{name}.glsl", self._defines(False))
+                # the depth pass is the same for both outputs
+                self._programs[key] = load_compute(self.ctx, f"points_{name}.glsl",
+                                                   self._defines(display and name == "colour"))
             else:
                 self._programs[key] = load_program(self.ctx, f"points_{name}.glsl", self._defines(display))
         return self._programs[key]
@@ -171,6 +195,7 @@ class PointRenderer:
         self._set(prog, "view_proj", tuple(vp.ravel()))
         self._set(prog, "size", self.size)
         self._set(prog, "splat_k", float(defaults.SPLAT_SCALE * view.focal_px()))
+        self._set(prog, "focal", float(view.focal_px()))
         self._set(prog, "max_half", int(defaults.MAX_SPLAT_PX))
         self._set(prog, "exposure", float(exposure))
         # mat3 uniform is column-major: columns = our rows, so ray_basis[i] is row i
@@ -194,33 +219,46 @@ class PointRenderer:
         else:
             self._draw_points(view, exposure, display, fbo)
 
+    def _lap(self, stage: str, t0: float) -> float:
+        """Profiling: wait for the GPU, add the time since t0 to stage_ms[stage]."""
+        if not self.profile:
+            return t0
+        self.ctx.finish()
+        t = time.perf_counter()
+        self.stage_ms[stage] = self.stage_ms.get(stage, 0.0) + 1e3 * (t - t0)
+        return t
+
     def _draw_compute(self, view: View, exposure: float, display: bool, fbo) -> None:
+        t = self._lap("before", time.perf_counter())
         vp = view.view_projection()
         chunks = visible_chunks(self.cloud.chunk_bounds, vp)
         starts = self.cloud.chunk_start
         work = np.stack([starts[chunks], starts[chunks + 1] - starts[chunks]], axis=1).astype(np.uint32)
         self.points_drawn = int(work[:, 1].sum()) if len(work) else 0
-        self._depth.clear(chunk=b"\xff\xff\xff\xff")  # +inf bits pattern > any depth
-        self._accum.clear()
+        used = self._pixels[:2] if display else self._pixels
+        for buf in used:
+            buf.clear()  # zero: no key (keys are stored complemented), black
+        for binding, buf in zip((2, 3, 6, 7), used):
+            buf.bind_to_storage_buffer(binding)
+        t = self._lap("cull_clear", t)
         if len(work):
             self._work.write(work.tobytes())
-            self._pos.bind_to_storage_buffer(0)
-            self._col.bind_to_storage_buffer(1)
-            self._depth.bind_to_storage_buffer(2)
-            self._accum.bind_to_storage_buffer(3)
+            self._pts.bind_to_storage_buffer(0)
+            self._surf.bind_to_storage_buffer(1)
             self._work.bind_to_storage_buffer(4)
+            self._lux.bind_to_storage_buffer(5)
             groups = len(work) * self._groups_per_chunk
             for name in ("depth", "colour"):
-                prog = self._program(name, False)
+                prog = self._program(name, display)
                 self._uniforms(prog, view, exposure)
                 prog.run(groups)
                 self.ctx.memory_barrier()
-        self._depth.bind_to_storage_buffer(2)
-        self._accum.bind_to_storage_buffer(3)
+                t = self._lap(f"{name}_pass", t)
         prog = self._program("resolve", display)
         self._uniforms(prog, view, exposure)
         self.ctx.disable(self.ctx.DEPTH_TEST)
         self._vao(prog).render(vertices=3)
+        self._lap("resolve", t)
 
     def _vao(self, prog):
         key = ("vao", id(prog))
@@ -238,8 +276,10 @@ class PointRenderer:
         prog = self._program("naive", display)
         self._uniforms(prog, view, exposure)
         if display not in self._point_vaos:
-            self._point_vaos[display] = ctx.vertex_array(
-                prog, [(self._pos, "3f u u", "in_pos", "in_axes", "in_radii"), (self._col, "2u", "in_colour")])
+            layout = [(self._pts, "3f u", "in_pos", "in_rgb"), (self._surf, "u u", "in_axes", "in_radii")]
+            if not display:
+                layout.append((self._lux, "f", "in_lux"))
+            self._point_vaos[display] = ctx.vertex_array(prog, layout)
         ctx.enable(ctx.DEPTH_TEST | ctx.PROGRAM_POINT_SIZE)
         self._point_vaos[display].render(ctx.POINTS, vertices=self.cloud.n_points)
         ctx.disable(ctx.DEPTH_TEST | ctx.PROGRAM_POINT_SIZE)
@@ -251,11 +291,11 @@ class PointRenderer:
         self.draw(view, exposure, display=True)
         w, h = self.size
         data = np.frombuffer(self._target(True).read(components=3, alignment=1), np.uint8)
-        return data.reshape(h, w, 3)[::-1]
+        return np.ascontiguousarray(data.reshape(h, w, 3)[::-1])
 
     def render(self, view: View, exposure: float) -> Frame:
-        """Linear frame (cd/m^2, lux, coverage, depth), top row first. `exposure` sets
-        the fixed-point range only (values above POINT_ACCUM_MAX/exposure clip)."""
+        """Linear frame (cd/m^2, lux, coverage, depth), top row first. `exposure`
+        only matters to the GL_POINTS method's float targets (none clips)."""
         self.draw(view, exposure, display=False)
         w, h = self.size
         fbo = self._target(False)
@@ -275,8 +315,8 @@ class PointRenderer:
             fbo.release()
         for obj in self._programs.values():
             obj.release()
-        for buf in (self._pos, self._col, self._sky):
+        for buf in (self._pts, self._surf, self._lux, self._sky):
             buf.release()
         if self.method == "compute":
-            for buf in (self._depth, self._accum, self._work):
+            for buf in self._pixels + [self._work]:
                 buf.release()
