@@ -170,3 +170,27 @@ def test_gpu_and_numpy_coverage_agree(townscape, gl_ctx):
                             cols["footprint"], np.full(len(cols["position"]), 10))
     assert gl_cov.sum() > 1000
     assert (gl_cov != np_cov).mean() < 0.005
+
+
+def test_point_pages_and_blocks_do_not_change_coverage(small_boxes, gl_ctx, monkeypatch):
+    """Stored points split over many SSBO pages (777 points each, so blocks
+    straddle page ends) cover exactly the pixels one page covers."""
+    import skypoint.db.acquire as acquire
+
+    path = dataclasses.replace(small_boxes.path, resolution=(128, 128))
+
+    def covered(page_points):
+        monkeypatch.setattr(acquire, "_PAGE_POINTS", page_points)
+        acq = acquire.Acquirer(small_boxes.scene, path, gl_ctx)
+        for k in (2, 5):
+            cols = acq.acquire(k)
+            acq.add_points(cols["position"], cols["normal_oct"], cols["footprint"], k)
+        ids = acq.render_ids(8)
+        pages = len(acq._pages)
+        acq.release()
+        return ids, pages
+
+    one, n_one = covered(1 << 22)
+    many, n_many = covered(777)
+    assert n_one == 1 and n_many > 3
+    assert one.tobytes() == many.tobytes()

@@ -19,8 +19,12 @@ from skypoint.db.intersect import footprint, intersect_rays, pixel_solid_angle
 from skypoint.db.nearest import PolylineDistance, view_cosine
 from skypoint.scene import Scene
 
-#: Points per SSBO grows by doubling from this many (24 B each).
-_INITIAL_CAPACITY = 1 << 16
+#: Stored points live in SSBO pages of this many (24 B each, 96 MB a page):
+#: pages are never copied or reallocated, so memory is what is stored plus at
+#: most one page (a doubling buffer peaked at 3x: 2.8 GB for 36M city points).
+_PAGE_POINTS = 1 << 22
+#: Block table and visible list grow by doubling from this many blocks.
+_INITIAL_BLOCKS = 1 << 10
 #: Bytes per stored point in the coverage SSBO (shaders/coverage.glsl).
 _STRIDE = 24
 #: Work groups per dispatch are limited to 65535 in x; one block each.
@@ -55,14 +59,19 @@ class Acquirer:
         self.depth_tex.compare_func = ""
         self.fbo = ctx.framebuffer(color_attachments=[self.id_tex], depth_attachment=self.depth_tex)
         self._zeros = bytes(4 * w * h)
-        self._points = ctx.buffer(reserve=_STRIDE * _INITIAL_CAPACITY)
-        # Blocks of the coverage pass (blocks.py): (first point, count) per
-        # block on the GPU, bounds on the CPU, and this frame's visible list.
-        self._blocks = ctx.buffer(reserve=8 * (_INITIAL_CAPACITY // BLOCK_POINTS))
-        self._visible = ctx.buffer(reserve=4 * (_INITIAL_CAPACITY // BLOCK_POINTS))
+        self._pages: list = []             # SSBOs of _PAGE_POINTS points each
+        self._page_used = 0                # points in the last page
+        # Blocks of the coverage pass (blocks.py): (first point in its page,
+        # count) per block on the GPU; page and bounds on the CPU; and the
+        # visible list of this frame.
+        self._blocks = ctx.buffer(reserve=8 * _INITIAL_BLOCKS)
+        self._visible = ctx.buffer(reserve=4 * _INITIAL_BLOCKS)
         self._block_lo = np.zeros((0, 3))
         self._block_hi = np.zeros((0, 3))
+        self._block_page = np.zeros(0, np.int64)
         self.blocks_dispatched = 0
+        #: seconds spent per stage over all acquire() calls: id_draw, coverage, numpy
+        self.timings = {"id_draw": 0.0, "coverage": 0.0, "numpy": 0.0}
         eyes = np.zeros((path.n_frames, 4), np.float32)
         eyes[:, :3] = path.eyes
         self._eyes = ctx.buffer(eyes.tobytes())
@@ -78,24 +87,35 @@ class Acquirer:
         if n == 0:
             return
         order = morton_order(position)
-        position = np.asarray(position)[order]
         packed = np.empty((n, 6), np.float32)
-        packed[:, :3] = position
+        packed[:, :3] = np.asarray(position)[order]
         packed[:, 3] = np.ascontiguousarray(np.asarray(normal_oct)[order], "<i2").view("<f4").reshape(n)
         packed[:, 4] = np.asarray(area)[order]
         packed[:, 5] = np.full(n, frame, "<u4").view("<f4")
-        self._points = self._fit(self._points, _STRIDE * self.n_points, _STRIDE * n)
-        self._points.write(packed.tobytes(), offset=_STRIDE * self.n_points)
+        done = 0
+        while done < n:                    # fill the last page, then open new ones
+            if not self._pages or self._page_used == _PAGE_POINTS:
+                self._pages.append(self.ctx.buffer(reserve=_STRIDE * _PAGE_POINTS))
+                self._page_used = 0
+            part = packed[done:done + _PAGE_POINTS - self._page_used]
+            self._pages[-1].write(part.tobytes(), offset=_STRIDE * self._page_used)
+            self._add_blocks(part[:, :3], self._page_used, len(self._pages) - 1)
+            self._page_used += len(part)
+            done += len(part)
+        self.n_points += n
+
+    def _add_blocks(self, position: np.ndarray, first_in_page: int, page: int) -> None:
+        """Blocks of consecutive points (m, 3) stored from `first_in_page` on."""
         first, lo, hi = block_bounds(position)
         table = np.empty((len(first), 2), "<u4")
-        table[:, 0] = first + self.n_points
-        table[:, 1] = np.diff(np.append(first, n))
+        table[:, 0] = first + first_in_page
+        table[:, 1] = np.diff(np.append(first, len(position)))
         n_blocks = len(self._block_lo)
         self._blocks = self._fit(self._blocks, 8 * n_blocks, table.nbytes)
         self._blocks.write(table.tobytes(), offset=8 * n_blocks)
         self._block_lo = np.concatenate([self._block_lo, lo])
         self._block_hi = np.concatenate([self._block_hi, hi])
-        self.n_points += n
+        self._block_page = np.concatenate([self._block_page, np.full(len(first), page, np.int64)])
 
     def _fit(self, buf, used: int, more: int):
         """`buf` if it has room for `more` bytes after `used`, else a buffer
@@ -118,6 +138,10 @@ class Acquirer:
     def render_ids(self, k: int, cover: bool = True) -> np.ndarray:
         """(h, w) uint32 triangle index + 1 seen at each pixel of frame k, top
         row first; with `cover`, 0 also where stored points cover the pixel."""
+        self._draw_ids(k)
+        return self._finish_ids(k, cover)
+
+    def _draw_ids(self, k: int) -> None:
         import moderngl
 
         ctx = self.ctx
@@ -130,6 +154,8 @@ class Acquirer:
         self.id_program["mvp"].write(self._mvp(k))
         self.id_program["first_id"].value = 0
         self._vao.render(moderngl.TRIANGLES)
+
+    def _finish_ids(self, k: int, cover: bool) -> np.ndarray:
         if cover and self.n_points:
             self._run_coverage(k)
         w, h = self.path.resolution
@@ -151,12 +177,15 @@ class Acquirer:
         # the shader's own per-point frustum margin: a splat reaches max_radius + 1 px out
         margin = tuple(1.0 + 2.0 * (defaults.COVER_MAX_SPLAT_PX + 1) / s for s in (w, h))
         planes = frustum_planes(path.eyes[k], right, up, fwd, half, margin, path.near)
-        visible = blocks_in_view(self._block_lo, self._block_hi, path.eyes[k], planes).astype("<u4")
+        visible = blocks_in_view(self._block_lo, self._block_hi, path.eyes[k], planes)
         self.blocks_dispatched = len(visible)
         if len(visible) == 0:
             return
-        self._visible = self._fit(self._visible, 0, visible.nbytes)
-        self._visible.write(visible.tobytes())
+        # one visible list, grouped by page (blocks were added page by page,
+        # so block order is page order already)
+        page = self._block_page[visible]
+        self._visible = self._fit(self._visible, 0, 4 * len(visible))
+        self._visible.write(visible.astype("<u4").tobytes())
         cs["mvp"].write(self._mvp(k))
         for name, vec in (("eye", path.eyes[k]), ("right", right), ("up", up), ("forward", fwd)):
             cs[name].value = tuple(float(x) for x in vec)
@@ -171,27 +200,42 @@ class Acquirer:
         cs["max_radius"].value = defaults.COVER_MAX_SPLAT_PX
         self.depth_tex.use(location=1)
         cs["depth_tex"].value = 1
-        self._points.bind_to_storage_buffer(0)
         self._eyes.bind_to_storage_buffer(1)
         self._blocks.bind_to_storage_buffer(2)
         self._visible.bind_to_storage_buffer(3)
         self.id_tex.bind_to_image(0, read=False, write=True)
-        for first in range(0, len(visible), _MAX_GROUPS):
-            cs["first_visible"].value = first
-            cs.run(group_x=min(_MAX_GROUPS, len(visible) - first))
+        bounds = np.searchsorted(page, np.arange(len(self._pages) + 1))
+        for p, (start, stop) in enumerate(zip(bounds[:-1], bounds[1:])):
+            self._pages[p].bind_to_storage_buffer(0)
+            for first in range(int(start), int(stop), _MAX_GROUPS):
+                cs["first_visible"].value = first
+                cs.run(group_x=min(_MAX_GROUPS, int(stop) - first))
         self.ctx.memory_barrier()
 
     def acquire(self, k: int) -> dict[str, np.ndarray]:
         """The new points of frame k in their stored encoding (schema.POINT_COLUMNS),
-        in pixel order (top row first); does not add them to the coverage state."""
-        ids = self.render_ids(k)
-        return points_from_ids(self.scene, self.path, k, ids, self._normals, self._trajectory, self._corners)
+        in pixel order (top row first); does not add them to the coverage state.
+        Adds the seconds of its stages to `timings` (a finish() after the ID
+        draw so the coverage time is its own; read-back counts as coverage)."""
+        import time
+
+        t0 = time.perf_counter()
+        self._draw_ids(k)
+        self.ctx.finish()
+        t1 = time.perf_counter()
+        ids = self._finish_ids(k, cover=True)
+        t2 = time.perf_counter()
+        cols = points_from_ids(self.scene, self.path, k, ids, self._normals, self._trajectory, self._corners)
+        t3 = time.perf_counter()
+        for name, dt in (("id_draw", t1 - t0), ("coverage", t2 - t1), ("numpy", t3 - t2)):
+            self.timings[name] += dt
+        return cols
 
     def release(self) -> None:
         # Bind framebuffer 0 first: moderngl re-binds the "current" framebuffer
         # when it makes a new one, which must not be this released one.
         self.ctx.detect_framebuffer(0).use()
-        for obj in (self._vao, self._vbo, self._ibo, self.fbo, self.id_tex, self.depth_tex, self._points, self._eyes,
+        for obj in (self._vao, self._vbo, self._ibo, self.fbo, self.id_tex, self.depth_tex, *self._pages, self._eyes,
                     self._blocks, self._visible,
                     self.id_program, self.coverage):
             obj.release()
