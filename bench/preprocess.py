@@ -1,14 +1,20 @@
 """Preprocess speed and size on the paper workload (boxes: 300k triangles, 30
-frames at 512x512, 471 elements) or, with --city, Den Haag with a generated
-300-frame 1280x720 street path. Prints points, seconds per stage, bytes per
-point on disk, peak memory. Targets (2-core llvmpipe machine): acquisition
-<= 5 s, whole preprocess <= 20 s (boxes); <= 10 min, <= 4 GB (city).
+frames at 512x512, 471 elements) or, with --city, Den Haag with the generated
+300-frame 1280x720 street path (bench/city_path.py). Prints points,
+acquisition seconds with the per-frame split (ID draw, coverage, numpy,
+store), colouring seconds, whole preprocess, bytes per point on disk and peak
+memory. Targets (2-core llvmpipe machine): acquisition <= 5 s, whole
+preprocess <= 20 s (boxes); <= 10 min, <= 4 GB (city).
 
-    python bench/preprocess.py [--city] [--no-colour] [--backend raycast]
+    python bench/preprocess.py [--city] [--no-colour] [--backend raycast] [--runs N]
+
+Other scripts call run_preprocess_bench(scene, path, sky_toml, ...) -> dict.
+The load average is printed with every run: other processes share the cores.
 """
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import sqlite3
 import sys
@@ -16,31 +22,70 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
-REPO = Path(__file__).resolve().parent.parent
-CITY = REPO.parent / "shared" / "data" / "cities" / "denhaag"
+HERE = Path(__file__).resolve().parent
 
 
-def city_workload():
-    """Den Haag + terrain, a 300-frame 1280x720 path along a street at 1.7 m."""
-    from skypoint.camera_path import interpolate, make_path
-    from skypoint.samples.boxes import SKY_TOML
-    from skypoint.scene import load_scene
+def peak_rss_mib() -> float:
+    """Peak resident memory of this process so far (MiB; Linux ru_maxrss is KiB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
-    scene = load_scene([CITY / "denhaag.obj", CITY / "denhaag_terrain.obj"])
-    lo, hi = scene.bounds
-    c = (lo + hi) / 2
-    span = hi - lo
-    ground = float(np.percentile(scene.vertices[:, 2], 5))
-    keys = np.array([[c[0] - 0.35 * span[0], c[1] - 0.3 * span[1]], [c[0], c[1] - 0.05 * span[1]],
-                     [c[0] + 0.3 * span[0], c[1] + 0.3 * span[1]]])
-    keys = np.column_stack([keys, np.full(3, ground + 1.7)])
-    eyes = interpolate(keys, 300, "catmull-rom")
-    ahead = np.gradient(eyes, axis=0)
-    ahead /= np.linalg.norm(ahead, axis=1, keepdims=True)
-    path = make_path(eyes, eyes + ahead * 50.0, (1280, 720), fov_y=60.0, near=0.3, far=float(2 * span.max()))
-    return scene, path, SKY_TOML
+
+def run_preprocess_bench(scene, path, sky_toml: str | None, *, backend: str = "auto", db_path: Path | None = None,
+                         elements: int | None = None, progress=None) -> dict:
+    """Preprocess `scene` along `path` into a fresh database (a temporary one
+    unless db_path), coloured under the sky file text `sky_toml` (None:
+    acquisition only). Returns points, seconds per stage and per frame,
+    sizes (bytes per point) and peak memory (MiB)."""
+    from skypoint.db import preprocess
+    from skypoint.sky import load_sky
+
+    with tempfile.TemporaryDirectory() as tmp:
+        sky = None
+        if sky_toml is not None:
+            sky_file = Path(tmp) / "sky.toml"
+            sky_file.write_text(sky_toml)
+            sky = load_sky(sky_file)
+        db = Path(db_path) if db_path is not None else Path(tmp) / "bench.db"
+        load = os.getloadavg()[0]
+        t0 = time.perf_counter()
+        rep = preprocess(scene, path, db, sky=sky, sky_toml=sky_toml, backend=backend, elements=elements,
+                         progress=progress)
+        whole = time.perf_counter() - t0
+        conn = sqlite3.connect(db)
+        try:
+            per_col = dict(conn.execute("SELECT name, SUM(LENGTH(data)) FROM chunk_columns GROUP BY name").fetchall())
+            colour_bytes = conn.execute("SELECT COALESCE(SUM(LENGTH(data)), 0) FROM colour_columns").fetchone()[0]
+        finally:
+            conn.close()
+    n = max(rep.points, 1)
+    frames = max(rep.frames_acquired, 1)
+    return {"triangles": scene.n_triangles, "frames": path.n_frames, "resolution": list(path.resolution),
+            "points": rep.points, "acquire_s": rep.seconds["acquire"],
+            "per_frame_ms": {k: 1000 * v / frames for k, v in rep.acquire_split.items()},
+            "colour_s": rep.seconds.get("colour"), "elements": None if rep.colour is None else rep.colour.elements,
+            "preprocess_s": whole, "point_bytes_per_point": sum(per_col.values()) / n,
+            "column_bytes_per_point": {k: v / n for k, v in per_col.items()},
+            "colour_bytes_per_point": colour_bytes / n, "file_bytes_per_point": rep.size_bytes / n,
+            "file_mb": rep.size_bytes / 1e6, "peak_rss_mib": peak_rss_mib(),
+            "load_before": load, "load_after": os.getloadavg()[0]}
+
+
+def report(name: str, r: dict, city: bool) -> None:
+    w, h = r["resolution"]
+    print(f"workload: {name}: {r['triangles']} triangles, {r['frames']} frames at {w}x{h}")
+    print(f"load average (1 min) before/after: {r['load_before']:.1f} / {r['load_after']:.1f} on {os.cpu_count()} cores")
+    print(f"points: {r['points']}" + ("" if city else " (paper, boxes: ~720k)"))
+    split = ", ".join(f"{k} {v:.0f}" for k, v in r["per_frame_ms"].items())
+    print(f"acquisition: {r['acquire_s']:.2f} s" + ("" if city else "  (target <= 5 s)") + f"; per frame (ms): {split}")
+    if r["colour_s"] is not None:
+        print(f"colouring: {r['colour_s']:.2f} s ({r['elements']} elements, "
+              f"{r['points'] / max(r['colour_s'], 1e-9):.0f} points/s)")
+    print(f"whole preprocess: {r['preprocess_s']:.2f} s" + ("  (target <= 600 s)" if city else "  (target <= 20 s)"))
+    cols = ", ".join(f"{k} {v:.1f}" for k, v in r["column_bytes_per_point"].items())
+    print(f"point columns on disk: {r['point_bytes_per_point']:.1f} B/point (target <= 32); {cols}")
+    print(f"colour columns: {r['colour_bytes_per_point']:.1f} B/point; database file: "
+          f"{r['file_bytes_per_point']:.1f} B/point ({r['file_mb']:.1f} MB)")
+    print(f"peak memory (max RSS): {r['peak_rss_mib']:.0f} MiB" + ("  (target <= 4096)" if city else ""))
 
 
 def main() -> None:
@@ -48,47 +93,23 @@ def main() -> None:
     ap.add_argument("--city", action="store_true", help="Den Haag, 300 frames at 1280x720")
     ap.add_argument("--no-colour", action="store_true", help="acquisition only")
     ap.add_argument("--backend", default="auto")
+    ap.add_argument("--runs", type=int, default=1, help="repeat (acquisition figures vary with the load)")
     args = ap.parse_args()
-    from skypoint.db import open_database, preprocess
-    from skypoint.sky import load_sky
-
     if args.city:
-        scene, path, sky_toml = city_workload()
+        sys.path.insert(0, str(HERE))
+        from city_path import denhaag_workload
+
+        scene, path, sky_toml = denhaag_workload()
+        name = "city (Den Haag, bench/city_path.py)"
     else:
         from skypoint.samples.boxes import boxes_sample
 
         s = boxes_sample()
         scene, path, sky_toml = s.scene, s.path, s.sky_toml
-    with tempfile.TemporaryDirectory() as tmp:
-        sky_file = Path(tmp) / "sky.toml"
-        sky_file.write_text(sky_toml)
-        sky = None if args.no_colour else load_sky(sky_file)
-        db = Path(tmp) / "bench.db"
-        t0 = time.perf_counter()
-        rep = preprocess(scene, path, db, sky=sky, sky_toml=sky_toml, backend=args.backend)
-        total = time.perf_counter() - t0
-        with open_database(db) as d:
-            size_colour = 0
-            conn = sqlite3.connect(db)
-            size_colour = conn.execute("SELECT COALESCE(SUM(LENGTH(data)), 0) FROM colour_columns").fetchone()[0]
-            size_points = conn.execute("SELECT COALESCE(SUM(LENGTH(data)), 0) FROM chunk_columns").fetchone()[0]
-            per_col = conn.execute("SELECT name, SUM(LENGTH(data)) FROM chunk_columns GROUP BY name").fetchall()
-            conn.close()
-            n = d.n_points
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB -> MiB (Linux)
-    name = "city (Den Haag)" if args.city else "boxes (paper workload)"
-    print(f"workload: {name}: {scene.n_triangles} triangles, {path.n_frames} frames at "
-          f"{path.resolution[0]}x{path.resolution[1]}")
-    print(f"points: {n} (paper, boxes: ~720k)")
-    print(f"acquisition: {rep.seconds['acquire']:.2f} s" + ("  (target <= 5 s)" if not args.city else ""))
-    if "colour" in rep.seconds:
-        print(f"colouring: {rep.seconds['colour']:.2f} s ({rep.colour.elements} elements, {rep.colour.status})")
-    print(f"whole preprocess: {total:.2f} s" + ("  (target <= 20 s)" if not args.city else "  (target <= 600 s)"))
-    print(f"point columns on disk: {size_points / max(n, 1):.1f} B/point (target <= 32); "
-          + ", ".join(f"{k} {v / max(n, 1):.1f}" for k, v in per_col))
-    print(f"colour columns: {size_colour / max(n, 1):.1f} B/point; database file: {rep.size_bytes / max(n, 1):.1f} "
-          f"B/point ({rep.size_bytes / 1e6:.1f} MB)")
-    print(f"peak memory (max RSS): {peak:.0f} MiB" + ("  (target <= 4096)" if args.city else ""))
+        name = "boxes (paper workload)"
+    for _ in range(args.runs):
+        r = run_preprocess_bench(scene, path, None if args.no_colour else sky_toml, backend=args.backend)
+        report(name, r, args.city)
 
 
 if __name__ == "__main__":

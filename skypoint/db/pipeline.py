@@ -33,14 +33,17 @@ class PreprocessReport:
     frames: int
     frames_acquired: int
     seconds: dict[str, float] = field(default_factory=dict)
+    #: acquisition seconds per stage summed over frames: id_draw, coverage, numpy, store
+    acquire_split: dict[str, float] = field(default_factory=dict)
     colour: ColourReport | None = None
     size_bytes: int = 0
 
 
 def acquire_frames(db: PointDatabase, scene: Scene, path: CameraPath, progress: Progress | None = None,
-                   ctx=None, stop_after: int | None = None) -> int:
+                   ctx=None, stop_after: int | None = None, split: dict[str, float] | None = None) -> int:
     """Acquire the frames not yet in `db`; returns how many were acquired.
-    stop_after: acquire at most this many frames (tests of resumption)."""
+    stop_after: acquire at most this many frames (tests of resumption);
+    split: filled with seconds per stage (Acquirer.timings plus "store")."""
     from skypoint.db.acquire import Acquirer
 
     start, n = db.frames_done, path.n_frames
@@ -55,13 +58,19 @@ def acquire_frames(db: PointDatabase, scene: Scene, path: CameraPath, progress: 
             cols = db.read_chunk_columns(cid, count, ("position", "normal_oct", "footprint"))
             acq.add_points(cols["position"], cols["normal_oct"], cols["footprint"], frame)
         end = n if stop_after is None else min(n, start + stop_after)
+        store = 0.0
         for k in range(start, end):
             t0 = time.perf_counter()
             cols = acq.acquire(k)
-            db.add_frame(k, cols, time.perf_counter() - t0)
+            t1 = time.perf_counter()
+            db.add_frame(k, cols, t1 - t0)
             acq.add_points(cols["position"], cols["normal_oct"], cols["footprint"], k)
+            store += time.perf_counter() - t1
+            del cols                        # one frame's arrays at a time
             if progress is not None:
                 progress("frames", k + 1, n)
+        if split is not None:
+            split.update(acq.timings, store=store)
     finally:
         acq.release()
     return end - start
@@ -80,9 +89,11 @@ def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None,
         db.initialise(scene.fingerprint(), path.fingerprint(), path.to_json(),
                       {"scene_sources": json.dumps(list(scene.sources)), "triangles": str(scene.n_triangles)})
         t0 = time.perf_counter()
-        acquired = acquire_frames(db, scene, path, progress)
+        split: dict[str, float] = {}
+        acquired = acquire_frames(db, scene, path, progress, split=split)
         seconds = {"acquire": time.perf_counter() - t0}
-        report = PreprocessReport(str(db_path), db.n_points, db.n_points - before, path.n_frames, acquired, seconds)
+        report = PreprocessReport(str(db_path), db.n_points, db.n_points - before, path.n_frames, acquired, seconds,
+                                  split)
         if sky is not None:
             t0 = time.perf_counter()
             report.colour = colour_database(
