@@ -66,11 +66,11 @@ def colour_database(db: PointDatabase, scene: Scene, sky, sky_toml: str, *, lod:
                     batch_points: int = defaults.COLOUR_BATCH_POINTS,
                     progress: Callable[[int, int], None] | None = None) -> ColourReport:
     """Colour every point of `db` under `sky` (a skypoint.sky.Sky whose file
-    text is `sky_toml`); progress(done, total) counts points."""
+    text is `sky_toml`); progress(done, total) counts points. illuminate:
+    a function like compute_illuminance (tests, farms); None keeps one
+    IlluminanceEngine for all batches."""
     from skypoint.sky import split_sky
 
-    if illuminate is None:
-        from skypoint.light.illuminance import compute_illuminance as illuminate
     sky_elements = split_sky(sky, elements=elements, epsilon=epsilon)
     sun = sky.sun if sky.sun is not None and sky.sun.direct_normal_illuminance > 0 else None
     if lod and mu is None:
@@ -93,33 +93,75 @@ def colour_database(db: PointDatabase, scene: Scene, sky, sky_toml: str, *, lod:
     path = db.camera_path()
     omega = _pixel_solid_angle(path)
     sun_colour = np.zeros(3) if sun is None else np.asarray(sun.colour, np.float64)
-    for group in batches(chunks, batch_points):
-        if all(c[0] in done_chunks for c in group):
-            continue
-        cols = [db.read_chunk_columns(c[0], c[2], ("position", "normal_oct", "albedo", "footprint",
-                                                    "nearest_distance", "cos_view")) for c in group]
-        cat = {k: np.concatenate([c[k] for c in cols]) for k in cols[0]}
-        from skypoint.db.codec import decode_octahedral
-
-        normals = decode_octahedral(cat["normal_oct"]).astype(np.float64)
-        lod_in = LodInputs(cat["nearest_distance"].astype(np.float64), cat["footprint"].astype(np.float64),
-                           cat["cos_view"].astype(np.float64)) if lod else None
-        light = illuminate(scene, sky_elements, sun, cat["position"].astype(np.float64), normals, lod_in,
-                           backend=backend, mu=mu if lod else None, pixel_solid_angle=omega)
-        rgb = cat["albedo"].astype(np.float64) * (np.asarray(light.sky_rgb, np.float64)
-                                                  + np.asarray(light.sun_lux, np.float64)[:, None] * sun_colour) / np.pi
-        out, s = {}, 0
-        for c in group:
-            sl = slice(s, s + c[2])
-            out[c[0]] = {"sky_lux": light.sky_lux[sl], "sun_lux": light.sun_lux[sl], "rgb": rgb[sl],
-                         "elements_used": light.elements_used[sl]}
-            s += c[2]
-        db.write_colours(cid, out)
-        done += s
-        if progress is not None:
-            progress(done, total)
+    engine = None
+    try:
+        for group in batches(chunks, batch_points):
+            if all(c[0] in done_chunks for c in group):
+                continue
+            if engine is None:
+                engine = _Lighter(scene, sky_elements, sun, backend, mu if lod else None, omega, illuminate)
+            done += _colour_batch(db, cid, group, engine, lod, sun_colour)
+            if progress is not None:
+                progress(done, total)
+    finally:
+        if engine is not None:
+            engine.close()
     db.complete_colouring(cid)
     return ColourReport(key, "resumed" if done_chunks else "coloured", total, len(sky_elements), mu)
+
+
+class _Lighter:
+    """One illuminance engine for the whole colouring (its shadow-map
+    programs, BVH and element tables are built once, not per batch), or the
+    caller's `illuminate` function."""
+
+    def __init__(self, scene, elements, sun, backend: str, mu: float | None, omega: float,
+                 illuminate: Illuminate | None):
+        self.scene, self.elements, self.sun, self.backend, self.mu, self.omega = scene, elements, sun, backend, mu, omega
+        self.illuminate = illuminate
+        self.engine = None
+        if illuminate is None:
+            from skypoint.light.illuminance import IlluminanceEngine
+
+            self.engine = IlluminanceEngine(scene, elements, sun, backend, mu=mu, pixel_solid_angle=omega)
+
+    def __call__(self, points: np.ndarray, normals: np.ndarray, lod: LodInputs | None) -> Illuminance:
+        if self.engine is not None:
+            return self.engine.evaluate(points, normals, lod)
+        return self.illuminate(self.scene, self.elements, self.sun, points, normals, lod, backend=self.backend,
+                               mu=self.mu, pixel_solid_angle=self.omega)
+
+    def close(self) -> None:
+        if self.engine is not None:
+            self.engine.close()
+
+
+def _colour_batch(db: PointDatabase, cid: int, group: list[tuple[int, int, int, int]], light_of: _Lighter,
+                  lod: bool, sun_colour: np.ndarray) -> int:
+    """Light the points of the chunks `group` and commit their colours in
+    one transaction; returns the number of points."""
+    from skypoint.db.codec import decode_octahedral
+
+    cols = [db.read_chunk_columns(c[0], c[2], ("position", "normal_oct", "albedo", "footprint",
+                                                "nearest_distance", "cos_view")) for c in group]
+    cat = {k: np.concatenate([c[k] for c in cols]) for k in cols[0]}
+    del cols
+    normals = decode_octahedral(cat["normal_oct"]).astype(np.float64)
+    # the LOD inputs of paper §4.2: nearest approach d_p, footprint and |cos|
+    # there (M_p = footprint * cos_view); alpha = 1 / the path's pixel solid angle
+    lod_in = LodInputs(cat["nearest_distance"].astype(np.float64), cat["footprint"].astype(np.float64),
+                       cat["cos_view"].astype(np.float64)) if lod else None
+    light = light_of(cat["position"].astype(np.float64), normals, lod_in)
+    rgb = cat["albedo"].astype(np.float64) * (np.asarray(light.sky_rgb, np.float64)
+                                              + np.asarray(light.sun_lux, np.float64)[:, None] * sun_colour) / np.pi
+    out, s = {}, 0
+    for c in group:
+        sl = slice(s, s + c[2])
+        out[c[0]] = {"sky_lux": light.sky_lux[sl], "sun_lux": light.sun_lux[sl], "rgb": rgb[sl],
+                     "elements_used": light.elements_used[sl]}
+        s += c[2]
+    db.write_colours(cid, out)
+    return s
 
 
 def _pixel_solid_angle(path) -> float:
