@@ -271,3 +271,26 @@ LOD_MIN_ELEMENTS: int = 16
 #: for high elements, while sparse far points share one coarse map.
 REGION_MAX_SIZE_M: float = 64.0
 REGION_MIN_POINTS: int = 2048
+
+#: Coarse sky cells for the LOD residual (skypoint/light/cells.py): altitude
+#: band edges (deg) and azimuth sectors per band. Finer near the horizon,
+#: where the dropped (grazing) elements of street points lie and buildings
+#: cut the sky sector by sector.
+LOD_CELL_ALTITUDES_DEG: tuple = (0.0, 10.0, 25.0, 45.0, 90.0)
+LOD_CELL_SECTORS: tuple = (16, 12, 8, 4)
+
+#: Default mu with the coarse-cell residual, as a fraction of the exposure
+#: white (see LOD_MU_WHITE_FRACTION). Measured (LOD on vs off, mean |dE|/E of
+#: sky lux): the sparse 1700-point boxes test set 0.82 % at white/128, 0.99 %
+#: at white/64, 1.24 % at white/32; dense bench points (boxes, 300k
+#: triangles) ~0.5 % at white/128, 0.75 % at white/32. The sparse set bounds
+#: it: white/128, ~1/6 of an 8-bit step over one pixel. (The scaled ambient
+#: gives 2.8 % at white/128 on the same points.)
+LOD_MU_CELLS_WHITE_FRACTION: float = 1.0 / 128.0
+
+#: Cell rays are pooled over runs of LOD_CELL_SHARE_POINTS points in Morton
+#: order with the same dominant normal axis (nearby, on one kind of surface),
+#: and a point casts towards every LOD_CELL_RAY_STRIDE-th cell only: each
+#: (group, cell) visibility then averages ~SHARE/STRIDE jittered rays.
+LOD_CELL_SHARE_POINTS: int = 16
+LOD_CELL_RAY_STRIDE: int = 4
