@@ -8,11 +8,16 @@ with LOD inputs as the database would store them (1-pixel footprints).
 Prints, per backend, seconds with LOD off and on, points x elements per
 second, the LOD speed-up and error (mean |dE|/E against LOD off, and the mean
 8-bit difference of a white surface under the one exposure rule), and the
-GPU's shadow-map texel sizes. Ratios are measured in the same run.
+GPU's shadow-map texel sizes; then a mu sweep (lod_sweep, reusable by the
+paper-results script) and the peak RSS of a scaled run (--rss-points).
+Ratios are measured in the same run; each time is the best of --repeat runs
+(the machine is shared: the load average is printed with the figures).
 """
 from __future__ import annotations
 
 import argparse
+import os
+import resource
 import time
 import tomllib
 
@@ -30,6 +35,46 @@ def eight_bit(lux: np.ndarray, k: float) -> np.ndarray:
     return np.round(linear_to_srgb(tone_map((lux / np.pi)[:, None], k))[:, 0] * 255.0)
 
 
+def best_time(fn, repeat: int):
+    """(seconds, result): the fastest of `repeat` calls of fn()."""
+    best, out = np.inf, None
+    for _ in range(max(1, repeat)):
+        t = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
+def lod_sweep(engine: IlluminanceEngine, points: np.ndarray, normals: np.ndarray, lod, fractions,
+              white: float, exposure: float, repeat: int = 1, reference=None) -> list[dict]:
+    """LOD speed-up against error for mu = fraction * white, one row per fraction.
+
+    engine: a built IlluminanceEngine (its mu is changed and restored); points,
+    normals (N, 3); lod: LodInputs; white: the exposure white (lux); exposure:
+    tone_map's k. reference: (seconds, Illuminance) of LOD off, measured here if
+    None. Rows: fraction, mu (lux px), seconds, speedup, elements (mean j_p),
+    rel_error_mean, rel_error_p99 (|dE|/E of sky lux), d8_mean, d8_max (8-bit
+    white-surface difference, sky + sun).
+    """
+    if reference is None:
+        reference = best_time(lambda: engine.evaluate(points, normals), repeat)
+    t_off, off = reference
+    keep, rows = engine.mu, []
+    try:
+        for f in fractions:
+            engine.mu = f * white
+            t_on, on = best_time(lambda: engine.evaluate(points, normals, lod), repeat)
+            rel = np.abs(on.sky_lux - off.sky_lux) / np.maximum(off.sky_lux, 1e-9)
+            d8 = np.abs(eight_bit(on.sky_lux + on.sun_lux, exposure) - eight_bit(off.sky_lux + off.sun_lux, exposure))
+            rows.append(dict(fraction=f, mu=engine.mu, seconds=t_on, speedup=t_off / t_on,
+                             elements=float(on.elements_used.mean()), rel_error_mean=float(rel.mean()),
+                             rel_error_p99=float(np.percentile(rel, 99)), d8_mean=float(d8.mean()),
+                             d8_max=float(d8.max())))
+    finally:
+        engine.mu = keep
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--triangles", type=int, default=300_000)
@@ -37,6 +82,12 @@ def main() -> None:
     ap.add_argument("--elements", type=int, default=471)
     ap.add_argument("--backends", default="raycast,gpu")
     ap.add_argument("--limit", type=int, default=0, help="use only the first N points (0: all)")
+    ap.add_argument("--repeat", type=int, default=1, help="best of this many runs per time")
+    ap.add_argument("--sweep", default="1/128,1/64,1/32,1/16,1/8,1/4",
+                    help="mu fractions of the exposure white for the raycast sweep ('' to skip)")
+    ap.add_argument("--sweep-step", type=int, default=4, help="sweep on every k-th point")
+    ap.add_argument("--rss-points", type=int, default=0,
+                    help="also colour this many points (tiled copies) through compute_illuminance and print peak RSS")
     args = ap.parse_args()
 
     s = boxes_sample(args.triangles)
@@ -58,11 +109,8 @@ def main() -> None:
         eng = IlluminanceEngine(s.scene, el, sky.sun, backend=backend)
         setup = time.perf_counter() - t
         t = time.perf_counter()
-        off = eng.evaluate(pts, nrm)
-        t_off = time.perf_counter() - t
-        t = time.perf_counter()
-        on = eng.evaluate(pts, nrm, lod)
-        t_on = time.perf_counter() - t
+        t_off, off = best_time(lambda: eng.evaluate(pts, nrm), args.repeat)
+        t_on, on = best_time(lambda: eng.evaluate(pts, nrm, lod), args.repeat)
         pairs_off = float(off.elements_used.sum())
         rel = np.abs(on.sky_lux - off.sky_lux) / np.maximum(off.sky_lux, 1e-9)
         d8 = np.abs(eight_bit(on.sky_lux + on.sun_lux, k) - eight_bit(off.sky_lux + off.sun_lux, k))
@@ -70,13 +118,42 @@ def main() -> None:
               f" {off.elements_used.mean():.0f} elements/point) | LOD on {t_on:.2f} s"
               f" ({on.elements_used.mean():.0f} elements/point) | speed-up {t_off / t_on:.2f}x |"
               f" LOD error mean {rel.mean() * 100:.3f} % (max {rel.max() * 100:.1f} %),"
-              f" 8-bit white-surface diff mean {d8.mean():.3f} (max {d8.max():.0f})")
+              f" 8-bit white-surface diff mean {d8.mean():.3f} (max {d8.max():.0f}) | mu {eng.mu:.0f} lux px"
+              f" ({eng.ambient} residual) | load {os.getloadavg()[0]:.1f}")
         if backend == "gpu":
             tex = np.asarray(eng.visibility.texel_sizes)
             print(f"[gpu] sky shadow-map texels: median {np.median(tex) * 100:.1f} cm,"
                   f" 90th percentile {np.percentile(tex, 90) * 100:.1f} cm over {len(tex)} maps")
         eng.close()
         results[backend] = (t_off, off)
+    white = float(np.maximum(el.directions[:, 2], 0.0) @ el.energy) + max(
+        0.0, sky.sun.direct_normal_illuminance * float(sky.sun.direction[2]))
+    if args.sweep and "raycast" in results:
+        from skypoint.light.result import LodInputs
+        step = slice(None, None, args.sweep_step)
+        sub = LodInputs(lod.distance[step], lod.footprint[step], lod.cos_view[step])
+        eng = IlluminanceEngine(s.scene, el, sky.sun, backend="raycast")
+        rows = lod_sweep(eng, pts[step], nrm[step], sub, [eval(f, {}) for f in args.sweep.split(",")],
+                         white, k, args.repeat)
+        print(f"mu sweep (raycast, every {args.sweep_step}th point, white {white:.0f} lux,"
+              f" load {os.getloadavg()[0]:.1f}):")
+        for r in rows:
+            print(f"  mu = white/{1 / r['fraction']:.0f} ({r['mu']:.0f} lux px): {r['seconds']:.2f} s,"
+                  f" speed-up {r['speedup']:.2f}x, {r['elements']:.0f} elements/point, |dE|/E mean"
+                  f" {r['rel_error_mean'] * 100:.3f} % (p99 {r['rel_error_p99'] * 100:.1f} %), 8-bit mean"
+                  f" {r['d8_mean']:.3f} (max {r['d8_max']:.0f})")
+    if args.rss_points:
+        from skypoint.light.illuminance import compute_illuminance
+        reps = -(-args.rss_points // len(pts))
+        big_p = np.tile(pts, (reps, 1))[:args.rss_points]
+        big_n = np.tile(nrm, (reps, 1))[:args.rss_points]
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        t = time.perf_counter()
+        r = compute_illuminance(s.scene, el, sky.sun, big_p, big_n, None, backend="raycast")
+        print(f"{args.rss_points} points through compute_illuminance (LOD off): {time.perf_counter() - t:.1f} s,"
+              f" peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB"
+              f" (before: {before:.0f} MB; inputs {big_p.nbytes * 2 / 2**20:.0f} MB, outputs"
+              f" {(r.sky_rgb.nbytes + r.sky_lux.nbytes * 2 + r.elements_used.nbytes) / 2**20:.0f} MB)")
     if len(results) == 2:
         (ta, a), (tb, b) = results.values()
         rel = np.abs(a.sky_lux - b.sky_lux) / np.maximum(a.sky_lux, 1e-9)

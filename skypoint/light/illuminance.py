@@ -4,7 +4,9 @@
     result = engine.evaluate(points, normals, lod)     # Illuminance, lux
 
 E_sky(p) = sum_i H_i(p) E_i(p) over the elements LOD keeps, plus the residual
-of the rest as ambient light; E_i = max(0, n . v_i) with v_i = L_i w_i d_i the
+of the rest (raycast: weighted by the visibility of coarse sky cells,
+skypoint/light/cells.py, our extension; gpu: as ambient light scaled by the
+visible fraction of the kept elements); E_i = max(0, n . v_i) with v_i = L_i w_i d_i the
 element's illuminance vector (exact for a plane that sees the whole element),
 H_i visibility sampled inside the element (skypoint/light/sampling.py).
 E_sun(p) = DNI * max(0, n . s) * H_sun(p).
@@ -29,6 +31,7 @@ from skypoint.scene import Scene
 from skypoint.sky.types import SkyElements, Sun
 
 BACKENDS = ("auto", "gpu", "raycast")
+AMBIENTS = ("auto", "cells", "scaled", "plain")
 #: Rec.709 luminance weights: colours have luminance 1, so Y(rgb lux) = lux.
 LUMA = np.array([0.2126, 0.7152, 0.0722])
 
@@ -63,36 +66,45 @@ class IlluminanceEngine:
 
     scene, elements, sun: what to light with (sun None or DNI 0: no sun).
     backend: "auto" | "gpu" | "raycast".
-    mu: LOD error bound in lux x pixels (default: lod.default_mu, 1/204 of the
-        exposure white); pixel_solid_angle: Omega_pixel (sr), alpha = 1/Omega.
+    mu: LOD error bound in lux x pixels (default: lod.default_mu, a fraction of
+        the exposure white that depends on the residual estimator); pixel_solid_angle: Omega_pixel (sr), alpha = 1/Omega.
     samples: visibility samples per (point, element) pair, 1..ELEMENT_STRATA
         (raycast: jittered rays; gpu: shadow maps per element at jittered directions).
-    ambient: "scaled" (the residual times the visible fraction of the evaluated
-        elements) or "plain" (the unshadowed residual, as in the paper).
+    ambient: "auto" (cells on raycast, scaled on gpu), "cells" (each coarse sky
+        cell's dropped energy times its visibility, rays pooled over nearby
+        points; raycast only), "scaled" (the residual times the visible fraction
+        of the evaluated elements) or "plain" (the unshadowed residual, as in the paper).
     gpu_options: keyword arguments of GpuVisibility (regions="grid"|"view",
         viewer=eye, n_regions=2, tile=..., sun_tile=...).
     """
 
     def __init__(self, scene: Scene, elements: SkyElements, sun: Sun | None, backend: str = "auto", *,
                  mu: float | None = None, pixel_solid_angle: float = defaults.LOD_PIXEL_SOLID_ANGLE_SR,
-                 ambient: str = "scaled", chunk: int = defaults.ENGINE_CHUNK_POINTS,
+                 ambient: str = "auto", chunk: int = defaults.ENGINE_CHUNK_POINTS,
                  samples: int = 1, **gpu_options):
         if scene.n_triangles == 0:
             raise InputError("the scene has no triangles", scene.sources[0] if scene.sources else None)
-        if ambient not in ("scaled", "plain"):
-            raise ValueError(f"ambient must be 'scaled' or 'plain', got {ambient!r}")
+        if ambient not in AMBIENTS:
+            raise ValueError(f"ambient must be one of {', '.join(AMBIENTS)}, got {ambient!r}")
         self.scene, self.elements = scene, elements
         self.sun = sun if sun is not None and sun.direct_normal_illuminance > 0 else None
         self.backend = choose_backend(backend)
-        self.mu = default_mu(elements, self.sun) if mu is None else float(mu)
-        self.alpha = 1.0 / float(pixel_solid_angle)
+        if ambient == "auto":
+            ambient = "cells" if self.backend == "raycast" else "scaled"
+        if ambient == "cells" and self.backend != "raycast":
+            raise ValueError("ambient='cells' needs the raycast backend")
         self.ambient, self.chunk = ambient, int(chunk)
+        self.mu = default_mu(elements, self.sun, ambient) if mu is None else float(mu)
+        self.alpha = 1.0 / float(pixel_solid_angle)
         self.vectors = (elements.directions * elements.energy[:, None]).astype(np.float32)  # (n, 3) v_i
         self.colour = np.asarray(elements.colour, np.float64)
         if self.backend == "raycast":
+            from skypoint.light.cells import sky_cells
             from skypoint.light.raycast import RaycastBackend
 
-            self.visibility = RaycastBackend(scene, elements, self.sun, chunk=self.chunk, samples=samples)
+            cells = sky_cells(elements) if ambient == "cells" else None
+            self.visibility = RaycastBackend(scene, elements, self.sun, chunk=self.chunk, samples=samples,
+                                             cells=cells)
         else:
             from skypoint.light.gpu import GpuVisibility
 
@@ -108,16 +120,67 @@ class IlluminanceEngine:
         points, normals = check_points(points, normals, source)
         lod = check_lod(lod, len(points), source)
         n = len(points)
-
-        sky_rgb = np.zeros((n, 3))
-        sun_lux = np.zeros(n)
-        used = np.zeros(n, np.int32)
         if n == 0:
-            return Illuminance(np.zeros(0), sun_lux, sky_rgb, used)
+            return Illuminance(np.zeros(0), np.zeros(0), np.zeros((0, 3)), np.zeros(0, np.int32))
         order = morton_order(points)
-        p, nn = points[order], normals[order]
         weight = None if lod is None else screen_weight(lod, self.alpha)[order]
+        if self.backend == "raycast":
+            rgb, sun_vis, used = self._raycast(points[order], normals[order], weight, progress)
+        else:
+            rgb, sun_vis, used = self._gpu(points[order], normals[order], weight, progress)
+        nn = normals[order]
+        sky_rgb = np.empty((n, 3))
+        sun_lux = np.zeros(n)
+        used_out = np.empty_like(used)
+        sky_rgb[order], used_out[order] = rgb, used
+        if self.sun is not None:
+            cos = np.maximum(nn @ self.sun.direction, 0.0)
+            sun_lux[order] = self.sun.direct_normal_illuminance * cos * sun_vis
+        return Illuminance(sky_rgb @ LUMA, sun_lux, sky_rgb, used_out)
+
+    def _residual(self, vis: np.ndarray, ev: np.ndarray, all_: np.ndarray,
+                  cells: np.ndarray | None) -> np.ndarray:
+        """(N, 3) sky RGB lux: evaluated sum vis plus the residual all_ - ev by self.ambient."""
+        if self.ambient == "cells":
+            return vis if cells is None else vis + cells
+        residual = all_ - ev
+        if self.ambient == "scaled":
+            e, v = ev @ LUMA, vis @ LUMA
+            residual = residual * np.where(e > 0, v / np.where(e > 0, e, 1.0), 1.0)[:, None]
+        return vis + residual
+
+    def _raycast(self, p, nn, weight, progress):
+        """Chunk by chunk: plan, cast, combine (points p (N, 3) in Morton order)."""
+        n = len(p)
+        rgb = np.zeros((n, 3))
+        sun = np.zeros(n, np.float32)
+        used = np.zeros(n, np.int32)
+        vb = self.visibility
+        for s in range(0, n, self.chunk):
+            idx = s + vb.order(p[s:s + self.chunk])
+            nf = nn[idx].astype(np.float32)
+            et = np.maximum(self.vectors @ nf.T, 0.0)                 # (n_el, N) E_i
+            if weight is None:
+                plan = plan_lod(et.T, nf, None, self.mu)
+            else:   # row sorts want points-major E_i: one more small product beats a transpose
+                plan = plan_lod(np.maximum(nf @ self.vectors.T, 0.0), nf, weight[idx], self.mu)
+            used[idx] = plan.used
+            share = None
+            if weight is not None:   # cell-ray groups: runs of Morton order x dominant normal axis
+                axis = np.argmax(np.abs(nf), axis=1) * 2 + (nf[np.arange(len(nf)), np.argmax(np.abs(nf), axis=1)] > 0)
+                share = (idx // defaults.LOD_CELL_SHARE_POINTS) * 6 + axis
+            r = vb.chunk_visibility(p[idx], nf, et, plan.threshold, share)
+            rgb[idx] = self._residual(r["vis"], r["eval"], r["all"], r["cells"])
+            sun[idx] = r["sun"]
+            if progress is not None:
+                progress(min(s + self.chunk, n))
+        return rgb, sun, used
+
+    def _gpu(self, p, nn, weight, progress):
+        """Plan every point, then one shadow-map pass set over all of them."""
+        n = len(p)
         threshold = np.zeros(n, np.float32)
+        used = np.zeros(n, np.int32)
         all_rgb = np.zeros((n, 3))
         eval_rgb = np.zeros((n, 3))
         for s in range(0, n, self.chunk):
@@ -129,21 +192,7 @@ class IlluminanceEngine:
             all_rgb[sl] = e @ self.colour
             eval_rgb[sl] = np.where(mask, e, 0.0) @ self.colour
         vis_rgb, sun_vis = self.visibility.evaluate(p, nn, threshold, progress=progress)
-        residual = all_rgb - eval_rgb
-        if self.ambient == "scaled":
-            ev, vi = eval_rgb @ LUMA, vis_rgb @ LUMA
-            frac = np.where(ev > 0, vi / np.where(ev > 0, ev, 1.0), 1.0)
-            residual = residual * frac[:, None]
-        rgb = vis_rgb + residual
-        if self.sun is not None:
-            cos = np.maximum(nn @ self.sun.direction, 0.0)
-            sun_sorted = self.sun.direct_normal_illuminance * cos * sun_vis
-        else:
-            sun_sorted = np.zeros(n)
-        sky_rgb[order], sun_lux[order] = rgb, sun_sorted
-        used_out = np.empty_like(used)
-        used_out[order] = used
-        return Illuminance(sky_rgb @ LUMA, sun_lux, sky_rgb, used_out)
+        return self._residual(vis_rgb, eval_rgb, all_rgb, None), sun_vis, used
 
     def close(self) -> None:
         """Release GL resources (raycast: nothing)."""

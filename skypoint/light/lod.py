@@ -12,8 +12,8 @@ so alpha * M_p / d_p^2 is its size in screen pixels and R_sp is its lux error
 summed over the pixels it covers. The smallest j with R_sp(j) < mu is kept
 (j_p); the residual R_p(j_p) is added back as ambient light.
 
-Points whose normals fall in one octahedral cell share one element order
-(sorting is O(n log n) per order, not per point); their own E_i still set j_p.
+Each point sorts its own E_i (numpy's vectorised row sort is cheaper than
+sharing an order per normal cell, and exact).
 """
 from __future__ import annotations
 
@@ -60,49 +60,42 @@ def plan_lod(unshadowed: np.ndarray, normals: np.ndarray, weight: np.ndarray | N
              mu: float, min_elements: int = defaults.LOD_MIN_ELEMENTS) -> LodPlan:
     """Choose j_p per point.
 
-    unshadowed: (N, n) float32 E_i (lux); normals: (N, 3) unit; weight: (N,)
-    alpha*M_p/d_p^2 from screen_weight, or None for no LOD (every element with
-    E_i > 0 is evaluated); mu: the error bound in lux x pixels; min_elements:
-    j_p is at least this (so the ambient residual can be scaled by a measured
-    visible fraction; the paper's rule alone may keep none for a far point).
+    unshadowed: (N, n) float32 E_i (lux); normals: (N, 3) unit (unused, kept for
+    the interface); weight: (N,) alpha*M_p/d_p^2 from screen_weight, or None for
+    no LOD (every element with E_i > 0 is evaluated); mu: the error bound in
+    lux x pixels; min_elements: j_p is at least this (while that many E_i > 0).
+
+    Each point's E_i are sorted ascending (a vectorised row sort, ~1 ns per
+    entry): the running sum of the smallest k is the residual of keeping the
+    other n - k, so j_p = n - (number of running sums below mu / weight), and
+    the threshold is the smallest kept E_i.
     """
     positive = unshadowed > 0.0
+    n_pos = positive.sum(axis=1).astype(np.int32)
     if weight is None:
-        return LodPlan(np.zeros(len(unshadowed), np.float32), positive.sum(axis=1).astype(np.int32))
+        return LodPlan(np.zeros(len(unshadowed), np.float32), n_pos)
     n_el = unshadowed.shape[1]
-    # residual allowed at each point: R_p(j) < mu / weight
-    allowed = mu / np.maximum(weight, 1e-30)
-    threshold = np.zeros(len(unshadowed), np.float32)
-    used = np.zeros(len(unshadowed), np.int32)
-    cells = octahedral_cell(normals)
-    order_cells = np.argsort(cells, kind="stable")
-    bounds = np.flatnonzero(np.diff(cells[order_cells])) + 1
-    for idx in np.split(order_cells, bounds):
-        e = unshadowed[idx]
-        order = np.argsort(-e.mean(axis=0), kind="stable")   # shared element order of this cell
-        es = e[:, order]
-        total = es.sum(axis=1, dtype=np.float64)
-        kept = np.cumsum(es, axis=1, dtype=np.float64)
-        residual = total[:, None] - kept                     # R_p(j) for j = 1..n
-        # j_p = 1 + number of j in 1..n-1 with R_p(j) >= allowed; 0 if E_all < allowed
-        j = (residual[:, :-1] >= allowed[idx, None]).sum(axis=1) + 1
-        j = np.where(total < allowed[idx], 0, j)
-        j = np.minimum(np.maximum(j, min_elements), (es > 0).sum(axis=1))
-        # threshold = the smallest E among the first j in the shared order, so the
-        # evaluated set {E_i >= thr} holds those j (the same set when the cell's
-        # order matches the point's own, a few more otherwise): R_sp < mu holds
-        jj = np.clip(j - 1, 0, n_el - 1)
-        thr = np.minimum.accumulate(es, axis=1)[np.arange(len(idx)), jj]
-        thr = np.where(j == 0, np.inf, np.maximum(thr, np.float32(1e-30)))
-        threshold[idx] = thr
-        used[idx] = np.where(j == 0, 0, ((e >= thr[:, None]) & (e > 0)).sum(axis=1))
-    return LodPlan(threshold, used)
+    allowed = (mu / np.maximum(np.asarray(weight, np.float64), 1e-30)).astype(np.float32)
+    es = np.sort(unshadowed, axis=1)                           # ascending
+    run = np.cumsum(es, axis=1)                                # residual of dropping the k smallest
+    dropped = (run < allowed[:, None]).sum(axis=1)             # largest k with R < allowed
+    j = np.maximum(n_el - dropped, np.minimum(min_elements, n_pos))
+    j = np.minimum(j, n_pos)
+    rows = np.arange(len(es))
+    thr = es[rows, np.clip(n_el - j, 0, n_el - 1)]
+    thr = np.where(j == 0, np.inf, np.maximum(thr, np.float32(1e-30))).astype(np.float32)
+    # ties at the threshold are all evaluated
+    used = np.where(j == 0, 0, (unshadowed >= thr[:, None]).sum(axis=1)).astype(np.int32)
+    return LodPlan(thr, used)
 
 
-def default_mu(elements, sun) -> float:
-    """Default mu (lux x pixels): LOD_MU_WHITE_FRACTION of the exposure white,
-    the unshadowed horizontal sky + sun lux that tonemap maps to 0.8."""
+def default_mu(elements, sun, ambient: str = "scaled") -> float:
+    """Default mu (lux x pixels): a fraction of the exposure white, the unshadowed
+    horizontal sky + sun lux that tonemap maps to 0.8. The fraction depends on how
+    well the residual is estimated: LOD_MU_CELLS_WHITE_FRACTION with coarse-cell
+    visibility ("cells"), LOD_MU_WHITE_FRACTION for the ambient residuals."""
     white = float(np.maximum(elements.directions[:, 2], 0.0) @ elements.energy)
     if sun is not None:
         white += max(0.0, sun.direct_normal_illuminance * float(sun.direction[2]))
-    return defaults.LOD_MU_WHITE_FRACTION * white
+    frac = defaults.LOD_MU_CELLS_WHITE_FRACTION if ambient == "cells" else defaults.LOD_MU_WHITE_FRACTION
+    return frac * white

@@ -3,7 +3,10 @@ reference backend, and the one `auto` picks on a software GL renderer.
 
 Rays are cast element-major (all points of a chunk towards one element, then
 the next) so consecutive rays are nearly parallel and Embree's traversal stays
-coherent; open3d spreads each batch over every core.
+coherent; open3d spreads each batch over every core. The (point, element)
+pairs of a chunk are one flat index into its (n, N) energy array, so a ray
+buffer takes a few gathers and one Embree call per chunk (~3M rays); hits
+zero the occluded energies in place and one matrix product gives the RGB sum.
 """
 from __future__ import annotations
 
@@ -16,7 +19,7 @@ from skypoint.scene import Scene
 #: Points per spatial block inside which rays are grouped by stratum class:
 #: small enough that consecutive rays start close together (Embree's packets
 #: stay coherent: 3x faster than random order), large enough that each
-#: (element, block, class) run holds ~16 rays for np.repeat.
+#: (element, block, class) run holds ~16 rays of one direction.
 BLOCK = 256
 
 
@@ -31,67 +34,20 @@ class RaycastVisibility:
         self.scene = o3d.t.geometry.RaycastingScene()
         self.scene.add_triangles(o3d.core.Tensor(np.ascontiguousarray(scene.vertices, np.float32)),
                                  o3d.core.Tensor(np.ascontiguousarray(scene.triangles, np.uint32)))
+        self._rays: np.ndarray | None = None
 
     def occluded(self, rays: np.ndarray) -> np.ndarray:
         """(M,) bool: does each ray (M, 6) float32 [origin, unit direction] hit anything?"""
         if len(rays) == 0:
             return np.zeros(0, bool)
         t = self._o3d.core.Tensor.from_numpy(np.ascontiguousarray(rays))
-        return self.scene.test_occlusions(t, tnear=0.0, tfar=np.inf, nthreads=self.nthreads).numpy().astype(bool)
+        hit = self.scene.test_occlusions(t, tnear=0.0, tfar=np.inf, nthreads=self.nthreads).numpy()
+        return hit.view(bool) if hit.dtype.itemsize == 1 else hit.astype(bool)
 
-    def sky(self, origins: np.ndarray, normals: np.ndarray, groups: np.ndarray, group_class: np.ndarray,
-            mask: np.ndarray,
-            energy: np.ndarray, strata_dirs: np.ndarray, representative: np.ndarray,
-            spread: np.ndarray, samples: int = 1) -> np.ndarray:
-        """(n, N) float32 E_i * H_i (element-major) for the (point, element) pairs in
-        `mask`, H_i the visible fraction of `samples` jittered rays per pair.
-
-        origins: (N, 3) float32 offset points, sorted by `groups` (N,) int in 0..G-1
-        (a small block of nearby points x the point's stratum class, so rays stay
-        spatially coherent); group_class: (G,) class of each group; normals (N, 3)
-        float32; mask: (N, n)
-        bool pairs to evaluate; energy: (N, n) float32 E_i; strata_dirs: (samples,
-        n, S, 3) float32 direction of element i for class c; representative:
-        (n, 3); spread: (n,) sine of each element's angular radius in its table.
-        """
-        n_pts, n_el = mask.shape
-        n_groups = len(group_class)
-        mask_t = np.ascontiguousarray(mask.T)
-        out = np.zeros((n_el, n_pts), np.float32)
-        # pairs per (element, group): rays of one element and group share a
-        # direction, so they are built by np.repeat (no per-pair gather)
-        cuts = np.searchsorted(groups, np.arange(n_groups + 1))
-        csum = np.zeros((n_el, n_pts + 1), np.int32)
-        np.cumsum(mask_t, axis=1, dtype=np.int32, out=csum[:, 1:])
-        counts = (csum[:, cuts[1:]] - csum[:, cuts[:-1]]).ravel()
-        m = int(counts.sum())
-        if m == 0:
-            return out
-        rays = self._buffer(m)
-        view = rays.view("V12")                           # (m, 2): origin, direction
-        view[:, 0] = np.broadcast_to(origins.view("V12")[:, 0], (n_el, n_pts))[mask_t]
-        e_pairs = energy.T[mask_t] / np.float32(samples)
-        # jittered directions behind the point's own plane (elements that straddle
-        # it) would graze its own surface: those pairs use the element's direction
-        el = np.repeat(np.arange(n_el, dtype=np.int32), mask_t.sum(axis=1))
-        near = e_pairs * samples < self._norms[el] * spread[el]
-        cand = np.flatnonzero(near)
-        cand_pt = np.broadcast_to(np.arange(n_pts, dtype=np.int32), (n_el, n_pts))[mask_t][cand] if len(cand) else cand
-        for k in range(samples):
-            dirs = np.ascontiguousarray(strata_dirs[k][:, group_class])       # (n, G, 3)
-            view[:, 1] = np.repeat(dirs.reshape(-1, 3).view("V12")[:, 0], counts)
-            if len(cand):
-                d = rays[cand, 3:]
-                behind = np.einsum("ij,ij->i", d, normals[cand_pt]) <= 0.0
-                rays[cand[behind], 3:] = representative[el[cand[behind]]]
-            visible = ~self.occluded(rays)
-            out[mask_t] += np.where(visible, e_pairs, np.float32(0.0))
-        return out
-
-    def _buffer(self, m: int) -> np.ndarray:
+    def buffer(self, m: int) -> np.ndarray:
         """A reused (m, 6) float32 ray buffer (fresh pages cost as much as the rays)."""
-        if getattr(self, "_rays", None) is None or len(self._rays) < m:
-            self._rays = np.empty((m, 6), np.float32)
+        if self._rays is None or len(self._rays) < m:
+            self._rays = np.empty((int(m * 1.25) + 1024, 6), np.float32)
         return self._rays[:m]
 
     def sun(self, origins: np.ndarray, direction: np.ndarray, lit_side: np.ndarray) -> np.ndarray:
@@ -112,56 +68,198 @@ def offset_origins(points: np.ndarray, normals: np.ndarray,
     return (np.asarray(points, np.float64) + offset * np.asarray(normals, np.float64)).astype(np.float32)
 
 
+def fill_rays(rays: np.ndarray, lin: np.ndarray, n_pts: int, origins: np.ndarray, table: np.ndarray,
+              cls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Write rays (m, 6) for the flat pairs lin = row * n_pts + point; returns (row, point).
+
+    origins (N, 3) float32; table (rows, S, 3) float32 directions; cls (N,) int64
+    each point's stratum class in 0..S-1 (its direction towards row r is table[r, cls]).
+    """
+    row = lin // n_pts
+    pt = lin - row * n_pts
+    view = rays.view("V12")                                   # (m, 2): origin, direction
+    view[:, 0] = origins.view("V12")[pt, 0]
+    s = table.shape[1]
+    view[:, 1] = table.reshape(-1, 3).view("V12")[row * s + cls[pt], 0]
+    return row, pt
+
+
+def keep_in_front(rays: np.ndarray, pick: np.ndarray, pt: np.ndarray, normals: np.ndarray,
+                  fallback: np.ndarray | None) -> None:
+    """Rays `pick` whose direction lies behind their point's plane (they would
+    graze its own surface) take fallback[pick] (unit, in front), or else the
+    direction mirrored in the plane."""
+    if len(pick) == 0:
+        return
+    d = rays[pick, 3:]
+    nrm = normals[pt[pick]]
+    dot = np.einsum("ij,ij->i", d, nrm)
+    behind = dot <= 0.0
+    if not behind.any():
+        return
+    if fallback is not None:
+        rays[pick[behind], 3:] = fallback[behind]
+    else:
+        m = d[behind] - 2.0 * dot[behind, None] * nrm[behind]
+        rays[pick[behind], 3:] = m / np.linalg.norm(m, axis=1, keepdims=True)
+
+
 class RaycastBackend:
     """The engine's raycast backend: sky visibility sums and sun visibility."""
 
     def __init__(self, scene: Scene, elements, sun, chunk: int = defaults.ENGINE_CHUNK_POINTS,
-                 strata: int = defaults.ELEMENT_STRATA, samples: int = 1):
+                 strata: int = defaults.ELEMENT_STRATA, samples: int = 1, cells=None,
+                 cell_stride: int = defaults.LOD_CELL_RAY_STRIDE):
         from skypoint.light.sampling import class_directions, element_offsets, strata_directions
 
         self.rays = RaycastVisibility(scene)
         self.sun = sun
         self.chunk, self.samples = chunk, int(samples)
+        self.strata = strata
         if not 1 <= self.samples <= strata:
             raise ValueError(f"samples per element must be 1..{strata}, got {samples}")
         self.vectors = (elements.directions * elements.energy[:, None]).astype(np.float32)
-        self.colour = np.asarray(elements.colour, np.float64)
+        self.colour = np.asarray(elements.colour, np.float32)
         self.table = strata_directions(elements, strata)
         self.representative = np.asarray(elements.directions, np.float32)
-        self.strata_dirs = class_directions(self.table, element_offsets(len(elements), strata), self.samples)
+        # (samples, n, S, 3) -> per sample (n, S, 3): direction of element i for class c
+        self.strata_dirs = np.ascontiguousarray(
+            class_directions(self.table, element_offsets(len(elements), strata), self.samples))
         cos_r = np.einsum("nsk,nk->ns", self.table, self.representative).min(axis=1)
-        self.spread = np.sqrt(np.clip(1.0 - cos_r.astype(np.float64) ** 2, 0.0, 1.0)).astype(np.float32) + 1e-6
-        self.rays._norms = np.linalg.norm(self.vectors, axis=1)
+        spread = np.sqrt(np.clip(1.0 - cos_r.astype(np.float64) ** 2, 0.0, 1.0)) + 1e-6
+        # E_i below this may come from an element straddling the point's plane
+        self.straddle = (np.linalg.norm(self.vectors, axis=1) * spread).astype(np.float32)
+        self.cells = cells
+        self.cell_stride = int(cell_stride)
+
+    def order(self, points: np.ndarray) -> np.ndarray:
+        """Permutation of a chunk's points (in Morton order) into blocks of BLOCK
+        points, by stratum class inside a block, so a run of rays shares a direction."""
+        from skypoint.light.sampling import point_hash
+
+        cls = (point_hash(points) % np.uint32(self.strata)).astype(np.int64)
+        groups = (np.arange(len(points)) // BLOCK) * self.strata + cls
+        return np.argsort(groups, kind="stable")
+
+    def chunk_visibility(self, points: np.ndarray, normals: np.ndarray, et: np.ndarray,
+                         thr: np.ndarray, share: np.ndarray | None = None) -> dict:
+        """Shadowed sums for one chunk of N points (ordered by self.order).
+
+        points (N, 3) float64, normals (N, 3) float32 unit; et (n, N) float32 the
+        unshadowed E_i (lux), overwritten; thr (N,) float32: an element is
+        evaluated iff E_i >= thr (0: all). Returns float64 arrays: "vis" (N, 3)
+        sum_i H_i E_i colour_i over the evaluated elements, "eval" (N, 3) the same
+        unshadowed, "all" (N, 3) sum over every element, "cells" (N, 3) the dropped
+        energy weighted by each coarse cell's visibility (None without cells),
+        and "sun" (N,) sun visibility in [0, 1]. share: (N,) int group of each
+        point for the cell estimate (None: every point its own group).
+        """
+        from skypoint.light.sampling import point_hash
+
+        n_el, n_pts = et.shape
+        h = point_hash(points)
+        cls = (h % np.uint32(self.strata)).astype(np.int64)
+        origins = offset_origins(points, normals)
+        out = {"all": (et.T @ self.colour).astype(np.float64)}
+        dropped = None
+        if np.any(thr > 0):
+            keep = et >= thr[None, :]
+            dropped = np.where(keep, np.float32(0.0), et)
+            et *= keep
+            out["eval"] = (et.T @ self.colour).astype(np.float64)
+        else:
+            out["eval"] = out["all"]
+        lin = np.flatnonzero(et)
+        m_el = len(lin)
+        # coarse-cell rays for the dropped energy, shared inside small groups
+        cell = None
+        if self.cells is not None and dropped is not None:
+            cell = self._cell_rays(self.cells.matrix @ dropped, share, h)   # (C, N) dropped lux
+        m = m_el + (0 if cell is None else len(cell["lin"]))
+        rays = self.rays.buffer(m)
+        el, pt = fill_rays(rays[:m_el], lin, n_pts, origins, self.strata_dirs[0], cls)
+        e_flat = et.ravel()
+        near = np.flatnonzero(e_flat[lin] < self.straddle[el])
+        keep_in_front(rays[:m_el], near, pt, normals, self.representative[el[near]])
+        if cell is not None and len(cell["lin"]):
+            sub = rays[m_el:]
+            _, cpt = fill_rays(sub, cell["lin"], n_pts, origins, self.cells.table, cell["cls"])
+            keep_in_front(sub, np.arange(len(sub)), cpt, normals, None)
+        if self.samples == 1:
+            hit = self.rays.occluded(rays)
+            e_flat[lin[hit[:m_el]]] = 0.0
+        else:
+            vis = (~self.rays.occluded(rays)).astype(np.float32)
+            for k in range(1, self.samples):
+                rays[:m_el].view("V12")[:, 1] = self.strata_dirs[k].reshape(-1, 3).view("V12")[
+                    el * self.strata + cls[pt], 0]
+                keep_in_front(rays[:m_el], near, pt, normals, self.representative[el[near]])
+                vis[:m_el] += ~self.rays.occluded(rays[:m_el])
+            vis[:m_el] /= self.samples
+            e_flat[lin] *= vis[:m_el]
+            hit = vis < 0.5        # cell rays: cast once, with the first sample
+        out["vis"] = (et.T @ self.colour).astype(np.float64)
+        if cell is not None:
+            out["cells"] = self._cell_residual(cell, ~hit[m_el:])
+        else:
+            out["cells"] = None
+        if self.sun is not None:
+            lit = normals @ self.sun.direction.astype(np.float32) > 0
+            out["sun"] = self.rays.sun(origins, self.sun.direction, lit)
+        else:
+            out["sun"] = np.zeros(n_pts, np.float32)
+        return out
+
+    def _cell_rays(self, cell_r: np.ndarray, share: np.ndarray | None, h: np.ndarray) -> dict:
+        """Which (cell, point) pairs cast a ray for the dropped energy cell_r (C, N).
+
+        Points of one share group (nearby, similar normals) pool their cell rays:
+        the k-th point of a group of g casts towards cells c with c = k (mod
+        min(g, stride)), so each (group, cell) holding dropped energy gets about
+        g / stride rays and a point casts C / stride instead of C.
+        """
+        n_c, n_pts = cell_r.shape
+        if share is None:
+            grp, stride = np.arange(n_pts), 1
+        else:
+            _, grp = np.unique(share, return_inverse=True)
+            stride = self.cell_stride
+        n_g = int(grp.max()) + 1
+        size = np.bincount(grp, minlength=n_g)
+        first = np.concatenate([[0], np.cumsum(size)[:-1]])
+        by_grp = np.argsort(grp, kind="stable")
+        rank = np.empty(n_pts, np.int64)
+        rank[by_grp] = np.arange(n_pts) - first[grp[by_grp]]
+        k = np.minimum(size[grp], stride)                                  # (N,)
+        key = np.arange(n_c)[:, None] * n_g + grp[None, :]                 # (C, N) (cell, group)
+        have = np.bincount(key.ravel(), weights=(cell_r > 0).ravel(), minlength=n_c * n_g) > 0
+        cast = ((np.arange(n_c)[:, None] % k[None, :]) == (rank % k)[None, :]) & have[key]
+        lin = np.flatnonzero(cast)
+        cls = ((h >> np.uint32(8)) % np.uint32(self.cells.table.shape[1])).astype(np.int64)
+        return {"r": cell_r, "key": key, "lin": lin, "cls": cls, "n": n_c * n_g}
+
+    def _cell_residual(self, cell: dict, visible: np.ndarray) -> np.ndarray:
+        """(N, 3) float64 dropped energy times the group's visible fraction per cell."""
+        keys = cell["key"].ravel()[cell["lin"]]
+        hits = np.bincount(keys, weights=visible, minlength=cell["n"])
+        count = np.bincount(keys, minlength=cell["n"])
+        frac = (hits / np.maximum(count, 1)).astype(np.float32)
+        res = cell["r"] * frac[cell["key"]]
+        return (res.T @ self.cells.colour.astype(np.float32)).astype(np.float64)
 
     def evaluate(self, points: np.ndarray, normals: np.ndarray, threshold: np.ndarray,
                  progress=None) -> tuple[np.ndarray, np.ndarray]:
         """vis_rgb (N, 3) float64 = sum_i H_i E_i colour_i over E_i >= threshold, and
-        sun visibility (N,) float32 in [0, 1]."""
-        from skypoint.light.sampling import point_hash
-
+        sun visibility (N,) float32 in [0, 1] (the interface the gpu backend shares)."""
         n = len(points)
         vis = np.zeros((n, 3))
         sun = np.zeros(n, np.float32)
-        classes_all = (point_hash(points) % np.uint32(self.table.shape[1])).astype(np.int64)
         for s in range(0, n, self.chunk):
-            idx = np.arange(s, min(s + self.chunk, n))
-            # points stay in Morton order by blocks of BLOCK; inside a block, by class
-            block = (idx - s) // BLOCK
-            groups = block * self.table.shape[1] + classes_all[idx]
-            order = np.argsort(groups, kind="stable")
-            idx, groups = idx[order], groups[order]
-            group_class = np.arange(int(block.max() + 1) * self.table.shape[1]) % self.table.shape[1]
+            idx = s + self.order(points[s:s + self.chunk])
             nf = normals[idx].astype(np.float32)
-            origins = offset_origins(points[idx], normals[idx])
-            e = np.maximum(nf @ self.vectors.T, 0.0)
-            mask = (e >= threshold[idx, None]) & (e > 0)
-            he = self.rays.sky(origins, nf, groups, group_class, mask, e, self.strata_dirs,
-                               self.representative, self.spread, self.samples)
-            vis[idx] = he.T @ self.colour
-            sl = idx
-            if self.sun is not None:
-                lit = normals[sl] @ self.sun.direction > 0
-                sun[sl] = self.rays.sun(origins, self.sun.direction, lit)
+            et = np.maximum(self.vectors @ nf.T, 0.0)
+            r = self.chunk_visibility(points[idx], nf, et, threshold[idx].astype(np.float32))
+            vis[idx], sun[idx] = r["vis"], r["sun"]
             if progress is not None:
                 progress(min(s + self.chunk, n))
         return vis, sun
