@@ -109,7 +109,8 @@ POINT_CHUNK: int = 4096
 #: they are 2^-7 = 0.4-0.8 % of the depth wide (Schuetz et al. 2021 average
 #: within ~1 %): points of one surface, hit by a pixel ray 1/2 px off at up
 #: to 75 degrees incidence (depth change < 0.5 % at 512 px, 60 deg fov),
-#: share a bucket, a wall 1 % in front of another does not.
+#: mostly share a bucket (across a bucket edge the nearer point wins), a
+#: wall 1 % in front of another does not.
 POINT_DEPTH_KEY_MANTISSA_BITS: int = 7
 
 #: A surfel whose bounding sphere projects under this radius (px) covers at
