@@ -80,3 +80,31 @@ def test_debug_shows_traceback(tmp_path):
 def test_usage_error_exits_nonzero():
     res = run("sample", "boxes")
     assert res.returncode == 2 and "--out" in res.stderr
+
+
+@pytest.mark.parametrize("scene_text, path_text, message", [
+    ("v 0 0 0\nv 1 0 0\nf 1 2 9\n", None, "scene.obj:3: face index 9 out of range"),
+    ("v 0 0 nan\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", None, "scene.obj: 1 vertices are NaN or infinite"),
+    ("# empty\n", None, "scene.obj: the scene has no faces"),
+    (None, '{"resolution": [8, 8], "fov_y": 60, "near": 0.1, "far": 10, "fps": 24,\n "keyframes": []}',
+     "path.json: a path needs at least 2 keyframes"),
+    (None, '{"resolution": [8, 8],\n "fov_y": 60 60}', "path.json:2: malformed JSON"),
+    (None, '{"resolution": [8, -8], "fov_y": 60, "near": 0.1, "far": 10, "fps": 24, "cameras": []}',
+     "path.json: 'resolution' must be positive"),
+])
+def test_bad_scene_and_path_files_through_the_cli(tmp_path, scene_text, path_text, message):
+    """The contract: one line on stderr naming the file (and line) and the problem, exit != 0."""
+    from skypoint.samples.townscape import townscape_sample
+    from skypoint.samples.writer import write_sample
+
+    write_sample(townscape_sample(), tmp_path)
+    if scene_text is not None:
+        (tmp_path / "scene.obj").write_text(scene_text)
+    if path_text is not None:
+        (tmp_path / "path.json").write_text(path_text)
+    res = run("render", str(tmp_path / "scene.obj"), "--sky", str(tmp_path / "sky.toml"), "--path",
+              str(tmp_path / "path.json"), "--frame", "0", "--out", str(tmp_path / "out.png"))
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], res.stderr
+    assert not (tmp_path / "out.png").exists()
