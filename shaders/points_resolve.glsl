@@ -9,6 +9,10 @@
 // neighbours are covered, so outlines against the sky do not grow.
 // Depths here are the keys' depth buckets (2^-DEPTH_MANTISSA relative), except
 // the one written out (LINEAR: the exact depth of the winning hit).
+// PACKED (the single pass, points_key.glsl): a key holds the winning point's
+// slot; its colour (and lux) is fetched here, and (LINEAR) its exact depth is
+// recomputed: where its surfel's plane meets the pixel ray, or without
+// normals its centre's depth.
 #include "common.glsl"
 #if defined VERTEX_SHADER
 void main() {
@@ -20,13 +24,54 @@ void main() {
 #include "points_sky.glsl"
 #include "points_rgb9e5.glsl"
 layout(std430, binding = 2) readonly buffer Keys { uint keys[]; };       // ~key, 0 = empty
+uniform ivec2 size;
+uniform float exposure;
+#if defined PACKED
+#include "points_key.glsl"
+#include "points_octahedral.glsl"
+layout(std430, binding = 0) readonly buffer Points { uvec4 points[]; };  // x, y, z, RGB9E5
+layout(std430, binding = 1) readonly buffer Surfels { uvec2 surfels[]; };
+layout(std430, binding = 4) readonly buffer Work { uvec2 work[]; };      // first point, count
+layout(std430, binding = 5) readonly buffer PointLux { float point_lux[]; };
+uniform mat4 view_proj;
+uniform vec3 eye;
+uniform int has_normal;
+
+// Index of the point holding complemented key k.
+uint winner(uint k) {
+    uint slot = (~k) & 0xFFFFFu;
+    return work[slot >> 12u].x + (slot & 4095u);
+}
+
+// Display-linear rgb and lux/pi x exposure of covered pixel p.
+vec4 value_at(int p) {
+    uint i = winner(keys[p]);
+#if defined LINEAR
+    float lux = point_lux[i] / PI;
+#else
+    float lux = 0.0;
+#endif
+    return vec4(decode_rgb9e5(points[i].w), lux) * exposure;
+}
+
+// View depth (m) of pixel pix's winning point i (see the header).
+float exact_depth(uint i, ivec2 pix) {
+    vec3 pos = uintBitsToFloat(points[i].xyz);
+    float d = (view_proj * vec4(pos, 1.0)).w;
+    if (has_normal == 0) return d;
+    vec3 n = decode_octahedral8(unpackSnorm4x8(surfels[i].x).xy);
+    vec2 ndc = vec2((float(pix.x) + 0.5) / float(size.x) * 2.0 - 1.0, 1.0 - (float(pix.y) + 0.5) / float(size.y) * 2.0);
+    vec3 dir = ndc.x * ray_basis[0] + ndc.y * ray_basis[1] + ray_basis[2];  // depth component 1
+    float dn = dot(dir, n);
+    float t = abs(dn) > 1e-6 ? dot(pos - eye, n) / dn : d;
+    return (t > 0.5 * d && t < 2.0 * d) ? t : d;  // grazing: the centre's depth
+}
+#else
 layout(std430, binding = 3) readonly buffer Colour { uint colour[]; };   // RGB9E5 cd/m^2
 #if defined LINEAR
 layout(std430, binding = 6) readonly buffer PixelLux { float pixel_lux[]; };
 layout(std430, binding = 7) readonly buffer PixelDepth { float pixel_depth[]; };
 #endif
-uniform ivec2 size;
-uniform float exposure;
 
 // Display-linear rgb and lux/pi x exposure of covered pixel p.
 vec4 value_at(int p) {
@@ -40,6 +85,7 @@ vec4 value_at(int p) {
 
 // Depth bucket (m) of a complemented key.
 float key_depth(uint stored) { return uintBitsToFloat(~stored & ~((1u << uint(23 - DEPTH_MANTISSA)) - 1u)); }
+#endif
 
 // Crack fill of empty pixel pix (see the header); false if it is no crack.
 bool fill(ivec2 pix) {
@@ -75,7 +121,9 @@ void main() {
     ivec2 pix = ivec2(int(gl_FragCoord.x), size.y - 1 - int(gl_FragCoord.y));
     int p = pix.y * size.x + pix.x;
     bool covered = keys[p] != 0u;
-#if defined LINEAR
+#if defined LINEAR && defined PACKED
+    if (covered) emit(value_at(p), 1.0, exact_depth(winner(keys[p]), pix), exposure);
+#elif defined LINEAR
     if (covered) emit(value_at(p), 1.0, pixel_depth[p], exposure);
 #else
     if (covered) emit(value_at(p), 1.0, 0.0, exposure);

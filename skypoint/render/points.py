@@ -34,6 +34,13 @@ from skypoint.render.points_cloud import PointCloud
 from skypoint.render.points_view import View, visible_chunks
 
 METHODS = ("compute", "points")
+#: The single-pass key (shaders/points_key.glsl): 12 bits of log depth over
+#: 20 bits of slot = visible chunk (8 bits) << 12 | index in the chunk, so a
+#: frame with at most PACKED_MAX_CHUNKS visible chunks of <= 4096 points takes
+#: the single pass; more fall back to the two-pass key.
+PACKED_DEPTH_STEPS = 4095
+PACKED_MAX_CHUNKS = 256
+PACKED_CHUNK_POINTS = 4096
 #: Workgroup size and points per thread of the compute passes (issue 6: 128-256).
 LOCAL = 128
 PER_THREAD = 8
@@ -145,6 +152,9 @@ class PointRenderer:
             # per pixel: ~key, RGB9E5 colour, then (linear frames only) lux, depth
             self._pixels = [ctx.buffer(reserve=4 * w * h) for _ in range(4)]
             self._work = ctx.buffer(reserve=8 * max(cloud.n_chunks, 1))
+            # the large-point list: indirect dispatch size (3), count, slots
+            self._large = ctx.buffer(reserve=16 + 4 * min(cloud.n_points, PACKED_MAX_CHUNKS * PACKED_CHUNK_POINTS) + 4)
+            self._packed_ok = int(np.diff(cloud.chunk_start).max(initial=0)) <= PACKED_CHUNK_POINTS
             self._groups_per_chunk = max(defaults.POINT_CHUNK // (LOCAL * PER_THREAD), 1)
         else:
             self._point_vaos: dict[bool, object] = {}
@@ -156,7 +166,8 @@ class PointRenderer:
                                 "DEPTH_TOL": f"{defaults.POINT_DEPTH_TOLERANCE:.6f}",
                                 "DEPTH_MANTISSA": defaults.POINT_DEPTH_KEY_MANTISSA_BITS,
                                 "FAST_PX": f"{defaults.POINT_FAST_SPLAT_PX:.6f}",
-                                "FILL_MIN": defaults.HOLE_FILL_NEIGHBOURS}
+                                "FILL_MIN": defaults.HOLE_FILL_NEIGHBOURS,
+                                "DIST_BIAS": f"{defaults.POINT_KEY_DIST_BIAS:.6f}"}
         d["DISPLAY" if display else "LINEAR"] = 1
         return d
 
@@ -165,10 +176,13 @@ class PointRenderer:
         if key not in self._programs:
             from skypoint.gl.programs import load_compute, load_program
 
-            if name in ("depth", "colour"):
-                # the depth pass is the same for both outputs
+            if name in ("depth", "colour", "fast", "large"):
+                # only the colour pass differs between the outputs
                 self._programs[key] = load_compute(self.ctx, f"points_{name}.glsl",
                                                    self._defines(display and name == "colour"))
+            elif name == "resolve_packed":
+                self._programs[key] = load_program(self.ctx, "points_resolve.glsl",
+                                                   {**self._defines(display), "PACKED": 1})
             else:
                 self._programs[key] = load_program(self.ctx, f"points_{name}.glsl", self._defines(display))
         return self._programs[key]
@@ -204,6 +218,10 @@ class PointRenderer:
         self._set(prog, "eye", tuple(np.asarray(view.eye, np.float32)))
         self._set(prog, "has_normal", int(self.cloud.normal is not None))
         self._set(prog, "min_facing", float(defaults.COVER_MIN_FACING_COS))
+        # packed keys (points_key.glsl): log2 depth from near (0) to far (4094)
+        scale = (PACKED_DEPTH_STEPS - 1) / np.log2(view.far / view.near)
+        self._set(prog, "depth_scale", float(scale))
+        self._set(prog, "depth_offset", float(-np.log2(view.near) * scale))
 
     # --- drawing ---------------------------------------------------------------
     def draw(self, view: View, exposure: float, display: bool = True, framebuffer=None) -> None:
@@ -235,6 +253,9 @@ class PointRenderer:
         starts = self.cloud.chunk_start
         work = np.stack([starts[chunks], starts[chunks + 1] - starts[chunks]], axis=1).astype(np.uint32)
         self.points_drawn = int(work[:, 1].sum()) if len(work) else 0
+        if self._packed_ok and len(work) <= PACKED_MAX_CHUNKS:
+            self._draw_packed(view, exposure, display, work, t)
+            return
         used = self._pixels[:2] if display else self._pixels
         for buf in used:
             buf.clear()  # zero: no key (keys are stored complemented), black
@@ -255,6 +276,38 @@ class PointRenderer:
                 self.ctx.memory_barrier()
                 t = self._lap(f"{name}_pass", t)
         prog = self._program("resolve", display)
+        self._uniforms(prog, view, exposure)
+        self.ctx.disable(self.ctx.DEPTH_TEST)
+        self._vao(prog).render(vertices=3)
+        self._lap("resolve", t)
+
+    def _draw_packed(self, view: View, exposure: float, display: bool, work: np.ndarray, t: float) -> None:
+        """The single pass (shaders/points_fast.glsl, points_large.glsl) and the
+        packed resolve; work: (m, 2) uint32 [first point, count] of the visible
+        chunks, m <= PACKED_MAX_CHUNKS."""
+        keys = self._pixels[0]
+        keys.clear()
+        keys.bind_to_storage_buffer(2)
+        t = self._lap("cull_clear", t)
+        self._pts.bind_to_storage_buffer(0)
+        self._surf.bind_to_storage_buffer(1)
+        self._work.bind_to_storage_buffer(4)
+        self._lux.bind_to_storage_buffer(5)
+        if len(work):
+            self._work.write(work.tobytes())
+            self._large.write(np.array([0, 1, 1, 0], np.uint32).tobytes())
+            self._large.bind_to_storage_buffer(8)
+            prog = self._program("fast", False)
+            self._uniforms(prog, view, exposure)
+            prog.run(len(work) * self._groups_per_chunk)
+            self.ctx.memory_barrier()
+            t = self._lap("fast_pass", t)
+            prog = self._program("large", False)
+            self._uniforms(prog, view, exposure)
+            prog.run_indirect(self._large)
+            self.ctx.memory_barrier()
+            t = self._lap("large_pass", t)
+        prog = self._program("resolve_packed", display)
         self._uniforms(prog, view, exposure)
         self.ctx.disable(self.ctx.DEPTH_TEST)
         self._vao(prog).render(vertices=3)
@@ -318,5 +371,5 @@ class PointRenderer:
         for buf in (self._pts, self._surf, self._lux, self._sky):
             buf.release()
         if self.method == "compute":
-            for buf in self._pixels + [self._work]:
+            for buf in self._pixels + [self._work, self._large]:
                 buf.release()

@@ -1,0 +1,77 @@
+// Single-pass point rasteriser, hot pass (paper §4.3 playback; Schuetz et al.
+// 2021): one thread per point of the visible chunks (work[c] = first point,
+// count). A point whose surfel certainly projects under FAST_PX px in radius
+// owns the pixel its centre falls in: one atomicMax of its complemented
+// packed key (points_key.glsl). Larger ones are appended to the large list
+// for points_large.glsl (exact ellipse splats), which writes the same keys;
+// the resolve then fetches the winner's colour by its slot. Per point this
+// pass reads 24 bytes: position (16, colour unused) and surfel (8).
+// Defines: LOCAL, PER_THREAD, GROUPS_PER_CHUNK, FAST_PX, DIST_BIAS.
+#if defined COMPUTE_SHADER
+layout(local_size_x = LOCAL) in;
+
+layout(std430, binding = 0) readonly buffer Points { uvec4 points[]; };
+layout(std430, binding = 1) readonly buffer Surfels { uvec2 surfels[]; };
+layout(std430, binding = 2) buffer Keys { uint keys[]; };      // ~key, 0 = empty
+layout(std430, binding = 4) readonly buffer Work { uvec2 work[]; };
+// [0..2] indirect dispatch size of points_large (x = ceil(count / LOCAL), 1, 1),
+// [3] count, then the packed slots of the large points.
+layout(std430, binding = 8) buffer Large { uint large_groups; uint large_y; uint large_z; uint large_count;
+                                           uint large[]; };
+
+uniform mat4 view_proj;
+uniform ivec2 size;        // image width, height (px)
+uniform float splat_k;     // SPLAT_SCALE * focal length in px
+uniform float focal;       // focal length in px
+uniform int max_half;      // MAX_SPLAT_PX
+uniform vec3 eye;          // camera position (m)
+uniform mat3 ray_basis;    // rows: right*tan*aspect, up*tan, forward
+uniform int has_normal;    // 0: squares facing the viewer
+uniform float min_facing;  // COVER_MIN_FACING_COS
+
+#include "points_octahedral.glsl"
+#include "points_key.glsl"
+
+void main() {
+    uint chunk = gl_WorkGroupID.x / uint(GROUPS_PER_CHUNK);
+    uint sub = gl_WorkGroupID.x % uint(GROUPS_PER_CHUNK);
+    uvec2 wk = work[chunk];
+    for (uint j = 0u; j < uint(PER_THREAD); ++j) {
+        uint local = (sub * uint(PER_THREAD) + j) * uint(LOCAL) + gl_LocalInvocationID.x;
+        if (local >= wk.y) break;
+        uint i = wk.x + local;
+        vec3 pos = uintBitsToFloat(points[i].xyz);
+        vec4 clip = view_proj * vec4(pos, 1.0);
+        float d = clip.w;  // perspective: w = distance along the view axis
+        if (clip.z < -d || clip.z > d || d <= 0.0) continue;
+        vec2 ndc = clip.xy / d;
+        vec2 px = (ndc * vec2(0.5, -0.5) + 0.5) * vec2(size);
+        // off screen by more than a splat's reach
+        if (any(lessThan(px, vec2(-max_half))) || any(greaterThan(px, vec2(size + max_half)))) continue;
+        uvec2 surf = surfels[i];
+        float radius = unpackHalf2x16(surf.y).x;
+        bool fast;
+        if (has_normal != 0) {
+            vec3 n = decode_octahedral8(unpackSnorm4x8(surf.x).xy);
+            vec3 to_eye = eye - pos;
+            if (dot(n, to_eye) < min_facing * length(to_eye)) continue;
+            // bounding sphere of the surfel, stretched off-axis by <= 1 / cos^2
+            vec3 ray = ndc.x * ray_basis[0] + ndc.y * ray_basis[1] + ray_basis[2];
+            fast = radius * focal * dot(ray, ray) < FAST_PX * d;
+        } else {
+            fast = splat_k * radius < 1.5 * d;  // the square rounds to 1 px
+        }
+        uint slot = (chunk << 12u) | local;
+        // a loop, not an if: llvmpipe runs both sides of an if under a lane
+        // mask but skips a loop no lane enters (large points are few)
+        for (bool go = !fast; go; go = false) {
+            uint at = atomicAdd(large_count, 1u);
+            if (at % uint(LOCAL) == 0u) atomicAdd(large_groups, 1u);
+            large[at] = slot;
+        }
+        ivec2 pix = ivec2(floor(px));
+        if (!fast || any(lessThan(pix, ivec2(0))) || any(greaterThanEqual(pix, size))) continue;
+        atomicMax(keys[pix.y * size.x + pix.x], ~point_key(d, length(vec2(pix) + 0.5 - px), slot));
+    }
+}
+#endif

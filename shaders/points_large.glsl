@@ -1,0 +1,73 @@
+// Single-pass point rasteriser, large points (paper §4.3 playback): one thread
+// per point the hot pass (points_fast.glsl) listed as too large for one
+// pixel; it is drawn as its surfel (points_splat.glsl: every pixel of the
+// ellipse's screen box whose centre ray meets it, at the hit's depth) or,
+// without normals, as a facing square, writing the same packed keys.
+// Dispatched indirectly with the size the hot pass counted.
+// Defines: LOCAL, DIST_BIAS.
+#if defined COMPUTE_SHADER
+layout(local_size_x = LOCAL) in;
+
+layout(std430, binding = 0) readonly buffer Points { uvec4 points[]; };
+layout(std430, binding = 1) readonly buffer Surfels { uvec2 surfels[]; };
+layout(std430, binding = 2) buffer Keys { uint keys[]; };      // ~key, 0 = empty
+layout(std430, binding = 4) readonly buffer Work { uvec2 work[]; };
+layout(std430, binding = 8) readonly buffer Large { uint large_groups; uint large_y; uint large_z; uint large_count;
+                                                    uint large[]; };
+
+uniform mat4 view_proj;
+uniform ivec2 size;
+uniform float splat_k;
+uniform float focal;
+uniform int max_half;
+uniform vec3 eye;
+uniform mat3 ray_basis;
+uniform int has_normal;
+uniform float min_facing;
+
+#include "points_splat.glsl"
+#include "points_key.glsl"
+
+void main() {
+    uint at = gl_GlobalInvocationID.x;
+    if (at >= large_count) return;
+    uint slot = large[at];
+    uint i = work[slot >> 12u].x + (slot & 4095u);
+    vec3 pos = uintBitsToFloat(points[i].xyz);
+    vec4 clip = view_proj * vec4(pos, 1.0);
+    float d0 = clip.w;
+    vec2 px = (clip.xy / d0 * vec2(0.5, -0.5) + 0.5) * vec2(size);
+    uvec2 surf = surfels[i];
+    vec2 to_px = vec2(0.5 * float(size.x), -0.5 * float(size.y));
+    vec2 ext;
+    Surfel s;
+    float half_side = 0.0;
+    if (has_normal != 0) {
+        s = unpack_surfel(pos, surf.x, surf.y);
+        // screen half-extent of the ellipse, linearised at its centre
+        vec2 r = 1.0 / s.inv_r;
+        vec4 cu = view_proj * vec4(s.u * r.x, 0.0), cv = view_proj * vec4(s.v * r.y, 0.0);
+        vec2 du = (cu.xy - clip.xy * cu.w / d0) / d0 * to_px;
+        vec2 dv = (cv.xy - clip.xy * cv.w / d0) / d0 * to_px;
+        // 5 % for the perspective the linearisation misses on near surfels
+        ext = min(1.05 * sqrt(du * du + dv * dv), vec2(float(max_half)));
+    } else {
+        half_side = 0.5 * clamp(floor(splat_k * unpackHalf2x16(surf.y).x / d0 + 0.5), 1.0, 2.0 * float(max_half));
+        ext = vec2(half_side);
+    }
+    // pixels whose centres (x + 0.5) lie within ext of the centre
+    ivec2 lo = max(ivec2(ceil(px - ext - 0.5)), ivec2(0));
+    ivec2 hi = min(ivec2(floor(px + ext - 0.5)) + 1, size);
+    if (has_normal == 0) {  // squares always hold at least the pixel the point is in
+        lo = max(min(lo, ivec2(floor(px))), ivec2(0));
+        hi = min(max(hi, ivec2(floor(px)) + 1), size);
+    }
+    for (int y = lo.y; y < hi.y; ++y)
+        for (int x = lo.x; x < hi.x; ++x) {
+            float d = d0, r2;
+            ivec2 pix = ivec2(x, y);
+            if (has_normal != 0 && !surfel_hit(s, pix, d, r2)) continue;
+            atomicMax(keys[y * size.x + x], ~point_key(d, length(vec2(pix) + 0.5 - px), slot));
+        }
+}
+#endif
