@@ -118,6 +118,13 @@ POINT_DEPTH_KEY_MANTISSA_BITS: int = 7
 #: the ellipse test (the fast path, most points on the path).
 POINT_FAST_SPLAT_PX: float = 0.5
 
+#: The single-pass key (shaders/points_key.glsl) lengthens a point's depth by
+#: up to this fraction with its distance from the pixel centre, so on one
+#: surface the point centred nearest the pixel wins and a surface more than
+#: this much nearer always does: the width of the two-pass key's depth
+#: buckets (0.4-0.8 %); 0.3 px off costs 0.3 %, above the ~0.17 % depth step.
+POINT_KEY_DIST_BIAS: float = 0.008
+
 #: Width (px) of the lat-long sky map sampled for pixels without points; the
 #: CIE clear sky changes by < 4 % per 0.35-deg texel, so bilinear lookup stays
 #: far under 1/255 of the direct evaluation.
