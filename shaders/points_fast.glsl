@@ -2,11 +2,16 @@
 // 2021): one thread per point of the visible chunks (work[c] = first point,
 // count). A point whose surfel certainly projects under FAST_PX px in radius
 // owns the pixel its centre falls in: one atomicMax of its complemented
-// packed key (points_key.glsl). Larger ones are appended to the large list
+// packed key (points_key.glsl). A medium one (screen box within MEDIUM_PX of
+// its centre, most points on the path) is splatted here over a fixed 4x4
+// box: its surfel's ellipse and depth linearised at the centre (a 2x2 map
+// from the ellipse's unit disc to pixels, exact to well under a pixel at
+// these sizes), so per pixel a few multiply-adds replace the ray test.
+// Larger ones are appended to the large list
 // for points_large.glsl (exact ellipse splats), which writes the same keys;
 // the resolve then fetches the winner's colour by its slot. Per point this
 // pass reads 24 bytes: position (16, colour unused) and surfel (8).
-// Defines: LOCAL, PER_THREAD, GROUPS_PER_CHUNK, FAST_PX, DIST_BIAS.
+// Defines: LOCAL, PER_THREAD, GROUPS_PER_CHUNK, FAST_PX, MEDIUM_PX (<= 1.5), DIST_BIAS.
 #if defined COMPUTE_SHADER
 layout(local_size_x = LOCAL) in;
 
@@ -29,7 +34,7 @@ uniform mat3 ray_basis;    // rows: right*tan*aspect, up*tan, forward
 uniform int has_normal;    // 0: squares facing the viewer
 uniform float min_facing;  // COVER_MIN_FACING_COS
 
-#include "points_octahedral.glsl"
+#include "points_splat.glsl"
 #include "points_key.glsl"
 
 void main() {
@@ -50,21 +55,55 @@ void main() {
         if (any(lessThan(px, vec2(-max_half))) || any(greaterThan(px, vec2(size + max_half)))) continue;
         uvec2 surf = surfels[i];
         float radius = unpackHalf2x16(surf.y).x;
-        bool fast;
+        bool fast, medium = false;
+        vec2 du = vec2(1.0, 0.0), dv = vec2(0.0, 1.0), wg = vec2(0.0), ext = vec2(0.0);
         if (has_normal != 0) {
-            vec3 n = decode_octahedral8(unpackSnorm4x8(surf.x).xy);
+            Surfel s = unpack_surfel(pos, surf.x, surf.y);
             vec3 to_eye = eye - pos;
-            if (dot(n, to_eye) < min_facing * length(to_eye)) continue;
+            if (dot(s.n, to_eye) < min_facing * length(to_eye)) continue;
             // bounding sphere of the surfel, stretched off-axis by <= 1 / cos^2
             vec3 ray = ndc.x * ray_basis[0] + ndc.y * ray_basis[1] + ray_basis[2];
             fast = radius * focal * dot(ray, ray) < FAST_PX * d;
+            // pixels per unit of the ellipse's disc coordinates (a, b) and the
+            // depth change per unit (the clip w of the axis vectors)
+            vec2 r = 1.0 / s.inv_r;
+            vec4 cu = view_proj * vec4(s.u * r.x, 0.0), cv = view_proj * vec4(s.v * r.y, 0.0);
+            vec2 to_px = vec2(0.5 * float(size.x), -0.5 * float(size.y));
+            du = (cu.xy - clip.xy * cu.w / d) / d * to_px;
+            dv = (cv.xy - clip.xy * cv.w / d) / d * to_px;
+            wg = vec2(cu.w, cv.w) / d;
+            // 5 % for the perspective the linearisation misses (as points_large)
+            ext = 1.05 * sqrt(du * du + dv * dv);
+            float det = du.x * dv.y - dv.x * du.y;
+            // |det| < 1e-4 px^2: an edge-on sliver that meets no pixel centre
+            medium = !fast && all(lessThanEqual(ext, vec2(MEDIUM_PX))) && abs(det) > 1e-4;
+            fast = fast || (!medium && all(lessThanEqual(ext, vec2(MEDIUM_PX))));  // sliver: its pixel
         } else {
             fast = splat_k * radius < 1.5 * d;  // the square rounds to 1 px
         }
         uint slot = (chunk << 12u) | local;
+        for (bool go = medium; go; go = false) {
+            float det = du.x * dv.y - dv.x * du.y;
+            mat2 to_disc = mat2(dv.y, -du.y, -dv.x, du.x) / det;  // inverse of mat2(du, dv)
+            ivec2 lo = ivec2(ceil(px - ext - 0.5));  // ext <= 1.5: at most 4 pixel centres a side
+            float q0 = log2(d) * depth_scale + depth_offset;
+            for (int y = 0; y < 4; ++y)
+                for (int x = 0; x < 4; ++x) {
+                    ivec2 pix = lo + ivec2(x, y);
+                    vec2 o = vec2(pix) + 0.5 - px;
+                    vec2 ab = to_disc * o;
+                    if (dot(ab, ab) > 1.0 || any(lessThan(pix, ivec2(0))) || any(greaterThanEqual(pix, size)))
+                        continue;
+                    float dist = length(o);
+                    // relative depth change; log2(1 + e) to second order (e < 5 %: error < 0.01 %)
+                    float e = (1.0 + dot(ab, wg)) * (1.0 + DIST_BIAS * dist / (dist + 0.5)) - 1.0;
+                    float q = clamp(q0 + depth_scale * 1.4426950 * (e - 0.5 * e * e), 0.0, 4094.0);
+                    atomicMax(keys[pix.y * size.x + pix.x], ~((uint(q) << 20u) | slot));
+                }
+        }
         // a loop, not an if: llvmpipe runs both sides of an if under a lane
         // mask but skips a loop no lane enters (large points are few)
-        for (bool go = !fast; go; go = false) {
+        for (bool go = !fast && !medium; go; go = false) {
             uint at = atomicAdd(large_count, 1u);
             if (at % uint(LOCAL) == 0u) atomicAdd(large_groups, 1u);
             large[at] = slot;

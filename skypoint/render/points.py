@@ -41,6 +41,10 @@ METHODS = ("compute", "points")
 PACKED_DEPTH_STEPS = 4095
 PACKED_MAX_CHUNKS = 256
 PACKED_CHUNK_POINTS = 4096
+#: Splats whose screen box reaches at most this far (px) from the centre are
+#: drawn in the hot pass over a fixed 4x4 box (points_fast.glsl): 1.5 px is
+#: the most a 4-pixel-centre row can hold.
+MEDIUM_PX = 1.5
 #: Workgroup size and points per thread of the compute passes (issue 6: 128-256).
 LOCAL = 128
 PER_THREAD = 8
@@ -167,6 +171,7 @@ class PointRenderer:
                                 "DEPTH_MANTISSA": defaults.POINT_DEPTH_KEY_MANTISSA_BITS,
                                 "FAST_PX": f"{defaults.POINT_FAST_SPLAT_PX:.6f}",
                                 "FILL_MIN": defaults.HOLE_FILL_NEIGHBOURS,
+                                "MEDIUM_PX": f"{MEDIUM_PX:.6f}",
                                 "DIST_BIAS": f"{defaults.POINT_KEY_DIST_BIAS:.6f}"}
         d["DISPLAY" if display else "LINEAR"] = 1
         return d
