@@ -19,14 +19,16 @@ from skypoint.samples.boxes import boxes_sample
 from skypoint.sky import sky_from_dict, split_sky
 
 
-def run(backend: str, triangles: int, frame: int, out: Path | None, mu: float | None = None) -> dict:
+def run(backend: str, triangles: int, frame: int, out: Path | None, mu: float | None = None,
+        granularity: str = "polygon") -> dict:
     sample = boxes_sample(triangles)
     sky = sky_from_dict(tomllib.loads(sample.sky_toml))
     elements = split_sky(sky, elements=471)
     k = exposure_for_sky(sky)
     render_frame(sample.scene, sky, sample.path, frame, lod=True, elements=elements, backend=backend)  # warm-up
     full = render_frame(sample.scene, sky, sample.path, frame, lod=False, elements=elements, backend=backend)
-    lod = render_frame(sample.scene, sky, sample.path, frame, lod=True, elements=elements, backend=backend, mu=mu)
+    lod = render_frame(sample.scene, sky, sample.path, frame, lod=True, elements=elements, backend=backend, mu=mu,
+                       granularity=granularity)
     a, b = to_8bit(full.linear, k), to_8bit(lod.linear, k)
     diff = np.abs(a.astype(int) - b.astype(int))
     used = lod.elements_used[lod.elements_used > 0]
@@ -48,10 +50,13 @@ def main() -> None:
     ap.add_argument("--triangles", type=int, default=300_000)
     ap.add_argument("--frame", type=int, default=15)
     ap.add_argument("--mu", type=float, default=None)
+    ap.add_argument("--granularity", default="polygon", choices=["polygon", "pixel"],
+                    help="LOD per polygon (the paper) or per pixel sample")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
-    r = run(args.backend, args.triangles, args.frame, args.out, args.mu)
-    print(f"still image, {args.triangles} triangles, {r['elements']} elements, 512x512, 2 regions, backend {r['backend']}")
+    r = run(args.backend, args.triangles, args.frame, args.out, args.mu, args.granularity)
+    print(f"still image, {args.triangles} triangles, {r['elements']} elements, 512x512, 2 regions, "
+          f"backend {r['backend']}, LOD per {args.granularity}, mu {args.mu or 'default'}")
     print(f"{'':24s} {'skypoint':>10s} {'paper':>8s}")
     print(f"{'full image (s)':24s} {r['full_s']:10.2f} {107.2:8.1f}")
     print(f"{'LOD image (s)':24s} {r['lod_s']:10.2f} {69.8:8.1f}")

@@ -103,6 +103,30 @@ def test_lod_on_vs_off_differ_by_at_most_2_of_255(small_boxes):
     assert lod.elements_used[lod.elements_used > 0].mean() < 120  # LOD really dropped elements
 
 
+def test_pixel_granularity_lod_drops_more_and_stays_within_2_of_255(small_boxes):
+    """LOD per pixel sample (each pixel as a database point) at a 10x larger mu than the
+    default: still within the issue's 2/255 mean, with far fewer elements evaluated."""
+    import tomllib
+
+    from skypoint.light.lod import default_mu
+    from skypoint.render.tonemap import exposure_for_sky, to_8bit
+    from skypoint.sky import sky_from_dict
+
+    sky = sky_from_dict(tomllib.loads(small_boxes.sky_toml))
+    path = dataclasses.replace(small_boxes.path, resolution=(96, 96))
+    elements = split_sky(sky, elements=120)
+    k = exposure_for_sky(sky)
+    full = render_frame(small_boxes.scene, sky, path, 10, lod=False, elements=elements)
+    mu = 10 * default_mu(elements, sky.sun, "cells")
+    px = render_frame(small_boxes.scene, sky, path, 10, lod=True, elements=elements, granularity="pixel", mu=mu)
+    diff = np.abs(to_8bit(full.linear, k).astype(int) - to_8bit(px.linear, k).astype(int))
+    assert diff.mean() <= 2.0
+    used_full = full.elements_used[full.elements_used > 0].mean()
+    assert px.elements_used[px.elements_used > 0].mean() < 0.8 * used_full
+    with pytest.raises(Exception, match="unknown LOD granularity"):
+        render_frame(small_boxes.scene, sky, path, 10, granularity="vertex")
+
+
 def test_adaptive_shadow_maps_sharpen_near_shadows():
     """Two view regions (near, far) against one map over the whole view: near the eye the
     band along the sun-shadow edge where the map disagrees with the exact (ray-cast)

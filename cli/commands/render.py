@@ -17,6 +17,8 @@ EXTENSIONS = (".png", ".exr")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="OUT.png (tone-mapped) or OUT.exr (linear + lux).")
 @click.option("--no-lod", is_flag=True, help="Evaluate every sky element for every polygon.")
 @click.option("--mu", type=click.FloatRange(min=0.0), default=None, help="LOD error bound, lux x pixels (default: exposure white / 204).")
+@click.option("--lod-granularity", type=click.Choice(["polygon", "pixel"]), default="polygon", show_default=True,
+              help="polygon: the paper's per-polygon LOD; pixel: each pixel's sample as a database point.")
 @click.option("--elements", type=click.IntRange(min=1), default=None, help="Sky elements (default: the sky file's [sampling], else 471).")
 @click.option("--backend", type=click.Choice(["auto", "gpu", "raycast"]), default="auto", show_default=True)
 @click.option("--regions", type=click.IntRange(min=1), default=2, show_default=True, help="Adaptive shadow-map regions, near to far (gpu).")
@@ -25,8 +27,8 @@ EXTENSIONS = (".png", ".exr")
 @click.option("--scale", type=click.FloatRange(min=0.0, min_open=True), default=None, help="False colour: lux at the top of the scale.")
 @click.option("--log", "log_decades", type=click.FloatRange(min=0.0), default=0.0, help="False colour: log scale over this many decades.")
 @click.option("--contour", is_flag=True, help="False colour: contour lines at the legend steps.")
-def command(scene, sky_file, path_file, frame, out, no_lod, mu, elements, backend, regions, exposure, falsecolour,
-            scale, log_decades, contour) -> None:
+def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity, elements, backend, regions, exposure,
+            falsecolour, scale, log_decades, contour) -> None:
     """Render frame K of PATH lit by the sky and the sun with shadows (adaptive shadow maps, per-polygon LOD)."""
     from skypoint.camera_path import load_path
     from skypoint.errors import InputError, OutputError
@@ -48,7 +50,7 @@ def command(scene, sky_file, path_file, frame, out, no_lod, mu, elements, backen
     sky = load_sky(sky_file)
     mesh = load_scene(list(scene))
     img = render_frame(mesh, sky, cam, frame, lod=not no_lod, elements=elements, mu=mu, backend=backend,
-                       n_regions=regions)
+                       n_regions=regions, granularity=lod_granularity)
     write_still(img, sky, out_path, exposure, falsecolour, scale, log_decades, contour)
     used = img.elements_used[img.elements_used > 0]
     click.echo(f"wrote {out}: frame {frame}, {img.seconds['total']:.2f} s, "

@@ -25,6 +25,10 @@ from skypoint.sky.types import SkyElements
 
 #: Shadow-map regions for a still, near to far from the eye (the paper used 2).
 STILL_REGIONS = 2
+#: LOD granularities: "polygon" decides j per polygon (the paper's §3.3:
+#: M_p = area x cos, d_p to its centre); "pixel" treats every pixel's surface
+#: sample as a database point (M_p = its footprint x cos, so alpha M_p / d_p^2 = 1).
+LOD_GRANULARITIES = ("polygon", "pixel")
 
 
 @dataclass(frozen=True)
@@ -32,7 +36,8 @@ class SurfacePixels:
     """The surface seen at each covered pixel of one frame.
 
     rows, cols: (N,) int pixel coordinates (top row 0); triangle: (N,) int64;
-    points: (N, 3) float64 m on the triangle; normals: (N, 3) unit, facing the eye.
+    points: (N, 3) float64 m on the triangle; normals: (N, 3) unit, facing the eye;
+    distance: (N,) float64 m from the eye; cos: (N,) |cos| between ray and normal.
     """
 
     rows: np.ndarray
@@ -40,6 +45,8 @@ class SurfacePixels:
     triangle: np.ndarray
     points: np.ndarray
     normals: np.ndarray
+    distance: np.ndarray
+    cos: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -85,7 +92,7 @@ def surface_pixels(scene: Scene, path: CameraPath, k: int, ctx=None) -> SurfaceP
     rows, cols, tri, dirs = rows[keep], cols[keep], tri[keep], dirs[keep]
     normals = scene.face_normals[tri]
     normals = np.where((np.einsum("ij,ij->i", normals, dirs) > 0)[:, None], -normals, normals)
-    return SurfacePixels(rows, cols, tri, hits.points[keep], normals)
+    return SurfacePixels(rows, cols, tri, hits.points[keep], normals, hits.t[keep], hits.cos[keep])
 
 
 def polygon_lod(scene: Scene, triangles: np.ndarray, eye: np.ndarray) -> LodInputs:
@@ -96,6 +103,13 @@ def polygon_lod(scene: Scene, triangles: np.ndarray, eye: np.ndarray) -> LodInpu
     d = np.linalg.norm(to_eye, axis=1)
     cos = np.abs(np.einsum("ij,ij->i", scene.face_normals[triangles], to_eye)) / np.maximum(d, 1e-9)
     return LodInputs(d, scene.areas[triangles], cos)
+
+
+def pixel_lod(surf: SurfacePixels, omega: float) -> LodInputs:
+    """Per-pixel LOD inputs: each pixel's sample is a point whose footprint is the
+    pixel's area on the surface, d^2 omega / cos, seen from distance d."""
+    cos = np.maximum(surf.cos, 1e-3)
+    return LodInputs(surf.distance, surf.distance**2 * omega / cos, cos)
 
 
 def pixel_solid_angle(path: CameraPath) -> float:
@@ -112,8 +126,12 @@ def sky_background(sky, path: CameraPath, k: int) -> np.ndarray:
 
 def render_frame(scene: Scene, sky, path: CameraPath, k: int, *, lod: bool = True,
                  elements: SkyElements | int | None = None, mu: float | None = None, backend: str = "auto",
-                 n_regions: int = STILL_REGIONS, samples: int = 1, ctx=None) -> StillImage:
-    """Render frame k of `path`: the paper's still image, lit by `sky` (a skypoint.sky.Sky)."""
+                 n_regions: int = STILL_REGIONS, samples: int = 1, granularity: str = "polygon",
+                 ctx=None) -> StillImage:
+    """Render frame k of `path`: the paper's still image, lit by `sky` (a skypoint.sky.Sky).
+    granularity: "polygon" (the paper's per-polygon LOD) or "pixel" (see LOD_GRANULARITIES)."""
+    if granularity not in LOD_GRANULARITIES:
+        raise InputError(f"unknown LOD granularity '{granularity}'; valid: {', '.join(LOD_GRANULARITIES)}")
     from skypoint.light.illuminance import IlluminanceEngine
     from skypoint.sky import split_sky
 
@@ -124,10 +142,17 @@ def render_frame(scene: Scene, sky, path: CameraPath, k: int, *, lod: bool = Tru
     surf = surface_pixels(scene, path, k, ctx)
     t1 = time.perf_counter()
     eye = path.eyes[k]
-    engine = IlluminanceEngine(scene, elements, sky.sun, backend, mu=mu, pixel_solid_angle=pixel_solid_angle(path),
+    omega = pixel_solid_angle(path)
+    engine = IlluminanceEngine(scene, elements, sky.sun, backend, mu=mu, pixel_solid_angle=omega,
                                samples=samples, regions="view", viewer=eye, n_regions=n_regions)
+    if not lod:
+        lod_inputs = None
+    elif granularity == "pixel":
+        lod_inputs = pixel_lod(surf, omega)
+    else:
+        lod_inputs = polygon_lod(scene, surf.triangle, eye)
     try:
-        light = engine.evaluate(surf.points, surf.normals, polygon_lod(scene, surf.triangle, eye) if lod else None)
+        light = engine.evaluate(surf.points, surf.normals, lod_inputs)
     finally:
         engine.close()
     t2 = time.perf_counter()
