@@ -3,11 +3,16 @@ with the sky behind it, fast on llvmpipe and on real GPUs.
 
 Two methods, chosen by name:
 - "compute": a compute-shader rasteriser after Schuetz et al. (2021) in a
-  32-bit two-pass form (llvmpipe has no 64-bit atomics): pass 1 keeps per
-  pixel the smallest key (depth bucket of 2^-POINT_DEPTH_KEY_MANTISSA_BITS,
-  then distance to the pixel centre), pass 2 lets the point holding it write
-  its colour (no averaging: the point-sampled image a direct render gives),
-  then a fullscreen resolve fills 1-2 px cracks and shows the sky.
+  32-bit single-pass form (llvmpipe has no 64-bit atomics): one pass over the
+  visible points keeps per pixel the smallest packed key (12-bit log depth,
+  lengthened <= POINT_KEY_DIST_BIAS by the distance to the pixel centre, over
+  the point's 20-bit slot among the visible chunks: shaders/points_key.glsl);
+  small and medium surfels are splatted there (points_fast.glsl), the few
+  large ones by an indirect dispatch (points_large.glsl); the fullscreen
+  resolve fetches each winner's colour, fills 1-2 px cracks and shows the sky.
+  Frames with more than PACKED_MAX_CHUNKS visible chunks fall back to the
+  two-pass form (depth bucket then distance by atomics, then the point holding
+  the key writes its colour: points_depth.glsl, points_colour.glsl).
 - "points": plain GL_POINTS with the same splat size, the fallback where
   compute shaders are missing and the baseline of bench/playback.py.
 
@@ -18,8 +23,9 @@ their screen box (at most MAX_SPLAT_PX from the centre), which keeps surfaces
 closed near the viewer; the depth-aware crack fill catches the 1-px gaps
 that sub-pixel camera motion leaves between 1-px splats.
 
-Per point 16 bytes are read by every pass (position, RGB9E5 colour) plus 8
-of surfel; lux (4) only for linear frames. Data stays resident: positions and colours are uploaded once; per frame only
+The single pass reads 24 bytes per point (position and RGB9E5 colour, 16,
+of which the colour is unused; surfel, 8); the resolve reads the winners'
+colour (and lux, linear frames only). Data stays resident: positions and colours are uploaded once; per frame only
 the list of visible chunks goes up and only the final image comes back.
 """
 from __future__ import annotations
