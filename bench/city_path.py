@@ -148,12 +148,16 @@ def denhaag_workload(frames: int = 300, resolution=(1280, 720)):
     return scene, city_path(buildings, terrain, frames, resolution), SKY_TOML
 
 
-def check_frames(scene, path, out: Path, frames=(0, 75, 150, 225, 299)) -> list[dict]:
+def check_frames(scene, path, out: Path, frames: tuple[int, ...] | None = None) -> list[dict]:
     """ID buffers of a few frames as PNG (false colour) and what they show:
-    share of pixels with geometry, nearest depth (m)."""
+    share of pixels with geometry, nearest depth (m). Default: five frames
+    evenly spread over the path."""
     from PIL import Image
 
     from skypoint.db.acquire import Acquirer
+
+    if frames is None:
+        frames = tuple(int(k) for k in np.unique(np.linspace(0, path.n_frames - 1, 5).astype(int)))
 
     out.mkdir(parents=True, exist_ok=True)
     acq = Acquirer(scene, path)
