@@ -54,14 +54,20 @@ def decode_column(codec: str, blob: bytes, dtype: str, n: int, width: int, where
     return a if width == 1 else a.reshape(n, width)
 
 
-def encode_octahedral(normals: np.ndarray) -> np.ndarray:
-    """(N, 3) unit vectors -> (N, 2) int16 octahedral coordinates (snorm16)."""
+def octahedral_fold(normals: np.ndarray) -> np.ndarray:
+    """(N, 3) unit vectors -> (N, 2) float64 octahedral coordinates in [-1, 1]
+    (the lower hemisphere folded over the diagonals)."""
     n = np.asarray(normals, np.float64)
     n = n / np.maximum(np.abs(n).sum(axis=1, keepdims=True), 1e-300)
     x, y, z = n[:, 0], n[:, 1], n[:, 2]
     fx = np.where(z < 0, (1 - np.abs(y)) * np.where(x >= 0, 1.0, -1.0), x)
     fy = np.where(z < 0, (1 - np.abs(x)) * np.where(y >= 0, 1.0, -1.0), y)
-    return np.round(np.clip(np.stack([fx, fy], axis=1), -1, 1) * 32767.0).astype(np.int16)
+    return np.clip(np.stack([fx, fy], axis=1), -1, 1)
+
+
+def encode_octahedral(normals: np.ndarray) -> np.ndarray:
+    """(N, 3) unit vectors -> (N, 2) int16 octahedral coordinates (snorm16)."""
+    return np.round(octahedral_fold(normals) * 32767.0).astype(np.int16)
 
 
 def decode_octahedral(oct16: np.ndarray) -> np.ndarray:

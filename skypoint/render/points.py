@@ -59,12 +59,9 @@ PER_THREAD = 8
 def octahedral8(normal: np.ndarray) -> np.ndarray:
     """(n, 3) unit vectors -> (n, 2) int8 octahedral coordinates (snorm8, ~1
     degree: plenty for sizing splats; GLSL unpackSnorm4x8 reads them)."""
-    v = np.asarray(normal, np.float64)
-    v = v / np.maximum(np.abs(v).sum(axis=1, keepdims=True), 1e-300)
-    x, y, z = v[:, 0], v[:, 1], v[:, 2]
-    fx = np.where(z < 0, (1 - np.abs(y)) * np.where(x >= 0, 1.0, -1.0), x)
-    fy = np.where(z < 0, (1 - np.abs(x)) * np.where(y >= 0, 1.0, -1.0), y)
-    return np.round(np.clip(np.stack([fx, fy], axis=1), -1, 1) * 127.0).astype(np.int8)
+    from skypoint.db.codec import octahedral_fold
+
+    return np.round(octahedral_fold(normal) * 127.0).astype(np.int8)
 
 
 def rgb9e5(rgb: np.ndarray) -> np.ndarray:
