@@ -130,7 +130,6 @@ def mu_sweep(scene, sky, path, elements, db_path: Path, keys: dict, factors=(0.1
     from skypoint.light.illuminance import compute_illuminance
     from skypoint.light.lod import default_mu
     from skypoint.light.result import LodInputs
-    from skypoint.render.still import pixel_solid_angle
 
     with open_database(db_path, "r") as db:
         cols = db.read(["position", "normal", "nearest_distance", "footprint", "cos_view"])
@@ -139,7 +138,7 @@ def mu_sweep(scene, sky, path, elements, db_path: Path, keys: dict, factors=(0.1
     p, n = cols["position"][idx].astype(np.float64), cols["normal"][idx].astype(np.float64)
     lod = LodInputs(cols["nearest_distance"][idx].astype(np.float64), cols["footprint"][idx].astype(np.float64),
                     cols["cos_view"][idx].astype(np.float64))
-    omega = pixel_solid_angle(path)
+    omega = path.centre_pixel_solid_angle
     t = time.perf_counter()
     full = compute_illuminance(scene, elements, sky.sun, p, n, None, pixel_solid_angle=omega)
     t_full = time.perf_counter() - t

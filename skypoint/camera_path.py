@@ -53,6 +53,12 @@ class CameraPath:
         return self.resolution[0] / self.resolution[1]
 
     @property
+    def centre_pixel_solid_angle(self) -> float:
+        """Solid angle (sr) of the pixel at the image centre: the LOD rule's alpha is 1 / this."""
+        t = np.tan(np.radians(self.fov_y) / 2)
+        return float((2 * t * self.aspect / self.resolution[0]) * (2 * t / self.resolution[1]))
+
+    @property
     def polyline(self) -> np.ndarray:
         """(F, 3) eye positions in order: the trajectory for nearest-distance queries."""
         return self.eyes

@@ -84,3 +84,9 @@ def test_malformed_json_names_line(tmp_path):
     with pytest.raises(InputError, match="malformed JSON") as exc:
         load_path(p)
     assert exc.value.line == 3
+
+
+def test_centre_pixel_solid_angle():
+    """A 60-degree, 512-pixel-high square view: (2 tan 30 / 512)^2 sr (the paper's pixel)."""
+    p = make_path([[0, 0, 0]], [[0, 1, 0]], resolution=(512, 512), fov_y=60.0)
+    np.testing.assert_allclose(p.centre_pixel_solid_angle, (2 * np.tan(np.radians(30)) / 512) ** 2, rtol=1e-12)

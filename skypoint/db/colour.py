@@ -94,7 +94,7 @@ def colour_database(db: PointDatabase, scene: Scene, sky, sky_toml: str, *, lod:
     if progress is not None:
         progress(done, total)
     path = db.camera_path()
-    omega = _pixel_solid_angle(path)
+    omega = path.centre_pixel_solid_angle
     sun_colour = np.zeros(3) if sun is None else np.asarray(sun.colour, np.float64)
     engine = None
     try:
@@ -165,10 +165,3 @@ def _colour_batch(db: PointDatabase, cid: int, group: list[tuple[int, int, int, 
         s += c[2]
     db.write_colours(cid, out)
     return s
-
-
-def _pixel_solid_angle(path) -> float:
-    """Omega of the path's centre pixel (sr): alpha = 1 / Omega in the LOD rule."""
-    w, h = path.resolution
-    t = np.tan(np.radians(path.fov_y) / 2)
-    return float((2 * t * path.aspect / w) * (2 * t / h))

@@ -112,11 +112,6 @@ def pixel_lod(surf: SurfacePixels, omega: float) -> LodInputs:
     return LodInputs(surf.distance, surf.distance**2 * omega / cos, cos)
 
 
-def pixel_solid_angle(path: CameraPath) -> float:
-    """Solid angle (sr) of a pixel at the image centre: alpha = 1 / this."""
-    return float((2 * np.tan(np.radians(path.fov_y) / 2) / path.resolution[1]) ** 2)
-
-
 def sky_background(sky, path: CameraPath, k: int) -> np.ndarray:
     """(h, w, 3) float32 linear sky luminance x colour along each pixel's ray."""
     d = path.pixel_directions(k).reshape(-1, 3)
@@ -142,7 +137,7 @@ def render_frame(scene: Scene, sky, path: CameraPath, k: int, *, lod: bool = Tru
     surf = surface_pixels(scene, path, k, ctx)
     t1 = time.perf_counter()
     eye = path.eyes[k]
-    omega = pixel_solid_angle(path)
+    omega = path.centre_pixel_solid_angle
     engine = IlluminanceEngine(scene, elements, sky.sun, backend, mu=mu, pixel_solid_angle=omega,
                                samples=samples, regions="view", viewer=eye, n_regions=n_regions)
     if not lod:
