@@ -4,6 +4,7 @@ from __future__ import annotations
 import dataclasses
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -205,3 +206,20 @@ def test_render_bad_input_is_one_line(town_files, tmp_path, extra, message):
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], res.stderr
     assert not list(tmp_path.iterdir())  # nothing half-written
+
+
+def test_more_samples_smooth_the_skylight():
+    """The canyon floor's skylight varies slowly, so pixel-to-pixel jumps are sampling
+    noise: 8 jittered samples per element cut it by about sqrt(8); ask for at least 2x."""
+    from skypoint.scene import load_scene
+
+    scene = load_scene(Path(__file__).resolve().parent.parent / "samples" / "canyon" / "scene.obj")
+    sky = make_sky("uniform", zenith_luminance=1000.0)
+    elements = split_sky(sky, elements=145)
+    path = make_path([[0, -30, 6]], [[0, 10, 0]], resolution=(64, 48), fov_y=40, near=0.1, far=500)
+    noise = {}
+    for samples in (1, 8):
+        lux = render_frame(scene, sky, path, 0, lod=False, elements=elements, backend="raycast", samples=samples).lux
+        floor = lux[30:, 20:44]
+        noise[samples] = np.nanmean(np.abs(np.diff(floor, axis=1)))
+    assert noise[8] < 0.5 * noise[1], noise

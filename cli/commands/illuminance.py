@@ -16,8 +16,10 @@ import click
 @click.option("--no-lod", is_flag=True, help="Evaluate every sky element (LOD is also off when IN.npz has no LOD arrays).")
 @click.option("--elements", type=int, default=None, help="Sky elements (default: the sky file's [sampling], else 471).")
 @click.option("--mu", type=float, default=None, help="LOD error bound, lux x screen pixels (default: exposure white / 204).")
-@click.option("--samples", type=click.IntRange(1, 16), default=1, show_default=True,
-              help="Visibility samples per (point, element): jittered rays / shadow maps inside the element.")
+@click.option("--samples", type=click.IntRange(1, 16), default=16, show_default=True,
+              help="Visibility samples per (point, element): jittered rays / shadow maps inside the element. "
+                   "Sensor grids are small, so the default buys accuracy: 16 keeps a street-canyon floor within "
+                   "1 % (1 sample: up to ~14 % at a single point); use 1-4 for millions of points.")
 def command(scene_files: tuple[str, ...], sky_file: str, points_file: str, out_file: str, backend: str,
             no_lod: bool, elements: int | None, mu: float | None, samples: int) -> None:
     """Illuminance (lux) from the sky and the sun, with shadows, at the points in IN.npz (paper §3)."""

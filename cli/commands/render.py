@@ -22,13 +22,15 @@ EXTENSIONS = (".png", ".exr")
 @click.option("--elements", type=click.IntRange(min=1), default=None, help="Sky elements (default: the sky file's [sampling], else 471).")
 @click.option("--backend", type=click.Choice(["auto", "gpu", "raycast"]), default="auto", show_default=True)
 @click.option("--regions", type=click.IntRange(min=1), default=2, show_default=True, help="Adaptive shadow-map regions, near to far (gpu).")
+@click.option("--samples", type=click.IntRange(1, 16), default=1, show_default=True,
+              help="Visibility samples per (pixel, element); more give smoother skylight (false-colour studies).")
 @click.option("--exposure", type=float, default=0.0, show_default=True, help="Exposure shift in stops (PNG).")
 @click.option("--falsecolour", is_flag=True, help="PNG: illuminance in false colour with a lux legend.")
 @click.option("--scale", type=click.FloatRange(min=0.0, min_open=True), default=None, help="False colour: lux at the top of the scale.")
 @click.option("--log", "log_decades", type=click.FloatRange(min=0.0), default=0.0, help="False colour: log scale over this many decades.")
 @click.option("--contour", is_flag=True, help="False colour: contour lines at the legend steps.")
-def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity, elements, backend, regions, exposure,
-            falsecolour, scale, log_decades, contour) -> None:
+def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity, elements, backend, regions, samples,
+            exposure, falsecolour, scale, log_decades, contour) -> None:
     """Render frame K of PATH lit by the sky and the sun with shadows (adaptive shadow maps, per-polygon LOD)."""
     from skypoint.camera_path import load_path
     from skypoint.errors import InputError, OutputError
@@ -50,7 +52,7 @@ def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity,
     sky = load_sky(sky_file)
     mesh = load_scene(list(scene))
     img = render_frame(mesh, sky, cam, frame, lod=not no_lod, elements=elements, mu=mu, backend=backend,
-                       n_regions=regions, granularity=lod_granularity)
+                       n_regions=regions, granularity=lod_granularity, samples=samples)
     write_still(img, sky, out_path, exposure, falsecolour, scale, log_decades, contour)
     used = img.elements_used[img.elements_used > 0]
     click.echo(f"wrote {out}: frame {frame}, {img.seconds['total']:.2f} s, "
