@@ -222,7 +222,7 @@ def plots(all_results: dict[str, dict], out: Path) -> list[Path]:
 ROWS = [("points", "points acquired", "{:,.0f}"), ("acquire_s", "acquisition (s)", "{:.1f}"),
         ("colour_s", "colouring, LOD (s)", "{:.1f}"), ("preprocess_s", "whole preprocess (s)", "{:.1f}"),
         ("colour_nolod_s", "colouring, no LOD (s)", "{:.1f}"), ("colour_lod_speedup", "colouring LOD speed-up (×)", "{:.2f}"),
-        ("colour_lod_mean_rel_err", "colouring LOD mean |ΔE|/E", "{:.2%}"),
+        ("colour_lod_mean_rel_err", "colouring LOD mean \\|ΔE\\|/E", "{:.2%}"),
         ("playback_fps", "point playback (fps)", "{:.1f}"), ("playback_naive_fps", "naive GL_POINTS (fps)", "{:.1f}"),
         ("playback_ratio", "playback / naive (×)", "{:.2f}"),
         ("rerender_s_per_frame", "re-render one frame directly (s)", "{:.1f}"),
