@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import click
 
+from skypoint.cli.options import light_options
+
 
 @click.command(name="illuminance")
 @click.argument("scene_files", metavar="SCENE...", nargs=-1, required=True, type=click.Path(dir_okay=False))
@@ -11,15 +13,11 @@ import click
               help="IN.npz with points (N,3) and normals (N,3); optional distance, footprint, cos_view for LOD.")
 @click.option("--out", "out_file", required=True, type=click.Path(dir_okay=False),
               help="OUT.npz: sky_lux, sun_lux, elements_used, sky_rgb (written atomically).")
-@click.option("--backend", type=click.Choice(["auto", "gpu", "raycast"]), default="auto", show_default=True,
-              help="auto: gpu on a hardware OpenGL renderer, raycast on a software one (llvmpipe).")
-@click.option("--no-lod", is_flag=True, help="Evaluate every sky element (LOD is also off when IN.npz has no LOD arrays).")
-@click.option("--elements", type=int, default=None, help="Sky elements (default: the sky file's [sampling], else 471).")
-@click.option("--mu", type=float, default=None, help="LOD error bound, lux x screen pixels (default: exposure white / 204).")
 @click.option("--samples", type=click.IntRange(1, 16), default=16, show_default=True,
               help="Visibility samples per (point, element): jittered rays / shadow maps inside the element. "
                    "Sensor grids are small, so the default buys accuracy: 16 keeps a street-canyon floor within "
                    "1 % (1 sample: up to ~14 % at a single point); use 1-4 for millions of points.")
+@light_options
 def command(scene_files: tuple[str, ...], sky_file: str, points_file: str, out_file: str, backend: str,
             no_lod: bool, elements: int | None, mu: float | None, samples: int) -> None:
     """Illuminance (lux) from the sky and the sun, with shadows, at the points in IN.npz (paper §3)."""

@@ -9,6 +9,8 @@ import time
 
 import click
 
+from skypoint.cli.options import light_options
+
 
 @click.command(name="preprocess")
 @click.argument("scene", nargs=-1, required=True, type=click.Path(dir_okay=False))
@@ -17,13 +19,8 @@ import click
               help="Sky file (TOML). Without it the points are acquired but not coloured.")
 @click.option("--db", "db_file", required=True, type=click.Path(dir_okay=False),
               help="Point database (created if missing, resumed or recoloured if not).")
-@click.option("--backend", type=click.Choice(["auto", "gpu", "raycast"]), default="auto", show_default=True,
-              help="Shadow visibility: GPU shadow maps or exact ray casting.")
-@click.option("--no-lod", is_flag=True, help="Evaluate every sky element at every point (no LOD).")
-@click.option("--mu", type=float, default=None, help="LOD error bound (lux x pixels); default from the sky.")
-@click.option("--elements", type=click.IntRange(min=1), default=None,
-              help="Number of sky elements (default: the sky file's [sampling], else 471).")
 @click.option("--quiet", is_flag=True, help="No progress bars.")
+@light_options
 def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_file: str, backend: str,
             no_lod: bool, mu: float | None, elements: int | None, quiet: bool) -> None:
     """Preprocess a camera path into an on-disk point database."""

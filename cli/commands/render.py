@@ -6,6 +6,8 @@ from pathlib import Path
 
 import click
 
+from skypoint.cli.options import light_options
+
 EXTENSIONS = (".png", ".exr")
 
 
@@ -15,12 +17,8 @@ EXTENSIONS = (".png", ".exr")
 @click.option("--path", "path_file", required=True, type=click.Path(dir_okay=False), help="Camera path (JSON).")
 @click.option("--frame", required=True, type=int, help="Frame index of the path (0-based).")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="OUT.png (tone-mapped) or OUT.exr (linear + lux).")
-@click.option("--no-lod", is_flag=True, help="Evaluate every sky element for every polygon.")
-@click.option("--mu", type=click.FloatRange(min=0.0), default=None, help="LOD error bound, lux x pixels (default: exposure white / 204).")
 @click.option("--lod-granularity", type=click.Choice(["polygon", "pixel"]), default="polygon", show_default=True,
               help="polygon: the paper's per-polygon LOD; pixel: each pixel's sample as a database point.")
-@click.option("--elements", type=click.IntRange(min=1), default=None, help="Sky elements (default: the sky file's [sampling], else 471).")
-@click.option("--backend", type=click.Choice(["auto", "gpu", "raycast"]), default="auto", show_default=True)
 @click.option("--regions", type=click.IntRange(min=1), default=2, show_default=True, help="Adaptive shadow-map regions, near to far (gpu).")
 @click.option("--samples", type=click.IntRange(1, 16), default=1, show_default=True,
               help="Visibility samples per (pixel, element); more give smoother skylight (false-colour studies).")
@@ -29,6 +27,7 @@ EXTENSIONS = (".png", ".exr")
 @click.option("--scale", type=click.FloatRange(min=0.0, min_open=True), default=None, help="False colour: lux at the top of the scale.")
 @click.option("--log", "log_decades", type=click.FloatRange(min=0.0), default=0.0, help="False colour: log scale over this many decades.")
 @click.option("--contour", is_flag=True, help="False colour: contour lines at the legend steps.")
+@light_options
 def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity, elements, backend, regions, samples,
             exposure, falsecolour, scale, log_decades, contour) -> None:
     """Render frame K of PATH lit by the sky and the sun with shadows (adaptive shadow maps, per-polygon LOD)."""

@@ -1,0 +1,26 @@
+"""Options shared by the commands that light points (illuminance, preprocess,
+render): one definition, so their names, checks and help stay the same."""
+from __future__ import annotations
+
+from typing import Callable
+
+import click
+
+LIGHT_OPTIONS = (
+    click.option("--backend", type=click.Choice(["auto", "gpu", "raycast"]), default="auto", show_default=True,
+                 help="Visibility: gpu shadow maps or exact ray casting; auto takes gpu on a hardware OpenGL "
+                      "renderer and raycast on a software one (llvmpipe), where it is faster."),
+    click.option("--no-lod", is_flag=True, help="Evaluate every sky element (no LOD)."),
+    click.option("--mu", type=click.FloatRange(min=0.0), default=None,
+                 help="LOD error bound in lux x screen pixels (default: exposure white / 128 with the ray "
+                      "caster's coarse-cell residual, white / 816 with the gpu's scaled ambient)."),
+    click.option("--elements", type=click.IntRange(min=1), default=None,
+                 help="Sky elements (default: the sky file's [sampling], else 471)."),
+)
+
+
+def light_options(command: Callable) -> Callable:
+    """Add --backend, --no-lod, --mu and --elements to a click command."""
+    for option in reversed(LIGHT_OPTIONS):
+        command = option(command)
+    return command
