@@ -15,7 +15,7 @@ from skypoint import defaults
 from skypoint.camera_path import CameraPath
 from skypoint.db.blocks import BLOCK_POINTS, block_bounds, blocks_in_view, frustum_planes, morton_order
 from skypoint.db.codec import decode_octahedral, encode_octahedral
-from skypoint.db.intersect import footprint, intersect_rays, pixel_solid_angle
+from skypoint.db.intersect import footprint, pixel_hits, pixel_solid_angle
 from skypoint.db.nearest import PolylineDistance, view_cosine
 from skypoint.scene import Scene
 
@@ -252,23 +252,13 @@ def points_from_ids(scene: Scene, path: CameraPath, k: int, ids: np.ndarray,
     """Stored columns of the points behind the non-zero pixels of `ids` (h, w).
     face_normals (T, 3), trajectory (the path's polyline index) and corners
     (T, 3, 3): the scene's and path's, passed in when already built."""
-    flat = np.flatnonzero(ids)
-    rows, cols = np.divmod(flat, ids.shape[1])
-    tri = ids.reshape(-1)[flat].astype(np.int64) - 1
-    dirs = path.pixel_directions(k, rows, cols)
-    eye = path.eyes[k]
-    corners = scene.vertices[scene.triangles[tri]] if corners is None else corners[tri]
-    hits = intersect_rays(eye, dirs, corners)
-    keep = hits.valid
-    tri, dirs = tri[keep], dirs[keep]
-    normals = (scene.face_normals if face_normals is None else face_normals)[tri]
-    normals = np.where((np.einsum("ij,ij->i", normals, dirs) > 0)[:, None], -normals, normals)
-    position = hits.points[keep].astype(np.float32)
-    normal_oct = encode_octahedral(normals)
+    h = pixel_hits(scene, path, k, ids, face_normals, corners)
+    tri, position = h.triangle, h.points.astype(np.float32)
+    normal_oct = encode_octahedral(h.normals)
     # LOD inputs from the stored (rounded) values, so a resumed run matches.
     dist, near = (trajectory or PolylineDistance(path.polyline)).query(position)
     cos_view = view_cosine(position, decode_octahedral(normal_oct), near)
-    fp = footprint(hits.t[keep], pixel_solid_angle(path, k, dirs), hits.cos[keep])
+    fp = footprint(h.distance, pixel_solid_angle(path, k, h.directions), h.cos)
     return {"position": position, "normal_oct": normal_oct, "albedo": scene.albedo[tri].astype(np.float32),
             "triangle": tri.astype(np.int32), "footprint": fp.astype(np.float32),
             "nearest_distance": dist.astype(np.float32), "cos_view": cos_view.astype(np.float16)}

@@ -84,3 +84,41 @@ def footprint(distance: np.ndarray, solid_angle: np.ndarray, cos: np.ndarray) ->
     """(N,) m^2 surface a pixel covers: d^2 * omega / |cos theta| (cos clamped
     at FOOTPRINT_MIN_COS for grazing views)."""
     return distance**2 * solid_angle / np.maximum(cos, FOOTPRINT_MIN_COS)
+
+
+@dataclass(frozen=True)
+class PixelHits:
+    """The surface behind the covered pixels of one frame's ID buffer.
+
+    rows, cols: (N,) int64 pixel coordinates (top row 0); triangle: (N,) int64;
+    directions: (N, 3) unit view rays; points: (N, 3) float64 m on the triangle;
+    normals: (N, 3) unit face normals turned to face the eye; distance: (N,)
+    float64 m along the ray; cos: (N,) |cos| between ray and normal.
+    """
+
+    rows: np.ndarray
+    cols: np.ndarray
+    triangle: np.ndarray
+    directions: np.ndarray
+    points: np.ndarray
+    normals: np.ndarray
+    distance: np.ndarray
+    cos: np.ndarray
+
+
+def pixel_hits(scene, path, k: int, ids: np.ndarray, face_normals: np.ndarray | None = None,
+               corners: np.ndarray | None = None) -> PixelHits:
+    """Exact hits of frame k's pixel rays on the triangles of `ids` ((h, w)
+    triangle index + 1, 0 = nothing); rays parallel to their plane are dropped.
+    face_normals (T, 3) and corners (T, 3, 3): the scene's, when already built."""
+    flat = np.flatnonzero(ids)
+    rows, cols = np.divmod(flat, ids.shape[1])
+    tri = ids.reshape(-1)[flat].astype(np.int64) - 1
+    dirs = path.pixel_directions(k, rows, cols)
+    corners = scene.vertices[scene.triangles[tri]] if corners is None else corners[tri]
+    hits = intersect_rays(path.eyes[k], dirs, corners)
+    keep = hits.valid
+    tri, dirs = tri[keep], dirs[keep]
+    normals = (scene.face_normals if face_normals is None else face_normals)[tri]
+    normals = np.where((np.einsum("ij,ij->i", normals, dirs) > 0)[:, None], -normals, normals)
+    return PixelHits(rows[keep], cols[keep], tri, dirs, hits.points[keep], normals, hits.t[keep], hits.cos[keep])

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from skypoint.camera_path import CameraPath
+from skypoint.db.intersect import PixelHits, pixel_hits
 from skypoint.errors import InputError
 from skypoint.light.result import LodInputs
 from skypoint.scene import Scene
@@ -29,24 +30,6 @@ STILL_REGIONS = 2
 #: M_p = area x cos, d_p to its centre); "pixel" treats every pixel's surface
 #: sample as a database point (M_p = its footprint x cos, so alpha M_p / d_p^2 = 1).
 LOD_GRANULARITIES = ("polygon", "pixel")
-
-
-@dataclass(frozen=True)
-class SurfacePixels:
-    """The surface seen at each covered pixel of one frame.
-
-    rows, cols: (N,) int pixel coordinates (top row 0); triangle: (N,) int64;
-    points: (N, 3) float64 m on the triangle; normals: (N, 3) unit, facing the eye;
-    distance: (N,) float64 m from the eye; cos: (N,) |cos| between ray and normal.
-    """
-
-    rows: np.ndarray
-    cols: np.ndarray
-    triangle: np.ndarray
-    points: np.ndarray
-    normals: np.ndarray
-    distance: np.ndarray
-    cos: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -74,25 +57,17 @@ def check_frame(path: CameraPath, k: int) -> None:
         raise InputError(f"frame {k} is out of range: the path has frames 0..{path.n_frames - 1}", path.source)
 
 
-def surface_pixels(scene: Scene, path: CameraPath, k: int, ctx=None) -> SurfacePixels:
-    """ID-buffer render of frame k, then exact ray-triangle hits per pixel."""
+def surface_pixels(scene: Scene, path: CameraPath, k: int, ctx=None) -> PixelHits:
+    """ID-buffer render of frame k, then exact ray-triangle hits per pixel
+    (the acquisition's own, skypoint.db.intersect.pixel_hits)."""
     from skypoint.db.acquire import Acquirer
-    from skypoint.db.intersect import intersect_rays
 
     acq = Acquirer(scene, path, ctx)
     try:
         ids = acq.render_ids(k, cover=False)
     finally:
         acq.release()
-    rows, cols = np.nonzero(ids)
-    tri = ids[rows, cols].astype(np.int64) - 1
-    dirs = path.pixel_directions(k, rows, cols)
-    hits = intersect_rays(path.eyes[k], dirs, scene.vertices[scene.triangles[tri]])
-    keep = hits.valid
-    rows, cols, tri, dirs = rows[keep], cols[keep], tri[keep], dirs[keep]
-    normals = scene.face_normals[tri]
-    normals = np.where((np.einsum("ij,ij->i", normals, dirs) > 0)[:, None], -normals, normals)
-    return SurfacePixels(rows, cols, tri, hits.points[keep], normals, hits.t[keep], hits.cos[keep])
+    return pixel_hits(scene, path, k, ids)
 
 
 def polygon_lod(scene: Scene, triangles: np.ndarray, eye: np.ndarray) -> LodInputs:
@@ -105,7 +80,7 @@ def polygon_lod(scene: Scene, triangles: np.ndarray, eye: np.ndarray) -> LodInpu
     return LodInputs(d, scene.areas[triangles], cos)
 
 
-def pixel_lod(surf: SurfacePixels, omega: float) -> LodInputs:
+def pixel_lod(surf: PixelHits, omega: float) -> LodInputs:
     """Per-pixel LOD inputs: each pixel's sample is a point whose footprint is the
     pixel's area on the surface, d^2 omega / cos, seen from distance d."""
     cos = np.maximum(surf.cos, 1e-3)
