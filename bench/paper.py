@@ -55,22 +55,6 @@ def machine() -> dict:
             "python": platform.python_version(), "load_average": os.getloadavg()[0]}
 
 
-def still_experiment(scene, sky, path, elements, frame: int) -> dict:
-    """§5 still image: every element vs LOD, same frame, same exposure."""
-    from skypoint.render.still import render_frame
-    from skypoint.render.tonemap import exposure_for_sky, to_8bit
-
-    k = exposure_for_sky(sky)
-    render_frame(scene, sky, path, frame, lod=True, elements=elements)  # warm-up (compile, BVH)
-    full = render_frame(scene, sky, path, frame, lod=False, elements=elements)
-    lod = render_frame(scene, sky, path, frame, lod=True, elements=elements)
-    a, b = to_8bit(full.linear, k), to_8bit(lod.linear, k)
-    return {"still_full_s": full.seconds["total"], "still_lod_s": lod.seconds["total"],
-            "still_speedup": full.seconds["total"] / lod.seconds["total"],
-            "still_mean_diff_8bit": float(np.abs(a.astype(int) - b.astype(int)).mean()),
-            "still_frame": frame, "_images": (a, b)}
-
-
 def rerender_experiment(scene, sky, path, elements, n_timed: int) -> dict:
     """The animation by re-rendering frames directly (LOD on), timed on n_timed
     evenly spaced frames and scaled to the whole path."""
@@ -322,7 +306,10 @@ def main(argv: list[str] | None = None) -> None:
         res["mu_sweep"] = mu_sweep(scene, sky, path, elements, db_path, res.pop("_db_keys"))
         print(f"  mu sweep: " + ", ".join(f"×{s['mu_factor']:g}: {s['speedup']:.2f}x {s['mean_rel_err']:.2%}"
                                           for s in res["mu_sweep"]), flush=True)
-        still = still_experiment(scene, sky, path, elements, frame)
+        sys.path.insert(0, str(HERE))  # bench/still.py: the same experiment on its own (also under -P)
+        from still import compare
+
+        still = compare(scene, sky, path, elements, frame)
         a, b = still.pop("_images")
         res.update(still)
         print(f"  still: full {res['still_full_s']:.1f} s, LOD {res['still_lod_s']:.1f} s, "

@@ -19,29 +19,39 @@ from skypoint.samples.boxes import boxes_sample
 from skypoint.sky import sky_from_dict, split_sky
 
 
-def run(backend: str, triangles: int, frame: int, out: Path | None, mu: float | None = None,
-        granularity: str = "polygon") -> dict:
-    sample = boxes_sample(triangles)
-    sky = sky_from_dict(tomllib.loads(sample.sky_toml))
-    elements = split_sky(sky, elements=471)
+def compare(scene, sky, path, elements, frame: int, backend: str = "auto", mu: float | None = None,
+            granularity: str = "polygon") -> dict:
+    """The full image against the LOD image of one frame, same exposure; "_images"
+    holds both as sRGB uint8 (full, lod). bench/paper.py calls this too."""
     k = exposure_for_sky(sky)
-    render_frame(sample.scene, sky, sample.path, frame, lod=True, elements=elements, backend=backend)  # warm-up
-    full = render_frame(sample.scene, sky, sample.path, frame, lod=False, elements=elements, backend=backend)
-    lod = render_frame(sample.scene, sky, sample.path, frame, lod=True, elements=elements, backend=backend, mu=mu,
+    render_frame(scene, sky, path, frame, lod=True, elements=elements, backend=backend)  # warm-up (compile, BVH)
+    full = render_frame(scene, sky, path, frame, lod=False, elements=elements, backend=backend)
+    lod = render_frame(scene, sky, path, frame, lod=True, elements=elements, backend=backend, mu=mu,
                        granularity=granularity)
     a, b = to_8bit(full.linear, k), to_8bit(lod.linear, k)
     diff = np.abs(a.astype(int) - b.astype(int))
     used = lod.elements_used[lod.elements_used > 0]
+    return {"elements": len(elements), "still_full_s": full.seconds["total"], "still_lod_s": lod.seconds["total"],
+            "still_speedup": full.seconds["total"] / lod.seconds["total"],
+            "still_mean_diff_8bit": float(diff.mean()), "still_max_diff_8bit": int(diff.max()),
+            "still_mean_elements_lod": float(used.mean()) if used.size else 0.0, "still_frame": frame,
+            "backend": backend, "_images": (a, b)}
+
+
+def run(backend: str, triangles: int, frame: int, out: Path | None, mu: float | None = None,
+        granularity: str = "polygon") -> dict:
+    """compare() on the boxes sample with 471 elements; writes the two images to `out`."""
+    sample = boxes_sample(triangles)
+    sky = sky_from_dict(tomllib.loads(sample.sky_toml))
+    r = compare(sample.scene, sky, sample.path, split_sky(sky, elements=471), frame, backend, mu, granularity)
+    a, b = r.pop("_images")
     if out is not None:
         from PIL import Image
 
         out.mkdir(parents=True, exist_ok=True)
         Image.fromarray(a).save(out / "still_full.png")
         Image.fromarray(b).save(out / "still_lod.png")
-    return {"elements": len(elements), "full_s": full.seconds["total"], "lod_s": lod.seconds["total"],
-            "speedup": full.seconds["total"] / lod.seconds["total"], "mean_diff_8bit": float(diff.mean()),
-            "max_diff_8bit": int(diff.max()), "mean_elements_lod": float(used.mean()) if used.size else 0.0,
-            "backend": backend}
+    return r
 
 
 def main() -> None:
@@ -58,12 +68,12 @@ def main() -> None:
     print(f"still image, {args.triangles} triangles, {r['elements']} elements, 512x512, 2 regions, "
           f"backend {r['backend']}, LOD per {args.granularity}, mu {args.mu or 'default'}")
     print(f"{'':24s} {'skypoint':>10s} {'paper':>8s}")
-    print(f"{'full image (s)':24s} {r['full_s']:10.2f} {107.2:8.1f}")
-    print(f"{'LOD image (s)':24s} {r['lod_s']:10.2f} {69.8:8.1f}")
-    print(f"{'speed-up':24s} {r['speedup']:10.2f} {1.5:8.1f}")
-    print(f"{'mean 8-bit difference':24s} {r['mean_diff_8bit']:10.3f} {7.2:8.1f}")
-    print(f"{'max 8-bit difference':24s} {r['max_diff_8bit']:10d}")
-    print(f"{'mean elements (LOD)':24s} {r['mean_elements_lod']:10.1f}")
+    print(f"{'full image (s)':24s} {r['still_full_s']:10.2f} {107.2:8.1f}")
+    print(f"{'LOD image (s)':24s} {r['still_lod_s']:10.2f} {69.8:8.1f}")
+    print(f"{'speed-up':24s} {r['still_speedup']:10.2f} {1.5:8.1f}")
+    print(f"{'mean 8-bit difference':24s} {r['still_mean_diff_8bit']:10.3f} {7.2:8.1f}")
+    print(f"{'max 8-bit difference':24s} {r['still_max_diff_8bit']:10d}")
+    print(f"{'mean elements (LOD)':24s} {r['still_mean_elements_lod']:10.1f}")
 
 
 if __name__ == "__main__":
