@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from skypoint import defaults
+from skypoint.light.ray_kernels import count_pairs, element_rays, pair_rays
 from skypoint.scene import Scene
 
 
@@ -66,42 +67,6 @@ def offset_origins(points: np.ndarray, normals: np.ndarray,
                    offset: float = defaults.RAY_ORIGIN_OFFSET_M) -> np.ndarray:
     """(N, 3) float32 ray origins moved `offset` m along the normals."""
     return (np.asarray(points, np.float64) + offset * np.asarray(normals, np.float64)).astype(np.float32)
-
-
-def fill_rays(rays: np.ndarray, lin: np.ndarray, n_pts: int, origins: np.ndarray, table: np.ndarray,
-              cls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Write rays (m, 6) for the flat pairs lin = row * n_pts + point; returns (row, point).
-
-    origins (N, 3) float32; table (rows, S, 3) float32 directions; cls (N,) int64
-    each point's stratum class in 0..S-1 (its direction towards row r is table[r, cls]).
-    """
-    row = lin // n_pts
-    pt = lin - row * n_pts
-    view = rays.view("V12")                                   # (m, 2): origin, direction
-    view[:, 0] = origins.view("V12")[pt, 0]
-    s = table.shape[1]
-    view[:, 1] = table.reshape(-1, 3).view("V12")[row * s + cls[pt], 0]
-    return row, pt
-
-
-def keep_in_front(rays: np.ndarray, pick: np.ndarray, pt: np.ndarray, normals: np.ndarray,
-                  fallback: np.ndarray | None) -> None:
-    """Rays `pick` whose direction lies behind their point's plane (they would
-    graze its own surface) take fallback[pick] (unit, in front), or else the
-    direction mirrored in the plane."""
-    if len(pick) == 0:
-        return
-    d = rays[pick, 3:]
-    nrm = normals[pt[pick]]
-    dot = np.einsum("ij,ij->i", d, nrm)
-    behind = dot <= 0.0
-    if not behind.any():
-        return
-    if fallback is not None:
-        rays[pick[behind], 3:] = fallback[behind]
-    else:
-        m = d[behind] - 2.0 * dot[behind, None] * nrm[behind]
-        rays[pick[behind], 3:] = m / np.linalg.norm(m, axis=1, keepdims=True)
 
 
 class RaycastBackend:
@@ -169,31 +134,27 @@ class RaycastBackend:
             out["eval"] = (et.T @ self.colour).astype(np.float64)
         else:
             out["eval"] = out["all"]
-        lin = np.flatnonzero(et)
-        m_el = len(lin)
+        offsets = count_pairs(et)
+        m_el = int(offsets[-1])
         # coarse-cell rays for the dropped energy, shared inside small groups
         cell = None
         if self.cells is not None and dropped is not None:
             cell = self._cell_rays(self.cells.matrix @ dropped, share, h)   # (C, N) dropped lux
         m = m_el + (0 if cell is None else len(cell["lin"]))
         rays = self.rays.buffer(m)
-        el, pt = fill_rays(rays[:m_el], lin, n_pts, origins, self.strata_dirs[0], cls)
+        lin = element_rays(et, offsets, origins, normals, self.strata_dirs[0], cls, self.straddle,
+                           self.representative, rays[:m_el])
         e_flat = et.ravel()
-        near = np.flatnonzero(e_flat[lin] < self.straddle[el])
-        keep_in_front(rays[:m_el], near, pt, normals, self.representative[el[near]])
         if cell is not None and len(cell["lin"]):
-            sub = rays[m_el:]
-            _, cpt = fill_rays(sub, cell["lin"], n_pts, origins, self.cells.table, cell["cls"])
-            keep_in_front(sub, np.arange(len(sub)), cpt, normals, None)
+            pair_rays(cell["lin"], n_pts, origins, normals, self.cells.table, cell["cls"], rays[m_el:])
         if self.samples == 1:
             hit = self.rays.occluded(rays)
             e_flat[lin[hit[:m_el]]] = 0.0
         else:
             vis = (~self.rays.occluded(rays)).astype(np.float32)
             for k in range(1, self.samples):
-                rays[:m_el].view("V12")[:, 1] = self.strata_dirs[k].reshape(-1, 3).view("V12")[
-                    el * self.strata + cls[pt], 0]
-                keep_in_front(rays[:m_el], near, pt, normals, self.representative[el[near]])
+                element_rays(et, offsets, origins, normals, self.strata_dirs[k], cls, self.straddle,
+                             self.representative, rays[:m_el])
                 vis[:m_el] += ~self.rays.occluded(rays[:m_el])
             vis[:m_el] /= self.samples
             e_flat[lin] *= vis[:m_el]
