@@ -4,9 +4,11 @@ reference backend, and the one `auto` picks on a software GL renderer.
 Rays are cast element-major (all points of a chunk towards one element, then
 the next) so consecutive rays are nearly parallel and Embree's traversal stays
 coherent; open3d spreads each batch over every core. The (point, element)
-pairs of a chunk are one flat index into its (n, N) energy array, so a ray
-buffer takes a few gathers and one Embree call per chunk (~3M rays); hits
-zero the occluded energies in place and one matrix product gives the RGB sum.
+pairs of a chunk are one flat index into its (n, N) energy array; the ray
+buffer is written by compiled loops (skypoint/light/ray_kernels.py) and cast
+in one Embree call per chunk (~3M rays); hits zero the occluded energies in
+place and one matrix product gives the RGB sum. Embree's traversal is then
+~75 % of the time (15-18 M rays/s on 2 cores; misses are cheaper than hits).
 """
 from __future__ import annotations
 
