@@ -99,3 +99,30 @@ def test_sky_cells_partition_the_elements_and_sample_inside_their_bands():
     for c in range(len(cells)):
         m = cells.cell == c
         assert alt_t[c].min() >= alt_b[m, 1].min() - 1e-3 and alt_t[c].max() <= alt_b[m, 0].max() + 1e-3
+
+
+def test_plan_lod_layouts_and_shared_normals_agree():
+    # the three ways to plan (points-major rows, element-major columns, one sort
+    # per shared normal) are one rule: same j_p and threshold for every point
+    rng = np.random.default_rng(3)
+    v = rng.normal(size=(200, 3))
+    v[:, 2] = np.abs(v[:, 2])
+    v *= 100.0 / np.linalg.norm(v, axis=1, keepdims=True)
+    facets = rng.normal(size=(12, 3))
+    facets /= np.linalg.norm(facets, axis=1, keepdims=True)
+    normals = facets[rng.integers(0, len(facets), 3000)].astype(np.float32)
+    et = np.maximum(v.astype(np.float32) @ normals.T, 0.0)          # (n, N) element-major
+    weight = rng.uniform(0.01, 30.0, normals.shape[0])
+    for mu in (0.0, 50.0, 2000.0, 1e6):
+        rows = plan_lod(np.ascontiguousarray(et.T), None, weight, mu)
+        cols = plan_lod(et, None, weight, mu, columns=True)
+        shared = plan_lod(et, normals, weight, mu, columns=True)
+        for other in (cols, shared):
+            assert np.array_equal(rows.used, other.used)
+            assert np.array_equal(rows.threshold, other.threshold)
+        # the kept set is what the threshold says, and dropping respects the allowance
+        kept = et >= rows.threshold[None, :]
+        assert np.array_equal(((et > 0) & kept).sum(axis=0), rows.used)
+        residual = np.where(kept, 0.0, et).sum(axis=0)
+        floor = rows.used == np.minimum(16, (et > 0).sum(axis=0))   # min_elements may keep more
+        assert np.all((residual * weight <= mu * (1 + 1e-5)) | floor)

@@ -160,10 +160,7 @@ class IlluminanceEngine:
             idx = s + vb.order(p[s:s + self.chunk])
             nf = nn[idx].astype(np.float32)
             et = np.maximum(self.vectors @ nf.T, 0.0)                 # (n_el, N) E_i
-            if weight is None:
-                plan = plan_lod(et.T, nf, None, self.mu)
-            else:   # row sorts want points-major E_i: one more small product beats a transpose
-                plan = plan_lod(np.maximum(nf @ self.vectors.T, 0.0), nf, weight[idx], self.mu)
+            plan = plan_lod(et, nf, None if weight is None else weight[idx], self.mu, columns=True)
             used[idx] = plan.used
             share = None
             if weight is not None:   # cell-ray groups: runs of Morton order x dominant normal axis

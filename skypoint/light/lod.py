@@ -12,8 +12,8 @@ so alpha * M_p / d_p^2 is its size in screen pixels and R_sp is its lux error
 summed over the pixels it covers. The smallest j with R_sp(j) < mu is kept
 (j_p); the residual R_p(j_p) is added back as ambient light.
 
-Each point sorts its own E_i (numpy's vectorised row sort is cheaper than
-sharing an order per normal cell, and exact).
+Each point sorts its own positive E_i in compiled code (cheaper than sharing
+an order per normal cell, and exact).
 """
 from __future__ import annotations
 
@@ -56,36 +56,61 @@ def screen_weight(lod: LodInputs, alpha: float) -> np.ndarray:
     return alpha * m / d2
 
 
-def plan_lod(unshadowed: np.ndarray, normals: np.ndarray, weight: np.ndarray | None,
-             mu: float, min_elements: int = defaults.LOD_MIN_ELEMENTS) -> LodPlan:
+def plan_lod(unshadowed: np.ndarray, normals: np.ndarray | None, weight: np.ndarray | None,
+             mu: float, min_elements: int = defaults.LOD_MIN_ELEMENTS, *, columns: bool = False) -> LodPlan:
     """Choose j_p per point.
 
-    unshadowed: (N, n) float32 E_i (lux); normals: (N, 3) unit (unused, kept for
-    the interface); weight: (N,) alpha*M_p/d_p^2 from screen_weight, or None for
-    no LOD (every element with E_i > 0 is evaluated); mu: the error bound in
+    unshadowed: (N, n) float32 E_i (lux), or (n, N) with columns=True (the
+    raycast backend's element-major layout); normals: unused, kept for the
+    interface; weight: (N,) alpha*M_p/d_p^2 from screen_weight, or None for no
+    LOD (every element with E_i > 0 is evaluated); mu: the error bound in
     lux x pixels; min_elements: j_p is at least this (while that many E_i > 0).
 
-    Each point's E_i are sorted ascending (a vectorised row sort, ~1 ns per
-    entry): the running sum of the smallest k is the residual of keeping the
-    other n - k, so j_p = n - (number of running sums below mu / weight), and
-    the threshold is the smallest kept E_i.
+    Each point's positive E_i sorted ascending: the running sum of the
+    smallest k is the residual of keeping the others, so j_p = n_pos - (number
+    of running sums below mu / weight), and the threshold is the smallest kept
+    E_i (ties kept). Compiled (skypoint/light/ray_kernels.py); a point whose
+    allowance is under its smallest E_i skips the sort.
     """
-    positive = unshadowed > 0.0
-    n_pos = positive.sum(axis=1).astype(np.int32)
+    from skypoint.light.ray_kernels import plan_columns
+
+    et = unshadowed if columns else unshadowed.T
+    n_pts = et.shape[1]
     if weight is None:
-        return LodPlan(np.zeros(len(unshadowed), np.float32), n_pos)
-    n_el = unshadowed.shape[1]
+        return LodPlan(np.zeros(n_pts, np.float32), (et > 0.0).sum(axis=0).astype(np.int32))
     allowed = (mu / np.maximum(np.asarray(weight, np.float64), 1e-30)).astype(np.float32)
-    es = np.sort(unshadowed, axis=1)                           # ascending
-    run = np.cumsum(es, axis=1)                                # residual of dropping the k smallest
-    dropped = (run < allowed[:, None]).sum(axis=1)             # largest k with R < allowed
-    j = np.maximum(n_el - dropped, np.minimum(min_elements, n_pos))
-    j = np.minimum(j, n_pos)
-    rows = np.arange(len(es))
-    thr = es[rows, np.clip(n_el - j, 0, n_el - 1)]
-    thr = np.where(j == 0, np.inf, np.maximum(thr, np.float32(1e-30))).astype(np.float32)
-    # ties at the threshold are all evaluated
-    used = np.where(j == 0, 0, (unshadowed >= thr[:, None]).sum(axis=1)).astype(np.int32)
+    if normals is not None and n_pts:
+        # points of one flat facet share their normal, hence their E_i and its order
+        uniq, first, inverse = np.unique(np.asarray(normals, np.float32), axis=0, return_index=True,
+                                         return_inverse=True)
+        if len(uniq) * 8 <= n_pts:
+            return _plan_shared(np.asarray(et[:, first], np.float32).T, inverse.ravel(), allowed, min_elements)
+    thr, used = plan_columns(np.asarray(et, np.float32), allowed, min_elements)
+    return LodPlan(thr, used)
+
+
+def _plan_shared(e_groups: np.ndarray, group: np.ndarray, allowed: np.ndarray, min_elements: int) -> LodPlan:
+    """plan_lod for points sharing a few E_i rows: e_groups (G, n), group (N,)
+    the row of each point; one sort and running sum per row, a binary search per point."""
+    n_el = e_groups.shape[1]
+    es = np.sort(e_groups, axis=1)                     # ascending, zeros first
+    run = np.cumsum(es, axis=1, dtype=np.float32)
+    n_pos = (es > 0).sum(axis=1)
+    thr = np.empty(len(group), np.float32)
+    used = np.empty(len(group), np.int32)
+    order = np.argsort(group, kind="stable")
+    bounds = np.searchsorted(group[order], np.arange(len(es) + 1))
+    for g in range(len(es)):
+        idx = order[bounds[g]:bounds[g + 1]]
+        if len(idx) == 0:
+            continue
+        m = int(n_pos[g])
+        dropped = np.searchsorted(run[g], allowed[idx], side="left")   # running sums below the allowance
+        j = np.minimum(np.maximum(n_el - dropped, min(min_elements, m)), m)
+        t = np.maximum(es[g, np.clip(n_el - j, 0, n_el - 1)], np.float32(1e-30))
+        k = n_el - np.searchsorted(es[g], t, side="left")            # ties at the threshold are kept
+        thr[idx] = np.where(j == 0, np.inf, t)
+        used[idx] = np.where(j == 0, 0, k)
     return LodPlan(thr, used)
 
 

@@ -35,7 +35,7 @@ def _row_counts(et):
 
 
 @numba.njit(parallel=True, cache=True)
-def _fill_element_rays(et, offsets, origins, normals, table, cls, straddle, representative, rays, lin):
+def _fill_element_rays(et, offsets, origins, normals, table, cls, straddle, representative, rays):
     rows, n = et.shape
     s = table.shape[1]
     for r in numba.prange(rows):
@@ -44,7 +44,6 @@ def _fill_element_rays(et, offsets, origins, normals, table, cls, straddle, repr
             e = et[r, p]
             if e == 0.0:
                 continue
-            lin[k] = r * n + p
             c = cls[p] % s
             dx, dy, dz = table[r, c, 0], table[r, c, 1], table[r, c, 2]
             if e < straddle[r]:
@@ -68,19 +67,35 @@ def count_pairs(et: np.ndarray) -> np.ndarray:
 
 def element_rays(et: np.ndarray, offsets: np.ndarray, origins: np.ndarray, normals: np.ndarray,
                  table: np.ndarray, cls: np.ndarray, straddle: np.ndarray, representative: np.ndarray,
-                 rays: np.ndarray) -> np.ndarray:
-    """Fill rays (offsets[-1], 6) for every nonzero et (rows, N); returns lin (M,) int64.
+                 rays: np.ndarray) -> None:
+    """Fill rays (offsets[-1], 6) for every nonzero et (rows, N), row by row.
 
     origins (N, 3) float32, normals (N, 3) float32 unit; table (rows, S, 3)
     float32: the direction of row r for points of class c is table[r, c % S];
     cls (N,) int64; a pair with et < straddle[r] whose direction lies behind
     the point's plane takes representative[r] instead (in front of the plane).
+    Ray k is the k-th nonzero of et in row-major order (see scale_pairs).
     """
-    lin = np.empty(int(offsets[-1]), np.int64)
     _fill_element_rays(np.ascontiguousarray(et, np.float32), offsets, origins, normals,
                        np.ascontiguousarray(table, np.float32), cls, straddle.astype(np.float32),
-                       np.ascontiguousarray(representative, np.float32), rays, lin)
-    return lin
+                       np.ascontiguousarray(representative, np.float32), rays)
+
+
+@numba.njit(parallel=True, cache=True)
+def _scale_pairs(et, offsets, factor):
+    rows, n = et.shape
+    for r in numba.prange(rows):
+        k = offsets[r]
+        for p in range(n):
+            if et[r, p] != 0.0:
+                et[r, p] *= factor[k]
+                k += 1
+
+
+def scale_pairs(et: np.ndarray, offsets: np.ndarray, factor: np.ndarray) -> None:
+    """Multiply the k-th nonzero of et (rows, N) by factor[k] (the visibility of
+    ray k of element_rays: bool or float32), in place."""
+    _scale_pairs(et, offsets, factor)
 
 
 @numba.njit(parallel=True, cache=True)
@@ -112,3 +127,151 @@ def pair_rays(lin: np.ndarray, n_pts: int, origins: np.ndarray, normals: np.ndar
     table[row, cls[point] % S], mirrored into the point's half-space if behind it."""
     _fill_pair_rays(np.asarray(lin, np.int64), int(n_pts), origins, normals,
                     np.ascontiguousarray(table, np.float32), cls, rays)
+
+
+# --- LOD plan and the dropped energy (paper §3.3) ---------------------------
+# The plan needs each point's E_i in ascending order; numpy's row sort plus
+# cumsum and masks on a (points, elements) array cost more than the rays LOD
+# saved. Here a point whose allowance is below its smallest E_i (the common
+# case near the path) needs one pass, the others a histogram and a sort of
+# the one bin where the running sum crosses the allowance.
+
+#: Linear bins of [0, max E_i] of the plan's histogram: the running sum is
+#: walked bin by bin, and only the bin where it crosses the allowance (and the
+#: one holding the threshold) is sorted, ~m/64 values instead of m.
+PLAN_BINS = 64
+
+
+@numba.njit(cache=True)
+def _kth_smallest(buf, m, k, scale, count, work):
+    """The k-th smallest (0-based) of buf[:m], by the histogram count (bins of width 1/scale)."""
+    nb = len(count)
+    acc = 0
+    b = 0
+    while acc + count[b] <= k:
+        acc += count[b]
+        b += 1
+    w = 0
+    for i in range(m):
+        if min(int(buf[i] * scale), nb - 1) == b:
+            work[w] = buf[i]
+            w += 1
+    part = work[:w]
+    part.sort()
+    return part[k - acc]
+
+
+@numba.njit(parallel=True, cache=True)
+def _plan_columns(et, allowed, min_elements, thr, used):
+    n_el, n = et.shape
+    nb = PLAN_BINS
+    block = 64
+    for blk in numba.prange((n + block - 1) // block):
+        p0, p1 = blk * block, min(n, (blk + 1) * block)
+        # copy the block's columns row by row: reading one column of the
+        # element-major array would touch a page per element for every point
+        tile = np.empty((block, n_el), np.float32)
+        for r in range(n_el):
+            for p in range(p0, p1):
+                tile[p - p0, r] = et[r, p]
+        buf = np.empty(n_el, np.float32)
+        work = np.empty(n_el, np.float32)
+        count = np.empty(nb, np.int64)
+        total = np.empty(nb, np.float32)
+        for p in range(p0, p1):
+            m = 0
+            lo = np.float32(np.inf)
+            hi = np.float32(0.0)
+            for r in range(n_el):
+                e = tile[p - p0, r]
+                if e > 0.0:
+                    buf[m] = e
+                    m += 1
+                    lo = min(lo, e)
+                    hi = max(hi, e)
+            a = allowed[p]
+            if m == 0:
+                thr[p], used[p] = np.inf, 0
+                continue
+            if a <= lo:             # even the smallest E_i is over the allowance: keep all
+                thr[p], used[p] = lo, m
+                continue
+            scale = nb / (hi * 1.000001)
+            count[:] = 0
+            total[:] = 0.0
+            for i in range(m):
+                b = min(int(buf[i] * scale), nb - 1)
+                count[b] += 1
+                total[b] += buf[i]
+            # c = how many of the smallest E_i sum to less than the allowance
+            run = np.float32(0.0)
+            c = 0
+            b = 0
+            while b < nb and run + total[b] < a:
+                run += total[b]
+                c += count[b]
+                b += 1
+            if b < nb and count[b] > 0:     # the crossing bin, value by value
+                w = 0
+                for i in range(m):
+                    if min(int(buf[i] * scale), nb - 1) == b:
+                        work[w] = buf[i]
+                        w += 1
+                part = work[:w]
+                part.sort()
+                for i in range(w):
+                    run += part[i]
+                    if run < a:
+                        c += 1
+                    else:
+                        break
+            j = min(max(m - c, min(min_elements, m)), m)
+            if j == 0:
+                thr[p], used[p] = np.inf, 0
+                continue
+            t = max(_kth_smallest(buf, m, m - j, scale, count, work), np.float32(1e-30))
+            k = 0
+            for i in range(m):              # ties at the threshold are kept too
+                if buf[i] >= t:
+                    k += 1
+            thr[p], used[p] = t, k
+
+
+def plan_columns(et: np.ndarray, allowed: np.ndarray, min_elements: int) -> tuple[np.ndarray, np.ndarray]:
+    """(threshold (N,) float32, used (N,) int32) for unshadowed E_i et (n, N) and
+    per-point residual allowances (N,) lux; skypoint.light.lod.plan_lod's rule."""
+    n = et.shape[1]
+    thr = np.empty(n, np.float32)
+    used = np.empty(n, np.int32)
+    _plan_columns(et, np.asarray(allowed, np.float32), int(min_elements), thr, used)
+    return thr, used
+
+
+@numba.njit(parallel=True, cache=True)
+def _drop_below(et, thr, cell, dropped):
+    n_el, n = et.shape
+    block = 64
+    for b in numba.prange((n + block - 1) // block):
+        p1 = min(n, (b + 1) * block)
+        for r in range(n_el):
+            c = cell[r]
+            if c >= 0:
+                for p in range(b * block, p1):      # branch-free: vectorises
+                    e = et[r, p]
+                    d = e if e < thr[p] else np.float32(0.0)
+                    dropped[c, p] += d
+                    et[r, p] = e - d
+            else:
+                for p in range(b * block, p1):
+                    e = et[r, p]
+                    et[r, p] = np.float32(0.0) if e < thr[p] else e
+
+
+def drop_below(et: np.ndarray, thr: np.ndarray, cell: np.ndarray | None, n_cells: int) -> np.ndarray | None:
+    """Zero every E_i < thr[p] of et (n, N) in place; returns the dropped energy
+    summed per coarse cell (n_cells, N) float32 (cell (n,) the cell of each
+    element), or None without cells."""
+    dropped = np.zeros((max(n_cells, 1), et.shape[1]), np.float32)
+    c = np.full(et.shape[0], -1, np.int64) if cell is None else np.asarray(cell, np.int64)
+    _drop_below(et, np.asarray(thr, np.float32), c, dropped)
+    return None if cell is None else dropped

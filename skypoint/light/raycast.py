@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from skypoint import defaults
-from skypoint.light.ray_kernels import count_pairs, element_rays, pair_rays
+from skypoint.light.ray_kernels import count_pairs, drop_below, element_rays, pair_rays, scale_pairs
 from skypoint.scene import Scene
 
 
@@ -129,10 +129,10 @@ class RaycastBackend:
         origins = offset_origins(points, normals)
         out = {"all": (et.T @ self.colour).astype(np.float64)}
         dropped = None
-        if np.any(thr > 0):
-            keep = et >= thr[None, :]
-            dropped = np.where(keep, np.float32(0.0), et)
-            et *= keep
+        lod = bool(np.any(thr > 0))
+        if lod:
+            cells = self.cells
+            dropped = drop_below(et, thr, None if cells is None else cells.cell, 0 if cells is None else len(cells))
             out["eval"] = (et.T @ self.colour).astype(np.float64)
         else:
             out["eval"] = out["all"]
@@ -140,18 +140,17 @@ class RaycastBackend:
         m_el = int(offsets[-1])
         # coarse-cell rays for the dropped energy, shared inside small groups
         cell = None
-        if self.cells is not None and dropped is not None:
-            cell = self._cell_rays(self.cells.matrix @ dropped, share, h)   # (C, N) dropped lux
+        if dropped is not None:
+            cell = self._cell_rays(dropped, share, h)   # (C, N) dropped lux
         m = m_el + (0 if cell is None else len(cell["lin"]))
         rays = self.rays.buffer(m)
-        lin = element_rays(et, offsets, origins, normals, self.strata_dirs[0], cls, self.straddle,
-                           self.representative, rays[:m_el])
-        e_flat = et.ravel()
+        element_rays(et, offsets, origins, normals, self.strata_dirs[0], cls, self.straddle,
+                     self.representative, rays[:m_el])
         if cell is not None and len(cell["lin"]):
             pair_rays(cell["lin"], n_pts, origins, normals, self.cells.table, cell["cls"], rays[m_el:])
         if self.samples == 1:
             hit = self.rays.occluded(rays)
-            e_flat[lin[hit[:m_el]]] = 0.0
+            scale_pairs(et, offsets, ~hit[:m_el])
         else:
             vis = (~self.rays.occluded(rays)).astype(np.float32)
             for k in range(1, self.samples):
@@ -159,7 +158,7 @@ class RaycastBackend:
                              self.representative, rays[:m_el])
                 vis[:m_el] += ~self.rays.occluded(rays[:m_el])
             vis[:m_el] /= self.samples
-            e_flat[lin] *= vis[:m_el]
+            scale_pairs(et, offsets, vis[:m_el])
             hit = vis < 0.5        # cell rays: cast once, with the first sample
         out["vis"] = (et.T @ self.colour).astype(np.float64)
         if cell is not None:
