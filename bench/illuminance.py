@@ -24,6 +24,7 @@ import tomllib
 import numpy as np
 
 from skypoint.light.illuminance import IlluminanceEngine
+from skypoint.light.lod import exposure_white
 from skypoint.light.viewpoints import points_from_path
 from skypoint.render.tonemap import auto_exposure, linear_to_srgb, tone_map
 from skypoint.samples.boxes import boxes_sample
@@ -126,8 +127,7 @@ def main() -> None:
                   f" 90th percentile {np.percentile(tex, 90) * 100:.1f} cm over {len(tex)} maps")
         eng.close()
         results[backend] = (t_off, off)
-    white = float(np.maximum(el.directions[:, 2], 0.0) @ el.energy) + max(
-        0.0, sky.sun.direct_normal_illuminance * float(sky.sun.direction[2]))
+    white = exposure_white(el, sky.sun)
     if args.sweep and "raycast" in results:
         from skypoint.light.result import LodInputs
         step = slice(None, None, args.sweep_step)

@@ -214,6 +214,9 @@ ROWS = [("points", "points acquired", "{:,.0f}"), ("acquire_s", "acquisition (s)
         ("still_full_s", "still, every element (s)", "{:.1f}"), ("still_lod_s", "still, LOD (s)", "{:.1f}"),
         ("still_speedup", "still LOD speed-up (×)", "{:.2f}"),
         ("still_mean_diff_8bit", "still LOD mean 8-bit difference", "{:.2f}"),
+        ("still_pixel_lod_s", "still, per-pixel LOD (s)", "{:.1f}"),
+        ("still_pixel_speedup", "still per-pixel LOD speed-up (×)", "{:.2f}"),
+        ("still_pixel_mean_diff_8bit", "still per-pixel LOD mean 8-bit difference", "{:.2f}"),
         ("db_bytes", "database size (bytes)", "{:,.0f}")]
 
 
@@ -313,7 +316,8 @@ def main(argv: list[str] | None = None) -> None:
         a, b = still.pop("_images")
         res.update(still)
         print(f"  still: full {res['still_full_s']:.1f} s, LOD {res['still_lod_s']:.1f} s, "
-              f"diff {res['still_mean_diff_8bit']:.2f}/255", flush=True)
+              f"diff {res['still_mean_diff_8bit']:.2f}/255; per-pixel LOD {res['still_pixel_lod_s']:.1f} s, "
+              f"diff {res['still_pixel_mean_diff_8bit']:.2f}/255", flush=True)
         res.update(rerender_experiment(scene, sky, path, elements, args.rerender_frames))
         print(f"  re-render: {res['rerender_s_per_frame']:.1f} s per frame", flush=True)
         from PIL import Image

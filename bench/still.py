@@ -2,39 +2,61 @@
 512x512, two shadow-map regions; the full image against the LOD image.
 
 Prints seconds for each, the speed-up and the mean 8-bit difference beside the
-paper's figures (107.2 s vs 69.8 s, 1.5x, mean difference 7.2).
+paper's figures (107.2 s vs 69.8 s, 1.5x, mean difference 7.2), then the same
+frame with LOD per pixel sample (each pixel a database-like point, alpha M_p /
+d_p^2 = 1) at mu = white/8, measured against the same full image.
 Run: python bench/still.py [--backend auto|gpu|raycast] [--triangles N] [--frame K] [--out DIR]
 """
 from __future__ import annotations
 
 import argparse
+import os
 import tomllib
 from pathlib import Path
 
 import numpy as np
 
+from skypoint.light.lod import exposure_white
 from skypoint.render.still import render_frame
 from skypoint.render.tonemap import exposure_for_sky, to_8bit
 from skypoint.samples.boxes import boxes_sample
 from skypoint.sky import sky_from_dict, split_sky
 
 
+#: mu of the per-pixel LOD row, as a fraction of the exposure white: the
+#: largest power of two whose mean 8-bit difference stays well under the
+#: issue's 2/255 on the boxes frame (white/8: 0.36 mean, 99th percentile 3;
+#: white/4 is already at LOD_MIN_ELEMENTS everywhere).
+PIXEL_MU_WHITE_FRACTION = 1.0 / 8.0
+
+
 def compare(scene, sky, path, elements, frame: int, backend: str = "auto", mu: float | None = None,
-            granularity: str = "polygon") -> dict:
+            granularity: str = "polygon", pixel_mu: float | None = None) -> dict:
     """The full image against the LOD image of one frame, same exposure; "_images"
-    holds both as sRGB uint8 (full, lod). bench/paper.py calls this too."""
+    holds both as sRGB uint8 (full, lod). Also the per-pixel LOD image at
+    pixel_mu (default PIXEL_MU_WHITE_FRACTION x white): still_pixel_* keys.
+    bench/paper.py calls this too."""
     k = exposure_for_sky(sky)
     render_frame(scene, sky, path, frame, lod=True, elements=elements, backend=backend)  # warm-up (compile, BVH)
     full = render_frame(scene, sky, path, frame, lod=False, elements=elements, backend=backend)
     lod = render_frame(scene, sky, path, frame, lod=True, elements=elements, backend=backend, mu=mu,
                        granularity=granularity)
-    a, b = to_8bit(full.linear, k), to_8bit(lod.linear, k)
+    if pixel_mu is None:
+        pixel_mu = PIXEL_MU_WHITE_FRACTION * exposure_white(elements, sky.sun)
+    pix = render_frame(scene, sky, path, frame, lod=True, elements=elements, backend=backend, mu=pixel_mu,
+                       granularity="pixel")
+    a, b, c = to_8bit(full.linear, k), to_8bit(lod.linear, k), to_8bit(pix.linear, k)
     diff = np.abs(a.astype(int) - b.astype(int))
+    diff_pix = np.abs(a.astype(int) - c.astype(int))
     used = lod.elements_used[lod.elements_used > 0]
     return {"elements": len(elements), "still_full_s": full.seconds["total"], "still_lod_s": lod.seconds["total"],
             "still_speedup": full.seconds["total"] / lod.seconds["total"],
             "still_mean_diff_8bit": float(diff.mean()), "still_max_diff_8bit": int(diff.max()),
             "still_mean_elements_lod": float(used.mean()) if used.size else 0.0, "still_frame": frame,
+            "still_pixel_mu": float(pixel_mu), "still_pixel_lod_s": pix.seconds["total"],
+            "still_pixel_speedup": full.seconds["total"] / pix.seconds["total"],
+            "still_pixel_mean_diff_8bit": float(diff_pix.mean()),
+            "still_pixel_p99_diff_8bit": float(np.percentile(diff_pix, 99)),
             "backend": backend, "_images": (a, b)}
 
 
@@ -74,6 +96,9 @@ def main() -> None:
     print(f"{'mean 8-bit difference':24s} {r['still_mean_diff_8bit']:10.3f} {7.2:8.1f}")
     print(f"{'max 8-bit difference':24s} {r['still_max_diff_8bit']:10d}")
     print(f"{'mean elements (LOD)':24s} {r['still_mean_elements_lod']:10.1f}")
+    print(f"per-pixel LOD, mu {r['still_pixel_mu']:.0f} lux px: {r['still_pixel_lod_s']:.2f} s, speed-up"
+          f" {r['still_pixel_speedup']:.2f}x, mean 8-bit difference {r['still_pixel_mean_diff_8bit']:.3f}"
+          f" (99th percentile {r['still_pixel_p99_diff_8bit']:.0f}) | load {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

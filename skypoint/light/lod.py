@@ -114,13 +114,18 @@ def _plan_shared(e_groups: np.ndarray, group: np.ndarray, allowed: np.ndarray, m
     return LodPlan(thr, used)
 
 
-def default_mu(elements, sun, ambient: str = "scaled") -> float:
-    """Default mu (lux x pixels): a fraction of the exposure white, the unshadowed
-    horizontal sky + sun lux that tonemap maps to 0.8. The fraction depends on how
-    well the residual is estimated: LOD_MU_CELLS_WHITE_FRACTION with coarse-cell
-    visibility ("cells"), LOD_MU_WHITE_FRACTION for the ambient residuals."""
+def exposure_white(elements, sun) -> float:
+    """The exposure white (lux): an unshadowed white horizontal surface's sky + sun
+    illuminance, which tonemap maps to 0.8; mu defaults are fractions of it."""
     white = float(np.maximum(elements.directions[:, 2], 0.0) @ elements.energy)
     if sun is not None:
         white += max(0.0, sun.direct_normal_illuminance * float(sun.direction[2]))
+    return white
+
+
+def default_mu(elements, sun, ambient: str = "scaled") -> float:
+    """Default mu (lux x pixels): a fraction of exposure_white. The fraction depends
+    on how well the residual is estimated: LOD_MU_CELLS_WHITE_FRACTION with
+    coarse-cell visibility ("cells"), LOD_MU_WHITE_FRACTION for the ambient residuals."""
     frac = defaults.LOD_MU_CELLS_WHITE_FRACTION if ambient == "cells" else defaults.LOD_MU_WHITE_FRACTION
-    return frac * white
+    return frac * exposure_white(elements, sun)
