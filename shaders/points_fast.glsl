@@ -1,24 +1,26 @@
 // Single-pass point rasteriser, hot pass (paper §4.3 playback; Schuetz et al.
-// 2021): one thread per point of the visible chunks (work[c] = first point,
-// count). A point whose surfel certainly projects under FAST_PX px in radius
-// owns the pixel its centre falls in: one atomicMax of its complemented
-// packed key (points_key.glsl). A medium one (screen box within MEDIUM_PX of
-// its centre, most points on the path) is splatted here over a fixed 4x4
-// box: its surfel's ellipse and depth linearised at the centre (a 2x2 map
+// 2021): one thread per slot of the frame's blocks (blocks[slot >> 6] = first
+// point, count | surfel growth << 16: a run of one chunk's points, the prefix
+// the point LOD keeps, whose surfels grow to stand for the points left out).
+// A point whose surfel certainly projects under FAST_PX px in radius owns the
+// pixel its centre falls in: one atomicMax of its complemented packed key
+// (points_key.glsl). A medium one (screen box within MEDIUM_PX of
+// its centre, most points on the path) is splatted here over its box (at
+// most 4x4 pixels): its surfel's ellipse and depth linearised at the centre (a 2x2 map
 // from the ellipse's unit disc to pixels, exact to well under a pixel at
 // these sizes), so per pixel a few multiply-adds replace the ray test.
 // Larger ones are appended to the large list
 // for points_large.glsl (exact ellipse splats), which writes the same keys;
 // the resolve then fetches the winner's colour by its slot. Per point this
 // pass reads 24 bytes: position (16, colour unused) and surfel (8).
-// Defines: LOCAL, PER_THREAD, GROUPS_PER_CHUNK, FAST_PX, MEDIUM_PX (<= 1.5), DIST_BIAS.
+// Defines: LOCAL, PER_THREAD, FAST_PX, MEDIUM_PX (<= 1.5), DIST_BIAS.
 #if defined COMPUTE_SHADER
 layout(local_size_x = LOCAL) in;
 
 layout(std430, binding = 0) readonly buffer Points { uvec4 points[]; };
 layout(std430, binding = 1) readonly buffer Surfels { uvec2 surfels[]; };
 layout(std430, binding = 2) buffer Keys { uint keys[]; };      // ~key, 0 = empty
-layout(std430, binding = 4) readonly buffer Work { uvec2 work[]; };
+layout(std430, binding = 4) readonly buffer Blocks { uvec2 blocks[]; };
 // [0..2] indirect dispatch size of points_large (x = ceil(count / LOCAL), 1, 1),
 // [3] count, then the packed slots of the large points.
 layout(std430, binding = 8) buffer Large { uint large_groups; uint large_y; uint large_z; uint large_count;
@@ -38,13 +40,13 @@ uniform float min_facing;  // COVER_MIN_FACING_COS
 #include "points_key.glsl"
 
 void main() {
-    uint chunk = gl_WorkGroupID.x / uint(GROUPS_PER_CHUNK);
-    uint sub = gl_WorkGroupID.x % uint(GROUPS_PER_CHUNK);
-    uvec2 wk = work[chunk];
     for (uint j = 0u; j < uint(PER_THREAD); ++j) {
-        uint local = (sub * uint(PER_THREAD) + j) * uint(LOCAL) + gl_LocalInvocationID.x;
-        if (local >= wk.y) break;
-        uint i = wk.x + local;
+        // LOCAL consecutive slots per step: a SIMD row of lanes shares a block
+        uint slot = (gl_WorkGroupID.x * uint(PER_THREAD) + j) * uint(LOCAL) + gl_LocalInvocationID.x;
+        uvec2 blk = blocks[slot >> 6u];
+        if ((slot & 63u) >= (blk.y & 0xFFFFu)) continue;
+        uint i = blk.x + (slot & 63u);
+        float grow = unpackHalf2x16(blk.y).y;
         vec3 pos = uintBitsToFloat(points[i].xyz);
         vec4 clip = view_proj * vec4(pos, 1.0);
         float d = clip.w;  // perspective: w = distance along the view axis
@@ -54,11 +56,12 @@ void main() {
         // off screen by more than a splat's reach
         if (any(lessThan(px, vec2(-max_half))) || any(greaterThan(px, vec2(size + max_half)))) continue;
         uvec2 surf = surfels[i];
-        float radius = unpackHalf2x16(surf.y).x;
+        float radius = unpackHalf2x16(surf.y).x * grow;
         bool fast, medium = false;
         vec2 du = vec2(1.0, 0.0), dv = vec2(0.0, 1.0), wg = vec2(0.0), ext = vec2(0.0);
         if (has_normal != 0) {
             Surfel s = unpack_surfel(pos, surf.x, surf.y);
+            s.inv_r /= grow;
             vec3 to_eye = eye - pos;
             if (dot(s.n, to_eye) < min_facing * length(to_eye)) continue;
             // bounding sphere of the surfel, stretched off-axis by <= 1 / cos^2
@@ -81,24 +84,26 @@ void main() {
         } else {
             fast = splat_k * radius < 1.5 * d;  // the square rounds to 1 px
         }
-        uint slot = (chunk << 12u) | local;
         for (bool go = medium; go; go = false) {
             float det = du.x * dv.y - dv.x * du.y;
             mat2 to_disc = mat2(dv.y, -du.y, -dv.x, du.x) / det;  // inverse of mat2(du, dv)
-            ivec2 lo = ivec2(ceil(px - ext - 0.5));  // ext <= 1.5: at most 4 pixel centres a side
+            // the pixel centres (x + 0.5) within ext of the centre, clipped to
+            // the image: at most 4 a side (ext <= 1.5), 2 when ext < 1 (most);
+            // a lane's loops end at its own box, so a SIMD row of small splats
+            // does not pay for the largest possible box
+            ivec2 lo = max(ivec2(ceil(px - ext - 0.5)), ivec2(0));
+            ivec2 hi = min(ivec2(floor(px + ext - 0.5)), size - 1);
             float q0 = log2(d) * depth_scale + depth_offset;
-            for (int y = 0; y < 4; ++y)
-                for (int x = 0; x < 4; ++x) {
-                    ivec2 pix = lo + ivec2(x, y);
-                    vec2 o = vec2(pix) + 0.5 - px;
+            for (int y = lo.y; y <= hi.y; ++y)
+                for (int x = lo.x; x <= hi.x; ++x) {
+                    vec2 o = vec2(x, y) + 0.5 - px;
                     vec2 ab = to_disc * o;
-                    if (dot(ab, ab) > 1.0 || any(lessThan(pix, ivec2(0))) || any(greaterThanEqual(pix, size)))
-                        continue;
+                    if (dot(ab, ab) > 1.0) continue;
                     float dist = length(o);
                     // relative depth change; log2(1 + e) to second order (e < 5 %: error < 0.01 %)
                     float e = (1.0 + dot(ab, wg)) * (1.0 + DIST_BIAS * dist / (dist + 0.5)) - 1.0;
                     float q = clamp(q0 + depth_scale * 1.4426950 * (e - 0.5 * e * e), 0.0, 4094.0);
-                    atomicMax(keys[pix.y * size.x + pix.x], ~((uint(q) << 20u) | slot));
+                    atomicMax(keys[y * size.x + x], ~((uint(q) << 20u) | slot));
                 }
         }
         // a loop, not an if: llvmpipe runs both sides of an if under a lane

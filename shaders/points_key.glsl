@@ -6,8 +6,9 @@
 //                log2(depth) * depth_scale + depth_offset (a step is
 //                log2(far / near) / 4094 in log2, ~0.17 % of the depth for
 //                far / near = 1000: finer than DEPTH_TOL);
-//   bits 19..0   the point's slot among the frame's visible chunks:
-//                chunk slot (8 bits, work[slot]) << 12 | index in the chunk.
+//   bits 19..0   the point's slot: its rank among the points drawn this
+//                frame, handed out in blocks of 64 (block slot >> 6 holds
+//                the first point; skypoint.render.points.frame_blocks).
 //
 // The smallest key per pixel wins (kept complemented with atomicMax so a zero-
 // cleared buffer is empty; q <= 4094 keeps ~key != 0). Before quantising, the

@@ -11,7 +11,7 @@ layout(local_size_x = LOCAL) in;
 layout(std430, binding = 0) readonly buffer Points { uvec4 points[]; };
 layout(std430, binding = 1) readonly buffer Surfels { uvec2 surfels[]; };
 layout(std430, binding = 2) buffer Keys { uint keys[]; };      // ~key, 0 = empty
-layout(std430, binding = 4) readonly buffer Work { uvec2 work[]; };
+layout(std430, binding = 4) readonly buffer Blocks { uvec2 blocks[]; };  // as points_fast.glsl
 layout(std430, binding = 8) readonly buffer Large { uint large_groups; uint large_y; uint large_z; uint large_count;
                                                     uint large[]; };
 
@@ -32,7 +32,9 @@ void main() {
     uint at = gl_GlobalInvocationID.x;
     if (at >= large_count) return;
     uint slot = large[at];
-    uint i = work[slot >> 12u].x + (slot & 4095u);
+    uvec2 blk = blocks[slot >> 6u];
+    uint i = blk.x + (slot & 63u);
+    float grow = unpackHalf2x16(blk.y).y;  // the point LOD's surfel growth
     vec3 pos = uintBitsToFloat(points[i].xyz);
     vec4 clip = view_proj * vec4(pos, 1.0);
     float d0 = clip.w;
@@ -44,6 +46,7 @@ void main() {
     float half_side = 0.0;
     if (has_normal != 0) {
         s = unpack_surfel(pos, surf.x, surf.y);
+        s.inv_r /= grow;
         // screen half-extent of the ellipse, linearised at its centre
         vec2 r = 1.0 / s.inv_r;
         vec4 cu = view_proj * vec4(s.u * r.x, 0.0), cv = view_proj * vec4(s.v * r.y, 0.0);
@@ -52,7 +55,7 @@ void main() {
         // 5 % for the perspective the linearisation misses on near surfels
         ext = min(1.05 * sqrt(du * du + dv * dv), vec2(float(max_half)));
     } else {
-        half_side = 0.5 * clamp(floor(splat_k * unpackHalf2x16(surf.y).x / d0 + 0.5), 1.0, 2.0 * float(max_half));
+        half_side = 0.5 * clamp(floor(splat_k * grow * unpackHalf2x16(surf.y).x / d0 + 0.5), 1.0, 2.0 * float(max_half));
         ext = vec2(half_side);
     }
     // pixels whose centres (x + 0.5) lie within ext of the centre

@@ -31,7 +31,7 @@ uniform float exposure;
 #include "points_octahedral.glsl"
 layout(std430, binding = 0) readonly buffer Points { uvec4 points[]; };  // x, y, z, RGB9E5
 layout(std430, binding = 1) readonly buffer Surfels { uvec2 surfels[]; };
-layout(std430, binding = 4) readonly buffer Work { uvec2 work[]; };      // first point, count
+layout(std430, binding = 4) readonly buffer Blocks { uvec2 blocks[]; };  // first point, count | growth << 16
 layout(std430, binding = 5) readonly buffer PointLux { float point_lux[]; };
 uniform mat4 view_proj;
 uniform vec3 eye;
@@ -40,7 +40,7 @@ uniform int has_normal;
 // Index of the point holding complemented key k.
 uint winner(uint k) {
     uint slot = (~k) & 0xFFFFFu;
-    return work[slot >> 12u].x + (slot & 4095u);
+    return blocks[slot >> 6u].x + (slot & 63u);
 }
 
 // Display-linear rgb and lux/pi x exposure of covered pixel p.
@@ -131,7 +131,20 @@ void main() {
     // loops, not ifs: llvmpipe runs both sides of an if under a lane mask but
     // skips a loop no lane enters, so covered blocks pay for neither branch
     bool sky = false;
-    for (bool empty = !covered; empty; empty = false) sky = !fill(pix);
+    for (bool empty = !covered; empty; empty = false) {
+#if FILL_MIN > 4
+        // a crack needs an edge neighbour (only 4 of the 8 are corners): deep
+        // in the sky 4 reads, not 8 (clamped at the image's edge to this
+        // pixel, which is empty)
+        ivec2 a = max(pix - 1, ivec2(0)), b = min(pix + 1, size - 1);
+        bool edge = (keys[pix.y * size.x + a.x] | keys[pix.y * size.x + b.x]
+                     | keys[a.y * size.x + pix.x] | keys[b.y * size.x + pix.x]) != 0u;
+#else
+        bool edge = true;
+#endif
+        sky = true;
+        for (bool go = edge; go; go = false) sky = !fill(pix);
+    }
     for (bool go = sky; go; go = false) emit(vec4(sky_at(pix, size, exposure), 0.0), 0.0, 0.0, exposure);
 }
 #endif

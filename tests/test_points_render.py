@@ -92,6 +92,33 @@ def test_sky_map_lookup_matches_the_sky_model():
 
 @pytest.mark.gl
 @pytest.mark.parametrize("method", ["compute", "points"])
+def test_the_sky_behind_the_points_is_the_sky_model_towards_each_pixel(gl_ctx, method):
+    """The sky (a cube map resampled from the lat-long map) and the sRGB
+    encoding (square roots, no pow) match the model through tonemap.to_8bit,
+    across cube faces and their seams."""
+    from skypoint.render.points import PointRenderer
+    from skypoint.render.tonemap import exposure_for_sky, to_8bit
+    from skypoint.sky.model import make_sky, make_sun
+
+    sky = make_sky(12, horizontal_illuminance=16000, sun=make_sun(32, 225, 70000))
+    k = exposure_for_sky(sky, stops=2.0)  # brighter: fewer pixels clip to white
+    cloud = make_cloud([[0.0, 0.0, -500.0]], [[1.0, 1.0, 1.0]], [1e-4])  # out of every view
+    r = PointRenderer(gl_ctx, cloud, (64, 48), sky_map(sky), method)
+    for target in ([10.0, 0.0, 3.0], [-3.0, -7.0, 8.0], [0.01, 0.0, 10.0], [7.0, 7.0, 0.5]):
+        view = View(np.zeros(3), np.array(target), 90.0, 0.1, 100.0, (64, 48))
+        w, h = view.resolution
+        x, y = np.meshgrid((np.arange(w) + 0.5) / w * 2 - 1, 1 - (np.arange(h) + 0.5) / h * 2)
+        b = view.ray_basis()
+        d = x[..., None] * b[0] + y[..., None] * b[1] + b[2]
+        d = (d / np.linalg.norm(d, axis=-1, keepdims=True)).reshape(-1, 3)
+        ref = to_8bit((sky.luminance(d)[:, None] * sky.colour(d)).reshape(h, w, 3), k).astype(float)
+        diff = np.abs(r.render_srgb(view, k).astype(float) - ref)
+        assert diff.mean() < 0.05 and diff.max() <= 1.0, (target, diff.mean(), diff.max())
+    r.release()
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("method", ["compute", "points"])
 def test_one_point_lights_its_pixel_and_the_rest_is_sky(gl_ctx, method):
     view = _view()
     p = _pixel_point(view, 3, 5, 10.0)
@@ -147,6 +174,32 @@ def test_a_one_pixel_crack_is_filled_but_a_silhouette_does_not_grow(gl_ctx):
     assert f.coverage[4, 4] == 0.5
     np.testing.assert_allclose(f.linear[4, 4], np.mean(rgb[:len(ring)], axis=0), rtol=RGB9E5_REL)
     assert np.all(f.coverage[:, 8] == 0) and np.all(f.coverage[:, 10] == 0)
+
+
+@pytest.mark.gl
+def test_point_lod_draws_a_far_dense_wall_with_fewer_points_and_the_same_image(gl_ctx):
+    """A wall 40 m away sampled at ~36 points per pixel: with LOD about
+    LOD_POINTS_PER_PIXEL per pixel are drawn, the image keeps its coverage
+    and (a smooth colour ramp) its colours."""
+    from skypoint.render import points as P
+
+    view = View(np.zeros(3), np.array([0.0, 40.0, 0.0]), 60.0, 0.1, 100.0, (64, 64))
+    g = np.arange(-10.0, 10.0, 0.12)
+    x, z = np.meshgrid(g, g)
+    pts = np.stack([x.ravel(), np.full(x.size, 40.0), z.ravel()], axis=1)
+    rgb = np.repeat((50.0 + 2.0 * pts[:, :1]), 3, axis=1)
+    cloud = make_cloud(pts, rgb, np.full(len(pts), 0.12**2), normal=np.tile([0.0, -1.0, 0.0], (len(pts), 1)))
+    r = P.PointRenderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64))
+    r.lod = None
+    full = r.render(view, 1e-2)
+    all_drawn = r.points_drawn
+    r.lod = P.LOD_POINTS_PER_PIXEL
+    lod = r.render(view, 1e-2)
+    r.release()
+    assert r.points_drawn < 0.25 * all_drawn
+    assert ((full.coverage > 0) != (lod.coverage > 0)).mean() < 0.005
+    both = (full.coverage > 0) & (lod.coverage > 0)
+    assert np.abs(full.linear[both] - lod.linear[both]).mean() < 0.3  # the ramp is 1.4 per pixel
 
 
 @pytest.fixture(scope="module")

@@ -4,17 +4,25 @@ with the sky behind it, fast on llvmpipe and on real GPUs.
 Two methods, chosen by name:
 - "compute": a compute-shader rasteriser after Schuetz et al. (2021) in a
   32-bit single-pass form (llvmpipe has no 64-bit atomics): one pass over the
-  visible points keeps per pixel the smallest packed key (12-bit log depth,
+  drawn points keeps per pixel the smallest packed key (12-bit log depth,
   lengthened <= POINT_KEY_DIST_BIAS by the distance to the pixel centre, over
-  the point's 20-bit slot among the visible chunks: shaders/points_key.glsl);
-  small and medium surfels are splatted there (points_fast.glsl), the few
-  large ones by an indirect dispatch (points_large.glsl); the fullscreen
-  resolve fetches each winner's colour, fills 1-2 px cracks and shows the sky.
-  Frames with more than PACKED_MAX_CHUNKS visible chunks fall back to the
-  two-pass form (depth bucket then distance by atomics, then the point holding
-  the key writes its colour: points_depth.glsl, points_colour.glsl).
+  the point's 20-bit slot, its rank among the frame's drawn points:
+  shaders/points_key.glsl, frame_blocks); small and medium surfels are
+  splatted there (points_fast.glsl), the few large ones by an indirect
+  dispatch (points_large.glsl); the fullscreen resolve fetches each winner's
+  colour, fills 1-2 px cracks and shows the sky. Frames drawing more than
+  PACKED_MAX_SLOTS points fall back to the two-pass form without LOD (depth
+  bucket then distance by atomics, then the point holding the key writes its
+  colour: points_depth.glsl, points_colour.glsl).
 - "points": plain GL_POINTS with the same splat size, the fallback where
   compute shaders are missing and the baseline of bench/playback.py.
+
+Point LOD (compute): a far chunk draws only a prefix of its points
+(points_cloud.lod_order makes every prefix an even subset), about
+LOD_POINTS_PER_PIXEL per pixel its surface can cover
+(points_view.lod_chunks), with its surfels grown to stand for the rest:
+points denser than pixels add nothing to the image. On the boxes path it
+draws ~30 % fewer points, changing 0.01 % of the pixels' coverage.
 
 Splats: a point is its surfel (the database's coverage ellipse). One whose
 bounding sphere projects under POINT_FAST_SPLAT_PX takes the fast path (the
@@ -25,8 +33,11 @@ that sub-pixel camera motion leaves between 1-px splats.
 
 The single pass reads 24 bytes per point (position and RGB9E5 colour, 16,
 of which the colour is unused; surfel, 8); the resolve reads the winners'
-colour (and lux, linear frames only). Data stays resident: positions and colours are uploaded once; per frame only
-the list of visible chunks goes up and only the final image comes back.
+colour (and lux, linear frames only). Data stays resident: positions and
+colours are uploaded once; per frame only the frame's blocks go up and only
+the final image comes back. The sky is a cube map (sky_cube) and the sRGB
+encoding has no pow (shaders/points_sky.glsl): both were a quarter of the
+resolve on llvmpipe.
 """
 from __future__ import annotations
 
@@ -37,23 +48,30 @@ import numpy as np
 from skypoint import defaults
 from skypoint.errors import InputError
 from skypoint.render.points_cloud import PointCloud
-from skypoint.render.points_view import View, visible_chunks
+from skypoint.render.points_view import View, lod_chunks
 
 METHODS = ("compute", "points")
-#: The single-pass key (shaders/points_key.glsl): 12 bits of log depth over
-#: 20 bits of slot = visible chunk (8 bits) << 12 | index in the chunk, so a
-#: frame with at most PACKED_MAX_CHUNKS visible chunks of <= 4096 points takes
-#: the single pass; more fall back to the two-pass key.
+#: The single-pass key (shaders/points_key.glsl): 12 bits of log depth over a
+#: 20-bit slot, the point's rank among the points drawn this frame, which the
+#: frame hands out in blocks of BLOCK_POINTS (a block: a run of one chunk's
+#: points, blocks[slot >> 6]). A frame drawing more than PACKED_MAX_SLOTS
+#: slots falls back to the two-pass key (without LOD).
 PACKED_DEPTH_STEPS = 4095
-PACKED_MAX_CHUNKS = 256
-PACKED_CHUNK_POINTS = 4096
+BLOCK_POINTS = 64
+PACKED_MAX_SLOTS = 1 << 20
 #: Splats whose screen box reaches at most this far (px) from the centre are
-#: drawn in the hot pass over a fixed 4x4 box (points_fast.glsl): 1.5 px is
+#: drawn in the hot pass over their box of at most 4x4 pixels (points_fast.glsl): 1.5 px is
 #: the most a 4-pixel-centre row can hold.
 MEDIUM_PX = 1.5
 #: Workgroup size and points per thread of the compute passes (issue 6: 128-256).
 LOCAL = 128
 PER_THREAD = 8
+#: Point LOD (points_view.lod_chunks): a far chunk draws this many points per
+#: pixel its surface can cover, its surfels grown by sqrt(count / drawn) so
+#: they stand for the points left out. Drawn points that small take the
+#: one-pixel path; at 2.5 per pixel (a lower bound: the area is taken face-on
+#: at the box's nearest depth) the crack fill closes what sampling leaves.
+LOD_POINTS_PER_PIXEL = 2.5
 
 
 def octahedral8(normal: np.ndarray) -> np.ndarray:
@@ -79,6 +97,44 @@ def rgb9e5(rgb: np.ndarray) -> np.ndarray:
     return m[:, 0] | (m[:, 1] << 9) | (m[:, 2] << 18) | (exp.astype(np.uint32) << 27)
 
 
+#: GL's cube map faces (+x, -x, +y, -y, +z, -z): the direction of face
+#: coordinates (sc, tc) in [-1, 1] is major * axis + sc * s_axis + tc * t_axis
+#: (OpenGL 4.5 table 8.19, with s, t = (sc, tc + 1) / 2).
+_CUBE_FACES = (((1, 0, 0), (0, 0, -1), (0, -1, 0)), ((-1, 0, 0), (0, 0, 1), (0, -1, 0)),
+               ((0, 1, 0), (1, 0, 0), (0, 0, 1)), ((0, -1, 0), (1, 0, 0), (0, 0, -1)),
+               ((0, 0, 1), (1, 0, 0), (0, -1, 0)), ((0, 0, -1), (-1, 0, 0), (0, -1, 0)))
+
+
+def sky_cube(table: np.ndarray) -> np.ndarray:
+    """(6, f, f, 3) float32 cube map faces (GL order, row 0 at t = 0) of the
+    lat-long sky map `table` (hs, ws, 3) (points_sky.sky_map; the horizon
+    between its rows hs/2 - 1 and hs/2), f = ws / 4 (>= 4), which keeps the
+    map's texel angle (0.35 degrees for the 1024-wide default). Bilinear as
+    points_sky.sample_sky_map, but a texel above the horizon reads only rows
+    above it and one below only rows below: resampling would otherwise blur
+    the horizon's step (to the ground's black under CIE skies) over twice
+    the map's texel, a visible band at 512 px."""
+    h, w = table.shape[:2]
+    f = max(w // 4, 4)
+    c = (np.arange(f) + 0.5) / f * 2.0 - 1.0
+    tc, sc = np.meshgrid(c, c, indexing="ij")
+    faces = []
+    for major, s_axis, t_axis in _CUBE_FACES:
+        d = np.asarray(major, float) + sc[..., None] * np.asarray(s_axis, float) + tc[..., None] * np.asarray(t_axis, float)
+        d /= np.linalg.norm(d, axis=-1, keepdims=True)
+        u = np.mod(np.arctan2(d[..., 0], d[..., 1]), 2 * np.pi) / (2 * np.pi) * w - 0.5
+        v = np.arccos(np.clip(d[..., 2], -1, 1)) / np.pi * h - 0.5
+        up = d[..., 2] >= 0.0
+        v = np.where(up, np.clip(v, 0, max(h // 2 - 1, 0)), np.clip(v, min(h // 2, h - 1), h - 1))
+        u0, v0 = np.floor(u).astype(int), np.floor(v).astype(int)
+        v1 = np.where(up, np.minimum(v0 + 1, max(h // 2 - 1, 0)), np.minimum(v0 + 1, h - 1))
+        fu, fv = (u - u0)[..., None], (v - v0)[..., None]
+        a, b = u0 % w, (u0 + 1) % w
+        faces.append((table[v0, a] * (1 - fu) + table[v0, b] * fu) * (1 - fv)
+                     + (table[v1, a] * (1 - fu) + table[v1, b] * fu) * fv)
+    return np.ascontiguousarray(np.stack(faces), np.float32)
+
+
 def pack_points(cloud: PointCloud) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """GPU layout, three arrays: (n, 4) uint32 [x, y, z float bits (m), RGB9E5
     colour (cd/m^2)] read by every pass; (n, 2) uint32 [snorm8 octahedral
@@ -100,6 +156,29 @@ def pack_points(cloud: PointCloud) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         surf[:, 1] = half.view(np.uint32).reshape(n)
     lux = np.zeros(n, np.float32) if cloud.lux is None else np.asarray(cloud.lux, np.float32)
     return pts, surf, lux
+
+
+def frame_blocks(first: np.ndarray, count: np.ndarray, drawn: np.ndarray) -> np.ndarray:
+    """The single pass's work: (b, 2) uint32 blocks [first point, points |
+    half-float surfel growth << 16] of <= BLOCK_POINTS points each, covering
+    the first drawn[c] of the count[c] points from first[c] of each chunk c
+    (the prefix LOD keeps); the growth sqrt(count / drawn) keeps the drawn
+    surfels' area the chunk's. Padded with empty blocks to whole workgroups
+    (LOCAL * PER_THREAD slots); slot s is point blocks[s >> 6].x + (s & 63)."""
+    drawn = np.asarray(drawn, np.int64)
+    nb = -(-drawn // BLOCK_POINTS)
+    total = int(nb.sum())
+    per_group = LOCAL * PER_THREAD // BLOCK_POINTS
+    out = np.zeros((-(-total // per_group) * per_group, 2), np.uint32)
+    if not total:
+        return out
+    chunk = np.repeat(np.arange(len(drawn)), nb)
+    offset = (np.arange(total) - np.repeat(np.cumsum(nb) - nb, nb)) * BLOCK_POINTS
+    grow = np.sqrt(np.asarray(count, np.float64) / np.maximum(drawn, 1)).astype(np.float16)
+    out[:total, 0] = np.asarray(first, np.int64)[chunk] + offset
+    out[:total, 1] = (np.minimum(drawn[chunk] - offset, BLOCK_POINTS).astype(np.uint32)
+                      | (grow.view(np.uint16).astype(np.uint32)[chunk] << 16))
+    return out
 
 
 _PARKING: dict[int, object] = {}
@@ -149,27 +228,32 @@ class PointRenderer:
         self._pts = ctx.buffer(pts.tobytes() or bytes(16))
         self._surf = ctx.buffer(surf.tobytes() or bytes(16))
         self._lux = ctx.buffer(lux.tobytes() or bytes(16))
-        h, w = sky_table.shape[:2]
-        self._sky = ctx.texture((w, h), 3, np.ascontiguousarray(sky_table, np.float32).tobytes(), dtype="f4")
-        self._sky.repeat_y = False
+        cube = sky_cube(sky_table)
+        self._sky = ctx.texture_cube(cube.shape[1:3][::-1], 3, cube.tobytes(), dtype="f4")
         self._programs: dict[tuple[str, bool], object] = {}
         self._targets: dict[bool, object] = {}
+        #: points drawn per pixel a far chunk can cover (point LOD,
+        #: points_view.lod_chunks); None draws every point of the visible chunks
+        self.lod: float | None = LOD_POINTS_PER_PIXEL
+        self._chunk_counts = cloud.chunk_counts
+        self._chunk_area, self._chunk_axis_area = cloud.chunk_area()
         if method == "compute":
             w, h = self.size
             # per pixel: ~key, RGB9E5 colour, then (linear frames only) lux, depth
             self._pixels = [ctx.buffer(reserve=4 * w * h) for _ in range(4)]
-            self._work = ctx.buffer(reserve=8 * max(cloud.n_chunks, 1))
+            self._groups_per_chunk = -(-int(self._chunk_counts.max(initial=1)) // (LOCAL * PER_THREAD))
+            # the frame's blocks (single pass) or visible chunks (two-pass),
+            # grown as needed; (0, 0) entries pad the blocks to whole workgroups
+            self._work = ctx.buffer(reserve=8 * max(cloud.n_chunks, 1024))
             # the large-point list: indirect dispatch size (3), count, slots
-            self._large = ctx.buffer(reserve=16 + 4 * min(cloud.n_points, PACKED_MAX_CHUNKS * PACKED_CHUNK_POINTS) + 4)
-            self._packed_ok = int(np.diff(cloud.chunk_start).max(initial=0)) <= PACKED_CHUNK_POINTS
-            self._groups_per_chunk = max(defaults.POINT_CHUNK // (LOCAL * PER_THREAD), 1)
+            self._large = ctx.buffer(reserve=16 + 4 * min(cloud.n_points, PACKED_MAX_SLOTS) + 4)
         else:
             self._point_vaos: dict[bool, object] = {}
 
     # --- programs and targets ------------------------------------------------
     def _defines(self, display: bool) -> dict[str, object]:
         d: dict[str, object] = {"LOCAL": LOCAL, "PER_THREAD": PER_THREAD,
-                                "GROUPS_PER_CHUNK": max(defaults.POINT_CHUNK // (LOCAL * PER_THREAD), 1),
+                                "GROUPS_PER_CHUNK": self._groups_per_chunk if self.method == "compute" else 1,
                                 "DEPTH_TOL": f"{defaults.POINT_DEPTH_TOLERANCE:.6f}",
                                 "DEPTH_MANTISSA": defaults.POINT_DEPTH_KEY_MANTISSA_BITS,
                                 "FAST_PX": f"{defaults.POINT_FAST_SPLAT_PX:.6f}",
@@ -222,7 +306,7 @@ class PointRenderer:
         self._set(prog, "exposure", float(exposure))
         # mat3 uniform is column-major: columns = our rows, so ray_basis[i] is row i
         self._set(prog, "ray_basis", tuple(view.ray_basis().astype(np.float32).ravel()))
-        self._set(prog, "sky_map", 0)
+        self._set(prog, "sky_cube", 0)
         self._set(prog, "eye", tuple(np.asarray(view.eye, np.float32)))
         self._set(prog, "has_normal", int(self.cloud.normal is not None))
         self._set(prog, "min_facing", float(defaults.COVER_MIN_FACING_COS))
@@ -256,58 +340,67 @@ class PointRenderer:
 
     def _draw_compute(self, view: View, exposure: float, display: bool, fbo) -> None:
         t = self._lap("before", time.perf_counter())
-        vp = view.view_projection()
-        chunks = visible_chunks(self.cloud.chunk_bounds, vp)
         starts = self.cloud.chunk_start
-        work = np.stack([starts[chunks], starts[chunks + 1] - starts[chunks]], axis=1).astype(np.uint32)
-        self.points_drawn = int(work[:, 1].sum()) if len(work) else 0
-        if self._packed_ok and len(work) <= PACKED_MAX_CHUNKS:
-            self._draw_packed(view, exposure, display, work, t)
+        chunks, drawn = lod_chunks(self.cloud.chunk_bounds, self._chunk_counts, self._chunk_area,
+                                   self._chunk_axis_area, view, self.lod, BLOCK_POINTS)
+        blocks = frame_blocks(starts[chunks], self._chunk_counts[chunks], drawn)
+        if len(blocks) * BLOCK_POINTS <= PACKED_MAX_SLOTS:
+            self.points_drawn = int(drawn.sum())
+            self._draw_packed(view, exposure, display, blocks, t)
             return
+        # too many slots for the packed key: two passes over whole chunks
+        work = np.stack([starts[chunks], self._chunk_counts[chunks]], axis=1).astype(np.uint32)
+        self.points_drawn = int(work[:, 1].sum())
         used = self._pixels[:2] if display else self._pixels
         for buf in used:
             buf.clear()  # zero: no key (keys are stored complemented), black
         for binding, buf in zip((2, 3, 6, 7), used):
             buf.bind_to_storage_buffer(binding)
         t = self._lap("cull_clear", t)
-        if len(work):
-            self._work.write(work.tobytes())
-            self._pts.bind_to_storage_buffer(0)
-            self._surf.bind_to_storage_buffer(1)
-            self._work.bind_to_storage_buffer(4)
-            self._lux.bind_to_storage_buffer(5)
-            groups = len(work) * self._groups_per_chunk
-            for name in ("depth", "colour"):
-                prog = self._program(name, display)
-                self._uniforms(prog, view, exposure)
-                prog.run(groups)
-                self.ctx.memory_barrier()
-                t = self._lap(f"{name}_pass", t)
+        self._write_work(work)
+        self._pts.bind_to_storage_buffer(0)
+        self._surf.bind_to_storage_buffer(1)
+        self._work.bind_to_storage_buffer(4)
+        self._lux.bind_to_storage_buffer(5)
+        groups = len(work) * self._groups_per_chunk
+        for name in ("depth", "colour"):
+            prog = self._program(name, display)
+            self._uniforms(prog, view, exposure)
+            prog.run(groups)
+            self.ctx.memory_barrier()
+            t = self._lap(f"{name}_pass", t)
         prog = self._program("resolve", display)
         self._uniforms(prog, view, exposure)
         self.ctx.disable(self.ctx.DEPTH_TEST)
         self._vao(prog).render(vertices=3)
         self._lap("resolve", t)
 
-    def _draw_packed(self, view: View, exposure: float, display: bool, work: np.ndarray, t: float) -> None:
+    def _write_work(self, work: np.ndarray) -> None:
+        data = work.tobytes()
+        if len(data) > self._work.size:
+            self._work.orphan(len(data))
+        self._work.write(data)
+
+    def _draw_packed(self, view: View, exposure: float, display: bool, blocks: np.ndarray, t: float) -> None:
         """The single pass (shaders/points_fast.glsl, points_large.glsl) and the
-        packed resolve; work: (m, 2) uint32 [first point, count] of the visible
-        chunks, m <= PACKED_MAX_CHUNKS."""
+        packed resolve; blocks: (b, 2) uint32 from frame_blocks, b a whole
+        number of workgroups' worth, b * BLOCK_POINTS <= PACKED_MAX_SLOTS."""
         keys = self._pixels[0]
         keys.clear()
         keys.bind_to_storage_buffer(2)
         t = self._lap("cull_clear", t)
+        if len(blocks):
+            self._write_work(blocks)  # before binding: bind ranges are the size at bind time
         self._pts.bind_to_storage_buffer(0)
         self._surf.bind_to_storage_buffer(1)
         self._work.bind_to_storage_buffer(4)
         self._lux.bind_to_storage_buffer(5)
-        if len(work):
-            self._work.write(work.tobytes())
+        if len(blocks):
             self._large.write(np.array([0, 1, 1, 0], np.uint32).tobytes())
             self._large.bind_to_storage_buffer(8)
             prog = self._program("fast", False)
             self._uniforms(prog, view, exposure)
-            prog.run(len(work) * self._groups_per_chunk)
+            prog.run(len(blocks) * BLOCK_POINTS // (LOCAL * PER_THREAD))
             self.ctx.memory_barrier()
             t = self._lap("fast_pass", t)
             prog = self._program("large", False)

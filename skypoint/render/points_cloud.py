@@ -1,5 +1,13 @@
 """Points as the renderer wants them: plain arrays, sorted for cache locality
-and cut into chunks with bounds for CPU frustum culling (no GL here).
+and cut into chunks with bounds for CPU frustum culling and point LOD (no GL
+here).
+
+Chunks are runs of CHUNK_POINTS points along a Morton curve, so each is a
+compact piece of surface. Inside a chunk the points are ordered coarse to
+fine (lod_order): a prefix is every k-th point along the curve, an even
+subset of the chunk's surface, so a far chunk can be drawn as a prefix
+(points_view.lod_chunks) with its surfels grown to stand for the points
+left out.
 
 The renderer takes a PointCloud, not the database, so it can be tested on
 synthetic points and fed from any source.
@@ -10,10 +18,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from skypoint.defaults import POINT_CHUNK
-
 #: Database fields a PointCloud is read from.
 CLOUD_FIELDS = ("position", "normal", "rgb", "footprint", "lux", "frame")
+#: Points per culling chunk. 1024 rather than defaults.POINT_CHUNK's 4096:
+#: on the boxes path a quarter of the points in 4096-point chunks that pass
+#: the frustum test lie outside it (60 % on the last frames), and a smaller
+#: chunk's LOD follows its distance more closely. ~700 chunks for 720k points
+#: keep the CPU's per-frame culling under a millisecond.
+CHUNK_POINTS = 1024
 
 
 @dataclass(frozen=True)
@@ -28,7 +40,8 @@ class PointCloud:
     (n, 2) float32 its semi-axes (m): the ellipse through the corners of the
     pixel that acquired it, on its tangent plane (skypoint.db.coverage, the
     rule the database's acquisition used); None without normals.
-    chunk_start: (c + 1,) int64 offsets of the culling chunks (consecutive runs).
+    chunk_start: (c + 1,) int64 offsets of the culling chunks (consecutive runs;
+    inside each the points are in lod_order, so any prefix is an even subset).
     chunk_bounds: (c, 2, 3) float32 [min, max] corner of each chunk.
     """
 
@@ -50,6 +63,22 @@ class PointCloud:
     def n_chunks(self) -> int:
         return int(self.chunk_bounds.shape[0])
 
+    @property
+    def chunk_counts(self) -> np.ndarray:
+        """(c,) int64 points per chunk."""
+        return np.diff(self.chunk_start)
+
+    def chunk_area(self) -> tuple[np.ndarray, np.ndarray]:
+        """The surface each chunk stands for, for point LOD (points_view.lod_chunks):
+        (c,) float64 m^2, its footprints' sum, and (c, 3) the sums of footprint
+        x |normal_x|, |normal_y|, |normal_z| (without normals each the sum)."""
+        if not self.n_chunks:
+            return np.zeros(0), np.zeros((0, 3))
+        f = self.footprint.astype(np.float64)
+        at = self.chunk_start[:-1]
+        weight = np.ones((len(f), 3)) if self.normal is None else np.abs(self.normal.astype(np.float64))
+        return np.add.reduceat(f, at), np.add.reduceat(f[:, None] * weight, at, axis=0)
+
 
 def morton_order(position: np.ndarray, bits: int = 10) -> np.ndarray:
     """(n,) int64 permutation sorting points along a 3-D Morton (Z-order) curve,
@@ -66,17 +95,41 @@ def morton_order(position: np.ndarray, bits: int = 10) -> np.ndarray:
     return np.argsort(code, kind="stable")
 
 
+def lod_order(n: int, chunk: int) -> np.ndarray:
+    """(n,) int64 permutation of 0..n-1 that keeps runs of `chunk` in place and
+    orders each run for LOD: index i of a run (bits = log2 of the run
+    length) is on level bits - trailing zeros of i (0 for i = 0), levels
+    coarse to fine, each level in its original order. So a prefix holding
+    levels 0..L is every 2^(bits - L)-th point of the run, evenly spread,
+    and consecutive points stay near each other along the run (a level in
+    Morton order: the renderer's SIMD lanes then touch nearby pixels). A
+    prefix that ends inside a level is twice as dense over the part of the
+    run that level has reached: at least half its mean density everywhere.
+    (Bit-reversed order would spread that part too, but scatters the lanes:
+    8 % more time per point on llvmpipe.)"""
+    local = np.arange(n, dtype=np.int64) % max(chunk, 1)
+    bits = max(int(chunk - 1).bit_length(), 1)
+    tz = np.full(n, bits, np.int64)  # i = 0: level 0
+    for b in range(bits - 1, -1, -1):
+        tz = np.where((local != 0) & (local % (1 << b) == 0) & (tz == bits), b, tz)
+    level = bits - tz
+    level[local == 0] = 0
+    run = np.arange(n, dtype=np.int64) // max(chunk, 1)
+    return np.lexsort((local, level, run))
+
+
 def make_cloud(position: np.ndarray, rgb: np.ndarray, footprint: np.ndarray, lux: np.ndarray | None = None,
                normal: np.ndarray | None = None, acquired_from: np.ndarray | None = None,
-               chunk: int = POINT_CHUNK) -> PointCloud:
-    """Sort points in Morton order and chunk them. Arrays as in PointCloud
+               chunk: int = CHUNK_POINTS) -> PointCloud:
+    """Sort points in Morton order, chunk them, order each chunk for LOD
+    (lod_order). Arrays as in PointCloud
     (any float dtype; copied to float32). acquired_from: (n, 3) eye of the
     frame that acquired each point (shapes its surfel); None: a facing disc."""
     position = np.asarray(position, np.float32).reshape(-1, 3)
     n = position.shape[0]
     rgb = np.asarray(rgb, np.float32).reshape(n, 3)
     footprint = np.asarray(footprint, np.float32).reshape(n)
-    order = morton_order(position)
+    order = morton_order(position)[lod_order(n, chunk)]
     position, rgb, footprint = position[order], rgb[order], footprint[order]
     if lux is not None:
         lux = np.asarray(lux, np.float32).reshape(n)[order]

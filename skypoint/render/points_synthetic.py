@@ -134,6 +134,7 @@ def acquire_points(ctx, scene: Scene, path: CameraPath, sky, frames=None, dedupe
             cloud = make_cloud(cat["position"], cat["rgb"], cat["footprint"], normal=cat["normal"],
                                acquired_from=path.eyes[cat["frame"]])
             r = PointRenderer(ctx, cloud, path.resolution, blank)
+            r.lod = None  # coverage of every point, as the database's acquisition tests it
             drawn = r.render(view, 1.0)
             # covered: a point drawn at the mesh's depth there (one behind a wall covers nothing)
             tol = g.depth * (COVER_REL + _pixel_angle(view) * _tan_incidence(view, g, normals))

@@ -1,5 +1,9 @@
 """One camera the point renderer draws from: a frame of the path, or the free
-camera of `play`. Also the CPU frustum test of chunk bounds (no GL here)."""
+camera of `play`. Also the CPU side of a frame's point selection (no GL here):
+the frustum test of chunk bounds, and the point LOD that draws only a prefix
+of a far chunk (points_cloud stores each chunk's points in an order whose
+every prefix is an even subset), because points denser than pixels add
+nothing to the image but time."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -50,16 +54,63 @@ class View:
         return np.stack([r * t * self.aspect, u * t, f])
 
 
-def visible_chunks(bounds: np.ndarray, view_projection: np.ndarray) -> np.ndarray:
-    """Indices (m,) int64 of chunks whose box (c, 2, 3) is not wholly outside
-    one clip plane of view_projection (4, 4): conservative frustum culling."""
+_CORNERS = np.stack(np.meshgrid([0, 1], [0, 1], [0, 1], indexing="ij"), -1).reshape(8, 3) == 0
+
+
+def _cull(bounds: np.ndarray, view_projection: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(indices (m,) int64 of the chunks not wholly outside one clip plane,
+    their boxes' nearest view depth (m,) m: the least clip w of a corner)."""
     if bounds.shape[0] == 0:
-        return np.zeros(0, np.int64)
-    corners = np.stack(np.meshgrid([0, 1], [0, 1], [0, 1], indexing="ij"), -1).reshape(8, 3)
-    pts = np.where(corners[None, :, :] == 0, bounds[:, None, 0, :], bounds[:, None, 1, :]).astype(np.float64)
-    clip = np.concatenate([pts, np.ones(pts.shape[:2] + (1,))], axis=-1) @ view_projection.T  # (c, 8, 4)
+        return np.zeros(0, np.int64), np.zeros(0)
+    pts = np.where(_CORNERS[None], bounds[:, None, 0, :], bounds[:, None, 1, :]).astype(np.float64)
+    clip = pts @ view_projection[:, :3].T + view_projection[:, 3]  # (c, 8, 4)
     x, y, z, w = clip[..., 0], clip[..., 1], clip[..., 2], clip[..., 3]
     outside = np.zeros(bounds.shape[0], bool)
     for side in (x, -x, y, -y, z, -z):
         outside |= np.all(side > w, axis=1)
-    return np.flatnonzero(~outside)
+    keep = np.flatnonzero(~outside)
+    return keep, w[keep].min(axis=1)
+
+
+def visible_chunks(bounds: np.ndarray, view_projection: np.ndarray) -> np.ndarray:
+    """Indices (m,) int64 of chunks whose box (c, 2, 3) is not wholly outside
+    one clip plane of view_projection (4, 4): conservative frustum culling."""
+    return _cull(bounds, view_projection)[0]
+
+
+def lod_chunks(bounds: np.ndarray, counts: np.ndarray, area: np.ndarray, axis_area: np.ndarray, view: View,
+               points_per_pixel: float | None, least: int = 64) -> tuple[np.ndarray, np.ndarray]:
+    """The frame's point selection: (visible chunk indices (m,) int64, points
+    to draw of each (m,) int64, a prefix of the chunk).
+
+    bounds (c, 2, 3) chunk boxes, counts (c,) their points, area (c,) m^2 the
+    surface they stand for (the sum of their footprints), axis_area (c, 3)
+    the sums of footprint * |normal_x|, |normal_y|, |normal_z|
+    (PointCloud.chunk_area). A chunk whose surface can cover at most P pixels
+    draws min(count, max(ceil(points_per_pixel * P), least)) points (fewer
+    than a block of the renderer's saves next to nothing); None draws every
+    point of the visible chunks.
+
+    P bounds the projection from above, so the density drawn on screen is at
+    least points_per_pixel: the area seen towards the box's centre direction
+    w, sum_x axis_area_x |w_x| (>= sum footprint |n . w|), plus area x the
+    box's angular radius for directions off w, at most area; at the box's
+    nearest view depth d and at the image corner, where a pixel's solid angle
+    is least: P = that * focal^2 / d^2 * sqrt(1 + tan_x^2 + tan_y^2). A box
+    reaching the near plane draws everything."""
+    vis, depth = _cull(bounds, view.view_projection())
+    n = np.asarray(counts, np.int64)[vis]
+    if points_per_pixel is None or not len(vis):
+        return vis, n
+    box = np.asarray(bounds, np.float64)[vis]
+    to_box = box.mean(axis=1) - view.eye
+    dist = np.maximum(np.linalg.norm(to_box, axis=1), 1e-9)
+    spread = np.arcsin(np.minimum(0.5 * np.linalg.norm(box[:, 1] - box[:, 0], axis=1) / dist, 1.0))
+    a = np.asarray(area, np.float64)[vis]
+    seen = np.minimum(np.abs(np.asarray(axis_area, np.float64)[vis] * (to_box / dist[:, None])).sum(axis=1)
+                      + a * spread, a)
+    t = np.tan(np.radians(view.fov_y) / 2.0)
+    corner = np.sqrt(1.0 + t * t * (1.0 + view.aspect**2))
+    pixels = seen * (view.focal_px() / np.maximum(depth, view.near)) ** 2 * corner
+    want = np.maximum(np.ceil(points_per_pixel * pixels), least)
+    return vis, np.where(depth > view.near, np.minimum(n, want), n).astype(np.int64)
