@@ -107,7 +107,7 @@ def database_experiment(scene, sky, sky_toml, path, n_elements: int, db_path: Pa
             "points_per_frame": per_frame, "_db_keys": keys}
 
 
-def mu_sweep(scene, sky, path, elements, db_path: Path, keys: dict, factors=(0.125, 0.5, 1, 4, 16, 64),
+def mu_sweep(scene, sky, path, elements, db_path: Path, keys: dict, factors=(1 / 32, 1 / 8, 1 / 2, 1, 2, 8, 64),
              sample: int = 40_000) -> list[dict]:
     """LOD error vs speed-up as mu varies, on a random sample of the database's points."""
     from skypoint.db import open_database
@@ -128,9 +128,9 @@ def mu_sweep(scene, sky, path, elements, db_path: Path, keys: dict, factors=(0.1
     t_full = time.perf_counter() - t
     e_full = full.sky_lux + full.sun_lux
     ok = e_full > 1.0
-    from skypoint.light.illuminance import choose_backend
+    from skypoint.light.illuminance import default_ambient
 
-    mu0 = default_mu(elements, sky.sun, "cells" if choose_backend("auto") == "raycast" else "scaled")
+    mu0 = default_mu(elements, sky.sun, default_ambient("auto"))
     out = []
     for f in factors:
         t = time.perf_counter()

@@ -216,11 +216,6 @@ LOD_PIXEL_SOLID_ANGLE_SR: float = (2.0 * 0.5773502691896258 / 512.0) ** 2
 #: so a quarter of an 8-bit step, well under 1/255 in the image.
 LOD_MU_WHITE_FRACTION: float = 1.0 / 816.0
 
-#: Normal quantisation for the shared LOD order: an octahedral grid of
-#: LOD_NORMAL_BINS^2 cells (~1.4 deg at 64); points in one cell share the
-#: element order of the cell's mean normal (their own E_i still decide j_p).
-LOD_NORMAL_BINS: int = 64
-
 #: Shadow-map tile size (texels) per sky element and per region, and for the
 #: sun (sharper: the sun's shadow edge is the one a viewer sees).
 SHADOW_TILE_TEXELS: int = 256
@@ -280,25 +275,14 @@ LOD_MIN_ELEMENTS: int = 16
 REGION_MAX_SIZE_M: float = 64.0
 REGION_MIN_POINTS: int = 2048
 
-#: Coarse sky cells for the LOD residual (skypoint/light/cells.py): altitude
-#: band edges (deg) and azimuth sectors per band. Finer near the horizon,
-#: where the dropped (grazing) elements of street points lie and buildings
-#: cut the sky sector by sector.
-LOD_CELL_ALTITUDES_DEG: tuple = (0.0, 10.0, 25.0, 45.0, 90.0)
-LOD_CELL_SECTORS: tuple = (16, 12, 8, 4)
+#: Default mu with the sampled residual (the raycast default), as a fraction
+#: of the exposure white (see LOD_MU_WHITE_FRACTION). The sampled residual is
+#: unbiased, so mu bounds the light that is sampled rather than the error.
+#: Measured, LOD on vs off, mean |dE|/E of sky lux: the sparse 1700-point
+#: boxes test set 0.26 % at white/16, 0.40 % at white/4, 0.57 % at white/2,
+#: 0.89 % at white; dense bench points (boxes, 300k triangles, 40k points)
+#: 0.38 % at white/8 (1.23x fewer rays), 0.79 % at white/2 (1.53x). For scale:
+#: LOD off itself, one jittered ray per element, is 1.6 % from a converged
+#: 16-ray reference. white/4 keeps the test set at 0.4 %.
+LOD_MU_SAMPLED_WHITE_FRACTION: float = 1.0 / 4.0
 
-#: Default mu with the coarse-cell residual, as a fraction of the exposure
-#: white (see LOD_MU_WHITE_FRACTION). Measured (LOD on vs off, mean |dE|/E of
-#: sky lux): the sparse 1700-point boxes test set 0.82 % at white/128, 0.99 %
-#: at white/64, 1.24 % at white/32; dense bench points (boxes, 300k
-#: triangles) ~0.5 % at white/128, 0.75 % at white/32. The sparse set bounds
-#: it: white/128, ~1/6 of an 8-bit step over one pixel. (The scaled ambient
-#: gives 2.8 % at white/128 on the same points.)
-LOD_MU_CELLS_WHITE_FRACTION: float = 1.0 / 128.0
-
-#: Cell rays are pooled over runs of LOD_CELL_SHARE_POINTS points in Morton
-#: order with the same dominant normal axis (nearby, on one kind of surface),
-#: and a point casts towards every LOD_CELL_RAY_STRIDE-th cell only: each
-#: (group, cell) visibility then averages ~SHARE/STRIDE jittered rays.
-LOD_CELL_SHARE_POINTS: int = 16
-LOD_CELL_RAY_STRIDE: int = 4

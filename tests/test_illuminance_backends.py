@@ -118,18 +118,19 @@ def test_thin_wall_does_not_leak_and_ground_does_not_self_shadow():
     assert np.all(r.sky_lux[-1:] >= 0.999 * np.pi * 1000.0)
 
 
-def test_cell_residual_beats_scaled_ambient_at_equal_mu(boxes):
-    # mu = white/32 drops ~70 of ~410 elements a point: the coarse-cell
-    # visibility keeps |dE|/E near 1 % where the scaled ambient gives ~4.5 %
-    # (measured 1.24 % and 4.49 %); a factor 2 between them leaves margin
+def test_sampled_residual_beats_scaled_ambient_at_equal_mu(boxes):
+    # mu = white/4 (the raycast default) evaluates ~240 of ~420 elements a
+    # point one by one: sampling the rest keeps |dE|/E under 1 % (measured
+    # 0.40 %), the ambient scaled by the kept elements' visibility is far off
+    # (10.7 %; the paper's plain unshadowed ambient 16.7 %)
     scene, el, sun, vp = boxes
     off = IlluminanceEngine(scene, el, sun, backend="raycast").evaluate(vp.points, vp.normals)
     errors = {}
-    for ambient in ("cells", "scaled"):
+    for ambient in ("sampled", "scaled"):
         eng = IlluminanceEngine(scene, el, sun, backend="raycast", ambient=ambient)
-        eng.mu *= 128 / 32 if ambient == "cells" else 816 / 32
+        eng.mu = IlluminanceEngine(scene, el, sun, backend="raycast").mu
         on = eng.evaluate(vp.points, vp.normals, vp.lod)
         errors[ambient] = np.mean(np.abs(on.sky_lux - off.sky_lux) / off.sky_lux)
-        assert on.elements_used.mean() < 0.9 * off.elements_used.mean()
-    assert errors["cells"] < 0.5 * errors["scaled"]
-    assert errors["cells"] < 0.02
+        assert on.elements_used.mean() < 0.7 * off.elements_used.mean()
+    assert errors["sampled"] < 0.25 * errors["scaled"]
+    assert errors["sampled"] < 0.01

@@ -5,7 +5,7 @@ import sys
 
 import numpy as np
 
-from skypoint.light.lod import octahedral_cell, plan_lod, screen_weight
+from skypoint.light.lod import plan_lod, screen_weight
 from skypoint.light.regions import grid_regions, view_regions
 from skypoint.light.result import LodInputs
 from skypoint.light.sampling import point_hash, strata_directions
@@ -33,13 +33,6 @@ def test_screen_weight_is_pixels_covered():
     # 1 m^2 facing the viewer at 100 m subtends 1e-4 sr; at 1e-6 sr per pixel: 100 pixels
     w = screen_weight(LodInputs(np.array([100.0]), np.array([1.0]), np.array([1.0])), alpha=1e6)
     assert np.isclose(w[0], 100.0, rtol=1e-12)
-
-
-def test_octahedral_cells_separate_opposite_normals_and_join_near_ones():
-    n = np.array([[0, 0, 1.0], [0, 0, -1.0], [1, 0, 0], [0.9999, 0.01, 0]])
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
-    c = octahedral_cell(n)
-    assert c[0] != c[1] and c[2] == c[3]
 
 
 def test_strata_directions_lie_inside_their_elements():
@@ -81,24 +74,6 @@ def test_lod_maths_and_raycast_need_no_gl():
             "e.evaluate(np.zeros((1, 3)) + 5, np.array([[0, 0, 1.0]])); print('moderngl' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
-
-
-def test_sky_cells_partition_the_elements_and_sample_inside_their_bands():
-    from skypoint.light.cells import sky_cells
-    from skypoint.sky import make_sky, make_sun, split_sky
-
-    el = split_sky(make_sky(12, horizontal_illuminance=10000.0, sun=make_sun(40.0, 150.0, 50000.0)), elements=145)
-    edges = (0.0, 10.0, 25.0, 45.0, 90.0)
-    cells = sky_cells(el, edges, (16, 12, 8, 4))
-    # every element in exactly one cell; cell colours have luminance 1
-    np.testing.assert_array_equal(cells.matrix.sum(axis=0), 1.0)
-    np.testing.assert_allclose(cells.colour @ [0.2126, 0.7152, 0.0722], 1.0, rtol=1e-9)
-    # sampled directions lie in the altitude span of their cell's elements
-    alt_b = np.degrees(np.pi / 2 - el.bounds[:, :2])           # (n, 2) altitude max, min
-    alt_t = np.degrees(np.arcsin(cells.table[..., 2]))          # (C, S)
-    for c in range(len(cells)):
-        m = cells.cell == c
-        assert alt_t[c].min() >= alt_b[m, 1].min() - 1e-3 and alt_t[c].max() <= alt_b[m, 0].max() + 1e-3
 
 
 def test_plan_lod_layouts_and_shared_normals_agree():

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from skypoint.light.ray_kernels import count_pairs, drop_below, element_rays, pair_rays, scale_pairs
+from skypoint.light.ray_kernels import count_pairs, element_rays, scale_pairs, thin_below, weighted_sums
 
 
 def _case(seed: int = 0, rows: int = 7, n: int = 50, strata: int = 4):
@@ -38,7 +38,7 @@ def test_element_rays_are_the_nonzero_pairs_in_row_major_order():
     assert np.array_equal(rays[:, 3:], d)
 
 
-def test_scale_pairs_and_drop_below_follow_the_same_order():
+def test_scale_pairs_follow_the_ray_order():
     et, *_ = _case(1)
     offsets = count_pairs(et)
     row, pt = np.nonzero(et)
@@ -47,29 +47,23 @@ def test_scale_pairs_and_drop_below_follow_the_same_order():
     want[row[hit], pt[hit]] = 0.0
     scale_pairs(et, offsets, ~hit)
     assert np.array_equal(et, want)
-    # drop_below: energies under each point's threshold go into their cell's sum
-    et2, *_ = _case(3)
-    thr = np.random.default_rng(4).uniform(0, 8, et2.shape[1]).astype(np.float32)
-    cell = np.array([0, 1, 1, 2, 0, 2, 1])
-    low = et2 < thr[None, :]
-    want_dropped = np.stack([np.where(low & (cell[:, None] == c), et2, 0).sum(axis=0) for c in range(3)])
-    kept = np.where(low, 0.0, et2)
-    dropped = drop_below(et2, thr, cell, 3)
-    assert np.array_equal(et2, kept)
-    assert np.allclose(dropped, want_dropped, rtol=1e-6)
 
 
-def test_pair_rays_mirror_directions_behind_the_plane():
-    et, origins, normals, table, cls, _ = _case(5)
-    lin = np.flatnonzero(et)
-    n = et.shape[1]
-    rays = np.empty((len(lin), 6), np.float32)
-    pair_rays(lin, n, origins, normals, table, cls, rays)
-    row, pt = lin // n, lin % n
-    d = table[row, cls[pt]].astype(np.float64)
-    dot = np.einsum("ij,ij->i", d, normals[pt])
-    m = d - 2 * np.minimum(dot, 0)[:, None] * normals[pt]
-    m /= np.linalg.norm(m, axis=1, keepdims=True)
-    assert np.array_equal(rays[:, :3], origins[pt])
-    assert np.allclose(rays[:, 3:], m, atol=1e-6)
-    assert np.all(np.einsum("ij,ij->i", rays[:, 3:], normals[pt]) >= -1e-6)
+def test_thinning_keeps_the_bright_and_samples_the_dim_without_bias():
+    rng = np.random.default_rng(4)
+    rows, n = 300, 2000
+    e = rng.uniform(0.0, 10.0, (rows, 1)).astype(np.float32)
+    et = np.repeat(e, n, axis=1)                      # n points with the same E_i
+    thr = np.full(n, 6.0, np.float32)
+    colour = np.ones((rows, 3))
+    offset = rng.uniform(0.0, 1.0, n).astype(np.float32)
+    thin_below(et, thr, offset)
+    assert np.array_equal(et[e[:, 0] >= 6.0], np.repeat(e[e[:, 0] >= 6.0], n, axis=1))   # kept as they are
+    dim = e[:, 0] < 6.0
+    # each point samples about sum(E_i / thr) of the dim ones (systematic: within 1)
+    expect = float(e[dim, 0].sum() / 6.0)
+    assert np.all(np.abs((et[dim] > 0).sum(axis=0) - expect) <= 1.0)
+    # a sampled one counts thr: every point's weighted sum estimates the full sum
+    est = weighted_sums(et, thr, colour)[:, 0]
+    assert np.all(np.abs(est - e.sum()) <= 6.0 + 1e-3)       # off by at most one sample
+    assert abs(est.mean() - e.sum()) < 0.01 * e[dim].sum()   # and unbiased over start offsets

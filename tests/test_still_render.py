@@ -105,8 +105,9 @@ def test_lod_on_vs_off_differ_by_at_most_2_of_255(small_boxes):
 
 
 def test_pixel_granularity_lod_drops_more_and_stays_within_2_of_255(small_boxes):
-    """LOD per pixel sample (each pixel as a database point) at a 10x larger mu than the
-    default: still within the issue's 2/255 mean, with far fewer elements evaluated."""
+    """LOD per pixel sample (each pixel as a database point) at 4x the default mu
+    (the exposure white): still within the issue's 2/255 mean, with far fewer
+    elements evaluated one by one."""
     import tomllib
 
     from skypoint.light.lod import default_mu
@@ -118,7 +119,7 @@ def test_pixel_granularity_lod_drops_more_and_stays_within_2_of_255(small_boxes)
     elements = split_sky(sky, elements=120)
     k = exposure_for_sky(sky)
     full = render_frame(small_boxes.scene, sky, path, 10, lod=False, elements=elements)
-    mu = 10 * default_mu(elements, sky.sun, "cells")
+    mu = 4 * default_mu(elements, sky.sun, "sampled")
     px = render_frame(small_boxes.scene, sky, path, 10, lod=True, elements=elements, granularity="pixel", mu=mu)
     diff = np.abs(to_8bit(full.linear, k).astype(int) - to_8bit(px.linear, k).astype(int))
     assert diff.mean() <= 2.0

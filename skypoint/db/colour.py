@@ -74,12 +74,12 @@ def colour_database(db: PointDatabase, scene: Scene, sky, sky_toml: str, *, lod:
     sky_elements = split_sky(sky, elements=elements, epsilon=epsilon)
     sun = sky.sun if sky.sun is not None and sky.sun.direct_normal_illuminance > 0 else None
     if lod and mu is None:
-        from skypoint.light.illuminance import choose_backend
+        from skypoint.light.illuminance import default_ambient
         from skypoint.light.lod import default_mu
 
         # the engine's own default: it depends on the residual estimator the
-        # backend uses (coarse-cell visibility on raycast, scaled ambient on gpu)
-        mu = default_mu(sky_elements, sun, "cells" if choose_backend(backend) == "raycast" else "scaled")
+        # backend uses (sampled rays on raycast, scaled ambient on gpu)
+        mu = default_mu(sky_elements, sun, default_ambient(backend))
     eps = float(sky_elements.epsilon) if np.isfinite(sky_elements.epsilon) else None
     key = colouring_key(sky.fingerprint(), lod, mu, len(sky_elements), eps)
     have = db.find_colouring(key)

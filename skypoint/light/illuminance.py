@@ -4,11 +4,13 @@
     result = engine.evaluate(points, normals, lod)     # Illuminance, lux
 
 E_sky(p) = sum_i H_i(p) E_i(p) over the elements LOD keeps, plus the residual
-of the rest (raycast: weighted by the visibility of coarse sky cells,
-skypoint/light/cells.py, our extension; gpu: as ambient light scaled by the
-visible fraction of the kept elements); E_i = max(0, n . v_i) with v_i = L_i w_i d_i the
-element's illuminance vector (exact for a plane that sees the whole element),
-H_i visibility sampled inside the element (skypoint/light/sampling.py).
+of the rest: raycast samples the dropped elements (each with probability
+E_i / threshold, counting the threshold: an unbiased estimate, our extension
+of the paper's ambient term, skypoint/light/ray_kernels.py thin_below); gpu
+adds it as ambient light scaled by the visible fraction of the kept elements.
+E_i = max(0, n . v_i) with v_i = L_i w_i d_i the element's illuminance vector
+(exact for a plane that sees the whole element), H_i visibility sampled
+inside the element (skypoint/light/sampling.py).
 E_sun(p) = DNI * max(0, n . s) * H_sun(p).
 
 Backends: "raycast" (open3d/Embree, exact, the reference) and "gpu" (one shadow
@@ -31,7 +33,7 @@ from skypoint.scene import Scene
 from skypoint.sky.types import SkyElements, Sun
 
 BACKENDS = ("auto", "gpu", "raycast")
-AMBIENTS = ("auto", "cells", "scaled", "plain")
+AMBIENTS = ("auto", "sampled", "scaled", "plain")
 #: Rec.709 luminance weights: colours have luminance 1, so Y(rgb lux) = lux.
 LUMA = np.array([0.2126, 0.7152, 0.0722])
 
@@ -48,6 +50,12 @@ def choose_backend(backend: str) -> str:
         return "raycast" if is_software(shared_context()) else "gpu"
     except Exception:  # no GL at all: the ray caster always works
         return "raycast"
+
+
+def default_ambient(backend: str) -> str:
+    """The residual estimator "auto" means for a backend: "sampled" on raycast
+    (rays are what LOD saves), "scaled" on gpu (its maps are drawn anyway)."""
+    return "sampled" if choose_backend(backend) == "raycast" else "scaled"
 
 
 def morton_order(points: np.ndarray) -> np.ndarray:
@@ -70,10 +78,11 @@ class IlluminanceEngine:
         the exposure white that depends on the residual estimator); pixel_solid_angle: Omega_pixel (sr), alpha = 1/Omega.
     samples: visibility samples per (point, element) pair, 1..ELEMENT_STRATA
         (raycast: jittered rays; gpu: shadow maps per element at jittered directions).
-    ambient: "auto" (cells on raycast, scaled on gpu), "cells" (each coarse sky
-        cell's dropped energy times its visibility, rays pooled over nearby
-        points; raycast only), "scaled" (the residual times the visible fraction
-        of the evaluated elements) or "plain" (the unshadowed residual, as in the paper).
+    ambient: "auto" (sampled on raycast, scaled on gpu), "sampled" (the dropped
+        elements sampled with probability E_i / threshold, raycast only: every
+        sampled ray costs what LOD saves elsewhere, and the sum stays unbiased),
+        "scaled" (the residual times the visible fraction of the evaluated
+        elements) or "plain" (the unshadowed residual, as in the paper).
     gpu_options: keyword arguments of GpuVisibility (regions="grid"|"view",
         viewer=eye, n_regions=2, tile=..., sun_tile=...).
     """
@@ -90,21 +99,19 @@ class IlluminanceEngine:
         self.sun = sun if sun is not None and sun.direct_normal_illuminance > 0 else None
         self.backend = choose_backend(backend)
         if ambient == "auto":
-            ambient = "cells" if self.backend == "raycast" else "scaled"
-        if ambient == "cells" and self.backend != "raycast":
-            raise ValueError("ambient='cells' needs the raycast backend")
+            ambient = default_ambient(self.backend)
+        if ambient == "sampled" and self.backend != "raycast":
+            raise ValueError(f"ambient='{ambient}' needs the raycast backend")
         self.ambient, self.chunk = ambient, int(chunk)
         self.mu = default_mu(elements, self.sun, ambient) if mu is None else float(mu)
         self.alpha = 1.0 / float(pixel_solid_angle)
         self.vectors = (elements.directions * elements.energy[:, None]).astype(np.float32)  # (n, 3) v_i
         self.colour = np.asarray(elements.colour, np.float64)
         if self.backend == "raycast":
-            from skypoint.light.cells import sky_cells
             from skypoint.light.raycast import RaycastBackend
 
-            cells = sky_cells(elements) if ambient == "cells" else None
             self.visibility = RaycastBackend(scene, elements, self.sun, chunk=self.chunk, samples=samples,
-                                             cells=cells)
+                                             sampled=ambient == "sampled")
         else:
             from skypoint.light.gpu import GpuVisibility
 
@@ -138,11 +145,10 @@ class IlluminanceEngine:
             sun_lux[order] = self.sun.direct_normal_illuminance * cos * sun_vis
         return Illuminance(sky_rgb @ LUMA, sun_lux, sky_rgb, used_out)
 
-    def _residual(self, vis: np.ndarray, ev: np.ndarray, all_: np.ndarray,
-                  cells: np.ndarray | None) -> np.ndarray:
+    def _residual(self, vis: np.ndarray, ev: np.ndarray, all_: np.ndarray) -> np.ndarray:
         """(N, 3) sky RGB lux: evaluated sum vis plus the residual all_ - ev by self.ambient."""
-        if self.ambient == "cells":
-            return vis if cells is None else vis + cells
+        if self.ambient == "sampled":      # the residual's sampled rays are in vis already
+            return vis
         residual = all_ - ev
         if self.ambient == "scaled":
             e, v = ev @ LUMA, vis @ LUMA
@@ -162,12 +168,8 @@ class IlluminanceEngine:
             et = np.maximum(self.vectors @ nf.T, 0.0)                 # (n_el, N) E_i
             plan = plan_lod(et, nf, None if weight is None else weight[idx], self.mu, columns=True)
             used[idx] = plan.used
-            share = None
-            if weight is not None:   # cell-ray groups: runs of Morton order x dominant normal axis
-                axis = np.argmax(np.abs(nf), axis=1) * 2 + (nf[np.arange(len(nf)), np.argmax(np.abs(nf), axis=1)] > 0)
-                share = (idx // defaults.LOD_CELL_SHARE_POINTS) * 6 + axis
-            r = vb.chunk_visibility(p[idx], nf, et, plan.threshold, share)
-            rgb[idx] = self._residual(r["vis"], r["eval"], r["all"], r["cells"])
+            r = vb.chunk_visibility(p[idx], nf, et, plan.threshold)
+            rgb[idx] = self._residual(r["vis"], r["eval"], r["all"])
             sun[idx] = r["sun"]
             if progress is not None:
                 progress(min(s + self.chunk, n))
@@ -189,7 +191,7 @@ class IlluminanceEngine:
             all_rgb[sl] = e @ self.colour
             eval_rgb[sl] = np.where(mask, e, 0.0) @ self.colour
         vis_rgb, sun_vis = self.visibility.evaluate(p, nn, threshold, progress=progress)
-        return self._residual(vis_rgb, eval_rgb, all_rgb, None), sun_vis, used
+        return self._residual(vis_rgb, eval_rgb, all_rgb), sun_vis, used
 
     def close(self) -> None:
         """Release GL resources (raycast: nothing)."""

@@ -10,10 +10,14 @@ point's area projected towards the viewer at its nearest approach) and d_p
 that nearest distance (m): M_p / d_p^2 is the solid angle the point subtends,
 so alpha * M_p / d_p^2 is its size in screen pixels and R_sp is its lux error
 summed over the pixels it covers. The smallest j with R_sp(j) < mu is kept
-(j_p); the residual R_p(j_p) is added back as ambient light.
+(j_p); the residual R_p(j_p) is added back: by the paper as unshadowed
+ambient light; here (raycast) by sampling the dropped elements with
+probability E_i / E_threshold, which is unbiased, so mu bounds the light that
+is sampled rather than evaluated element by element, and the error is a
+fraction of it (std <= sqrt(E_threshold * R_p) / 2).
 
-Each point sorts its own positive E_i in compiled code (cheaper than sharing
-an order per normal cell, and exact).
+Points of one flat facet share their E_i, so they share one sort; otherwise
+each point's positive E_i are planned in compiled code (ray_kernels).
 """
 from __future__ import annotations
 
@@ -36,17 +40,6 @@ class LodPlan:
 
     threshold: np.ndarray
     used: np.ndarray
-
-
-def octahedral_cell(normals: np.ndarray, bins: int = defaults.LOD_NORMAL_BINS) -> np.ndarray:
-    """(N,) int64 octahedral cell index (0 .. bins^2-1) of unit normals (N, 3)."""
-    n = normals / np.maximum(np.abs(normals).sum(axis=1, keepdims=True), 1e-30)
-    x, y, z = n[:, 0], n[:, 1], n[:, 2]
-    fx = np.where(z < 0, (1 - np.abs(y)) * np.sign(x + 1e-30), x)
-    fy = np.where(z < 0, (1 - np.abs(x)) * np.sign(y + 1e-30), y)
-    ix = np.clip(((fx + 1) * 0.5 * bins).astype(np.int64), 0, bins - 1)
-    iy = np.clip(((fy + 1) * 0.5 * bins).astype(np.int64), 0, bins - 1)
-    return iy * bins + ix
 
 
 def screen_weight(lod: LodInputs, alpha: float) -> np.ndarray:
@@ -125,7 +118,7 @@ def exposure_white(elements, sun) -> float:
 
 def default_mu(elements, sun, ambient: str = "scaled") -> float:
     """Default mu (lux x pixels): a fraction of exposure_white. The fraction depends
-    on how well the residual is estimated: LOD_MU_CELLS_WHITE_FRACTION with
-    coarse-cell visibility ("cells"), LOD_MU_WHITE_FRACTION for the ambient residuals."""
-    frac = defaults.LOD_MU_CELLS_WHITE_FRACTION if ambient == "cells" else defaults.LOD_MU_WHITE_FRACTION
+    on how the residual is estimated: LOD_MU_SAMPLED_WHITE_FRACTION when it is
+    sampled ("sampled", unbiased), LOD_MU_WHITE_FRACTION for the ambient residuals."""
+    frac = defaults.LOD_MU_SAMPLED_WHITE_FRACTION if ambient == "sampled" else defaults.LOD_MU_WHITE_FRACTION
     return frac * exposure_white(elements, sun)

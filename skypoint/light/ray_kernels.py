@@ -98,38 +98,7 @@ def scale_pairs(et: np.ndarray, offsets: np.ndarray, factor: np.ndarray) -> None
     _scale_pairs(et, offsets, factor)
 
 
-@numba.njit(parallel=True, cache=True)
-def _fill_pair_rays(lin, n_pts, origins, normals, table, cls, rays):
-    s = table.shape[1]
-    for k in numba.prange(len(lin)):
-        r = lin[k] // n_pts
-        p = lin[k] - r * n_pts
-        c = cls[p] % s
-        dx, dy, dz = table[r, c, 0], table[r, c, 1], table[r, c, 2]
-        dot = dx * normals[p, 0] + dy * normals[p, 1] + dz * normals[p, 2]
-        if dot <= 0.0:   # behind the point's plane: mirror it in the plane
-            dx -= 2.0 * dot * normals[p, 0]
-            dy -= 2.0 * dot * normals[p, 1]
-            dz -= 2.0 * dot * normals[p, 2]
-            norm = np.sqrt(dx * dx + dy * dy + dz * dz)
-            dx, dy, dz = dx / norm, dy / norm, dz / norm
-        rays[k, 0] = origins[p, 0]
-        rays[k, 1] = origins[p, 1]
-        rays[k, 2] = origins[p, 2]
-        rays[k, 3] = dx
-        rays[k, 4] = dy
-        rays[k, 5] = dz
-
-
-def pair_rays(lin: np.ndarray, n_pts: int, origins: np.ndarray, normals: np.ndarray, table: np.ndarray,
-              cls: np.ndarray, rays: np.ndarray) -> None:
-    """Fill rays (len(lin), 6) for flat pairs lin = row * n_pts + point towards
-    table[row, cls[point] % S], mirrored into the point's half-space if behind it."""
-    _fill_pair_rays(np.asarray(lin, np.int64), int(n_pts), origins, normals,
-                    np.ascontiguousarray(table, np.float32), cls, rays)
-
-
-# --- LOD plan and the dropped energy (paper §3.3) ---------------------------
+# --- LOD plan and the sampled residual (paper §3.3) -------------------------
 # The plan needs each point's E_i in ascending order; numpy's row sort plus
 # cumsum and masks on a (points, elements) array cost more than the rays LOD
 # saved. Here a point whose allowance is below its smallest E_i (the common
@@ -248,30 +217,55 @@ def plan_columns(et: np.ndarray, allowed: np.ndarray, min_elements: int) -> tupl
 
 
 @numba.njit(parallel=True, cache=True)
-def _drop_below(et, thr, cell, dropped):
+def _thin_below(et, thr, offset):
     n_el, n = et.shape
     block = 64
     for b in numba.prange((n + block - 1) // block):
-        p1 = min(n, (b + 1) * block)
+        p0, p1 = b * block, min(n, (b + 1) * block)
+        acc = np.empty(p1 - p0, np.float32)
+        for p in range(p0, p1):
+            acc[p - p0] = offset[p]
         for r in range(n_el):
-            c = cell[r]
-            if c >= 0:
-                for p in range(b * block, p1):      # branch-free: vectorises
-                    e = et[r, p]
-                    d = e if e < thr[p] else np.float32(0.0)
-                    dropped[c, p] += d
-                    et[r, p] = e - d
-            else:
-                for p in range(b * block, p1):
-                    e = et[r, p]
-                    et[r, p] = np.float32(0.0) if e < thr[p] else e
+            for p in range(p0, p1):
+                e = et[r, p]
+                t = thr[p]
+                if e != 0.0 and e < t:
+                    a = acc[p - p0] + e / t
+                    if a >= 1.0:        # sampled: keeps its E_i, weighted t / E_i later
+                        a -= 1.0
+                    else:
+                        et[r, p] = 0.0
+                    acc[p - p0] = a
 
 
-def drop_below(et: np.ndarray, thr: np.ndarray, cell: np.ndarray | None, n_cells: int) -> np.ndarray | None:
-    """Zero every E_i < thr[p] of et (n, N) in place; returns the dropped energy
-    summed per coarse cell (n_cells, N) float32 (cell (n,) the cell of each
-    element), or None without cells."""
-    dropped = np.zeros((max(n_cells, 1), et.shape[1]), np.float32)
-    c = np.full(et.shape[0], -1, np.int64) if cell is None else np.asarray(cell, np.int64)
-    _drop_below(et, np.asarray(thr, np.float32), c, dropped)
-    return None if cell is None else dropped
+def thin_below(et: np.ndarray, thr: np.ndarray, offset: np.ndarray) -> None:
+    """Sample the E_i < thr[p] of et (n, N) in place with probability E_i / thr
+    (systematic, in element order from offset[p] in [0, 1)): the unsampled are
+    zeroed. Weighting a sampled one by thr / E_i (weighted_sums) makes the sum
+    an unbiased estimate of the whole, every sampled ray carrying thr lux."""
+    _thin_below(et, np.asarray(thr, np.float32), np.asarray(offset, np.float32))
+
+
+@numba.njit(parallel=True, cache=True)
+def _weighted_sums(et, thr, colour, out):
+    n_el, n = et.shape
+    block = 64
+    for b in numba.prange((n + block - 1) // block):
+        p0, p1 = b * block, min(n, (b + 1) * block)
+        for r in range(n_el):
+            c0, c1, c2 = colour[r, 0], colour[r, 1], colour[r, 2]
+            for p in range(p0, p1):
+                e = et[r, p]
+                if e != 0.0:
+                    w = max(e, thr[p])
+                    out[p, 0] += w * c0
+                    out[p, 1] += w * c1
+                    out[p, 2] += w * c2
+
+
+def weighted_sums(et: np.ndarray, thr: np.ndarray, colour: np.ndarray) -> np.ndarray:
+    """(N, 3) float64 sum over the nonzero E_i of et (n, N) of max(E_i, thr[p])
+    times colour (n, 3): kept elements count their E_i, sampled ones thr."""
+    out = np.zeros((et.shape[1], 3), np.float64)
+    _weighted_sums(et, np.asarray(thr, np.float32), np.ascontiguousarray(colour, np.float64), out)
+    return out

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from skypoint import defaults
-from skypoint.light.ray_kernels import count_pairs, drop_below, element_rays, pair_rays, scale_pairs
+from skypoint.light.ray_kernels import count_pairs, element_rays, scale_pairs, thin_below, weighted_sums
 from skypoint.scene import Scene
 
 
@@ -75,8 +75,7 @@ class RaycastBackend:
     """The engine's raycast backend: sky visibility sums and sun visibility."""
 
     def __init__(self, scene: Scene, elements, sun, chunk: int = defaults.ENGINE_CHUNK_POINTS,
-                 strata: int = defaults.ELEMENT_STRATA, samples: int = 1, cells=None,
-                 cell_stride: int = defaults.LOD_CELL_RAY_STRIDE):
+                 strata: int = defaults.ELEMENT_STRATA, samples: int = 1, sampled: bool = False):
         from skypoint.light.sampling import class_directions, element_offsets, strata_directions
 
         self.rays = RaycastVisibility(scene)
@@ -96,8 +95,7 @@ class RaycastBackend:
         spread = np.sqrt(np.clip(1.0 - cos_r.astype(np.float64) ** 2, 0.0, 1.0)) + 1e-6
         # E_i below this may come from an element straddling the point's plane
         self.straddle = (np.linalg.norm(self.vectors, axis=1) * spread).astype(np.float32)
-        self.cells = cells
-        self.cell_stride = int(cell_stride)
+        self.sampled = bool(sampled)
 
     def order(self, points: np.ndarray) -> np.ndarray:
         """Permutation of a chunk's points (in Morton order) into blocks of BLOCK
@@ -109,62 +107,48 @@ class RaycastBackend:
         return np.argsort(groups, kind="stable")
 
     def chunk_visibility(self, points: np.ndarray, normals: np.ndarray, et: np.ndarray,
-                         thr: np.ndarray, share: np.ndarray | None = None) -> dict:
+                         thr: np.ndarray) -> dict:
         """Shadowed sums for one chunk of N points (ordered by self.order).
 
         points (N, 3) float64, normals (N, 3) float32 unit; et (n, N) float32 the
         unshadowed E_i (lux), overwritten; thr (N,) float32: an element is
-        evaluated iff E_i >= thr (0: all). Returns float64 arrays: "vis" (N, 3)
-        sum_i H_i E_i colour_i over the evaluated elements, "eval" (N, 3) the same
-        unshadowed, "all" (N, 3) sum over every element, "cells" (N, 3) the dropped
-        energy weighted by each coarse cell's visibility (None without cells),
-        and "sun" (N,) sun visibility in [0, 1]. share: (N,) int group of each
-        point for the cell estimate (None: every point its own group).
+        evaluated iff E_i >= thr (0: all); with `sampled`, the others are
+        sampled with probability E_i / thr (ray_kernels.thin_below) and count
+        thr each, so "vis" estimates the whole sky without bias. Returns float64
+        arrays: "vis" (N, 3) sum_i H_i E_i colour_i, "eval" (N, 3) the same
+        unshadowed, "all" (N, 3) sum over every element, "sun" (N,) sun
+        visibility in [0, 1].
         """
         from skypoint.light.sampling import point_hash
 
-        n_el, n_pts = et.shape
+        n_pts = et.shape[1]
         h = point_hash(points)
         cls = (h % np.uint32(self.strata)).astype(np.int64)
         origins = offset_origins(points, normals)
         out = {"all": (et.T @ self.colour).astype(np.float64)}
-        dropped = None
         lod = bool(np.any(thr > 0))
-        if lod:
-            cells = self.cells
-            dropped = drop_below(et, thr, None if cells is None else cells.cell, 0 if cells is None else len(cells))
-            out["eval"] = (et.T @ self.colour).astype(np.float64)
-        else:
-            out["eval"] = out["all"]
+        weighted = lod and self.sampled
+        if weighted:   # the systematic sampling's start: hash bits the stratum class does not use
+            thin_below(et, thr, (h >> np.uint32(8)).astype(np.float32) / np.float32(2**24))
+        elif lod:
+            et[et < thr[None, :]] = 0.0
+        out["eval"] = self._sums(et, thr, weighted) if lod else out["all"]
         offsets = count_pairs(et)
         m_el = int(offsets[-1])
-        # coarse-cell rays for the dropped energy, shared inside small groups
-        cell = None
-        if dropped is not None:
-            cell = self._cell_rays(dropped, share, h)   # (C, N) dropped lux
-        m = m_el + (0 if cell is None else len(cell["lin"]))
-        rays = self.rays.buffer(m)
+        rays = self.rays.buffer(m_el)
         element_rays(et, offsets, origins, normals, self.strata_dirs[0], cls, self.straddle,
-                     self.representative, rays[:m_el])
-        if cell is not None and len(cell["lin"]):
-            pair_rays(cell["lin"], n_pts, origins, normals, self.cells.table, cell["cls"], rays[m_el:])
+                     self.representative, rays)
         if self.samples == 1:
-            hit = self.rays.occluded(rays)
-            scale_pairs(et, offsets, ~hit[:m_el])
+            scale_pairs(et, offsets, ~self.rays.occluded(rays))
         else:
             vis = (~self.rays.occluded(rays)).astype(np.float32)
             for k in range(1, self.samples):
                 element_rays(et, offsets, origins, normals, self.strata_dirs[k], cls, self.straddle,
-                             self.representative, rays[:m_el])
-                vis[:m_el] += ~self.rays.occluded(rays[:m_el])
-            vis[:m_el] /= self.samples
-            scale_pairs(et, offsets, vis[:m_el])
-            hit = vis < 0.5        # cell rays: cast once, with the first sample
-        out["vis"] = (et.T @ self.colour).astype(np.float64)
-        if cell is not None:
-            out["cells"] = self._cell_residual(cell, ~hit[m_el:])
-        else:
-            out["cells"] = None
+                             self.representative, rays)
+                vis += ~self.rays.occluded(rays)
+            vis /= self.samples
+            scale_pairs(et, offsets, vis)
+        out["vis"] = self._sums(et, thr, weighted)
         if self.sun is not None:
             lit = normals @ self.sun.direction.astype(np.float32) > 0
             out["sun"] = self.rays.sun(origins, self.sun.direction, lit)
@@ -172,42 +156,11 @@ class RaycastBackend:
             out["sun"] = np.zeros(n_pts, np.float32)
         return out
 
-    def _cell_rays(self, cell_r: np.ndarray, share: np.ndarray | None, h: np.ndarray) -> dict:
-        """Which (cell, point) pairs cast a ray for the dropped energy cell_r (C, N).
-
-        Points of one share group (nearby, similar normals) pool their cell rays:
-        the k-th point of a group of g casts towards cells c with c = k (mod
-        min(g, stride)), so each (group, cell) holding dropped energy gets about
-        g / stride rays and a point casts C / stride instead of C.
-        """
-        n_c, n_pts = cell_r.shape
-        if share is None:
-            grp, stride = np.arange(n_pts), 1
-        else:
-            _, grp = np.unique(share, return_inverse=True)
-            stride = self.cell_stride
-        n_g = int(grp.max()) + 1
-        size = np.bincount(grp, minlength=n_g)
-        first = np.concatenate([[0], np.cumsum(size)[:-1]])
-        by_grp = np.argsort(grp, kind="stable")
-        rank = np.empty(n_pts, np.int64)
-        rank[by_grp] = np.arange(n_pts) - first[grp[by_grp]]
-        k = np.minimum(size[grp], stride)                                  # (N,)
-        key = np.arange(n_c)[:, None] * n_g + grp[None, :]                 # (C, N) (cell, group)
-        have = np.bincount(key.ravel(), weights=(cell_r > 0).ravel(), minlength=n_c * n_g) > 0
-        cast = ((np.arange(n_c)[:, None] % k[None, :]) == (rank % k)[None, :]) & have[key]
-        lin = np.flatnonzero(cast)
-        cls = ((h >> np.uint32(8)) % np.uint32(self.cells.table.shape[1])).astype(np.int64)
-        return {"r": cell_r, "key": key, "lin": lin, "cls": cls, "n": n_c * n_g}
-
-    def _cell_residual(self, cell: dict, visible: np.ndarray) -> np.ndarray:
-        """(N, 3) float64 dropped energy times the group's visible fraction per cell."""
-        keys = cell["key"].ravel()[cell["lin"]]
-        hits = np.bincount(keys, weights=visible, minlength=cell["n"])
-        count = np.bincount(keys, minlength=cell["n"])
-        frac = (hits / np.maximum(count, 1)).astype(np.float32)
-        res = cell["r"] * frac[cell["key"]]
-        return (res.T @ self.cells.colour.astype(np.float32)).astype(np.float64)
+    def _sums(self, et: np.ndarray, thr: np.ndarray, weighted: bool) -> np.ndarray:
+        """(N, 3) float64 sum of et's E_i times colour; weighted: sampled E_i count thr."""
+        if weighted:
+            return weighted_sums(et, thr, self.colour)
+        return (et.T @ self.colour).astype(np.float64)
 
     def evaluate(self, points: np.ndarray, normals: np.ndarray, threshold: np.ndarray,
                  progress=None) -> tuple[np.ndarray, np.ndarray]:
