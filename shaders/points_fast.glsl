@@ -12,13 +12,14 @@
 // Larger ones are appended to the large list
 // for points_large.glsl (exact ellipse splats), which writes the same keys;
 // the resolve then fetches the winner's colour by its slot. Per point this
-// pass reads 24 bytes: position (16, colour unused) and surfel (8).
+// pass reads 32 bytes: position (16, colour unused) and surfel (16:
+// points_surfel.glsl).
 // Defines: LOCAL, PER_THREAD, FAST_PX, MEDIUM_PX (<= 1.5), DIST_BIAS.
 #if defined COMPUTE_SHADER
 layout(local_size_x = LOCAL) in;
 
 layout(std430, binding = 0) readonly buffer Points { uvec4 points[]; };
-layout(std430, binding = 1) readonly buffer Surfels { uvec2 surfels[]; };
+layout(std430, binding = 1) readonly buffer Surfels { uvec4 surfels[]; };  // points_surfel.glsl
 layout(std430, binding = 2) buffer Keys { uint keys[]; };      // ~key, 0 = empty
 layout(std430, binding = 4) readonly buffer Blocks { uvec2 blocks[]; };
 // [0..2] indirect dispatch size of points_large (x = ceil(count / LOCAL), 1, 1),
@@ -55,25 +56,27 @@ void main() {
         vec2 px = (ndc * vec2(0.5, -0.5) + 0.5) * vec2(size);
         // off screen by more than a splat's reach
         if (any(lessThan(px, vec2(-max_half))) || any(greaterThan(px, vec2(size + max_half)))) continue;
-        uvec2 surf = surfels[i];
-        float radius = unpackHalf2x16(surf.y).x * grow;
+        uvec4 surf = surfels[i];
+        float radius = unpackHalf2x16(surf.x).x * grow;  // no normals: half the square's side
         bool fast, medium = false;
         vec2 du = vec2(1.0, 0.0), dv = vec2(0.0, 1.0), wg = vec2(0.0), ext = vec2(0.0);
         if (has_normal != 0) {
-            Surfel s = unpack_surfel(pos, surf.x, surf.y);
-            s.inv_r /= grow;
-            vec3 to_eye = eye - pos;
-            if (dot(s.n, to_eye) < min_facing * length(to_eye)) continue;
+            vec3 su, sv;  // the semi-axis vectors, grown
+            surfel_axes(surf, grow, su, sv);
+            vec3 n = cross(su, sv), to_eye = eye - pos;  // n: ru rv x the unit normal
+            if (dot(n, to_eye) < min_facing * sqrt(dot(n, n) * dot(to_eye, to_eye))) continue;
+            radius = sqrt(max(dot(su, su), dot(sv, sv)));
             // bounding sphere of the surfel, stretched off-axis by <= 1 / cos^2
             vec3 ray = ndc.x * ray_basis[0] + ndc.y * ray_basis[1] + ray_basis[2];
             fast = radius * focal * dot(ray, ray) < FAST_PX * d;
             // pixels per unit of the ellipse's disc coordinates (a, b) and the
             // depth change per unit (the clip w of the axis vectors)
-            vec2 r = 1.0 / s.inv_r;
-            vec4 cu = view_proj * vec4(s.u * r.x, 0.0), cv = view_proj * vec4(s.v * r.y, 0.0);
-            vec2 to_px = vec2(0.5 * float(size.x), -0.5 * float(size.y));
-            du = (cu.xy - clip.xy * cu.w / d) / d * to_px;
-            dv = (cv.xy - clip.xy * cv.w / d) / d * to_px;
+            // (w = 0 directions: the matrix's first three columns)
+            vec4 cu = su.x * view_proj[0] + su.y * view_proj[1] + su.z * view_proj[2];
+            vec4 cv = sv.x * view_proj[0] + sv.y * view_proj[1] + sv.z * view_proj[2];
+            vec2 to_px = vec2(0.5 * float(size.x), -0.5 * float(size.y)) / d;
+            du = (cu.xy - ndc * cu.w) * to_px;
+            dv = (cv.xy - ndc * cv.w) * to_px;
             wg = vec2(cu.w, cv.w) / d;
             // 5 % for the perspective the linearisation misses (as points_large)
             ext = 1.05 * sqrt(du * du + dv * dv);

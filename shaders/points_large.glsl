@@ -1,15 +1,17 @@
 // Single-pass point rasteriser, large points (paper §4.3 playback): one thread
 // per point the hot pass (points_fast.glsl) listed as too large for one
 // pixel; it is drawn as its surfel (points_splat.glsl: every pixel of the
-// ellipse's screen box whose centre ray meets it, at the hit's depth) or,
-// without normals, as a facing square, writing the same packed keys.
+// ellipse's screen box whose centre ray meets it, at the hit's depth; here
+// with the ray's dot products stepped along each row, which halved the pass
+// on llvmpipe) or, without normals, as a facing square, writing the same
+// packed keys.
 // Dispatched indirectly with the size the hot pass counted.
 // Defines: LOCAL, DIST_BIAS.
 #if defined COMPUTE_SHADER
 layout(local_size_x = LOCAL) in;
 
 layout(std430, binding = 0) readonly buffer Points { uvec4 points[]; };
-layout(std430, binding = 1) readonly buffer Surfels { uvec2 surfels[]; };
+layout(std430, binding = 1) readonly buffer Surfels { uvec4 surfels[]; };  // points_surfel.glsl
 layout(std430, binding = 2) buffer Keys { uint keys[]; };      // ~key, 0 = empty
 layout(std430, binding = 4) readonly buffer Blocks { uvec2 blocks[]; };  // as points_fast.glsl
 layout(std430, binding = 8) readonly buffer Large { uint large_groups; uint large_y; uint large_z; uint large_count;
@@ -39,14 +41,13 @@ void main() {
     vec4 clip = view_proj * vec4(pos, 1.0);
     float d0 = clip.w;
     vec2 px = (clip.xy / d0 * vec2(0.5, -0.5) + 0.5) * vec2(size);
-    uvec2 surf = surfels[i];
+    uvec4 surf = surfels[i];
     vec2 to_px = vec2(0.5 * float(size.x), -0.5 * float(size.y));
     vec2 ext;
     Surfel s;
     float half_side = 0.0;
     if (has_normal != 0) {
-        s = unpack_surfel(pos, surf.x, surf.y);
-        s.inv_r /= grow;
+        s = unpack_surfel(pos, surf, grow);
         // screen half-extent of the ellipse, linearised at its centre
         vec2 r = 1.0 / s.inv_r;
         vec4 cu = view_proj * vec4(s.u * r.x, 0.0), cv = view_proj * vec4(s.v * r.y, 0.0);
@@ -55,7 +56,7 @@ void main() {
         // 5 % for the perspective the linearisation misses on near surfels
         ext = min(1.05 * sqrt(du * du + dv * dv), vec2(float(max_half)));
     } else {
-        half_side = 0.5 * clamp(floor(splat_k * grow * unpackHalf2x16(surf.y).x / d0 + 0.5), 1.0, 2.0 * float(max_half));
+        half_side = 0.5 * clamp(floor(splat_k * grow * unpackHalf2x16(surf.x).x / d0 + 0.5), 1.0, 2.0 * float(max_half));
         ext = vec2(half_side);
     }
     // pixels whose centres (x + 0.5) lie within ext of the centre
@@ -65,12 +66,33 @@ void main() {
         lo = max(min(lo, ivec2(floor(px))), ivec2(0));
         hi = min(max(hi, ivec2(floor(px)) + 1), size);
     }
-    for (int y = lo.y; y < hi.y; ++y)
-        for (int x = lo.x; x < hi.x; ++x) {
-            float d = d0, r2;
-            ivec2 pix = ivec2(x, y);
-            if (has_normal != 0 && !surfel_hit(s, pix, d, r2)) continue;
-            atomicMax(keys[y * size.x + x], ~point_key(d, length(vec2(pix) + 0.5 - px), slot));
+    if (has_normal == 0) {
+        for (int y = lo.y; y < hi.y; ++y)
+            for (int x = lo.x; x < hi.x; ++x)
+                atomicMax(keys[y * size.x + x], ~point_key(d0, length(vec2(x, y) + 0.5 - px), slot));
+        return;
+    }
+    // surfel_hit (points_splat.glsl) without its per-pixel setup: the pixel
+    // ray is linear in the pixel, dir(x, y) = ray0 + x * ray_x + y * ray_y,
+    // so its dot products with n, u, v are too (3 adds a pixel along a row);
+    // the hit's depth is c_n / (dir . n), its disc coordinates
+    // (depth (dir . u) - c_u, depth (dir . v) - c_v) / r
+    vec3 ray_x = ray_basis[0] * (2.0 / float(size.x)), ray_y = ray_basis[1] * (-2.0 / float(size.y));
+    vec3 ray0 = ray_basis[2] + ray_basis[0] * (1.0 / float(size.x) - 1.0) + ray_basis[1] * (1.0 - 1.0 / float(size.y));
+    mat3 nuv = mat3(s.n, s.u, s.v);
+    vec3 rel = s.p - eye;
+    vec3 c = rel * nuv;                         // (rel . n, rel . u, rel . v)
+    vec3 gx = ray_x * nuv, gy = ray_y * nuv;    // per pixel right, per pixel down
+    vec3 row = ray0 * nuv + float(lo.x) * gx + float(lo.y) * gy;
+    for (int y = lo.y; y < hi.y; ++y, row += gy) {
+        vec3 g = row;
+        for (int x = lo.x; x < hi.x; ++x, g += gx) {
+            if (abs(g.x) < 1e-8) continue;
+            float d = c.x / g.x;
+            vec2 e = (d * g.yz - c.yz) * s.inv_r;
+            if (dot(e, e) > 1.0 || d <= 0.0) continue;
+            atomicMax(keys[y * size.x + x], ~point_key(d, length(vec2(x, y) + 0.5 - px), slot));
         }
+    }
 }
 #endif

@@ -5,12 +5,11 @@
 // the surfel's projected ellipse; hardware depth test, no averaging.
 #include "common.glsl"
 #if defined VERTEX_SHADER
-#include "points_octahedral.glsl"
+#include "points_surfel.glsl"
 #include "points_rgb9e5.glsl"
 in vec3 in_pos;        // m
 in uint in_rgb;        // RGB9E5 cd/m^2
-in uint in_axes;       // snorm8 octahedral normal | surfel axis << 16 (0: none)
-in uint in_radii;      // half semi-axes (m), or half sqrt(footprint) without normals
+in uvec4 in_surfel;    // the surfel's semi-axis vectors (points_surfel.glsl)
 in float in_lux;       // lux
 uniform mat4 view_proj;
 uniform ivec2 size;
@@ -26,18 +25,17 @@ void main() {
     gl_Position = view_proj * vec4(in_pos, 1.0);
     float w = max(gl_Position.w, 1e-6);
     // a square as wide as the surfel's larger axis would be seen face-on
-    float side = splat_k * unpackHalf2x16(in_radii).x / w;
+    float side = splat_k * unpackHalf2x16(in_surfel.x).x / w;
     if (has_normal != 0) {
-        vec3 n = decode_octahedral8(unpackSnorm4x8(in_axes).xy);
+        vec3 su, sv;
+        surfel_axes(in_surfel, 1.0, su, sv);
+        vec3 n = normalize(cross(su, sv));
         vec3 to_eye = eye - in_pos;
         if (dot(n, to_eye) < min_facing * length(to_eye)) gl_Position = vec4(0.0, 0.0, 2.0, 1.0);  // facing away: clipped
         // the square around the surfel's projected ellipse (as the compute
         // rasteriser's box, points_raster.glsl)
-        vec3 u = decode_octahedral8(unpackSnorm4x8(in_axes).zw);
-        u = normalize(u - dot(u, n) * n);
-        vec2 r = unpackHalf2x16(in_radii);
         vec2 to_px = 0.5 * vec2(size);
-        vec4 cu = view_proj * vec4(u * r.x, 0.0), cv = view_proj * vec4(cross(n, u) * r.y, 0.0);
+        vec4 cu = view_proj * vec4(su, 0.0), cv = view_proj * vec4(sv, 0.0);
         vec2 du = (cu.xy - gl_Position.xy * cu.w / w) / w * to_px;
         vec2 dv = (cv.xy - gl_Position.xy * cv.w / w) / w * to_px;
         vec2 ext = sqrt(du * du + dv * dv);

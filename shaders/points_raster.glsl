@@ -25,10 +25,8 @@ layout(local_size_x = LOCAL) in;
 
 // 4 words per point: x, y, z float bits (m), colour RGB9E5 (cd/m^2).
 layout(std430, binding = 0) readonly buffer Points { uvec4 points[]; };
-// 2 words per point: snorm8 octahedral normal | octahedral surfel axis << 16;
-// half major | half minor semi-axis << 16 (m) (no normals: word 0 = 0,
-// word 1 = half sqrt(footprint)).
-layout(std430, binding = 1) readonly buffer Surfels { uvec2 surfels[]; };
+// 4 words per point: the surfel's semi-axis vectors (points_surfel.glsl).
+layout(std430, binding = 1) readonly buffer Surfels { uvec4 surfels[]; };
 layout(std430, binding = 2) buffer Keys { uint keys[]; };                 // ~key, 0 = empty
 layout(std430, binding = 4) readonly buffer Work { uvec2 work[]; };
 
@@ -65,14 +63,14 @@ void visit(uint i, int p, uint key, float d);
 
 // Slow path: the pixels of point i's surfel (or square) box. clip: its clip
 // position, px its centre in pixels, radii the packed half-float word.
-void splat_large(uint i, vec3 pos, vec4 clip, vec2 px, uvec2 surf) {
+void splat_large(uint i, vec3 pos, vec4 clip, vec2 px, uvec4 surf) {
     Splat sp;
     sp.d = clip.w;
     sp.px = px;
     vec2 to_px = vec2(0.5 * float(size.x), -0.5 * float(size.y));
     vec2 ext;
     if (has_normal != 0) {
-        sp.s = unpack_surfel(pos, surf.x, surf.y);
+        sp.s = unpack_surfel(pos, surf, 1.0);
         // screen half-extent of the ellipse, linearised at its centre
         vec2 r = 1.0 / sp.s.inv_r;
         vec4 cu = view_proj * vec4(sp.s.u * r.x, 0.0), cv = view_proj * vec4(sp.s.v * r.y, 0.0);
@@ -81,7 +79,7 @@ void splat_large(uint i, vec3 pos, vec4 clip, vec2 px, uvec2 surf) {
         // 5 % for the perspective the linearisation misses on near surfels
         ext = min(1.05 * sqrt(du * du + dv * dv), vec2(float(max_half)));
     } else {
-        sp.half_side = 0.5 * clamp(floor(splat_k * unpackHalf2x16(surf.y).x / sp.d + 0.5), 1.0,
+        sp.half_side = 0.5 * clamp(floor(splat_k * unpackHalf2x16(surf.x).x / sp.d + 0.5), 1.0,
                                    2.0 * float(max_half));
         ext = vec2(sp.half_side);
     }
@@ -114,11 +112,14 @@ void splat(uint i) {
     // off screen by more than a splat's reach (the clip test above leaves x, y
     // open so that splats centred just outside still reach in)
     if (any(lessThan(px, vec2(-max_half))) || any(greaterThan(px, vec2(size + max_half)))) return;
-    uvec2 surf = surfels[i];
-    float radius = unpackHalf2x16(surf.y).x;
+    uvec4 surf = surfels[i];
+    float radius = unpackHalf2x16(surf.x).x;
     bool fast;
     if (has_normal != 0) {
-        vec3 n = decode_octahedral8(unpackSnorm4x8(surf.x).xy);
+        vec3 su, sv;
+        surfel_axes(surf, 1.0, su, sv);
+        vec3 n = normalize(cross(su, sv));
+        radius = sqrt(max(dot(su, su), dot(sv, sv)));
         vec3 to_eye = eye - pos;
         if (dot(n, to_eye) < min_facing * length(to_eye)) return;
         // the surfel lies within a sphere of its major semi-axis; off-axis the

@@ -28,9 +28,9 @@ uniform ivec2 size;
 uniform float exposure;
 #if defined PACKED
 #include "points_key.glsl"
-#include "points_octahedral.glsl"
+#include "points_surfel.glsl"
 layout(std430, binding = 0) readonly buffer Points { uvec4 points[]; };  // x, y, z, RGB9E5
-layout(std430, binding = 1) readonly buffer Surfels { uvec2 surfels[]; };
+layout(std430, binding = 1) readonly buffer Surfels { uvec4 surfels[]; };
 layout(std430, binding = 4) readonly buffer Blocks { uvec2 blocks[]; };  // first point, count | growth << 16
 layout(std430, binding = 5) readonly buffer PointLux { float point_lux[]; };
 uniform mat4 view_proj;
@@ -59,7 +59,9 @@ float exact_depth(uint i, ivec2 pix) {
     vec3 pos = uintBitsToFloat(points[i].xyz);
     float d = (view_proj * vec4(pos, 1.0)).w;
     if (has_normal == 0) return d;
-    vec3 n = decode_octahedral8(unpackSnorm4x8(surfels[i].x).xy);
+    vec3 su, sv;
+    surfel_axes(surfels[i], 1.0, su, sv);
+    vec3 n = normalize(cross(su, sv));
     vec2 ndc = vec2((float(pix.x) + 0.5) / float(size.x) * 2.0 - 1.0, 1.0 - (float(pix.y) + 0.5) / float(size.y) * 2.0);
     vec3 dir = ndc.x * ray_basis[0] + ndc.y * ray_basis[1] + ray_basis[2];  // depth component 1
     float dn = dot(dir, n);

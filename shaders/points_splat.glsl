@@ -11,22 +11,25 @@
 // Needs uniforms eye, ray_basis (points_sky.glsl's), has_normal, min_facing,
 // splat_k, max_half, size.
 
-#include "points_octahedral.glsl"
+#include "points_surfel.glsl"
 
 struct Surfel {
     vec3 p, n, u, v;   // centre (m), normal, unit axes
     vec2 inv_r;        // 1 / semi-axes (1/m)
 };
 
-Surfel unpack_surfel(vec3 p, uint axes, uint radii) {
-    vec4 f = unpackSnorm4x8(axes);
+// The surfel of the point at p with packed words w (points_surfel.glsl),
+// grown by grow.
+Surfel unpack_surfel(vec3 p, uvec4 w, float grow) {
+    vec3 U, V;
+    surfel_axes(w, grow, U, V);
+    vec2 r = max(vec2(length(U), length(V)), vec2(1e-6));
     Surfel s;
     s.p = p;
-    s.n = decode_octahedral8(f.xy);
-    vec3 u = decode_octahedral8(f.zw);
-    s.u = normalize(u - dot(u, s.n) * s.n);   // re-orthogonalise after rounding
-    s.v = cross(s.n, s.u);
-    s.inv_r = 1.0 / max(unpackHalf2x16(radii), vec2(1e-6));
+    s.u = U / r.x;
+    s.v = V / r.y;
+    s.n = normalize(cross(U, V));
+    s.inv_r = 1.0 / r;
     return s;
 }
 

@@ -31,9 +31,10 @@ their screen box (at most MAX_SPLAT_PX from the centre), which keeps surfaces
 closed near the viewer; the depth-aware crack fill catches the 1-px gaps
 that sub-pixel camera motion leaves between 1-px splats.
 
-The single pass reads 24 bytes per point (position and RGB9E5 colour, 16,
-of which the colour is unused; surfel, 8); the resolve reads the winners'
-colour (and lux, linear frames only). Data stays resident: positions and
+The single pass reads 32 bytes per point (position and RGB9E5 colour, 16,
+of which the colour is unused; surfel, 16: its semi-axis vectors as half
+floats, which need no decoding); the resolve reads the winners' colour (and
+lux, linear frames only). Data stays resident: positions and
 colours are uploaded once; per frame only the frame's blocks go up and only
 the final image comes back. The sky is a cube map (sky_cube) and the sRGB
 encoding has no pow (shaders/points_sky.glsl): both were a quarter of the
@@ -72,14 +73,6 @@ PER_THREAD = 8
 #: one-pixel path; at 2.5 per pixel (a lower bound: the area is taken face-on
 #: at the box's nearest depth) the crack fill closes what sampling leaves.
 LOD_POINTS_PER_PIXEL = 2.5
-
-
-def octahedral8(normal: np.ndarray) -> np.ndarray:
-    """(n, 3) unit vectors -> (n, 2) int8 octahedral coordinates (snorm8, ~1
-    degree: plenty for sizing splats; GLSL unpackSnorm4x8 reads them)."""
-    from skypoint.db.codec import octahedral_fold
-
-    return np.round(octahedral_fold(normal) * 127.0).astype(np.int8)
 
 
 def rgb9e5(rgb: np.ndarray) -> np.ndarray:
@@ -137,23 +130,26 @@ def sky_cube(table: np.ndarray) -> np.ndarray:
 
 def pack_points(cloud: PointCloud) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """GPU layout, three arrays: (n, 4) uint32 [x, y, z float bits (m), RGB9E5
-    colour (cd/m^2)] read by every pass; (n, 2) uint32 [snorm8 octahedral
-    normal | octahedral surfel axis << 16, half major | half minor semi-axis
-    << 16 (m)] (without normals word 0 is 0 and word 1 holds half sqrt(footprint),
-    a facing square); (n,) float32 lux, read only for linear frames."""
+    colour (cd/m^2)] read by every pass; (n, 4) uint32 surfels
+    (shaders/points_surfel.glsl): the semi-axis vectors U = ru u, V = rv (n x u)
+    (m) as six half floats [U.xy, U.z | V.x, V.yz, 0] (without normals word 0
+    holds half-float sqrt(footprint), a facing square); (n,) float32 lux, read
+    only for linear frames."""
     n = cloud.n_points
     pts = np.zeros((n, 4), np.uint32)
     pts[:, :3] = cloud.position.astype(np.float32).view(np.uint32)
     pts[:, 3] = rgb9e5(cloud.rgb)
-    surf = np.zeros((n, 2), np.uint32)
+    surf = np.zeros((n, 4), np.uint32)
+    half = np.zeros((n, 6), np.float16)
     if cloud.normal is not None:
-        oct_ = np.concatenate([octahedral8(cloud.normal), octahedral8(cloud.axis_u)], axis=1)
-        surf[:, 0] = oct_.view(np.uint32).reshape(n)
-        surf[:, 1] = np.minimum(cloud.radii, 65000.0).astype(np.float16).view(np.uint32).reshape(n)
+        u = np.asarray(cloud.axis_u, np.float64)
+        v = np.cross(np.asarray(cloud.normal, np.float64), u)
+        r = np.minimum(np.asarray(cloud.radii, np.float64), 65000.0)
+        half[:, :3] = u * r[:, :1]
+        half[:, 3:] = v * r[:, 1:]
     else:
-        half = np.zeros((n, 2), np.float16)
         half[:, 0] = np.sqrt(np.maximum(cloud.footprint, 0.0))
-        surf[:, 1] = half.view(np.uint32).reshape(n)
+    surf[:, :3] = half.view(np.uint32).reshape(n, 3)
     lux = np.zeros(n, np.float32) if cloud.lux is None else np.asarray(cloud.lux, np.float32)
     return pts, surf, lux
 
@@ -430,7 +426,7 @@ class PointRenderer:
         prog = self._program("naive", display)
         self._uniforms(prog, view, exposure)
         if display not in self._point_vaos:
-            layout = [(self._pts, "3f u", "in_pos", "in_rgb"), (self._surf, "u u", "in_axes", "in_radii")]
+            layout = [(self._pts, "3f u", "in_pos", "in_rgb"), (self._surf, "4u", "in_surfel")]
             if not display:
                 layout.append((self._lux, "f", "in_lux"))
             self._point_vaos[display] = ctx.vertex_array(prog, layout)
