@@ -165,7 +165,8 @@ class IlluminanceEngine:
         for s in range(0, n, self.chunk):
             idx = s + vb.order(p[s:s + self.chunk])
             nf = nn[idx].astype(np.float32)
-            et = np.maximum(self.vectors @ nf.T, 0.0)                 # (n_el, N) E_i
+            et = self.vectors @ nf.T                                   # (n_el, N) E_i
+            np.maximum(et, 0.0, out=et)
             plan = plan_lod(et, nf, None if weight is None else weight[idx], self.mu, columns=True)
             used[idx] = plan.used
             r = vb.chunk_visibility(p[idx], nf, et, plan.threshold)

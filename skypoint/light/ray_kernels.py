@@ -222,20 +222,22 @@ def _thin_below(et, thr, offset):
     block = 64
     for b in numba.prange((n + block - 1) // block):
         p0, p1 = b * block, min(n, (b + 1) * block)
-        acc = np.empty(p1 - p0, np.float32)
-        for p in range(p0, p1):
-            acc[p - p0] = offset[p]
+        m = p1 - p0
+        acc = np.empty(m, np.float32)
+        inv = np.empty(m, np.float32)
+        for q in range(m):
+            acc[q] = offset[p0 + q]
+            t = thr[p0 + q]
+            inv[q] = np.float32(1.0) / t if t > 0.0 else np.float32(0.0)
         for r in range(n_el):
-            for p in range(p0, p1):
-                e = et[r, p]
-                t = thr[p]
-                if e != 0.0 and e < t:
-                    a = acc[p - p0] + e / t
-                    if a >= 1.0:        # sampled: keeps its E_i, weighted t / E_i later
-                        a -= 1.0
-                    else:
-                        et[r, p] = 0.0
-                    acc[p - p0] = a
+            row = et[r, p0:p1]
+            for q in range(m):          # branch-free, so it vectorises
+                e = row[q]
+                dim = (e != 0.0) & (e * inv[q] < 1.0)
+                a = acc[q] + (e * inv[q] if dim else np.float32(0.0))
+                fire = a >= 1.0
+                acc[q] = a - (np.float32(1.0) if fire else np.float32(0.0))
+                row[q] = np.float32(0.0) if (dim and not fire) else e
 
 
 def thin_below(et: np.ndarray, thr: np.ndarray, offset: np.ndarray) -> None:
@@ -252,15 +254,24 @@ def _weighted_sums(et, thr, colour, out):
     block = 64
     for b in numba.prange((n + block - 1) // block):
         p0, p1 = b * block, min(n, (b + 1) * block)
+        m = p1 - p0
+        s0 = np.zeros(m, np.float64)
+        s1 = np.zeros(m, np.float64)
+        s2 = np.zeros(m, np.float64)
+        t = thr[p0:p1]
         for r in range(n_el):
             c0, c1, c2 = colour[r, 0], colour[r, 1], colour[r, 2]
-            for p in range(p0, p1):
-                e = et[r, p]
-                if e != 0.0:
-                    w = max(e, thr[p])
-                    out[p, 0] += w * c0
-                    out[p, 1] += w * c1
-                    out[p, 2] += w * c2
+            row = et[r, p0:p1]
+            for q in range(m):          # branch-free, so it vectorises
+                e = row[q]
+                w = max(e, t[q]) if e != 0.0 else np.float32(0.0)
+                s0[q] += w * c0
+                s1[q] += w * c1
+                s2[q] += w * c2
+        for q in range(m):
+            out[p0 + q, 0] = s0[q]
+            out[p0 + q, 1] = s1[q]
+            out[p0 + q, 2] = s2[q]
 
 
 def weighted_sums(et: np.ndarray, thr: np.ndarray, colour: np.ndarray) -> np.ndarray:

@@ -116,7 +116,7 @@ class RaycastBackend:
         sampled with probability E_i / thr (ray_kernels.thin_below) and count
         thr each, so "vis" estimates the whole sky without bias. Returns float64
         arrays: "vis" (N, 3) sum_i H_i E_i colour_i, "eval" (N, 3) the same
-        unshadowed, "all" (N, 3) sum over every element, "sun" (N,) sun
+        unshadowed (None when sampled), "all" (N, 3) sum over every element, "sun" (N,) sun
         visibility in [0, 1].
         """
         from skypoint.light.sampling import point_hash
@@ -132,7 +132,8 @@ class RaycastBackend:
             thin_below(et, thr, (h >> np.uint32(8)).astype(np.float32) / np.float32(2**24))
         elif lod:
             et[et < thr[None, :]] = 0.0
-        out["eval"] = self._sums(et, thr, weighted) if lod else out["all"]
+        # eval: the kept elements unshadowed, for the ambient residuals (sampled needs none)
+        out["eval"] = None if weighted else (self._sums(et, thr, False) if lod else out["all"])
         offsets = count_pairs(et)
         m_el = int(offsets[-1])
         rays = self.rays.buffer(m_el)
