@@ -54,22 +54,23 @@ class View:
         return np.stack([r * t * self.aspect, u * t, f])
 
 
-_CORNERS = np.stack(np.meshgrid([0, 1], [0, 1], [0, 1], indexing="ij"), -1).reshape(8, 3) == 0
-
-
 def _cull(bounds: np.ndarray, view_projection: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(indices (m,) int64 of the chunks not wholly outside one clip plane,
-    their boxes' nearest view depth (m,) m: the least clip w of a corner)."""
+    their boxes' nearest view depth (m,) m: the least clip w over the box).
+    A box is outside plane a.p + b >= 0 when the plane's largest value over
+    it, a.centre + |a|.half + b, is negative: the same as all 8 corners
+    outside, without building them (a third of the time per frame)."""
     if bounds.shape[0] == 0:
         return np.zeros(0, np.int64), np.zeros(0)
-    pts = np.where(_CORNERS[None], bounds[:, None, 0, :], bounds[:, None, 1, :]).astype(np.float64)
-    clip = pts @ view_projection[:, :3].T + view_projection[:, 3]  # (c, 8, 4)
-    x, y, z, w = clip[..., 0], clip[..., 1], clip[..., 2], clip[..., 3]
-    outside = np.zeros(bounds.shape[0], bool)
-    for side in (x, -x, y, -y, z, -z):
-        outside |= np.all(side > w, axis=1)
-    keep = np.flatnonzero(~outside)
-    return keep, w[keep].min(axis=1)
+    b = np.asarray(bounds, np.float64)
+    centre, half = 0.5 * (b[:, 1] + b[:, 0]), 0.5 * (b[:, 1] - b[:, 0])
+    vp = np.asarray(view_projection, np.float64)
+    w = vp[3]
+    planes = np.stack([w - vp[0], w + vp[0], w - vp[1], w + vp[1], w - vp[2], w + vp[2]])  # (6, 4)
+    top = centre @ planes[:, :3].T + half @ np.abs(planes[:, :3]).T + planes[:, 3]  # (c, 6)
+    keep = np.flatnonzero(np.all(top >= 0.0, axis=1))
+    depth = centre[keep] @ w[:3] - half[keep] @ np.abs(w[:3]) + w[3]
+    return keep, depth
 
 
 def visible_chunks(bounds: np.ndarray, view_projection: np.ndarray) -> np.ndarray:
