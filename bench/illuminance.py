@@ -9,7 +9,9 @@ Prints, per backend, seconds with LOD off and on, points x elements per
 second, the LOD speed-up and error (mean |dE|/E against LOD off, and the mean
 8-bit difference of a white surface under the one exposure rule), and the
 GPU's shadow-map texel sizes; then a mu sweep (lod_sweep, reusable by the
-paper-results script) and the peak RSS of a scaled run (--rss-points).
+paper-results script), LOD off and on against a converged reference (16 rays
+per element: LOD off's own sampling noise is the floor any LOD error sits
+on), and the peak RSS of a scaled run (--rss-points).
 Ratios are measured in the same run; each time is the best of --repeat runs
 (the machine is shared: the load average is printed with the figures).
 """
@@ -84,9 +86,12 @@ def main() -> None:
     ap.add_argument("--backends", default="raycast,gpu")
     ap.add_argument("--limit", type=int, default=0, help="use only the first N points (0: all)")
     ap.add_argument("--repeat", type=int, default=1, help="best of this many runs per time")
-    ap.add_argument("--sweep", default="1/128,1/64,1/32,1/16,1/8,1/4",
+    ap.add_argument("--sweep", default="1/16,1/4,1,4,1e6",
                     help="mu fractions of the exposure white for the raycast sweep ('' to skip)")
     ap.add_argument("--sweep-step", type=int, default=4, help="sweep on every k-th point")
+    ap.add_argument("--reference-points", type=int, default=20_000,
+                    help="compare LOD off and on with a converged 16-ray-per-element reference on this many points"
+                         " (0 to skip)")
     ap.add_argument("--rss-points", type=int, default=0,
                     help="also colour this many points (tiled copies) through compute_illuminance and print peak RSS")
     args = ap.parse_args()
@@ -142,6 +147,19 @@ def main() -> None:
                   f" speed-up {r['speedup']:.2f}x, {r['elements']:.0f} elements/point, |dE|/E mean"
                   f" {r['rel_error_mean'] * 100:.3f} % (p99 {r['rel_error_p99'] * 100:.1f} %), 8-bit mean"
                   f" {r['d8_mean']:.3f} (max {r['d8_max']:.0f})")
+    if args.reference_points and "raycast" in results:
+        # LOD off has its own sampling noise (one jittered ray per element):
+        # both against a reference with 16 rays per element on a random subset
+        sub = np.sort(np.random.default_rng(0).choice(len(pts), min(args.reference_points, len(pts)), replace=False))
+        from skypoint.light.result import LodInputs
+        sub_lod = LodInputs(lod.distance[sub], lod.footprint[sub], lod.cos_view[sub])
+        ref = IlluminanceEngine(s.scene, el, sky.sun, backend="raycast", samples=16).evaluate(pts[sub], nrm[sub])
+        eng = IlluminanceEngine(s.scene, el, sky.sun, backend="raycast")
+        off = eng.evaluate(pts[sub], nrm[sub])
+        on = eng.evaluate(pts[sub], nrm[sub], sub_lod)
+        err = lambda a: np.mean(np.abs(a.sky_lux - ref.sky_lux) / np.maximum(ref.sky_lux, 1e-9)) * 100
+        print(f"against 16 rays per element ({len(sub)} points): LOD off {err(off):.2f} %, LOD on (default mu)"
+              f" {err(on):.2f} % mean |dE|/E of sky lux")
     if args.rss_points:
         from skypoint.light.illuminance import compute_illuminance
         reps = -(-args.rss_points // len(pts))
