@@ -112,14 +112,8 @@ PLAN_BINS = 64
 
 
 @numba.njit(cache=True)
-def _kth_smallest(buf, m, k, scale, count, work):
-    """The k-th smallest (0-based) of buf[:m], by the histogram count (bins of width 1/scale)."""
-    nb = len(count)
-    acc = 0
-    b = 0
-    while acc + count[b] <= k:
-        acc += count[b]
-        b += 1
+def _sorted_bin(buf, m, b, scale, nb, work):
+    """The values of buf[:m] in histogram bin b (bins of width 1/scale), sorted, in work."""
     w = 0
     for i in range(m):
         if min(int(buf[i] * scale), nb - 1) == b:
@@ -127,7 +121,18 @@ def _kth_smallest(buf, m, k, scale, count, work):
             w += 1
     part = work[:w]
     part.sort()
-    return part[k - acc]
+    return part
+
+
+@numba.njit(cache=True)
+def _kth_smallest(buf, m, k, scale, count, work):
+    """The k-th smallest (0-based) of buf[:m], by the histogram count (bins of width 1/scale)."""
+    acc = 0
+    b = 0
+    while acc + count[b] <= k:
+        acc += count[b]
+        b += 1
+    return _sorted_bin(buf, m, b, scale, len(count), work)[k - acc]
 
 
 @numba.njit(parallel=True, cache=True)
@@ -181,14 +186,8 @@ def _plan_columns(et, allowed, min_elements, thr, used):
                 c += count[b]
                 b += 1
             if b < nb and count[b] > 0:     # the crossing bin, value by value
-                w = 0
-                for i in range(m):
-                    if min(int(buf[i] * scale), nb - 1) == b:
-                        work[w] = buf[i]
-                        w += 1
-                part = work[:w]
-                part.sort()
-                for i in range(w):
+                part = _sorted_bin(buf, m, b, scale, nb, work)
+                for i in range(len(part)):
                     run += part[i]
                     if run < a:
                         c += 1
