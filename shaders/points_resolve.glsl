@@ -89,10 +89,11 @@ vec4 value_at(int p) {
 float key_depth(uint stored) { return uintBitsToFloat(~stored & ~((1u << uint(23 - DEPTH_MANTISSA)) - 1u)); }
 #endif
 
-// Crack fill of empty pixel pix (see the header); false if it is no crack.
-bool fill(ivec2 pix) {
+// Crack fill of empty pixel pix (see the header): false if it is no crack,
+// else its value (as value_at) and nearest neighbour's depth bucket.
+bool fill(ivec2 pix, out vec4 value, out float nearest) {
     int covered = 0;
-    float nearest = 3.0e38;
+    nearest = 3.0e38;
     for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {
             ivec2 q = pix + ivec2(dx, dy);
@@ -102,8 +103,8 @@ bool fill(ivec2 pix) {
             covered += 1;
             nearest = min(nearest, key_depth(k));
         }
+    value = vec4(0.0);
     if (covered < FILL_MIN) return false;
-    vec4 sum = vec4(0.0);
     float m = 0.0;
     for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {
@@ -112,10 +113,10 @@ bool fill(ivec2 pix) {
             int qi = q.y * size.x + q.x;
             uint k = keys[qi];
             if (k == 0u || key_depth(k) > nearest * (1.0 + DEPTH_TOL)) continue;
-            sum += value_at(qi);
+            value += value_at(qi);
             m += 1.0;
         }
-    emit(sum / m, 0.5, nearest, exposure);
+    value /= m;
     return true;
 }
 
@@ -123,13 +124,19 @@ void main() {
     ivec2 pix = ivec2(int(gl_FragCoord.x), size.y - 1 - int(gl_FragCoord.y));
     int p = pix.y * size.x + pix.x;
     bool covered = keys[p] != 0u;
+    // one emit at the end: under SIMD lane masks each emit (the sRGB
+    // encoding) would run for every branch any lane of the row takes
+    vec4 value = vec4(0.0);
+    float cover = 0.0, depth = 0.0;
+    if (covered) {
+        value = value_at(p);
+        cover = 1.0;
 #if defined LINEAR && defined PACKED
-    if (covered) emit(value_at(p), 1.0, exact_depth(winner(keys[p]), pix), exposure);
+        depth = exact_depth(winner(keys[p]), pix);
 #elif defined LINEAR
-    if (covered) emit(value_at(p), 1.0, pixel_depth[p], exposure);
-#else
-    if (covered) emit(value_at(p), 1.0, 0.0, exposure);
+        depth = pixel_depth[p];
 #endif
+    }
     // loops, not ifs: llvmpipe runs both sides of an if under a lane mask but
     // skips a loop no lane enters, so covered blocks pay for neither branch
     bool sky = false;
@@ -145,8 +152,18 @@ void main() {
         bool edge = true;
 #endif
         sky = true;
-        for (bool go = edge; go; go = false) sky = !fill(pix);
+        for (bool go = edge; go; go = false) {
+            vec4 v;
+            float nearest;
+            sky = !fill(pix, v, nearest);
+            if (!sky) {
+                value = v;
+                cover = 0.5;
+                depth = nearest;
+            }
+        }
     }
-    for (bool go = sky; go; go = false) emit(vec4(sky_at(pix, size, exposure), 0.0), 0.0, 0.0, exposure);
+    for (bool go = sky; go; go = false) value = vec4(sky_at(pix, size, exposure), 0.0);
+    emit(value, cover, depth, exposure);
 }
 #endif
