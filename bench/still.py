@@ -4,7 +4,7 @@
 Prints seconds for each, the speed-up and the mean 8-bit difference beside the
 paper's figures (107.2 s vs 69.8 s, 1.5x, mean difference 7.2), then the same
 frame with LOD per pixel sample (each pixel a database-like point, alpha M_p /
-d_p^2 = 1) at mu = white/8, measured against the same full image.
+d_p^2 = 1) at the default mu, measured against the same full image.
 Run: python bench/still.py [--backend auto|gpu|raycast] [--triangles N] [--frame K] [--out DIR]
 """
 from __future__ import annotations
@@ -16,25 +16,17 @@ from pathlib import Path
 
 import numpy as np
 
-from skypoint.light.lod import exposure_white
 from skypoint.render.still import render_frame
 from skypoint.render.tonemap import exposure_for_sky, to_8bit
 from skypoint.samples.boxes import boxes_sample
 from skypoint.sky import sky_from_dict, split_sky
 
 
-#: mu of the per-pixel LOD row, as a fraction of the exposure white: the
-#: largest power of two whose mean 8-bit difference stays well under the
-#: issue's 2/255 on the boxes frame (white/8: 0.36 mean, 99th percentile 3;
-#: white/4 is already at LOD_MIN_ELEMENTS everywhere).
-PIXEL_MU_WHITE_FRACTION = 1.0 / 8.0
-
-
 def compare(scene, sky, path, elements, frame: int, backend: str = "auto", mu: float | None = None,
             granularity: str = "polygon", pixel_mu: float | None = None) -> dict:
     """The full image against the LOD image of one frame, same exposure; "_images"
     holds both as sRGB uint8 (full, lod). Also the per-pixel LOD image at
-    pixel_mu (default PIXEL_MU_WHITE_FRACTION x white): still_pixel_* keys.
+    pixel_mu (default: the engine's, as for database points): still_pixel_* keys.
     bench/paper.py calls this too."""
     k = exposure_for_sky(sky)
     render_frame(scene, sky, path, frame, lod=True, elements=elements, backend=backend)  # warm-up (compile, BVH)
@@ -42,7 +34,10 @@ def compare(scene, sky, path, elements, frame: int, backend: str = "auto", mu: f
     lod = render_frame(scene, sky, path, frame, lod=True, elements=elements, backend=backend, mu=mu,
                        granularity=granularity)
     if pixel_mu is None:
-        pixel_mu = PIXEL_MU_WHITE_FRACTION * exposure_white(elements, sky.sun)
+        from skypoint.light.illuminance import default_ambient
+        from skypoint.light.lod import default_mu
+
+        pixel_mu = default_mu(elements, sky.sun, default_ambient(backend))
     pix = render_frame(scene, sky, path, frame, lod=True, elements=elements, backend=backend, mu=pixel_mu,
                        granularity="pixel")
     a, b, c = to_8bit(full.linear, k), to_8bit(lod.linear, k), to_8bit(pix.linear, k)
