@@ -262,3 +262,23 @@ def test_compute_and_gl_points_agree_on_a_townscape_frame(gl_ctx, town_points):
     # overhanging silhouettes (measured 6.2/255); a blank, shifted or unlit
     # frame differs by > 40
     assert np.abs(images["compute"] - images["points"]).mean() < 8.0
+
+
+@pytest.mark.gl
+def test_two_pass_fallback_matches_the_single_pass(gl_ctx, town_points, monkeypatch):
+    """A frame drawing more slots than the packed key holds takes the two-pass
+    form over whole chunks (no LOD); it shows the same image."""
+    from skypoint.render import points as P
+    from skypoint.render.tonemap import exposure_for_sky
+
+    scene, path, sky, pts = town_points
+    cloud = make_cloud(pts["position"], pts["rgb"], pts["footprint"], pts["lux"], pts["normal"], path.eyes[pts["frame"]])
+    k = exposure_for_sky(sky)
+    r = P.PointRenderer(gl_ctx, cloud, path.resolution, sky_map(sky))
+    r.lod = None
+    view = View.from_path(path, 8)
+    single = r.render_srgb(view, k).astype(float)
+    monkeypatch.setattr(P, "PACKED_MAX_SLOTS", P.BLOCK_POINTS)
+    double = r.render_srgb(view, k).astype(float)
+    r.release()
+    assert np.abs(single - double).mean() < 0.5

@@ -96,9 +96,10 @@ def lod_chunks(bounds: np.ndarray, counts: np.ndarray, area: np.ndarray, axis_ar
     least points_per_pixel: the area seen towards the box's centre direction
     w, sum_x axis_area_x |w_x| (>= sum footprint |n . w|), plus area x the
     box's angular radius for directions off w, at most area; at the box's
-    nearest view depth d and at the image corner, where a pixel's solid angle
-    is least: P = that * focal^2 / d^2 * sqrt(1 + tan_x^2 + tan_y^2). A box
-    reaching the near plane draws everything."""
+    nearest view depth d and its largest angle theta off the view axis
+    (at most the image corner's), where a pixel's solid angle is least:
+    P = that * focal^2 / d^2 / cos(theta). A box reaching the near plane
+    draws everything."""
     vis, depth = _cull(bounds, view.view_projection())
     n = np.asarray(counts, np.int64)[vis]
     if points_per_pixel is None or not len(vis):
@@ -110,8 +111,12 @@ def lod_chunks(bounds: np.ndarray, counts: np.ndarray, area: np.ndarray, axis_ar
     a = np.asarray(area, np.float64)[vis]
     seen = np.minimum(np.abs(np.asarray(axis_area, np.float64)[vis] * (to_box / dist[:, None])).sum(axis=1)
                       + a * spread, a)
+    # 1 / cos of the largest angle off the view axis in the box (<= the image corner's)
     t = np.tan(np.radians(view.fov_y) / 2.0)
-    corner = np.sqrt(1.0 + t * t * (1.0 + view.aspect**2))
-    pixels = seen * (view.focal_px() / np.maximum(depth, view.near)) ** 2 * corner
+    corner = np.arctan(t * np.sqrt(1.0 + view.aspect**2))
+    fwd = view.ray_basis()[2]
+    off = np.arccos(np.clip(to_box @ fwd / dist, -1.0, 1.0)) + spread
+    stretch = 1.0 / np.cos(np.minimum(off, corner))
+    pixels = seen * (view.focal_px() / np.maximum(depth, view.near)) ** 2 * stretch
     want = np.maximum(np.ceil(points_per_pixel * pixels), least)
     return vis, np.where(depth > view.near, np.minimum(n, want), n).astype(np.int64)
