@@ -67,3 +67,25 @@ def test_thinning_keeps_the_bright_and_samples_the_dim_without_bias():
     est = weighted_sums(et, thr, colour)[:, 0]
     assert np.all(np.abs(est - e.sum()) <= 6.0 + 1e-3)       # off by at most one sample
     assert abs(est.mean() - e.sum()) < 0.01 * e[dim].sum()   # and unbiased over start offsets
+
+
+def test_embree_packets_agree_with_open3d_ray_by_ray():
+    # the two ray engines are two bindings of Embree: same BVH answers, ray for ray,
+    # for coherent runs (one direction, neighbouring origins) and for scattered rays
+    from skypoint.light.raycast import RaycastVisibility
+    from skypoint.samples.boxes import boxes_sample
+
+    scene = boxes_sample(3000, seed=1).scene
+    rng = np.random.default_rng(7)
+    lo, hi = scene.bounds
+    origins = rng.uniform(lo, hi, (20000, 3)).astype(np.float32)
+    origins[:, 2] = rng.uniform(0.05, 30.0, len(origins))
+    d = rng.normal(size=(20000, 3))
+    d[:, 2] = np.abs(d[:, 2])
+    d[:10000] = d[0]                                   # a coherent run
+    rays = np.hstack([origins, (d / np.linalg.norm(d, axis=1, keepdims=True)).astype(np.float32)])
+    embree = RaycastVisibility(scene, engine="embree").occluded(rays)
+    open3d = RaycastVisibility(scene, engine="open3d").occluded(rays)
+    assert 0.05 < embree.mean() < 0.95                 # the rays meet geometry often, and not always
+    assert np.array_equal(embree, open3d)
+    assert len(RaycastVisibility(scene, engine="embree").occluded(rays[:5])) == 5   # a partial packet

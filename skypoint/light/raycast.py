@@ -26,23 +26,46 @@ from skypoint.scene import Scene
 BLOCK = 256
 
 
+def ray_engine() -> str:
+    """"embree" (16-ray packets, skypoint/light/embree.py) where its library is
+    installed, else "open3d"; SKYPOINT_RAY_ENGINE=open3d|embree forces one."""
+    import os
+
+    forced = os.environ.get("SKYPOINT_RAY_ENGINE", "").strip().lower()
+    if forced in ("open3d", "embree"):
+        return forced
+    from skypoint.light.embree import find_library
+
+    return "embree" if find_library() else "open3d"
+
+
 class RaycastVisibility:
-    """Visibility of sky elements and the sun from points, for one scene."""
+    """Occlusion queries against one scene's triangles; engine "embree" or
+    "open3d" (None: ray_engine()); both are Embree BVHs and give the same answers."""
 
-    def __init__(self, scene: Scene, nthreads: int = 0):
-        import open3d as o3d
-
-        self._o3d = o3d
+    def __init__(self, scene: Scene, nthreads: int = 0, engine: str | None = None):
         self.nthreads = nthreads
-        self.scene = o3d.t.geometry.RaycastingScene()
-        self.scene.add_triangles(o3d.core.Tensor(np.ascontiguousarray(scene.vertices, np.float32)),
-                                 o3d.core.Tensor(np.ascontiguousarray(scene.triangles, np.uint32)))
+        self.engine = engine or ray_engine()
+        vertices = np.ascontiguousarray(scene.vertices, np.float32)
+        if self.engine == "embree":
+            from skypoint.light.embree import EmbreeScene
+
+            self.scene = EmbreeScene(vertices, scene.triangles)
+        else:
+            import open3d as o3d
+
+            self._o3d = o3d
+            self.scene = o3d.t.geometry.RaycastingScene()
+            self.scene.add_triangles(o3d.core.Tensor(vertices),
+                                     o3d.core.Tensor(np.ascontiguousarray(scene.triangles, np.uint32)))
         self._rays: np.ndarray | None = None
 
     def occluded(self, rays: np.ndarray) -> np.ndarray:
         """(M,) bool: does each ray (M, 6) float32 [origin, unit direction] hit anything?"""
         if len(rays) == 0:
             return np.zeros(0, bool)
+        if self.engine == "embree":
+            return self.scene.occluded(rays)
         t = self._o3d.core.Tensor.from_numpy(np.ascontiguousarray(rays))
         hit = self.scene.test_occlusions(t, tnear=0.0, tfar=np.inf, nthreads=self.nthreads).numpy()
         return hit.view(bool) if hit.dtype.itemsize == 1 else hit.astype(bool)

@@ -1,0 +1,169 @@
+"""Occlusion rays through Embree 4's C API, 16 rays to a packet.
+
+open3d's RaycastingScene traces one ray at a time; the sky rays of a chunk
+come in runs of ~16 with one direction from neighbouring points (element-
+major order, skypoint/light/raycast.py), which is what Embree's packet
+traversal (rtcOccluded16, AVX-512) is for: 31 M rays/s against open3d's
+16.5 M on this 2-core machine, same rays, same answers (bench/illuminance.py
+prints both). The library is the one the embreex wheel ships (trimesh's
+Embree binding); its Python layer is not used, only the C functions, called
+from compiled loops (numba) through ctypes. Without it, or with
+SKYPOINT_RAY_ENGINE=open3d, the ray caster uses open3d.
+
+Embree 4 structures used (rtcore_ray.h): RTCRay16 is structure-of-arrays,
+12 rows of 16 (org x y z, tnear, dir x y z, time, tfar, mask, id, flags),
+64-byte aligned; an occluded ray comes back with tfar = -inf.
+"""
+from __future__ import annotations
+
+import ctypes
+import glob
+import os
+
+import numba
+import numpy as np
+
+numba.config.THREADING_LAYER = "workqueue"   # see skypoint/light/ray_kernels.py
+
+RTC_GEOMETRY_TYPE_TRIANGLE = 0
+RTC_BUFFER_TYPE_INDEX, RTC_BUFFER_TYPE_VERTEX = 0, 1
+RTC_FORMAT_UINT3, RTC_FORMAT_FLOAT3 = 0x5003, 0x9003
+#: A BVH built for many queries: the build is ~0.5 s for 300k triangles, the
+#: rays then traverse ~5 % faster than with the default quality.
+RTC_BUILD_QUALITY_HIGH = 2
+PACKET = 16
+
+
+def find_library() -> str | None:
+    """Path of libembree4 from the embreex wheel, or None."""
+    try:
+        import embreex
+    except ImportError:
+        return None
+    root = os.path.dirname(os.path.dirname(embreex.__file__))
+    for pattern in ("embreex.libs/libembree4*.so*", "embreex/.dylibs/libembree4*.dylib", "embreex/libembree4*"):
+        found = sorted(glob.glob(os.path.join(root, pattern)))
+        if found:
+            return found[0]
+    return None
+
+
+def _bind(lib: ctypes.CDLL) -> None:
+    p = ctypes.c_void_p
+    lib.rtcNewDevice.restype, lib.rtcNewDevice.argtypes = p, [ctypes.c_char_p]
+    lib.rtcNewScene.restype, lib.rtcNewScene.argtypes = p, [p]
+    lib.rtcNewGeometry.restype, lib.rtcNewGeometry.argtypes = p, [p, ctypes.c_int]
+    lib.rtcSetSharedGeometryBuffer.argtypes = [p, ctypes.c_int, ctypes.c_uint, ctypes.c_int, p, ctypes.c_size_t,
+                                               ctypes.c_size_t, ctypes.c_size_t]
+    lib.rtcAttachGeometry.restype, lib.rtcAttachGeometry.argtypes = ctypes.c_uint, [p, p]
+    for name in ("rtcCommitGeometry", "rtcReleaseGeometry", "rtcCommitScene", "rtcReleaseScene", "rtcReleaseDevice"):
+        getattr(lib, name).argtypes = [p]
+    lib.rtcSetSceneBuildQuality.argtypes = [p, ctypes.c_int]
+    lib.rtcGetDeviceError.restype, lib.rtcGetDeviceError.argtypes = ctypes.c_int, [p]
+
+
+_KERNEL = None
+
+
+def _packet_kernel(lib: ctypes.CDLL):
+    """The compiled packet loop; built once per process (it holds the C function's
+    address, so numba cannot cache it on disk)."""
+    global _KERNEL
+    if _KERNEL is not None:
+        return _KERNEL
+    u64 = ctypes.c_uint64
+    occluded16 = ctypes.CFUNCTYPE(None, u64, u64, u64, u64)(ctypes.cast(lib.rtcOccluded16, ctypes.c_void_p).value)
+
+    @numba.njit(parallel=True)
+    def run(rays, out, scene, per_task):
+        n = len(rays)
+        for task in numba.prange((n + per_task - 1) // per_task):
+            # one aligned packet and valid mask per task, reused for its packets
+            buf = np.empty(12 * PACKET + 16, np.float32)
+            pk = buf[((64 - buf.ctypes.data % 64) % 64) // 4:][:12 * PACKET]
+            vbuf = np.empty(2 * PACKET, np.int32)
+            valid = vbuf[((64 - vbuf.ctypes.data % 64) % 64) // 4:][:PACKET]
+            ints = pk.view(np.uint32)
+            for first in range(task * per_task, min(n, (task + 1) * per_task), PACKET):
+                for j in range(PACKET):
+                    i = first + j
+                    if i < n and i < (task + 1) * per_task:
+                        valid[j] = -1
+                        pk[j], pk[16 + j], pk[32 + j] = rays[i, 0], rays[i, 1], rays[i, 2]
+                        pk[64 + j], pk[80 + j], pk[96 + j] = rays[i, 3], rays[i, 4], rays[i, 5]
+                    else:
+                        valid[j] = 0
+                        pk[j] = pk[16 + j] = pk[32 + j] = np.float32(0.0)
+                        pk[64 + j] = pk[80 + j] = np.float32(0.0)
+                        pk[96 + j] = np.float32(1.0)
+                    pk[48 + j] = np.float32(0.0)          # tnear
+                    pk[112 + j] = np.float32(0.0)         # time
+                    pk[128 + j] = np.float32(np.inf)      # tfar
+                    ints[144 + j] = np.uint32(0xFFFFFFFF)  # mask
+                    ints[160 + j] = np.uint32(j)          # id
+                    ints[176 + j] = np.uint32(0)          # flags
+                occluded16(valid.ctypes.data, scene, pk.ctypes.data, 0)
+                for j in range(PACKET):
+                    i = first + j
+                    if i < n and i < (task + 1) * per_task:
+                        out[i] = pk[128 + j] < np.float32(0.0)
+
+    _KERNEL = run
+    return run
+
+
+class EmbreeScene:
+    """One committed Embree scene of the triangles (vertices (V, 3), triangles (T, 3))."""
+
+    def __init__(self, vertices: np.ndarray, triangles: np.ndarray, path: str | None = None):
+        path = path or find_library()
+        if path is None:
+            raise ImportError("libembree4 not found (pip install embreex)")
+        self.lib = ctypes.CDLL(path)
+        _bind(self.lib)
+        lib = self.lib
+        # shared buffers stay alive with this object; Embree reads the last
+        # vertex with a 16-byte load, hence one float of padding
+        self._v = np.zeros(len(vertices) * 3 + 1, np.float32)
+        self._v[:-1] = np.asarray(vertices, np.float32).ravel()
+        self._i = np.ascontiguousarray(triangles, np.uint32)
+        self.device = lib.rtcNewDevice(None)
+        self.scene = lib.rtcNewScene(self.device)
+        lib.rtcSetSceneBuildQuality(self.scene, RTC_BUILD_QUALITY_HIGH)
+        geom = lib.rtcNewGeometry(self.device, RTC_GEOMETRY_TYPE_TRIANGLE)
+        lib.rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, self._v.ctypes.data, 0, 12,
+                                       len(vertices))
+        lib.rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, self._i.ctypes.data, 0, 12,
+                                       len(self._i))
+        lib.rtcCommitGeometry(geom)
+        lib.rtcAttachGeometry(self.scene, geom)
+        lib.rtcReleaseGeometry(geom)
+        lib.rtcCommitScene(self.scene)
+        err = lib.rtcGetDeviceError(self.device)
+        if err:
+            self.close()
+            raise RuntimeError(f"Embree could not build the scene (RTCError {err})")
+        self._run = _packet_kernel(lib)
+
+    def occluded(self, rays: np.ndarray) -> np.ndarray:
+        """(M,) bool: does each ray (M, 6) float32 [origin, unit direction] hit anything?"""
+        out = np.empty(len(rays), np.bool_)
+        if len(rays):
+            # tasks of 64 packets: consecutive rays (one direction) stay in one task
+            self._run(np.ascontiguousarray(rays, np.float32), out, int(self.scene), 64 * PACKET)
+        return out
+
+    def close(self) -> None:
+        """Release the scene and device (idempotent)."""
+        if getattr(self, "scene", None):
+            self.lib.rtcReleaseScene(self.scene)
+            self.scene = None
+        if getattr(self, "device", None):
+            self.lib.rtcReleaseDevice(self.device)
+            self.device = None
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:
+            pass
