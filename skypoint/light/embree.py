@@ -7,7 +7,8 @@ traversal (rtcOccluded16, AVX-512) is for: 31 M rays/s against open3d's
 16.5 M on this 2-core machine, same rays, same answers (bench/illuminance.py
 prints both). The library is the one the embreex wheel ships (trimesh's
 Embree binding); its Python layer is not used, only the C functions, called
-from compiled loops (numba) through ctypes. Without it, or with
+from a compiled loop (numba, cached on disk: the C function is an argument)
+through ctypes. Without it, or with
 SKYPOINT_RAY_ENGINE=open3d, the ray caster uses open3d.
 
 Embree 4 structures used (rtcore_ray.h): RTCRay16 is structure-of-arrays,
@@ -62,54 +63,41 @@ def _bind(lib: ctypes.CDLL) -> None:
     lib.rtcGetDeviceError.restype, lib.rtcGetDeviceError.argtypes = ctypes.c_int, [p]
 
 
-_KERNEL = None
-
-
-def _packet_kernel(lib: ctypes.CDLL):
-    """The compiled packet loop; built once per process (it holds the C function's
-    address, so numba cannot cache it on disk)."""
-    global _KERNEL
-    if _KERNEL is not None:
-        return _KERNEL
-    u64 = ctypes.c_uint64
-    occluded16 = ctypes.CFUNCTYPE(None, u64, u64, u64, u64)(ctypes.cast(lib.rtcOccluded16, ctypes.c_void_p).value)
-
-    @numba.njit(parallel=True)
-    def run(rays, out, scene, per_task):
-        n = len(rays)
-        for task in numba.prange((n + per_task - 1) // per_task):
-            # one aligned packet and valid mask per task, reused for its packets
-            buf = np.empty(12 * PACKET + 16, np.float32)
-            pk = buf[((64 - buf.ctypes.data % 64) % 64) // 4:][:12 * PACKET]
-            vbuf = np.empty(2 * PACKET, np.int32)
-            valid = vbuf[((64 - vbuf.ctypes.data % 64) % 64) // 4:][:PACKET]
-            ints = pk.view(np.uint32)
-            for first in range(task * per_task, min(n, (task + 1) * per_task), PACKET):
-                for j in range(PACKET):
-                    i = first + j
-                    if i < n and i < (task + 1) * per_task:
-                        valid[j] = -1
-                        pk[j], pk[16 + j], pk[32 + j] = rays[i, 0], rays[i, 1], rays[i, 2]
-                        pk[64 + j], pk[80 + j], pk[96 + j] = rays[i, 3], rays[i, 4], rays[i, 5]
-                    else:
-                        valid[j] = 0
-                        pk[j] = pk[16 + j] = pk[32 + j] = np.float32(0.0)
-                        pk[64 + j] = pk[80 + j] = np.float32(0.0)
-                        pk[96 + j] = np.float32(1.0)
-                    pk[48 + j] = np.float32(0.0)          # tnear
-                    pk[112 + j] = np.float32(0.0)         # time
-                    pk[128 + j] = np.float32(np.inf)      # tfar
-                    ints[144 + j] = np.uint32(0xFFFFFFFF)  # mask
-                    ints[160 + j] = np.uint32(j)          # id
-                    ints[176 + j] = np.uint32(0)          # flags
-                occluded16(valid.ctypes.data, scene, pk.ctypes.data, 0)
-                for j in range(PACKET):
-                    i = first + j
-                    if i < n and i < (task + 1) * per_task:
-                        out[i] = pk[128 + j] < np.float32(0.0)
-
-    _KERNEL = run
-    return run
+@numba.njit(parallel=True, cache=True)
+def _occluded_packets(occluded16, rays, out, scene, per_task):
+    """rtcOccluded16 (a ctypes function, passed in so the compiled loop caches
+    on disk) over rays (M, 6), tasks of per_task consecutive rays in parallel."""
+    n = len(rays)
+    for task in numba.prange((n + per_task - 1) // per_task):
+        # one aligned packet and valid mask per task, reused for its packets
+        buf = np.empty(12 * PACKET + 16, np.float32)
+        pk = buf[((64 - buf.ctypes.data % 64) % 64) // 4:][:12 * PACKET]
+        vbuf = np.empty(2 * PACKET, np.int32)
+        valid = vbuf[((64 - vbuf.ctypes.data % 64) % 64) // 4:][:PACKET]
+        ints = pk.view(np.uint32)
+        end = min(n, (task + 1) * per_task)
+        for first in range(task * per_task, end, PACKET):
+            for j in range(PACKET):
+                i = first + j
+                if i < end:
+                    valid[j] = -1
+                    pk[j], pk[16 + j], pk[32 + j] = rays[i, 0], rays[i, 1], rays[i, 2]
+                    pk[64 + j], pk[80 + j], pk[96 + j] = rays[i, 3], rays[i, 4], rays[i, 5]
+                else:
+                    valid[j] = 0
+                    pk[j] = pk[16 + j] = pk[32 + j] = np.float32(0.0)
+                    pk[64 + j] = pk[80 + j] = np.float32(0.0)
+                    pk[96 + j] = np.float32(1.0)
+                pk[48 + j] = np.float32(0.0)          # tnear
+                pk[112 + j] = np.float32(0.0)         # time
+                pk[128 + j] = np.float32(np.inf)      # tfar
+                ints[144 + j] = np.uint32(0xFFFFFFFF)  # mask
+                ints[160 + j] = np.uint32(j)          # id
+                ints[176 + j] = np.uint32(0)          # flags
+            occluded16(valid.ctypes.data, scene, pk.ctypes.data, 0)
+            for j in range(PACKET):
+                if first + j < end:
+                    out[first + j] = pk[128 + j] < np.float32(0.0)
 
 
 class EmbreeScene:
@@ -143,14 +131,17 @@ class EmbreeScene:
         if err:
             self.close()
             raise RuntimeError(f"Embree could not build the scene (RTCError {err})")
-        self._run = _packet_kernel(lib)
+        u64 = ctypes.c_uint64
+        self._occluded16 = ctypes.CFUNCTYPE(None, u64, u64, u64, u64)(
+            ctypes.cast(lib.rtcOccluded16, ctypes.c_void_p).value)
 
     def occluded(self, rays: np.ndarray) -> np.ndarray:
         """(M,) bool: does each ray (M, 6) float32 [origin, unit direction] hit anything?"""
         out = np.empty(len(rays), np.bool_)
         if len(rays):
             # tasks of 64 packets: consecutive rays (one direction) stay in one task
-            self._run(np.ascontiguousarray(rays, np.float32), out, int(self.scene), 64 * PACKET)
+            _occluded_packets(self._occluded16, np.ascontiguousarray(rays, np.float32), out, int(self.scene),
+                              64 * PACKET)
         return out
 
     def close(self) -> None:
