@@ -13,6 +13,15 @@ database. fps are the best of --repeat runs, compute and GL_POINTS
 alternating, so load from other processes hits both alike.
 Targets: >= 60 fps without a GPU (2 cores, llvmpipe), >= 7x naive; on a
 GPU >= 1e9 points/s; export of 30 frames <= 5 s.
+
+The compute renderer draws fewer points than the cloud holds (point LOD,
+skypoint.render.points): compute_points_per_frame is what it drew. On a
+shared machine fps follow the other processes' load; stages_ms.cpu_frame
+(CPU ms per frame, all threads) is steadier for comparing versions. Boxes
+workload, this 2-core machine, load average 2 (another engineer's jobs):
+compute ~26 fps (GL_POINTS ~11-12), cpu_frame ~37 ms, where the version
+before point LOD, 64-point blocks, the stepped large splats and the cube-map
+sky took ~60.
 """
 from __future__ import annotations
 
@@ -50,7 +59,10 @@ def workload(n_points: int):
 
 def stage_breakdown(source) -> dict[str, float]:
     """Mean ms per frame of each compute stage over the path (GPU waited for
-    after every stage, so the sum is a little above a frame's time)."""
+    after every stage, so the sum is a little above a frame's time), and
+    "cpu_frame": the process's CPU ms per frame (all of llvmpipe's threads;
+    without a GPU the figure other processes on the machine disturb least,
+    so compare it between runs rather than fps)."""
     from skypoint.gl.context import shared_context
     from skypoint.render.export import path_exposure
     from skypoint.render.points import PointRenderer
@@ -60,12 +72,21 @@ def stage_breakdown(source) -> dict[str, float]:
     path = source.path
     k = path_exposure(source.sky, source.cloud)
     r = PointRenderer(shared_context(), source.cloud, path.resolution, sky_map(source.sky))
-    r.render_srgb(View.from_path(path, 0), k)
+    views = [View.from_path(path, f) for f in range(path.n_frames)]
+    r.render_srgb(views[0], k)
+    cpu = []
+    for _ in range(2):
+        c0 = time.process_time()
+        for v in views:
+            r.render_srgb(v, k)
+        cpu.append(1e3 * (time.process_time() - c0) / len(views))
     r.profile = True
-    for f in range(path.n_frames):
-        r.render_srgb(View.from_path(path, f), k)
+    for v in views:
+        r.render_srgb(v, k)
     r.release()
-    return {name: round(ms / path.n_frames, 2) for name, ms in r.stage_ms.items() if name != "before"}
+    out = {name: round(ms / path.n_frames, 2) for name, ms in r.stage_ms.items() if name != "before"}
+    out["cpu_frame"] = round(min(cpu), 2)
+    return out
 
 
 def measure_playback(source, seconds: float = 3.0, repeat: int = 3, export: bool = True) -> dict:
@@ -90,6 +111,7 @@ def measure_playback(source, seconds: float = 3.0, repeat: int = 3, export: bool
            "gl_points_fps": round(best_n["fps"], 1), "gl_points_fps_runs": [round(b["fps"], 1) for b in naive],
            "ratio": round(best_c["fps"] / best_n["fps"], 2),
            "compute_points_per_second": round(best_c["points_per_second"]),
+           "compute_points_per_frame": round(best_c["points_per_second"] / best_c["fps"]),
            "stages_ms": stage_breakdown(source)}
     if export:
         with tempfile.TemporaryDirectory() as tmp:

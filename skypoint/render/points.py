@@ -227,6 +227,9 @@ class PointRenderer:
         cube = sky_cube(sky_table)
         self._sky = ctx.texture_cube(cube.shape[1:3][::-1], 3, cube.tobytes(), dtype="f4")
         self._programs: dict[tuple[str, bool], object] = {}
+        self._uniform_view: View | None = None  # the view (and exposure) _uniform_values are for
+        self._uniform_exposure: float | None = None
+        self._uniform_values: dict[str, object] = {}
         self._targets: dict[bool, object] = {}
         #: points drawn per pixel a far chunk can cover (point LOD,
         #: points_view.lod_chunks); None draws every point of the visible chunks
@@ -293,23 +296,25 @@ class PointRenderer:
             prog[name].value = value
 
     def _uniforms(self, prog, view: View, exposure: float) -> None:
-        vp = view.view_projection().T.astype(np.float32)  # column-major for GL
-        self._set(prog, "view_proj", tuple(vp.ravel()))
-        self._set(prog, "size", self.size)
-        self._set(prog, "splat_k", float(defaults.SPLAT_SCALE * view.focal_px()))
-        self._set(prog, "focal", float(view.focal_px()))
-        self._set(prog, "max_half", int(defaults.MAX_SPLAT_PX))
-        self._set(prog, "exposure", float(exposure))
-        # mat3 uniform is column-major: columns = our rows, so ray_basis[i] is row i
-        self._set(prog, "ray_basis", tuple(view.ray_basis().astype(np.float32).ravel()))
-        self._set(prog, "sky_cube", 0)
-        self._set(prog, "eye", tuple(np.asarray(view.eye, np.float32)))
-        self._set(prog, "has_normal", int(self.cloud.normal is not None))
-        self._set(prog, "min_facing", float(defaults.COVER_MIN_FACING_COS))
-        # packed keys (points_key.glsl): log2 depth from near (0) to far (4094)
-        scale = (PACKED_DEPTH_STEPS - 1) / np.log2(view.far / view.near)
-        self._set(prog, "depth_scale", float(scale))
-        self._set(prog, "depth_offset", float(-np.log2(view.near) * scale))
+        """Set the frame's uniforms that `prog` has (computed once per view and
+        exposure: a frame sets them on three programs)."""
+        # by identity: a View is frozen, and the reference held keeps its id unique
+        if self._uniform_view is not view or self._uniform_exposure != exposure:
+            vp = view.view_projection().T.astype(np.float32)  # column-major for GL
+            # packed keys (points_key.glsl): log2 depth from near (0) to far (4094)
+            scale = (PACKED_DEPTH_STEPS - 1) / np.log2(view.far / view.near)
+            self._uniform_values = {
+                "view_proj": tuple(vp.ravel()), "size": self.size,
+                "splat_k": float(defaults.SPLAT_SCALE * view.focal_px()), "focal": float(view.focal_px()),
+                "max_half": int(defaults.MAX_SPLAT_PX), "exposure": float(exposure),
+                # mat3 uniform is column-major: columns = our rows, so ray_basis[i] is row i
+                "ray_basis": tuple(view.ray_basis().astype(np.float32).ravel()), "sky_cube": 0,
+                "eye": tuple(np.asarray(view.eye, np.float32)), "has_normal": int(self.cloud.normal is not None),
+                "min_facing": float(defaults.COVER_MIN_FACING_COS), "depth_scale": float(scale),
+                "depth_offset": float(-np.log2(view.near) * scale)}
+            self._uniform_view, self._uniform_exposure = view, exposure
+        for name, value in self._uniform_values.items():
+            self._set(prog, name, value)
 
     # --- drawing ---------------------------------------------------------------
     def draw(self, view: View, exposure: float, display: bool = True, framebuffer=None) -> None:
