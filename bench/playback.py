@@ -18,10 +18,12 @@ The compute renderer draws fewer points than the cloud holds (point LOD,
 skypoint.render.points): compute_points_per_frame is what it drew. On a
 shared machine fps follow the other processes' load; stages_ms.cpu_frame
 (CPU ms per frame, all threads) is steadier for comparing versions. Boxes
-workload, this 2-core machine, load average 2 (another engineer's jobs):
-compute ~26 fps (GL_POINTS ~11-12), cpu_frame ~37 ms, where the version
-before point LOD, 64-point blocks, the stepped large splats and the cube-map
-sky took ~60.
+workload on this 2-core machine, load average 3-4 from another engineer's
+jobs, alternating runs: compute 29-37 fps synthetic and 24-30 fps from the
+boxes database (GL_POINTS 11-12, ratio 2.1-3.1), cpu_frame 33-35 ms; the
+version before point LOD, 64-point blocks, the stepped large splats and the
+cube-map sky: 16-20 fps, ratio 1.4-1.7, cpu_frame 62-65 ms. At load ~1.8
+the compute renderer reached ~46 fps: short of 60 and of 7x.
 """
 from __future__ import annotations
 

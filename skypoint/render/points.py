@@ -22,7 +22,9 @@ Point LOD (compute): a far chunk draws only a prefix of its points
 LOD_POINTS_PER_PIXEL per pixel its surface can cover
 (points_view.lod_chunks), with its surfels grown to stand for the rest:
 points denser than pixels add nothing to the image. On the boxes path it
-draws ~30 % fewer points, changing 0.01 % of the pixels' coverage.
+draws ~30 % fewer points (~290k a frame of 720k; the 1024-point chunks cull
+another ~10 %), changing the coverage of 0.01 % of the pixels on average and
+0.1 % at most, the mean 8-bit value by < 0.15.
 
 Splats: a point is its surfel (the database's coverage ellipse). One whose
 bounding sphere projects under POINT_FAST_SPLAT_PX takes the fast path (the
@@ -37,8 +39,9 @@ floats, which need no decoding); the resolve reads the winners' colour (and
 lux, linear frames only). Data stays resident: positions and
 colours are uploaded once; per frame only the frame's blocks go up and only
 the final image comes back. The sky is a cube map (sky_cube) and the sRGB
-encoding has no pow (shaders/points_sky.glsl): both were a quarter of the
-resolve on llvmpipe.
+encoding has no pow (shaders/points_sky.glsl): on llvmpipe the lat-long
+map's normalize, atan and acos and pow's log2 and exp2 had been ~40 % of the
+resolve.
 """
 from __future__ import annotations
 
