@@ -5,7 +5,9 @@ come in runs of ~16 with one direction from neighbouring points (element-
 major order, skypoint/light/raycast.py), which is what Embree's packet
 traversal (rtcOccluded16, AVX-512) is for: 31 M rays/s against open3d's
 16.5 M on this 2-core machine, same rays, same answers (bench/illuminance.py
-prints both). The library is the one the embreex wheel ships (trimesh's
+prints both). The sky rays are built inside the packet loop itself
+(element_visibility: no ray buffer, ~15 % less time than writing one). The
+library is the one the embreex wheel ships (trimesh's
 Embree binding); its Python layer is not used, only the C functions, called
 from a compiled loop (numba, cached on disk: the C function is an argument)
 through ctypes. Without it, or with
@@ -144,6 +146,16 @@ class EmbreeScene:
                               64 * PACKET)
         return out
 
+    def element_visibility(self, et: np.ndarray, origins: np.ndarray, normals: np.ndarray, table: np.ndarray,
+                           cls: np.ndarray, straddle: np.ndarray, representative: np.ndarray,
+                           count: np.ndarray) -> None:
+        """Cast the ray of every nonzero et[r, p] (the rays ray_kernels.element_rays
+        would write, without the buffer) and add 1 to count[r, p] (uint8) where
+        it sees the sky."""
+        _element_visibility(self._occluded16, int(self.scene), et, origins, normals,
+                            np.ascontiguousarray(table, np.float32), cls, straddle.astype(np.float32),
+                            np.ascontiguousarray(representative, np.float32), count)
+
     def close(self) -> None:
         """Release the scene and device (idempotent)."""
         if getattr(self, "scene", None):
@@ -158,3 +170,68 @@ class EmbreeScene:
             self.close()
         except Exception:
             pass
+
+
+#: Points per task of the fused element loop: tasks are (element, block of
+#: points) pairs, visited in a scrambled order so that both threads get high
+#: (cheap, mostly unoccluded) and low (long) elements alike.
+TASK_POINTS = 1024
+
+
+@numba.njit(parallel=True, cache=True)
+def _element_visibility(occluded16, scene, et, origins, normals, table, cls, straddle, representative, count):
+    rows, n = et.shape
+    s = table.shape[1]
+    blocks = (n + TASK_POINTS - 1) // TASK_POINTS
+    tasks = rows * blocks
+    stride = 1
+    for c in (7919, 6151, 4093, 3079, 1543, 769, 389, 193, 97, 53):   # a stride coprime to the task count
+        if tasks % c != 0:
+            stride = c
+            break
+    for t in numba.prange(tasks):
+        task = (t * stride) % tasks
+        r, blk = task // blocks, task % blocks
+        buf = np.empty(12 * PACKET + 16, np.float32)
+        pk = buf[((64 - buf.ctypes.data % 64) % 64) // 4:][:12 * PACKET]
+        vbuf = np.empty(2 * PACKET, np.int32)
+        valid = vbuf[((64 - vbuf.ctypes.data % 64) % 64) // 4:][:PACKET]
+        ints = pk.view(np.uint32)
+        idx = np.empty(PACKET, np.int64)
+        k = 0
+        p = blk * TASK_POINTS
+        end = min(n, p + TASK_POINTS)
+        while p < end or k > 0:
+            if p < end:
+                e = et[r, p]
+                if e != 0.0:
+                    c = cls[p] % s
+                    dx, dy, dz = table[r, c, 0], table[r, c, 1], table[r, c, 2]
+                    if e < straddle[r] and dx * normals[p, 0] + dy * normals[p, 1] + dz * normals[p, 2] <= 0.0:
+                        dx, dy, dz = representative[r, 0], representative[r, 1], representative[r, 2]
+                    pk[k], pk[16 + k], pk[32 + k] = origins[p, 0], origins[p, 1], origins[p, 2]
+                    pk[64 + k], pk[80 + k], pk[96 + k] = dx, dy, dz
+                    idx[k] = p
+                    k += 1
+                p += 1
+                if k < PACKET and p < end:
+                    continue
+            if k == 0:
+                break
+            for j in range(PACKET):
+                valid[j] = -1 if j < k else 0
+                if j >= k:
+                    pk[j] = pk[16 + j] = pk[32 + j] = np.float32(0.0)
+                    pk[64 + j] = pk[80 + j] = np.float32(0.0)
+                    pk[96 + j] = np.float32(1.0)
+                pk[48 + j] = np.float32(0.0)
+                pk[112 + j] = np.float32(0.0)
+                pk[128 + j] = np.float32(np.inf)
+                ints[144 + j] = np.uint32(0xFFFFFFFF)
+                ints[160 + j] = np.uint32(j)
+                ints[176 + j] = np.uint32(0)
+            occluded16(valid.ctypes.data, scene, pk.ctypes.data, 0)
+            for j in range(k):
+                if pk[128 + j] >= np.float32(0.0):
+                    count[r, idx[j]] += 1
+            k = 0

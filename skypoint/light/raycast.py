@@ -157,6 +157,25 @@ class RaycastBackend:
             et[et < thr[None, :]] = 0.0
         # eval: the kept elements unshadowed, for the ambient residuals (sampled needs none)
         out["eval"] = None if weighted else (self._sums(et, thr, False) if lod else out["all"])
+        if self.rays.engine == "embree":       # rays straight into packets, no ray buffer
+            count = np.zeros(et.shape, np.uint8)
+            for k in range(self.samples):
+                self.rays.scene.element_visibility(et, origins, normals, self.strata_dirs[k], cls, self.straddle,
+                                                   self.representative, count)
+            et *= count if self.samples == 1 else count * np.float32(1.0 / self.samples)
+        else:
+            self._buffered_visibility(et, origins, normals, cls)
+        out["vis"] = self._sums(et, thr, weighted)
+        if self.sun is not None:
+            lit = normals @ self.sun.direction.astype(np.float32) > 0
+            out["sun"] = self.rays.sun(origins, self.sun.direction, lit)
+        else:
+            out["sun"] = np.zeros(n_pts, np.float32)
+        return out
+
+    def _buffered_visibility(self, et: np.ndarray, origins: np.ndarray, normals: np.ndarray,
+                             cls: np.ndarray) -> None:
+        """et *= visibility, through a ray buffer (engines without packets)."""
         offsets = count_pairs(et)
         m_el = int(offsets[-1])
         rays = self.rays.buffer(m_el)
@@ -172,13 +191,6 @@ class RaycastBackend:
                 vis += ~self.rays.occluded(rays)
             vis /= self.samples
             scale_pairs(et, offsets, vis)
-        out["vis"] = self._sums(et, thr, weighted)
-        if self.sun is not None:
-            lit = normals @ self.sun.direction.astype(np.float32) > 0
-            out["sun"] = self.rays.sun(origins, self.sun.direction, lit)
-        else:
-            out["sun"] = np.zeros(n_pts, np.float32)
-        return out
 
     def _sums(self, et: np.ndarray, thr: np.ndarray, weighted: bool) -> np.ndarray:
         """(N, 3) float64 sum of et's E_i times colour; weighted: sampled E_i count thr."""
