@@ -100,9 +100,12 @@ MAX_SPLAT_PX: int = 8
 #: at most 3 covered neighbours (5 at a concave corner), a 1-2 px crack 6-8.
 HOLE_FILL_NEIGHBOURS: int = 5
 
-#: Points per culling chunk (consecutive in Morton order): ~180 chunks for the
-#: paper's 720k points, so CPU frustum tests cost well under a millisecond.
-POINT_CHUNK: int = 4096
+#: Points per culling chunk of the point renderer (consecutive in Morton
+#: order): on the boxes path a quarter of the points in 4096-point chunks that
+#: pass the frustum test lie outside it (60 % on the last frames), and a
+#: smaller chunk's LOD follows its distance more closely; ~700 chunks for 720k
+#: points keep the CPU's per-frame culling under a millisecond.
+POINT_CHUNK: int = 1024
 
 #: A pixel shows the nearest depth bucket's point centred nearest the pixel
 #: centre; buckets keep this many float mantissa bits of the view depth, so

@@ -18,14 +18,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from skypoint import defaults
+
 #: Database fields a PointCloud is read from.
 CLOUD_FIELDS = ("position", "normal", "rgb", "footprint", "lux", "frame")
-#: Points per culling chunk. 1024 rather than defaults.POINT_CHUNK's 4096:
-#: on the boxes path a quarter of the points in 4096-point chunks that pass
-#: the frustum test lie outside it (60 % on the last frames), and a smaller
-#: chunk's LOD follows its distance more closely. ~700 chunks for 720k points
-#: keep the CPU's per-frame culling under a millisecond.
-CHUNK_POINTS = 1024
+#: Points per culling chunk (defaults.POINT_CHUNK says why 1024).
+CHUNK_POINTS = defaults.POINT_CHUNK
 
 
 @dataclass(frozen=True)
