@@ -143,7 +143,7 @@ def main() -> None:
         print(f"mu sweep (raycast, every {args.sweep_step}th point, white {white:.0f} lux,"
               f" load {os.getloadavg()[0]:.1f}):")
         for r in rows:
-            print(f"  mu = white/{1 / r['fraction']:.0f} ({r['mu']:.0f} lux px): {r['seconds']:.2f} s,"
+            print(f"  mu = white x {r['fraction']:g} ({r['mu']:.0f} lux px): {r['seconds']:.2f} s,"
                   f" speed-up {r['speedup']:.2f}x, {r['elements']:.0f} elements/point, |dE|/E mean"
                   f" {r['rel_error_mean'] * 100:.3f} % (p99 {r['rel_error_p99'] * 100:.1f} %), 8-bit mean"
                   f" {r['d8_mean']:.3f} (max {r['d8_max']:.0f})")
