@@ -71,7 +71,7 @@ def plan_lod(unshadowed: np.ndarray, normals: np.ndarray | None, weight: np.ndar
     n_pts = et.shape[1]
     if weight is None:
         return LodPlan(np.zeros(n_pts, np.float32), (et > 0.0).sum(axis=0).astype(np.int32))
-    allowed = (mu / np.maximum(np.asarray(weight, np.float64), 1e-30)).astype(np.float32)
+    allowed = np.minimum(mu / np.maximum(np.asarray(weight, np.float64), 1e-30), 3e38).astype(np.float32)
     if normals is not None and n_pts:
         # points of one flat facet share their normal, hence their E_i and its order
         uniq, first, inverse = np.unique(np.asarray(normals, np.float32), axis=0, return_index=True,

@@ -119,6 +119,8 @@ class RaycastBackend:
         # E_i below this may come from an element straddling the point's plane
         self.straddle = (np.linalg.norm(self.vectors, axis=1) * spread).astype(np.float32)
         self.sampled = bool(sampled)
+        # a fixed scramble of the stratum classes (see _sampling_start)
+        self.class_order = np.random.default_rng(3).permutation(strata).astype(np.float32)
 
     def order(self, points: np.ndarray) -> np.ndarray:
         """Permutation of a chunk's points (in Morton order) into blocks of BLOCK
@@ -151,8 +153,8 @@ class RaycastBackend:
         out = {"all": (et.T @ self.colour).astype(np.float64)}
         lod = bool(np.any(thr > 0))
         weighted = lod and self.sampled
-        if weighted:   # the systematic sampling's start: hash bits the stratum class does not use
-            thin_below(et, thr, (h >> np.uint32(8)).astype(np.float32) / np.float32(2**24))
+        if weighted:
+            thin_below(et, thr, self._sampling_start(h, cls))
         elif lod:
             et[et < thr[None, :]] = 0.0
         # eval: the kept elements unshadowed, for the ambient residuals (sampled needs none)
@@ -172,6 +174,16 @@ class RaycastBackend:
         else:
             out["sun"] = np.zeros(n_pts, np.float32)
         return out
+
+    def _sampling_start(self, h: np.ndarray, cls: np.ndarray) -> np.ndarray:
+        """(N,) float32 in [0, 1): where each point's systematic sampling of its
+        dropped elements starts. Points of one stratum class (runs in self.order)
+        start within 1/S of each other, so they sample mostly the same elements
+        and a packet keeps one direction; the classes' starts are scrambled
+        (a fixed permutation) so an element is not sampled by a run of
+        neighbouring strata only."""
+        jitter = (h >> np.uint32(8)).astype(np.float32) / np.float32(2**24)
+        return ((self.class_order[cls] + jitter) / np.float32(self.strata)).astype(np.float32)
 
     def _buffered_visibility(self, et: np.ndarray, origins: np.ndarray, normals: np.ndarray,
                              cls: np.ndarray) -> None:
