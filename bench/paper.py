@@ -137,8 +137,10 @@ def mu_sweep(scene, sky, path, elements, db_path: Path, keys: dict, factors=(1 /
         r = compute_illuminance(scene, elements, sky.sun, p, n, lod, mu=mu0 * f, pixel_solid_angle=omega)
         dt = time.perf_counter() - t
         e = r.sky_lux + r.sun_lux
+        sky_ok = full.sky_lux > 1.0
         out.append({"mu": mu0 * f, "mu_factor": f, "speedup": t_full / dt, "seconds": dt,
                     "mean_rel_err": float(np.mean(np.abs(e - e_full)[ok] / e_full[ok])),
+                    "mean_rel_err_sky": float(np.mean(np.abs(r.sky_lux - full.sky_lux)[sky_ok] / full.sky_lux[sky_ok])),
                     "elements_used": float(r.elements_used.mean())})
     return out
 
@@ -173,7 +175,11 @@ def plots(all_results: dict[str, dict], out: Path) -> list[Path]:
     for name, r in all_results.items():
         sweep = r.get("mu_sweep") or []
         if sweep:
-            ax.plot([s["speedup"] for s in sweep], [100 * s["mean_rel_err"] for s in sweep], "o-", label=name)
+            line, = ax.plot([s["speedup"] for s in sweep], [100 * s["mean_rel_err"] for s in sweep], "o-",
+                            label=f"{name} (sky + sun)")
+            if all("mean_rel_err_sky" in s for s in sweep):
+                ax.plot([s["speedup"] for s in sweep], [100 * s["mean_rel_err_sky"] for s in sweep], "s--",
+                        color=line.get_color(), label=f"{name} (sky only)")
             for s in sweep:
                 ax.annotate(f"μ×{s['mu_factor']:g}", (s["speedup"], 100 * s["mean_rel_err"]), fontsize=7)
     ax.axhline(1.0, color="grey", lw=0.8, ls="--")
@@ -206,7 +212,8 @@ def plots(all_results: dict[str, dict], out: Path) -> list[Path]:
 ROWS = [("points", "points acquired", "{:,.0f}"), ("acquire_s", "acquisition (s)", "{:.1f}"),
         ("colour_s", "colouring, LOD (s)", "{:.1f}"), ("preprocess_s", "whole preprocess (s)", "{:.1f}"),
         ("colour_nolod_s", "colouring, no LOD (s)", "{:.1f}"), ("colour_lod_speedup", "colouring LOD speed-up (×)", "{:.2f}"),
-        ("colour_lod_mean_rel_err", "colouring LOD mean \\|ΔE\\|/E", "{:.2%}"),
+        ("colour_lod_mean_rel_err", "colouring LOD mean \\|ΔE\\|/E (sky + sun)", "{:.2%}"),
+        ("colour_lod_sky_mean_rel_err", "colouring LOD mean \\|ΔE\\|/E (sky only)", "{:.2%}"),
         ("playback_fps", "point playback (fps)", "{:.1f}"), ("playback_naive_fps", "naive GL_POINTS (fps)", "{:.1f}"),
         ("playback_ratio", "playback / naive (×)", "{:.2f}"),
         ("rerender_s_per_frame", "re-render one frame directly (s)", "{:.1f}"),
@@ -307,7 +314,8 @@ def main(argv: list[str] | None = None) -> None:
         print(f"  database: {res['points']:,} points, acquire {res['acquire_s']:.1f} s, colour {res['colour_s']:.1f} s "
               f"(no LOD {res['colour_nolod_s']:.1f} s), playback {res['playback_fps']:.1f} fps", flush=True)
         res["mu_sweep"] = mu_sweep(scene, sky, path, elements, db_path, res.pop("_db_keys"))
-        print(f"  mu sweep: " + ", ".join(f"×{s['mu_factor']:g}: {s['speedup']:.2f}x {s['mean_rel_err']:.2%}"
+        print(f"  mu sweep (error of sky + sun, of sky): " + ", ".join(
+            f"×{s['mu_factor']:g}: {s['speedup']:.2f}x {s['mean_rel_err']:.2%} {s['mean_rel_err_sky']:.2%}"
                                           for s in res["mu_sweep"]), flush=True)
         sys.path.insert(0, str(HERE))  # bench/still.py: the same experiment on its own (also under -P)
         from still import compare
