@@ -177,13 +177,11 @@ FOOTPRINT_MIN_COS: float = 0.01
 #: one shadow-map set serve many small per-frame chunks.
 COLOUR_BATCH_POINTS: int = 262_144
 
-#: Nearest-distance search (nearest.py): points per block, so the (points x
-#: segments) temporaries stay in cache (1 MB at 4096 x 32; 4M pairs per block
-#: was 5x slower), and consecutive path segments per bounding-sphere group (32
-#: segments of a 300-frame street path are ~60 m; measured on a 600 m path
-#: with points up to ~150 m off it: 8 -> 250 ms, 16 -> 165, 32 -> 135 per 100k
-#: points, all segments 270).
-NEAREST_BLOCK_POINTS: int = 4096
+#: Nearest-distance search (nearest.py): consecutive path segments per
+#: bounding-sphere group (32 segments of a 300-frame street path are ~60 m;
+#: measured with the numpy search it replaced, on a 600 m path with points up
+#: to ~150 m off it: 8 -> 250 ms, 16 -> 165, 32 -> 135 per 100k points, all
+#: segments 270).
 NEAREST_GROUP_SEGMENTS: int = 32
 
 # --- illuminance at points (issue 4) ----------------------------------------

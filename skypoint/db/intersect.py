@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from skypoint.defaults import FOOTPRINT_MIN_COS
+from skypoint.jit import numba
 
 
 @dataclass(frozen=True)
@@ -33,40 +34,50 @@ class RayHits:
 
 
 def intersect_rays(origin: np.ndarray, directions: np.ndarray, corners: np.ndarray) -> RayHits:
-    """Möller–Trumbore for N rays against their own triangle.
+    """Möller–Trumbore for N rays against their own triangle (compiled loop).
 
     origin: (3,) or (N, 3) float64 ray start; directions: (N, 3) unit;
     corners: (N, 3, 3) float64 triangle corners.
     """
-    d = np.asarray(directions, np.float64)
-    o = np.broadcast_to(np.asarray(origin, np.float64), d.shape)
-    v0, e1, e2 = corners[:, 0], corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
-    p = np.cross(d, e2)
-    det = np.einsum("ij,ij->i", e1, p)
-    cross_len = np.linalg.norm(np.cross(e1, e2), axis=1)
-    # |det| = |d . (e1 x e2)| = |cos| * 2 * area: parallel when |cos| ~ 0.
-    ok = np.abs(det) > 1e-12 * np.maximum(cross_len, 1e-300)
-    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
-    s = o - v0
-    u = np.einsum("ij,ij->i", s, p) * inv
-    q = np.cross(s, e1)
-    v = np.einsum("ij,ij->i", d, q) * inv
-    t = np.einsum("ij,ij->i", e2, q) * inv
-    u, v = _clamp_barycentric(u, v)
-    points = v0 + u[:, None] * e1 + v[:, None] * e2
-    t = np.where(ok, np.linalg.norm(points - o, axis=1), 0.0)
-    cos = np.abs(det) / np.maximum(cross_len, 1e-300)
-    valid = ok & (t > 0)
-    return RayHits(valid, t, u, v, points, cos)
+    d = np.ascontiguousarray(directions, np.float64)
+    o = np.ascontiguousarray(np.broadcast_to(np.asarray(origin, np.float64), d.shape))
+    n = len(d)
+    out = np.empty((n, 7))                       # t, u, v, point xyz, cos
+    valid = np.empty(n, np.bool_)
+    _moller_trumbore(o, d, np.ascontiguousarray(corners, np.float64), out, valid)
+    return RayHits(valid, out[:, 0], out[:, 1], out[:, 2], out[:, 3:6], out[:, 6])
 
 
-def _clamp_barycentric(u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Nearest barycentrics with u, v >= 0 and u + v <= 1 (in (u, v) space)."""
-    u = np.maximum(u, 0.0)
-    v = np.maximum(v, 0.0)
-    over = u + v > 1.0
-    s = np.where(over, u + v, 1.0)
-    return np.where(over, u / s, u), np.where(over, v / s, v)
+@numba.njit(parallel=True, cache=True)
+def _moller_trumbore(o, d, corners, out, valid):
+    for i in numba.prange(len(d)):
+        v0x, v0y, v0z = corners[i, 0, 0], corners[i, 0, 1], corners[i, 0, 2]
+        e1x, e1y, e1z = corners[i, 1, 0] - v0x, corners[i, 1, 1] - v0y, corners[i, 1, 2] - v0z
+        e2x, e2y, e2z = corners[i, 2, 0] - v0x, corners[i, 2, 1] - v0y, corners[i, 2, 2] - v0z
+        dx, dy, dz = d[i, 0], d[i, 1], d[i, 2]
+        px, py, pz = dy * e2z - dz * e2y, dz * e2x - dx * e2z, dx * e2y - dy * e2x      # d x e2
+        det = e1x * px + e1y * py + e1z * pz
+        nx, ny, nz = e1y * e2z - e1z * e2y, e1z * e2x - e1x * e2z, e1x * e2y - e1y * e2x  # e1 x e2
+        cross_len = np.sqrt(nx * nx + ny * ny + nz * nz)
+        # |det| = |d . (e1 x e2)| = |cos| * 2 * area: parallel when |cos| ~ 0
+        ok = abs(det) > 1e-12 * max(cross_len, 1e-300)
+        inv = 1.0 / det if ok else 0.0
+        sx, sy, sz = o[i, 0] - v0x, o[i, 1] - v0y, o[i, 2] - v0z
+        u = (sx * px + sy * py + sz * pz) * inv
+        qx, qy, qz = sy * e1z - sz * e1y, sz * e1x - sx * e1z, sx * e1y - sy * e1x      # s x e1
+        v = (dx * qx + dy * qy + dz * qz) * inv
+        # the nearest barycentrics inside the triangle (the raster may give a
+        # pixel whose centre ray passes a hair outside its triangle's edge)
+        u, v = max(u, 0.0), max(v, 0.0)
+        if u + v > 1.0:
+            w = u + v
+            u, v = u / w, v / w
+        hx, hy, hz = v0x + u * e1x + v * e2x, v0y + u * e1y + v * e2y, v0z + u * e1z + v * e2z
+        t = np.sqrt((hx - o[i, 0]) ** 2 + (hy - o[i, 1]) ** 2 + (hz - o[i, 2]) ** 2) if ok else 0.0
+        out[i, 0], out[i, 1], out[i, 2] = t, u, v
+        out[i, 3], out[i, 4], out[i, 5] = hx, hy, hz
+        out[i, 6] = abs(det) / max(cross_len, 1e-300)
+        valid[i] = ok and t > 0.0
 
 
 def pixel_solid_angle(path, k: int, directions: np.ndarray) -> np.ndarray:

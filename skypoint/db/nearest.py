@@ -7,15 +7,17 @@ Exact, without testing every segment for every point: the segments are cut
 into groups of NEAREST_GROUP_SEGMENTS consecutive ones, each inside a sphere
 (c, r). A point q is at least |q - c| - r from a group and at most |q - c| + r
 from the polyline, so a group whose lower bound exceeds the best distance so
-far cannot hold the nearest segment and is skipped (2x fewer pairs on a
-600 m street path). Points go in blocks of NEAREST_BLOCK_POINTS so the
-temporaries stay in cache: 5x faster than one pass over all pairs.
+far cannot hold the nearest segment and is skipped. The loop over points is
+compiled (numba, in parallel): on the 300-frame city path it was most of the
+acquisition's time in numpy.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from skypoint.defaults import NEAREST_BLOCK_POINTS, NEAREST_GROUP_SEGMENTS
+from skypoint.jit import numba
+
+from skypoint.defaults import NEAREST_GROUP_SEGMENTS
 
 
 class PolylineDistance:
@@ -45,46 +47,40 @@ class PolylineDistance:
     def query(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Distance (N,) float64 m from each point (N, 3) to the polyline, and
         the nearest polyline point (N, 3) float64."""
-        q = np.asarray(points, np.float64).reshape(-1, 3) - self.centre
+        q = np.ascontiguousarray(np.asarray(points, np.float64).reshape(-1, 3) - self.centre)
         dist = np.empty(q.shape[0])
         near = np.empty_like(q)
-        for b in range(0, q.shape[0], NEAREST_BLOCK_POINTS):
-            dist[b:b + NEAREST_BLOCK_POINTS], near[b:b + NEAREST_BLOCK_POINTS] = \
-                self._block(q[b:b + NEAREST_BLOCK_POINTS])
+        bounds = np.array(self.groups, np.int64).reshape(-1, 2)
+        _nearest(q, self.a, self.ab, self.inv_l2, bounds, self.sphere_c, self.sphere_r, dist, near)
         return dist, near + self.centre
 
-    def _block(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        n = q.shape[0]
-        if len(self.groups) == 1:
-            return self._to_segments(q, 0, self.a.shape[0])
-        to_c = np.sqrt(((q[:, None, :] - self.sphere_c[None]) ** 2).sum(axis=2))      # (n, G)
-        lower = to_c - self.sphere_r
-        bound = (to_c + self.sphere_r).min(axis=1)       # >= the distance to the polyline
-        best = np.full(n, np.inf)
-        near = np.zeros((n, 3))
-        for g, (g0, g1) in enumerate(self.groups):
-            sel = np.nonzero(lower[:, g] <= np.minimum(bound, best))[0]
-            if sel.size == 0:
-                continue
-            d, p = self._to_segments(q[sel], g0, g1)
-            better = d < best[sel]
-            best[sel[better]] = d[better]
-            near[sel[better]] = p[better]
-        return best, near
 
-    def _to_segments(self, q: np.ndarray, g0: int, g1: int) -> tuple[np.ndarray, np.ndarray]:
-        """(distance (n,), nearest point (n, 3)) from centred points q (n, 3) to
-        the nearest of segments g0..g1-1: the closest point a + t ab, t in
-        [0, 1]. The segment is chosen on the expanded square distance (matrix
-        products), the distance then measured directly (no cancellation)."""
-        a, ab = self.a[g0:g1], self.ab[g0:g1]
-        q_ab = q @ ab.T - self.a_ab[g0:g1]                                   # (q - a) . ab
-        t = np.clip(q_ab * self.inv_l2[g0:g1], 0.0, 1.0)
-        # |q - a - t ab|^2 - |q|^2 = -2 q.a + |a|^2 - 2 t (q - a).ab + t^2 |ab|^2
-        d2 = (self.a2[g0:g1] - 2 * (q @ a.T)) + t * (t * self.l2[g0:g1] - 2 * q_ab)
-        j = np.argmin(d2, axis=1)
-        p = a[j] + t[np.arange(q.shape[0]), j][:, None] * ab[j]
-        return np.linalg.norm(q - p, axis=1), p
+@numba.njit(parallel=True, cache=True)
+def _nearest(q, a, ab, inv_l2, groups, sphere_c, sphere_r, dist, near):
+    n, n_groups = q.shape[0], groups.shape[0]
+    for i in numba.prange(n):
+        qx, qy, qz = q[i, 0], q[i, 1], q[i, 2]
+        # an upper bound first, so far groups are skipped from the start
+        best = np.inf
+        for g in range(n_groups):
+            dc = np.sqrt((qx - sphere_c[g, 0]) ** 2 + (qy - sphere_c[g, 1]) ** 2 + (qz - sphere_c[g, 2]) ** 2)
+            best = min(best, dc + sphere_r[g])
+        best2 = np.inf
+        px = py = pz = 0.0
+        for g in range(n_groups):
+            dc = np.sqrt((qx - sphere_c[g, 0]) ** 2 + (qy - sphere_c[g, 1]) ** 2 + (qz - sphere_c[g, 2]) ** 2)
+            if dc - sphere_r[g] > min(best, np.sqrt(best2)):
+                continue
+            for j in range(groups[g, 0], groups[g, 1]):
+                rx, ry, rz = qx - a[j, 0], qy - a[j, 1], qz - a[j, 2]
+                t = (rx * ab[j, 0] + ry * ab[j, 1] + rz * ab[j, 2]) * inv_l2[j]
+                t = min(max(t, 0.0), 1.0)
+                cx, cy, cz = a[j, 0] + t * ab[j, 0], a[j, 1] + t * ab[j, 1], a[j, 2] + t * ab[j, 2]
+                d2 = (qx - cx) ** 2 + (qy - cy) ** 2 + (qz - cz) ** 2
+                if d2 < best2:
+                    best2, px, py, pz = d2, cx, cy, cz
+        dist[i] = np.sqrt(best2)
+        near[i, 0], near[i, 1], near[i, 2] = px, py, pz
 
 
 def nearest_on_polyline(points: np.ndarray, polyline: "np.ndarray | PolylineDistance") -> tuple[np.ndarray, np.ndarray]:

@@ -23,10 +23,9 @@ import ctypes
 import glob
 import os
 
-import numba
 import numpy as np
 
-numba.config.THREADING_LAYER = "workqueue"   # see skypoint/light/ray_kernels.py
+from skypoint.jit import numba
 
 RTC_GEOMETRY_TYPE_TRIANGLE = 0
 RTC_BUFFER_TYPE_INDEX, RTC_BUFFER_TYPE_VERTEX = 0, 1

@@ -13,12 +13,9 @@ index into a row-major (rows, n_pts) energy array.
 """
 from __future__ import annotations
 
-import numba
 import numpy as np
 
-# numba's default layer probes TBB first and warns about the older TBB that
-# open3d ships; the work-queue layer needs nothing and we call from one thread.
-numba.config.THREADING_LAYER = "workqueue"
+from skypoint.jit import numba
 
 
 @numba.njit(parallel=True, cache=True)
