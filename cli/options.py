@@ -12,8 +12,9 @@ LIGHT_OPTIONS = (
                       "renderer and raycast on a software one (llvmpipe), where it is faster."),
     click.option("--no-lod", is_flag=True, help="Evaluate every sky element (no LOD)."),
     click.option("--mu", type=click.FloatRange(min=0.0), default=None,
-                 help="LOD error bound in lux x screen pixels (default: exposure white / 128 with the ray "
-                      "caster's coarse-cell residual, white / 816 with the gpu's scaled ambient)."),
+                 help="LOD bound in lux x screen pixels on the light not evaluated element by element "
+                      "(default: exposure white / 4 with the ray caster, which samples that light; "
+                      "white / 816 with the gpu's scaled ambient)."),
     click.option("--elements", type=click.IntRange(min=1), default=None,
                  help="Sky elements (default: the sky file's [sampling], else 471)."),
 )
