@@ -1,14 +1,16 @@
-"""Exact visibility by ray casting (open3d's Embree RaycastingScene): the
-reference backend, and the one `auto` picks on a software GL renderer.
+"""Exact visibility by ray casting (Embree): the reference backend, and the
+one `auto` picks on a software GL renderer.
 
 Rays are cast element-major (all points of a chunk towards one element, then
-the next) so consecutive rays are nearly parallel and Embree's traversal stays
-coherent; open3d spreads each batch over every core. The (point, element)
-pairs of a chunk are one flat index into its (n, N) energy array; the ray
-buffer is written by compiled loops (skypoint/light/ray_kernels.py) and cast
-in one Embree call per chunk (~3M rays); hits zero the occluded energies in
-place and one matrix product gives the RGB sum. Embree's traversal is then
-~75 % of the time (15-18 M rays/s on 2 cores; misses are cheaper than hits).
+the next), the points of a chunk in Morton order and, within blocks of BLOCK
+points, by stratum class, so runs of rays share a direction and start close
+together: what Embree's packets want. With the "embree" engine
+(skypoint/light/embree.py) the rays are built inside the packet loop and
+their visibility multiplies the energies in place; with open3d's
+RaycastingScene (the fallback) a ray buffer is written by compiled loops
+(skypoint/light/ray_kernels.py) and cast in one call per chunk. Either way
+Embree's traversal is ~80 % of the time (about 30 M rays/s on 2 cores with
+packets, 16 M with open3d's single rays; misses are cheaper than hits).
 """
 from __future__ import annotations
 
