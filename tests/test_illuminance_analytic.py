@@ -13,7 +13,8 @@ import pytest
 from skypoint.defaults import ILLUMINANCE_ANALYTIC_REL_TOL as TOL
 from skypoint.light.illuminance import IlluminanceEngine, compute_illuminance
 from skypoint.sky import make_sky, make_sun, split_sky
-from test_light_helpers import box, canyon, canyon_end_error, far_triangle, ground, merge
+from test_light_helpers import (box, canyon, canyon_end_error, corner_view_factor, far_triangle, ground, merge,
+                                roof_with_opening)
 
 BACKENDS = ["raycast", pytest.param("gpu", marks=pytest.mark.gl)]
 L = 1000.0   # cd/m^2
@@ -57,6 +58,26 @@ def test_street_canyon_floor_centre(backend, ratio, uniform):
     r = compute_illuminance(canyon(width, height, half), uniform, None, np.array([[0.0, 0.0, 0.0]]),
                             np.array([[0, 0, 1.0]]), backend=backend, samples=16)
     assert r.sky_lux[0] == pytest.approx(expected, rel=TOL)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("opening", [(4.0, 4.0, 3.0), (2.0, 6.0, 4.0)])
+def test_sky_component_through_a_roof_opening(backend, opening):
+    """The configuration of CIE 171:2006's roof-opening cases: a horizontal
+    point under an unglazed rectangular opening a x b in a roof h above it
+    sees the uniform sky through it only, E = pi L F with F the opening's view
+    factor (corner rectangles superposed). 2 % is the issue's tolerance; the
+    opening's edges cut elements, so 2000 elements and several rays each keep
+    the sampling error near 0.5 % (measured <= 0.2 % raycast, 0.7 % gpu)."""
+    a, b, h = opening
+    assert corner_view_factor(1e7, 1e7, 1.0) == pytest.approx(0.25, abs=1e-6)   # a quarter of the sky
+    scene = roof_with_opening(a / 2, b / 2, h, 100 * h)      # 300-400 m roof: < 1e-4 of the sky past it
+    el = split_sky(make_sky("uniform", zenith_luminance=L), elements=2000)
+    pts = np.array([[0.0, 0.0, 0.0], [a / 2, b / 2, 0.0]])   # under the centre, under a corner
+    want = np.pi * L * np.array([4 * corner_view_factor(a / 2, b / 2, h), corner_view_factor(a, b, h)])
+    r = compute_illuminance(scene, el, None, pts, np.array([[0, 0, 1.0]] * 2), backend=backend,
+                            samples=16 if backend == "raycast" else 4)
+    np.testing.assert_allclose(r.sky_lux, want, rtol=0.02)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

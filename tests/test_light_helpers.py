@@ -51,3 +51,24 @@ def canyon_end_error(width: float, height: float, half_length: float) -> float:
     infinite = width / np.sqrt(width**2 + 4 * height**2)
     ends = 2 * width * height / half_length**2 * (height / half_length) / np.pi
     return (abs(rect - infinite) + ends) / infinite
+
+
+def roof_with_opening(half_x: float, half_y: float, height: float, extent: float):
+    """A horizontal roof at `height` spanning [-extent, extent]^2 with a
+    rectangular opening [-half_x, half_x] x [-half_y, half_y] (four plates)."""
+    def plate(x0, x1, y0, y1):
+        v = np.array([[x0, y0, height], [x1, y0, height], [x1, y1, height], [x0, y1, height]], float)
+        return v, np.array([[0, 1, 2], [0, 2, 3]])
+
+    e = extent
+    return merge(plate(-e, e, half_y, e), plate(-e, e, -e, -half_y),
+                 plate(-e, -half_x, -half_y, half_y), plate(half_x, e, -half_y, half_y))
+
+
+def corner_view_factor(a: float, b: float, h: float) -> float:
+    """View factor from a horizontal differential area to a parallel a x b
+    rectangle h above it with one corner straight overhead (Howell's catalogue
+    of configuration factors, B-2)."""
+    x, y = a / h, b / h
+    sx, sy = np.sqrt(1 + x * x), np.sqrt(1 + y * y)
+    return float((x / sx * np.arctan(y / sx) + y / sy * np.arctan(x / sy)) / (2 * np.pi))
