@@ -198,9 +198,13 @@ RAY_ORIGIN_OFFSET_M: float = 1e-3
 #: centre (one direction gives +-20 % in narrow openings at ~500 elements).
 ELEMENT_STRATA: int = 16
 
-#: Points per internal chunk of the engine: 8192 points x 471 elements of
-#: float32 scratch is ~15 MB per array and <= 3.9M rays per Embree batch.
-ENGINE_CHUNK_POINTS: int = 8192
+#: Points per internal chunk of the engine: 32768 points x 471 elements of
+#: float32 scratch is ~62 MB per array (<= 15M rays a chunk). Larger chunks
+#: mean fewer compiled-loop launches and numpy passes per point: on 120k
+#: database points of the boxes sample, 8192 -> 1.92-2.01 s, 16384 -> 1.68-1.78,
+#: 32768 -> 1.63-1.67, 65536 -> 1.57-1.60 (same run, load 1.7); 65536 would
+#: double the scratch (and the open3d fallback's ray buffer, 24 B a ray).
+ENGINE_CHUNK_POINTS: int = 32768
 
 #: Default pixel solid angle (sr) behind alpha = 1/Omega_pixel of the LOD rule:
 #: the paper's 512 px high view at a 60 deg vertical field of view,
