@@ -64,41 +64,54 @@ def _bind(lib: ctypes.CDLL) -> None:
     lib.rtcGetDeviceError.restype, lib.rtcGetDeviceError.argtypes = ctypes.c_int, [p]
 
 
+@numba.njit(cache=True)
+def _new_packet():
+    """An RTCRay16 (12 rows of PACKET float32, viewed as uint32 where Embree
+    wants integers) and its valid mask, both 64-byte aligned."""
+    buf = np.empty(12 * PACKET + 16, np.float32)
+    pk = buf[((64 - buf.ctypes.data % 64) % 64) // 4:][:12 * PACKET]
+    vbuf = np.empty(2 * PACKET, np.int32)
+    valid = vbuf[((64 - vbuf.ctypes.data % 64) % 64) // 4:][:PACKET]
+    return pk, valid
+
+
+@numba.njit(cache=True)
+def _trace_packet(occluded16, scene, pk, valid, k):
+    """Trace a packet whose first k lanes hold origin and direction; the rest
+    are masked off. Afterwards lane j is occluded iff pk[128 + j] < 0."""
+    ints = pk.view(np.uint32)
+    for j in range(PACKET):
+        valid[j] = -1 if j < k else 0
+        if j >= k:                                # a harmless ray in an invalid lane
+            pk[j] = pk[16 + j] = pk[32 + j] = np.float32(0.0)
+            pk[64 + j] = pk[80 + j] = np.float32(0.0)
+            pk[96 + j] = np.float32(1.0)
+        pk[48 + j] = np.float32(0.0)              # tnear
+        pk[112 + j] = np.float32(0.0)             # time
+        pk[128 + j] = np.float32(np.inf)          # tfar
+        ints[144 + j] = np.uint32(0xFFFFFFFF)     # mask
+        ints[160 + j] = np.uint32(j)              # id
+        ints[176 + j] = np.uint32(0)              # flags
+    occluded16(valid.ctypes.data, scene, pk.ctypes.data, 0)
+
+
 @numba.njit(parallel=True, cache=True)
 def _occluded_packets(occluded16, rays, out, scene, per_task):
     """rtcOccluded16 (a ctypes function, passed in so the compiled loop caches
     on disk) over rays (M, 6), tasks of per_task consecutive rays in parallel."""
     n = len(rays)
     for task in numba.prange((n + per_task - 1) // per_task):
-        # one aligned packet and valid mask per task, reused for its packets
-        buf = np.empty(12 * PACKET + 16, np.float32)
-        pk = buf[((64 - buf.ctypes.data % 64) % 64) // 4:][:12 * PACKET]
-        vbuf = np.empty(2 * PACKET, np.int32)
-        valid = vbuf[((64 - vbuf.ctypes.data % 64) % 64) // 4:][:PACKET]
-        ints = pk.view(np.uint32)
+        pk, valid = _new_packet()                 # one packet per task, reused
         end = min(n, (task + 1) * per_task)
         for first in range(task * per_task, end, PACKET):
-            for j in range(PACKET):
+            k = min(PACKET, end - first)
+            for j in range(k):
                 i = first + j
-                if i < end:
-                    valid[j] = -1
-                    pk[j], pk[16 + j], pk[32 + j] = rays[i, 0], rays[i, 1], rays[i, 2]
-                    pk[64 + j], pk[80 + j], pk[96 + j] = rays[i, 3], rays[i, 4], rays[i, 5]
-                else:
-                    valid[j] = 0
-                    pk[j] = pk[16 + j] = pk[32 + j] = np.float32(0.0)
-                    pk[64 + j] = pk[80 + j] = np.float32(0.0)
-                    pk[96 + j] = np.float32(1.0)
-                pk[48 + j] = np.float32(0.0)          # tnear
-                pk[112 + j] = np.float32(0.0)         # time
-                pk[128 + j] = np.float32(np.inf)      # tfar
-                ints[144 + j] = np.uint32(0xFFFFFFFF)  # mask
-                ints[160 + j] = np.uint32(j)          # id
-                ints[176 + j] = np.uint32(0)          # flags
-            occluded16(valid.ctypes.data, scene, pk.ctypes.data, 0)
-            for j in range(PACKET):
-                if first + j < end:
-                    out[first + j] = pk[128 + j] < np.float32(0.0)
+                pk[j], pk[16 + j], pk[32 + j] = rays[i, 0], rays[i, 1], rays[i, 2]
+                pk[64 + j], pk[80 + j], pk[96 + j] = rays[i, 3], rays[i, 4], rays[i, 5]
+            _trace_packet(occluded16, scene, pk, valid, k)
+            for j in range(k):
+                out[first + j] = pk[128 + j] < np.float32(0.0)
 
 
 class EmbreeScene:
@@ -191,11 +204,7 @@ def _element_visibility(occluded16, scene, et, origins, normals, table, cls, str
     for t in numba.prange(tasks):
         task = (t * stride) % tasks
         r, blk = task // blocks, task % blocks
-        buf = np.empty(12 * PACKET + 16, np.float32)
-        pk = buf[((64 - buf.ctypes.data % 64) % 64) // 4:][:12 * PACKET]
-        vbuf = np.empty(2 * PACKET, np.int32)
-        valid = vbuf[((64 - vbuf.ctypes.data % 64) % 64) // 4:][:PACKET]
-        ints = pk.view(np.uint32)
+        pk, valid = _new_packet()
         idx = np.empty(PACKET, np.int64)
         k = 0
         p = blk * TASK_POINTS
@@ -217,19 +226,7 @@ def _element_visibility(occluded16, scene, et, origins, normals, table, cls, str
                     continue
             if k == 0:
                 break
-            for j in range(PACKET):
-                valid[j] = -1 if j < k else 0
-                if j >= k:
-                    pk[j] = pk[16 + j] = pk[32 + j] = np.float32(0.0)
-                    pk[64 + j] = pk[80 + j] = np.float32(0.0)
-                    pk[96 + j] = np.float32(1.0)
-                pk[48 + j] = np.float32(0.0)
-                pk[112 + j] = np.float32(0.0)
-                pk[128 + j] = np.float32(np.inf)
-                ints[144 + j] = np.uint32(0xFFFFFFFF)
-                ints[160 + j] = np.uint32(j)
-                ints[176 + j] = np.uint32(0)
-            occluded16(valid.ctypes.data, scene, pk.ctypes.data, 0)
+            _trace_packet(occluded16, scene, pk, valid, k)
             for j in range(k):
                 if pk[128 + j] >= np.float32(0.0):
                     count[r, idx[j]] += 1
