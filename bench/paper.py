@@ -164,12 +164,7 @@ def plots(all_results: dict[str, dict], out: Path) -> list[Path]:
     ax.set_yticks(np.arange(len(stages)) + width * (len(names) - 1) / 2, [s for _, s in stages])
     ax.set_xscale("log")
     ax.set_xlabel("seconds (log)")
-    ax.legend()
-    ax.set_title("Time per stage")
-    fig.tight_layout()
-    files.append(out / "paper_stages.png")
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
+    files.append(_finish(fig, ax, "Time per stage", out / "paper_stages.png"))
 
     fig, ax = plt.subplots(figsize=(5, 3.6))
     for name, r in all_results.items():
@@ -186,12 +181,7 @@ def plots(all_results: dict[str, dict], out: Path) -> list[Path]:
     ax.axvline(3.0, color="grey", lw=0.8, ls="--")
     ax.set_xlabel("LOD speed-up (×)")
     ax.set_ylabel("mean |ΔE|/E (%)")
-    ax.set_title("LOD error vs speed-up as μ varies")
-    ax.legend()
-    fig.tight_layout()
-    files.append(out / "paper_lod_sweep.png")
-    fig.savefig(files[-1], dpi=110)
-    plt.close(fig)
+    files.append(_finish(fig, ax, "LOD error vs speed-up as μ varies", out / "paper_lod_sweep.png"))
 
     fig, ax = plt.subplots(figsize=(6, 3.2))
     for name, r in all_results.items():
@@ -200,13 +190,20 @@ def plots(all_results: dict[str, dict], out: Path) -> list[Path]:
     ax.set_yscale("log")
     ax.set_xlabel("frame")
     ax.set_ylabel("points added")
-    ax.set_title("Points added per frame (ID-buffer acquisition)")
+    files.append(_finish(fig, ax, "Points added per frame (ID-buffer acquisition)", out / "paper_points_per_frame.png"))
+    return files
+
+
+def _finish(fig, ax, title: str, path: Path) -> Path:
+    """Title, legend and layout of one figure, saved to path and closed."""
+    import matplotlib.pyplot as plt
+
+    ax.set_title(title)
     ax.legend()
     fig.tight_layout()
-    files.append(out / "paper_points_per_frame.png")
-    fig.savefig(files[-1], dpi=110)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
-    return files
+    return path
 
 
 ROWS = [("points", "points acquired", "{:,.0f}"), ("acquire_s", "acquisition (s)", "{:.1f}"),
