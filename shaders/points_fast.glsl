@@ -27,16 +27,6 @@ layout(std430, binding = 4) readonly buffer Blocks { uvec2 blocks[]; };
 layout(std430, binding = 8) buffer Large { uint large_groups; uint large_y; uint large_z; uint large_count;
                                            uint large[]; };
 
-uniform mat4 view_proj;
-uniform ivec2 size;        // image width, height (px)
-uniform float splat_k;     // SPLAT_SCALE * focal length in px
-uniform float focal;       // focal length in px
-uniform int max_half;      // MAX_SPLAT_PX
-uniform vec3 eye;          // camera position (m)
-uniform mat3 ray_basis;    // rows: right*tan*aspect, up*tan, forward
-uniform int has_normal;    // 0: squares facing the viewer
-uniform float min_facing;  // COVER_MIN_FACING_COS
-
 #include "points_splat.glsl"
 #include "points_key.glsl"
 
@@ -49,13 +39,10 @@ void main() {
         uint i = blk.x + (slot & 63u);
         float grow = unpackHalf2x16(blk.y).y;
         vec3 pos = uintBitsToFloat(points[i].xyz);
-        vec4 clip = view_proj * vec4(pos, 1.0);
-        float d = clip.w;  // perspective: w = distance along the view axis
-        if (clip.z < -d || clip.z > d || d <= 0.0) continue;
-        vec2 ndc = clip.xy / d;
-        vec2 px = (ndc * vec2(0.5, -0.5) + 0.5) * vec2(size);
-        // off screen by more than a splat's reach
-        if (any(lessThan(px, vec2(-max_half))) || any(greaterThan(px, vec2(size + max_half)))) continue;
+        vec4 clip;
+        vec2 ndc, px;
+        if (!project_point(pos, clip, ndc, px)) continue;
+        float d = clip.w;
         uvec4 surf = surfels[i];
         float radius = unpackHalf2x16(surf.x).x * grow;  // no normals: half the square's side
         bool fast, medium = false;

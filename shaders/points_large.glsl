@@ -17,16 +17,6 @@ layout(std430, binding = 4) readonly buffer Blocks { uvec2 blocks[]; };  // as p
 layout(std430, binding = 8) readonly buffer Large { uint large_groups; uint large_y; uint large_z; uint large_count;
                                                     uint large[]; };
 
-uniform mat4 view_proj;
-uniform ivec2 size;
-uniform float splat_k;
-uniform float focal;
-uniform int max_half;
-uniform vec3 eye;
-uniform mat3 ray_basis;
-uniform int has_normal;
-uniform float min_facing;
-
 #include "points_splat.glsl"
 #include "points_key.glsl"
 

@@ -30,16 +30,6 @@ layout(std430, binding = 1) readonly buffer Surfels { uvec4 surfels[]; };
 layout(std430, binding = 2) buffer Keys { uint keys[]; };                 // ~key, 0 = empty
 layout(std430, binding = 4) readonly buffer Work { uvec2 work[]; };
 
-uniform mat4 view_proj;
-uniform ivec2 size;        // image width, height (px)
-uniform float splat_k;     // SPLAT_SCALE * focal length in px
-uniform float focal;       // focal length in px (h / (2 tan(fov_y / 2)))
-uniform int max_half;      // MAX_SPLAT_PX: largest reach from the centre (px)
-uniform vec3 eye;          // camera position (m)
-uniform mat3 ray_basis;    // rows: right*tan*aspect, up*tan, forward
-uniform int has_normal;    // 0: no normals stored, squares facing the viewer
-uniform float min_facing;  // COVER_MIN_FACING_COS
-
 #include "points_splat.glsl"
 
 // A large point ready to splat (slow path).
@@ -104,14 +94,10 @@ void splat_large(uint i, vec3 pos, vec4 clip, vec2 px, uvec4 surf) {
 void splat(uint i) {
     uvec4 pt = points[i];
     vec3 pos = uintBitsToFloat(pt.xyz);
-    vec4 clip = view_proj * vec4(pos, 1.0);
-    float d = clip.w;  // perspective: w = distance along the view axis
-    if (clip.z < -d || clip.z > d || d <= 0.0) return;
-    vec2 ndc = clip.xy / d;
-    vec2 px = (ndc * vec2(0.5, -0.5) + 0.5) * vec2(size);
-    // off screen by more than a splat's reach (the clip test above leaves x, y
-    // open so that splats centred just outside still reach in)
-    if (any(lessThan(px, vec2(-max_half))) || any(greaterThan(px, vec2(size + max_half)))) return;
+    vec4 clip;
+    vec2 ndc, px;
+    if (!project_point(pos, clip, ndc, px)) return;
+    float d = clip.w;
     uvec4 surf = surfels[i];
     float radius = unpackHalf2x16(surf.x).x;
     bool fast;

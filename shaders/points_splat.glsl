@@ -8,10 +8,34 @@
 // surfels close every pixel that acquisition skipped. A pixel belongs to the
 // splat when its centre ray meets the ellipse; the hit's depth is the depth.
 // Without normals, a square of side splat_k * sqrt(footprint) / depth px.
-// Needs uniforms eye, ray_basis (points_sky.glsl's), has_normal, min_facing,
-// splat_k, max_half, size.
+// The frame's uniforms below are those of every pass that includes this.
 
 #include "points_surfel.glsl"
+
+uniform mat4 view_proj;
+uniform ivec2 size;        // image width, height (px)
+uniform float splat_k;     // SPLAT_SCALE * focal length in px
+uniform float focal;       // focal length in px (h / (2 tan(fov_y / 2)))
+uniform int max_half;      // MAX_SPLAT_PX: largest reach from the centre (px)
+uniform vec3 eye;          // camera position (m)
+uniform mat3 ray_basis;    // rows: right*tan*aspect, up*tan, forward
+uniform int has_normal;    // 0: no normals stored, squares facing the viewer
+uniform float min_facing;  // COVER_MIN_FACING_COS
+
+// Clip position, NDC and pixel position (top row 0) of point pos; false when
+// it is outside the depth range or off screen by more than a splat's reach
+// (x, y are not clipped, so splats centred just outside still reach in).
+// clip.w is the distance along the view axis (perspective).
+bool project_point(vec3 pos, out vec4 clip, out vec2 ndc, out vec2 px) {
+    clip = view_proj * vec4(pos, 1.0);
+    float d = clip.w;
+    ndc = vec2(0.0);
+    px = vec2(0.0);
+    if (clip.z < -d || clip.z > d || d <= 0.0) return false;
+    ndc = clip.xy / d;
+    px = (ndc * vec2(0.5, -0.5) + 0.5) * vec2(size);
+    return !(any(lessThan(px, vec2(-max_half))) || any(greaterThan(px, vec2(size + max_half))));
+}
 
 struct Surfel {
     vec3 p, n, u, v;   // centre (m), normal, unit axes
