@@ -8,7 +8,8 @@ with LOD inputs as the database would store them (1-pixel footprints).
 Prints, per backend, seconds with LOD off and on, points x elements per
 second, the LOD speed-up and error (mean |dE|/E against LOD off, and the mean
 8-bit difference of a white surface under the one exposure rule), and the
-GPU's shadow-map texel sizes; then a mu sweep (lod_sweep, reusable by the
+GPU's shadow-map texel sizes; the two ray engines (Embree packets, open3d)
+on the same rays; then a mu sweep (lod_sweep, reusable by the
 paper-results script), LOD off and on against a converged reference (16 rays
 per element: LOD off's own sampling noise is the floor any LOD error sits
 on), and the peak RSS of a scaled run (--rss-points).
@@ -78,6 +79,41 @@ def lod_sweep(engine: IlluminanceEngine, points: np.ndarray, normals: np.ndarray
     return rows
 
 
+def ray_engines(scene, el, sun, points, normals, repeat: int) -> None:
+    """Rays per second of the two ray engines on the same sky rays (the first
+    chunk's, as the engine casts them) and whether they agree, ray for ray."""
+    from skypoint.light.embree import find_library
+    from skypoint.light.raycast import RaycastVisibility
+
+    if find_library() is None:
+        print("ray engines: embreex is not installed, only open3d")
+        return
+    eng = IlluminanceEngine(scene, el, sun, backend="raycast")
+    vb = eng.visibility
+    n = min(len(points), vb.chunk)
+    idx = vb.order(points[:n])
+    nf = normals[idx].astype(np.float32)
+    et = np.maximum(vb.vectors @ nf.T, 0.0)
+    from skypoint.light.ray_kernels import count_pairs, element_rays
+    from skypoint.light.raycast import offset_origins
+    from skypoint.light.sampling import point_hash
+
+    cls = (point_hash(points[idx]) % np.uint32(vb.strata)).astype(np.int64)
+    offsets = count_pairs(et)
+    rays = np.empty((int(offsets[-1]), 6), np.float32)
+    element_rays(et, offsets, offset_origins(points[idx], nf), nf, vb.strata_dirs[0], cls, vb.straddle,
+                 vb.representative, rays)
+    hits, speed = {}, {}
+    for name in ("embree", "open3d"):
+        rv = RaycastVisibility(scene, engine=name)
+        rv.occluded(rays[:1000])                      # build the BVH, compile
+        t, hits[name] = best_time(lambda: rv.occluded(rays), repeat)
+        speed[name] = len(rays) / t / 1e6
+    print(f"ray engines on {len(rays)} sky rays of {n} points: embree packets {speed['embree']:.1f} M rays/s,"
+          f" open3d {speed['open3d']:.1f} M rays/s, ratio {speed['embree'] / speed['open3d']:.2f};"
+          f" {np.mean(hits['embree'] == hits['open3d']) * 100:.4f} % of rays agree | load {os.getloadavg()[0]:.1f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--triangles", type=int, default=300_000)
@@ -133,6 +169,8 @@ def main() -> None:
         eng.close()
         results[backend] = (t_off, off)
     white = exposure_white(el, sky.sun)
+    if "raycast" in results:
+        ray_engines(s.scene, el, sky.sun, pts, nrm, max(args.repeat, 2))
     if args.sweep and "raycast" in results:
         from skypoint.light.result import LodInputs
         step = slice(None, None, args.sweep_step)

@@ -3,9 +3,9 @@
 open3d's RaycastingScene traces one ray at a time; the sky rays of a chunk
 come in runs of ~16 with one direction from neighbouring points (element-
 major order, skypoint/light/raycast.py), which is what Embree's packet
-traversal (rtcOccluded16, AVX-512) is for: 31 M rays/s against open3d's
-16.5 M on this 2-core machine, same rays, same answers (bench/illuminance.py
-prints both). The sky rays are built inside the packet loop itself
+traversal (rtcOccluded16, AVX-512) is for: 24.6 M rays/s against open3d's
+15.1 M on this 2-core machine (1.6x), same rays, same answers
+(bench/illuminance.py prints both, from one ray buffer). The sky rays are built inside the packet loop itself
 (element_visibility: no ray buffer, ~15 % less time than writing one). The
 library is the one the embreex wheel ships (trimesh's
 Embree binding); its Python layer is not used, only the C functions, called

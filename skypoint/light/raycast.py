@@ -9,8 +9,9 @@ together: what Embree's packets want. With the "embree" engine
 their visibility multiplies the energies in place; with open3d's
 RaycastingScene (the fallback) a ray buffer is written by compiled loops
 (skypoint/light/ray_kernels.py) and cast in one call per chunk. Either way
-Embree's traversal is ~80 % of the time (about 30 M rays/s on 2 cores with
-packets, 16 M with open3d's single rays; misses are cheaper than hits).
+Embree's traversal is ~80 % of the time (bench/illuminance.py: 24.6 M rays/s
+on 2 cores with packets from a buffer, 15.1 M with open3d's single rays;
+misses are cheaper than hits).
 """
 from __future__ import annotations
 
