@@ -72,3 +72,16 @@ def test_empty_scene(tmp_path, capsys):
                      "--points", str(tmp_path / "in.npz"), "--out", str(tmp_path / "o.npz")], capsys)
     assert code == 2 and len(cap.err.strip().splitlines()) == 1 and "empty.obj" in cap.err
     assert not (tmp_path / "o.npz").exists()
+
+
+@pytest.mark.parametrize("value, message", [("bogus", "SKYPOINT_RAY_ENGINE='bogus' is not a ray engine"),
+                                            ("Embre", "SKYPOINT_RAY_ENGINE='embre' is not a ray engine")])
+def test_unknown_ray_engine(value, message, sample, tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("SKYPOINT_RAY_ENGINE", value)
+    np.savez(tmp_path / "in.npz", points=np.zeros((1, 3)), normals=np.array([[0, 0, 1.0]]))
+    out = tmp_path / "o.npz"
+    code, cap = run(["illuminance", str(sample / "scene.obj"), "--sky", str(sample / "sky.toml"),
+                     "--points", str(tmp_path / "in.npz"), "--out", str(out), "--backend", "raycast"], capsys)
+    lines = cap.err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and message in lines[0]
+    assert not out.exists()

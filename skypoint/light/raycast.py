@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from skypoint import defaults
+from skypoint.errors import InputError
 from skypoint.light.ray_kernels import count_pairs, element_rays, scale_pairs, thin_below, weighted_sums
 from skypoint.scene import Scene
 
@@ -29,16 +30,24 @@ from skypoint.scene import Scene
 BLOCK = 256
 
 
+RAY_ENGINES = ("embree", "open3d")
+
+
 def ray_engine() -> str:
     """"embree" (16-ray packets, skypoint/light/embree.py) where its library is
-    installed, else "open3d"; SKYPOINT_RAY_ENGINE=open3d|embree forces one."""
+    installed, else "open3d"; SKYPOINT_RAY_ENGINE=open3d|embree forces one
+    (anything else, or embree without its library, is an InputError)."""
     import os
 
-    forced = os.environ.get("SKYPOINT_RAY_ENGINE", "").strip().lower()
-    if forced in ("open3d", "embree"):
-        return forced
     from skypoint.light.embree import find_library
 
+    forced = os.environ.get("SKYPOINT_RAY_ENGINE", "").strip().lower()
+    if forced and forced not in RAY_ENGINES:
+        raise InputError(f"SKYPOINT_RAY_ENGINE={forced!r} is not a ray engine; valid: {', '.join(RAY_ENGINES)}")
+    if forced == "embree" and find_library() is None:
+        raise InputError("SKYPOINT_RAY_ENGINE=embree but Embree's library was not found (pip install embreex)")
+    if forced:
+        return forced
     return "embree" if find_library() else "open3d"
 
 
@@ -49,6 +58,8 @@ class RaycastVisibility:
     def __init__(self, scene: Scene, nthreads: int = 0, engine: str | None = None):
         self.nthreads = nthreads
         self.engine = engine or ray_engine()
+        if self.engine not in RAY_ENGINES:
+            raise ValueError(f"engine must be one of {', '.join(RAY_ENGINES)}, got {self.engine!r}")
         vertices = np.ascontiguousarray(scene.vertices, np.float32)
         if self.engine == "embree":
             from skypoint.light.embree import EmbreeScene
