@@ -200,10 +200,10 @@ ELEMENT_STRATA: int = 16
 
 #: Points per internal chunk of the engine: 32768 points x 471 elements of
 #: float32 scratch is ~62 MB per array (<= 15M rays a chunk). Larger chunks
-#: mean fewer compiled-loop launches and numpy passes per point: on 120k
-#: database points of the boxes sample, 8192 -> 1.92-2.01 s, 16384 -> 1.68-1.78,
-#: 32768 -> 1.63-1.67, 65536 -> 1.57-1.60 (same run, load 1.7); 65536 would
-#: double the scratch (and the open3d fallback's ray buffer, 24 B a ray).
+#: mean fewer compiled-loop launches and numpy passes per point: the boxes
+#: colouring of `python bench/preprocess.py` took 13.9 s with 8192 and 9.9 s
+#: with 32768; 65536 was a few % faster again but doubles the scratch (and
+#: the open3d fallback's ray buffer, 24 B a ray).
 ENGINE_CHUNK_POINTS: int = 32768
 
 #: Default pixel solid angle (sr) behind alpha = 1/Omega_pixel of the LOD rule:
