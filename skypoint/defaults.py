@@ -202,8 +202,8 @@ ELEMENT_STRATA: int = 16
 #: float32 scratch is ~62 MB per array (<= 15M rays a chunk). Larger chunks
 #: mean fewer compiled-loop launches and numpy passes per point: the boxes
 #: colouring of `python bench/preprocess.py` took 13.9 s with 8192 and 9.9 s
-#: with 32768; 65536 was a few % faster again but doubles the scratch (and
-#: the open3d fallback's ray buffer, 24 B a ray).
+#: with 32768. Larger still would double the scratch (and the open3d
+#: fallback's ray buffer, 24 B a ray) for little more.
 ENGINE_CHUNK_POINTS: int = 32768
 
 #: Default pixel solid angle (sr) behind alpha = 1/Omega_pixel of the LOD rule:
