@@ -20,7 +20,10 @@ void main() {
     gl_Position = vec4(p * 2.0 - 1.0, 0.0, 1.0);
 }
 #endif
-#if defined FRAGMENT_SHADER
+#if defined FRAGMENT_SHADER || defined COMPUTE_SHADER
+#if defined COMPUTE_SHADER
+layout(local_size_x = LOCAL) in;
+#endif
 #include "points_sky.glsl"
 #include "points_rgb9e5.glsl"
 layout(std430, binding = 2) readonly buffer Keys { uint keys[]; };       // ~key, 0 = empty
@@ -33,6 +36,7 @@ layout(std430, binding = 0) readonly buffer Points { uvec4 points[]; };  // x, y
 layout(std430, binding = 1) readonly buffer Surfels { uvec4 surfels[]; };
 layout(std430, binding = 4) readonly buffer Blocks { uvec2 blocks[]; };  // first point, count | growth << 16
 layout(std430, binding = 5) readonly buffer PointLux { float point_lux[]; };
+layout(std430, binding = 9) readonly buffer PointColour { uint point_colour[]; };  // RGB9E5, = points[].w
 uniform mat4 view_proj;
 uniform vec3 eye;
 uniform int has_normal;
@@ -51,7 +55,7 @@ vec4 value_at(int p) {
 #else
     float lux = 0.0;
 #endif
-    return vec4(decode_rgb9e5(points[i].w), lux) * exposure;
+    return vec4(decode_rgb9e5(point_colour[i]), lux) * exposure;
 }
 
 // View depth (m) of pixel pix's winning point i (see the header).
@@ -120,13 +124,36 @@ bool fill(ivec2 pix, out vec4 value, out float nearest) {
     return true;
 }
 
+// The crack candidates the resolve lists for the fill pass: [0..2] the
+// indirect dispatch size (x = ceil(count / LOCAL), 1, 1), [3] the count, then
+// the pixels (row * width + column, row 0 = top).
+layout(std430, binding = 10) buffer Cracks { uint crack_groups; uint crack_y; uint crack_z; uint crack_count;
+                                             uint cracks[]; };
+
+// Whether empty pixel pix may be a crack: FILL_MIN > 4 needs a covered edge
+// neighbour (only 4 of the 8 are corners), so deep in the sky 4 reads, not 8
+// (clamped at the image's edge to the pixel itself, which is empty).
+bool crack_candidate(ivec2 pix) {
+#if FILL_MIN > 4
+    ivec2 a = max(pix - 1, ivec2(0)), b = min(pix + 1, size - 1);
+    return (keys[pix.y * size.x + a.x] | keys[pix.y * size.x + b.x]
+            | keys[a.y * size.x + pix.x] | keys[b.y * size.x + pix.x]) != 0u;
+#else
+    return true;
+#endif
+}
+
+#if defined FRAGMENT_SHADER
+// The resolve: a covered pixel shows its point, an empty one the sky; an
+// empty one that may be a crack is listed for the fill pass below. llvmpipe
+// runs every branch any lane of a SIMD row takes, under a lane mask, loops'
+// first trips and code after discard included: the fill inline cost ~40 % of
+// the resolve for the ~1 % of pixels that are candidates.
 void main() {
     ivec2 pix = ivec2(int(gl_FragCoord.x), size.y - 1 - int(gl_FragCoord.y));
     int p = pix.y * size.x + pix.x;
     bool covered = keys[p] != 0u;
-    // one emit at the end: under SIMD lane masks each emit (the sRGB
-    // encoding) would run for every branch any lane of the row takes
-    vec4 value = vec4(0.0);
+    vec4 value;
     float cover = 0.0, depth = 0.0;
     if (covered) {
         value = value_at(p);
@@ -136,34 +163,46 @@ void main() {
 #elif defined LINEAR
         depth = pixel_depth[p];
 #endif
-    }
-    // loops, not ifs: llvmpipe runs both sides of an if under a lane mask but
-    // skips a loop no lane enters, so covered blocks pay for neither branch
-    bool sky = false;
-    for (bool empty = !covered; empty; empty = false) {
-#if FILL_MIN > 4
-        // a crack needs an edge neighbour (only 4 of the 8 are corners): deep
-        // in the sky 4 reads, not 8 (clamped at the image's edge to this
-        // pixel, which is empty)
-        ivec2 a = max(pix - 1, ivec2(0)), b = min(pix + 1, size - 1);
-        bool edge = (keys[pix.y * size.x + a.x] | keys[pix.y * size.x + b.x]
-                     | keys[a.y * size.x + pix.x] | keys[b.y * size.x + pix.x]) != 0u;
-#else
-        bool edge = true;
-#endif
-        sky = true;
-        for (bool go = edge; go; go = false) {
-            vec4 v;
-            float nearest;
-            sky = !fill(pix, v, nearest);
-            if (!sky) {
-                value = v;
-                cover = 0.5;
-                depth = nearest;
-            }
+    } else {
+        value = vec4(sky_at(pix, size, exposure), 0.0);
+        if (crack_candidate(pix)) {
+            uint at = atomicAdd(crack_count, 1u);
+            if (at % uint(LOCAL) == 0u) atomicAdd(crack_groups, 1u);
+            cracks[at] = uint(p);
         }
     }
-    for (bool go = sky; go; go = false) value = vec4(sky_at(pix, size, exposure), 0.0);
+    // one emit: under lane masks each emit (the sRGB encoding) runs for
+    // every branch any lane of the row takes
     emit(value, cover, depth, exposure);
 }
+#else
+// emit's values (points_sky.glsl) stored into the frame's textures, bound
+// as images 0 and 1 (pixel row 0 = top).
+#if defined DISPLAY
+layout(rgba8, binding = 0) writeonly uniform image2D frame_colour;
+void store(ivec2 pix, vec4 v, float cover, float depth, float exposure) {
+    imageStore(frame_colour, ivec2(pix.x, size.y - 1 - pix.y), vec4(fast_srgb(v.rgb), 1.0));
+}
+#else
+layout(rgba32f, binding = 0) writeonly uniform image2D frame_colour;
+layout(rg32f, binding = 1) writeonly uniform image2D frame_coverage;
+void store(ivec2 pix, vec4 v, float cover, float depth, float exposure) {
+    ivec2 q = ivec2(pix.x, size.y - 1 - pix.y);
+    imageStore(frame_colour, q, vec4(v.rgb / exposure, v.a * PI / exposure));
+    imageStore(frame_coverage, q, vec4(cover, depth, 0.0, 0.0));
+}
+#endif
+
+// The fill pass: one thread per listed candidate; a crack (see the header)
+// overwrites the sky the resolve wrote with its neighbours' mean.
+void main() {
+    uint at = gl_GlobalInvocationID.x;
+    if (at >= crack_count) return;
+    int p = int(cracks[at]);
+    ivec2 pix = ivec2(p % size.x, p / size.x);
+    vec4 value;
+    float nearest;
+    if (fill(pix, value, nearest)) store(pix, value, 0.5, nearest, exposure);
+}
+#endif
 #endif

@@ -30,6 +30,8 @@ vec3 fast_srgb(vec3 c) {
 // The frame's outputs. DISPLAY: sRGB for a window or a screenshot. Otherwise
 // linear cd/m^2 + lux (attachment 0) and (coverage, view depth m) (attachment
 // 1; coverage 1 a point, 0.5 a filled crack, 0 sky with depth 0).
+// (points_resolve.glsl's fill pass stores the same values as images.)
+#if defined FRAGMENT_SHADER
 #if defined DISPLAY
 layout(location = 0) out vec4 frag;
 void emit(vec4 v, float cover, float depth, float exposure) { frag = vec4(fast_srgb(v.rgb), 1.0); }
@@ -40,4 +42,5 @@ void emit(vec4 v, float cover, float depth, float exposure) {
     frag = vec4(v.rgb / exposure, v.a * PI / exposure);
     coverage = vec2(cover, depth);
 }
+#endif
 #endif

@@ -10,7 +10,10 @@ Two methods, chosen by name:
   shaders/points_key.glsl, frame_blocks); small and medium surfels are
   splatted there (points_fast.glsl), the few large ones by an indirect
   dispatch (points_large.glsl); the fullscreen resolve fetches each winner's
-  colour, fills 1-2 px cracks and shows the sky. Frames drawing more than
+  colour, shows the sky and lists the empty pixels that may be cracks, and a
+  compute pass over that list fills the 1-2 px cracks (llvmpipe runs every
+  branch of a shader under lane masks, so inline the fill cost every pixel
+  ~40 % of the resolve). Frames drawing more than
   PACKED_MAX_SLOTS points fall back to the two-pass form without LOD (depth
   bucket then distance by atomics, then the point holding the key writes its
   colour: points_depth.glsl, points_colour.glsl).
@@ -227,6 +230,10 @@ class PointRenderer:
         self._pts = ctx.buffer(pts.tobytes() or bytes(16))
         self._surf = ctx.buffer(surf.tobytes() or bytes(16))
         self._lux = ctx.buffer(lux.tobytes() or bytes(16))
+        # the colours again, alone: the packed resolve fetches each winner's
+        # colour at random, and 4 bytes a point stay in cache where the
+        # 16-byte points (which the hot pass has just streamed) do not
+        self._colours = ctx.buffer(np.ascontiguousarray(pts[:, 3]).tobytes() or bytes(16))
         cube = sky_cube(sky_table)
         self._sky = ctx.texture_cube(cube.shape[1:3][::-1], 3, cube.tobytes(), dtype="f4")
         self._programs: dict[tuple[str, bool], object] = {}
@@ -249,6 +256,8 @@ class PointRenderer:
             self._work = ctx.buffer(reserve=8 * max(cloud.n_chunks, 1024))
             # the large-point list: indirect dispatch size (3), count, slots
             self._large = ctx.buffer(reserve=16 + 4 * min(cloud.n_points, PACKED_MAX_SLOTS) + 4)
+            # the resolve's crack candidates for its fill pass: dispatch size, count, pixels
+            self._cracks = ctx.buffer(reserve=16 + 4 * w * h)
         else:
             self._point_vaos: dict[bool, object] = {}
 
@@ -270,7 +279,11 @@ class PointRenderer:
         if key not in self._programs:
             from skypoint.gl.programs import load_compute, load_program
 
-            if name in ("depth", "colour", "fast", "large"):
+            if name in ("cracks", "cracks_packed"):  # the resolve's fill pass
+                packed = {"PACKED": 1} if name == "cracks_packed" else {}
+                self._programs[key] = load_compute(self.ctx, "points_resolve.glsl",
+                                                   {**self._defines(display), **packed})
+            elif name in ("depth", "colour", "fast", "large"):
                 # only the colour pass differs between the outputs
                 self._programs[key] = load_compute(self.ctx, f"points_{name}.glsl",
                                                    self._defines(display and name == "colour"))
@@ -325,12 +338,19 @@ class PointRenderer:
         exposure: 1/(cd/m^2) from skypoint.render.tonemap.exposure_for_sky."""
         if tuple(view.resolution) != self.size:
             raise InputError(f"view resolution {view.resolution} differs from the renderer's {self.size}")
-        fbo = framebuffer if framebuffer is not None else self._target(display)
-        fbo.use()
         self._sky.use(0)
         if self.method == "compute":
-            self._draw_compute(view, exposure, display, fbo)
+            # always into the offscreen target: the resolve's fill pass stores
+            # into its textures as images, which a window's framebuffer has not
+            target = self._target(display)
+            target.use()
+            self._draw_compute(view, exposure, display, target)
+            if framebuffer is not None:
+                self.ctx.copy_framebuffer(framebuffer, target)
+                framebuffer.use()
         else:
+            fbo = framebuffer if framebuffer is not None else self._target(display)
+            fbo.use()
             self._draw_points(view, exposure, display, fbo)
 
     def _lap(self, stage: str, t0: float) -> float:
@@ -373,10 +393,7 @@ class PointRenderer:
             prog.run(groups)
             self.ctx.memory_barrier()
             t = self._lap(f"{name}_pass", t)
-        prog = self._program("resolve", display)
-        self._uniforms(prog, view, exposure)
-        self.ctx.disable(self.ctx.DEPTH_TEST)
-        self._vao(prog).render(vertices=3)
+        self._resolve("resolve", "cracks", view, exposure, display, fbo)
         self._lap("resolve", t)
 
     def _write_work(self, work: np.ndarray) -> None:
@@ -399,6 +416,7 @@ class PointRenderer:
         self._surf.bind_to_storage_buffer(1)
         self._work.bind_to_storage_buffer(4)
         self._lux.bind_to_storage_buffer(5)
+        self._colours.bind_to_storage_buffer(9)
         if len(blocks):
             self._large.write(np.array([0, 1, 1, 0], np.uint32).tobytes())
             self._large.bind_to_storage_buffer(8)
@@ -412,11 +430,26 @@ class PointRenderer:
             prog.run_indirect(self._large)
             self.ctx.memory_barrier()
             t = self._lap("large_pass", t)
-        prog = self._program("resolve_packed", display)
+        self._resolve("resolve_packed", "cracks_packed", view, exposure, display, self._target(display))
+        self._lap("resolve", t)
+
+    def _resolve(self, name: str, fill: str, view: View, exposure: float, display: bool, fbo) -> None:
+        """The fullscreen resolve into fbo (this renderer's target), then its fill
+        pass over the crack candidates it listed (shaders/points_resolve.glsl),
+        which stores into fbo's textures as images."""
+        self._cracks.write(np.array([0, 1, 1, 0], np.uint32).tobytes())
+        self._cracks.bind_to_storage_buffer(10)
+        prog = self._program(name, display)
         self._uniforms(prog, view, exposure)
         self.ctx.disable(self.ctx.DEPTH_TEST)
         self._vao(prog).render(vertices=3)
-        self._lap("resolve", t)
+        self.ctx.memory_barrier()
+        for unit, tex in enumerate(fbo.color_attachments):
+            tex.bind_to_image(unit, read=False, write=True)
+        prog = self._program(fill, display)
+        self._uniforms(prog, view, exposure)
+        prog.run_indirect(self._cracks)
+        self.ctx.memory_barrier()
 
     def _vao(self, prog):
         key = ("vao", id(prog))
@@ -473,8 +506,8 @@ class PointRenderer:
             fbo.release()
         for obj in self._programs.values():
             obj.release()
-        for buf in (self._pts, self._surf, self._lux, self._sky):
+        for buf in (self._pts, self._surf, self._lux, self._colours, self._sky):
             buf.release()
         if self.method == "compute":
-            for buf in self._pixels + [self._work, self._large]:
+            for buf in self._pixels + [self._work, self._large, self._cracks]:
                 buf.release()
