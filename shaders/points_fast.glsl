@@ -74,20 +74,27 @@ void main() {
         } else {
             fast = splat_k * radius < 1.5 * d;  // the square rounds to 1 px
         }
-        for (bool go = medium; go; go = false) {
+        {
+            // the medium splat over its box, linearised (see the header); a
+            // fast point is the one pixel its centre is in (one code path:
+            // llvmpipe runs both sides of a branch under lane masks)
             float det = du.x * dv.y - dv.x * du.y;
-            mat2 to_disc = mat2(dv.y, -du.y, -dv.x, du.x) / det;  // inverse of mat2(du, dv)
+            mat2 to_disc = mat2(dv.y, -du.y, -dv.x, du.x) / (medium ? det : 1.0);  // inverse of mat2(du, dv)
             // the pixel centres (x + 0.5) within ext of the centre, clipped to
-            // the image: at most 4 a side (ext <= 1.5), 2 when ext < 1 (most);
-            // a lane's loops end at its own box, so a SIMD row of small splats
-            // does not pay for the largest possible box
+            // the image: at most 4 a side (ext <= 1.5), 2 when ext < 1 (most)
             ivec2 lo = max(ivec2(ceil(px - ext - 0.5)), ivec2(0));
             ivec2 hi = min(ivec2(floor(px + ext - 0.5)), size - 1);
+            if (fast) {
+                lo = ivec2(floor(px));
+                hi = any(lessThan(lo, ivec2(0))) || any(greaterThanEqual(lo, size)) ? lo - 1 : lo;
+            } else if (!medium) {
+                hi = lo - 1;  // large: points_large.glsl
+            }
             float q0 = log2(d) * depth_scale + depth_offset;
             for (int y = lo.y; y <= hi.y; ++y)
                 for (int x = lo.x; x <= hi.x; ++x) {
                     vec2 o = vec2(x, y) + 0.5 - px;
-                    vec2 ab = to_disc * o;
+                    vec2 ab = fast ? vec2(0.0) : to_disc * o;
                     if (dot(ab, ab) > 1.0) continue;
                     float dist = length(o);
                     // relative depth change; log2(1 + e) to second order (e < 5 %: error < 0.01 %)
@@ -96,16 +103,11 @@ void main() {
                     atomicMax(keys[y * size.x + x], ~((uint(q) << 20u) | slot));
                 }
         }
-        // a loop, not an if: llvmpipe runs both sides of an if under a lane
-        // mask but skips a loop no lane enters (large points are few)
-        for (bool go = !fast && !medium; go; go = false) {
+        if (!fast && !medium) {  // for points_large.glsl
             uint at = atomicAdd(large_count, 1u);
             if (at % uint(LOCAL) == 0u) atomicAdd(large_groups, 1u);
             large[at] = slot;
         }
-        ivec2 pix = ivec2(floor(px));
-        if (!fast || any(lessThan(pix, ivec2(0))) || any(greaterThanEqual(pix, size))) continue;
-        atomicMax(keys[pix.y * size.x + pix.x], ~point_key(d, length(vec2(pix) + 0.5 - px), slot));
     }
 }
 #endif
