@@ -224,3 +224,87 @@ def test_more_samples_smooth_the_skylight():
         floor = lux[30:, 20:44]
         noise[samples] = np.nanmean(np.abs(np.diff(floor, axis=1)))
     assert noise[8] < 0.5 * noise[1], noise
+
+
+def _boxes_frame(small_boxes, size=96):
+    import tomllib
+
+    from skypoint.sky import sky_from_dict
+
+    sky = sky_from_dict(tomllib.loads(small_boxes.sky_toml))
+    return sky, dataclasses.replace(small_boxes.path, resolution=(size, size))
+
+
+def test_compiled_still_loop_is_the_engines_full_image(small_boxes):
+    """Without LOD the still's compiled loop (still_lod.pooled_light) casts the engine's
+    rays: the same light to float rounding, through Embree packets and through a ray buffer."""
+    from skypoint.light.illuminance import IlluminanceEngine
+    from skypoint.render.still import pixel_lod, surface_pixels
+    from skypoint.render.still_lod import pooled_light
+
+    sky, path = _boxes_frame(small_boxes)
+    elements = split_sky(sky, elements=120)
+    eng = render_frame(small_boxes.scene, sky, path, 10, lod=False, elements=elements, backend="raycast", fused=False)
+    fast = render_frame(small_boxes.scene, sky, path, 10, lod=False, elements=elements, backend="raycast")
+    ground = np.isfinite(eng.lux)
+    np.testing.assert_allclose(fast.lux[ground], eng.lux[ground], rtol=1e-5)
+    np.testing.assert_array_equal(fast.elements_used, eng.elements_used)
+    assert fast.sky_rays == int(eng.elements_used.sum())
+    # LOD with the pooled residual: the buffered path casts the same rays as the packets
+    surf = surface_pixels(small_boxes.scene, path, 10)
+    engine = IlluminanceEngine(small_boxes.scene, elements, sky.sun, "raycast")
+    lod = pixel_lod(surf, path.centre_pixel_solid_angle)
+    a, ca = pooled_light(engine.visibility, surf, (96, 96), lod, engine.mu, 1 / path.centre_pixel_solid_angle, 5,
+                         buffered=False)
+    b, cb = pooled_light(engine.visibility, surf, (96, 96), lod, engine.mu, 1 / path.centre_pixel_solid_angle, 5,
+                         buffered=True)
+    assert ca == cb and ca["rays"] < 0.5 * fast.sky_rays
+    np.testing.assert_allclose(a.sky_rgb, b.sky_rgb, rtol=1e-6, atol=1e-6)
+
+
+def test_pooled_residual_open_plane_is_exact():
+    """Nothing occludes an open plane, so the pooled visible fraction is 1 and the
+    pooled LOD still gives pi L albedo / pi exactly, with most elements dropped."""
+    L = 3000.0
+    sky = make_sky("uniform", zenith_luminance=L)
+    v, t = plane()
+    scene = make_scene(v, t, albedo=(ALBEDO,) * 3)
+    path = make_path([[0, 0, 10]], [[0, 30, 0]], resolution=(48, 32), fov_y=50, near=0.1, far=20000)
+    img = render_frame(scene, sky, path, 0, lod=True, elements=split_sky(sky, elements=145), backend="raycast",
+                       granularity="pixel", pool=5)
+    ground = np.isfinite(img.lux)
+    assert img.elements_used[ground].max() < 145
+    np.testing.assert_allclose(img.lux[ground], np.pi * L, rtol=5e-3)
+
+
+def test_pooled_residual_lod_within_2_of_255_with_a_fraction_of_the_rays(small_boxes):
+    """Issue 7's still target on the small boxes: per-pixel LOD with the residual's
+    shadowing pooled over 5 x 5 pixels of one plane (--lod-pool 5) against every
+    element: mean 8-bit difference <= 2/255, and the sky mean (per plane orientation)
+    unbiased within 1 %, at well under a quarter of the full image's rays."""
+    from skypoint.render.tonemap import exposure_for_sky, to_8bit
+
+    sky, path = _boxes_frame(small_boxes, 128)
+    elements = split_sky(sky, elements=120)
+    k = exposure_for_sky(sky)
+    full = render_frame(small_boxes.scene, sky, path, 10, lod=False, elements=elements, backend="raycast")
+    pooled = render_frame(small_boxes.scene, sky, path, 10, lod=True, elements=elements, backend="raycast",
+                          granularity="pixel", pool=5)
+    diff = np.abs(to_8bit(full.linear, k).astype(int) - to_8bit(pooled.linear, k).astype(int))
+    assert diff.mean() <= 2.0
+    assert pooled.sky_rays < 0.25 * full.sky_rays
+    geo = np.isfinite(full.sky_lux)
+    assert abs(np.mean(pooled.sky_lux[geo]) / np.mean(full.sky_lux[geo]) - 1) < 0.01
+    with pytest.raises(Exception, match="odd number"):
+        render_frame(small_boxes.scene, sky, path, 10, granularity="pixel", pool=4)
+
+
+def test_render_cli_lod_pool(town_files, tmp_path):
+    base = [str(town_files / "scene.obj"), "--sky", str(town_files / "sky.toml"), "--path",
+            str(town_files / "path.json"), "--frame", "30", "--elements", "40", "--backend", "raycast"]
+    res = run_cli("render", *base, "--lod-granularity", "pixel", "--lod-pool", "5", "--out", str(tmp_path / "p.png"))
+    assert res.returncode == 0, res.stderr
+    res = run_cli("render", *base, "--lod-pool", "4", "--out", str(tmp_path / "q.png"))
+    assert res.returncode != 0
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--lod-pool must be an odd number" in lines[0], res.stderr

@@ -19,6 +19,8 @@ EXTENSIONS = (".png", ".exr")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="OUT.png (tone-mapped) or OUT.exr (linear + lux).")
 @click.option("--lod-granularity", type=click.Choice(["polygon", "pixel"]), default="polygon", show_default=True,
               help="polygon: the paper's per-polygon LOD; pixel: each pixel's sample as a database point.")
+@click.option("--lod-pool", "lod_pool", type=click.IntRange(min=1), default=1, show_default=True,
+              help="raycast: pool the LOD residual's shadowing over K x K pixels of one plane (K odd; 1: per pixel).")
 @click.option("--regions", type=click.IntRange(min=1), default=2, show_default=True, help="Adaptive shadow-map regions, near to far (gpu).")
 @click.option("--samples", type=click.IntRange(1, 16), default=1, show_default=True,
               help="Visibility samples per (pixel, element); more give smoother skylight (false-colour studies).")
@@ -28,12 +30,13 @@ EXTENSIONS = (".png", ".exr")
 @click.option("--log", "log_decades", type=click.FloatRange(min=0.0), default=0.0, help="False colour: log scale over this many decades.")
 @click.option("--contour", is_flag=True, help="False colour: contour lines at the legend steps.")
 @light_options
-def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity, elements, backend, regions, samples,
+def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity, lod_pool, elements, backend, regions, samples,
             exposure, falsecolour, scale, log_decades, contour) -> None:
     """Render frame K of PATH lit by the sky and the sun with shadows (adaptive shadow maps, per-polygon LOD)."""
     from skypoint.camera_path import load_path
     from skypoint.errors import InputError, OutputError
     from skypoint.render.still import check_frame, render_frame
+    from skypoint.render.still_lod import check_pool
     from skypoint.scene import load_scene
     from skypoint.sky import load_sky
 
@@ -46,12 +49,13 @@ def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity,
     parent = out_path.parent if str(out_path.parent) else Path(".")
     if not parent.is_dir() or not os.access(parent, os.W_OK):
         raise OutputError("cannot write: the folder does not exist or is not writable", out)
+    check_pool(lod_pool)
     cam = load_path(path_file)
     check_frame(cam, frame)
     sky = load_sky(sky_file)
     mesh = load_scene(list(scene))
     img = render_frame(mesh, sky, cam, frame, lod=not no_lod, elements=elements, mu=mu, backend=backend,
-                       n_regions=regions, granularity=lod_granularity, samples=samples)
+                       n_regions=regions, granularity=lod_granularity, samples=samples, pool=lod_pool)
     write_still(img, sky, out_path, exposure, falsecolour, scale, log_decades, contour)
     used = img.elements_used[img.elements_used > 0]
     click.echo(f"wrote {out}: frame {frame}, {img.seconds['total']:.2f} s, "

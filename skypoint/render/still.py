@@ -7,8 +7,18 @@ map (or ray cast) plus the sun, summed in float — the modern form of the
 paper's accumulation buffer — with the paper's adaptive shadow maps for a
 view (regions from near to far, §3.2) and per-polygon LOD (§3.3): the polygon's
 distance d_p from the eye, M_p = area x |cos| towards the eye, the same alpha
-(1 / pixel solid angle) and mu as the point database, the residual as ambient.
+(1 / pixel solid angle) and mu as the point database, the residual estimated
+as the engine's backend does (raycast: sampled; gpu: scaled ambient).
 Pixels without geometry show the sky's own luminance in that direction.
+
+On the raycast backend (one sample per element) the rays are cast by
+skypoint/render/still_lod.py's compiled loop: the engine's rays and
+estimator, built from the few distinct normals of a frame's pixels instead of
+a dense (elements x pixels) array (the full image is the engine's to float
+rounding, ~1.3x faster). With `pool` K > 1 (`skypoint render --lod-pool K`)
+the LOD residual's shadowing is pooled over K x K pixels of one plane
+(still_lod's docstring): with granularity "pixel" the still then casts ~5 %
+of the full image's rays (bench/still.py).
 """
 from __future__ import annotations
 
@@ -41,6 +51,7 @@ class StillImage:
     sky_lux, sun_lux: (h, w) float32 the two parts (NaN where no geometry).
     elements_used: (h, w) int32 sky elements evaluated (0 where no geometry).
     seconds: time per stage.
+    sky_rays: sky rays cast (the compiled still path, skypoint/render/still_lod.py), else None.
     """
 
     linear: np.ndarray
@@ -49,6 +60,7 @@ class StillImage:
     sun_lux: np.ndarray
     elements_used: np.ndarray
     seconds: dict[str, float]
+    sky_rays: int | None = None
 
 
 def check_frame(path: CameraPath, k: int) -> None:
@@ -97,13 +109,30 @@ def sky_background(sky, path: CameraPath, k: int) -> np.ndarray:
 def render_frame(scene: Scene, sky, path: CameraPath, k: int, *, lod: bool = True,
                  elements: SkyElements | int | None = None, mu: float | None = None, backend: str = "auto",
                  n_regions: int = STILL_REGIONS, samples: int = 1, granularity: str = "polygon",
-                 ctx=None) -> StillImage:
+                 pool: int = 1, fused: bool | None = None, ctx=None) -> StillImage:
     """Render frame k of `path`: the paper's still image, lit by `sky` (a skypoint.sky.Sky).
-    granularity: "polygon" (the paper's per-polygon LOD) or "pixel" (see LOD_GRANULARITIES)."""
+    granularity: "polygon" (the paper's per-polygon LOD) or "pixel" (see LOD_GRANULARITIES).
+    pool: K (odd) > 1 pools the LOD residual's shadowing over K x K pixels of one
+    plane (skypoint/render/still_lod.py; raycast only); 1: each pixel samples its own
+    residual (the engine's estimator).
+    fused: light through still_lod's compiled loop (the same rays as the engine's
+    raycast backend, built from per-normal tables; without LOD the same image);
+    None: on raycast with samples 1, else through IlluminanceEngine.evaluate."""
     if granularity not in LOD_GRANULARITIES:
         raise InputError(f"unknown LOD granularity '{granularity}'; valid: {', '.join(LOD_GRANULARITIES)}")
-    from skypoint.light.illuminance import IlluminanceEngine
+    from skypoint.light.illuminance import IlluminanceEngine, choose_backend
+    from skypoint.render.still_lod import check_pool
     from skypoint.sky import split_sky
+
+    pool = check_pool(pool)
+    raycast = choose_backend(backend) == "raycast"
+    if lod and pool > 1 and not raycast:
+        raise InputError("--lod-pool needs the raycast backend")
+    if lod and pool > 1 and samples != 1:
+        raise InputError("--lod-pool needs one visibility sample per element (--samples 1)")
+    if fused is None:
+        fused = raycast and samples == 1
+    fused = bool(fused) or (lod and pool > 1)
 
     check_frame(path, k)
     t0 = time.perf_counter()
@@ -111,6 +140,7 @@ def render_frame(scene: Scene, sky, path: CameraPath, k: int, *, lod: bool = Tru
         elements = split_sky(sky, elements=elements)
     surf = surface_pixels(scene, path, k, ctx)
     t1 = time.perf_counter()
+    w, h = path.resolution
     eye = path.eyes[k]
     omega = path.centre_pixel_solid_angle
     engine = IlluminanceEngine(scene, elements, sky.sun, backend, mu=mu, pixel_solid_angle=omega,
@@ -121,12 +151,18 @@ def render_frame(scene: Scene, sky, path: CameraPath, k: int, *, lod: bool = Tru
         lod_inputs = pixel_lod(surf, omega)
     else:
         lod_inputs = polygon_lod(scene, surf.triangle, eye)
+    rays = None
     try:
-        light = engine.evaluate(surf.points, surf.normals, lod_inputs)
+        if fused:
+            from skypoint.render.still_lod import pooled_light
+
+            light, counts = pooled_light(engine.visibility, surf, (h, w), lod_inputs, engine.mu, engine.alpha, pool)
+            rays = counts["rays"]
+        else:
+            light = engine.evaluate(surf.points, surf.normals, lod_inputs)
     finally:
         engine.close()
     t2 = time.perf_counter()
-    w, h = path.resolution
     linear = sky_background(sky, path, k)
     sun_rgb = 0.0 if engine.sun is None else light.sun_lux[:, None] * np.asarray(engine.sun.colour)[None, :]
     linear[surf.rows, surf.cols] = scene.albedo[surf.triangle] * (light.sky_rgb + sun_rgb) / np.pi
@@ -136,4 +172,4 @@ def render_frame(scene: Scene, sky, path: CameraPath, k: int, *, lod: bool = Tru
     sun_lux[surf.rows, surf.cols] = light.sun_lux
     used[surf.rows, surf.cols] = light.elements_used
     seconds = {"surface": t1 - t0, "light": t2 - t1, "total": time.perf_counter() - t0}
-    return StillImage(linear, sky_lux + sun_lux, sky_lux, sun_lux, used, seconds)
+    return StillImage(linear, sky_lux + sun_lux, sky_lux, sun_lux, used, seconds, rays)
