@@ -214,15 +214,19 @@ def compute_illuminance(scene: Scene, elements: SkyElements, sun: Sun | None, po
     points, normals = check_points(points, normals, source)
     lod = check_lod(lod, len(points), source)
     engine = IlluminanceEngine(scene, elements, sun, backend, mu=mu, **options)
+    n = len(points)
+    # the outputs are allocated once and filled batch by batch (concatenating
+    # the batches' results would hold them twice)
+    out = Illuminance(np.zeros(n), np.zeros(n), np.zeros((n, 3)), np.zeros(n, np.int32))
     try:
-        parts = []
-        for s in range(0, max(len(points), 1), batch):
+        for s in range(0, n, batch):
             sl = slice(s, s + batch)
             sub = None if lod is None else LodInputs(lod.distance[sl], lod.footprint[sl], lod.cos_view[sl])
-            parts.append(engine.evaluate(points[sl], normals[sl], sub))
+            r = engine.evaluate(points[sl], normals[sl], sub)
+            for f in ("sky_lux", "sun_lux", "sky_rgb", "elements_used"):
+                getattr(out, f)[sl] = getattr(r, f)
             if progress is not None:
-                progress(min(s + batch, len(points)))
+                progress(min(s + batch, n))
     finally:
         engine.close()
-    return Illuminance(*(np.concatenate([getattr(r, f) for r in parts])
-                         for f in ("sky_lux", "sun_lux", "sky_rgb", "elements_used")))
+    return out
