@@ -109,9 +109,11 @@ def database_experiment(scene, sky, sky_toml, path, n_elements: int, db_path: Pa
 
 def mu_sweep(scene, sky, path, elements, db_path: Path, keys: dict, factors=(1 / 32, 1 / 8, 1 / 2, 1, 2, 8, 64),
              sample: int = 40_000) -> list[dict]:
-    """LOD error vs speed-up as mu varies, on a random sample of the database's points."""
+    """LOD error vs speed-up as mu varies, on a random sample of the database's
+    points. One engine for every run: its BVH is built once, as in a
+    colouring, so the times are the evaluation's alone."""
     from skypoint.db import open_database
-    from skypoint.light.illuminance import compute_illuminance
+    from skypoint.light.illuminance import IlluminanceEngine, default_ambient
     from skypoint.light.lod import default_mu
     from skypoint.light.result import LodInputs
 
@@ -122,26 +124,30 @@ def mu_sweep(scene, sky, path, elements, db_path: Path, keys: dict, factors=(1 /
     p, n = cols["position"][idx].astype(np.float64), cols["normal"][idx].astype(np.float64)
     lod = LodInputs(cols["nearest_distance"][idx].astype(np.float64), cols["footprint"][idx].astype(np.float64),
                     cols["cos_view"][idx].astype(np.float64))
-    omega = path.centre_pixel_solid_angle
+    engine = IlluminanceEngine(scene, elements, sky.sun, pixel_solid_angle=path.centre_pixel_solid_angle)
+    engine.evaluate(p[:1000], n[:1000])                      # compile, warm up
     t = time.perf_counter()
-    full = compute_illuminance(scene, elements, sky.sun, p, n, None, pixel_solid_angle=omega)
+    full = engine.evaluate(p, n)
     t_full = time.perf_counter() - t
     e_full = full.sky_lux + full.sun_lux
     ok = e_full > 1.0
-    from skypoint.light.illuminance import default_ambient
-
+    sky_ok = full.sky_lux > 1.0
     mu0 = default_mu(elements, sky.sun, default_ambient("auto"))
     out = []
-    for f in factors:
-        t = time.perf_counter()
-        r = compute_illuminance(scene, elements, sky.sun, p, n, lod, mu=mu0 * f, pixel_solid_angle=omega)
-        dt = time.perf_counter() - t
-        e = r.sky_lux + r.sun_lux
-        sky_ok = full.sky_lux > 1.0
-        out.append({"mu": mu0 * f, "mu_factor": f, "speedup": t_full / dt, "seconds": dt,
-                    "mean_rel_err": float(np.mean(np.abs(e - e_full)[ok] / e_full[ok])),
-                    "mean_rel_err_sky": float(np.mean(np.abs(r.sky_lux - full.sky_lux)[sky_ok] / full.sky_lux[sky_ok])),
-                    "elements_used": float(r.elements_used.mean())})
+    try:
+        for f in factors:
+            engine.mu = mu0 * f
+            t = time.perf_counter()
+            r = engine.evaluate(p, n, lod)
+            dt = time.perf_counter() - t
+            e = r.sky_lux + r.sun_lux
+            out.append({"mu": mu0 * f, "mu_factor": f, "speedup": t_full / dt, "seconds": dt,
+                        "mean_rel_err": float(np.mean(np.abs(e - e_full)[ok] / e_full[ok])),
+                        "mean_rel_err_sky": float(np.mean(np.abs(r.sky_lux - full.sky_lux)[sky_ok]
+                                                          / full.sky_lux[sky_ok])),
+                        "elements_used": float(r.elements_used.mean())})
+    finally:
+        engine.close()
     return out
 
 
@@ -319,7 +325,7 @@ def main(argv: list[str] | None = None) -> None:
 
         still = compare(scene, sky, path, elements, frame)
         a, b = still.pop("_images")
-        res.update(still)
+        res.update({k: v for k, v in still.items() if not k.startswith("_")})  # "_": images, not figures
         print(f"  still: full {res['still_full_s']:.1f} s, LOD {res['still_lod_s']:.1f} s, "
               f"diff {res['still_mean_diff_8bit']:.2f}/255; per-pixel LOD {res['still_pixel_lod_s']:.1f} s, "
               f"diff {res['still_pixel_mean_diff_8bit']:.2f}/255", flush=True)
