@@ -12,8 +12,10 @@ skypoint/render/still_lod.py): the still LOD of issue 7's target (>= 3x at
 same run. --engine-full also times the full image through the illuminance
 engine's own loop (the same image; what the still path cost before its
 compiled loop). Sky rays are counted where the compiled loop casts them.
+Each image is timed by the fastest of --repeat renders (default 3), the
+images rendered in turn, so a shared machine's load weighs on all alike.
 Run: python bench/still.py [--backend auto|gpu|raycast] [--triangles N] [--frame K] [--pool K]
-     [--mu X] [--pixel-mu X] [--engine-full] [--out DIR]
+     [--mu X] [--pixel-mu X] [--engine-full] [--repeat N] [--out DIR]
 """
 from __future__ import annotations
 
@@ -39,69 +41,74 @@ def _diff(a: np.ndarray, img, k: float) -> np.ndarray:
 
 def compare(scene, sky, path, elements, frame: int, backend: str = "auto", mu: float | None = None,
             granularity: str = "polygon", pixel_mu: float | None = None, pool: int = POOL,
-            engine_full: bool = False) -> dict:
+            engine_full: bool = False, repeat: int = 1) -> dict:
     """The full image against the LOD image of one frame, same exposure; "_images"
     holds both as sRGB uint8 (full, lod). Also the per-pixel LOD image at
     pixel_mu (default: the engine's, as for database points): still_pixel_*
     keys; and the same with the residual pooled over pool x pool pixels
-    (raycast only): still_pool_* keys. bench/paper.py calls this too."""
-    from skypoint.light.illuminance import choose_backend
+    (raycast only): still_pool_* keys. Each image is rendered `repeat` times,
+    the images in turn, and timed by its fastest render (the renders are
+    deterministic: the same image each time), so a load that comes and goes
+    on a shared machine weighs on every image alike. bench/paper.py calls this too."""
+    from skypoint.light.illuminance import choose_backend, default_ambient
+    from skypoint.light.lod import default_mu
 
     k = exposure_for_sky(sky)
     raycast = choose_backend(backend) == "raycast"
-    render_frame(scene, sky, path, frame, lod=True, elements=elements, backend=backend)  # warm-up (compile, BVH)
-    if raycast and pool > 1:
-        render_frame(scene, sky, path, frame, lod=True, elements=elements, backend=backend, granularity="pixel",
-                     pool=pool)
-    full = render_frame(scene, sky, path, frame, lod=False, elements=elements, backend=backend)
-    lod = render_frame(scene, sky, path, frame, lod=True, elements=elements, backend=backend, mu=mu,
-                       granularity=granularity)
     if pixel_mu is None:
-        from skypoint.light.illuminance import default_ambient
-        from skypoint.light.lod import default_mu
-
         pixel_mu = default_mu(elements, sky.sun, default_ambient(backend))
-    pix = render_frame(scene, sky, path, frame, lod=True, elements=elements, backend=backend, mu=pixel_mu,
-                       granularity="pixel")
+    kinds = {"full": dict(lod=False), "lod": dict(lod=True, mu=mu, granularity=granularity),
+             "pix": dict(lod=True, mu=pixel_mu, granularity="pixel")}
+    if raycast and pool > 1:
+        kinds["pooled"] = dict(lod=True, mu=pixel_mu, granularity="pixel", pool=pool)
+    if engine_full:
+        kinds["engine"] = dict(lod=False, fused=False)
+    for kw in kinds.values():       # warm-up (compile, caches)
+        render_frame(scene, sky, path, frame, elements=elements, backend=backend, **kw)
+    images, best = {}, {}
+    for _ in range(max(1, int(repeat))):
+        for name, kw in kinds.items():
+            images[name] = render_frame(scene, sky, path, frame, elements=elements, backend=backend, **kw)
+            best[name] = min(best.get(name, np.inf), images[name].seconds["total"])
+    full, lod, pix = images["full"], images["lod"], images["pix"]
     a, b = to_8bit(full.linear, k), to_8bit(lod.linear, k)
     diff, diff_pix = _diff(a, lod, k), _diff(a, pix, k)
     used = lod.elements_used[lod.elements_used > 0]
-    t_full = full.seconds["total"]
-    r = {"elements": len(elements), "still_full_s": t_full, "still_lod_s": lod.seconds["total"],
-         "still_speedup": t_full / lod.seconds["total"],
+    t_full = best["full"]
+    r = {"elements": len(elements), "still_full_s": t_full, "still_lod_s": best["lod"],
+         "still_speedup": t_full / best["lod"],
          "still_mean_diff_8bit": float(diff.mean()), "still_max_diff_8bit": int(diff.max()),
          "still_mean_elements_lod": float(used.mean()) if used.size else 0.0, "still_frame": frame,
-         "still_pixel_mu": float(pixel_mu), "still_pixel_lod_s": pix.seconds["total"],
-         "still_pixel_speedup": t_full / pix.seconds["total"],
+         "still_pixel_mu": float(pixel_mu), "still_pixel_lod_s": best["pix"],
+         "still_pixel_speedup": t_full / best["pix"],
          "still_pixel_mean_diff_8bit": float(diff_pix.mean()),
          "still_pixel_p99_diff_8bit": float(np.percentile(diff_pix, 99)),
          "still_full_rays": full.sky_rays, "still_pixel_rays": pix.sky_rays,
          "backend": backend, "_images": (a, b)}
-    if raycast and pool > 1:
-        pooled = render_frame(scene, sky, path, frame, lod=True, elements=elements, backend=backend, mu=pixel_mu,
-                              granularity="pixel", pool=pool)
+    r["still_repeat"] = max(1, int(repeat))
+    if "pooled" in images:
+        pooled = images["pooled"]
         d = _diff(a, pooled, k)
-        r.update({"still_pool": pool, "still_pool_lod_s": pooled.seconds["total"],
-                  "still_pool_speedup": t_full / pooled.seconds["total"],
+        r.update({"still_pool": pool, "still_pool_lod_s": best["pooled"],
+                  "still_pool_speedup": t_full / best["pooled"],
                   "still_pool_mean_diff_8bit": float(d.mean()), "still_pool_p99_diff_8bit": float(np.percentile(d, 99)),
                   "still_pool_max_diff_8bit": int(d.max()), "still_pool_rays": pooled.sky_rays,
                   "still_pool_surface_s": pooled.seconds["surface"], "still_full_surface_s": full.seconds["surface"],
                   "_pooled": to_8bit(pooled.linear, k)})
     if engine_full:
-        eng = render_frame(scene, sky, path, frame, lod=False, elements=elements, backend=backend, fused=False)
-        r.update({"still_engine_full_s": eng.seconds["total"],
-                  "still_engine_full_mean_diff_8bit": float(_diff(a, eng, k).mean())})
+        r.update({"still_engine_full_s": best["engine"],
+                  "still_engine_full_mean_diff_8bit": float(_diff(a, images["engine"], k).mean())})
     return r
 
 
 def run(backend: str, triangles: int, frame: int, out: Path | None, mu: float | None = None,
         granularity: str = "polygon", pixel_mu: float | None = None, pool: int = POOL,
-        engine_full: bool = False) -> dict:
+        engine_full: bool = False, repeat: int = 1) -> dict:
     """compare() on the boxes sample with 471 elements; writes the images to `out`."""
     sample = boxes_sample(triangles)
     sky = sky_from_dict(tomllib.loads(sample.sky_toml))
     r = compare(sample.scene, sky, sample.path, split_sky(sky, elements=471), frame, backend, mu, granularity,
-                pixel_mu, pool, engine_full)
+                pixel_mu, pool, engine_full, repeat)
     a, b = r.pop("_images")
     pooled = r.pop("_pooled", None)
     if out is not None:
@@ -126,13 +133,15 @@ def main() -> None:
     ap.add_argument("--granularity", default="polygon", choices=["polygon", "pixel"],
                     help="LOD per polygon (the paper) or per pixel sample")
     ap.add_argument("--engine-full", action="store_true", help="also time the full image through the engine's loop")
+    ap.add_argument("--repeat", type=int, default=3, help="renders of each image, in turn; the fastest is timed")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     load0 = os.getloadavg()[0]
     r = run(args.backend, args.triangles, args.frame, args.out, args.mu, args.granularity, args.pixel_mu, args.pool,
-            args.engine_full)
+            args.engine_full, args.repeat)
     print(f"still image, {args.triangles} triangles, {r['elements']} elements, 512x512, 2 regions, "
-          f"backend {r['backend']}, LOD per {args.granularity}, mu {args.mu or 'default'}")
+          f"backend {r['backend']}, LOD per {args.granularity}, mu {args.mu or 'default'}; "
+          f"fastest of {r['still_repeat']} renders each")
     print(f"{'':24s} {'skypoint':>10s} {'paper':>8s}")
     print(f"{'full image (s)':24s} {r['still_full_s']:10.2f} {107.2:8.1f}")
     print(f"{'LOD image (s)':24s} {r['still_lod_s']:10.2f} {69.8:8.1f}")

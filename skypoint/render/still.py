@@ -79,7 +79,7 @@ def surface_pixels(scene: Scene, path: CameraPath, k: int, ctx=None) -> PixelHit
         ids = acq.render_ids(k, cover=False)
     finally:
         acq.release()
-    return pixel_hits(scene, path, k, ids)
+    return pixel_hits(scene, path, k, ids, acq._normals, acq._corners)   # built by the Acquirer already
 
 
 def polygon_lod(scene: Scene, triangles: np.ndarray, eye: np.ndarray) -> LodInputs:

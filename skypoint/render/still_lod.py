@@ -46,7 +46,7 @@ from skypoint.light.result import Illuminance, LodInputs
 LUMA = np.array([0.2126, 0.7152, 0.0722])
 #: Pixels per task of the compiled loop: tasks are blocks of pixels in
 #: Morton / stratum-class order (RaycastBackend.order), every element inside.
-TASK_PIXELS = 1024
+TASK_PIXELS = 256
 #: Two pixels share a plane when their normals are equal and their plane
 #: offsets n.x differ by under PLANE_TOL_M + PLANE_TOL_REL * distance (m).
 PLANE_TOL_M, PLANE_TOL_REL = 1e-3, 1e-4
@@ -154,27 +154,12 @@ def interleaved_start(rows, cols, pool: int, jitter: np.ndarray) -> np.ndarray:
     return ((phase + np.asarray(jitter, np.float64)) / k2).astype(np.float32)
 
 
-@numba.njit(cache=True)
-def _emit(q, g, j, t, eg, es, srt, cumd, ts, start, colour, all_rgb, ent_r, ent_q, ent_e, ent_w, k, write, dropped):
-    """Pixel q's rays: the j kept elements (the first of its group g's
-    descending order), then its dropped ones sampled systematically, in
-    element order, at spacing ts[q] along their running sum cumd[t] from
-    start[q] * ts[q] (thin_below's rule at threshold ts). Writes entries from k
-    on and dropped[q] (the unshadowed dropped RGB) when write; returns the new k."""
-    k0, k1, k2 = 0.0, 0.0, 0.0
-    for i in range(j):
-        r = srt[g, i]
-        if write:
-            e = es[g, i]
-            ent_r[k], ent_q[k], ent_e[k], ent_w[k] = r, q, e, e
-            k0 += e * colour[r, 0]
-            k1 += e * colour[r, 1]
-            k2 += e * colour[r, 2]
-        k += 1
-    if write:
-        dropped[q, 0] = max(all_rgb[g, 0] - k0, 0.0)
-        dropped[q, 1] = max(all_rgb[g, 1] - k1, 0.0)
-        dropped[q, 2] = max(all_rgb[g, 2] - k2, 0.0)
+@numba.njit(cache=True, inline="always")
+def _emit(q, t, cumd, ts, start, count, code, write):
+    """Pixel q's sampled dropped elements: systematic sampling, in element order,
+    at spacing ts[q] along their running sum cumd[t] from start[q] * ts[q]
+    (thin_below's rule at threshold ts). Not write: count[r + 1] += 1 per
+    sample of element r; write: code[count[r]] = q and count[r] += 1."""
     step = ts[q]
     n_el = cumd.shape[1] - 1
     rest = cumd[t, n_el]
@@ -190,44 +175,47 @@ def _emit(q, g, j, t, eg, es, srt, cumd, ts, start, colour, all_rgb, ent_r, ent_
                 else:
                     lo = mid + 1
             if write:
-                ent_r[k], ent_q[k], ent_e[k], ent_w[k] = lo, q, eg[g, lo], -step
-            k += 1
+                code[count[lo]] = q
+                count[lo] += 1
+            else:
+                count[lo + 1] += 1
             u += step
-    return k
 
 
 @numba.njit(cache=True)
-def _block_entries(p0, p1, lg, jq, tb, eg, es, srt, cumd, ts, start, colour, all_rgb, dropped, n_el):
-    """The rays of pixels p0..p1 sorted by element (pixel order kept inside an
-    element): (element, pixel, E_i, weight) arrays; weight < 0 marks a sampled
-    dropped element that counts -weight."""
-    dummy_i = np.empty(0, np.int32)
-    dummy_f = np.empty(0, np.float32)
-    m = 0
-    for q in range(p0, p1):
-        m = _emit(q, lg[q], jq[q], tb[q], eg, es, srt, cumd, ts, start, colour, all_rgb, dummy_i, dummy_i,
-                  dummy_f, dummy_f, m, False, dropped)
-    r_, q_ = np.empty(m, np.int32), np.empty(m, np.int32)
-    e_, w_ = np.empty(m, np.float32), np.empty(m, np.float32)
-    k = 0
-    for q in range(p0, p1):
-        k = _emit(q, lg[q], jq[q], tb[q], eg, es, srt, cumd, ts, start, colour, all_rgb, r_, q_, e_, w_, k, True,
-                  dropped)
+def _block_samples(p0, p1, tb, cumd, ts, start, n_el):
+    """The sampled dropped elements of pixels p0..p1 by element: (offsets
+    (n_el + 1,), pixels): element r's samples are pixels[offsets[r]:offsets[r + 1]]."""
     count = np.zeros(n_el + 1, np.int64)
-    for i in range(m):
-        count[r_[i] + 1] += 1
+    dummy = np.empty(0, np.int32)
+    for q in range(p0, p1):
+        _emit(q, tb[q], cumd, ts, start, count, dummy, False)
     for r in range(n_el):
         count[r + 1] += count[r]
-    sr, sq = np.empty(m, np.int32), np.empty(m, np.int32)
-    se, sw = np.empty(m, np.float32), np.empty(m, np.float32)
-    for i in range(m):                      # counting sort by element, stable
-        d = count[r_[i]]
-        count[r_[i]] += 1
-        sr[d], sq[d], se[d], sw[d] = r_[i], q_[i], e_[i], w_[i]
-    return sr, sq, se, sw
+    offsets = count.copy()
+    pixels = np.empty(offsets[n_el], np.int32)
+    for q in range(p0, p1):
+        _emit(q, tb[q], cumd, ts, start, count, pixels, True)
+    return offsets, pixels
 
 
-@numba.njit(cache=True)
+@numba.njit(parallel=True, cache=True)
+def _dropped(lg, jq, es, srt, colour, all_rgb, out):
+    """out (N, 3): each pixel's unshadowed sky RGB less its kept elements'."""
+    for q in numba.prange(len(lg)):
+        g = lg[q]
+        k0, k1, k2 = 0.0, 0.0, 0.0
+        for i in range(jq[q]):
+            r, e = srt[g, i], es[g, i]
+            k0 += e * colour[r, 0]
+            k1 += e * colour[r, 1]
+            k2 += e * colour[r, 2]
+        out[q, 0] = max(all_rgb[g, 0] - k0, 0.0)
+        out[q, 1] = max(all_rgb[g, 1] - k1, 0.0)
+        out[q, 2] = max(all_rgb[g, 2] - k2, 0.0)
+
+
+@numba.njit(cache=True, inline="always")
 def _ray(r, q, e, origins, normals, table, cls, straddle, representative):
     """Direction of pixel q's ray towards element r (the raycast backend's)."""
     c = cls[q] % table.shape[1]
@@ -237,82 +225,119 @@ def _ray(r, q, e, origins, normals, table, cls, straddle, representative):
     return dx, dy, dz
 
 
-@numba.njit(cache=True)
-def _accumulate(r, q, w, seen, colour, kept, sampled, cast):
-    """Add ray (r, q) of weight w (< 0: a sampled dropped element) that sees the sky or not."""
-    if w >= 0.0:
+@numba.njit(cache=True, inline="always")
+def _accumulate(r, c, seen, lg, eg, ts, colour, kept, sampled, cast):
+    """Add the ray of code c towards element r, which sees the sky or not."""
+    if c >= 0:
         if seen:
-            for c in range(3):
-                kept[q, c] += w * colour[r, c]
+            e = eg[lg[c], r]
+            for k in range(3):
+                kept[c, k] += e * colour[r, k]
     else:
-        for c in range(3):
-            cast[q, c] -= w * colour[r, c]
+        q = -c - 1
+        w = ts[q]
+        for k in range(3):
+            cast[q, k] += w * colour[r, k]
             if seen:
-                sampled[q, c] -= w * colour[r, c]
+                sampled[q, k] += w * colour[r, k]
+
+
+@numba.njit(cache=True, inline="always")
+def _block_codes(p0, p1, r, lg, jq, rank, off, smp, code):
+    """Element r's rays of pixels p0..p1 into code (returns how many): pixels
+    that keep r (its rank in their group's order under their kept count j),
+    in pixel order, as c = q; then the pixels that sampled it, as c = -q - 1."""
+    k = 0
+    for q in range(p0, p1):
+        if rank[lg[q], r] < jq[q]:
+            code[k] = q
+            k += 1
+    for i in range(off[r], off[r + 1]):
+        code[k] = -smp[i] - 1
+        k += 1
+    return k
 
 
 @numba.njit(parallel=True, cache=True)
-def _sky_packets(occluded16, scene, lg, jq, tb, eg, es, srt, cumd, ts, start, colour, all_rgb, origins, normals,
-                 table, cls, straddle, representative, kept, sampled, cast, dropped, nrays):
+def _sky_packets(occluded16, scene, lg, jq, rank, tb, eg, cumd, ts, start, origins, normals, table, cls, straddle,
+                 representative, colour, kept, sampled, cast, nrays):
     n = len(lg)
     n_el = table.shape[0]
     blocks = (n + TASK_PIXELS - 1) // TASK_PIXELS
-    for b in numba.prange(blocks):
+    stride = 1
+    for c in (97, 89, 83, 79, 73, 71, 67, 61, 59, 53):   # a stride coprime to the block count
+        if blocks % c != 0:
+            stride = c
+            break
+    for t in numba.prange(blocks):
+        # the threads take their share of blocks in this order: near and far
+        # pixels (long and short rays) alike, not one half of the image each
+        b = (t * stride) % blocks
         p0, p1 = b * TASK_PIXELS, min(n, (b + 1) * TASK_PIXELS)
-        sr, sq, se, sw = _block_entries(p0, p1, lg, jq, tb, eg, es, srt, cumd, ts, start, colour, all_rgb,
-                                        dropped, n_el)
+        off, smp = _block_samples(p0, p1, tb, cumd, ts, start, n_el)
+        code = np.empty(p1 - p0 + len(smp), np.int32)
         pk, valid = _new_packet()
-        m = len(sr)
-        nrays[b] = m
-        for first in range(0, m, PACKET):
-            k = min(PACKET, m - first)
-            for j in range(k):
-                i = first + j
-                q = sq[i]
-                dx, dy, dz = _ray(sr[i], q, se[i], origins, normals, table, cls, straddle, representative)
-                pk[j], pk[16 + j], pk[32 + j] = origins[q, 0], origins[q, 1], origins[q, 2]
-                pk[64 + j], pk[80 + j], pk[96 + j] = dx, dy, dz
-            _trace_packet(occluded16, scene, pk, valid, k)
-            for j in range(k):
-                i = first + j
-                _accumulate(sr[i], sq[i], sw[i], pk[128 + j] >= np.float32(0.0), colour, kept, sampled, cast)
+        lane_r = np.empty(PACKET, np.int64)
+        lane_c = np.empty(PACKET, np.int64)
+        k = 0
+        for r in range(n_el):
+            m = _block_codes(p0, p1, r, lg, jq, rank, off, smp, code)
+            nrays[b] += m
+            for i in range(m + (PACKET if r == n_el - 1 else 0)):
+                if i < m:
+                    c = code[i]
+                    q = c if c >= 0 else -c - 1
+                    dx, dy, dz = _ray(r, q, eg[lg[q], r], origins, normals, table, cls, straddle, representative)
+                    pk[k], pk[16 + k], pk[32 + k] = origins[q, 0], origins[q, 1], origins[q, 2]
+                    pk[64 + k], pk[80 + k], pk[96 + k] = dx, dy, dz
+                    lane_r[k], lane_c[k] = r, c
+                    k += 1
+                    if k < PACKET:
+                        continue
+                elif k == 0:
+                    break
+                _trace_packet(occluded16, scene, pk, valid, k)
+                for j in range(k):
+                    _accumulate(lane_r[j], lane_c[j], pk[128 + j] >= np.float32(0.0), lg, eg, ts, colour, kept,
+                                sampled, cast)
+                k = 0
 
 
 @numba.njit(parallel=True, cache=True)
-def _block_counts(lg, jq, tb, eg, es, srt, cumd, ts, start, colour, all_rgb, dropped, out):
+def _block_counts(lg, jq, rank, tb, cumd, ts, start, n_el, out):
     n = len(lg)
-    dummy_i = np.empty(0, np.int32)
-    dummy_f = np.empty(0, np.float32)
     for b in numba.prange(len(out)):
-        m = 0
-        for q in range(b * TASK_PIXELS, min(n, (b + 1) * TASK_PIXELS)):
-            m = _emit(q, lg[q], jq[q], tb[q], eg, es, srt, cumd, ts, start, colour, all_rgb, dummy_i, dummy_i,
-                      dummy_f, dummy_f, m, False, dropped)
-        out[b] = m
+        p0, p1 = b * TASK_PIXELS, min(n, (b + 1) * TASK_PIXELS)
+        off, smp = _block_samples(p0, p1, tb, cumd, ts, start, n_el)
+        out[b] = jq[p0:p1].sum() + len(smp)
 
 
 @numba.njit(parallel=True, cache=True)
-def _fill_rays(offsets, lg, jq, tb, eg, es, srt, cumd, ts, start, colour, all_rgb, origins, normals, table, cls,
-               straddle, representative, dropped, rays, ray_r, ray_q, ray_w):
+def _fill_rays(offsets, lg, jq, rank, tb, eg, cumd, ts, start, origins, normals, table, cls, straddle,
+               representative, rays, ray_r, ray_c):
     n = len(lg)
     n_el = table.shape[0]
     for b in numba.prange(len(offsets) - 1):
         p0, p1 = b * TASK_PIXELS, min(n, (b + 1) * TASK_PIXELS)
-        sr, sq, se, sw = _block_entries(p0, p1, lg, jq, tb, eg, es, srt, cumd, ts, start, colour, all_rgb,
-                                        dropped, n_el)
+        off, smp = _block_samples(p0, p1, tb, cumd, ts, start, n_el)
+        code = np.empty(p1 - p0 + len(smp), np.int32)
         o = offsets[b]
-        for i in range(len(sr)):
-            q = sq[i]
-            dx, dy, dz = _ray(sr[i], q, se[i], origins, normals, table, cls, straddle, representative)
-            rays[o + i, 0], rays[o + i, 1], rays[o + i, 2] = origins[q, 0], origins[q, 1], origins[q, 2]
-            rays[o + i, 3], rays[o + i, 4], rays[o + i, 5] = dx, dy, dz
-            ray_r[o + i], ray_q[o + i], ray_w[o + i] = sr[i], q, sw[i]
+        for r in range(n_el):
+            m = _block_codes(p0, p1, r, lg, jq, rank, off, smp, code)
+            for i in range(m):
+                c = code[i]
+                q = c if c >= 0 else -c - 1
+                dx, dy, dz = _ray(r, q, eg[lg[q], r], origins, normals, table, cls, straddle, representative)
+                rays[o, 0], rays[o, 1], rays[o, 2] = origins[q, 0], origins[q, 1], origins[q, 2]
+                rays[o, 3], rays[o, 4], rays[o, 5] = dx, dy, dz
+                ray_r[o], ray_c[o] = r, c
+                o += 1
 
 
 @numba.njit(cache=True)
-def _accumulate_all(visible, ray_r, ray_q, ray_w, colour, kept, sampled, cast):
+def _accumulate_all(visible, ray_r, ray_c, lg, eg, ts, colour, kept, sampled, cast):
     for i in range(len(visible)):
-        _accumulate(ray_r[i], ray_q[i], ray_w[i], visible[i], colour, kept, sampled, cast)
+        _accumulate(ray_r[i], ray_c[i], visible[i], lg, eg, ts, colour, kept, sampled, cast)
 
 
 def group_tables(eg: np.ndarray, lg: np.ndarray, used: np.ndarray, colour: np.ndarray):
@@ -416,23 +441,29 @@ def pooled_light(backend, surf, shape, lod: LodInputs | None, mu: float, alpha: 
         ts = (thr * mo[sl]).astype(np.float32)
         srt, es, tb, cumd, all_rgb = group_tables(eg, lg, used[sl], colour)
         total[sl] = all_rgb[lg]
-        args = (lg, used[sl].astype(np.int64), tb, eg, es, srt, cumd, ts, st[sl], colour, all_rgb)
+        jq = used[sl].astype(np.int64)
+        _dropped(lg, jq, es, srt, colour, all_rgb, dropped[sl])
+        rank = np.empty_like(srt)
+        np.put_along_axis(rank, srt, np.arange(srt.shape[1], dtype=srt.dtype)[None, :], axis=1)
+        plan = (lg, jq, rank, tb, cumd, ts, st[sl])
         geo = (origins[sl], nn[sl], table, cls[sl], vb.straddle, vb.representative)
-        k_, s_, c_, d_ = kept[sl], sampled[sl], cast[sl], dropped[sl]
+        k_, s_, c_ = kept[sl], sampled[sl], cast[sl]
+        blocks = (len(lg) + TASK_PIXELS - 1) // TASK_PIXELS
         if buffered:
-            counts = np.zeros((len(lg) + TASK_PIXELS - 1) // TASK_PIXELS, np.int64)
-            _block_counts(*args, d_, counts)
+            counts = np.zeros(blocks, np.int64)
+            _block_counts(*plan, len(eg[0]), counts)
             offsets = np.concatenate([[0], np.cumsum(counts)])
             m_rays = int(offsets[-1])
             buf = vb.rays.buffer(m_rays)
-            ray_r, ray_q, ray_w = (np.empty(m_rays, t) for t in (np.int32, np.int32, np.float32))
-            _fill_rays(offsets, *args, *geo, d_, buf, ray_r, ray_q, ray_w)
+            ray_r, ray_c = np.empty(m_rays, np.int32), np.empty(m_rays, np.int32)
+            _fill_rays(offsets, lg, jq, rank, tb, eg, cumd, ts, st[sl], *geo, buf, ray_r, ray_c)
             visible = ~vb.rays.occluded(buf)
-            _accumulate_all(visible, ray_r, ray_q, ray_w, colour, k_, s_, c_)
+            _accumulate_all(visible, ray_r, ray_c, lg, eg, ts, colour, k_, s_, c_)
             rays += m_rays
         else:
-            nrays = np.zeros((len(lg) + TASK_PIXELS - 1) // TASK_PIXELS, np.int64)
-            _sky_packets(vb.rays.scene._occluded16, int(vb.rays.scene.scene), *args, *geo, k_, s_, c_, d_, nrays)
+            nrays = np.zeros(blocks, np.int64)
+            _sky_packets(vb.rays.scene._occluded16, int(vb.rays.scene.scene), lg, jq, rank, tb, eg, cumd, ts,
+                         st[sl], *geo, colour, k_, s_, c_, nrays)
             rays += int(nrays.sum())
     inv = np.empty(n, np.int64)
     inv[order] = np.arange(n)
