@@ -13,12 +13,13 @@ Pixels without geometry show the sky's own luminance in that direction.
 
 On the raycast backend (one sample per element) the rays are cast by
 skypoint/render/still_lod.py's compiled loop: the engine's rays and
-estimator, built from the few distinct normals of a frame's pixels instead of
-a dense (elements x pixels) array (the full image is the engine's to float
-rounding, ~1.3x faster). With `pool` K > 1 (`skypoint render --lod-pool K`)
-the LOD residual's shadowing is pooled over K x K pixels of one plane
-(still_lod's docstring): with granularity "pixel" the still then casts ~5 %
-of the full image's rays (bench/still.py).
+estimator, built from the few plane normals of a frame's pixels instead of a
+dense (elements x pixels) array (the full image is the engine's to float
+rounding, ~1.2x faster on the boxes). With `pool` K > 1
+(`skypoint render --lod-pool K`) the LOD residual's shadowing is pooled over
+the K x K pixels of one plane around each pixel (within 1 m; still_lod's
+docstring): with granularity "pixel" and K = 5 the boxes still casts ~5 %
+of the full image's sky rays (bench/still.py).
 """
 from __future__ import annotations
 

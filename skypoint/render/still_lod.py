@@ -1,37 +1,49 @@
-"""Still-image LOD with a pooled residual (raycast): `skypoint render --lod-pool K`.
+"""Still-image light with the LOD residual pooled in image space (raycast):
+`skypoint render --lod-pool K`, and the still's compiled ray loop.
 
 The LOD rule is the paper's (§3.3) and the point database's: at pixel p the
-top j_p elements with R_sp(j) = alpha R_p(j) M_p / d_p^2 < mu (lux x pixels)
-are cast one ray each, exactly as without LOD. What changes is the residual
-R_p, the light of the dropped elements: the paper draws it as ambient (no
-shadowing at all), the database samples it per point (each dropped element
-with probability E_i / E_thr, unbiased, LOD_MIN_ELEMENTS rays and more). In
-a still image neighbouring pixels of one plane are centimetres apart and see
-almost the same dim sky, so here the residual's *shadowing* is shared:
+top j_p elements with R_sp(j) = alpha R_p(j) M_p / d_p^2 < mu (lux x
+pixels; at least LOD_MIN_ELEMENTS) each get one ray, as without LOD. What
+changes is the residual R_p, the light of the dropped elements: the paper
+draws it as ambient (unshadowed), the database samples it per point (each
+dropped element with probability E_i / E_thr, unbiased, but LOD_MIN_ELEMENTS
+plus R_p / E_thr rays: ~30 % of the full count on the boxes). In a still,
+neighbouring pixels of one plane are centimetres apart and their dim sky is
+shadowed alike, so here the residual's *visible fraction* is shared:
 
-* each pixel samples its dropped elements with probability E_i / T_p, with
-  T_p = m_p E_thr(p) and m_p the pixels of p's plane (same normal, same
-  plane offset) in the K x K window around p; a sampled element that is
-  visible counts T_p. The start of each pixel's systematic sampling is
-  interleaved over the K x K tile (Keller & Heidrich's interleaved sampling),
-  so the window's pixels sample different elements and together cast about
-  as many residual rays as one pixel did at E_thr;
-* the residual at p is its unshadowed residual U_p times the visible
-  fraction of the residual pooled over that window:
-  R_p ~= U_p * sum_q D_q / sum_q U_q (per RGB channel, q over the window's
-  pixels of p's plane, D_q the sampled visible residual at q).
+* pixel p samples its dropped elements systematically (element order) with
+  probability E_i / T_p, T_p = m_p E_thr(p), m_p the pixels in the K x K
+  window around p that share its plane (same normal and plane offset, within
+  (K/2 + 1) pixel footprints and POOL_REACH_M); the systematic start is
+  interleaved over the K x K tile (interleaved sampling, Keller & Heidrich
+  2001), so the window's pixels sample different elements and together cast
+  about the residual rays one pixel would at E_thr;
+* its residual is its unshadowed residual U_p times the pooled visible
+  fraction, R_p ~= U_p * sum_q V_q / sum_q C_q per RGB channel (q over those
+  pixels, C_q the light the sampled rays stand for, V_q the part of it that
+  saw the sky; a ratio estimator, so an open plane is exact); a window that
+  cast no residual ray takes p's kept elements' visible fraction.
 
-The estimate is the residual's visibility box-filtered over K x K pixels of
-one plane: no bias where that visibility is smooth (dim sky, soft shadows),
-a blur of at most K pixels where a dim element's shadow edge crosses the
-window; its error, like the paper's ambient term's, is bounded by R_p and so
-by mu per pixel. The bright elements (and the sun) stay per pixel. K = 1 is
-not pooling: the engine's own sampled residual is used (render_frame).
+The estimate is the residual's shadowing box-filtered over <= K x K pixels
+(<= 1 m) of one plane: unbiased where that shadowing is smooth (the dim sky,
+soft sky shadows), blurred where a dim element's shadow edge crosses the
+window. Its error, like the paper's ambient term's, is bounded by R_p, so mu
+(lux x pixels) still bounds the light whose shadowing is approximated. The
+bright elements and the sun stay per pixel. K = 1 does not pool: every pixel
+samples its own residual, the engine's estimator (boxes, 512x512, 471
+elements, default mu, --lod-granularity pixel: K = 1 casts 33 % of the full
+image's sky rays at 0.20/255 mean difference, K = 5 5.4 % at 0.26/255;
+bench/still.py).
 
-The rays are built and traced in one compiled loop per block of pixels
-(Embree packets, skypoint/light/embree.py), from per-plane-normal tables of
-E_i instead of a dense (elements x pixels) array; the open3d engine takes a
-dense path with the same rays (tests check both agree).
+The rays: from the frame's few plane normals, tables of each normal's E_i
+(descending order, rank, running sums of the dropped ones) replace the
+engine's dense (elements x points) array; a compiled loop per block of
+pixels (Morton then stratum-class order, RaycastBackend.order) writes, per
+element, the rays of the pixels that keep it and of those that sampled it,
+straight into Embree packets (skypoint/light/embree.py; the same rays,
+directions and stratum jitter as RaycastBackend, so a full image is the
+engine's to float rounding). Without Embree's library (open3d) the same
+rays go through a buffer and RaycastVisibility.occluded.
 """
 from __future__ import annotations
 
@@ -48,7 +60,13 @@ LUMA = np.array([0.2126, 0.7152, 0.0722])
 #: Morton / stratum-class order (RaycastBackend.order), every element inside.
 TASK_PIXELS = 256
 #: Two pixels share a plane when their normals are equal and their plane
-#: offsets n.x differ by under PLANE_TOL_M + PLANE_TOL_REL * distance (m).
+#: offsets n.x differ by under PLANE_TOL_M + PLANE_TOL_REL * distance (m); they
+#: pool only within (radius + 1.5) footprints (d theta / cos) of each other and
+#: at most POOL_REACH_M apart: far pixels (metres wide) pool little, so a
+#: shadow edge on a far wall stays sharp (boxes, 5 x 5: 6 pixels over 10/255
+#: instead of 30 without the limit, mean 0.263 instead of 0.271, 5.4 % of the
+#: rays instead of 5.0 %).
+POOL_REACH_M = 1.0
 PLANE_TOL_M, PLANE_TOL_REL = 1e-3, 1e-4
 
 
@@ -68,80 +86,88 @@ def normal_groups(triangle: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray
     return ginv.ravel()[inv.ravel()].astype(np.int64), uniq
 
 
-@numba.njit(parallel=True, cache=True)
-def _window_counts(label, offset, tol, radius, out):
-    h, w = label.shape
-    for y in numba.prange(h):
-        for x in range(w):
-            g = label[y, x]
-            if g < 0:
-                continue
-            c = 0
-            for yy in range(max(0, y - radius), min(h, y + radius + 1)):
-                for xx in range(max(0, x - radius), min(w, x + radius + 1)):
-                    if label[yy, xx] == g and abs(offset[yy, xx] - offset[y, x]) <= tol[y, x]:
-                        c += 1
-            out[y, x] = c
+@numba.njit(cache=True, inline="always")
+def _same_plane(index, label, offset, tol, points, reach, p, yy, xx):
+    o = index[yy, xx]
+    if o < 0 or label[o] != label[p] or abs(offset[o] - offset[p]) > tol[p]:
+        return False
+    d2 = 0.0
+    for c in range(3):
+        d2 += (points[o, c] - points[p, c]) ** 2
+    return d2 <= reach[p] * reach[p]
 
 
 @numba.njit(parallel=True, cache=True)
-def _pool(label, offset, tol, radius, seen, cast, dropped, kept, kept_all, out):
-    h, w = label.shape
-    for y in numba.prange(h):
-        for x in range(w):
-            g = label[y, x]
-            if g < 0:
-                continue
-            sd = np.zeros(3)
-            sc = np.zeros(3)
-            for yy in range(max(0, y - radius), min(h, y + radius + 1)):
-                for xx in range(max(0, x - radius), min(w, x + radius + 1)):
-                    if label[yy, xx] == g and abs(offset[yy, xx] - offset[y, x]) <= tol[y, x]:
-                        for c in range(3):
-                            sd[c] += seen[yy, xx, c]
-                            sc[c] += cast[yy, xx, c]
-            for c in range(3):
-                if sc[c] > 0.0:
-                    f = sd[c] / sc[c]
-                elif kept_all[y, x, c] > 0.0:
-                    f = kept[y, x, c] / kept_all[y, x, c]
-                else:
-                    f = 1.0
-                out[y, x, c] = dropped[y, x, c] * f
+def _window_counts(index, rows, cols, label, offset, tol, points, reach, radius, out):
+    h, w = index.shape
+    for p in numba.prange(len(rows)):
+        y, x = rows[p], cols[p]
+        c = 0
+        for yy in range(max(0, y - radius), min(h, y + radius + 1)):
+            for xx in range(max(0, x - radius), min(w, x + radius + 1)):
+                if _same_plane(index, label, offset, tol, points, reach, p, yy, xx):
+                    c += 1
+        out[p] = c
+
+
+@numba.njit(parallel=True, cache=True)
+def _pool(index, rows, cols, label, offset, tol, points, reach, radius, seen, cast, dropped, kept, kept_all, out):
+    h, w = index.shape
+    for p in numba.prange(len(rows)):
+        y, x = rows[p], cols[p]
+        sd = np.zeros(3)
+        sc = np.zeros(3)
+        for yy in range(max(0, y - radius), min(h, y + radius + 1)):
+            for xx in range(max(0, x - radius), min(w, x + radius + 1)):
+                if _same_plane(index, label, offset, tol, points, reach, p, yy, xx):
+                    o = index[yy, xx]
+                    for c in range(3):
+                        sd[c] += seen[o, c]
+                        sc[c] += cast[o, c]
+        for c in range(3):
+            if sc[c] > 0.0:
+                f = sd[c] / sc[c]
+            elif kept_all[p, c] > 0.0:
+                f = kept[p, c] / kept_all[p, c]
+            else:
+                f = 1.0
+            out[p, c] = dropped[p, c] * f
 
 
 class Window:
     """The K x K same-plane neighbourhoods of an image's pixels."""
 
-    def __init__(self, shape, rows, cols, group, normals_g, points, distance, pool: int):
-        self.shape, self.rows, self.cols, self.radius = shape, rows, cols, (pool - 1) // 2
-        self.label = np.full(shape, -1, np.int64)
-        self.label[rows, cols] = group
-        self.offset = np.zeros(shape)
-        self.offset[rows, cols] = np.einsum("ij,ij->i", normals_g[group].astype(np.float64), points)
-        self.tol = np.zeros(shape)
-        self.tol[rows, cols] = PLANE_TOL_M + PLANE_TOL_REL * np.asarray(distance, np.float64)
+    def __init__(self, shape, rows, cols, group, normals_g, points, distance, cos, pixel_angle: float, pool: int):
+        self.rows, self.cols, self.radius = np.asarray(rows, np.int64), np.asarray(cols, np.int64), (pool - 1) // 2
+        self.index = np.full(shape, -1, np.int64)
+        self.index[self.rows, self.cols] = np.arange(len(self.rows))
+        self.label = np.asarray(group, np.int64)
+        self.offset = np.einsum("ij,ij->i", normals_g[group].astype(np.float64), points)
+        self.tol = PLANE_TOL_M + PLANE_TOL_REL * np.asarray(distance, np.float64)
+        self.points = np.ascontiguousarray(points, np.float64)
+        # a pixel's footprint on its plane is ~ d theta / cos long (POOL_REACH_M)
+        self.reach = np.minimum((self.radius + 1.5) * pixel_angle * np.asarray(distance, np.float64) / np.maximum(
+            np.asarray(cos, np.float64), 0.02), POOL_REACH_M)
+
+    def _args(self):
+        return (self.index, self.rows, self.cols, self.label, self.offset, self.tol, self.points, self.reach,
+                self.radius)
 
     def counts(self) -> np.ndarray:
         """(N,) int64 m_p: pixels of p's plane in its window (itself included)."""
-        out = np.zeros(self.shape, np.int64)
-        _window_counts(self.label, self.offset, self.tol, self.radius, out)
-        return out[self.rows, self.cols]
+        out = np.zeros(len(self.rows), np.int64)
+        _window_counts(*self._args(), out)
+        return out
 
     def pool(self, seen, cast, dropped, kept, kept_all) -> np.ndarray:
         """(N, 3) the residual: dropped_p (its unshadowed dropped RGB) times the
         visible fraction of the residual rays cast in p's window, sum seen / sum
         cast (per channel); a window without one takes p's kept elements'
         visible fraction kept / kept_all. Arguments (N, 3) per pixel."""
-        h, w = self.shape
-        img = []
-        for a in (seen, cast, dropped, kept, kept_all):
-            im = np.zeros((h, w, 3))
-            im[self.rows, self.cols] = a
-            img.append(im)
-        out = np.zeros((h, w, 3))
-        _pool(self.label, self.offset, self.tol, self.radius, *img, out)
-        return out[self.rows, self.cols]
+        out = np.zeros((len(self.rows), 3))
+        arrays = [np.ascontiguousarray(a, np.float64) for a in (seen, cast, dropped, kept, kept_all)]
+        _pool(*self._args(), *arrays, out)
+        return out
 
 
 def interleaved_start(rows, cols, pool: int, jitter: np.ndarray) -> np.ndarray:
@@ -416,7 +442,8 @@ def pooled_light(backend, surf, shape, lod: LodInputs | None, mu: float, alpha: 
     window = None
     m = np.ones(n)
     if lod is not None and pool > 1:
-        window = Window(shape, surf.rows, surf.cols, group, normals_g, surf.points, surf.distance, pool)
+        window = Window(shape, surf.rows, surf.cols, group, normals_g, surf.points, surf.distance, surf.cos,
+                        float(np.sqrt(1.0 / alpha)), pool)
         m = window.counts()
 
     order = morton_order(surf.points)
