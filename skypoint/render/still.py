@@ -100,11 +100,15 @@ def pixel_lod(surf: PixelHits, omega: float) -> LodInputs:
     return LodInputs(surf.distance, surf.distance**2 * omega / cos, cos)
 
 
-def sky_background(sky, path: CameraPath, k: int) -> np.ndarray:
-    """(h, w, 3) float32 linear sky luminance x colour along each pixel's ray."""
-    d = path.pixel_directions(k).reshape(-1, 3)
+def sky_background(sky, path: CameraPath, k: int, covered: np.ndarray | None = None) -> np.ndarray:
+    """(h, w, 3) float32 linear sky luminance x colour along each pixel's ray;
+    covered (h, w) bool: pixels left 0 (geometry is drawn there)."""
     w, h = path.resolution
-    return (sky.luminance(d)[:, None] * sky.colour(d)).reshape(h, w, 3).astype(np.float32)
+    out = np.zeros((h, w, 3), np.float32)
+    rows, cols = np.nonzero(np.ones((h, w), bool) if covered is None else ~covered)
+    d = path.pixel_directions(k, rows, cols)
+    out[rows, cols] = sky.luminance(d)[:, None] * sky.colour(d)
+    return out
 
 
 def render_frame(scene: Scene, sky, path: CameraPath, k: int, *, lod: bool = True,
@@ -164,7 +168,9 @@ def render_frame(scene: Scene, sky, path: CameraPath, k: int, *, lod: bool = Tru
     finally:
         engine.close()
     t2 = time.perf_counter()
-    linear = sky_background(sky, path, k)
+    covered = np.zeros((h, w), bool)
+    covered[surf.rows, surf.cols] = True
+    linear = sky_background(sky, path, k, covered)
     sun_rgb = 0.0 if engine.sun is None else light.sun_lux[:, None] * np.asarray(engine.sun.colour)[None, :]
     linear[surf.rows, surf.cols] = scene.albedo[surf.triangle] * (light.sky_rgb + sun_rgb) / np.pi
     sky_lux, sun_lux = np.full((h, w), np.nan, np.float32), np.full((h, w), np.nan, np.float32)
