@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from skypoint.light.ray_kernels import count_pairs, element_rays, scale_pairs, thin_below, weighted_sums
 
@@ -88,4 +89,9 @@ def test_embree_packets_agree_with_open3d_ray_by_ray():
     open3d = RaycastVisibility(scene, engine="open3d").occluded(rays)
     assert 0.05 < embree.mean() < 0.95                 # the rays meet geometry often, and not always
     assert np.array_equal(embree, open3d)
+    # the stills' faster BVH build is another tree over the same triangles: the same answers
+    medium = RaycastVisibility(scene, engine="embree", quality="medium").occluded(rays)
+    assert np.array_equal(embree, medium)
+    with pytest.raises(ValueError, match="BVH quality"):
+        RaycastVisibility(scene, engine="embree", quality="best")
     assert len(RaycastVisibility(scene, engine="embree").occluded(rays[:5])) == 5   # a partial packet

@@ -30,9 +30,12 @@ from skypoint.jit import numba
 RTC_GEOMETRY_TYPE_TRIANGLE = 0
 RTC_BUFFER_TYPE_INDEX, RTC_BUFFER_TYPE_VERTEX = 0, 1
 RTC_FORMAT_UINT3, RTC_FORMAT_FLOAT3 = 0x5003, 0x9003
-#: A BVH built for many queries: the build is ~0.5 s for 300k triangles, the
-#: rays then traverse ~5 % faster than with the default quality.
-RTC_BUILD_QUALITY_HIGH = 2
+#: Embree's BVH build qualities. "high" is for many queries (a colouring's
+#: hundreds of millions of rays): 0.25 s for the boxes' 300k triangles on 2
+#: cores, ~5 % faster traversal; "medium" (Embree's default) builds in 0.06 s,
+#: which pays where a few million rays follow (a still image).
+RTC_BUILD_QUALITY_MEDIUM, RTC_BUILD_QUALITY_HIGH = 1, 2
+BUILD_QUALITIES = {"medium": RTC_BUILD_QUALITY_MEDIUM, "high": RTC_BUILD_QUALITY_HIGH}
 PACKET = 16
 
 
@@ -117,7 +120,10 @@ def _occluded_packets(occluded16, rays, out, scene, per_task):
 class EmbreeScene:
     """One committed Embree scene of the triangles (vertices (V, 3), triangles (T, 3))."""
 
-    def __init__(self, vertices: np.ndarray, triangles: np.ndarray, path: str | None = None):
+    def __init__(self, vertices: np.ndarray, triangles: np.ndarray, path: str | None = None,
+                 quality: str = "high"):
+        if quality not in BUILD_QUALITIES:
+            raise ValueError(f"BVH quality must be one of {', '.join(BUILD_QUALITIES)}, got {quality!r}")
         path = path or find_library()
         if path is None:
             raise ImportError("libembree4 not found (pip install embreex)")
@@ -131,7 +137,7 @@ class EmbreeScene:
         self._i = np.ascontiguousarray(triangles, np.uint32)
         self.device = lib.rtcNewDevice(None)
         self.scene = lib.rtcNewScene(self.device)
-        lib.rtcSetSceneBuildQuality(self.scene, RTC_BUILD_QUALITY_HIGH)
+        lib.rtcSetSceneBuildQuality(self.scene, BUILD_QUALITIES[quality])
         geom = lib.rtcNewGeometry(self.device, RTC_GEOMETRY_TYPE_TRIANGLE)
         lib.rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, self._v.ctypes.data, 0, 12,
                                        len(vertices))

@@ -83,6 +83,8 @@ class IlluminanceEngine:
         sampled ray costs what LOD saves elsewhere, and the sum stays unbiased),
         "scaled" (the residual times the visible fraction of the evaluated
         elements) or "plain" (the unshadowed residual, as in the paper).
+    bvh_quality: raycast's BVH build, "high" (default: many rays, a colouring)
+        or "medium" (builds 4x faster, traverses ~5 % slower: a still image).
     gpu_options: keyword arguments of GpuVisibility (regions="grid"|"view",
         viewer=eye, n_regions=2, tile=..., sun_tile=...).
     """
@@ -90,7 +92,7 @@ class IlluminanceEngine:
     def __init__(self, scene: Scene, elements: SkyElements, sun: Sun | None, backend: str = "auto", *,
                  mu: float | None = None, pixel_solid_angle: float = defaults.LOD_PIXEL_SOLID_ANGLE_SR,
                  ambient: str = "auto", chunk: int = defaults.ENGINE_CHUNK_POINTS,
-                 samples: int = 1, **gpu_options):
+                 samples: int = 1, bvh_quality: str = "high", **gpu_options):
         if scene.n_triangles == 0:
             raise InputError("the scene has no triangles", scene.sources[0] if scene.sources else None)
         if ambient not in AMBIENTS:
@@ -111,7 +113,7 @@ class IlluminanceEngine:
             from skypoint.light.raycast import RaycastBackend
 
             self.visibility = RaycastBackend(scene, elements, self.sun, chunk=self.chunk, samples=samples,
-                                             sampled=ambient == "sampled")
+                                             sampled=ambient == "sampled", quality=bvh_quality)
         else:
             from skypoint.light.gpu import GpuVisibility
 

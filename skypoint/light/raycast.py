@@ -53,9 +53,11 @@ def ray_engine() -> str:
 
 class RaycastVisibility:
     """Occlusion queries against one scene's triangles; engine "embree" or
-    "open3d" (None: ray_engine()); both are Embree BVHs and give the same answers."""
+    "open3d" (None: ray_engine()); both are Embree BVHs and give the same answers.
+    quality: the embree engine's BVH build, "high" (many rays) or "medium"
+    (a fast build for a few million rays; skypoint.light.embree)."""
 
-    def __init__(self, scene: Scene, nthreads: int = 0, engine: str | None = None):
+    def __init__(self, scene: Scene, nthreads: int = 0, engine: str | None = None, quality: str = "high"):
         self.nthreads = nthreads
         self.engine = engine or ray_engine()
         if self.engine not in RAY_ENGINES:
@@ -64,7 +66,7 @@ class RaycastVisibility:
         if self.engine == "embree":
             from skypoint.light.embree import EmbreeScene
 
-            self.scene = EmbreeScene(vertices, scene.triangles)
+            self.scene = EmbreeScene(vertices, scene.triangles, quality=quality)
         else:
             import open3d as o3d
 
@@ -112,10 +114,11 @@ class RaycastBackend:
     """The engine's raycast backend: sky visibility sums and sun visibility."""
 
     def __init__(self, scene: Scene, elements, sun, chunk: int = defaults.ENGINE_CHUNK_POINTS,
-                 strata: int = defaults.ELEMENT_STRATA, samples: int = 1, sampled: bool = False):
+                 strata: int = defaults.ELEMENT_STRATA, samples: int = 1, sampled: bool = False,
+                 quality: str = "high"):
         from skypoint.light.sampling import class_directions, element_offsets, strata_directions
 
-        self.rays = RaycastVisibility(scene)
+        self.rays = RaycastVisibility(scene, quality=quality)
         self.sun = sun
         self.chunk, self.samples = chunk, int(samples)
         self.strata = strata

@@ -41,6 +41,11 @@ STILL_REGIONS = 2
 #: M_p = area x cos, d_p to its centre); "pixel" treats every pixel's surface
 #: sample as a database point (M_p = its footprint x cos, so alpha M_p / d_p^2 = 1).
 LOD_GRANULARITIES = ("polygon", "pixel")
+#: A still casts a few million rays (its LOD image ~4M on the boxes frame),
+#: so the BVH is built at Embree's medium quality: 0.06 s instead of the
+#: colouring's 0.25 s for 300k triangles, for ~5 % slower rays
+#: (skypoint.light.embree.BUILD_QUALITIES).
+STILL_BVH_QUALITY = "medium"
 
 
 @dataclass(frozen=True)
@@ -149,7 +154,8 @@ def render_frame(scene: Scene, sky, path: CameraPath, k: int, *, lod: bool = Tru
     eye = path.eyes[k]
     omega = path.centre_pixel_solid_angle
     engine = IlluminanceEngine(scene, elements, sky.sun, backend, mu=mu, pixel_solid_angle=omega,
-                               samples=samples, regions="view", viewer=eye, n_regions=n_regions)
+                               samples=samples, regions="view", viewer=eye, n_regions=n_regions,
+                               bvh_quality=STILL_BVH_QUALITY)
     if not lod:
         lod_inputs = None
     elif granularity == "pixel":
