@@ -93,8 +93,10 @@ def database_experiment(scene, sky, sky_toml, path, n_elements: int, db_path: Pa
     sky_err = np.abs(lod_cols["sky_lux"].astype(np.float64) - full_cols["sky_lux"])[ok] / np.maximum(
         full_cols["sky_lux"][ok], 1e-9)
     source = open_source(db_path, keys[True])
-    fast = benchmark(source, "compute")
-    naive = benchmark(source, "points")
+    # best of 3 alternating runs each, so another process's load hits both alike
+    runs = [(benchmark(source, "compute"), benchmark(source, "points")) for _ in range(3)]
+    fast = max((f for f, _ in runs), key=lambda b: b["fps"])
+    naive = max((n for _, n in runs), key=lambda b: b["fps"])
     return {"points": rep.points, "acquire_s": rep.seconds.get("acquire", float("nan")),
             "colour_s": rep.seconds.get("colour", float("nan")), "preprocess_s": whole,
             "colour_nolod_s": full_colour, "colour_lod_speedup": full_colour / max(rep.seconds.get("colour", 1e-9), 1e-9),
@@ -227,6 +229,9 @@ ROWS = [("points", "points acquired", "{:,.0f}"), ("acquire_s", "acquisition (s)
         ("still_pixel_lod_s", "still, per-pixel LOD (s)", "{:.1f}"),
         ("still_pixel_speedup", "still per-pixel LOD speed-up (×)", "{:.2f}"),
         ("still_pixel_mean_diff_8bit", "still per-pixel LOD mean 8-bit difference", "{:.2f}"),
+        ("still_pool_lod_s", "still, per-pixel LOD, residual pooled 5×5 (s)", "{:.2f}"),
+        ("still_pool_speedup", "still pooled LOD speed-up (×)", "{:.2f}"),
+        ("still_pool_mean_diff_8bit", "still pooled LOD mean 8-bit difference", "{:.2f}"),
         ("db_bytes", "database size (bytes)", "{:,.0f}")]
 
 
@@ -323,12 +328,13 @@ def main(argv: list[str] | None = None) -> None:
         sys.path.insert(0, str(HERE))  # bench/still.py: the same experiment on its own (also under -P)
         from still import compare
 
-        still = compare(scene, sky, path, elements, frame)
+        still = compare(scene, sky, path, elements, frame, repeat=3)
         a, b = still.pop("_images")
         res.update({k: v for k, v in still.items() if not k.startswith("_")})  # "_": images, not figures
         print(f"  still: full {res['still_full_s']:.1f} s, LOD {res['still_lod_s']:.1f} s, "
               f"diff {res['still_mean_diff_8bit']:.2f}/255; per-pixel LOD {res['still_pixel_lod_s']:.1f} s, "
-              f"diff {res['still_pixel_mean_diff_8bit']:.2f}/255", flush=True)
+              f"diff {res['still_pixel_mean_diff_8bit']:.2f}/255; pooled {res.get('still_pool_lod_s', float('nan')):.2f} s, "
+              f"diff {res.get('still_pool_mean_diff_8bit', float('nan')):.2f}/255", flush=True)
         res.update(rerender_experiment(scene, sky, path, elements, args.rerender_frames))
         print(f"  re-render: {res['rerender_s_per_frame']:.1f} s per frame", flush=True)
         from PIL import Image
