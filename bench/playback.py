@@ -16,14 +16,16 @@ GPU >= 1e9 points/s; export of 30 frames <= 5 s.
 
 The compute renderer draws fewer points than the cloud holds (point LOD,
 skypoint.render.points): compute_points_per_frame is what it drew. On a
-shared machine fps follow the other processes' load; stages_ms.cpu_frame
-(CPU ms per frame, all threads) is steadier for comparing versions. Boxes
-workload on this 2-core machine, load average 3-4 from another engineer's
-jobs, alternating runs: compute 29-37 fps synthetic and 24-30 fps from the
-boxes database (GL_POINTS 11-12, ratio 2.1-3.1), cpu_frame 33-35 ms; the
-version before point LOD, 64-point blocks, the stepped large splats and the
-cube-map sky: 16-20 fps, ratio 1.4-1.7, cpu_frame 62-65 ms. At load ~1.8
-the compute renderer reached ~46 fps: short of 60 and of 7x.
+shared machine fps follow the other processes' load; stages_ms are wall
+milliseconds with the GPU waited for after each stage, and cpu_frame the
+process's CPU ms per frame (all of llvmpipe's threads, which also counts
+their waiting: compare it between versions only under the same load).
+Boxes workload, quiet machine (load 0.7-0.9): compute 47-52 fps, GL_POINTS
+14-15, ratio 3.4; stages fast 11.8, large 4.8, resolve 6.5 ms. The same
+run of the session before (resolve with the crack fill inline, fast and
+medium splats as separate code) gave 41-42 fps where this version gave
+44-50 (alternating A/B on one machine): llvmpipe runs every branch any lane
+of a SIMD row takes, so code that few pixels or points need costs all.
 """
 from __future__ import annotations
 
