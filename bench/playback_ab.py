@@ -1,0 +1,92 @@
+"""Two variants of the point renderer, timed in one process, interleaved.
+
+On this shared 2-core VM two runs of one version differ by up to 10-20 %
+in fps (bench/playback.py's runs), which hides most single changes. Here
+both variants draw the same cloud, path and sky in turns (the order swapped
+every round), so the load hits both alike: A against A gave ratios of
+0.96-0.97 (two renderers in one process also run slower than one alone,
+~40 against ~48 fps), so only a change beyond ~5 % shows. A variant is a JSON object of extra shader defines (for
+an #if in shaders/points_*.glsl) and module constants of
+skypoint.render.points (LOCAL, PER_THREAD, MEDIUM_PX, LOD_POINTS_PER_PIXEL):
+
+    python bench/playback_ab.py --b '{"consts": {"PER_THREAD": 4}}'
+    python bench/playback_ab.py --b '{"defines": {"MY_SWITCH": 1}}'
+
+Prints each variant's fps over --rounds passes of the path, the ratio B/A,
+and the mean 8-bit difference of their images (0: the same frames).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+#: The module constants a variant may set (read per frame or per program).
+CONSTANTS = ("LOCAL", "PER_THREAD", "MEDIUM_PX", "LOD_POINTS_PER_PIXEL")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--a", default="{}", help="variant A (JSON; default: as shipped)")
+    ap.add_argument("--b", default="{}", help="variant B (JSON)")
+    ap.add_argument("--points", type=int, default=720_000)
+    ap.add_argument("--rounds", type=int, default=6, help="passes of the path per variant")
+    args = ap.parse_args()
+    import skypoint.render.points as P
+    from playback import workload
+    from skypoint.gl.context import shared_context
+    from skypoint.render.export import path_exposure
+    from skypoint.render.points_sky import sky_map
+    from skypoint.render.points_view import View
+
+    variants = {"A": json.loads(args.a), "B": json.loads(args.b)}
+    for v in variants.values():
+        unknown = set(v.get("consts", {})) - set(CONSTANTS)
+        if unknown:
+            sys.exit(f"unknown constants {sorted(unknown)}; valid: {', '.join(CONSTANTS)}")
+    shipped = {name: getattr(P, name) for name in CONSTANTS}
+
+    def use(name: str) -> None:
+        for key, value in {**shipped, **variants[name].get("consts", {})}.items():
+            setattr(P, key, value)
+
+    source = workload(args.points)
+    path = source.path
+    renderers = {}
+    for name, v in variants.items():
+        use(name)
+        r = P.PointRenderer(shared_context(), source.cloud, path.resolution, sky_map(source.sky))
+        base, extra = r._defines, v.get("defines", {})
+        r._defines = lambda display, base=base, extra=extra: {**base(display), **extra}
+        renderers[name] = r
+    k = path_exposure(source.sky, source.cloud)
+    views = [View.from_path(path, f) for f in range(path.n_frames)]
+    images = {}
+    for name, r in renderers.items():
+        use(name)
+        images[name] = [r.render_srgb(v, k) for v in views[::5]]   # compiles, warms up
+    seconds = dict.fromkeys(renderers, 0.0)
+    load0 = os.getloadavg()[0]
+    for i in range(args.rounds):
+        for name in ("A", "B") if i % 2 == 0 else ("B", "A"):
+            use(name)
+            t = time.perf_counter()
+            for v in views:
+                renderers[name].render_srgb(v, k)
+            seconds[name] += time.perf_counter() - t
+    frames = args.rounds * len(views)
+    diff = np.mean([np.abs(a.astype(int) - b.astype(int)).mean() for a, b in zip(images["A"], images["B"])])
+    print(f"A {frames / seconds['A']:.1f} fps, B {frames / seconds['B']:.1f} fps, B/A {seconds['A'] / seconds['B']:.3f}"
+          f" | mean 8-bit difference {diff:.4f} | {frames} frames each | load {load0:.1f} -> {os.getloadavg()[0]:.1f}")
+    for r in renderers.values():
+        r.release()
+
+
+if __name__ == "__main__":
+    main()
