@@ -5,9 +5,10 @@ in fps (bench/playback.py's runs), which hides most single changes. Here
 both variants draw the same cloud, path and sky in turns (the order swapped
 every round), so the load hits both alike: A against A gave ratios of
 0.96-0.97 (two renderers in one process also run slower than one alone,
-~40 against ~48 fps), so only a change beyond ~5 % shows. A variant is a JSON object of extra shader defines (for
-an #if in shaders/points_*.glsl) and module constants of
-skypoint.render.points (LOCAL, PER_THREAD, MEDIUM_PX, LOD_POINTS_PER_PIXEL):
+~40 against ~48 fps), so only a change beyond ~5 % shows. A variant is a
+JSON object of extra shader defines (for an #if in shaders/points_*.glsl)
+and module constants of skypoint.render.points (LOCAL, PER_THREAD,
+MEDIUM_PX, LOD_POINTS_PER_PIXEL):
 
     python bench/playback_ab.py --b '{"consts": {"PER_THREAD": 4}}'
     python bench/playback_ab.py --b '{"defines": {"MY_SWITCH": 1}}'
