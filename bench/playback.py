@@ -21,7 +21,8 @@ milliseconds with the GPU waited for after each stage, and cpu_frame the
 process's CPU ms per frame (all of llvmpipe's threads, which also counts
 their waiting: compare it between versions only under the same load).
 Boxes workload, quiet machine (load 0.7-0.9): compute 47-52 fps, GL_POINTS
-14-15, ratio 3.4; stages fast 11.8, large 4.8, resolve 6.5 ms. The same
+14-15, ratio 3.4; stages fast 11.8, large 4.8, resolve 6.5 ms (large 2.9
+after its loops kept to the ellipse's row spans). The same
 run of the session before (resolve with the crack fill inline, fast and
 medium splats as separate code) gave 41-42 fps where this version gave
 44-50 (alternating A/B on one machine): llvmpipe runs every branch any lane
