@@ -67,6 +67,17 @@ def _bind(lib: ctypes.CDLL) -> None:
     lib.rtcGetDeviceError.restype, lib.rtcGetDeviceError.argtypes = ctypes.c_int, [p]
 
 
+@numba.njit(cache=True, inline="always")
+def coprime_stride(n, primes):
+    """The first of `primes` that does not divide n (so t -> t * stride % n
+    visits 0..n-1 once each, scrambled), else 1: the task order of the
+    parallel loops, so that both threads get cheap and costly tasks alike."""
+    for c in primes:
+        if n % c != 0:
+            return c
+    return 1
+
+
 @numba.njit(cache=True)
 def _new_packet():
     """An RTCRay16 (12 rows of PACKET float32, viewed as uint32 where Embree
@@ -202,11 +213,7 @@ def _element_visibility(occluded16, scene, et, origins, normals, table, cls, str
     s = table.shape[1]
     blocks = (n + TASK_POINTS - 1) // TASK_POINTS
     tasks = rows * blocks
-    stride = 1
-    for c in (7919, 6151, 4093, 3079, 1543, 769, 389, 193, 97, 53):   # a stride coprime to the task count
-        if tasks % c != 0:
-            stride = c
-            break
+    stride = coprime_stride(tasks, (7919, 6151, 4093, 3079, 1543, 769, 389, 193, 97, 53))
     for t in numba.prange(tasks):
         task = (t * stride) % tasks
         r, blk = task // blocks, task % blocks

@@ -51,7 +51,7 @@ import numpy as np
 
 from skypoint.errors import InputError
 from skypoint.jit import numba
-from skypoint.light.embree import PACKET, _new_packet, _trace_packet
+from skypoint.light.embree import PACKET, _new_packet, _trace_packet, coprime_stride
 from skypoint.light.result import Illuminance, LodInputs
 
 #: Rec.709 luminance weights (as skypoint.light.illuminance.LUMA).
@@ -290,11 +290,7 @@ def _sky_packets(occluded16, scene, lg, jq, rank, tb, eg, cumd, ts, start, origi
     n = len(lg)
     n_el = table.shape[0]
     blocks = (n + TASK_PIXELS - 1) // TASK_PIXELS
-    stride = 1
-    for c in (97, 89, 83, 79, 73, 71, 67, 61, 59, 53):   # a stride coprime to the block count
-        if blocks % c != 0:
-            stride = c
-            break
+    stride = coprime_stride(blocks, (97, 89, 83, 79, 73, 71, 67, 61, 59, 53))
     for t in numba.prange(blocks):
         # the threads take their share of blocks in this order: near and far
         # pixels (long and short rays) alike, not one half of the image each
