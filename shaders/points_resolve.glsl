@@ -36,7 +36,6 @@ layout(std430, binding = 0) readonly buffer Points { uvec4 points[]; };  // x, y
 layout(std430, binding = 1) readonly buffer Surfels { uvec4 surfels[]; };
 layout(std430, binding = 4) readonly buffer Blocks { uvec2 blocks[]; };  // first point, count | growth << 16
 layout(std430, binding = 5) readonly buffer PointLux { float point_lux[]; };
-layout(std430, binding = 9) readonly buffer PointColour { uint point_colour[]; };  // RGB9E5, = points[].w
 uniform mat4 view_proj;
 uniform vec3 eye;
 uniform int has_normal;
@@ -55,7 +54,7 @@ vec4 value_at(int p) {
 #else
     float lux = 0.0;
 #endif
-    return vec4(decode_rgb9e5(point_colour[i]), lux) * exposure;
+    return vec4(decode_rgb9e5(points[i].w), lux) * exposure;
 }
 
 // View depth (m) of pixel pix's winning point i (see the header).

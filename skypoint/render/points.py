@@ -230,10 +230,6 @@ class PointRenderer:
         self._pts = ctx.buffer(pts.tobytes() or bytes(16))
         self._surf = ctx.buffer(surf.tobytes() or bytes(16))
         self._lux = ctx.buffer(lux.tobytes() or bytes(16))
-        # the colours again, alone: the packed resolve fetches each winner's
-        # colour at random, and 4 bytes a point stay in cache where the
-        # 16-byte points (which the hot pass has just streamed) do not
-        self._colours = ctx.buffer(np.ascontiguousarray(pts[:, 3]).tobytes() or bytes(16))
         cube = sky_cube(sky_table)
         self._sky = ctx.texture_cube(cube.shape[1:3][::-1], 3, cube.tobytes(), dtype="f4")
         self._programs: dict[tuple[str, bool], object] = {}
@@ -344,7 +340,7 @@ class PointRenderer:
             # into its textures as images, which a window's framebuffer has not
             target = self._target(display)
             target.use()
-            self._draw_compute(view, exposure, display, target)
+            self._draw_compute(view, exposure, display)
             if framebuffer is not None:
                 self.ctx.copy_framebuffer(framebuffer, target)
                 framebuffer.use()
@@ -362,7 +358,7 @@ class PointRenderer:
         self.stage_ms[stage] = self.stage_ms.get(stage, 0.0) + 1e3 * (t - t0)
         return t
 
-    def _draw_compute(self, view: View, exposure: float, display: bool, fbo) -> None:
+    def _draw_compute(self, view: View, exposure: float, display: bool) -> None:
         t = self._lap("before", time.perf_counter())
         starts = self.cloud.chunk_start
         chunks, drawn = lod_chunks(self.cloud.chunk_bounds, self._chunk_counts, self._chunk_area,
@@ -393,7 +389,7 @@ class PointRenderer:
             prog.run(groups)
             self.ctx.memory_barrier()
             t = self._lap(f"{name}_pass", t)
-        self._resolve("resolve", "cracks", view, exposure, display, fbo)
+        self._resolve(False, view, exposure, display)
         self._lap("resolve", t)
 
     def _write_work(self, work: np.ndarray) -> None:
@@ -416,7 +412,6 @@ class PointRenderer:
         self._surf.bind_to_storage_buffer(1)
         self._work.bind_to_storage_buffer(4)
         self._lux.bind_to_storage_buffer(5)
-        self._colours.bind_to_storage_buffer(9)
         if len(blocks):
             self._large.write(np.array([0, 1, 1, 0], np.uint32).tobytes())
             self._large.bind_to_storage_buffer(8)
@@ -430,23 +425,25 @@ class PointRenderer:
             prog.run_indirect(self._large)
             self.ctx.memory_barrier()
             t = self._lap("large_pass", t)
-        self._resolve("resolve_packed", "cracks_packed", view, exposure, display, self._target(display))
+        self._resolve(True, view, exposure, display)
         self._lap("resolve", t)
 
-    def _resolve(self, name: str, fill: str, view: View, exposure: float, display: bool, fbo) -> None:
-        """The fullscreen resolve into fbo (this renderer's target), then its fill
-        pass over the crack candidates it listed (shaders/points_resolve.glsl),
-        which stores into fbo's textures as images."""
+    def _resolve(self, packed: bool, view: View, exposure: float, display: bool) -> None:
+        """The fullscreen resolve into this renderer's target (the single pass's
+        keys when packed, else the two-pass buffers), then its fill pass over
+        the crack candidates it listed (shaders/points_resolve.glsl), which
+        stores into the target's textures as images."""
+        suffix = "_packed" if packed else ""
         self._cracks.write(np.array([0, 1, 1, 0], np.uint32).tobytes())
         self._cracks.bind_to_storage_buffer(10)
-        prog = self._program(name, display)
+        prog = self._program("resolve" + suffix, display)
         self._uniforms(prog, view, exposure)
         self.ctx.disable(self.ctx.DEPTH_TEST)
         self._vao(prog).render(vertices=3)
         self.ctx.memory_barrier()
-        for unit, tex in enumerate(fbo.color_attachments):
+        for unit, tex in enumerate(self._target(display).color_attachments):
             tex.bind_to_image(unit, read=False, write=True)
-        prog = self._program(fill, display)
+        prog = self._program("cracks" + suffix, display)
         self._uniforms(prog, view, exposure)
         prog.run_indirect(self._cracks)
         self.ctx.memory_barrier()
@@ -506,7 +503,7 @@ class PointRenderer:
             fbo.release()
         for obj in self._programs.values():
             obj.release()
-        for buf in (self._pts, self._surf, self._lux, self._colours, self._sky):
+        for buf in (self._pts, self._surf, self._lux, self._sky):
             buf.release()
         if self.method == "compute":
             for buf in self._pixels + [self._work, self._large, self._cracks]:
