@@ -26,6 +26,7 @@ import os
 import numpy as np
 
 from skypoint.jit import numba
+from skypoint.light.ray_kernels import element_direction
 
 RTC_GEOMETRY_TYPE_TRIANGLE = 0
 RTC_BUFFER_TYPE_INDEX, RTC_BUFFER_TYPE_VERTEX = 0, 1
@@ -210,7 +211,6 @@ TASK_POINTS = 1024
 @numba.njit(parallel=True, cache=True)
 def _element_visibility(occluded16, scene, et, origins, normals, table, cls, straddle, representative, count):
     rows, n = et.shape
-    s = table.shape[1]
     blocks = (n + TASK_POINTS - 1) // TASK_POINTS
     tasks = rows * blocks
     stride = coprime_stride(tasks, (7919, 6151, 4093, 3079, 1543, 769, 389, 193, 97, 53))
@@ -226,10 +226,7 @@ def _element_visibility(occluded16, scene, et, origins, normals, table, cls, str
             if p < end:
                 e = et[r, p]
                 if e != 0.0:
-                    c = cls[p] % s
-                    dx, dy, dz = table[r, c, 0], table[r, c, 1], table[r, c, 2]
-                    if e < straddle[r] and dx * normals[p, 0] + dy * normals[p, 1] + dz * normals[p, 2] <= 0.0:
-                        dx, dy, dz = representative[r, 0], representative[r, 1], representative[r, 2]
+                    dx, dy, dz = element_direction(r, p, e, normals, table, cls, straddle, representative)
                     pk[k], pk[16 + k], pk[32 + k] = origins[p, 0], origins[p, 1], origins[p, 2]
                     pk[64 + k], pk[80 + k], pk[96 + k] = dx, dy, dz
                     idx[k] = p

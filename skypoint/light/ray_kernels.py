@@ -31,23 +31,31 @@ def _row_counts(et):
     return np.cumsum(out)
 
 
+@numba.njit(cache=True, inline="always")
+def element_direction(r, p, e, normals, table, cls, straddle, representative):
+    """Direction of point p's ray towards element r (its unshadowed E_i e): the
+    element's direction for p's stratum class, table[r, cls[p] % S]; where the
+    element straddles p's plane (e < straddle[r]) and that direction lies
+    behind it, the element's centre instead (a ray behind the plane would
+    graze p's own surface). Every compiled ray loop casts these rays (here,
+    skypoint/light/embree.py, skypoint/render/still_lod.py)."""
+    c = cls[p] % table.shape[1]
+    dx, dy, dz = table[r, c, 0], table[r, c, 1], table[r, c, 2]
+    if e < straddle[r] and dx * normals[p, 0] + dy * normals[p, 1] + dz * normals[p, 2] <= 0.0:
+        dx, dy, dz = representative[r, 0], representative[r, 1], representative[r, 2]
+    return dx, dy, dz
+
+
 @numba.njit(parallel=True, cache=True)
 def _fill_element_rays(et, offsets, origins, normals, table, cls, straddle, representative, rays):
     rows, n = et.shape
-    s = table.shape[1]
     for r in numba.prange(rows):
         k = offsets[r]
         for p in range(n):
             e = et[r, p]
             if e == 0.0:
                 continue
-            c = cls[p] % s
-            dx, dy, dz = table[r, c, 0], table[r, c, 1], table[r, c, 2]
-            if e < straddle[r]:
-                # the element straddles the point's plane: a stratum behind it
-                # would graze the point's own surface, take the element's centre
-                if dx * normals[p, 0] + dy * normals[p, 1] + dz * normals[p, 2] <= 0.0:
-                    dx, dy, dz = representative[r, 0], representative[r, 1], representative[r, 2]
+            dx, dy, dz = element_direction(r, p, e, normals, table, cls, straddle, representative)
             rays[k, 0] = origins[p, 0]
             rays[k, 1] = origins[p, 1]
             rays[k, 2] = origins[p, 2]

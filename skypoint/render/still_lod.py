@@ -52,10 +52,10 @@ import numpy as np
 from skypoint.errors import InputError
 from skypoint.jit import numba
 from skypoint.light.embree import PACKET, _new_packet, _trace_packet, coprime_stride
+from skypoint.light.illuminance import LUMA
+from skypoint.light.ray_kernels import element_direction
 from skypoint.light.result import Illuminance, LodInputs
 
-#: Rec.709 luminance weights (as skypoint.light.illuminance.LUMA).
-LUMA = np.array([0.2126, 0.7152, 0.0722])
 #: Pixels per task of the compiled loop: tasks are blocks of pixels in
 #: Morton / stratum-class order (RaycastBackend.order), every element inside.
 TASK_PIXELS = 256
@@ -242,16 +242,6 @@ def _dropped(lg, jq, es, srt, colour, all_rgb, out):
 
 
 @numba.njit(cache=True, inline="always")
-def _ray(r, q, e, origins, normals, table, cls, straddle, representative):
-    """Direction of pixel q's ray towards element r (the raycast backend's)."""
-    c = cls[q] % table.shape[1]
-    dx, dy, dz = table[r, c, 0], table[r, c, 1], table[r, c, 2]
-    if e < straddle[r] and dx * normals[q, 0] + dy * normals[q, 1] + dz * normals[q, 2] <= 0.0:
-        dx, dy, dz = representative[r, 0], representative[r, 1], representative[r, 2]
-    return dx, dy, dz
-
-
-@numba.njit(cache=True, inline="always")
 def _accumulate(r, c, seen, lg, eg, ts, colour, kept, sampled, cast):
     """Add the ray of code c towards element r, which sees the sky or not."""
     if c >= 0:
@@ -309,7 +299,7 @@ def _sky_packets(occluded16, scene, lg, jq, rank, tb, eg, cumd, ts, start, origi
                 if i < m:
                     c = code[i]
                     q = c if c >= 0 else -c - 1
-                    dx, dy, dz = _ray(r, q, eg[lg[q], r], origins, normals, table, cls, straddle, representative)
+                    dx, dy, dz = element_direction(r, q, eg[lg[q], r], normals, table, cls, straddle, representative)
                     pk[k], pk[16 + k], pk[32 + k] = origins[q, 0], origins[q, 1], origins[q, 2]
                     pk[64 + k], pk[80 + k], pk[96 + k] = dx, dy, dz
                     lane_r[k], lane_c[k] = r, c
@@ -349,7 +339,7 @@ def _fill_rays(offsets, lg, jq, rank, tb, eg, cumd, ts, start, origins, normals,
             for i in range(m):
                 c = code[i]
                 q = c if c >= 0 else -c - 1
-                dx, dy, dz = _ray(r, q, eg[lg[q], r], origins, normals, table, cls, straddle, representative)
+                dx, dy, dz = element_direction(r, q, eg[lg[q], r], normals, table, cls, straddle, representative)
                 rays[o, 0], rays[o, 1], rays[o, 2] = origins[q, 0], origins[q, 1], origins[q, 2]
                 rays[o, 3], rays[o, 4], rays[o, 5] = dx, dy, dz
                 ray_r[o], ray_c[o] = r, c
