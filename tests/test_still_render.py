@@ -308,3 +308,12 @@ def test_render_cli_lod_pool(town_files, tmp_path):
     assert res.returncode != 0
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "--lod-pool must be an odd number" in lines[0], res.stderr
+    # pooling is the ray caster's, with one visibility sample per element
+    for extra, message in ((["--backend", "gpu"], "--lod-pool needs the raycast backend"),
+                           (["--samples", "4"], "--lod-pool needs one visibility sample per element")):
+        out = tmp_path / f"r{len(extra[1])}.png"
+        res = run_cli("render", *base, *extra, "--lod-granularity", "pixel", "--lod-pool", "5", "--out", str(out))
+        assert res.returncode != 0
+        lines = res.stderr.strip().splitlines()
+        assert len(lines) == 1 and message in lines[0], res.stderr
+        assert not out.exists()
