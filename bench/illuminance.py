@@ -8,7 +8,8 @@ with LOD inputs as the database would store them (1-pixel footprints).
 Prints, per backend, seconds with LOD off and on, points x elements per
 second, the LOD speed-up and error (mean |dE|/E against LOD off, and the mean
 8-bit difference of a white surface under the one exposure rule), and the
-GPU's shadow-map texel sizes; the two ray engines (Embree packets, open3d)
+GPU's shadow-map texel sizes; the pooled residual (raycast, --pooled
+sparsities: its time, speed-up and error against LOD off); the two ray engines (Embree packets, open3d)
 on the same rays; then a mu sweep (lod_sweep, reusable by the
 paper-results script), LOD off and on against a converged reference (16 rays
 per element: LOD off's own sampling noise is the floor any LOD error sits
@@ -79,6 +80,31 @@ def lod_sweep(engine: IlluminanceEngine, points: np.ndarray, normals: np.ndarray
     return rows
 
 
+def pooled_rows(scene, el, sun, pts, nrm, lod, sparsities, reference, exposure: float,
+                repeat: int) -> dict:
+    """Time the pooled LOD residual at each sparsity on every point (its
+    windows need the neighbours) against LOD off's (seconds, Illuminance)
+    measured in the same run; print a row each and return {sparsity: Illuminance}."""
+    from skypoint.light.result import LodInputs
+
+    t_off, off = reference
+    out = {}
+    for sp in sparsities:
+        eng = IlluminanceEngine(scene, el, sun, backend="raycast", ambient="pooled", pool_sparsity=sp)
+        warm = slice(0, 2000)
+        eng.evaluate(pts[warm], nrm[warm], LodInputs(lod.distance[warm], lod.footprint[warm], lod.cos_view[warm]))
+        t, r = best_time(lambda: eng.evaluate(pts, nrm, lod), repeat)
+        eng.close()
+        rel = np.abs(r.sky_lux - off.sky_lux) / np.maximum(off.sky_lux, 1e-9)
+        d8 = np.abs(eight_bit(r.sky_lux + r.sun_lux, exposure) - eight_bit(off.sky_lux + off.sun_lux, exposure))
+        print(f"[raycast, pooled residual x{sp:g}] LOD on {t:.2f} s ({r.elements_used.mean():.0f} elements/point"
+              f" kept) | speed-up {t_off / t:.2f}x | LOD error mean {rel.mean() * 100:.3f} %"
+              f" (p99 {np.percentile(rel, 99) * 100:.1f} %), 8-bit white-surface diff mean {d8.mean():.3f}"
+              f" (max {d8.max():.0f}) | load {os.getloadavg()[0]:.1f}")
+        out[sp] = r
+    return out
+
+
 def ray_engines(scene, el, sun, points, normals, repeat: int) -> None:
     """Rays per second of the two ray engines on the same sky rays (the first
     chunk's, as the engine casts them) and whether they agree, ray for ray."""
@@ -128,6 +154,8 @@ def main() -> None:
     ap.add_argument("--reference-points", type=int, default=20_000,
                     help="compare LOD off and on with a converged 16-ray-per-element reference on this many points"
                          " (0 to skip)")
+    ap.add_argument("--pooled", default="1,2,3",
+                    help="pool sparsities to time the pooled LOD residual at (raycast; '' to skip)")
     ap.add_argument("--rss-points", type=int, default=0,
                     help="also colour this many points (tiled copies) through compute_illuminance and print peak RSS")
     args = ap.parse_args()
@@ -145,7 +173,7 @@ def main() -> None:
     print(f"scene: {s.scene.n_triangles} triangles, {len(el)} elements, {len(pts)} points "
           f"({time.perf_counter() - t:.1f} s to cast them)")
     k = auto_exposure(sky.horizontal_illuminance, sky.sun.direct_normal_illuminance, sky.sun.altitude_deg)
-    results = {}
+    results, pooled = {}, {}
     for backend in args.backends.split(","):
         t = time.perf_counter()
         eng = IlluminanceEngine(s.scene, el, sky.sun, backend=backend)
@@ -168,6 +196,9 @@ def main() -> None:
                   f" 90th percentile {np.percentile(tex, 90) * 100:.1f} cm over {len(tex)} maps")
         eng.close()
         results[backend] = (t_off, off)
+        if backend == "raycast" and args.pooled:
+            pooled = pooled_rows(s.scene, el, sky.sun, pts, nrm, lod, [float(v) for v in args.pooled.split(",")],
+                                 (t_off, off), k, args.repeat)
     white = exposure_white(el, sky.sun)
     if "raycast" in results:
         ray_engines(s.scene, el, sky.sun, pts, nrm, max(args.repeat, 2))
@@ -195,9 +226,11 @@ def main() -> None:
         eng = IlluminanceEngine(s.scene, el, sky.sun, backend="raycast")
         off = eng.evaluate(pts[sub], nrm[sub])
         on = eng.evaluate(pts[sub], nrm[sub], sub_lod)
-        err = lambda a: np.mean(np.abs(a.sky_lux - ref.sky_lux) / np.maximum(ref.sky_lux, 1e-9)) * 100
-        print(f"against 16 rays per element ({len(sub)} points): LOD off {err(off):.2f} %, LOD on (default mu)"
-              f" {err(on):.2f} % mean |dE|/E of sky lux")
+        err = lambda lux: np.mean(np.abs(lux - ref.sky_lux) / np.maximum(ref.sky_lux, 1e-9)) * 100
+        # the pooled residual needs its neighbours: those points come from the whole run
+        pooled_part = "".join(f", pooled x{sp:g} {err(r.sky_lux[sub]):.2f} %" for sp, r in pooled.items())
+        print(f"against 16 rays per element ({len(sub)} points): LOD off {err(off.sky_lux):.2f} %, LOD on"
+              f" (default mu) {err(on.sky_lux):.2f} %{pooled_part} mean |dE|/E of sky lux")
     if args.rss_points:
         from skypoint.light.illuminance import compute_illuminance
         reps = -(-args.rss_points // len(pts))

@@ -70,7 +70,8 @@ def rerender_experiment(scene, sky, path, elements, n_timed: int) -> dict:
 
 
 def database_experiment(scene, sky, sky_toml, path, n_elements: int, db_path: Path) -> dict:
-    """preprocess (acquire + LOD colouring), --no-lod recolouring, playback fps."""
+    """preprocess (acquire + LOD colouring), --no-lod and --lod-residual pooled
+    recolourings, playback fps."""
     from skypoint.db import open_database, preprocess
     from skypoint.render.export import open_source
     from skypoint.render.play import benchmark
@@ -81,17 +82,26 @@ def database_experiment(scene, sky, sky_toml, path, n_elements: int, db_path: Pa
     t = time.perf_counter()
     rep_full = preprocess(scene, path, db_path, sky=sky, sky_toml=sky_toml, lod=False, elements=n_elements)
     full_colour = time.perf_counter() - t
+    t = time.perf_counter()
+    rep_pool = preprocess(scene, path, db_path, sky=sky, sky_toml=sky_toml, lod=True, elements=n_elements,
+                          residual="pooled")
+    pool_colour = time.perf_counter() - t
+    keys = {True: rep.colour.key, False: rep_full.colour.key, "pooled": rep_pool.colour.key}
     with open_database(db_path, "r") as db:
-        info = db.info()
-        keys = {c["lod"]: c["key"] for c in info["colourings"]}
-        lod_cols = db.read(["sky_lux", "sun_lux", "elements_used"], colouring=keys[True])
-        full_cols = db.read(["sky_lux", "sun_lux", "elements_used"], colouring=keys[False])
+        lod_cols, full_cols, pool_cols = (db.read(["sky_lux", "sun_lux", "elements_used"], colouring=keys[k])
+                                          for k in (True, False, "pooled"))
         per_frame = [count for _, _, count, _ in db.chunks(range(path.n_frames))]
     e_full = full_cols["sky_lux"].astype(np.float64) + full_cols["sun_lux"]
-    e_lod = lod_cols["sky_lux"].astype(np.float64) + lod_cols["sun_lux"]
     ok = e_full > 1.0
-    sky_err = np.abs(lod_cols["sky_lux"].astype(np.float64) - full_cols["sky_lux"])[ok] / np.maximum(
-        full_cols["sky_lux"][ok], 1e-9)
+
+    def errors(cols) -> tuple[float, float]:
+        """Mean |dE|/E against --no-lod: sky + sun, and sky alone."""
+        e = cols["sky_lux"].astype(np.float64) + cols["sun_lux"]
+        sky = np.abs(cols["sky_lux"].astype(np.float64) - full_cols["sky_lux"])[ok] / np.maximum(
+            full_cols["sky_lux"][ok], 1e-9)
+        return float(np.mean(np.abs(e - e_full)[ok] / e_full[ok])), float(sky.mean())
+
+    (lod_err, lod_sky_err), (pool_err, pool_sky_err) = errors(lod_cols), errors(pool_cols)
     source = open_source(db_path, keys[True])
     # best of 3 alternating runs each, so another process's load hits both alike
     runs = [(benchmark(source, "compute"), benchmark(source, "points")) for _ in range(3)]
@@ -100,8 +110,9 @@ def database_experiment(scene, sky, sky_toml, path, n_elements: int, db_path: Pa
     return {"points": rep.points, "acquire_s": rep.seconds.get("acquire", float("nan")),
             "colour_s": rep.seconds.get("colour", float("nan")), "preprocess_s": whole,
             "colour_nolod_s": full_colour, "colour_lod_speedup": full_colour / max(rep.seconds.get("colour", 1e-9), 1e-9),
-            "colour_lod_mean_rel_err": float(np.mean(np.abs(e_lod - e_full)[ok] / e_full[ok])),
-            "colour_lod_sky_mean_rel_err": float(sky_err.mean()),
+            "colour_lod_mean_rel_err": lod_err, "colour_lod_sky_mean_rel_err": lod_sky_err,
+            "colour_pooled_s": pool_colour, "colour_pooled_speedup": full_colour / max(pool_colour, 1e-9),
+            "colour_pooled_mean_rel_err": pool_err, "colour_pooled_sky_mean_rel_err": pool_sky_err,
             "elements_used_lod": float(lod_cols["elements_used"].mean()),
             "elements_used_nolod": float(full_cols["elements_used"].mean()),
             "playback_fps": fast["fps"], "playback_naive_fps": naive["fps"],
@@ -219,6 +230,10 @@ ROWS = [("points", "points acquired", "{:,.0f}"), ("acquire_s", "acquisition (s)
         ("colour_nolod_s", "colouring, no LOD (s)", "{:.1f}"), ("colour_lod_speedup", "colouring LOD speed-up (×)", "{:.2f}"),
         ("colour_lod_mean_rel_err", "colouring LOD mean \\|ΔE\\|/E (sky + sun)", "{:.2%}"),
         ("colour_lod_sky_mean_rel_err", "colouring LOD mean \\|ΔE\\|/E (sky only)", "{:.2%}"),
+        ("colour_pooled_s", "colouring, LOD with the pooled residual (s)", "{:.1f}"),
+        ("colour_pooled_speedup", "colouring pooled LOD speed-up (×)", "{:.2f}"),
+        ("colour_pooled_mean_rel_err", "colouring pooled LOD mean \\|ΔE\\|/E (sky + sun)", "{:.2%}"),
+        ("colour_pooled_sky_mean_rel_err", "colouring pooled LOD mean \\|ΔE\\|/E (sky only)", "{:.2%}"),
         ("playback_fps", "point playback (fps)", "{:.1f}"), ("playback_naive_fps", "naive GL_POINTS (fps)", "{:.1f}"),
         ("playback_ratio", "playback / naive (×)", "{:.2f}"),
         ("rerender_s_per_frame", "re-render one frame directly (s)", "{:.1f}"),

@@ -20,6 +20,18 @@ LIGHT_OPTIONS = (
 )
 
 
+#: The LOD residual estimator (IlluminanceEngine's ambient), for the commands
+#: that colour many points (illuminance, preprocess).
+RESIDUAL_OPTION = click.option(
+    "--lod-residual", type=click.Choice(["auto", "sampled", "pooled", "scaled", "plain"]), default="auto",
+    show_default=True,
+    help="How LOD estimates the light of the elements it drops: sampled (raycast's default: sampled at each "
+         "point, unbiased), pooled (raycast: sampled more sparsely and pooled over neighbouring points of a "
+         "plane; ~3x faster than --no-lod on a database, and no farther from a converged reference), scaled "
+         "(the gpu's default: unshadowed, times the visible fraction of the kept elements) or plain "
+         "(unshadowed, the paper's ambient).")
+
+
 def light_options(command: Callable) -> Callable:
     """Add --backend, --no-lod, --mu and --elements to a click command."""
     for option in reversed(LIGHT_OPTIONS):

@@ -291,3 +291,20 @@ REGION_MIN_POINTS: int = 2048
 #: 16-ray reference. white/4 keeps the test set at 0.4 %.
 LOD_MU_SAMPLED_WHITE_FRACTION: float = 1.0 / 4.0
 
+
+#: The pooled LOD residual (skypoint/light/pooled.py): the dropped elements are
+#: sampled LOD_POOL_SPARSITY times more sparsely than the sampled residual's
+#: (each sampled ray carrying that many times the threshold), and a point's
+#: residual visible fraction is pooled over LOD_POOL_WINDOW points of its
+#: plane orientation, in Morton order, within LOD_POOL_REACH_M.
+#: bench/lod_estimators.py (boxes, 3 runs of 40k points, every point keeping
+#: its 16 brightest elements): sparsity 2 and a 128-point window cast ~0.2 of
+#: LOD off's rays and land 0.9-1.9 % from a converged 16-ray reference, where
+#: LOD off is 1.3-2.6 %; sparsity 4 casts ~0.13 at 1.1-2.7 %.
+LOD_POOL_SPARSITY: float = 2.0
+#: Default mu of the pooled residual, a fraction of the exposure white so
+#: large that every point keeps only its LOD_MIN_ELEMENTS brightest elements:
+#: the pooled estimate was no worse there than with more kept (bench/lod_estimators.py).
+LOD_MU_POOLED_WHITE_FRACTION: float = 1e6
+LOD_POOL_WINDOW: int = 129
+LOD_POOL_REACH_M: float = 0.5

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import click
 
-from skypoint.cli.options import light_options
+from skypoint.cli.options import RESIDUAL_OPTION, light_options
 
 
 @click.command(name="illuminance")
@@ -18,8 +18,9 @@ from skypoint.cli.options import light_options
                    "Sensor grids are small, so the default buys accuracy: 16 keeps a street-canyon floor within "
                    "1 % (1 sample: up to ~14 % at a single point); use 1-4 for millions of points.")
 @light_options
+@RESIDUAL_OPTION
 def command(scene_files: tuple[str, ...], sky_file: str, points_file: str, out_file: str, backend: str,
-            no_lod: bool, elements: int | None, mu: float | None, samples: int) -> None:
+            no_lod: bool, elements: int | None, mu: float | None, samples: int, lod_residual: str) -> None:
     """Illuminance (lux) from the sky and the sun, with shadows, at the points in IN.npz (paper §3)."""
     from skypoint.light.io import read_points, write_result
     from skypoint.light.illuminance import compute_illuminance
@@ -31,7 +32,8 @@ def command(scene_files: tuple[str, ...], sky_file: str, points_file: str, out_f
     sky = load_sky(sky_file)
     split = split_sky(sky, elements=elements)
     result = compute_illuminance(scene, split, sky.sun, points, normals, None if no_lod else lod,
-                                 backend=backend, mu=mu, source=points_file, samples=samples)
+                                 backend=backend, mu=mu, source=points_file, samples=samples,
+                                 ambient=lod_residual)
     write_result(out_file, result)
     lod_state = "off" if no_lod or lod is None else "on"
     click.echo(f"{len(result)} points, {len(split)} elements, LOD {lod_state}: "

@@ -9,7 +9,7 @@ import time
 
 import click
 
-from skypoint.cli.options import light_options
+from skypoint.cli.options import RESIDUAL_OPTION, light_options
 
 
 @click.command(name="preprocess")
@@ -21,8 +21,9 @@ from skypoint.cli.options import light_options
               help="Point database (created if missing, resumed or recoloured if not).")
 @click.option("--quiet", is_flag=True, help="No progress bars.")
 @light_options
+@RESIDUAL_OPTION
 def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_file: str, backend: str,
-            no_lod: bool, mu: float | None, elements: int | None, quiet: bool) -> None:
+            no_lod: bool, mu: float | None, elements: int | None, quiet: bool, lod_residual: str) -> None:
     """Preprocess a camera path into an on-disk point database."""
     from pathlib import Path
 
@@ -59,7 +60,7 @@ def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_fil
     t0 = time.perf_counter()
     try:
         report = preprocess(scene_data, path, db_file, sky=sky, sky_toml=sky_text, lod=not no_lod, mu=mu,
-                            elements=elements, backend=backend, progress=progress)
+                            elements=elements, backend=backend, residual=lod_residual, progress=progress)
     finally:
         for bar in bars.values():
             bar.close()

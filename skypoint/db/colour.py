@@ -37,11 +37,17 @@ class ColourReport:
     mu: float | None
 
 
-def colouring_key(sky_fingerprint: str, lod: bool, mu: float | None, elements: int, epsilon: float | None) -> str:
-    """Stable key of a colouring: the sky and every setting that changes the light."""
+def colouring_key(sky_fingerprint: str, lod: bool, mu: float | None, elements: int, epsilon: float | None,
+                  residual: str = "auto") -> str:
+    """Stable key of a colouring: the sky and every setting that changes the light
+    (residual: the LOD residual estimator, in the key unless "auto", so keys
+    made before it existed still match)."""
     eps = None if epsilon is None or not np.isfinite(epsilon) else float(f"{epsilon:.9g}")
-    text = json.dumps({"sky": sky_fingerprint, "lod": bool(lod), "mu": None if not lod or mu is None else
-                       float(f"{mu:.9g}"), "elements": int(elements), "epsilon": eps}, sort_keys=True)
+    fields = {"sky": sky_fingerprint, "lod": bool(lod), "mu": None if not lod or mu is None else
+              float(f"{mu:.9g}"), "elements": int(elements), "epsilon": eps}
+    if lod and residual != "auto":
+        fields["residual"] = residual
+    text = json.dumps(fields, sort_keys=True)
     return f"{sky_fingerprint}-{hashlib.sha256(text.encode()).hexdigest()[:12]}"
 
 
@@ -62,13 +68,14 @@ def batches(chunks: list[tuple[int, int, int, int]], limit: int) -> list[list[tu
 
 def colour_database(db: PointDatabase, scene: Scene, sky, sky_toml: str, *, lod: bool = True,
                     mu: float | None = None, elements: int | None = None, epsilon: float | None = None,
-                    backend: str = "auto", illuminate: Illuminate | None = None,
+                    backend: str = "auto", residual: str = "auto", illuminate: Illuminate | None = None,
                     batch_points: int = defaults.COLOUR_BATCH_POINTS,
                     progress: Callable[[int, int], None] | None = None) -> ColourReport:
     """Colour every point of `db` under `sky` (a skypoint.sky.Sky whose file
     text is `sky_toml`); progress(done, total) counts points. illuminate:
     a function like compute_illuminance (tests, farms); None keeps one
-    IlluminanceEngine for all batches."""
+    IlluminanceEngine for all batches. residual: the engine's LOD residual
+    estimator (IlluminanceEngine's ambient: "auto", "sampled", "pooled", ...)."""
     from skypoint.sky import split_sky
 
     sky_elements = split_sky(sky, elements=elements, epsilon=epsilon)
@@ -79,15 +86,15 @@ def colour_database(db: PointDatabase, scene: Scene, sky, sky_toml: str, *, lod:
 
         # the engine's own default: it depends on the residual estimator the
         # backend uses (sampled rays on raycast, scaled ambient on gpu)
-        mu = default_mu(sky_elements, sun, default_ambient(backend))
+        mu = default_mu(sky_elements, sun, default_ambient(backend) if residual == "auto" else residual)
     eps = float(sky_elements.epsilon) if np.isfinite(sky_elements.epsilon) else None
-    key = colouring_key(sky.fingerprint(), lod, mu, len(sky_elements), eps)
+    key = colouring_key(sky.fingerprint(), lod, mu, len(sky_elements), eps, residual)
     have = db.find_colouring(key)
     total = db.n_points
     if have is not None and have["completed"] is not None:
         return ColourReport(key, "already coloured", total, len(sky_elements), mu)
     cid = db.begin_colouring(key, sky.fingerprint(), lod, mu if lod else None, len(sky_elements), eps,
-                             sky_toml, backend)
+                             sky_toml, backend if residual == "auto" or not lod else f"{backend}, {residual} residual")
     done_chunks = db.coloured_chunks(cid)
     chunks = db.chunks()
     done = sum(c[2] for c in chunks if c[0] in done_chunks)
@@ -102,7 +109,8 @@ def colour_database(db: PointDatabase, scene: Scene, sky, sky_toml: str, *, lod:
             if all(c[0] in done_chunks for c in group):
                 continue
             if engine is None:
-                engine = _Lighter(scene, sky_elements, sun, backend, mu if lod else None, omega, illuminate)
+                engine = _Lighter(scene, sky_elements, sun, backend, mu if lod else None, omega, illuminate,
+                                  residual)
             done += _colour_batch(db, cid, group, engine, lod, sun_colour)
             if progress is not None:
                 progress(done, total)
@@ -119,20 +127,22 @@ class _Lighter:
     caller's `illuminate` function."""
 
     def __init__(self, scene, elements, sun, backend: str, mu: float | None, omega: float,
-                 illuminate: Illuminate | None):
+                 illuminate: Illuminate | None, residual: str = "auto"):
         self.scene, self.elements, self.sun, self.backend, self.mu, self.omega = scene, elements, sun, backend, mu, omega
+        self.residual = residual
         self.illuminate = illuminate
         self.engine = None
         if illuminate is None:
             from skypoint.light.illuminance import IlluminanceEngine
 
-            self.engine = IlluminanceEngine(scene, elements, sun, backend, mu=mu, pixel_solid_angle=omega)
+            self.engine = IlluminanceEngine(scene, elements, sun, backend, mu=mu, pixel_solid_angle=omega,
+                                            ambient=residual)
 
     def __call__(self, points: np.ndarray, normals: np.ndarray, lod: LodInputs | None) -> Illuminance:
         if self.engine is not None:
             return self.engine.evaluate(points, normals, lod)
         return self.illuminate(self.scene, self.elements, self.sun, points, normals, lod, backend=self.backend,
-                               mu=self.mu, pixel_solid_angle=self.omega)
+                               mu=self.mu, pixel_solid_angle=self.omega, ambient=self.residual)
 
     def close(self) -> None:
         if self.engine is not None:

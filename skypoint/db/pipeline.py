@@ -78,7 +78,7 @@ def acquire_frames(db: PointDatabase, scene: Scene, path: CameraPath, progress: 
 
 def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None, sky_toml: str | None = None,
                lod: bool = True, mu: float | None = None, elements: int | None = None, backend: str = "auto",
-               illuminate: Illuminate | None = None, progress: Progress | None = None) -> PreprocessReport:
+               residual: str = "auto", illuminate: Illuminate | None = None, progress: Progress | None = None) -> PreprocessReport:
     """Build or resume the point database `db_path` for `scene` seen along
     `path`, and colour it under `sky` (a Sky, with its file text `sky_toml`)
     if given. DatabaseError, before anything is written, for a database of
@@ -98,7 +98,7 @@ def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None,
             t0 = time.perf_counter()
             report.colour = colour_database(
                 db, scene, sky, sky_toml if sky_toml is not None else "", lod=lod, mu=mu, elements=elements,
-                backend=backend, illuminate=illuminate,
+                backend=backend, residual=residual, illuminate=illuminate,
                 progress=None if progress is None else (lambda d, t: progress("colour", d, t)))
             seconds["colour"] = time.perf_counter() - t0
     finally:

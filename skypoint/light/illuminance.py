@@ -27,13 +27,13 @@ import numpy as np
 from skypoint import defaults
 from skypoint.errors import InputError
 from skypoint.light.inputs import check_lod, check_points
-from skypoint.light.lod import default_mu, plan_lod, screen_weight
+from skypoint.light.lod import default_mu, plan_from_normals, plan_lod, screen_weight
 from skypoint.light.result import Illuminance, LodInputs
 from skypoint.scene import Scene
 from skypoint.sky.types import SkyElements, Sun
 
 BACKENDS = ("auto", "gpu", "raycast")
-AMBIENTS = ("auto", "sampled", "scaled", "plain")
+AMBIENTS = ("auto", "sampled", "pooled", "scaled", "plain")
 #: Rec.709 luminance weights: colours have luminance 1, so Y(rgb lux) = lux.
 LUMA = np.array([0.2126, 0.7152, 0.0722])
 
@@ -81,8 +81,13 @@ class IlluminanceEngine:
     ambient: "auto" (sampled on raycast, scaled on gpu), "sampled" (the dropped
         elements sampled with probability E_i / threshold, raycast only: every
         sampled ray costs what LOD saves elsewhere, and the sum stays unbiased),
+        "pooled" (raycast only: the dropped elements sampled more sparsely and
+        their visible fraction pooled over neighbouring points of one plane,
+        skypoint/light/pooled.py; its default mu keeps LOD_MIN_ELEMENTS),
         "scaled" (the residual times the visible fraction of the evaluated
         elements) or "plain" (the unshadowed residual, as in the paper).
+    pool_sparsity: how many times more sparsely than "sampled" the pooled
+        residual samples the dropped elements (>= 1; LOD_POOL_SPARSITY).
     bvh_quality: raycast's BVH build, "high" (default: many rays, a colouring)
         or "medium" (builds 4x faster, traverses ~5 % slower: a still image).
     gpu_options: keyword arguments of GpuVisibility (regions="grid"|"view",
@@ -92,7 +97,8 @@ class IlluminanceEngine:
     def __init__(self, scene: Scene, elements: SkyElements, sun: Sun | None, backend: str = "auto", *,
                  mu: float | None = None, pixel_solid_angle: float = defaults.LOD_PIXEL_SOLID_ANGLE_SR,
                  ambient: str = "auto", chunk: int = defaults.ENGINE_CHUNK_POINTS,
-                 samples: int = 1, bvh_quality: str = "high", **gpu_options):
+                 samples: int = 1, bvh_quality: str = "high",
+                 pool_sparsity: float = defaults.LOD_POOL_SPARSITY, **gpu_options):
         if scene.n_triangles == 0:
             raise InputError("the scene has no triangles", scene.sources[0] if scene.sources else None)
         if ambient not in AMBIENTS:
@@ -102,8 +108,8 @@ class IlluminanceEngine:
         self.backend = choose_backend(backend)
         if ambient == "auto":
             ambient = default_ambient(self.backend)
-        if ambient == "sampled" and self.backend != "raycast":
-            raise ValueError(f"ambient='{ambient}' needs the raycast backend")
+        if ambient in ("sampled", "pooled") and self.backend != "raycast":
+            raise InputError(f"the {ambient} LOD residual needs the raycast backend, not {self.backend}")
         self.ambient, self.chunk = ambient, int(chunk)
         self.mu = default_mu(elements, self.sun, ambient) if mu is None else float(mu)
         self.alpha = 1.0 / float(pixel_solid_angle)
@@ -113,7 +119,8 @@ class IlluminanceEngine:
             from skypoint.light.raycast import RaycastBackend
 
             self.visibility = RaycastBackend(scene, elements, self.sun, chunk=self.chunk, samples=samples,
-                                             sampled=ambient == "sampled", quality=bvh_quality)
+                                             sampled=ambient == "sampled", pooled=ambient == "pooled",
+                                             quality=bvh_quality, pool_sparsity=pool_sparsity)
         else:
             from skypoint.light.gpu import GpuVisibility
 
@@ -149,7 +156,7 @@ class IlluminanceEngine:
 
     def _residual(self, vis: np.ndarray, ev: np.ndarray, all_: np.ndarray) -> np.ndarray:
         """(N, 3) sky RGB lux: evaluated sum vis plus the residual all_ - ev by self.ambient."""
-        if self.ambient == "sampled":      # the residual's sampled rays are in vis already
+        if self.ambient in ("sampled", "pooled"):   # the backend estimated the residual in vis
             return vis
         residual = all_ - ev
         if self.ambient == "scaled":
@@ -167,11 +174,16 @@ class IlluminanceEngine:
         for s in range(0, n, self.chunk):
             idx = s + vb.order(p[s:s + self.chunk])
             nf = nn[idx].astype(np.float32)
-            et = self.vectors @ nf.T                                   # (n_el, N) E_i
-            np.maximum(et, 0.0, out=et)
-            plan = plan_lod(et, nf, None if weight is None else weight[idx], self.mu, columns=True)
-            used[idx] = plan.used
-            r = vb.chunk_visibility(p[idx], nf, et, plan.threshold)
+            if weight is not None and vb.fused:       # the pooled residual: E_i formed inside the cast
+                plan = plan_from_normals(self.vectors, nf, weight[idx], self.mu)
+                used[idx] = plan.used
+                r = vb.pooled_chunk(p[idx], nf, plan.threshold, rank=idx)
+            else:
+                et = self.vectors @ nf.T                               # (n_el, N) E_i
+                np.maximum(et, 0.0, out=et)
+                plan = plan_lod(et, nf, None if weight is None else weight[idx], self.mu, columns=True)
+                used[idx] = plan.used
+                r = vb.chunk_visibility(p[idx], nf, et, plan.threshold, rank=idx)
             rgb[idx] = self._residual(r["vis"], r["eval"], r["all"])
             sun[idx] = r["sun"]
             if progress is not None:

@@ -71,14 +71,53 @@ def plan_lod(unshadowed: np.ndarray, normals: np.ndarray | None, weight: np.ndar
     n_pts = et.shape[1]
     if weight is None:
         return LodPlan(np.zeros(n_pts, np.float32), (et > 0.0).sum(axis=0).astype(np.int32))
-    allowed = np.minimum(mu / np.maximum(np.asarray(weight, np.float64), 1e-30), 3e38).astype(np.float32)
+    allowed = _allowance(weight, mu)
     if normals is not None and n_pts:
         # points of one flat facet share their normal, hence their E_i and its order
-        uniq, first, inverse = np.unique(np.asarray(normals, np.float32), axis=0, return_index=True,
-                                         return_inverse=True)
+        uniq, first, inverse = unique_rows(np.asarray(normals, np.float32))
         if len(uniq) * 8 <= n_pts:
             return _plan_shared(np.asarray(et[:, first], np.float32).T, inverse.ravel(), allowed, min_elements)
     thr, used = plan_columns(np.asarray(et, np.float32), allowed, min_elements)
+    return LodPlan(thr, used)
+
+
+def unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(unique rows, index of each one's first row, inverse) of a (N, 3) float32,
+    like np.unique(a, axis=0, return_index=True, return_inverse=True) (exact
+    equality of the bits) but by a lexsort of two integer keys: np.unique with
+    axis sorts rows as opaque records, ~25 ms for a chunk of 32k normals."""
+    b = np.ascontiguousarray(a, np.float32).view(np.uint32).astype(np.uint64)
+    hi, lo = (b[:, 0] << np.uint64(32)) | b[:, 1], b[:, 2]
+    order = np.lexsort((lo, hi))
+    new = np.ones(len(a), bool)
+    new[1:] = (hi[order][1:] != hi[order][:-1]) | (lo[order][1:] != lo[order][:-1])
+    first = order[new]
+    inverse = np.empty(len(a), np.int64)
+    inverse[order] = np.cumsum(new) - 1
+    return np.asarray(a)[first], first, inverse
+
+
+def _allowance(weight: np.ndarray, mu: float) -> np.ndarray:
+    """(N,) float32 mu / weight: the residual (lux) each point may leave out."""
+    return np.minimum(mu / np.maximum(np.asarray(weight, np.float64), 1e-30), 3e38).astype(np.float32)
+
+
+def plan_from_normals(vectors: np.ndarray, normals: np.ndarray, weight: np.ndarray, mu: float,
+                      min_elements: int = defaults.LOD_MIN_ELEMENTS) -> LodPlan:
+    """plan_lod where E_i = max(0, n . v_i) (vectors (n, 3) float32 v_i) is not
+    at hand: points of one facet share a row of E_i (one per distinct normal),
+    so only those rows are formed; with more distinct normals than 1 in 8
+    points, the whole (n, N) array is formed once for the plan."""
+    from skypoint.light.ray_kernels import plan_columns
+
+    nf = np.asarray(normals, np.float32)
+    allowed = _allowance(weight, mu)
+    if len(nf) == 0:
+        return LodPlan(np.zeros(0, np.float32), np.zeros(0, np.int32))
+    uniq, _, inverse = unique_rows(nf)
+    if len(uniq) * 8 <= len(nf):
+        return _plan_shared(np.maximum(uniq @ vectors.T, 0.0), inverse.ravel(), allowed, min_elements)
+    thr, used = plan_columns(np.maximum(vectors @ nf.T, 0.0), allowed, min_elements)
     return LodPlan(thr, used)
 
 
@@ -119,6 +158,12 @@ def exposure_white(elements, sun) -> float:
 def default_mu(elements, sun, ambient: str = "scaled") -> float:
     """Default mu (lux x pixels): a fraction of exposure_white. The fraction depends
     on how the residual is estimated: LOD_MU_SAMPLED_WHITE_FRACTION when it is
-    sampled ("sampled", unbiased), LOD_MU_WHITE_FRACTION for the ambient residuals."""
-    frac = defaults.LOD_MU_SAMPLED_WHITE_FRACTION if ambient == "sampled" else defaults.LOD_MU_WHITE_FRACTION
+    sampled ("sampled", unbiased), LOD_MU_POOLED_WHITE_FRACTION when it is
+    pooled, LOD_MU_WHITE_FRACTION for the ambient residuals."""
+    if ambient == "pooled":
+        frac = defaults.LOD_MU_POOLED_WHITE_FRACTION
+    elif ambient == "sampled":
+        frac = defaults.LOD_MU_SAMPLED_WHITE_FRACTION
+    else:
+        frac = defaults.LOD_MU_WHITE_FRACTION
     return frac * exposure_white(elements, sun)

@@ -221,7 +221,7 @@ def plan_columns(et: np.ndarray, allowed: np.ndarray, min_elements: int) -> tupl
 
 
 @numba.njit(parallel=True, cache=True)
-def _thin_below(et, thr, offset):
+def _thin_below(et, thr, offset, sparsity):
     n_el, n = et.shape
     block = 64
     for b in numba.prange((n + block - 1) // block):
@@ -229,27 +229,30 @@ def _thin_below(et, thr, offset):
         m = p1 - p0
         acc = np.empty(m, np.float32)
         inv = np.empty(m, np.float32)
+        step = np.empty(m, np.float32)
         for q in range(m):
             acc[q] = offset[p0 + q]
             t = thr[p0 + q]
             inv[q] = np.float32(1.0) / t if t > 0.0 else np.float32(0.0)
+            step[q] = inv[q] / sparsity
         for r in range(n_el):
             row = et[r, p0:p1]
             for q in range(m):          # branch-free, so it vectorises
                 e = row[q]
                 dim = (e != 0.0) & (e * inv[q] < 1.0)
-                a = acc[q] + (e * inv[q] if dim else np.float32(0.0))
+                a = acc[q] + (e * step[q] if dim else np.float32(0.0))
                 fire = a >= 1.0
                 acc[q] = a - (np.float32(1.0) if fire else np.float32(0.0))
                 row[q] = np.float32(0.0) if (dim and not fire) else e
 
 
-def thin_below(et: np.ndarray, thr: np.ndarray, offset: np.ndarray) -> None:
-    """Sample the E_i < thr[p] of et (n, N) in place with probability E_i / thr
-    (systematic, in element order from offset[p] in [0, 1)): the unsampled are
-    zeroed. Weighting a sampled one by thr / E_i (weighted_sums) makes the sum
-    an unbiased estimate of the whole, every sampled ray carrying thr lux."""
-    _thin_below(et, np.asarray(thr, np.float32), np.asarray(offset, np.float32))
+def thin_below(et: np.ndarray, thr: np.ndarray, offset: np.ndarray, sparsity: float = 1.0) -> None:
+    """Sample the E_i < thr[p] of et (n, N) in place with probability
+    E_i / (sparsity * thr) (systematic, in element order from offset[p] in
+    [0, 1)): the unsampled are zeroed. Weighting a sampled one by
+    sparsity * thr / E_i (weighted_sums, kept_and_sampled) makes the sum an unbiased
+    estimate of the whole, every sampled ray carrying sparsity * thr lux."""
+    _thin_below(et, np.asarray(thr, np.float32), np.asarray(offset, np.float32), np.float32(sparsity))
 
 
 @numba.njit(parallel=True, cache=True)
@@ -284,3 +287,104 @@ def weighted_sums(et: np.ndarray, thr: np.ndarray, colour: np.ndarray) -> np.nda
     out = np.zeros((et.shape[1], 3), np.float64)
     _weighted_sums(et, np.asarray(thr, np.float32), np.ascontiguousarray(colour, np.float64), out)
     return out
+
+
+@numba.njit(parallel=True, cache=True)
+def _thin_pooled(et, thr, offset, sparsity, colour, all_, kept):
+    n_el, n = et.shape
+    block = 64
+    for b in numba.prange((n + block - 1) // block):
+        p0, p1 = b * block, min(n, (b + 1) * block)
+        m = p1 - p0
+        a0, a1, a2 = np.zeros(m, np.float32), np.zeros(m, np.float32), np.zeros(m, np.float32)
+        k0, k1, k2 = np.zeros(m, np.float32), np.zeros(m, np.float32), np.zeros(m, np.float32)
+        acc = np.empty(m, np.float32)
+        step = np.empty(m, np.float32)
+        t = thr[p0:p1]
+        for q in range(m):
+            acc[q] = offset[p0 + q]
+            step[q] = np.float32(1.0) / (sparsity * t[q]) if t[q] > 0.0 else np.float32(0.0)
+        for r in range(n_el):
+            c0, c1, c2 = colour[r, 0], colour[r, 1], colour[r, 2]
+            row = et[r, p0:p1]
+            for q in range(m):          # branch-free, so it vectorises
+                e = row[q]
+                a0[q] += e * c0
+                a1[q] += e * c1
+                a2[q] += e * c2
+                hi = e >= t[q]
+                wk = e if hi else np.float32(0.0)
+                k0[q] += wk * c0
+                k1[q] += wk * c1
+                k2[q] += wk * c2
+                dim = (e != 0.0) & (not hi)
+                x = acc[q] + (e * step[q] if dim else np.float32(0.0))
+                fire = x >= 1.0
+                acc[q] = x - (np.float32(1.0) if fire else np.float32(0.0))
+                row[q] = np.float32(0.0) if (dim and not fire) else e
+        for q in range(m):
+            all_[p0 + q, 0], all_[p0 + q, 1], all_[p0 + q, 2] = a0[q], a1[q], a2[q]
+            kept[p0 + q, 0], kept[p0 + q, 1], kept[p0 + q, 2] = k0[q], k1[q], k2[q]
+
+
+def thin_pooled(et: np.ndarray, thr: np.ndarray, offset: np.ndarray, sparsity: float,
+                colour: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """thin_below(et, thr, offset, sparsity) in the same pass as the sums it
+    would need two more passes for: returns ((N, 3), (N, 3)) float64, the sum
+    over all of et (n, N) of E_i times colour (n, 3), and over the kept E_i >= thr[p]."""
+    n = et.shape[1]
+    all_, kept = np.zeros((n, 3)), np.zeros((n, 3))
+    _thin_pooled(et, np.asarray(thr, np.float32), np.asarray(offset, np.float32), np.float32(sparsity),
+                 np.ascontiguousarray(colour, np.float32), all_, kept)
+    return all_, kept
+
+
+@numba.njit(parallel=True, cache=True)
+def _kept_and_sampled(et, vis, relative, vscale, thr, colour, luma, sparsity, kept, dim, cast):
+    n_el, n = et.shape
+    block = 64
+    for b in numba.prange((n + block - 1) // block):
+        p0, p1 = b * block, min(n, (b + 1) * block)
+        m = p1 - p0
+        k0, k1, k2 = np.zeros(m, np.float32), np.zeros(m, np.float32), np.zeros(m, np.float32)
+        d = np.zeros(m, np.float32)
+        u = np.zeros(m, np.float32)
+        t = thr[p0:p1]
+        for r in range(n_el):
+            c0, c1, c2, y = colour[r, 0], colour[r, 1], colour[r, 2], luma[r]
+            row = et[r, p0:p1]
+            seen = vis[r, p0:p1]
+            for q in range(m):
+                e = row[q]
+                if e == 0.0:
+                    continue
+                f = np.float32(seen[q]) / e if relative else np.float32(seen[q]) * vscale
+                if e >= t[q]:
+                    k0[q] += e * f * c0
+                    k1[q] += e * f * c1
+                    k2[q] += e * f * c2
+                else:
+                    d[q] += sparsity * t[q] * y * f
+                    u[q] += sparsity * t[q] * y
+        for q in range(m):
+            kept[p0 + q, 0], kept[p0 + q, 1], kept[p0 + q, 2] = k0[q], k1[q], k2[q]
+            dim[p0 + q] = d[q]
+            cast[p0 + q] = u[q]
+
+
+def kept_and_sampled(et: np.ndarray, vis: np.ndarray, thr: np.ndarray, colour: np.ndarray, luma: np.ndarray,
+                     sparsity: float, samples: int = 1,
+                     relative: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """After the cast, the pooled residual's sums over et (n, N), the E_i as
+    planned (kept >= thr[p], sampled below): ((N, 3) float64 the kept E_i
+    times their visible fraction times colour (n, 3), (N,) float64 the sampled
+    ones' visible fraction times sparsity * thr[p] times luma (n,), the
+    colours' luminance, (N,) float64 the same unshadowed). The visible fraction of a pair is vis / samples (vis:
+    uint8 hits of `samples` rays, the packet cast's count), or with relative,
+    vis / et (vis: et already scaled by visibility, the buffered cast)."""
+    n = et.shape[1]
+    kept, dim, cast = np.zeros((n, 3)), np.zeros(n), np.zeros(n)
+    _kept_and_sampled(et, vis, bool(relative), np.float32(1.0 / samples), np.asarray(thr, np.float32),
+                      np.ascontiguousarray(colour, np.float32), np.ascontiguousarray(luma, np.float32),
+                      np.float32(sparsity), kept, dim, cast)
+    return kept, dim, cast

@@ -19,7 +19,7 @@ import numpy as np
 
 from skypoint import defaults
 from skypoint.errors import InputError
-from skypoint.light.ray_kernels import count_pairs, element_rays, scale_pairs, thin_below, weighted_sums
+from skypoint.light.ray_kernels import count_pairs, element_rays, scale_pairs, kept_and_sampled, thin_below, thin_pooled, weighted_sums
 from skypoint.scene import Scene
 
 
@@ -115,7 +115,8 @@ class RaycastBackend:
 
     def __init__(self, scene: Scene, elements, sun, chunk: int = defaults.ENGINE_CHUNK_POINTS,
                  strata: int = defaults.ELEMENT_STRATA, samples: int = 1, sampled: bool = False,
-                 quality: str = "high"):
+                 quality: str = "high", pooled: bool = False,
+                 pool_sparsity: float = defaults.LOD_POOL_SPARSITY):
         from skypoint.light.sampling import class_directions, element_offsets, strata_directions
 
         self.rays = RaycastVisibility(scene, quality=quality)
@@ -136,6 +137,10 @@ class RaycastBackend:
         # E_i below this may come from an element straddling the point's plane
         self.straddle = (np.linalg.norm(self.vectors, axis=1) * spread).astype(np.float32)
         self.sampled = bool(sampled)
+        self.pooled = bool(pooled)      # skypoint/light/pooled.py
+        if not pool_sparsity >= 1.0:
+            raise ValueError(f"pool_sparsity must be >= 1, got {pool_sparsity}")
+        self.pool_sparsity = float(pool_sparsity)
         # a fixed scramble of the stratum classes (see _sampling_start)
         self.class_order = np.random.default_rng(3).permutation(strata).astype(np.float32)
 
@@ -149,48 +154,123 @@ class RaycastBackend:
         return np.argsort(groups, kind="stable")
 
     def chunk_visibility(self, points: np.ndarray, normals: np.ndarray, et: np.ndarray,
-                         thr: np.ndarray) -> dict:
+                         thr: np.ndarray, rank: np.ndarray | None = None) -> dict:
         """Shadowed sums for one chunk of N points (ordered by self.order).
 
         points (N, 3) float64, normals (N, 3) float32 unit; et (n, N) float32 the
         unshadowed E_i (lux), overwritten; thr (N,) float32: an element is
         evaluated iff E_i >= thr (0: all); with `sampled`, the others are
         sampled with probability E_i / thr (ray_kernels.thin_below) and count
-        thr each, so "vis" estimates the whole sky without bias. Returns float64
+        thr each, so "vis" estimates the whole sky without bias; with `pooled`,
+        they are sampled pool_sparsity times more sparsely and "vis" adds
+        each point's residual times its window's pooled visible fraction
+        (skypoint/light/pooled.py; rank: the points' Morton order, for its
+        windows, computed when None). Returns float64
         arrays: "vis" (N, 3) sum_i H_i E_i colour_i, "eval" (N, 3) the same
         unshadowed (None when sampled), "all" (N, 3) sum over every element, "sun" (N,) sun
         visibility in [0, 1].
         """
         from skypoint.light.sampling import point_hash
 
-        n_pts = et.shape[1]
         h = point_hash(points)
         cls = (h % np.uint32(self.strata)).astype(np.int64)
         origins = offset_origins(points, normals)
-        out = {"all": (et.T @ self.colour).astype(np.float64)}
         lod = bool(np.any(thr > 0))
-        weighted = lod and self.sampled
+        pooled = lod and self.pooled
+        weighted = lod and self.sampled and not pooled
+        if pooled:      # one pass: the sums over all and the kept elements, and the thinning
+            out = dict(zip(("all", "kept"), thin_pooled(et, thr, self._pooled_start(h),
+                                                        self.pool_sparsity, self.colour)))
+        else:
+            out = {"all": (et.T @ self.colour).astype(np.float64)}
         if weighted:
             thin_below(et, thr, self._sampling_start(h, cls))
-        elif lod:
+        elif lod and not pooled:
             et[et < thr[None, :]] = 0.0
         # eval: the kept elements unshadowed, for the ambient residuals (sampled needs none)
-        out["eval"] = None if weighted else (self._sums(et, thr, False) if lod else out["all"])
+        out["eval"] = None if weighted or pooled else (self._sums(et, thr, False) if lod else out["all"])
         if self.rays.engine == "embree":       # rays straight into packets, no ray buffer
             count = np.zeros(et.shape, np.uint8)
             for k in range(self.samples):
                 self.rays.scene.element_visibility(et, origins, normals, self.strata_dirs[k], cls, self.straddle,
                                                    self.representative, count)
-            et *= count if self.samples == 1 else count * np.float32(1.0 / self.samples)
+            if pooled:                          # the pooled sums read the hits
+                vis, relative = count, False
+            else:
+                et *= count if self.samples == 1 else count * np.float32(1.0 / self.samples)
         else:
+            planned = et.copy() if pooled else None
             self._buffered_visibility(et, origins, normals, cls)
-        out["vis"] = self._sums(et, thr, weighted)
-        if self.sun is not None:
-            lit = normals @ self.sun.direction.astype(np.float32) > 0
-            out["sun"] = self.rays.sun(origins, self.sun.direction, lit)
+            if pooled:
+                et, vis, relative = planned, et, True
+        if pooled:
+            from skypoint.light.illuminance import LUMA
+
+            kept_vis, dim_vis, dim_cast = kept_and_sampled(et, vis, thr, self.colour,
+                                                           self.colour @ LUMA.astype(np.float32),
+                                                           self.pool_sparsity, self.samples, relative)
+            out["vis"] = self._pool(points, normals, kept_vis, dim_vis, dim_cast, out["kept"], out["all"], rank)
         else:
-            out["sun"] = np.zeros(n_pts, np.float32)
+            out["vis"] = self._sums(et, thr, weighted)
+        out["sun"] = self._sun(origins, normals)
         return out
+
+    @property
+    def fused(self) -> bool:
+        """Whether LOD chunks go through pooled_chunk (the pooled residual on Embree, one sample)."""
+        return self.pooled and self.rays.engine == "embree" and self.samples == 1
+
+    def pooled_chunk(self, points: np.ndarray, normals: np.ndarray, thr: np.ndarray,
+                     rank: np.ndarray | None = None) -> dict:
+        """chunk_visibility with the pooled residual, in one compiled loop
+        (skypoint/light/pooled.py pooled_cast): no (elements x points) array."""
+        from skypoint.light.illuminance import LUMA
+        from skypoint.light.pooled import pooled_cast
+        from skypoint.light.sampling import point_hash
+
+        h = point_hash(points)
+        cls = (h % np.uint32(self.strata)).astype(np.int64)
+        origins = offset_origins(points, normals)
+        all_, kept_all, kept_vis, dim_vis, dim_cast = pooled_cast(
+            self.rays.scene, self.vectors, self.colour, self.colour @ LUMA.astype(np.float32), origins, normals,
+            self.strata_dirs[0], cls, self.straddle, self.representative, thr, self._pooled_start(h),
+            self.pool_sparsity)
+        return {"all": all_, "eval": None, "sun": self._sun(origins, normals),
+                "vis": self._pool(points, normals, kept_vis, dim_vis, dim_cast, kept_all, all_, rank)}
+
+    def _sun(self, origins: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        """(N,) float32 sun visibility in [0, 1] (0 facing away, or without a sun)."""
+        if self.sun is None:
+            return np.zeros(len(origins), np.float32)
+        lit = normals @ self.sun.direction.astype(np.float32) > 0
+        return self.rays.sun(origins, self.sun.direction, lit)
+
+    def _pool(self, points: np.ndarray, normals: np.ndarray, kept_vis: np.ndarray, dim_vis: np.ndarray,
+              dim_cast: np.ndarray, kept_all: np.ndarray, all_: np.ndarray, rank: np.ndarray | None) -> np.ndarray:
+        """(N, 3) the kept elements' shadowed sum kept_vis plus the residual
+        all_ - kept_all scaled by the pooled visible fraction of the sampled
+        residual rays (luminance: dim_vis of the visible, dim_cast of all), or
+        where the window cast none, by the kept elements' visible fraction."""
+        from skypoint.light.illuminance import LUMA
+        from skypoint.light.pooled import pooled_fraction
+
+        residual = np.maximum(all_ - kept_all, 0.0)
+        frac = pooled_fraction(points, normals, dim_vis, dim_cast, defaults.LOD_POOL_WINDOW,
+                               defaults.LOD_POOL_REACH_M, rank)
+        none = np.isnan(frac)
+        if np.any(none):
+            k_all, k_vis = kept_all[none] @ LUMA, kept_vis[none] @ LUMA
+            frac[none] = np.where(k_all > 0, k_vis / np.where(k_all > 0, k_all, 1.0), 1.0)
+        return kept_vis + residual * frac[:, None]
+
+    @staticmethod
+    def _pooled_start(h: np.ndarray) -> np.ndarray:
+        """(N,) float32 in [0, 1): the pooled residual's sampling starts, from
+        hash bits independent of the stratum class. _sampling_start's
+        class-aligned starts would tie which strata of an element a window
+        samples to which points fire on it, and the window's average would
+        weigh an edge element's strata unevenly (+1.1 % on a canyon floor)."""
+        return ((h >> np.uint32(8)).astype(np.float32) / np.float32(2**24)).astype(np.float32)
 
     def _sampling_start(self, h: np.ndarray, cls: np.ndarray) -> np.ndarray:
         """(N,) float32 in [0, 1): where each point's systematic sampling of its

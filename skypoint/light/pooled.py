@@ -1,0 +1,192 @@
+"""The pooled LOD residual (raycast): neighbouring points of one plane share
+the visible fraction of the sky elements LOD drops.
+
+LOD keeps a point's brightest elements (paper §3.3) and the residual R_p of
+the rest has to be estimated. The sampled residual (the raycast default)
+samples the dropped elements at each point with probability E_i / T: without
+bias, but a point's own few samples are noisy, so it needs T small, i.e. many
+rays. Visibility of the dimmer sky varies over the scale of the distance to
+the occluders, metres, while database points lie centimetres apart, so here a
+point's dropped elements are sampled `sparsity` times more sparsely and its
+residual is
+
+    R_p * sum_q D_q / sum_q C_q,
+
+a ratio estimator over the points q of its window (LOD_POOL_WINDOW points
+around it in (plane orientation, Morton) order, of the same orientation and
+within LOD_POOL_REACH_M): C_q is the light q's sampled rays would bring
+unshadowed, D_q what the visible ones bring. A plane that sees the whole
+residual gets exactly R_p; a window that cast no residual ray gets the
+visible fraction of its kept elements. The still renderer's --lod-pool is the same idea in pixels.
+The window lies inside one engine chunk, so a point's value depends (within
+the sampling noise) on which points are coloured with it.
+
+With the Embree engine one compiled loop (pooled_cast) does a chunk's whole
+evaluation: per block of points and element it forms E_i = max(0, n . v_i),
+sums it, keeps or samples it (the systematic rule of ray_kernels.thin_below)
+and casts the rays in packets, with no (elements x points) array: at ~0.2 of
+LOD off's rays, the passes over that array would cost as much as the rays.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from skypoint.jit import numba
+from skypoint.light.embree import PACKET, _new_packet, _trace_packet
+from skypoint.light.ray_kernels import element_direction
+
+#: Points per task of pooled_cast: a task loops over every element for its
+#: points, so the per-point sums and sampling states stay private to it.
+CAST_BLOCK = 1024
+
+
+@numba.njit(cache=True)
+def _flush(occluded16, scene, pk, valid, k, lane, weight, kept_lane, y, vis, dim, c0, c1, c2):
+    """Trace k lanes; add each visible one's weight to vis (kept, RGB) or dim (sampled, luminance)."""
+    _trace_packet(occluded16, scene, pk, valid, k)
+    for j in range(k):
+        if pk[128 + j] >= np.float32(0.0):
+            q = lane[j]
+            if kept_lane[j]:
+                vis[q, 0] += weight[j] * c0
+                vis[q, 1] += weight[j] * c1
+                vis[q, 2] += weight[j] * c2
+            else:
+                dim[q] += weight[j] * y
+
+
+@numba.njit(parallel=True, cache=True)
+def _pooled_cast(occluded16, scene, vectors, colour, luma, origins, normals, table, cls, straddle, representative,
+                 thr, start, sparsity, out_all, out_kept, out_vis, out_dim, out_cast):
+    n = len(origins)
+    n_el = len(vectors)
+    blocks = (n + CAST_BLOCK - 1) // CAST_BLOCK
+    for blk in numba.prange(blocks):
+        p0, p1 = blk * CAST_BLOCK, min(n, (blk + 1) * CAST_BLOCK)
+        m = p1 - p0
+        all_ = np.zeros((m, 3))
+        kept = np.zeros((m, 3))
+        vis = np.zeros((m, 3))
+        dim = np.zeros(m)
+        cast = np.zeros(m)
+        acc = np.empty(m, np.float32)
+        step = np.empty(m, np.float32)
+        for q in range(m):
+            acc[q] = start[p0 + q]
+            t = thr[p0 + q]
+            step[q] = np.float32(1.0) / (sparsity * t) if t > 0.0 else np.float32(0.0)
+        pk, valid = _new_packet()
+        lane = np.empty(PACKET, np.int64)
+        weight = np.empty(PACKET, np.float32)
+        kept_lane = np.empty(PACKET, np.bool_)
+        for r in range(n_el):
+            vx, vy, vz = vectors[r, 0], vectors[r, 1], vectors[r, 2]
+            c0, c1, c2, y = colour[r, 0], colour[r, 1], colour[r, 2], luma[r]
+            k = 0
+            for q in range(m):
+                p = p0 + q
+                e = max(np.float32(0.0), normals[p, 0] * vx + normals[p, 1] * vy + normals[p, 2] * vz)
+                if e == 0.0:
+                    continue
+                all_[q, 0] += e * c0
+                all_[q, 1] += e * c1
+                all_[q, 2] += e * c2
+                t = thr[p]
+                if e >= t:                  # kept: counts its E_i
+                    kept[q, 0] += e * c0
+                    kept[q, 1] += e * c1
+                    kept[q, 2] += e * c2
+                    weight[k], kept_lane[k] = e, True
+                else:                       # dropped: sampled with probability E_i / (sparsity * t)
+                    x = acc[q] + e * step[q]
+                    if x < 1.0:
+                        acc[q] = x
+                        continue
+                    acc[q] = x - np.float32(1.0)
+                    weight[k], kept_lane[k] = sparsity * t, False
+                    cast[q] += sparsity * t * y
+                dx, dy, dz = element_direction(r, p, e, normals, table, cls, straddle, representative)
+                pk[k], pk[16 + k], pk[32 + k] = origins[p, 0], origins[p, 1], origins[p, 2]
+                pk[64 + k], pk[80 + k], pk[96 + k] = dx, dy, dz
+                lane[k] = q
+                k += 1
+                if k == PACKET:
+                    _flush(occluded16, scene, pk, valid, k, lane, weight, kept_lane, y, vis, dim, c0, c1, c2)
+                    k = 0
+            if k > 0:
+                _flush(occluded16, scene, pk, valid, k, lane, weight, kept_lane, y, vis, dim, c0, c1, c2)
+        out_all[p0:p1] = all_
+        out_kept[p0:p1] = kept
+        out_vis[p0:p1] = vis
+        out_dim[p0:p1] = dim
+        out_cast[p0:p1] = cast
+
+
+def pooled_cast(embree_scene, vectors: np.ndarray, colour: np.ndarray, luma: np.ndarray, origins: np.ndarray,
+                normals: np.ndarray, table: np.ndarray, cls: np.ndarray, straddle: np.ndarray,
+                representative: np.ndarray, thr: np.ndarray, start: np.ndarray, sparsity: float):
+    """One chunk's sky sums with the sampled residual, cast through Embree packets.
+
+    vectors (n, 3) v_i, colour (n, 3), luma (n,) the colours' luminance;
+    origins, normals (N, 3) float32; table, cls, straddle, representative: the
+    ray directions (ray_kernels.element_direction); thr (N,) the kept
+    threshold, start (N,) the sampling starts in [0, 1). Returns float64
+    (all (N, 3) sum of E_i colour_i, kept (N, 3) the same over E_i >= thr,
+    vis (N, 3) the visible kept, dim (N,) the visible sampled luminance, each
+    sampled ray counting sparsity * thr, cast (N,) the same for every sampled ray).
+    """
+    n = len(origins)
+    out = (np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n), np.zeros(n))
+    _pooled_cast(embree_scene._occluded16, int(embree_scene.scene), np.ascontiguousarray(vectors, np.float32),
+                 np.ascontiguousarray(colour, np.float32), np.ascontiguousarray(luma, np.float32), origins,
+                 np.ascontiguousarray(normals, np.float32), np.ascontiguousarray(table, np.float32), cls,
+                 np.asarray(straddle, np.float32), np.ascontiguousarray(representative, np.float32),
+                 np.asarray(thr, np.float32), np.asarray(start, np.float32), np.float32(sparsity), *out)
+    return out
+
+
+@numba.njit(parallel=True, cache=True)
+def _window_ratio(order, key, pos, num, den, half, reach2, out):
+    n = len(order)
+    for a in numba.prange(n):
+        i = order[a]
+        sn, sd = 0.0, 0.0
+        for b in range(max(0, a - half), min(n, a + half + 1)):
+            j = order[b]
+            if key[j] != key[i]:
+                continue
+            dx, dy, dz = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
+            if dx * dx + dy * dy + dz * dz <= reach2:
+                sn += num[j]
+                sd += den[j]
+        out[i] = sn / sd if sd > 0.0 else np.nan
+
+
+def plane_key(normals: np.ndarray) -> np.ndarray:
+    """(N,) int64: points of one plane orientation (normals within ~0.01) share a key."""
+    q = np.round(np.asarray(normals, np.float64) * 100).astype(np.int64) + 128
+    return q[:, 0] + 256 * q[:, 1] + 65536 * q[:, 2]
+
+
+def pooled_fraction(points: np.ndarray, normals: np.ndarray, visible: np.ndarray, cast: np.ndarray,
+                    window: int, reach: float, rank: np.ndarray | None = None) -> np.ndarray:
+    """(N,) visible fraction of each point's residual, pooled over its window.
+
+    points (N, 3) m, normals (N, 3); visible (N,) D_p, cast (N,) C_p (lux); window: points in the window (odd); reach: m from the point; rank: (N,) the points' order
+    along a Morton curve (computed when None). A point whose window has no
+    residual ray gets NaN (the caller chooses).
+    """
+    from skypoint.light.illuminance import morton_order
+
+    n = len(points)
+    out = np.ones(n)
+    if n == 0:
+        return out
+    key = plane_key(normals)
+    if rank is None:
+        rank = np.empty(n, np.int64)
+        rank[morton_order(np.asarray(points, np.float64))] = np.arange(n)
+    order = np.lexsort((rank, key))
+    _window_ratio(order, key, np.ascontiguousarray(points, np.float64), np.asarray(visible, np.float64),
+                  np.asarray(cast, np.float64), int(window) // 2, float(reach) ** 2, out)
+    return out
