@@ -85,3 +85,23 @@ def test_unknown_ray_engine(value, message, sample, tmp_path, capsys, monkeypatc
     lines = cap.err.strip().splitlines()
     assert code == 2 and len(lines) == 1 and message in lines[0]
     assert not out.exists()
+
+
+def test_lod_residual_option(sample, tmp_path, capsys):
+    n = 400
+    pts = np.column_stack([np.linspace(-2, 2, n), np.zeros(n), np.zeros(n)])
+    np.savez(tmp_path / "in.npz", points=pts, normals=np.tile([0, 0, 1.0], (n, 1)), distance=np.full(n, 20.0),
+             footprint=np.full(n, 1e-4), cos_view=np.full(n, 0.5))
+    args = ["illuminance", str(sample / "scene.obj"), "--sky", str(sample / "sky.toml"),
+            "--points", str(tmp_path / "in.npz"), "--samples", "1"]
+    outs = {}
+    for residual in ("sampled", "pooled"):
+        outs[residual] = tmp_path / f"{residual}.npz"
+        main(args + ["--out", str(outs[residual]), "--backend", "raycast", "--lod-residual", residual])
+    a, b = (np.load(outs[r]) for r in ("sampled", "pooled"))
+    assert np.all(b["elements_used"] == 16) and np.all(a["elements_used"] >= 16)
+    assert abs(b["sky_lux"].mean() / a["sky_lux"].mean() - 1) < 0.02
+    code, cap = run(args + ["--out", str(tmp_path / "g.npz"), "--backend", "gpu", "--lod-residual", "pooled"], capsys)
+    lines = cap.err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and "pooled LOD residual needs the raycast backend" in lines[0]
+    assert not (tmp_path / "g.npz").exists()

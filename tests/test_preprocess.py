@@ -241,3 +241,31 @@ def test_camera_inside_geometry_cli(tmp_path, capsys):
     assert "points" in capsys.readouterr().out
     with open_database(tmp_path / "in.db") as db:
         assert db.frames_done == 3 and db.n_points >= 32 * 24
+
+
+def test_pooled_residual_is_its_own_colouring(small_boxes, tmp_path, capsys):
+    """--lod-residual pooled colours the database as a colouring of its own
+    (its key differs from the default LOD's), named in `skypoint info`, and
+    lights every point within physical bounds."""
+    from skypoint.cli.main import main
+
+    d = _sample_dir(small_boxes, tmp_path / "s", (64, 64))
+    sky = d / "sky.toml"
+    db = tmp_path / "p.db"
+    base = ["preprocess", str(d / "scene.obj"), "--path", str(d / "path.json"), "--sky", str(sky), "--db", str(db),
+            "--backend", "raycast", "--quiet"]
+    main(base)
+    main(base + ["--lod-residual", "pooled"])
+    capsys.readouterr()
+    with open_database(db) as dbh:
+        info = dbh.info()
+        keys = [c["key"] for c in info["colourings"]]
+        assert len(set(keys)) == 2 and all(c["completed"] for c in info["colourings"])
+        assert info["colourings"][1]["backend"] == "raycast, pooled residual"
+        sampled, pooled = (dbh.read(["sky_lux"], colouring=k)["sky_lux"] for k in keys)
+    assert np.all(pooled >= 0) and np.all(pooled <= 15000.0 * 1.01)
+    # the same light up to the estimators' sampling noise
+    assert abs(pooled.mean() / sampled.mean() - 1) < 0.01
+    # a second run finds it coloured
+    main(base + ["--lod-residual", "pooled"])
+    assert "already coloured" in capsys.readouterr().out

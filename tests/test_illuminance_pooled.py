@@ -1,0 +1,143 @@
+"""The pooled LOD residual (skypoint/light/pooled.py) against physics and
+against the other ways of evaluating the same light.
+
+Tolerances: ILLUMINANCE_ANALYTIC_REL_TOL (1 %) for analytic answers, as in
+test_illuminance_analytic.py; the pooled estimate is compared with LOD off
+(one jittered ray per element) by how far each is from a converged reference,
+since LOD off's own sampling noise (~1.6 % on the boxes) is larger than what
+pooling changes.
+"""
+from __future__ import annotations
+
+import tomllib
+
+import numpy as np
+import pytest
+
+from skypoint.defaults import ILLUMINANCE_ANALYTIC_REL_TOL as TOL
+from skypoint.errors import InputError
+from skypoint.light.illuminance import IlluminanceEngine
+from skypoint.light.lod import unique_rows
+from skypoint.light.pooled import plane_key, pooled_fraction
+from skypoint.light.result import LodInputs
+from skypoint.light.viewpoints import points_from_path
+from skypoint.samples.boxes import boxes_sample
+from skypoint.sky import make_sky, sky_from_dict, split_sky
+from test_light_helpers import canyon, far_triangle
+
+L = 1000.0   # cd/m^2
+
+
+@pytest.fixture(scope="module")
+def uniform():
+    return split_sky(make_sky("uniform", zenith_luminance=L), elements=471)
+
+
+def axis_points(n: int = 3000, half: float = 15.0):
+    """n ground points 1 cm apart along the x axis, facing up, with LOD inputs
+    of a point seen from 20 m (LOD drops all but the brightest elements)."""
+    pts = np.column_stack([np.linspace(-half, half, n), np.zeros(n), np.zeros(n)])
+    return pts, np.tile([0, 0, 1.0], (n, 1)), LodInputs(np.full(n, 20.0), np.full(n, 1e-4), np.full(n, 0.5))
+
+
+@pytest.fixture(scope="module")
+def dense_boxes():
+    """A small boxes scene with database-like point density (every 4th pixel)."""
+    s = boxes_sample(3000, seed=2)
+    sky = sky_from_dict(tomllib.loads(s.sky_toml))
+    return s.scene, split_sky(sky, elements=471), sky.sun, points_from_path(s.scene, s.path, stride=4, frames=4)
+
+
+def test_pooled_open_plane_is_exact(uniform):
+    pts, nrm, lod = axis_points(500)
+    r = IlluminanceEngine(far_triangle(), uniform, None, backend="raycast", ambient="pooled").evaluate(pts, nrm, lod)
+    # every residual ray sees the sky: the pooled fraction is 1, the sum pi L
+    np.testing.assert_allclose(r.sky_lux, np.pi * L, rtol=1e-6)
+    assert np.all(r.elements_used == 16)
+
+
+def test_pooled_canyon_floor_is_unbiased_and_less_noisy_than_lod_off(uniform):
+    height = width = 10.0
+    expected = np.pi * L * width / np.sqrt(width**2 + 4 * height**2)
+    pts, nrm, lod = axis_points()
+    eng = IlluminanceEngine(canyon(width, height, 400.0), uniform, None, backend="raycast", ambient="pooled")
+    off, on = eng.evaluate(pts, nrm), eng.evaluate(pts, nrm, lod)
+    # every point on the axis has the same view factor: the mean is the view
+    # factor within the sampling budget, and pooling the residual over the
+    # window leaves each point nearer to it than one ray per element does
+    assert on.sky_lux.mean() == pytest.approx(expected, rel=TOL)
+    err_on, err_off = (np.abs(r.sky_lux / expected - 1) for r in (on, off))
+    assert np.percentile(err_on, 95) < np.percentile(err_off, 95)
+
+
+def test_pooled_is_no_farther_from_a_converged_reference_than_lod_off(dense_boxes):
+    scene, el, sun, vp = dense_boxes
+    sub = np.sort(np.random.default_rng(0).choice(len(vp.points), 3000, replace=False))
+    ref = IlluminanceEngine(scene, el, sun, backend="raycast", samples=16).evaluate(vp.points[sub], vp.normals[sub])
+    eng = IlluminanceEngine(scene, el, sun, backend="raycast", ambient="pooled")
+    off, on = eng.evaluate(vp.points, vp.normals), eng.evaluate(vp.points, vp.normals, vp.lod)
+
+    def err(r) -> float:
+        return float(np.mean(np.abs(r.sky_lux[sub] - ref.sky_lux) / ref.sky_lux))
+
+    # 1.63 % (LOD off) against 1.34 % (pooled) when this was written
+    assert err(on) <= err(off)
+    assert on.elements_used.mean() <= 16
+    np.testing.assert_array_equal(on.sun_lux, off.sun_lux)
+
+
+def test_pooled_packet_loop_matches_the_buffered_path(dense_boxes, monkeypatch):
+    scene, el, sun, vp = dense_boxes
+    fused = IlluminanceEngine(scene, el, sun, backend="raycast", ambient="pooled")
+    assert fused.visibility.fused
+    a = fused.evaluate(vp.points, vp.normals, vp.lod)
+    monkeypatch.setenv("SKYPOINT_RAY_ENGINE", "open3d")
+    buffered = IlluminanceEngine(scene, el, sun, backend="raycast", ambient="pooled")
+    assert not buffered.visibility.fused
+    b = buffered.evaluate(vp.points, vp.normals, vp.lod)
+    # the same rays and samples; E_i formed in the loop may round a tie at the
+    # threshold the other way, which moves a few points by one element's share
+    rel = np.abs(a.sky_lux - b.sky_lux) / b.sky_lux
+    assert np.mean(rel <= 1e-5) >= 0.999 and rel.max() < 0.01
+
+
+def test_pooled_with_several_samples_per_element(dense_boxes):
+    scene, el, sun, vp = dense_boxes
+    sub = slice(0, 8000)
+    lod = LodInputs(vp.lod.distance[sub], vp.lod.footprint[sub], vp.lod.cos_view[sub])
+    one = IlluminanceEngine(scene, el, sun, backend="raycast", ambient="pooled").evaluate(
+        vp.points[sub], vp.normals[sub], lod)
+    four = IlluminanceEngine(scene, el, sun, backend="raycast", ambient="pooled", samples=4).evaluate(
+        vp.points[sub], vp.normals[sub], lod)
+    ref = IlluminanceEngine(scene, el, sun, backend="raycast", samples=16).evaluate(vp.points[sub], vp.normals[sub])
+    err = [np.mean(np.abs(r.sky_lux - ref.sky_lux) / ref.sky_lux) for r in (one, four)]
+    assert err[1] < err[0]
+
+
+def test_pooled_fraction_pools_one_plane_within_reach():
+    pts = np.array([[0, 0, 0], [0.1, 0, 0], [0.2, 0, 0], [5.0, 0, 0], [0.1, 0, 0]], float)
+    nrm = np.array([[0, 0, 1]] * 4 + [[1, 0, 0]], float)
+    vis = np.array([1.0, 0.0, 1.0, 0.0, 2.0])
+    cast = np.array([1.0, 1.0, 1.0, 1.0, 4.0])
+    f = pooled_fraction(pts, nrm, vis, cast, window=9, reach=0.5)
+    # the first three pool with each other (2 of 3); the far point and the
+    # other orientation only with themselves
+    np.testing.assert_allclose(f, [2 / 3, 2 / 3, 2 / 3, 0.0, 0.5])
+    assert np.isnan(pooled_fraction(pts[:1], nrm[:1], np.zeros(1), np.zeros(1), 9, 0.5)[0])
+    assert plane_key(nrm)[0] != plane_key(nrm)[4]
+
+
+def test_unique_rows_matches_numpy():
+    rng = np.random.default_rng(1)
+    a = (rng.integers(0, 6, (5000, 3)) / 5.0).astype(np.float32)
+    uniq, first, inverse = unique_rows(a)
+    ref = np.unique(a, axis=0)
+    assert len(uniq) == len(ref)
+    np.testing.assert_array_equal(uniq[inverse], a)
+    np.testing.assert_array_equal(a[first], uniq)
+
+
+@pytest.mark.gl
+def test_pooled_needs_the_raycast_backend(uniform):
+    with pytest.raises(InputError, match="pooled LOD residual needs the raycast backend"):
+        IlluminanceEngine(far_triangle(), uniform, None, backend="gpu", ambient="pooled")
