@@ -102,6 +102,9 @@ def database_experiment(scene, sky, sky_toml, path, n_elements: int, db_path: Pa
         return float(np.mean(np.abs(e - e_full)[ok] / e_full[ok])), float(sky.mean())
 
     (lod_err, lod_sky_err), (pool_err, pool_sky_err) = errors(lod_cols), errors(pool_cols)
+    reference = reference_errors(scene, sky, n_elements, db_path, {k: c["sky_lux"] for k, c in
+                                                                  ((True, lod_cols), (False, full_cols),
+                                                                   ("pooled", pool_cols))})
     source = open_source(db_path, keys[True])
     # best of 3 alternating runs each, so another process's load hits both alike
     runs = [(benchmark(source, "compute"), benchmark(source, "points")) for _ in range(3)]
@@ -113,11 +116,36 @@ def database_experiment(scene, sky, sky_toml, path, n_elements: int, db_path: Pa
             "colour_lod_mean_rel_err": lod_err, "colour_lod_sky_mean_rel_err": lod_sky_err,
             "colour_pooled_s": pool_colour, "colour_pooled_speedup": full_colour / max(pool_colour, 1e-9),
             "colour_pooled_mean_rel_err": pool_err, "colour_pooled_sky_mean_rel_err": pool_sky_err,
+            "colour_nolod_ref_err": reference[False], "colour_lod_ref_err": reference[True],
+            "colour_pooled_ref_err": reference["pooled"],
             "elements_used_lod": float(lod_cols["elements_used"].mean()),
             "elements_used_nolod": float(full_cols["elements_used"].mean()),
             "playback_fps": fast["fps"], "playback_naive_fps": naive["fps"],
             "playback_ratio": fast["fps"] / naive["fps"], "db_bytes": os.path.getsize(db_path),
             "points_per_frame": per_frame, "_db_keys": keys}
+
+
+def reference_errors(scene, sky, n_elements: int, db_path: Path, sky_lux: dict, sample: int = 20_000) -> dict:
+    """Mean |dE|/E of sky lux of each colouring (sky_lux: {name: (N,) per
+    point}) against a converged reference, 16 rays per element, on a random
+    sample of the database's points: LOD off's own noise is what LOD errors
+    are measured against, so this says how far each is from the light itself."""
+    from skypoint.db import open_database
+    from skypoint.light.illuminance import IlluminanceEngine
+    from skypoint.sky import split_sky
+
+    with open_database(db_path, "r") as db:
+        cols = db.read(["position", "normal"])
+    idx = np.sort(np.random.default_rng(1).choice(len(cols["position"]), min(sample, len(cols["position"])),
+                                                  replace=False))
+    engine = IlluminanceEngine(scene, split_sky(sky, elements=n_elements), sky.sun, backend="raycast", samples=16)
+    try:
+        ref = engine.evaluate(cols["position"][idx].astype(np.float64), cols["normal"][idx].astype(np.float64))
+    finally:
+        engine.close()
+    ok = ref.sky_lux > 1.0
+    return {k: float(np.mean(np.abs(v[idx].astype(np.float64) - ref.sky_lux)[ok] / ref.sky_lux[ok]))
+            for k, v in sky_lux.items()}
 
 
 def mu_sweep(scene, sky, path, elements, db_path: Path, keys: dict, factors=(1 / 32, 1 / 8, 1 / 2, 1, 2, 8, 64),
@@ -234,6 +262,9 @@ ROWS = [("points", "points acquired", "{:,.0f}"), ("acquire_s", "acquisition (s)
         ("colour_pooled_speedup", "colouring pooled LOD speed-up (×)", "{:.2f}"),
         ("colour_pooled_mean_rel_err", "colouring pooled LOD mean \\|ΔE\\|/E (sky + sun)", "{:.2%}"),
         ("colour_pooled_sky_mean_rel_err", "colouring pooled LOD mean \\|ΔE\\|/E (sky only)", "{:.2%}"),
+        ("colour_nolod_ref_err", "sky lux from a converged reference¹, no LOD", "{:.2%}"),
+        ("colour_lod_ref_err", "sky lux from a converged reference¹, LOD", "{:.2%}"),
+        ("colour_pooled_ref_err", "sky lux from a converged reference¹, pooled LOD", "{:.2%}"),
         ("playback_fps", "point playback (fps)", "{:.1f}"), ("playback_naive_fps", "naive GL_POINTS (fps)", "{:.1f}"),
         ("playback_ratio", "playback / naive (×)", "{:.2f}"),
         ("rerender_s_per_frame", "re-render one frame directly (s)", "{:.1f}"),
@@ -264,7 +295,9 @@ def results_markdown(all_results: dict[str, dict], out: Path = HERE) -> str:
             v = all_results[n].get(key)
             cells.append(fmt.format(v) if isinstance(v, (int, float)) and np.isfinite(v) else "—")
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    lines += ["", "## Machines", ""]
+    lines += ["", "¹ Mean \\|ΔE\\|/E of sky lux against 16 rays per element on 20,000 of the database's points "
+              "(the LOD errors above are against no LOD, itself one jittered ray per element).",
+              "", "## Machines", ""]
     for n in names:
         m = all_results[n].get("machine", {})
         w = all_results[n].get("workload", {})

@@ -297,14 +297,16 @@ LOD_MU_SAMPLED_WHITE_FRACTION: float = 1.0 / 4.0
 #: (each sampled ray carrying that many times the threshold), and a point's
 #: residual visible fraction is pooled over LOD_POOL_WINDOW points of its
 #: plane orientation, in Morton order, within LOD_POOL_REACH_M.
-#: bench/lod_estimators.py (boxes, 3 runs of 40k points, every point keeping
-#: its 16 brightest elements): sparsity 2 and a 128-point window cast ~0.2 of
-#: LOD off's rays and land 0.9-1.9 % from a converged 16-ray reference, where
-#: LOD off is 1.3-2.6 %; sparsity 4 casts ~0.13 at 1.1-2.7 %.
+#: `python bench/illuminance.py` (boxes, 619k points, every point keeping its
+#: 16 brightest elements), mean |dE|/E of sky lux from a converged 16-ray
+#: reference, where LOD off is 1.57 %: a 129-point window within 0.5 m gave
+#: 0.97 / 1.14 / 1.29 % at sparsity 1 / 2 / 3 (2.3x / 3.3x / 3.8x faster than
+#: LOD off); 257 points within 1 m, 1.05 % at sparsity 2 in the same time;
+#: 513 points, 1.01 % but 10 % slower; reach 2 m, 1.22 % (the shadows change).
 LOD_POOL_SPARSITY: float = 2.0
+LOD_POOL_WINDOW: int = 257
+LOD_POOL_REACH_M: float = 1.0
 #: Default mu of the pooled residual, a fraction of the exposure white so
-#: large that every point keeps only its LOD_MIN_ELEMENTS brightest elements:
-#: the pooled estimate was no worse there than with more kept (bench/lod_estimators.py).
+#: large that every point keeps only its LOD_MIN_ELEMENTS brightest elements
+#: (with more kept, bench/lod_estimators.py found the pooled estimate no better).
 LOD_MU_POOLED_WHITE_FRACTION: float = 1e6
-LOD_POOL_WINDOW: int = 129
-LOD_POOL_REACH_M: float = 0.5

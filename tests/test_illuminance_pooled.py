@@ -96,9 +96,10 @@ def test_pooled_packet_loop_matches_the_buffered_path(dense_boxes, monkeypatch):
     assert not buffered.visibility.fused
     b = buffered.evaluate(vp.points, vp.normals, vp.lod)
     # the same rays and samples; E_i formed in the loop may round a tie at the
-    # threshold the other way, which moves a few points by one element's share
+    # threshold the other way: that point moves by about one element's share,
+    # its window's points by a window's share of one sample
     rel = np.abs(a.sky_lux - b.sky_lux) / b.sky_lux
-    assert np.mean(rel <= 1e-5) >= 0.999 and rel.max() < 0.01
+    assert np.median(rel) < 1e-6 and np.mean(rel) < 1e-5 and rel.max() < 0.01
 
 
 def test_pooled_with_several_samples_per_element(dense_boxes):

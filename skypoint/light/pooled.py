@@ -146,20 +146,25 @@ def pooled_cast(embree_scene, vectors: np.ndarray, colour: np.ndarray, luma: np.
 
 
 @numba.njit(parallel=True, cache=True)
-def _window_ratio(order, key, pos, num, den, half, reach2, out):
-    n = len(order)
+def _window_ratio(key, pos, num, den, half, reach2, out):
+    """Over points sorted by (key, Morton rank): out[a] = the ratio of the sums
+    of num and den over the window of a that shares its key and lies within reach."""
+    n = len(key)
+    start = np.empty(n, np.int64)       # first index of each point's key run
+    for a in range(n):
+        start[a] = start[a - 1] if a > 0 and key[a] == key[a - 1] else a
+    stop = np.empty(n, np.int64)        # one past the last
+    for a in range(n - 1, -1, -1):
+        stop[a] = stop[a + 1] if a < n - 1 and key[a] == key[a + 1] else a + 1
     for a in numba.prange(n):
-        i = order[a]
+        x, y, z = pos[a, 0], pos[a, 1], pos[a, 2]
         sn, sd = 0.0, 0.0
-        for b in range(max(0, a - half), min(n, a + half + 1)):
-            j = order[b]
-            if key[j] != key[i]:
-                continue
-            dx, dy, dz = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
+        for b in range(max(start[a], a - half), min(stop[a], a + half + 1)):
+            dx, dy, dz = pos[b, 0] - x, pos[b, 1] - y, pos[b, 2] - z
             if dx * dx + dy * dy + dz * dz <= reach2:
-                sn += num[j]
-                sd += den[j]
-        out[i] = sn / sd if sd > 0.0 else np.nan
+                sn += num[b]
+                sd += den[b]
+        out[a] = sn / sd if sd > 0.0 else np.nan
 
 
 def plane_key(normals: np.ndarray) -> np.ndarray:
@@ -172,8 +177,9 @@ def pooled_fraction(points: np.ndarray, normals: np.ndarray, visible: np.ndarray
                     window: int, reach: float, rank: np.ndarray | None = None) -> np.ndarray:
     """(N,) visible fraction of each point's residual, pooled over its window.
 
-    points (N, 3) m, normals (N, 3); visible (N,) D_p, cast (N,) C_p (lux); window: points in the window (odd); reach: m from the point; rank: (N,) the points' order
-    along a Morton curve (computed when None). A point whose window has no
+    points (N, 3) m, normals (N, 3); visible (N,) D_p, cast (N,) C_p (lux);
+    window: points in the window (odd); reach: m from the point; rank: (N,)
+    the points' order along a Morton curve (computed when None). A point whose window has no
     residual ray gets NaN (the caller chooses).
     """
     from skypoint.light.illuminance import morton_order
@@ -187,6 +193,11 @@ def pooled_fraction(points: np.ndarray, normals: np.ndarray, visible: np.ndarray
         rank = np.empty(n, np.int64)
         rank[morton_order(np.asarray(points, np.float64))] = np.arange(n)
     order = np.lexsort((rank, key))
-    _window_ratio(order, key, np.ascontiguousarray(points, np.float64), np.asarray(visible, np.float64),
-                  np.asarray(cast, np.float64), int(window) // 2, float(reach) ** 2, out)
+    sorted_out = np.empty(n)
+    local = np.asarray(points, np.float64)[order]
+    local = (local - local[0]).astype(np.float32)      # float32 near the origin (city coordinates)
+    _window_ratio(key[order], local,
+                  np.asarray(visible, np.float64)[order], np.asarray(cast, np.float64)[order], int(window) // 2,
+                  float(reach) ** 2, sorted_out)
+    out[order] = sorted_out
     return out
