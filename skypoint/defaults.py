@@ -307,6 +307,14 @@ LOD_POOL_SPARSITY: float = 2.0
 LOD_POOL_WINDOW: int = 257
 LOD_POOL_REACH_M: float = 1.0
 #: Default mu of the pooled residual, a fraction of the exposure white so
-#: large that every point keeps only its LOD_MIN_ELEMENTS brightest elements
-#: (with more kept, bench/lod_estimators.py found the pooled estimate no better).
+#: large that every point keeps only its LOD_POOL_MIN_ELEMENTS brightest
+#: elements (with more kept, bench/lod_estimators.py found the pooled estimate
+#: no better).
 LOD_MU_POOLED_WHITE_FRACTION: float = 1e6
+#: The pooled residual's LOD_MIN_ELEMENTS: a kept element's one jittered ray
+#: is noisier than the pooled estimate, so keeping fewer is both faster and
+#: nearer the reference (boxes, sparsity 2, 257 points within 1 m: 16 kept,
+#: 1.05 % from the converged reference; 8, 0.97 %; 4, 0.89 % and ~25 %
+#: faster; farther from LOD off, 1.49 -> 1.70 %, whose noise it no longer
+#: shares for the kept ones). At least 1: the threshold sets the sampling rate.
+LOD_POOL_MIN_ELEMENTS: int = 4

@@ -99,7 +99,7 @@ def test_lod_residual_option(sample, tmp_path, capsys):
         outs[residual] = tmp_path / f"{residual}.npz"
         main(args + ["--out", str(outs[residual]), "--backend", "raycast", "--lod-residual", residual])
     a, b = (np.load(outs[r]) for r in ("sampled", "pooled"))
-    assert np.all(b["elements_used"] == 16) and np.all(a["elements_used"] >= 16)
+    assert np.all(b["elements_used"] < 16) and np.all(a["elements_used"] >= 16)
     assert abs(b["sky_lux"].mean() / a["sky_lux"].mean() - 1) < 0.02
     code, cap = run(args + ["--out", str(tmp_path / "g.npz"), "--backend", "gpu", "--lod-residual", "pooled"], capsys)
     lines = cap.err.strip().splitlines()

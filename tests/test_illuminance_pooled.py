@@ -53,7 +53,7 @@ def test_pooled_open_plane_is_exact(uniform):
     r = IlluminanceEngine(far_triangle(), uniform, None, backend="raycast", ambient="pooled").evaluate(pts, nrm, lod)
     # every residual ray sees the sky: the pooled fraction is 1, the sum pi L
     np.testing.assert_allclose(r.sky_lux, np.pi * L, rtol=1e-6)
-    assert np.all(r.elements_used == 16)
+    assert np.all((r.elements_used >= 4) & (r.elements_used <= 8))   # the 4 brightest, ties kept
 
 
 def test_pooled_canyon_floor_is_unbiased_and_less_noisy_than_lod_off(uniform):
@@ -82,7 +82,7 @@ def test_pooled_is_no_farther_from_a_converged_reference_than_lod_off(dense_boxe
 
     # 1.63 % (LOD off) against 1.34 % (pooled) when this was written
     assert err(on) <= err(off)
-    assert on.elements_used.mean() <= 16
+    assert on.elements_used.mean() <= 4
     np.testing.assert_array_equal(on.sun_lux, off.sun_lux)
 
 

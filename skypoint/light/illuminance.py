@@ -111,6 +111,9 @@ class IlluminanceEngine:
         if ambient in ("sampled", "pooled") and self.backend != "raycast":
             raise InputError(f"the {ambient} LOD residual needs the raycast backend, not {self.backend}")
         self.ambient, self.chunk = ambient, int(chunk)
+        # the brightest elements every point keeps: fewer when the residual is
+        # pooled, which is less noisy than their own one ray each
+        self.min_elements = defaults.LOD_POOL_MIN_ELEMENTS if ambient == "pooled" else defaults.LOD_MIN_ELEMENTS
         self.mu = default_mu(elements, self.sun, ambient) if mu is None else float(mu)
         self.alpha = 1.0 / float(pixel_solid_angle)
         self.vectors = (elements.directions * elements.energy[:, None]).astype(np.float32)  # (n, 3) v_i
@@ -175,13 +178,14 @@ class IlluminanceEngine:
             idx = s + vb.order(p[s:s + self.chunk])
             nf = nn[idx].astype(np.float32)
             if weight is not None and vb.fused:       # the pooled residual: E_i formed inside the cast
-                plan = plan_from_normals(self.vectors, nf, weight[idx], self.mu)
+                plan = plan_from_normals(self.vectors, nf, weight[idx], self.mu, self.min_elements)
                 used[idx] = plan.used
                 r = vb.pooled_chunk(p[idx], nf, plan.threshold, rank=idx)
             else:
                 et = self.vectors @ nf.T                               # (n_el, N) E_i
                 np.maximum(et, 0.0, out=et)
-                plan = plan_lod(et, nf, None if weight is None else weight[idx], self.mu, columns=True)
+                plan = plan_lod(et, nf, None if weight is None else weight[idx], self.mu, self.min_elements,
+                                columns=True)
                 used[idx] = plan.used
                 r = vb.chunk_visibility(p[idx], nf, et, plan.threshold, rank=idx)
             rgb[idx] = self._residual(r["vis"], r["eval"], r["all"])
