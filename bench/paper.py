@@ -228,7 +228,7 @@ def plots(all_results: dict[str, dict], out: Path) -> list[Path]:
     ax.axvline(3.0, color="grey", lw=0.8, ls="--")
     ax.set_xlabel("LOD speed-up (×)")
     ax.set_ylabel("mean |ΔE|/E (%)")
-    files.append(_finish(fig, ax, "LOD error vs speed-up as μ varies", out / "paper_lod_sweep.png"))
+    files.append(_finish(fig, ax, "LOD error vs speed-up as μ varies (sampled residual)", out / "paper_lod_sweep.png"))
 
     fig, ax = plt.subplots(figsize=(6, 3.2))
     for name, r in all_results.items():
@@ -259,12 +259,12 @@ ROWS = [("points", "points acquired", "{:,.0f}"), ("acquire_s", "acquisition (s)
         ("colour_lod_mean_rel_err", "colouring LOD mean \\|ΔE\\|/E (sky + sun)", "{:.2%}"),
         ("colour_lod_sky_mean_rel_err", "colouring LOD mean \\|ΔE\\|/E (sky only)", "{:.2%}"),
         ("colour_pooled_s", "colouring, LOD with the pooled residual (s)", "{:.1f}"),
-        ("colour_pooled_speedup", "colouring pooled LOD speed-up (×)", "{:.2f}"),
-        ("colour_pooled_mean_rel_err", "colouring pooled LOD mean \\|ΔE\\|/E (sky + sun)", "{:.2%}"),
-        ("colour_pooled_sky_mean_rel_err", "colouring pooled LOD mean \\|ΔE\\|/E (sky only)", "{:.2%}"),
+        ("colour_pooled_speedup", "colouring pooled-residual LOD speed-up (×)", "{:.2f}"),
+        ("colour_pooled_mean_rel_err", "colouring pooled-residual LOD mean \\|ΔE\\|/E (sky + sun)", "{:.2%}"),
+        ("colour_pooled_sky_mean_rel_err", "colouring pooled-residual LOD mean \\|ΔE\\|/E (sky only)", "{:.2%}"),
         ("colour_nolod_ref_err", "sky lux from a converged reference¹, no LOD", "{:.2%}"),
         ("colour_lod_ref_err", "sky lux from a converged reference¹, LOD", "{:.2%}"),
-        ("colour_pooled_ref_err", "sky lux from a converged reference¹, pooled LOD", "{:.2%}"),
+        ("colour_pooled_ref_err", "sky lux from a converged reference¹, pooled-residual LOD", "{:.2%}"),
         ("playback_fps", "point playback (fps)", "{:.1f}"), ("playback_naive_fps", "naive GL_POINTS (fps)", "{:.1f}"),
         ("playback_ratio", "playback / naive (×)", "{:.2f}"),
         ("rerender_s_per_frame", "re-render one frame directly (s)", "{:.1f}"),

@@ -49,7 +49,7 @@ def dense_boxes():
 
 
 def test_pooled_open_plane_is_exact(uniform):
-    pts, nrm, lod = axis_points(500)
+    pts, nrm, lod = axis_points()
     r = IlluminanceEngine(far_triangle(), uniform, None, backend="raycast", ambient="pooled").evaluate(pts, nrm, lod)
     # every residual ray sees the sky: the pooled fraction is 1, the sum pi L
     np.testing.assert_allclose(r.sky_lux, np.pi * L, rtol=1e-6)
@@ -82,7 +82,9 @@ def test_pooled_is_no_farther_from_a_converged_reference_than_lod_off(dense_boxe
 
     # 1.63 % (LOD off) against 1.34 % (pooled) when this was written
     assert err(on) <= err(off)
-    assert on.elements_used.mean() <= 4
+    # most points pool (keeping their 4 brightest elements, ties kept); those
+    # with few neighbours take the sampled residual (16 and more kept)
+    assert np.median(on.elements_used) <= 8
     np.testing.assert_array_equal(on.sun_lux, off.sun_lux)
 
 
@@ -102,17 +104,29 @@ def test_pooled_packet_loop_matches_the_buffered_path(dense_boxes, monkeypatch):
     assert np.median(rel) < 1e-6 and np.mean(rel) < 1e-5 and rel.max() < 0.01
 
 
-def test_pooled_with_several_samples_per_element(dense_boxes):
+@pytest.mark.parametrize("ambient", ["sampled", "pooled"])
+def test_lod_with_several_samples_per_element(dense_boxes, ambient, monkeypatch):
+    """More samples per element bring LOD nearer the converged reference, on
+    both ray engines: a sampled element's weight (the threshold) applies to
+    its visible fraction, not to 'any sample visible'."""
     scene, el, sun, vp = dense_boxes
     sub = slice(0, 8000)
+    pts, nrm = vp.points[sub], vp.normals[sub]
     lod = LodInputs(vp.lod.distance[sub], vp.lod.footprint[sub], vp.lod.cos_view[sub])
-    one = IlluminanceEngine(scene, el, sun, backend="raycast", ambient="pooled").evaluate(
-        vp.points[sub], vp.normals[sub], lod)
-    four = IlluminanceEngine(scene, el, sun, backend="raycast", ambient="pooled", samples=4).evaluate(
-        vp.points[sub], vp.normals[sub], lod)
-    ref = IlluminanceEngine(scene, el, sun, backend="raycast", samples=16).evaluate(vp.points[sub], vp.normals[sub])
-    err = [np.mean(np.abs(r.sky_lux - ref.sky_lux) / ref.sky_lux) for r in (one, four)]
-    assert err[1] < err[0]
+    ref = IlluminanceEngine(scene, el, sun, backend="raycast", samples=16).evaluate(pts, nrm)
+
+    def err(samples: int) -> float:
+        r = IlluminanceEngine(scene, el, sun, backend="raycast", ambient=ambient, samples=samples).evaluate(pts, nrm,
+                                                                                                          lod)
+        return float(np.mean(np.abs(r.sky_lux - ref.sky_lux) / ref.sky_lux))
+
+    packets = (err(1), err(4))
+    monkeypatch.setenv("SKYPOINT_RAY_ENGINE", "open3d")
+    buffered = (err(1), err(4))
+    # measured: sampled 1.77 -> 0.83 %, pooled 1.68 -> 0.98 % (before the fix, 4 samples gave 3.3 %)
+    for one, four in (packets, buffered):
+        assert four < 0.75 * one
+    assert buffered == pytest.approx(packets, rel=0.02)
 
 
 def test_pooled_fraction_pools_one_plane_within_reach():

@@ -245,8 +245,9 @@ def test_camera_inside_geometry_cli(tmp_path, capsys):
 
 def test_pooled_residual_is_its_own_colouring(small_boxes, tmp_path, capsys):
     """--lod-residual pooled colours the database as a colouring of its own
-    (its key differs from the default LOD's), named in `skypoint info`, and
-    lights every point within physical bounds."""
+    (another key than the default's), named in `skypoint info`, within
+    physical bounds and of the same light; naming the default residual
+    (sampled on raycast) is the default's colouring."""
     from skypoint.cli.main import main
 
     d = _sample_dir(small_boxes, tmp_path / "s", (64, 64))
@@ -261,11 +262,13 @@ def test_pooled_residual_is_its_own_colouring(small_boxes, tmp_path, capsys):
         info = dbh.info()
         keys = [c["key"] for c in info["colourings"]]
         assert len(set(keys)) == 2 and all(c["completed"] for c in info["colourings"])
-        assert info["colourings"][1]["backend"] == "raycast, pooled residual"
+        assert [c["backend"] for c in info["colourings"]] == ["raycast", "raycast, pooled residual"]
         sampled, pooled = (dbh.read(["sky_lux"], colouring=k)["sky_lux"] for k in keys)
     assert np.all(pooled >= 0) and np.all(pooled <= 15000.0 * 1.01)
     # the same light up to the estimators' sampling noise
     assert abs(pooled.mean() / sampled.mean() - 1) < 0.01
-    # a second run finds it coloured
+    # naming either again finds it coloured
+    main(base + ["--lod-residual", "sampled"])
+    assert "already coloured" in capsys.readouterr().out
     main(base + ["--lod-residual", "pooled"])
     assert "already coloured" in capsys.readouterr().out

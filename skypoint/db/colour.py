@@ -76,16 +76,17 @@ def colour_database(db: PointDatabase, scene: Scene, sky, sky_toml: str, *, lod:
     a function like compute_illuminance (tests, farms); None keeps one
     IlluminanceEngine for all batches. residual: the engine's LOD residual
     estimator (IlluminanceEngine's ambient: "auto", "sampled", "pooled", ...)."""
+    from skypoint.light.illuminance import default_ambient
     from skypoint.sky import split_sky
 
     sky_elements = split_sky(sky, elements=elements, epsilon=epsilon)
     sun = sky.sun if sky.sun is not None and sky.sun.direct_normal_illuminance > 0 else None
+    if residual == default_ambient(backend):
+        residual = "auto"           # the same colouring (and key) as the default's
     if lod and mu is None:
-        from skypoint.light.illuminance import default_ambient
         from skypoint.light.lod import default_mu
 
-        # the engine's own default: it depends on the residual estimator the
-        # backend uses (sampled rays on raycast, scaled ambient on gpu)
+        # the default mu depends on the residual estimator
         mu = default_mu(sky_elements, sun, default_ambient(backend) if residual == "auto" else residual)
     eps = float(sky_elements.epsilon) if np.isfinite(sky_elements.epsilon) else None
     key = colouring_key(sky.fingerprint(), lod, mu, len(sky_elements), eps, residual)

@@ -115,6 +115,8 @@ class IlluminanceEngine:
         # pooled, which is less noisy than their own one ray each
         self.min_elements = defaults.LOD_POOL_MIN_ELEMENTS if ambient == "pooled" else defaults.LOD_MIN_ELEMENTS
         self.mu = default_mu(elements, self.sun, ambient) if mu is None else float(mu)
+        # the pooled residual's sparse points take the sampled one, at its default mu
+        self.mu_sampled = default_mu(elements, self.sun, "sampled")
         self.alpha = 1.0 / float(pixel_solid_angle)
         self.vectors = (elements.directions * elements.energy[:, None]).astype(np.float32)  # (n, 3) v_i
         self.colour = np.asarray(elements.colour, np.float64)
@@ -176,23 +178,43 @@ class IlluminanceEngine:
         vb = self.visibility
         for s in range(0, n, self.chunk):
             idx = s + vb.order(p[s:s + self.chunk])
-            nf = nn[idx].astype(np.float32)
-            if weight is not None and vb.fused:       # the pooled residual: E_i formed inside the cast
-                plan = plan_from_normals(self.vectors, nf, weight[idx], self.mu, self.min_elements)
-                used[idx] = plan.used
-                r = vb.pooled_chunk(p[idx], nf, plan.threshold, rank=idx)
-            else:
-                et = self.vectors @ nf.T                               # (n_el, N) E_i
-                np.maximum(et, 0.0, out=et)
-                plan = plan_lod(et, nf, None if weight is None else weight[idx], self.mu, self.min_elements,
-                                columns=True)
-                used[idx] = plan.used
-                r = vb.chunk_visibility(p[idx], nf, et, plan.threshold, rank=idx)
-            rgb[idx] = self._residual(r["vis"], r["eval"], r["all"])
-            sun[idx] = r["sun"]
+            for sub, residual in self._residual_parts(p, nn, weight, idx):
+                rgb[sub], sun[sub], used[sub] = self._raycast_part(p, nn, weight, sub, residual)
             if progress is not None:
                 progress(min(s + self.chunk, n))
         return rgb, sun, used
+
+    def _residual_parts(self, p, nn, weight, idx) -> list[tuple[np.ndarray, str | None]]:
+        """A chunk's points idx by the residual estimator each takes: with the
+        pooled residual, a point whose window holds fewer than
+        LOD_POOL_MIN_NEIGHBOURS points (a sparse database, a lone sensor)
+        takes the sampled one, which needs no neighbours."""
+        if weight is None or self.ambient != "pooled":
+            return [(idx, None)]
+        from skypoint.light.pooled import neighbours
+
+        dense = neighbours(p[idx], nn[idx], defaults.LOD_POOL_WINDOW, defaults.LOD_POOL_REACH_M,
+                           rank=idx) >= defaults.LOD_POOL_MIN_NEIGHBOURS
+        return [(part, r) for part, r in ((idx[dense], "pooled"), (idx[~dense], "sampled")) if len(part)]
+
+    def _raycast_part(self, p, nn, weight, sub, residual):
+        """(sky RGB (M, 3), sun visibility (M,), j_p (M,)) of the points sub of a
+        chunk: plan, cast, combine, with the residual estimator `residual`
+        (None: the engine's)."""
+        vb = self.visibility
+        nf = nn[sub].astype(np.float32)
+        w = None if weight is None else weight[sub]
+        if w is not None and residual == "pooled" and vb.fused:   # E_i formed inside the cast
+            plan = plan_from_normals(self.vectors, nf, w, self.mu, self.min_elements)
+            r = vb.pooled_chunk(p[sub], nf, plan.threshold, rank=sub)
+        else:
+            mu, keep = ((self.mu_sampled, defaults.LOD_MIN_ELEMENTS) if residual == "sampled"
+                        else (self.mu, self.min_elements))
+            et = self.vectors @ nf.T                                   # (n_el, M) E_i
+            np.maximum(et, 0.0, out=et)
+            plan = plan_lod(et, nf, w, mu, keep, columns=True)
+            r = vb.chunk_visibility(p[sub], nf, et, plan.threshold, rank=sub, residual=residual)
+        return self._residual(r["vis"], r["eval"], r["all"]), r["sun"], plan.used
 
     def _gpu(self, p, nn, weight, progress):
         """Plan every point, then one shadow-map pass set over all of them."""

@@ -146,9 +146,10 @@ def pooled_cast(embree_scene, vectors: np.ndarray, colour: np.ndarray, luma: np.
 
 
 @numba.njit(parallel=True, cache=True)
-def _window_ratio(key, pos, num, den, half, reach2, out):
-    """Over points sorted by (key, Morton rank): out[a] = the ratio of the sums
-    of num and den over the window of a that shares its key and lies within reach."""
+def _window_sums(key, pos, num, den, guide, tol, half, reach2, out_num, out_den):
+    """Over points sorted by (key, Morton rank): the sums of num and den over
+    the window of each point that shares its key, lies within reach and has a
+    guide value within tol of its own."""
     n = len(key)
     start = np.empty(n, np.int64)       # first index of each point's key run
     for a in range(n):
@@ -157,14 +158,15 @@ def _window_ratio(key, pos, num, den, half, reach2, out):
     for a in range(n - 1, -1, -1):
         stop[a] = stop[a + 1] if a < n - 1 and key[a] == key[a + 1] else a + 1
     for a in numba.prange(n):
-        x, y, z = pos[a, 0], pos[a, 1], pos[a, 2]
+        x, y, z, g = pos[a, 0], pos[a, 1], pos[a, 2], guide[a]
         sn, sd = 0.0, 0.0
         for b in range(max(start[a], a - half), min(stop[a], a + half + 1)):
             dx, dy, dz = pos[b, 0] - x, pos[b, 1] - y, pos[b, 2] - z
-            if dx * dx + dy * dy + dz * dz <= reach2:
+            if dx * dx + dy * dy + dz * dz <= reach2 and abs(guide[b] - g) <= tol:
                 sn += num[b]
                 sd += den[b]
-        out[a] = sn / sd if sd > 0.0 else np.nan
+        out_num[a] = sn
+        out_den[a] = sd
 
 
 def plane_key(normals: np.ndarray) -> np.ndarray:
@@ -173,31 +175,49 @@ def plane_key(normals: np.ndarray) -> np.ndarray:
     return q[:, 0] + 256 * q[:, 1] + 65536 * q[:, 2]
 
 
-def pooled_fraction(points: np.ndarray, normals: np.ndarray, visible: np.ndarray, cast: np.ndarray,
-                    window: int, reach: float, rank: np.ndarray | None = None) -> np.ndarray:
-    """(N,) visible fraction of each point's residual, pooled over its window.
-
-    points (N, 3) m, normals (N, 3); visible (N,) D_p, cast (N,) C_p (lux);
-    window: points in the window (odd); reach: m from the point; rank: (N,)
-    the points' order along a Morton curve (computed when None). A point whose window has no
-    residual ray gets NaN (the caller chooses).
-    """
+def window_sums(points: np.ndarray, normals: np.ndarray, num: np.ndarray, den: np.ndarray, window: int,
+                reach: float, rank: np.ndarray | None = None, guide: np.ndarray | None = None,
+                tolerance: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
+    """((N,), (N,)) sums of num and den (N,) over each point's window: the
+    `window` points around it in (plane orientation, Morton) order that share
+    its orientation, lie within `reach` m of it and, with guide (N,), have a
+    guide value within `tolerance` of its own (itself included). rank: (N,)
+    the points' order along a Morton curve (computed when None)."""
     from skypoint.light.illuminance import morton_order
 
     n = len(points)
-    out = np.ones(n)
     if n == 0:
-        return out
+        return np.zeros(0), np.zeros(0)
     key = plane_key(normals)
     if rank is None:
         rank = np.empty(n, np.int64)
         rank[morton_order(np.asarray(points, np.float64))] = np.arange(n)
     order = np.lexsort((rank, key))
-    sorted_out = np.empty(n)
     local = np.asarray(points, np.float64)[order]
     local = (local - local[0]).astype(np.float32)      # float32 near the origin (city coordinates)
-    _window_ratio(key[order], local,
-                  np.asarray(visible, np.float64)[order], np.asarray(cast, np.float64)[order], int(window) // 2,
-                  float(reach) ** 2, sorted_out)
-    out[order] = sorted_out
-    return out
+    sn, sd = np.empty(n), np.empty(n)
+    g = np.zeros(n) if guide is None else np.asarray(guide, np.float64)[order]
+    _window_sums(key[order], local, np.asarray(num, np.float64)[order], np.asarray(den, np.float64)[order],
+                 g, float(tolerance), int(window) // 2, float(reach) ** 2, sn, sd)
+    out_num, out_den = np.empty(n), np.empty(n)
+    out_num[order], out_den[order] = sn, sd
+    return out_num, out_den
+
+
+def pooled_fraction(points: np.ndarray, normals: np.ndarray, visible: np.ndarray, cast: np.ndarray,
+                    window: int, reach: float, rank: np.ndarray | None = None, guide: np.ndarray | None = None,
+                    tolerance: float = np.inf) -> np.ndarray:
+    """(N,) visible fraction of each point's residual, pooled over its window
+    (window_sums; guide: e.g. the visible fraction of each point's kept
+    elements, so a point in a shade its neighbours are not in pools only with
+    the shaded ones): sum of visible D_q over sum of cast C_q (N,) lux; NaN
+    where the window cast no residual ray (the caller chooses)."""
+    num, den = window_sums(points, normals, visible, cast, window, reach, rank, guide, tolerance)
+    return np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan)
+
+
+def neighbours(points: np.ndarray, normals: np.ndarray, window: int, reach: float,
+               rank: np.ndarray | None = None) -> np.ndarray:
+    """(N,) how many points (itself included) each point's window pools over."""
+    one = np.ones(len(points))
+    return window_sums(points, normals, one, one, window, reach, rank)[1].astype(np.int64)

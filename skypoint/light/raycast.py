@@ -154,7 +154,7 @@ class RaycastBackend:
         return np.argsort(groups, kind="stable")
 
     def chunk_visibility(self, points: np.ndarray, normals: np.ndarray, et: np.ndarray,
-                         thr: np.ndarray, rank: np.ndarray | None = None) -> dict:
+                         thr: np.ndarray, rank: np.ndarray | None = None, residual: str | None = None) -> dict:
         """Shadowed sums for one chunk of N points (ordered by self.order).
 
         points (N, 3) float64, normals (N, 3) float32 unit; et (n, N) float32 the
@@ -165,7 +165,8 @@ class RaycastBackend:
         they are sampled pool_sparsity times more sparsely and "vis" adds
         each point's residual times its window's pooled visible fraction
         (skypoint/light/pooled.py; rank: the points' Morton order, for its
-        windows, computed when None). Returns float64
+        windows, computed when None). residual "sampled" or "pooled" overrides
+        the backend's own (`sampled`, `pooled`) for this chunk. Returns float64
         arrays: "vis" (N, 3) sum_i H_i E_i colour_i, "eval" (N, 3) the same
         unshadowed (None when sampled), "all" (N, 3) sum over every element, "sun" (N,) sun
         visibility in [0, 1].
@@ -176,8 +177,8 @@ class RaycastBackend:
         cls = (h % np.uint32(self.strata)).astype(np.int64)
         origins = offset_origins(points, normals)
         lod = bool(np.any(thr > 0))
-        pooled = lod and self.pooled
-        weighted = lod and self.sampled and not pooled
+        pooled = lod and (residual == "pooled" if residual else self.pooled)
+        weighted = lod and not pooled and (residual == "sampled" if residual else self.sampled)
         if pooled:      # one pass: the sums over all and the kept elements, and the thinning
             out = dict(zip(("all", "kept"), thin_pooled(et, thr, self._pooled_start(h),
                                                         self.pool_sparsity, self.colour)))
@@ -187,6 +188,9 @@ class RaycastBackend:
             thin_below(et, thr, self._sampling_start(h, cls))
         elif lod and not pooled:
             et[et < thr[None, :]] = 0.0
+        # several samples with the sampled residual: its weights (E_i kept, thr
+        # sampled) are applied before the visible fraction, which is not 0/1
+        fractional = weighted and self.samples > 1
         # eval: the kept elements unshadowed, for the ambient residuals (sampled needs none)
         out["eval"] = None if weighted or pooled else (self._sums(et, thr, False) if lod else out["all"])
         if self.rays.engine == "embree":       # rays straight into packets, no ray buffer
@@ -197,12 +201,18 @@ class RaycastBackend:
             if pooled:                          # the pooled sums read the hits
                 vis, relative = count, False
             else:
+                if fractional:                  # a sampled pair counts thr times its visible fraction
+                    np.maximum(et, thr[None, :], out=et, where=et != 0.0)
                 et *= count if self.samples == 1 else count * np.float32(1.0 / self.samples)
         else:
-            planned = et.copy() if pooled else None
+            planned = et.copy() if pooled or fractional else None
             self._buffered_visibility(et, origins, normals, cls)
             if pooled:
                 et, vis, relative = planned, et, True
+            elif fractional:
+                frac = np.divide(et, planned, out=np.zeros_like(et), where=planned != 0.0)
+                np.maximum(planned, thr[None, :], out=planned, where=planned != 0.0)
+                et = planned * frac
         if pooled:
             from skypoint.light.illuminance import LUMA
 
@@ -211,7 +221,7 @@ class RaycastBackend:
                                                            self.pool_sparsity, self.samples, relative)
             out["vis"] = self._pool(points, normals, kept_vis, dim_vis, dim_cast, out["kept"], out["all"], rank)
         else:
-            out["vis"] = self._sums(et, thr, weighted)
+            out["vis"] = self._sums(et, thr, weighted and not fractional)
         out["sun"] = self._sun(origins, normals)
         return out
 
@@ -255,12 +265,12 @@ class RaycastBackend:
         from skypoint.light.pooled import pooled_fraction
 
         residual = np.maximum(all_ - kept_all, 0.0)
+        k_all, k_vis = kept_all @ LUMA, kept_vis @ LUMA
+        kept_frac = np.where(k_all > 0, k_vis / np.where(k_all > 0, k_all, 1.0), 1.0)
         frac = pooled_fraction(points, normals, dim_vis, dim_cast, defaults.LOD_POOL_WINDOW,
-                               defaults.LOD_POOL_REACH_M, rank)
+                               defaults.LOD_POOL_REACH_M, rank, kept_frac, defaults.LOD_POOL_GUIDE_TOLERANCE)
         none = np.isnan(frac)
-        if np.any(none):
-            k_all, k_vis = kept_all[none] @ LUMA, kept_vis[none] @ LUMA
-            frac[none] = np.where(k_all > 0, k_vis / np.where(k_all > 0, k_all, 1.0), 1.0)
+        frac[none] = kept_frac[none]
         return kept_vis + residual * frac[:, None]
 
     @staticmethod
