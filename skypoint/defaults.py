@@ -318,12 +318,12 @@ LOD_MU_POOLED_WHITE_FRACTION: float = 1e6
 #: faster; farther from LOD off, 1.49 -> 1.70 %, whose noise it no longer
 #: shares for the kept ones). At least 1: the threshold sets the sampling rate.
 LOD_POOL_MIN_ELEMENTS: int = 4
-#: A point whose pooling window holds fewer points than this (itself
-#: included) takes the sampled residual instead (LOD_MIN_ELEMENTS kept, at
-#: its default mu): pooling over a handful of points is noisier than
-#: sampling at the point (the townscape at 160x96 with 32 elements: 9 % of
-#: the points more than 20 % from LOD off when every point pooled).
-LOD_POOL_MIN_NEIGHBOURS: int = 32
+#: A point whose window pooled fewer points than this (itself included) is
+#: cast again with the sampled residual (LOD_MIN_ELEMENTS kept, at its
+#: default mu): pooling a handful of points is noisier than sampling at the
+#: point (a sparse database, a lone sensor, a point in a shade its
+#: neighbours are not in; `python bench/lod_pooled.py` scores it).
+LOD_POOL_MIN_NEIGHBOURS: int = 8
 #: The pooled residual pools a point only with neighbours whose kept
 #: elements' visible fraction is within this of its own: a point under an
 #: overhang or in a gap, beside open ground of the same orientation, would

@@ -134,11 +134,17 @@ def test_pooled_fraction_pools_one_plane_within_reach():
     nrm = np.array([[0, 0, 1]] * 4 + [[1, 0, 0]], float)
     vis = np.array([1.0, 0.0, 1.0, 0.0, 2.0])
     cast = np.array([1.0, 1.0, 1.0, 1.0, 4.0])
-    f = pooled_fraction(pts, nrm, vis, cast, window=9, reach=0.5)
+    f, count = pooled_fraction(pts, nrm, vis, cast, window=9, reach=0.5)
     # the first three pool with each other (2 of 3); the far point and the
     # other orientation only with themselves
     np.testing.assert_allclose(f, [2 / 3, 2 / 3, 2 / 3, 0.0, 0.5])
-    assert np.isnan(pooled_fraction(pts[:1], nrm[:1], np.zeros(1), np.zeros(1), 9, 0.5)[0])
+    np.testing.assert_array_equal(count, [3, 3, 3, 1, 1])
+    # a guide keeps the middle point (0.9) apart from its neighbours (0.1)
+    f, count = pooled_fraction(pts, nrm, vis, cast, 9, 0.5, guide=np.array([0.1, 0.9, 0.1, 0.1, 0.1]),
+                               tolerance=0.25)
+    np.testing.assert_allclose(f, [1.0, 0.0, 1.0, 0.0, 0.5])
+    np.testing.assert_array_equal(count, [2, 1, 2, 1, 1])
+    assert np.isnan(pooled_fraction(pts[:1], nrm[:1], np.zeros(1), np.zeros(1), 9, 0.5)[0][0])
     assert plane_key(nrm)[0] != plane_key(nrm)[4]
 
 

@@ -178,33 +178,27 @@ class IlluminanceEngine:
         vb = self.visibility
         for s in range(0, n, self.chunk):
             idx = s + vb.order(p[s:s + self.chunk])
-            for sub, residual in self._residual_parts(p, nn, weight, idx):
-                rgb[sub], sun[sub], used[sub] = self._raycast_part(p, nn, weight, sub, residual)
+            rgb[idx], sun[idx], used[idx], sparse = self._raycast_part(p, nn, weight, idx, self.ambient)
+            if sparse is not None and np.any(sparse):
+                # points whose window pooled too few points (a sparse database,
+                # a lone sensor, a point in a shade its neighbours are not in)
+                # again with the sampled residual, which needs no neighbours
+                sub = idx[sparse]
+                rgb[sub], sun[sub], used[sub], _ = self._raycast_part(p, nn, weight, sub, "sampled")
             if progress is not None:
                 progress(min(s + self.chunk, n))
         return rgb, sun, used
 
-    def _residual_parts(self, p, nn, weight, idx) -> list[tuple[np.ndarray, str | None]]:
-        """A chunk's points idx by the residual estimator each takes: with the
-        pooled residual, a point whose window holds fewer than
-        LOD_POOL_MIN_NEIGHBOURS points (a sparse database, a lone sensor)
-        takes the sampled one, which needs no neighbours."""
-        if weight is None or self.ambient != "pooled":
-            return [(idx, None)]
-        from skypoint.light.pooled import neighbours
-
-        dense = neighbours(p[idx], nn[idx], defaults.LOD_POOL_WINDOW, defaults.LOD_POOL_REACH_M,
-                           rank=idx) >= defaults.LOD_POOL_MIN_NEIGHBOURS
-        return [(part, r) for part, r in ((idx[dense], "pooled"), (idx[~dense], "sampled")) if len(part)]
-
     def _raycast_part(self, p, nn, weight, sub, residual):
-        """(sky RGB (M, 3), sun visibility (M,), j_p (M,)) of the points sub of a
-        chunk: plan, cast, combine, with the residual estimator `residual`
-        (None: the engine's)."""
+        """(sky RGB (M, 3), sun visibility (M,), j_p (M,), the points the
+        pooled residual had too few neighbours for (M,) bool or None) of the
+        points sub of a chunk: plan, cast, combine, with the residual
+        estimator `residual` (an ambient name)."""
         vb = self.visibility
         nf = nn[sub].astype(np.float32)
         w = None if weight is None else weight[sub]
-        if w is not None and residual == "pooled" and vb.fused:   # E_i formed inside the cast
+        pooled = w is not None and residual == "pooled"
+        if pooled and vb.fused:                                    # E_i formed inside the cast
             plan = plan_from_normals(self.vectors, nf, w, self.mu, self.min_elements)
             r = vb.pooled_chunk(p[sub], nf, plan.threshold, rank=sub)
         else:
@@ -213,8 +207,10 @@ class IlluminanceEngine:
             et = self.vectors @ nf.T                                   # (n_el, M) E_i
             np.maximum(et, 0.0, out=et)
             plan = plan_lod(et, nf, w, mu, keep, columns=True)
-            r = vb.chunk_visibility(p[sub], nf, et, plan.threshold, rank=sub, residual=residual)
-        return self._residual(r["vis"], r["eval"], r["all"]), r["sun"], plan.used
+            r = vb.chunk_visibility(p[sub], nf, et, plan.threshold, rank=sub,
+                                    residual=residual if residual in ("sampled", "pooled") else None)
+        return (self._residual(r["vis"], r["eval"], r["all"]), r["sun"], plan.used,
+                r.get("sparse") if pooled else None)
 
     def _gpu(self, p, nn, weight, progress):
         """Plan every point, then one shadow-map pass set over all of them."""

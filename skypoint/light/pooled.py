@@ -146,7 +146,7 @@ def pooled_cast(embree_scene, vectors: np.ndarray, colour: np.ndarray, luma: np.
 
 
 @numba.njit(parallel=True, cache=True)
-def _window_sums(key, pos, num, den, guide, tol, half, reach2, out_num, out_den):
+def _window_sums(key, pos, num, den, guide, tol, half, reach2, out_num, out_den, out_count):
     """Over points sorted by (key, Morton rank): the sums of num and den over
     the window of each point that shares its key, lies within reach and has a
     guide value within tol of its own."""
@@ -159,14 +159,16 @@ def _window_sums(key, pos, num, den, guide, tol, half, reach2, out_num, out_den)
         stop[a] = stop[a + 1] if a < n - 1 and key[a] == key[a + 1] else a + 1
     for a in numba.prange(n):
         x, y, z, g = pos[a, 0], pos[a, 1], pos[a, 2], guide[a]
-        sn, sd = 0.0, 0.0
+        sn, sd, c = 0.0, 0.0, 0
         for b in range(max(start[a], a - half), min(stop[a], a + half + 1)):
             dx, dy, dz = pos[b, 0] - x, pos[b, 1] - y, pos[b, 2] - z
             if dx * dx + dy * dy + dz * dz <= reach2 and abs(guide[b] - g) <= tol:
                 sn += num[b]
                 sd += den[b]
+                c += 1
         out_num[a] = sn
         out_den[a] = sd
+        out_count[a] = c
 
 
 def plane_key(normals: np.ndarray) -> np.ndarray:
@@ -177,8 +179,9 @@ def plane_key(normals: np.ndarray) -> np.ndarray:
 
 def window_sums(points: np.ndarray, normals: np.ndarray, num: np.ndarray, den: np.ndarray, window: int,
                 reach: float, rank: np.ndarray | None = None, guide: np.ndarray | None = None,
-                tolerance: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
-    """((N,), (N,)) sums of num and den (N,) over each point's window: the
+                tolerance: float = np.inf) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """((N,), (N,), (N,) int64) sums of num and den (N,), and the number of
+    points summed, over each point's window: the
     `window` points around it in (plane orientation, Morton) order that share
     its orientation, lie within `reach` m of it and, with guide (N,), have a
     guide value within `tolerance` of its own (itself included). rank: (N,)
@@ -187,7 +190,7 @@ def window_sums(points: np.ndarray, normals: np.ndarray, num: np.ndarray, den: n
 
     n = len(points)
     if n == 0:
-        return np.zeros(0), np.zeros(0)
+        return np.zeros(0), np.zeros(0), np.zeros(0, np.int64)
     key = plane_key(normals)
     if rank is None:
         rank = np.empty(n, np.int64)
@@ -195,29 +198,23 @@ def window_sums(points: np.ndarray, normals: np.ndarray, num: np.ndarray, den: n
     order = np.lexsort((rank, key))
     local = np.asarray(points, np.float64)[order]
     local = (local - local[0]).astype(np.float32)      # float32 near the origin (city coordinates)
-    sn, sd = np.empty(n), np.empty(n)
     g = np.zeros(n) if guide is None else np.asarray(guide, np.float64)[order]
+    sn, sd, sc = np.empty(n), np.empty(n), np.empty(n, np.int64)
     _window_sums(key[order], local, np.asarray(num, np.float64)[order], np.asarray(den, np.float64)[order],
-                 g, float(tolerance), int(window) // 2, float(reach) ** 2, sn, sd)
-    out_num, out_den = np.empty(n), np.empty(n)
-    out_num[order], out_den[order] = sn, sd
-    return out_num, out_den
+                 g, float(tolerance), int(window) // 2, float(reach) ** 2, sn, sd, sc)
+    out_num, out_den, out_count = np.empty(n), np.empty(n), np.empty(n, np.int64)
+    out_num[order], out_den[order], out_count[order] = sn, sd, sc
+    return out_num, out_den, out_count
 
 
 def pooled_fraction(points: np.ndarray, normals: np.ndarray, visible: np.ndarray, cast: np.ndarray,
                     window: int, reach: float, rank: np.ndarray | None = None, guide: np.ndarray | None = None,
-                    tolerance: float = np.inf) -> np.ndarray:
-    """(N,) visible fraction of each point's residual, pooled over its window
-    (window_sums; guide: e.g. the visible fraction of each point's kept
-    elements, so a point in a shade its neighbours are not in pools only with
-    the shaded ones): sum of visible D_q over sum of cast C_q (N,) lux; NaN
-    where the window cast no residual ray (the caller chooses)."""
-    num, den = window_sums(points, normals, visible, cast, window, reach, rank, guide, tolerance)
-    return np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan)
-
-
-def neighbours(points: np.ndarray, normals: np.ndarray, window: int, reach: float,
-               rank: np.ndarray | None = None) -> np.ndarray:
-    """(N,) how many points (itself included) each point's window pools over."""
-    one = np.ones(len(points))
-    return window_sums(points, normals, one, one, window, reach, rank)[1].astype(np.int64)
+                    tolerance: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
+    """((N,) visible fraction of each point's residual, pooled over its window,
+    (N,) int64 how many points it pooled) (window_sums; guide: e.g. the visible
+    fraction of each point's kept elements, so a point in a shade its
+    neighbours are not in pools only with the shaded ones): sum of visible
+    D_q over sum of cast C_q (N,) lux; NaN where the window cast no residual
+    ray (the caller chooses)."""
+    num, den, count = window_sums(points, normals, visible, cast, window, reach, rank, guide, tolerance)
+    return np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan), count

@@ -219,7 +219,8 @@ class RaycastBackend:
             kept_vis, dim_vis, dim_cast = kept_and_sampled(et, vis, thr, self.colour,
                                                            self.colour @ LUMA.astype(np.float32),
                                                            self.pool_sparsity, self.samples, relative)
-            out["vis"] = self._pool(points, normals, kept_vis, dim_vis, dim_cast, out["kept"], out["all"], rank)
+            out["vis"], out["sparse"] = self._pool(points, normals, kept_vis, dim_vis, dim_cast, out["kept"],
+                                                   out["all"], rank)
         else:
             out["vis"] = self._sums(et, thr, weighted and not fractional)
         out["sun"] = self._sun(origins, normals)
@@ -245,8 +246,8 @@ class RaycastBackend:
             self.rays.scene, self.vectors, self.colour, self.colour @ LUMA.astype(np.float32), origins, normals,
             self.strata_dirs[0], cls, self.straddle, self.representative, thr, self._pooled_start(h),
             self.pool_sparsity)
-        return {"all": all_, "eval": None, "sun": self._sun(origins, normals),
-                "vis": self._pool(points, normals, kept_vis, dim_vis, dim_cast, kept_all, all_, rank)}
+        vis, sparse = self._pool(points, normals, kept_vis, dim_vis, dim_cast, kept_all, all_, rank)
+        return {"all": all_, "eval": None, "sun": self._sun(origins, normals), "vis": vis, "sparse": sparse}
 
     def _sun(self, origins: np.ndarray, normals: np.ndarray) -> np.ndarray:
         """(N,) float32 sun visibility in [0, 1] (0 facing away, or without a sun)."""
@@ -256,22 +257,24 @@ class RaycastBackend:
         return self.rays.sun(origins, self.sun.direction, lit)
 
     def _pool(self, points: np.ndarray, normals: np.ndarray, kept_vis: np.ndarray, dim_vis: np.ndarray,
-              dim_cast: np.ndarray, kept_all: np.ndarray, all_: np.ndarray, rank: np.ndarray | None) -> np.ndarray:
-        """(N, 3) the kept elements' shadowed sum kept_vis plus the residual
+              dim_cast: np.ndarray, kept_all: np.ndarray, all_: np.ndarray,
+              rank: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """((N, 3) the kept elements' shadowed sum kept_vis plus the residual
         all_ - kept_all scaled by the pooled visible fraction of the sampled
         residual rays (luminance: dim_vis of the visible, dim_cast of all), or
-        where the window cast none, by the kept elements' visible fraction."""
+        where the window cast none, by the kept elements' visible fraction;
+        (N,) bool: the window pooled fewer than LOD_POOL_MIN_NEIGHBOURS points)."""
         from skypoint.light.illuminance import LUMA
         from skypoint.light.pooled import pooled_fraction
 
         residual = np.maximum(all_ - kept_all, 0.0)
         k_all, k_vis = kept_all @ LUMA, kept_vis @ LUMA
         kept_frac = np.where(k_all > 0, k_vis / np.where(k_all > 0, k_all, 1.0), 1.0)
-        frac = pooled_fraction(points, normals, dim_vis, dim_cast, defaults.LOD_POOL_WINDOW,
-                               defaults.LOD_POOL_REACH_M, rank, kept_frac, defaults.LOD_POOL_GUIDE_TOLERANCE)
+        frac, count = pooled_fraction(points, normals, dim_vis, dim_cast, defaults.LOD_POOL_WINDOW,
+                                      defaults.LOD_POOL_REACH_M, rank, kept_frac, defaults.LOD_POOL_GUIDE_TOLERANCE)
         none = np.isnan(frac)
         frac[none] = kept_frac[none]
-        return kept_vis + residual * frac[:, None]
+        return kept_vis + residual * frac[:, None], count < defaults.LOD_POOL_MIN_NEIGHBOURS
 
     @staticmethod
     def _pooled_start(h: np.ndarray) -> np.ndarray:

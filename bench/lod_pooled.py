@@ -1,0 +1,90 @@
+"""Where the pooled LOD residual helps and where it hurts (issue 4's LOD target).
+
+For each sample's database points (acquired along its own camera path, as
+`skypoint preprocess` would), LOD off, LOD with the sampled residual (the
+default) and LOD with the pooled one (`--lod-residual pooled`) are timed on
+one engine each and scored against a converged reference (16 rays per
+element) on a random subset: the mean |dE|/E of sky lux, and the share of
+points more than 20 % off (where pooling took a neighbour's sky).
+
+    python bench/lod_pooled.py [--samples boxes,townscape] [--reference-points 20000]
+
+boxes: the paper workload (block buildings); townscape: arcades, overhangs
+and narrow gaps at 400x240, where a plane's points are in and out of shade
+within a pooling window.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from skypoint.db import open_database, preprocess
+from skypoint.light.illuminance import IlluminanceEngine
+from skypoint.light.result import LodInputs
+from skypoint.sky import sky_from_dict, split_sky
+
+
+def database_points(sample):
+    """(points, normals, LodInputs, pixel solid angle) of the sample's path, acquired into a scratch database."""
+    with tempfile.TemporaryDirectory() as d:
+        db = Path(d) / "p.db"
+        preprocess(sample.scene, sample.path, db)
+        with open_database(db) as h:
+            c = h.read(["position", "normal", "nearest_distance", "footprint", "cos_view"])
+            omega = h.camera_path().centre_pixel_solid_angle
+    lod = LodInputs(*(c[k].astype(np.float64) for k in ("nearest_distance", "footprint", "cos_view")))
+    return c["position"].astype(np.float64), c["normal"].astype(np.float64), lod, omega
+
+
+def study(name: str, sample, n_ref: int) -> None:
+    """Print one sample's rows."""
+    sky = sky_from_dict(tomllib.loads(sample.sky_toml))
+    el = split_sky(sky, elements=471)
+    p, n, lod, omega = database_points(sample)
+    sub = np.sort(np.random.default_rng(0).choice(len(p), min(n_ref, len(p)), replace=False))
+    ref = IlluminanceEngine(sample.scene, el, sky.sun, backend="raycast", samples=16,
+                            pixel_solid_angle=omega).evaluate(p[sub], n[sub])
+    ok = ref.sky_lux > 1.0
+    print(f"[{name}] {sample.scene.n_triangles} triangles, {len(p)} points, path at"
+          f" {sample.path.resolution[0]}x{sample.path.resolution[1]} | load {os.getloadavg()[0]:.1f}")
+    base = None
+    for label, ambient, use_lod in (("LOD off", "auto", False), ("sampled", "sampled", True),
+                                    ("pooled", "pooled", True)):
+        eng = IlluminanceEngine(sample.scene, el, sky.sun, backend="raycast", ambient=ambient,
+                                pixel_solid_angle=omega)
+        warm = slice(0, 3000)
+        eng.evaluate(p[warm], n[warm], LodInputs(lod.distance[warm], lod.footprint[warm], lod.cos_view[warm]))
+        t = time.perf_counter()
+        r = eng.evaluate(p, n, lod if use_lod else None)
+        dt = time.perf_counter() - t
+        eng.close()
+        base = dt if base is None else base
+        rel = np.abs(r.sky_lux[sub] - ref.sky_lux)[ok] / ref.sky_lux[ok]
+        print(f"  {label:8s} {dt:6.2f} s ({base / dt:.2f}x LOD off) | from the converged reference: mean"
+              f" {rel.mean() * 100:.2f} %, {np.mean(rel > 0.2) * 100:.2f} % of points over 20 %"
+              f" | {r.elements_used.mean():.0f} elements/point")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--samples", default="boxes,townscape")
+    ap.add_argument("--reference-points", type=int, default=20_000)
+    args = ap.parse_args()
+    for name in args.samples.split(","):
+        if name == "boxes":
+            from skypoint.samples.boxes import boxes_sample
+            sample = boxes_sample(300_000)
+        else:
+            from skypoint.samples.townscape import townscape_sample
+            sample = townscape_sample()
+        study(name, sample, args.reference_points)
+
+
+if __name__ == "__main__":
+    main()
