@@ -134,3 +134,18 @@ def test_sampled_residual_beats_scaled_ambient_at_equal_mu(boxes):
         assert on.elements_used.mean() < 0.7 * off.elements_used.mean()
     assert errors["sampled"] < 0.25 * errors["scaled"]
     assert errors["sampled"] < 0.01
+
+
+@pytest.mark.parametrize("ambient", ["sampled", "pooled"])
+def test_mu_sets_how_many_elements_lod_keeps(boxes, ambient):
+    """A larger mu keeps fewer elements (the engine's mu, not a default, on every residual estimator)."""
+    from skypoint.light.lod import exposure_white
+
+    scene, el, sun, vp = boxes
+    eng = IlluminanceEngine(scene, el, sun, backend="raycast", ambient=ambient)
+    white = exposure_white(el, sun)
+    used = []
+    for frac in (1 / 64, 1 / 4, 4.0):
+        eng.mu = frac * white
+        used.append(eng.evaluate(vp.points, vp.normals, vp.lod).elements_used.mean())
+    assert used[0] > used[1] > used[2]

@@ -178,22 +178,23 @@ class IlluminanceEngine:
         vb = self.visibility
         for s in range(0, n, self.chunk):
             idx = s + vb.order(p[s:s + self.chunk])
-            rgb[idx], sun[idx], used[idx], sparse = self._raycast_part(p, nn, weight, idx, self.ambient)
+            rgb[idx], sun[idx], used[idx], sparse = self._raycast_part(p, nn, weight, idx)
             if sparse is not None and np.any(sparse):
                 # points whose window pooled too few points (a sparse database,
                 # a lone sensor, a point in a shade its neighbours are not in)
                 # again with the sampled residual, which needs no neighbours
                 sub = idx[sparse]
-                rgb[sub], sun[sub], used[sub], _ = self._raycast_part(p, nn, weight, sub, "sampled")
+                rgb[sub], sun[sub], used[sub], _ = self._raycast_part(p, nn, weight, sub, fallback=True)
             if progress is not None:
                 progress(min(s + self.chunk, n))
         return rgb, sun, used
 
-    def _raycast_part(self, p, nn, weight, sub, residual):
+    def _raycast_part(self, p, nn, weight, sub, fallback: bool = False):
         """(sky RGB (M, 3), sun visibility (M,), j_p (M,), the points the
         pooled residual had too few neighbours for (M,) bool or None) of the
-        points sub of a chunk: plan, cast, combine, with the residual
-        estimator `residual` (an ambient name)."""
+        points sub of a chunk: plan, cast, combine, with the engine's residual
+        estimator and mu, or with fallback, the sampled one at its default mu."""
+        residual = "sampled" if fallback else self.ambient
         vb = self.visibility
         nf = nn[sub].astype(np.float32)
         w = None if weight is None else weight[sub]
@@ -202,8 +203,7 @@ class IlluminanceEngine:
             plan = plan_from_normals(self.vectors, nf, w, self.mu, self.min_elements)
             r = vb.pooled_chunk(p[sub], nf, plan.threshold, rank=sub)
         else:
-            mu, keep = ((self.mu_sampled, defaults.LOD_MIN_ELEMENTS) if residual == "sampled"
-                        else (self.mu, self.min_elements))
+            mu, keep = (self.mu_sampled, defaults.LOD_MIN_ELEMENTS) if fallback else (self.mu, self.min_elements)
             et = self.vectors @ nf.T                                   # (n_el, M) E_i
             np.maximum(et, 0.0, out=et)
             plan = plan_lod(et, nf, w, mu, keep, columns=True)
