@@ -80,7 +80,7 @@ def test_pooled_is_no_farther_from_a_converged_reference_than_lod_off(dense_boxe
     def err(r) -> float:
         return float(np.mean(np.abs(r.sky_lux[sub] - ref.sky_lux) / ref.sky_lux))
 
-    # 1.63 % (LOD off) against 1.34 % (pooled) when this was written
+    # 1.63 % (LOD off) against 1.24 % (pooled) when this was written
     assert err(on) <= err(off)
     # most points pool (keeping their 4 brightest elements, ties kept); those
     # with few neighbours take the sampled residual (16 and more kept)
