@@ -27,7 +27,7 @@ RESIDUAL_OPTION = click.option(
     show_default=True,
     help="How LOD estimates the light of the elements it drops: sampled (raycast's auto: sampled at each "
          "point, unbiased), pooled (raycast: sampled more sparsely and pooled over neighbouring points of a "
-         "plane; ~3x faster than --no-lod on a dense database of block buildings and nearer a converged "
+         "plane; 2-3x faster than --no-lod on a dense database of block buildings and nearer a converged "
          "reference there, but farther than --no-lod where overhangs and gaps shade part of a plane: see the "
          "README), scaled (the gpu's auto: unshadowed, times the visible fraction of the kept elements) or "
          "plain (unshadowed, the paper's ambient).")
