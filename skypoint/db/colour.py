@@ -81,13 +81,14 @@ def colour_database(db: PointDatabase, scene: Scene, sky, sky_toml: str, *, lod:
 
     sky_elements = split_sky(sky, elements=elements, epsilon=epsilon)
     sun = sky.sun if sky.sun is not None and sky.sun.direct_normal_illuminance > 0 else None
-    if residual == default_ambient(backend):
+    default = default_ambient(backend)
+    if residual == default:
         residual = "auto"           # the same colouring (and key) as the default's
     if lod and mu is None:
         from skypoint.light.lod import default_mu
 
         # the default mu depends on the residual estimator
-        mu = default_mu(sky_elements, sun, default_ambient(backend) if residual == "auto" else residual)
+        mu = default_mu(sky_elements, sun, default if residual == "auto" else residual)
     eps = float(sky_elements.epsilon) if np.isfinite(sky_elements.epsilon) else None
     key = colouring_key(sky.fingerprint(), lod, mu, len(sky_elements), eps, residual)
     have = db.find_colouring(key)

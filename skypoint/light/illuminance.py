@@ -194,11 +194,10 @@ class IlluminanceEngine:
         pooled residual had too few neighbours for (M,) bool or None) of the
         points sub of a chunk: plan, cast, combine, with the engine's residual
         estimator and mu, or with fallback, the sampled one at its default mu."""
-        residual = "sampled" if fallback else self.ambient
         vb = self.visibility
         nf = nn[sub].astype(np.float32)
         w = None if weight is None else weight[sub]
-        pooled = w is not None and residual == "pooled"
+        pooled = w is not None and self.ambient == "pooled" and not fallback
         if pooled and vb.fused:                                    # E_i formed inside the cast
             plan = plan_from_normals(self.vectors, nf, w, self.mu, self.min_elements)
             r = vb.pooled_chunk(p[sub], nf, plan.threshold, rank=sub)
@@ -207,8 +206,7 @@ class IlluminanceEngine:
             et = self.vectors @ nf.T                                   # (n_el, M) E_i
             np.maximum(et, 0.0, out=et)
             plan = plan_lod(et, nf, w, mu, keep, columns=True)
-            r = vb.chunk_visibility(p[sub], nf, et, plan.threshold, rank=sub,
-                                    residual=residual if residual in ("sampled", "pooled") else None)
+            r = vb.chunk_visibility(p[sub], nf, et, plan.threshold, rank=sub, residual="sampled" if fallback else None)
         return (self._residual(r["vis"], r["eval"], r["all"]), r["sun"], plan.used,
                 r.get("sparse") if pooled else None)
 

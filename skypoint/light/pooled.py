@@ -13,17 +13,21 @@ residual is
     R_p * sum_q D_q / sum_q C_q,
 
 a ratio estimator over the points q of its window (LOD_POOL_WINDOW points
-around it in (plane orientation, Morton) order, of the same orientation and
-within LOD_POOL_REACH_M): C_q is the light q's sampled rays would bring
-unshadowed, D_q what the visible ones bring. A plane that sees the whole
-residual gets exactly R_p; a window that cast no residual ray gets the
-visible fraction of its kept elements. The still renderer's --lod-pool is the same idea in pixels.
-The window lies inside one engine chunk, so a point's value depends (within
-the sampling noise) on which points are coloured with it.
+around it in (plane orientation, Morton) order, of the same orientation,
+within LOD_POOL_REACH_M, and with a visible fraction of their kept elements
+within LOD_POOL_GUIDE_TOLERANCE of its own): C_q is the light q's sampled
+rays would bring unshadowed, D_q what the visible ones bring. A plane that
+sees the whole residual gets exactly R_p; a window that cast no residual ray
+gets the visible fraction of its kept elements; a point whose window pooled
+fewer than LOD_POOL_MIN_NEIGHBOURS points is evaluated again with the
+sampled residual (skypoint/light/illuminance.py). The still renderer's
+--lod-pool is the same idea in pixels. The window lies inside one engine
+chunk, so a point's value depends (within the sampling noise) on which
+points are coloured with it.
 
 With the Embree engine one compiled loop (pooled_cast) does a chunk's whole
 evaluation: per block of points and element it forms E_i = max(0, n . v_i),
-sums it, keeps or samples it (the systematic rule of ray_kernels.thin_below)
+sums it, keeps or samples it (ray_kernels.thin_pooled's rule)
 and casts the rays in packets, with no (elements x points) array: at ~0.2 of
 LOD off's rays, the passes over that array would cost as much as the rays.
 """

@@ -221,7 +221,7 @@ def plan_columns(et: np.ndarray, allowed: np.ndarray, min_elements: int) -> tupl
 
 
 @numba.njit(parallel=True, cache=True)
-def _thin_below(et, thr, offset, sparsity):
+def _thin_below(et, thr, offset):
     n_el, n = et.shape
     block = 64
     for b in numba.prange((n + block - 1) // block):
@@ -229,30 +229,27 @@ def _thin_below(et, thr, offset, sparsity):
         m = p1 - p0
         acc = np.empty(m, np.float32)
         inv = np.empty(m, np.float32)
-        step = np.empty(m, np.float32)
         for q in range(m):
             acc[q] = offset[p0 + q]
             t = thr[p0 + q]
             inv[q] = np.float32(1.0) / t if t > 0.0 else np.float32(0.0)
-            step[q] = inv[q] / sparsity
         for r in range(n_el):
             row = et[r, p0:p1]
             for q in range(m):          # branch-free, so it vectorises
                 e = row[q]
                 dim = (e != 0.0) & (e * inv[q] < 1.0)
-                a = acc[q] + (e * step[q] if dim else np.float32(0.0))
+                a = acc[q] + (e * inv[q] if dim else np.float32(0.0))
                 fire = a >= 1.0
                 acc[q] = a - (np.float32(1.0) if fire else np.float32(0.0))
                 row[q] = np.float32(0.0) if (dim and not fire) else e
 
 
-def thin_below(et: np.ndarray, thr: np.ndarray, offset: np.ndarray, sparsity: float = 1.0) -> None:
-    """Sample the E_i < thr[p] of et (n, N) in place with probability
-    E_i / (sparsity * thr) (systematic, in element order from offset[p] in
-    [0, 1)): the unsampled are zeroed. Weighting a sampled one by
-    sparsity * thr / E_i (weighted_sums, kept_and_sampled) makes the sum an unbiased
-    estimate of the whole, every sampled ray carrying sparsity * thr lux."""
-    _thin_below(et, np.asarray(thr, np.float32), np.asarray(offset, np.float32), np.float32(sparsity))
+def thin_below(et: np.ndarray, thr: np.ndarray, offset: np.ndarray) -> None:
+    """Sample the E_i < thr[p] of et (n, N) in place with probability E_i / thr
+    (systematic, in element order from offset[p] in [0, 1)): the unsampled are
+    zeroed. Weighting a sampled one by thr / E_i (weighted_sums) makes the sum
+    an unbiased estimate of the whole, every sampled ray carrying thr lux."""
+    _thin_below(et, np.asarray(thr, np.float32), np.asarray(offset, np.float32))
 
 
 @numba.njit(parallel=True, cache=True)
@@ -329,9 +326,11 @@ def _thin_pooled(et, thr, offset, sparsity, colour, all_, kept):
 
 def thin_pooled(et: np.ndarray, thr: np.ndarray, offset: np.ndarray, sparsity: float,
                 colour: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """thin_below(et, thr, offset, sparsity) in the same pass as the sums it
-    would need two more passes for: returns ((N, 3), (N, 3)) float64, the sum
-    over all of et (n, N) of E_i times colour (n, 3), and over the kept E_i >= thr[p]."""
+    """Sample the E_i < thr[p] of et (n, N) in place with probability
+    E_i / (sparsity * thr[p]) (thin_below's systematic rule, each sampled ray
+    carrying sparsity * thr lux), in the same pass as the sums that would
+    need two more: returns ((N, 3), (N, 3)) float64, the sum over all of et
+    of E_i times colour (n, 3), and over the kept E_i >= thr[p]."""
     n = et.shape[1]
     all_, kept = np.zeros((n, 3)), np.zeros((n, 3))
     _thin_pooled(et, np.asarray(thr, np.float32), np.asarray(offset, np.float32), np.float32(sparsity),

@@ -19,7 +19,8 @@ import numpy as np
 
 from skypoint import defaults
 from skypoint.errors import InputError
-from skypoint.light.ray_kernels import count_pairs, element_rays, scale_pairs, kept_and_sampled, thin_below, thin_pooled, weighted_sums
+from skypoint.light.ray_kernels import (count_pairs, element_rays, kept_and_sampled, scale_pairs, thin_below, thin_pooled,
+                                        weighted_sums)
 from skypoint.scene import Scene
 
 
@@ -117,6 +118,7 @@ class RaycastBackend:
                  strata: int = defaults.ELEMENT_STRATA, samples: int = 1, sampled: bool = False,
                  quality: str = "high", pooled: bool = False,
                  pool_sparsity: float = defaults.LOD_POOL_SPARSITY):
+        from skypoint.light.illuminance import LUMA
         from skypoint.light.sampling import class_directions, element_offsets, strata_directions
 
         self.rays = RaycastVisibility(scene, quality=quality)
@@ -127,6 +129,7 @@ class RaycastBackend:
             raise ValueError(f"samples per element must be 1..{strata}, got {samples}")
         self.vectors = (elements.directions * elements.energy[:, None]).astype(np.float32)
         self.colour = np.asarray(elements.colour, np.float32)
+        self.luma = self.colour @ LUMA.astype(np.float32)      # (n,) the colours' luminance (~1)
         self.table = strata_directions(elements, strata)
         self.representative = np.asarray(elements.directions, np.float32)
         # (samples, n, S, 3) -> per sample (n, S, 3): direction of element i for class c
@@ -171,11 +174,7 @@ class RaycastBackend:
         unshadowed (None when sampled), "all" (N, 3) sum over every element, "sun" (N,) sun
         visibility in [0, 1].
         """
-        from skypoint.light.sampling import point_hash
-
-        h = point_hash(points)
-        cls = (h % np.uint32(self.strata)).astype(np.int64)
-        origins = offset_origins(points, normals)
+        h, cls, origins = self._ray_inputs(points, normals)
         lod = bool(np.any(thr > 0))
         pooled = lod and (residual == "pooled" if residual else self.pooled)
         weighted = lod and not pooled and (residual == "sampled" if residual else self.sampled)
@@ -214,11 +213,8 @@ class RaycastBackend:
                 np.maximum(planned, thr[None, :], out=planned, where=planned != 0.0)
                 et = planned * frac
         if pooled:
-            from skypoint.light.illuminance import LUMA
-
-            kept_vis, dim_vis, dim_cast = kept_and_sampled(et, vis, thr, self.colour,
-                                                           self.colour @ LUMA.astype(np.float32),
-                                                           self.pool_sparsity, self.samples, relative)
+            kept_vis, dim_vis, dim_cast = kept_and_sampled(et, vis, thr, self.colour, self.luma, self.pool_sparsity,
+                                                           self.samples, relative)
             out["vis"], out["sparse"] = self._pool(points, normals, kept_vis, dim_vis, dim_cast, out["kept"],
                                                    out["all"], rank)
         else:
@@ -235,19 +231,22 @@ class RaycastBackend:
                      rank: np.ndarray | None = None) -> dict:
         """chunk_visibility with the pooled residual, in one compiled loop
         (skypoint/light/pooled.py pooled_cast): no (elements x points) array."""
-        from skypoint.light.illuminance import LUMA
         from skypoint.light.pooled import pooled_cast
-        from skypoint.light.sampling import point_hash
 
-        h = point_hash(points)
-        cls = (h % np.uint32(self.strata)).astype(np.int64)
-        origins = offset_origins(points, normals)
+        h, cls, origins = self._ray_inputs(points, normals)
         all_, kept_all, kept_vis, dim_vis, dim_cast = pooled_cast(
-            self.rays.scene, self.vectors, self.colour, self.colour @ LUMA.astype(np.float32), origins, normals,
+            self.rays.scene, self.vectors, self.colour, self.luma, origins, normals,
             self.strata_dirs[0], cls, self.straddle, self.representative, thr, self._pooled_start(h),
             self.pool_sparsity)
         vis, sparse = self._pool(points, normals, kept_vis, dim_vis, dim_cast, kept_all, all_, rank)
         return {"all": all_, "eval": None, "sun": self._sun(origins, normals), "vis": vis, "sparse": sparse}
+
+    def _ray_inputs(self, points: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(point hash (N,) uint32, stratum class (N,) int64, ray origins (N, 3) float32) of a chunk."""
+        from skypoint.light.sampling import point_hash
+
+        h = point_hash(points)
+        return h, (h % np.uint32(self.strata)).astype(np.int64), offset_origins(points, normals)
 
     def _sun(self, origins: np.ndarray, normals: np.ndarray) -> np.ndarray:
         """(N,) float32 sun visibility in [0, 1] (0 facing away, or without a sun)."""
@@ -292,8 +291,7 @@ class RaycastBackend:
         and a packet keeps one direction; the classes' starts are scrambled
         (a fixed permutation) so an element is not sampled by a run of
         neighbouring strata only."""
-        jitter = (h >> np.uint32(8)).astype(np.float32) / np.float32(2**24)
-        return ((self.class_order[cls] + jitter) / np.float32(self.strata)).astype(np.float32)
+        return ((self.class_order[cls] + self._pooled_start(h)) / np.float32(self.strata)).astype(np.float32)
 
     def _buffered_visibility(self, et: np.ndarray, origins: np.ndarray, normals: np.ndarray,
                              cls: np.ndarray) -> None:
