@@ -13,7 +13,29 @@ REPO = Path(__file__).resolve().parent.parent
 # Subprocesses (`python -m skypoint ...`) must not put the source tree first
 # on sys.path: the tests exercise the installed package.
 os.environ["PYTHONSAFEPATH"] = "1"
-CITIES = Path(os.environ.get("SKYPOINT_CITIES", REPO.parent / "shared" / "data" / "cities"))
+
+
+def _city_models() -> Path:
+    """SKYPOINT_CITIES, else shared/data/cities beside this checkout, else
+    beside the checkout it was cloned from (a scratch clone of a working tree
+    has no shared/ of its own)."""
+    if "SKYPOINT_CITIES" in os.environ:
+        return Path(os.environ["SKYPOINT_CITIES"])
+    here = REPO.parent / "shared" / "data" / "cities"
+    if here.is_dir():
+        return here
+    import subprocess
+
+    origin = subprocess.run(["git", "-C", str(REPO), "config", "--get", "remote.origin.url"],
+                            capture_output=True, text=True).stdout.strip()
+    if origin and Path(origin).is_dir():
+        beside = Path(origin).resolve().parent / "shared" / "data" / "cities"
+        if beside.is_dir():
+            return beside
+    return here
+
+
+CITIES = _city_models()
 
 
 @pytest.fixture(scope="session")
@@ -51,7 +73,7 @@ def small_boxes():
 
 @pytest.fixture(scope="session")
 def cities() -> Path:
-    """The real city models (shared/data/cities beside the checkout)."""
+    """The real city models (see _city_models)."""
     assert CITIES.is_dir(), f"city models not found at {CITIES} (set SKYPOINT_CITIES)"
     return CITIES
 
