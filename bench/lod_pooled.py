@@ -3,11 +3,15 @@
 For each sample's database points (acquired along its own camera path, as
 `skypoint preprocess` would), LOD off, LOD with the sampled residual (the
 default) and LOD with the pooled one (`--lod-residual pooled`) are timed on
-one engine each and scored against a converged reference (16 rays per
-element) on a random subset: the mean |dE|/E of sky lux, and the share of
-points more than 20 % off (where pooling took a neighbour's sky).
+one engine each (best of --repeat) and scored against a converged reference
+(16 rays per element) on a random subset: the mean |dE|/E of sky lux, the
+energy-weighted error sum |dE| / sum E, and the share of points more than
+20 % off (where pooling took a neighbour's sky). The townscape's mean is
+dominated by its few points with under 1 % of their open sky (relative
+errors of several times there): a 20k-point subset's mean spreads by +-1.5 %
+between draws, hence the 100k default.
 
-    python bench/lod_pooled.py [--samples boxes,townscape] [--reference-points 20000]
+    python bench/lod_pooled.py [--samples boxes,townscape] [--reference-points 100000] [--repeat 1]
 
 boxes: the paper workload (block buildings); townscape: arcades, overhangs
 and narrow gaps at 400x240, where a plane's points are in and out of shade
@@ -42,7 +46,7 @@ def database_points(sample):
     return c["position"].astype(np.float64), c["normal"].astype(np.float64), lod, omega
 
 
-def study(name: str, sample, n_ref: int) -> None:
+def study(name: str, sample, n_ref: int, repeat: int) -> None:
     """Print one sample's rows."""
     sky = sky_from_dict(tomllib.loads(sample.sky_toml))
     el = split_sky(sky, elements=471)
@@ -60,21 +64,25 @@ def study(name: str, sample, n_ref: int) -> None:
                                 pixel_solid_angle=omega)
         warm = slice(0, 3000)
         eng.evaluate(p[warm], n[warm], LodInputs(lod.distance[warm], lod.footprint[warm], lod.cos_view[warm]))
-        t = time.perf_counter()
-        r = eng.evaluate(p, n, lod if use_lod else None)
-        dt = time.perf_counter() - t
+        dt = np.inf
+        for _ in range(repeat):
+            t = time.perf_counter()
+            r = eng.evaluate(p, n, lod if use_lod else None)
+            dt = min(dt, time.perf_counter() - t)
         eng.close()
         base = dt if base is None else base
-        rel = np.abs(r.sky_lux[sub] - ref.sky_lux)[ok] / ref.sky_lux[ok]
+        diff = np.abs(r.sky_lux[sub] - ref.sky_lux)[ok]
+        rel = diff / ref.sky_lux[ok]
         print(f"  {label:8s} {dt:6.2f} s ({base / dt:.2f}x LOD off) | from the converged reference: mean"
-              f" {rel.mean() * 100:.2f} %, {np.mean(rel > 0.2) * 100:.2f} % of points over 20 %"
-              f" | {r.elements_used.mean():.0f} elements/point")
+              f" {rel.mean() * 100:.2f} %, energy {diff.sum() / ref.sky_lux[ok].sum() * 100:.2f} %,"
+              f" {np.mean(rel > 0.2) * 100:.2f} % of points over 20 % | {r.elements_used.mean():.0f} elements/point")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", default="boxes,townscape")
-    ap.add_argument("--reference-points", type=int, default=20_000)
+    ap.add_argument("--reference-points", type=int, default=100_000)
+    ap.add_argument("--repeat", type=int, default=1, help="time each colouring this many times, keep the best")
     args = ap.parse_args()
     for name in args.samples.split(","):
         if name == "boxes":
@@ -83,7 +91,7 @@ def main() -> None:
         else:
             from skypoint.samples.townscape import townscape_sample
             sample = townscape_sample()
-        study(name, sample, args.reference_points)
+        study(name, sample, args.reference_points, args.repeat)
 
 
 if __name__ == "__main__":

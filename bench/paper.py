@@ -70,8 +70,8 @@ def rerender_experiment(scene, sky, path, elements, n_timed: int) -> dict:
 
 
 def database_experiment(scene, sky, sky_toml, path, n_elements: int, db_path: Path) -> dict:
-    """preprocess (acquire + LOD colouring), --no-lod and --lod-residual pooled
-    recolourings, playback fps."""
+    """preprocess (acquire + LOD colouring, the pooled residual), --no-lod and
+    --lod-residual sampled recolourings, playback fps."""
     from skypoint.db import open_database, preprocess
     from skypoint.render.export import open_source
     from skypoint.render.play import benchmark
@@ -83,13 +83,13 @@ def database_experiment(scene, sky, sky_toml, path, n_elements: int, db_path: Pa
     rep_full = preprocess(scene, path, db_path, sky=sky, sky_toml=sky_toml, lod=False, elements=n_elements)
     full_colour = time.perf_counter() - t
     t = time.perf_counter()
-    rep_pool = preprocess(scene, path, db_path, sky=sky, sky_toml=sky_toml, lod=True, elements=n_elements,
-                          residual="pooled")
-    pool_colour = time.perf_counter() - t
-    keys = {True: rep.colour.key, False: rep_full.colour.key, "pooled": rep_pool.colour.key}
+    rep_sampled = preprocess(scene, path, db_path, sky=sky, sky_toml=sky_toml, lod=True, elements=n_elements,
+                             residual="sampled")
+    sampled_colour = time.perf_counter() - t
+    keys = {True: rep.colour.key, False: rep_full.colour.key, "sampled": rep_sampled.colour.key}
     with open_database(db_path, "r") as db:
-        lod_cols, full_cols, pool_cols = (db.read(["sky_lux", "sun_lux", "elements_used"], colouring=keys[k])
-                                          for k in (True, False, "pooled"))
+        lod_cols, full_cols, sampled_cols = (db.read(["sky_lux", "sun_lux", "elements_used"], colouring=keys[k])
+                                             for k in (True, False, "sampled"))
         per_frame = [count for _, _, count, _ in db.chunks(range(path.n_frames))]
     e_full = full_cols["sky_lux"].astype(np.float64) + full_cols["sun_lux"]
     ok = e_full > 1.0
@@ -101,10 +101,10 @@ def database_experiment(scene, sky, sky_toml, path, n_elements: int, db_path: Pa
             full_cols["sky_lux"][ok], 1e-9)
         return float(np.mean(np.abs(e - e_full)[ok] / e_full[ok])), float(sky.mean())
 
-    (lod_err, lod_sky_err), (pool_err, pool_sky_err) = errors(lod_cols), errors(pool_cols)
+    (lod_err, lod_sky_err), (sampled_err, sampled_sky_err) = errors(lod_cols), errors(sampled_cols)
     reference = reference_errors(scene, sky, n_elements, db_path, {k: c["sky_lux"] for k, c in
                                                                   ((True, lod_cols), (False, full_cols),
-                                                                   ("pooled", pool_cols))})
+                                                                   ("sampled", sampled_cols))})
     source = open_source(db_path, keys[True])
     # best of 3 alternating runs each, so another process's load hits both alike
     runs = [(benchmark(source, "compute"), benchmark(source, "points")) for _ in range(3)]
@@ -114,10 +114,10 @@ def database_experiment(scene, sky, sky_toml, path, n_elements: int, db_path: Pa
             "colour_s": rep.seconds.get("colour", float("nan")), "preprocess_s": whole,
             "colour_nolod_s": full_colour, "colour_lod_speedup": full_colour / max(rep.seconds.get("colour", 1e-9), 1e-9),
             "colour_lod_mean_rel_err": lod_err, "colour_lod_sky_mean_rel_err": lod_sky_err,
-            "colour_pooled_s": pool_colour, "colour_pooled_speedup": full_colour / max(pool_colour, 1e-9),
-            "colour_pooled_mean_rel_err": pool_err, "colour_pooled_sky_mean_rel_err": pool_sky_err,
+            "colour_sampled_s": sampled_colour, "colour_sampled_speedup": full_colour / max(sampled_colour, 1e-9),
+            "colour_sampled_mean_rel_err": sampled_err, "colour_sampled_sky_mean_rel_err": sampled_sky_err,
             "colour_nolod_ref_err": reference[False], "colour_lod_ref_err": reference[True],
-            "colour_pooled_ref_err": reference["pooled"],
+            "colour_sampled_ref_err": reference["sampled"],
             "elements_used_lod": float(lod_cols["elements_used"].mean()),
             "elements_used_nolod": float(full_cols["elements_used"].mean()),
             "playback_fps": fast["fps"], "playback_naive_fps": naive["fps"],
@@ -125,7 +125,7 @@ def database_experiment(scene, sky, sky_toml, path, n_elements: int, db_path: Pa
             "points_per_frame": per_frame, "_db_keys": keys}
 
 
-def reference_errors(scene, sky, n_elements: int, db_path: Path, sky_lux: dict, sample: int = 20_000) -> dict:
+def reference_errors(scene, sky, n_elements: int, db_path: Path, sky_lux: dict, sample: int = 50_000) -> dict:
     """Mean |dE|/E of sky lux of each colouring (sky_lux: {name: (N,) per
     point}) against a converged reference, 16 rays per element, on a random
     sample of the database's points: LOD off's own noise is what LOD errors
@@ -151,10 +151,12 @@ def reference_errors(scene, sky, n_elements: int, db_path: Path, sky_lux: dict, 
 def mu_sweep(scene, sky, path, elements, db_path: Path, keys: dict, factors=(1 / 32, 1 / 8, 1 / 2, 1, 2, 8, 64),
              sample: int = 40_000) -> list[dict]:
     """LOD error vs speed-up as mu varies, on a random sample of the database's
-    points. One engine for every run: its BVH is built once, as in a
-    colouring, so the times are the evaluation's alone."""
+    points, with the sampled residual (the pooled one keeps its 4 brightest
+    elements whatever mu, and pools over the whole database, not a sample).
+    One engine for every run: its BVH is built once, as in a colouring, so
+    the times are the evaluation's alone."""
     from skypoint.db import open_database
-    from skypoint.light.illuminance import IlluminanceEngine, default_ambient
+    from skypoint.light.illuminance import IlluminanceEngine
     from skypoint.light.lod import default_mu
     from skypoint.light.result import LodInputs
 
@@ -165,7 +167,8 @@ def mu_sweep(scene, sky, path, elements, db_path: Path, keys: dict, factors=(1 /
     p, n = cols["position"][idx].astype(np.float64), cols["normal"][idx].astype(np.float64)
     lod = LodInputs(cols["nearest_distance"][idx].astype(np.float64), cols["footprint"][idx].astype(np.float64),
                     cols["cos_view"][idx].astype(np.float64))
-    engine = IlluminanceEngine(scene, elements, sky.sun, pixel_solid_angle=path.centre_pixel_solid_angle)
+    engine = IlluminanceEngine(scene, elements, sky.sun, pixel_solid_angle=path.centre_pixel_solid_angle,
+                               ambient="sampled")
     engine.evaluate(p[:1000], n[:1000])                      # compile, warm up
     t = time.perf_counter()
     full = engine.evaluate(p, n)
@@ -173,7 +176,7 @@ def mu_sweep(scene, sky, path, elements, db_path: Path, keys: dict, factors=(1 /
     e_full = full.sky_lux + full.sun_lux
     ok = e_full > 1.0
     sky_ok = full.sky_lux > 1.0
-    mu0 = default_mu(elements, sky.sun, default_ambient("auto"))
+    mu0 = default_mu(elements, sky.sun, "sampled")
     out = []
     try:
         for f in factors:
@@ -254,17 +257,17 @@ def _finish(fig, ax, title: str, path: Path) -> Path:
 
 
 ROWS = [("points", "points acquired", "{:,.0f}"), ("acquire_s", "acquisition (s)", "{:.1f}"),
-        ("colour_s", "colouring, LOD (s)", "{:.1f}"), ("preprocess_s", "whole preprocess (s)", "{:.1f}"),
+        ("colour_s", "colouring, LOD, the default pooled residual (s)", "{:.1f}"), ("preprocess_s", "whole preprocess (s)", "{:.1f}"),
         ("colour_nolod_s", "colouring, no LOD (s)", "{:.1f}"), ("colour_lod_speedup", "colouring LOD speed-up (×)", "{:.2f}"),
         ("colour_lod_mean_rel_err", "colouring LOD mean \\|ΔE\\|/E (sky + sun)", "{:.2%}"),
         ("colour_lod_sky_mean_rel_err", "colouring LOD mean \\|ΔE\\|/E (sky only)", "{:.2%}"),
-        ("colour_pooled_s", "colouring, LOD with the pooled residual (s)", "{:.1f}"),
-        ("colour_pooled_speedup", "colouring pooled-residual LOD speed-up (×)", "{:.2f}"),
-        ("colour_pooled_mean_rel_err", "colouring pooled-residual LOD mean \\|ΔE\\|/E (sky + sun)", "{:.2%}"),
-        ("colour_pooled_sky_mean_rel_err", "colouring pooled-residual LOD mean \\|ΔE\\|/E (sky only)", "{:.2%}"),
+        ("colour_sampled_s", "colouring, LOD with the sampled residual (s)", "{:.1f}"),
+        ("colour_sampled_speedup", "colouring sampled-residual LOD speed-up (×)", "{:.2f}"),
+        ("colour_sampled_mean_rel_err", "colouring sampled-residual LOD mean \\|ΔE\\|/E (sky + sun)", "{:.2%}"),
+        ("colour_sampled_sky_mean_rel_err", "colouring sampled-residual LOD mean \\|ΔE\\|/E (sky only)", "{:.2%}"),
         ("colour_nolod_ref_err", "sky lux from a converged reference¹, no LOD", "{:.2%}"),
         ("colour_lod_ref_err", "sky lux from a converged reference¹, LOD", "{:.2%}"),
-        ("colour_pooled_ref_err", "sky lux from a converged reference¹, pooled-residual LOD", "{:.2%}"),
+        ("colour_sampled_ref_err", "sky lux from a converged reference¹, sampled-residual LOD", "{:.2%}"),
         ("playback_fps", "point playback (fps)", "{:.1f}"), ("playback_naive_fps", "naive GL_POINTS (fps)", "{:.1f}"),
         ("playback_ratio", "playback / naive (×)", "{:.2f}"),
         ("rerender_s_per_frame", "re-render one frame directly (s)", "{:.1f}"),
@@ -295,7 +298,7 @@ def results_markdown(all_results: dict[str, dict], out: Path = HERE) -> str:
             v = all_results[n].get(key)
             cells.append(fmt.format(v) if isinstance(v, (int, float)) and np.isfinite(v) else "—")
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    lines += ["", "¹ Mean \\|ΔE\\|/E of sky lux against 16 rays per element on 20,000 of the database's points "
+    lines += ["", "¹ Mean \\|ΔE\\|/E of sky lux against 16 rays per element on 50,000 of the database's points "
               "(the LOD errors above are against no LOD, itself one jittered ray per element).",
               "", "## Machines", ""]
     for n in names:

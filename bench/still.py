@@ -56,7 +56,7 @@ def compare(scene, sky, path, elements, frame: int, backend: str = "auto", mu: f
     k = exposure_for_sky(sky)
     raycast = choose_backend(backend) == "raycast"
     if pixel_mu is None:
-        pixel_mu = default_mu(elements, sky.sun, default_ambient(backend))
+        pixel_mu = default_mu(elements, sky.sun, "sampled" if raycast else default_ambient(backend))
     kinds = {"full": dict(lod=False), "lod": dict(lod=True, mu=mu, granularity=granularity),
              "pix": dict(lod=True, mu=pixel_mu, granularity="pixel")}
     if raycast and pool > 1:

@@ -144,6 +144,16 @@ EXPORT_HOLE_FRACTION_TOL: float = 0.005
 #: 400x240 database): above EXPORT_MEAN_ABS_TOL_8BIT because surfels of near
 #: objects overhang their silhouettes. A regression bound, not the target.
 POINT_FRAME_MEAN_ABS_REGRESSION_8BIT: float = 3.0
+#: The same for frames drawing points acquired far back along the path at a
+#: low resolution (tests/test_export.py: the townscape's first 24 frames,
+#: every 4th, at 160x96; frames 3 and 5): 7.9-9.1, the same with LOD off
+#: (7.9 / 8.8) as with either LOD residual. The street's points, acquired at
+#: grazing angles 100 m back, are surfels many pixels long along the street
+#: and smear the shadow edges across it; letting a surfel cover at most 3 px
+#: instead of COVER_MAX_SPLAT_PX (more points acquired as the camera nears)
+#: took frame 5 only from 9.1 to 8.3 for 23 % more points. A regression
+#: bound, not the target.
+EXPORT_LATER_FRAME_REGRESSION_8BIT: float = 10.0
 
 # --- point database (issue 5) ----------------------------------------------
 
@@ -318,12 +328,28 @@ LOD_MU_POOLED_WHITE_FRACTION: float = 1e6
 #: faster; farther from LOD off, 1.49 -> 1.70 %, whose noise it no longer
 #: shares for the kept ones). At least 1: the threshold sets the sampling rate.
 LOD_POOL_MIN_ELEMENTS: int = 4
-#: A point whose window pooled fewer points than this (itself included) is
-#: cast again with the sampled residual (LOD_MIN_ELEMENTS kept, at its
-#: default mu): pooling a handful of points is noisier than sampling at the
-#: point (a sparse database, a lone sensor, a point in a shade its
-#: neighbours are not in; `python bench/lod_pooled.py` scores it).
-LOD_POOL_MIN_NEIGHBOURS: int = 8
+#: A point whose window's weight (LOD_POOL_KERNEL_M) is under this many
+#: points at its own position (itself included) is cast again with the
+#: sampled residual (LOD_MIN_ELEMENTS kept, at its default mu): pooling a
+#: handful of points is noisier than sampling at the point (a sparse
+#: database, a lone sensor, a point in a shade its neighbours are not in;
+#: `python bench/lod_pooled.py` scores it).
+LOD_POOL_MIN_NEIGHBOURS: float = 4.0
+#: The pooled residual weighs a neighbour r m away by exp(-r^2 / (2 s^2)),
+#: s this: the dimmer sky's visibility changes over the distance to the
+#: occluders, and near a wall base or in a gap that is well under
+#: LOD_POOL_REACH_M. Scratch runs on the database points of both samples
+#: (20k-point 16-ray reference, mean |dE|/E; unweighted with 8 neighbours:
+#: boxes 0.77 %, townscape 4.90 %, 1.8 / 2.2 % of points cast again):
+#: s = 0.5 m 0.72 / 4.55 %, 0.35 m 0.73 / 4.21 % (2.9 / 3.2 % cast again),
+#: 0.25 m 0.77 / 3.97 % (4.8 / 5.8 %); LOD off there 1.41 / 3.58 %.
+#: On all points of each (a 16-ray reference for every point; the 20k
+#: subsets' means spread 4.1-6.9 % on the townscape, whose mean the
+#: 0.2 % of points with under 1 % of their open sky dominate), with the
+#: points whose own residual rays all missed the sky cast again (0.4 % of
+#: the townscape's): unweighted 0.76 / 3.30 %, s = 0.5 m 0.72 / 3.27 %
+#: (1.6 / 1.9 % cast again), s = 0.35 m 0.73 / 3.30 % (2.9 / 3.2 %).
+LOD_POOL_KERNEL_M: float = 0.5
 #: The pooled residual pools a point only with neighbours whose kept
 #: elements' visible fraction is within this of its own: a point under an
 #: overhang or in a gap, beside open ground of the same orientation, would

@@ -99,9 +99,13 @@ def test_png_frames_match_the_still_render_and_have_no_holes(tiny_db, tmp_path):
     with open_database(tiny_db) as db:
         assert db.frames_done == FRAMES
     assert max(holes) <= defaults.EXPORT_HOLE_FRACTION_TOL, holes
-    # target EXPORT_MEAN_ABS_TOL_8BIT; the database's shadow-map colouring and
-    # the surfel overhang keep it above (see POINT_FRAME_MEAN_ABS_REGRESSION_8BIT)
-    assert np.mean(diffs) <= 2 * defaults.POINT_FRAME_MEAN_ABS_REGRESSION_8BIT, diffs
+    # frame 0 draws only the points it acquired: the target holds
+    # (measured 0.8-1.0)
+    assert diffs[0] <= defaults.EXPORT_MEAN_ABS_TOL_8BIT, diffs
+    # later frames also draw points acquired up to 100 m back at 160x96, the
+    # street's at grazing angles, whose long surfels smear the shadow edges
+    # along the street (EXPORT_LATER_FRAME_REGRESSION_8BIT)
+    assert max(diffs[1:]) <= defaults.EXPORT_LATER_FRAME_REGRESSION_8BIT, diffs
 
 
 @pytest.mark.gl

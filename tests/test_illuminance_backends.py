@@ -87,15 +87,38 @@ def test_backends_agree_on_rotterdam():
     assert agree.mean() >= 0.99 and clean > 0.8
 
 
-def test_lod_on_off_agree_on_boxes(boxes):
-    scene, el, sun, vp = boxes
-    eng = IlluminanceEngine(scene, el, sun, backend="raycast")
-    off = eng.evaluate(vp.points, vp.normals)
-    on = eng.evaluate(vp.points, vp.normals, vp.lod)
-    # issue 4: mean |dE|/E <= 1 % with the default mu, and LOD drops elements
-    assert np.mean(np.abs(on.sky_lux - off.sky_lux) / off.sky_lux) <= 0.01
-    assert on.elements_used.mean() < off.elements_used.mean()
-    np.testing.assert_array_equal(on.sun_lux, off.sun_lux)
+@pytest.mark.gl
+def test_lod_on_off_agree_on_the_boxes_database(tmp_path):
+    """Issue 4: LOD on vs off on the boxes sample, mean |dE|/E <= 1 % with the
+    default mu, on the database `skypoint preprocess` makes of it (705k
+    points: the pooled residual pools over them). LOD off is the sum over
+    every element, converged (16 jittered rays per element): with one ray per
+    element it is itself ~1.4 % from that sum, noise the pooled residual
+    does not share (it keeps 4 elements), so a comparison with it would
+    measure LOD off's noise (~1.6 %)."""
+    from skypoint.db import open_database, preprocess
+
+    s = boxes_sample()
+    sky = sky_from_dict(tomllib.loads(s.sky_toml))
+    rep = preprocess(s.scene, s.path, tmp_path / "b.db", sky=sky, sky_toml=s.sky_toml, elements=471)
+    with open_database(tmp_path / "b.db") as db:
+        c = db.read(["position", "normal", "sky_lux", "sun_lux", "elements_used"])
+    sub = np.sort(np.random.default_rng(0).choice(len(c["position"]), 5000, replace=False))
+    p, n = c["position"][sub].astype(np.float64), c["normal"][sub].astype(np.float64)
+    el = split_sky(sky, elements=471)
+    ref = IlluminanceEngine(s.scene, el, sky.sun, backend="raycast", samples=16).evaluate(p, n)
+    off = IlluminanceEngine(s.scene, el, sky.sun, backend="raycast").evaluate(p, n)
+
+    def err(sky_lux: np.ndarray) -> float:
+        return float(np.mean(np.abs(sky_lux - ref.sky_lux) / ref.sky_lux))
+
+    on = c["sky_lux"][sub].astype(np.float64)
+    # measured 0.74 % here, LOD off 1.41 % (all points: 0.72 / 1.42 %, bench/lod_pooled.py)
+    assert err(on) <= 0.01
+    assert err(on) < err(off.sky_lux)
+    assert rep.points > 600_000 and c["elements_used"].mean() < 0.1 * off.elements_used.mean()
+    # the sun is cast exactly either way (float32 storage)
+    np.testing.assert_allclose(c["sun_lux"][sub], off.sun_lux, rtol=1e-6, atol=1e-3)
 
 
 @pytest.mark.gl
@@ -119,7 +142,7 @@ def test_thin_wall_does_not_leak_and_ground_does_not_self_shadow():
 
 
 def test_sampled_residual_beats_scaled_ambient_at_equal_mu(boxes):
-    # mu = white/4 (the raycast default) evaluates ~240 of ~420 elements a
+    # mu = white/4 (the sampled residual's default) evaluates ~240 of ~420 elements a
     # point one by one: sampling the rest keeps |dE|/E under 1 % (measured
     # 0.40 %), the ambient scaled by the kept elements' visibility is far off
     # (10.7 %; the paper's plain unshadowed ambient 16.7 %)
@@ -128,7 +151,7 @@ def test_sampled_residual_beats_scaled_ambient_at_equal_mu(boxes):
     errors = {}
     for ambient in ("sampled", "scaled"):
         eng = IlluminanceEngine(scene, el, sun, backend="raycast", ambient=ambient)
-        eng.mu = IlluminanceEngine(scene, el, sun, backend="raycast").mu
+        eng.mu = IlluminanceEngine(scene, el, sun, backend="raycast", ambient="sampled").mu
         on = eng.evaluate(vp.points, vp.normals, vp.lod)
         errors[ambient] = np.mean(np.abs(on.sky_lux - off.sky_lux) / off.sky_lux)
         assert on.elements_used.mean() < 0.7 * off.elements_used.mean()

@@ -243,11 +243,11 @@ def test_camera_inside_geometry_cli(tmp_path, capsys):
         assert db.frames_done == 3 and db.n_points >= 32 * 24
 
 
-def test_pooled_residual_is_its_own_colouring(small_boxes, tmp_path, capsys):
-    """--lod-residual pooled colours the database as a colouring of its own
+def test_sampled_residual_is_its_own_colouring(small_boxes, tmp_path, capsys):
+    """--lod-residual sampled colours the database as a colouring of its own
     (another key than the default's), named in `skypoint info`, within
     physical bounds and of the same light; naming the default residual
-    (sampled on raycast) is the default's colouring."""
+    (pooled on raycast) is the default's colouring."""
     from skypoint.cli.main import main
 
     d = _sample_dir(small_boxes, tmp_path / "s", (64, 64))
@@ -256,14 +256,14 @@ def test_pooled_residual_is_its_own_colouring(small_boxes, tmp_path, capsys):
     base = ["preprocess", str(d / "scene.obj"), "--path", str(d / "path.json"), "--sky", str(sky), "--db", str(db),
             "--backend", "raycast", "--quiet"]
     main(base)
-    main(base + ["--lod-residual", "pooled"])
+    main(base + ["--lod-residual", "sampled"])
     capsys.readouterr()
     with open_database(db) as dbh:
         info = dbh.info()
         keys = [c["key"] for c in info["colourings"]]
         assert len(set(keys)) == 2 and all(c["completed"] for c in info["colourings"])
-        assert [c["backend"] for c in info["colourings"]] == ["raycast", "raycast, pooled residual"]
-        sampled, pooled = (dbh.read(["sky_lux"], colouring=k)["sky_lux"] for k in keys)
+        assert [c["backend"] for c in info["colourings"]] == ["raycast", "raycast, sampled residual"]
+        pooled, sampled = (dbh.read(["sky_lux"], colouring=k)["sky_lux"] for k in keys)
     assert np.all(pooled >= 0) and np.all(pooled <= 15000.0 * 1.01)
     # the same light up to the estimators' sampling noise
     assert abs(pooled.mean() / sampled.mean() - 1) < 0.01

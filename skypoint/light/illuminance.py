@@ -52,10 +52,16 @@ def choose_backend(backend: str) -> str:
         return "raycast"
 
 
-def default_ambient(backend: str) -> str:
-    """The residual estimator "auto" means for a backend: "sampled" on raycast
-    (rays are what LOD saves), "scaled" on gpu (its maps are drawn anyway)."""
-    return "sampled" if choose_backend(backend) == "raycast" else "scaled"
+def default_ambient(backend: str, samples: int = 1) -> str:
+    """The residual estimator "auto" means for a backend: on raycast (rays are
+    what LOD saves) "pooled" with one sample per element (a database's
+    colouring: 2-3x fewer rays than the sampled residual and nearer a
+    converged reference, bench/lod_pooled.py), "sampled" with several (its
+    sum converges without bias as samples grow, the pooled one to within its
+    window's spatial averaging); "scaled" on gpu (its maps are drawn anyway)."""
+    if choose_backend(backend) != "raycast":
+        return "scaled"
+    return "pooled" if int(samples) == 1 else "sampled"
 
 
 def morton_order(points: np.ndarray) -> np.ndarray:
@@ -78,12 +84,13 @@ class IlluminanceEngine:
         the exposure white that depends on the residual estimator); pixel_solid_angle: Omega_pixel (sr), alpha = 1/Omega.
     samples: visibility samples per (point, element) pair, 1..ELEMENT_STRATA
         (raycast: jittered rays; gpu: shadow maps per element at jittered directions).
-    ambient: "auto" (sampled on raycast, scaled on gpu), "sampled" (the dropped
+    ambient: "auto" (default_ambient: pooled on raycast with one sample,
+        sampled with several, scaled on gpu), "sampled" (the dropped
         elements sampled with probability E_i / threshold, raycast only: every
         sampled ray costs what LOD saves elsewhere, and the sum stays unbiased),
         "pooled" (raycast only: the dropped elements sampled more sparsely and
         their visible fraction pooled over neighbouring points of one plane,
-        skypoint/light/pooled.py; its default mu keeps LOD_MIN_ELEMENTS),
+        skypoint/light/pooled.py; its default mu keeps LOD_POOL_MIN_ELEMENTS),
         "scaled" (the residual times the visible fraction of the evaluated
         elements) or "plain" (the unshadowed residual, as in the paper).
     pool_sparsity: how many times more sparsely than "sampled" the pooled
@@ -107,7 +114,7 @@ class IlluminanceEngine:
         self.sun = sun if sun is not None and sun.direct_normal_illuminance > 0 else None
         self.backend = choose_backend(backend)
         if ambient == "auto":
-            ambient = default_ambient(self.backend)
+            ambient = default_ambient(self.backend, samples)
         if ambient in ("sampled", "pooled") and self.backend != "raycast":
             raise InputError(f"the {ambient} LOD residual needs the raycast backend, not {self.backend}")
         self.ambient, self.chunk = ambient, int(chunk)

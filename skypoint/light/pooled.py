@@ -1,5 +1,6 @@
-"""The pooled LOD residual (raycast): neighbouring points of one plane share
-the visible fraction of the sky elements LOD drops.
+"""The pooled LOD residual (raycast, the default with one ray per element):
+neighbouring points of one plane share the visible fraction of the sky
+elements LOD drops.
 
 LOD keeps a point's brightest elements (paper §3.3) and the residual R_p of
 the rest has to be estimated. The sampled residual (the raycast default)
@@ -15,12 +16,15 @@ residual is
 a ratio estimator over the points q of its window (LOD_POOL_WINDOW points
 around it in (plane orientation, Morton) order, of the same orientation,
 within LOD_POOL_REACH_M, and with a visible fraction of their kept elements
-within LOD_POOL_GUIDE_TOLERANCE of its own): C_q is the light q's sampled
-rays would bring unshadowed, D_q what the visible ones bring. A plane that
-sees the whole residual gets exactly R_p; a window that cast no residual ray
-gets the visible fraction of its kept elements; a point whose window pooled
-fewer than LOD_POOL_MIN_NEIGHBOURS points is evaluated again with the
-sampled residual (skypoint/light/illuminance.py). The still renderer's
+within LOD_POOL_GUIDE_TOLERANCE of its own), each weighted by a Gaussian of
+its distance (LOD_POOL_KERNEL_M): C_q is the light q's sampled rays would
+bring unshadowed, D_q what the visible ones bring. A plane that sees the
+whole residual gets exactly R_p; a window that cast no residual ray gets the
+visible fraction of its kept elements. A point whose window weighs less
+than LOD_POOL_MIN_NEIGHBOURS points, or none of whose own residual rays saw
+the sky (a dark corner, where a neighbour's few per cent would be many times
+its own sky), is evaluated again with the sampled residual
+(skypoint/light/illuminance.py). The still renderer's
 --lod-pool is the same idea in pixels. The window lies inside one engine
 chunk, so a point's value depends (within the sampling noise) on which
 points are coloured with it.
@@ -150,10 +154,10 @@ def pooled_cast(embree_scene, vectors: np.ndarray, colour: np.ndarray, luma: np.
 
 
 @numba.njit(parallel=True, cache=True)
-def _window_sums(key, pos, num, den, guide, tol, half, reach2, out_num, out_den, out_count):
+def _window_sums(key, pos, num, den, guide, tol, half, reach2, inv_2s2, out_num, out_den, out_count):
     """Over points sorted by (key, Morton rank): the sums of num and den over
     the window of each point that shares its key, lies within reach and has a
-    guide value within tol of its own."""
+    guide value within tol of its own, each weighted by exp(-r^2 inv_2s2)."""
     n = len(key)
     start = np.empty(n, np.int64)       # first index of each point's key run
     for a in range(n):
@@ -163,13 +167,15 @@ def _window_sums(key, pos, num, den, guide, tol, half, reach2, out_num, out_den,
         stop[a] = stop[a + 1] if a < n - 1 and key[a] == key[a + 1] else a + 1
     for a in numba.prange(n):
         x, y, z, g = pos[a, 0], pos[a, 1], pos[a, 2], guide[a]
-        sn, sd, c = 0.0, 0.0, 0
+        sn, sd, c = 0.0, 0.0, 0.0
         for b in range(max(start[a], a - half), min(stop[a], a + half + 1)):
             dx, dy, dz = pos[b, 0] - x, pos[b, 1] - y, pos[b, 2] - z
-            if dx * dx + dy * dy + dz * dz <= reach2 and abs(guide[b] - g) <= tol:
-                sn += num[b]
-                sd += den[b]
-                c += 1
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 <= reach2 and abs(guide[b] - g) <= tol:
+                w = np.exp(-r2 * inv_2s2)
+                sn += w * num[b]
+                sd += w * den[b]
+                c += w
         out_num[a] = sn
         out_den[a] = sd
         out_count[a] = c
@@ -183,18 +189,20 @@ def plane_key(normals: np.ndarray) -> np.ndarray:
 
 def window_sums(points: np.ndarray, normals: np.ndarray, num: np.ndarray, den: np.ndarray, window: int,
                 reach: float, rank: np.ndarray | None = None, guide: np.ndarray | None = None,
-                tolerance: float = np.inf) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """((N,), (N,), (N,) int64) sums of num and den (N,), and the number of
-    points summed, over each point's window: the
-    `window` points around it in (plane orientation, Morton) order that share
-    its orientation, lie within `reach` m of it and, with guide (N,), have a
-    guide value within `tolerance` of its own (itself included). rank: (N,)
-    the points' order along a Morton curve (computed when None)."""
+                tolerance: float = np.inf, kernel: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """((N,), (N,), (N,)) sums of num and den (N,), and of the weights,
+    over each point's window: the `window` points around it in (plane
+    orientation, Morton) order that share its orientation, lie within
+    `reach` m of it and, with guide (N,), have a guide value within
+    `tolerance` of its own (itself included). Each point weighs
+    exp(-r^2 / (2 kernel^2)) at r m from it, or 1 with kernel None (the
+    weight sum is then the number of points). rank: (N,) the points' order
+    along a Morton curve (computed when None)."""
     from skypoint.light.illuminance import morton_order
 
     n = len(points)
     if n == 0:
-        return np.zeros(0), np.zeros(0), np.zeros(0, np.int64)
+        return np.zeros(0), np.zeros(0), np.zeros(0)
     key = plane_key(normals)
     if rank is None:
         rank = np.empty(n, np.int64)
@@ -203,22 +211,24 @@ def window_sums(points: np.ndarray, normals: np.ndarray, num: np.ndarray, den: n
     local = np.asarray(points, np.float64)[order]
     local = (local - local[0]).astype(np.float32)      # float32 near the origin (city coordinates)
     g = np.zeros(n) if guide is None else np.asarray(guide, np.float64)[order]
-    sn, sd, sc = np.empty(n), np.empty(n), np.empty(n, np.int64)
+    sn, sd, sc = np.empty(n), np.empty(n), np.empty(n)
+    inv_2s2 = 0.0 if kernel is None else 1.0 / (2.0 * float(kernel) ** 2)
     _window_sums(key[order], local, np.asarray(num, np.float64)[order], np.asarray(den, np.float64)[order],
-                 g, float(tolerance), int(window) // 2, float(reach) ** 2, sn, sd, sc)
-    out_num, out_den, out_count = np.empty(n), np.empty(n), np.empty(n, np.int64)
+                 g, float(tolerance), int(window) // 2, float(reach) ** 2, inv_2s2, sn, sd, sc)
+    out_num, out_den, out_count = np.empty(n), np.empty(n), np.empty(n)
     out_num[order], out_den[order], out_count[order] = sn, sd, sc
     return out_num, out_den, out_count
 
 
 def pooled_fraction(points: np.ndarray, normals: np.ndarray, visible: np.ndarray, cast: np.ndarray,
                     window: int, reach: float, rank: np.ndarray | None = None, guide: np.ndarray | None = None,
-                    tolerance: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
+                    tolerance: float = np.inf, kernel: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """((N,) visible fraction of each point's residual, pooled over its window,
-    (N,) int64 how many points it pooled) (window_sums; guide: e.g. the visible
+    (N,) the weight it pooled: the number of points with kernel None)
+    (window_sums; guide: e.g. the visible
     fraction of each point's kept elements, so a point in a shade its
     neighbours are not in pools only with the shaded ones): sum of visible
     D_q over sum of cast C_q (N,) lux; NaN where the window cast no residual
     ray (the caller chooses)."""
-    num, den, count = window_sums(points, normals, visible, cast, window, reach, rank, guide, tolerance)
+    num, den, count = window_sums(points, normals, visible, cast, window, reach, rank, guide, tolerance, kernel)
     return np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan), count

@@ -262,18 +262,26 @@ class RaycastBackend:
         all_ - kept_all scaled by the pooled visible fraction of the sampled
         residual rays (luminance: dim_vis of the visible, dim_cast of all), or
         where the window cast none, by the kept elements' visible fraction;
-        (N,) bool: the window pooled fewer than LOD_POOL_MIN_NEIGHBOURS points)."""
+        (N,) bool, the points to sample at the point instead: the window's
+        weight, in points near it, is under LOD_POOL_MIN_NEIGHBOURS, or none
+        of the point's own residual rays was visible)."""
         from skypoint.light.illuminance import LUMA
         from skypoint.light.pooled import pooled_fraction
 
         residual = np.maximum(all_ - kept_all, 0.0)
         k_all, k_vis = kept_all @ LUMA, kept_vis @ LUMA
         kept_frac = np.where(k_all > 0, k_vis / np.where(k_all > 0, k_all, 1.0), 1.0)
-        frac, count = pooled_fraction(points, normals, dim_vis, dim_cast, defaults.LOD_POOL_WINDOW,
-                                      defaults.LOD_POOL_REACH_M, rank, kept_frac, defaults.LOD_POOL_GUIDE_TOLERANCE)
+        frac, weight = pooled_fraction(points, normals, dim_vis, dim_cast, defaults.LOD_POOL_WINDOW,
+                                       defaults.LOD_POOL_REACH_M, rank, kept_frac, defaults.LOD_POOL_GUIDE_TOLERANCE,
+                                       defaults.LOD_POOL_KERNEL_M)
         none = np.isnan(frac)
         frac[none] = kept_frac[none]
-        return kept_vis + residual * frac[:, None], count < defaults.LOD_POOL_MIN_NEIGHBOURS
+        # a point none of whose own residual rays saw the sky is in a dark
+        # corner (an arcade's back, a gap's floor) or beside one: its
+        # neighbours' fraction, a few per cent, would be its whole sky many
+        # times over, so it is sampled at the point too
+        dark = (dim_cast > 0) & (dim_vis == 0)
+        return kept_vis + residual * frac[:, None], (weight < defaults.LOD_POOL_MIN_NEIGHBOURS) | dark
 
     @staticmethod
     def _pooled_start(h: np.ndarray) -> np.ndarray:
