@@ -13,8 +13,8 @@ LIGHT_OPTIONS = (
     click.option("--no-lod", is_flag=True, help="Evaluate every sky element (no LOD)."),
     click.option("--mu", type=click.FloatRange(min=0.0), default=None,
                  help="LOD bound in lux x screen pixels on the light not evaluated element by element "
-                      "(default: exposure white / 4 with the ray caster, which samples that light; "
-                      "white / 816 with the gpu's scaled ambient)."),
+                      "(default: with the ray caster's sampled residual exposure white / 4; the pooled one "
+                      "keeps each point's 4 brightest elements; white / 816 with the gpu's scaled ambient)."),
     click.option("--elements", type=click.IntRange(min=1), default=None,
                  help="Sky elements (default: the sky file's [sampling], else 471)."),
 )
@@ -25,12 +25,12 @@ LIGHT_OPTIONS = (
 RESIDUAL_OPTION = click.option(
     "--lod-residual", type=click.Choice(["auto", "sampled", "pooled", "scaled", "plain"]), default="auto",
     show_default=True,
-    help="How LOD estimates the light of the elements it drops: sampled (raycast's auto: sampled at each "
-         "point, unbiased), pooled (raycast: sampled more sparsely and pooled over neighbouring points of a "
-         "plane; 2-3x faster than --no-lod on a dense database of block buildings and nearer a converged "
-         "reference there, but farther than --no-lod where overhangs and gaps shade part of a plane: see the "
-         "README), scaled (the gpu's auto: unshadowed, times the visible fraction of the kept elements) or "
-         "plain (unshadowed, the paper's ambient).")
+    help="How LOD estimates the light of the elements it drops: pooled (raycast's auto with one sample per "
+         "element, as a database's colouring: sampled sparsely and pooled over neighbouring points of a "
+         "plane; 2-3x faster than --no-lod on the boxes database and nearer a converged reference than it), "
+         "sampled (raycast's auto with several samples: sampled at each point, unbiased), scaled (the gpu's "
+         "auto: unshadowed, times the visible fraction of the kept elements) or plain (unshadowed, the "
+         "paper's ambient). See the README.")
 
 
 def light_options(command: Callable) -> Callable:
