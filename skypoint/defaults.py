@@ -328,17 +328,18 @@ LOD_MU_POOLED_WHITE_FRACTION: float = 1e6
 #: faster; farther from LOD off, 1.49 -> 1.70 %, whose noise it no longer
 #: shares for the kept ones). At least 1: the threshold sets the sampling rate.
 LOD_POOL_MIN_ELEMENTS: int = 4
-#: A point whose window's weight (LOD_POOL_KERNEL_M) is under this many
+#: A point whose window's weight (the biweight, pooled.window_sums) is under this many
 #: points at its own position (itself included) is cast again with the
 #: sampled residual (LOD_MIN_ELEMENTS kept, at its default mu): pooling a
 #: handful of points is noisier than sampling at the point (a sparse
 #: database, a lone sensor, a point in a shade its neighbours are not in;
 #: `python bench/lod_pooled.py` scores it).
 LOD_POOL_MIN_NEIGHBOURS: float = 4.0
-#: The pooled residual weighs a neighbour r m away by exp(-r^2 / (2 s^2)),
-#: s this: the dimmer sky's visibility changes over the distance to the
-#: occluders, and near a wall base or in a gap that is well under
-#: LOD_POOL_REACH_M. Scratch runs on the database points of both samples
+#: With LOD_POOL_KERNEL the pooled residual weighs a neighbour r m away by (1 - r^2 / R^2)^2,
+#: R = LOD_POOL_REACH_M (the biweight, half at 0.54 R): the dimmer sky's
+#: visibility changes over the distance to the occluders, and near a wall
+#: base or in a gap that is well under a metre. Chosen from scratch runs,
+#: with a Gaussian exp(-r^2 / (2 s^2)) cut at R, on the database points of both samples
 #: (20k-point 16-ray reference, mean |dE|/E; unweighted with 8 neighbours:
 #: boxes 0.77 %, townscape 4.90 %, 1.8 / 2.2 % of points cast again):
 #: s = 0.5 m 0.72 / 4.55 %, 0.35 m 0.73 / 4.21 % (2.9 / 3.2 % cast again),
@@ -348,8 +349,10 @@ LOD_POOL_MIN_NEIGHBOURS: float = 4.0
 #: 0.2 % of points with under 1 % of their open sky dominate), with the
 #: points whose own residual rays all missed the sky cast again (0.4 % of
 #: the townscape's): unweighted 0.76 / 3.30 %, s = 0.5 m 0.72 / 3.27 %
-#: (1.6 / 1.9 % cast again), s = 0.35 m 0.73 / 3.30 % (2.9 / 3.2 %).
-LOD_POOL_KERNEL_M: float = 0.5
+#: (1.6 / 1.9 % cast again), s = 0.35 m 0.73 / 3.30 % (2.9 / 3.2 %); the
+#: biweight over R = 1 m (as s = 0.5 m, without the exp that had doubled
+#: the pooling's time) 0.72 / 3.31 % (2.1 / 2.3 % cast again).
+LOD_POOL_KERNEL: bool = True
 #: The pooled residual pools a point only with neighbours whose kept
 #: elements' visible fraction is within this of its own: a point under an
 #: overhang or in a gap, beside open ground of the same orientation, would

@@ -16,8 +16,8 @@ residual is
 a ratio estimator over the points q of its window (LOD_POOL_WINDOW points
 around it in (plane orientation, Morton) order, of the same orientation,
 within LOD_POOL_REACH_M, and with a visible fraction of their kept elements
-within LOD_POOL_GUIDE_TOLERANCE of its own), each weighted by a Gaussian of
-its distance (LOD_POOL_KERNEL_M): C_q is the light q's sampled rays would
+within LOD_POOL_GUIDE_TOLERANCE of its own), each weighted by the biweight
+(1 - r^2 / LOD_POOL_REACH_M^2)^2 of its distance r: C_q is the light q's sampled rays would
 bring unshadowed, D_q what the visible ones bring. A plane that sees the
 whole residual gets exactly R_p; a window that cast no residual ray gets the
 visible fraction of its kept elements. A point whose window weighs less
@@ -154,10 +154,11 @@ def pooled_cast(embree_scene, vectors: np.ndarray, colour: np.ndarray, luma: np.
 
 
 @numba.njit(parallel=True, cache=True)
-def _window_sums(key, pos, num, den, guide, tol, half, reach2, inv_2s2, out_num, out_den, out_count):
+def _window_sums(key, pos, num, den, guide, tol, half, reach2, kernel, out_num, out_den, out_count):
     """Over points sorted by (key, Morton rank): the sums of num and den over
     the window of each point that shares its key, lies within reach and has a
-    guide value within tol of its own, each weighted by exp(-r^2 inv_2s2)."""
+    guide value within tol of its own, each weighted by (1 - r^2 / reach^2)^2
+    with kernel, else 1."""
     n = len(key)
     start = np.empty(n, np.int64)       # first index of each point's key run
     for a in range(n):
@@ -165,6 +166,7 @@ def _window_sums(key, pos, num, den, guide, tol, half, reach2, inv_2s2, out_num,
     stop = np.empty(n, np.int64)        # one past the last
     for a in range(n - 1, -1, -1):
         stop[a] = stop[a + 1] if a < n - 1 and key[a] == key[a + 1] else a + 1
+    inv_r2 = 1.0 / reach2 if kernel and reach2 > 0.0 else 0.0
     for a in numba.prange(n):
         x, y, z, g = pos[a, 0], pos[a, 1], pos[a, 2], guide[a]
         sn, sd, c = 0.0, 0.0, 0.0
@@ -172,7 +174,7 @@ def _window_sums(key, pos, num, den, guide, tol, half, reach2, inv_2s2, out_num,
             dx, dy, dz = pos[b, 0] - x, pos[b, 1] - y, pos[b, 2] - z
             r2 = dx * dx + dy * dy + dz * dz
             if r2 <= reach2 and abs(guide[b] - g) <= tol:
-                w = np.exp(-r2 * inv_2s2)
+                w = (1.0 - r2 * inv_r2) ** 2
                 sn += w * num[b]
                 sd += w * den[b]
                 c += w
@@ -189,15 +191,16 @@ def plane_key(normals: np.ndarray) -> np.ndarray:
 
 def window_sums(points: np.ndarray, normals: np.ndarray, num: np.ndarray, den: np.ndarray, window: int,
                 reach: float, rank: np.ndarray | None = None, guide: np.ndarray | None = None,
-                tolerance: float = np.inf, kernel: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                tolerance: float = np.inf, kernel: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """((N,), (N,), (N,)) sums of num and den (N,), and of the weights,
     over each point's window: the `window` points around it in (plane
     orientation, Morton) order that share its orientation, lie within
     `reach` m of it and, with guide (N,), have a guide value within
-    `tolerance` of its own (itself included). Each point weighs
-    exp(-r^2 / (2 kernel^2)) at r m from it, or 1 with kernel None (the
-    weight sum is then the number of points). rank: (N,) the points' order
-    along a Morton curve (computed when None)."""
+    `tolerance` of its own (itself included). With kernel each point weighs
+    (1 - r^2 / reach^2)^2 at r m from it (the biweight: half at 0.54 reach,
+    no exp in the inner loop), else 1 (the weight sum is then the number of
+    points). rank: (N,) the points' order along a Morton curve (computed
+    when None)."""
     from skypoint.light.illuminance import morton_order
 
     n = len(points)
@@ -212,9 +215,8 @@ def window_sums(points: np.ndarray, normals: np.ndarray, num: np.ndarray, den: n
     local = (local - local[0]).astype(np.float32)      # float32 near the origin (city coordinates)
     g = np.zeros(n) if guide is None else np.asarray(guide, np.float64)[order]
     sn, sd, sc = np.empty(n), np.empty(n), np.empty(n)
-    inv_2s2 = 0.0 if kernel is None else 1.0 / (2.0 * float(kernel) ** 2)
     _window_sums(key[order], local, np.asarray(num, np.float64)[order], np.asarray(den, np.float64)[order],
-                 g, float(tolerance), int(window) // 2, float(reach) ** 2, inv_2s2, sn, sd, sc)
+                 g, float(tolerance), int(window) // 2, float(reach) ** 2, bool(kernel), sn, sd, sc)
     out_num, out_den, out_count = np.empty(n), np.empty(n), np.empty(n)
     out_num[order], out_den[order], out_count[order] = sn, sd, sc
     return out_num, out_den, out_count
@@ -222,9 +224,9 @@ def window_sums(points: np.ndarray, normals: np.ndarray, num: np.ndarray, den: n
 
 def pooled_fraction(points: np.ndarray, normals: np.ndarray, visible: np.ndarray, cast: np.ndarray,
                     window: int, reach: float, rank: np.ndarray | None = None, guide: np.ndarray | None = None,
-                    tolerance: float = np.inf, kernel: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+                    tolerance: float = np.inf, kernel: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """((N,) visible fraction of each point's residual, pooled over its window,
-    (N,) the weight it pooled: the number of points with kernel None)
+    (N,) the weight it pooled: the number of points without kernel)
     (window_sums; guide: e.g. the visible
     fraction of each point's kept elements, so a point in a shade its
     neighbours are not in pools only with the shaded ones): sum of visible

@@ -273,7 +273,7 @@ class RaycastBackend:
         kept_frac = np.where(k_all > 0, k_vis / np.where(k_all > 0, k_all, 1.0), 1.0)
         frac, weight = pooled_fraction(points, normals, dim_vis, dim_cast, defaults.LOD_POOL_WINDOW,
                                        defaults.LOD_POOL_REACH_M, rank, kept_frac, defaults.LOD_POOL_GUIDE_TOLERANCE,
-                                       defaults.LOD_POOL_KERNEL_M)
+                                       defaults.LOD_POOL_KERNEL)
         none = np.isnan(frac)
         frac[none] = kept_frac[none]
         # a point none of whose own residual rays saw the sky is in a dark
