@@ -10,10 +10,11 @@ second, the LOD speed-up and error (mean |dE|/E against LOD off, and the mean
 8-bit difference of a white surface under the one exposure rule), and the
 GPU's shadow-map texel sizes; the pooled residual (raycast, --pooled
 sparsities: its time, speed-up and error against LOD off); the two ray engines (Embree packets, open3d)
-on the same rays; then a mu sweep (lod_sweep, reusable by the
-paper-results script), LOD off and on against a converged reference (16 rays
-per element: LOD off's own sampling noise is the floor any LOD error sits
-on), and the peak RSS of a scaled run (--rss-points).
+on the same rays; then a mu sweep of the sampled residual (lod_sweep,
+reusable by the paper-results script), LOD off, the default LOD (the pooled
+residual on raycast) and the sampled residual against a converged reference
+(16 rays per element: LOD off's own sampling noise is the floor any LOD
+error against LOD off sits on), and the peak RSS of a scaled run (--rss-points).
 Ratios are measured in the same run; each time is the best of --repeat runs
 (the machine is shared: the load average is printed with the figures).
 """
@@ -195,7 +196,7 @@ def main() -> None:
             print(f"[gpu] sky shadow-map texels: median {np.median(tex) * 100:.1f} cm,"
                   f" 90th percentile {np.percentile(tex, 90) * 100:.1f} cm over {len(tex)} maps")
         eng.close()
-        results[backend] = (t_off, off)
+        results[backend] = (t_off, off, on, eng.ambient)
         if backend == "raycast" and args.pooled:
             pooled = pooled_rows(s.scene, el, sky.sun, pts, nrm, lod, [float(v) for v in args.pooled.split(",")],
                                  (t_off, off), k, args.repeat)
@@ -206,10 +207,12 @@ def main() -> None:
         from skypoint.light.result import LodInputs
         step = slice(None, None, args.sweep_step)
         sub = LodInputs(lod.distance[step], lod.footprint[step], lod.cos_view[step])
-        eng = IlluminanceEngine(s.scene, el, sky.sun, backend="raycast")
+        # the sampled residual: the pooled one keeps 4 elements whatever mu, and
+        # every k-th point is too sparse to pool
+        eng = IlluminanceEngine(s.scene, el, sky.sun, backend="raycast", ambient="sampled")
         rows = lod_sweep(eng, pts[step], nrm[step], sub, [eval(f, {}) for f in args.sweep.split(",")],
                          white, k, args.repeat)
-        print(f"mu sweep (raycast, every {args.sweep_step}th point, white {white:.0f} lux,"
+        print(f"mu sweep (raycast, sampled residual, every {args.sweep_step}th point, white {white:.0f} lux,"
               f" load {os.getloadavg()[0]:.1f}):")
         for r in rows:
             print(f"  mu = white x {r['fraction']:g} ({r['mu']:.0f} lux px): {r['seconds']:.2f} s,"
@@ -223,14 +226,16 @@ def main() -> None:
         from skypoint.light.result import LodInputs
         sub_lod = LodInputs(lod.distance[sub], lod.footprint[sub], lod.cos_view[sub])
         ref = IlluminanceEngine(s.scene, el, sky.sun, backend="raycast", samples=16).evaluate(pts[sub], nrm[sub])
-        eng = IlluminanceEngine(s.scene, el, sky.sun, backend="raycast")
-        off = eng.evaluate(pts[sub], nrm[sub])
-        on = eng.evaluate(pts[sub], nrm[sub], sub_lod)
+        _, off, on, on_ambient = results["raycast"]
+        sampled = IlluminanceEngine(s.scene, el, sky.sun, backend="raycast", ambient="sampled").evaluate(
+            pts[sub], nrm[sub], sub_lod)
         err = lambda lux: np.mean(np.abs(lux - ref.sky_lux) / np.maximum(ref.sky_lux, 1e-9)) * 100
-        # the pooled residual needs its neighbours: those points come from the whole run
+        # the pooled residual (the default) needs its neighbours: those points
+        # come from the whole run; the sampled one is per point
         pooled_part = "".join(f", pooled x{sp:g} {err(r.sky_lux[sub]):.2f} %" for sp, r in pooled.items())
-        print(f"against 16 rays per element ({len(sub)} points): LOD off {err(off.sky_lux):.2f} %, LOD on"
-              f" (default mu) {err(on.sky_lux):.2f} %{pooled_part} mean |dE|/E of sky lux")
+        print(f"against 16 rays per element ({len(sub)} points): LOD off {err(off.sky_lux[sub]):.2f} %, LOD on"
+              f" (default mu, {on_ambient} residual) {err(on.sky_lux[sub]):.2f} %, sampled residual"
+              f" {err(sampled.sky_lux):.2f} %{pooled_part} mean |dE|/E of sky lux")
     if args.rss_points:
         from skypoint.light.illuminance import compute_illuminance
         reps = -(-args.rss_points // len(pts))
