@@ -18,7 +18,8 @@ from skypoint.defaults import ILLUMINANCE_ANALYTIC_REL_TOL as TOL
 from skypoint.errors import InputError
 from skypoint.light.illuminance import IlluminanceEngine
 from skypoint.light.lod import unique_rows
-from skypoint.light.pooled import plane_key, pooled_fraction
+from skypoint.light.illuminance import default_ambient
+from skypoint.light.pooled import plane_key, pooled_fraction, sample_at_point
 from skypoint.light.result import LodInputs
 from skypoint.light.viewpoints import points_from_path
 from skypoint.samples.boxes import boxes_sample
@@ -146,6 +147,32 @@ def test_pooled_fraction_pools_one_plane_within_reach():
     np.testing.assert_array_equal(count, [2, 1, 2, 1, 1])
     assert np.isnan(pooled_fraction(pts[:1], nrm[:1], np.zeros(1), np.zeros(1), 9, 0.5)[0][0])
     assert plane_key(nrm)[0] != plane_key(nrm)[4]
+
+
+def test_pooled_fraction_weighs_neighbours_by_the_biweight_of_their_distance():
+    pts = np.array([[0, 0, 0], [0.25, 0, 0], [0.5, 0, 0]], float)
+    nrm = np.tile([0, 0, 1.0], (3, 1))
+    vis, cast = np.array([1.0, 0.0, 0.0]), np.ones(3)
+    f, weight = pooled_fraction(pts, nrm, vis, cast, window=9, reach=0.5, kernel=True)
+    # w(r) = (1 - r^2 / 0.5^2)^2: 1 at 0, 0.5625 at 0.25 m, 0 at the reach
+    w = 0.5625
+    np.testing.assert_allclose(weight, [1 + w, 1 + 2 * w, 1 + w])
+    np.testing.assert_allclose(f, [1 / (1 + w), w / (1 + 2 * w), 0.0])
+
+
+def test_points_the_pool_does_not_serve_are_sampled_at_the_point():
+    weight = np.array([10.0, 10.0, 3.9, 10.0])
+    visible = np.array([0.0, 5.0, 5.0, 0.0])
+    cast = np.array([7.0, 7.0, 7.0, 0.0])
+    # a dark point (none of its rays visible), one in a light window, a
+    # lone one, one that cast no residual ray (its kept fraction serves)
+    np.testing.assert_array_equal(sample_at_point(weight, visible, cast), [True, False, True, False])
+
+
+def test_auto_residual_pools_with_one_sample_and_samples_with_several():
+    assert default_ambient("raycast") == default_ambient("raycast", 1) == "pooled"
+    assert default_ambient("raycast", 16) == "sampled"
+    assert default_ambient("gpu", 1) == "scaled"
 
 
 def test_unique_rows_matches_numpy():

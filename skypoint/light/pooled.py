@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from skypoint import defaults
 from skypoint.jit import numba
 from skypoint.light.embree import PACKET, _new_packet, _trace_packet
 from skypoint.light.ray_kernels import element_direction
@@ -234,3 +235,16 @@ def pooled_fraction(points: np.ndarray, normals: np.ndarray, visible: np.ndarray
     ray (the caller chooses)."""
     num, den, count = window_sums(points, normals, visible, cast, window, reach, rank, guide, tolerance, kernel)
     return np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan), count
+
+
+def sample_at_point(weight: np.ndarray, visible: np.ndarray, cast: np.ndarray,
+                    min_weight: float = defaults.LOD_POOL_MIN_NEIGHBOURS) -> np.ndarray:
+    """(N,) bool: the points the pooled estimate does not serve, to be cast
+    again with the sampled residual: those whose window weighs less than
+    min_weight points (weight (N,), pooled_fraction's), and those none of
+    whose own residual rays saw the sky (visible (N,) 0 where cast (N,) > 0).
+    Such a point is in a dark corner (an arcade's back, a gap's floor) or
+    beside one: its neighbours' fraction, a few per cent, would be its whole
+    sky many times over (on the townscape 0.4 % of the points, which had
+    carried 40 % of its mean |dE|/E)."""
+    return (np.asarray(weight) < min_weight) | ((np.asarray(cast) > 0) & (np.asarray(visible) == 0))

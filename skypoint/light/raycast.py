@@ -266,7 +266,7 @@ class RaycastBackend:
         weight, in points near it, is under LOD_POOL_MIN_NEIGHBOURS, or none
         of the point's own residual rays was visible)."""
         from skypoint.light.illuminance import LUMA
-        from skypoint.light.pooled import pooled_fraction
+        from skypoint.light.pooled import pooled_fraction, sample_at_point
 
         residual = np.maximum(all_ - kept_all, 0.0)
         k_all, k_vis = kept_all @ LUMA, kept_vis @ LUMA
@@ -276,12 +276,7 @@ class RaycastBackend:
                                        defaults.LOD_POOL_KERNEL)
         none = np.isnan(frac)
         frac[none] = kept_frac[none]
-        # a point none of whose own residual rays saw the sky is in a dark
-        # corner (an arcade's back, a gap's floor) or beside one: its
-        # neighbours' fraction, a few per cent, would be its whole sky many
-        # times over, so it is sampled at the point too
-        dark = (dim_cast > 0) & (dim_vis == 0)
-        return kept_vis + residual * frac[:, None], (weight < defaults.LOD_POOL_MIN_NEIGHBOURS) | dark
+        return kept_vis + residual * frac[:, None], sample_at_point(weight, dim_vis, dim_cast)
 
     @staticmethod
     def _pooled_start(h: np.ndarray) -> np.ndarray:
