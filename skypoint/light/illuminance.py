@@ -26,6 +26,7 @@ import numpy as np
 
 from skypoint import defaults
 from skypoint.errors import InputError
+from skypoint.jit import numba
 from skypoint.light.inputs import check_lod, check_points
 from skypoint.light.lod import default_mu, plan_from_normals, plan_lod, screen_weight
 from skypoint.light.result import Illuminance, LodInputs
@@ -64,15 +65,31 @@ def default_ambient(backend: str, samples: int = 1) -> str:
     return "pooled" if int(samples) == 1 else "sampled"
 
 
+@numba.njit(parallel=True, cache=True)
+def _morton_codes(points, lo, scale, steps):
+    """30-bit Z-order codes of points quantised to 1024 steps per axis (lo,
+    scale (3,); steps 1023 in the points' float type, as numpy would round)."""
+    n = len(points)
+    code = np.zeros(n, np.uint64)
+    for i in numba.prange(n):
+        c = np.uint64(0)
+        for axis in range(3):
+            q = np.uint64((points[i, axis] - lo[axis]) / scale[axis] * steps)
+            for bit in range(10):
+                c |= ((q >> np.uint64(bit)) & np.uint64(1)) << np.uint64(3 * bit + axis)
+        code[i] = c
+    return code
+
+
 def morton_order(points: np.ndarray) -> np.ndarray:
     """(N,) int64 permutation sorting points along a Z-order curve (coherent rays and regions)."""
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    q = ((points - lo) / np.maximum(hi - lo, 1e-9) * 1023).astype(np.uint64)
-    code = np.zeros(len(points), np.uint64)
-    for bit in range(10):
-        for axis in range(3):
-            code |= ((q[:, axis] >> np.uint64(bit)) & np.uint64(1)) << np.uint64(3 * bit + axis)
-    return np.argsort(code, kind="stable")
+    p = np.ascontiguousarray(points)
+    if not np.issubdtype(p.dtype, np.floating):
+        p = p.astype(np.float64)
+    if len(p) == 0:
+        return np.zeros(0, np.int64)
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    return np.argsort(_morton_codes(p, lo, np.maximum(hi - lo, 1e-9), p.dtype.type(1023)), kind="stable")
 
 
 class IlluminanceEngine:
