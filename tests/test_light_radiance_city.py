@@ -1,0 +1,78 @@
+"""The light of a whole townscape against Radiance (rtrace -ab 1 on the same
+geometry made black: direct sky + sun with shadows, as skypoint's sky_lux +
+sun_lux), at points of the database `skypoint preprocess` makes of the README
+demo's sample: arcades, overhangs, narrow gaps and shadow edges.
+
+Tolerances: Radiance samples the hemisphere with -ad 8192 stratified rays per
+point (~1 % noise where the whole sky is seen, more in shade) and its sun is
+a deterministic source ray, so RADIANCE_SKY_REL_TOL (2 %) bounds the median
+difference of a converged skypoint. The database has one jittered ray per
+sky element and LOD's pooled residual, whose noise averages out over the
+points: its median is held to the same 2 % and its total light, the sum
+over the points, to 1 %.
+"""
+from __future__ import annotations
+
+import tomllib
+
+import numpy as np
+import pytest
+
+from skypoint.defaults import RADIANCE_SKY_REL_TOL
+from skypoint.light.illuminance import IlluminanceEngine
+from skypoint.light.raycast import offset_origins
+from skypoint.sky import sky_from_dict, split_sky
+from skypoint.sky.radiance import rtrace_illuminance, write_black_mesh
+
+N_POINTS = 300
+
+
+@pytest.fixture(scope="module")
+def town(tmp_path_factory):
+    """(scene, sky, points, normals, database lux, Radiance lux) at N_POINTS
+    random points of the townscape's database."""
+    from skypoint.db import open_database, preprocess
+    from skypoint.samples.townscape import townscape_sample
+
+    d = tmp_path_factory.mktemp("town")
+    s = townscape_sample()
+    sky = sky_from_dict(tomllib.loads(s.sky_toml))
+    preprocess(s.scene, s.path, d / "t.db", sky=sky, sky_toml=s.sky_toml)
+    with open_database(d / "t.db") as db:
+        c = db.read(["position", "normal", "sky_lux", "sun_lux"])
+    idx = np.random.default_rng(0).choice(len(c["position"]), N_POINTS, replace=False)
+    p, n = c["position"][idx].astype(np.float64), c["normal"][idx].astype(np.float64)
+    mesh = write_black_mesh(s.scene.vertices, s.scene.triangles, d / "town.rad")
+    # rays from the points skypoint's own rays start from (the normal offset),
+    # so both see the same occluders at a wall's foot
+    origins = offset_origins(p, n.astype(np.float32)).astype(np.float64)
+    rad = rtrace_illuminance(sky, origins, n, octree_extra_files=[mesh])
+    db_lux = c["sky_lux"][idx].astype(np.float64) + c["sun_lux"][idx]
+    return s.scene, sky, p, n, db_lux, rad
+
+
+def _rel(lux: np.ndarray, rad: np.ndarray) -> np.ndarray:
+    ok = rad > 10.0   # lux: a point no sky reaches has no relative error
+    return (lux - rad)[ok] / rad[ok]
+
+
+@pytest.mark.gl
+def test_converged_engine_matches_radiance_in_the_townscape(town):
+    scene, sky, p, n, _, rad = town
+    # 2000 elements, 16 jittered rays each: the sky's discretisation and the
+    # visibility sampling converged (at 257 elements shaded points gain ~3 %)
+    r = IlluminanceEngine(scene, split_sky(sky, elements=2000), sky.sun, backend="raycast", samples=16).evaluate(p, n)
+    rel = _rel(r.sky_lux + r.sun_lux, rad)
+    # measured: median 0.12 %, mean 0.36 %
+    assert np.median(np.abs(rel)) <= RADIANCE_SKY_REL_TOL / 2
+    assert np.mean(np.abs(rel)) <= RADIANCE_SKY_REL_TOL
+
+
+@pytest.mark.gl
+def test_the_database_light_matches_radiance_in_the_townscape(town):
+    _, _, _, _, db_lux, rad = town
+    rel = _rel(db_lux, rad)
+    # measured: median 1.2-1.4 % (one ray per element, 257 elements); the
+    # sum over the points within 0.1 %
+    assert np.median(np.abs(rel)) <= RADIANCE_SKY_REL_TOL
+    assert db_lux.sum() == pytest.approx(rad.sum(), rel=0.01)
