@@ -207,7 +207,7 @@ def main() -> None:
         from skypoint.light.result import LodInputs
         step = slice(None, None, args.sweep_step)
         sub = LodInputs(lod.distance[step], lod.footprint[step], lod.cos_view[step])
-        # the sampled residual: the pooled one keeps 4 elements whatever mu, and
+        # the sampled residual: the pooled one keeps 2 elements whatever mu, and
         # every k-th point is too sparse to pool
         eng = IlluminanceEngine(s.scene, el, sky.sun, backend="raycast", ambient="sampled")
         rows = lod_sweep(eng, pts[step], nrm[step], sub, [eval(f, {}) for f in args.sweep.split(",")],

@@ -151,7 +151,7 @@ def reference_errors(scene, sky, n_elements: int, db_path: Path, sky_lux: dict, 
 def mu_sweep(scene, sky, path, elements, db_path: Path, keys: dict, factors=(1 / 32, 1 / 8, 1 / 2, 1, 2, 8, 64),
              sample: int = 40_000) -> list[dict]:
     """LOD error vs speed-up as mu varies, on a random sample of the database's
-    points, with the sampled residual (the pooled one keeps its 4 brightest
+    points, with the sampled residual (the pooled one keeps its 2 brightest
     elements whatever mu, and pools over the whole database, not a sample).
     One engine for every run: its BVH is built once, as in a colouring, so
     the times are the evaluation's alone."""

@@ -14,7 +14,7 @@ LIGHT_OPTIONS = (
     click.option("--mu", type=click.FloatRange(min=0.0), default=None,
                  help="LOD bound in lux x screen pixels on the light not evaluated element by element "
                       "(default: with the ray caster's sampled residual exposure white / 4; the pooled one "
-                      "keeps each point's 4 brightest elements; white / 816 with the gpu's scaled ambient)."),
+                      "keeps each point's 2 brightest elements; white / 816 with the gpu's scaled ambient)."),
     click.option("--elements", type=click.IntRange(min=1), default=None,
                  help="Sky elements (default: the sky file's [sampling], else 471)."),
 )

@@ -326,8 +326,14 @@ LOD_MU_POOLED_WHITE_FRACTION: float = 1e6
 #: nearer the reference (boxes, sparsity 2, 257 points within 1 m: 16 kept,
 #: 1.05 % from the converged reference; 8, 0.97 %; 4, 0.89 % and ~25 %
 #: faster; farther from LOD off, 1.49 -> 1.70 %, whose noise it no longer
-#: shares for the kept ones). At least 1: the threshold sets the sampling rate.
-LOD_POOL_MIN_ELEMENTS: int = 4
+#: shares for the kept ones). With the biweight window and the dark points
+#: sampled at the point (all database points, 16-ray reference on every
+#: point, scratch runs): 4 kept, boxes 0.72 % in 3.64 s, townscape 3.31 % in
+#: 3.21 s; 2 kept, 0.71 % in 3.25 s and 3.19 % in 3.06 s; 1 kept, 0.75 % in
+#: 3.09 s and 3.23 % in 2.96 s (LOD off 11.5 s and 9.4 s there). The
+#: threshold is the last kept element's E_i, so fewer kept also samples the
+#: rest more sparsely. At least 1: the threshold sets the sampling rate.
+LOD_POOL_MIN_ELEMENTS: int = 2
 #: A point whose window's weight (the biweight, pooled.window_sums) is under this many
 #: points at its own position (itself included) is cast again with the
 #: sampled residual (LOD_MIN_ELEMENTS kept, at its default mu): pooling a

@@ -94,7 +94,7 @@ def test_lod_on_off_agree_on_the_boxes_database(tmp_path):
     points: the pooled residual pools over them). LOD off is the sum over
     every element, converged (16 jittered rays per element): with one ray per
     element it is itself ~1.4 % from that sum, noise the pooled residual
-    does not share (it keeps 4 elements), so a comparison with it would
+    does not share (it keeps 2 elements), so a comparison with it would
     measure LOD off's noise (~1.6 %)."""
     from skypoint.db import open_database, preprocess
 

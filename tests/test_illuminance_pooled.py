@@ -54,7 +54,7 @@ def test_pooled_open_plane_is_exact(uniform):
     r = IlluminanceEngine(far_triangle(), uniform, None, backend="raycast", ambient="pooled").evaluate(pts, nrm, lod)
     # every residual ray sees the sky: the pooled fraction is 1, the sum pi L
     np.testing.assert_allclose(r.sky_lux, np.pi * L, rtol=1e-6)
-    assert np.all((r.elements_used >= 4) & (r.elements_used <= 8))   # the 4 brightest, ties kept
+    assert np.all((r.elements_used >= 2) & (r.elements_used <= 8))   # the 2 brightest, ties kept
 
 
 def test_pooled_canyon_floor_is_unbiased_and_less_noisy_than_lod_off(uniform):
@@ -83,7 +83,7 @@ def test_pooled_is_no_farther_from_a_converged_reference_than_lod_off(dense_boxe
 
     # 1.63 % (LOD off) against 1.24 % (pooled) when this was written
     assert err(on) <= err(off)
-    # most points pool (keeping their 4 brightest elements, ties kept); those
+    # most points pool (keeping their 2 brightest elements, ties kept); those
     # with few neighbours take the sampled residual (16 and more kept)
     assert np.median(on.elements_used) <= 8
     np.testing.assert_array_equal(on.sun_lux, off.sun_lux)
