@@ -71,14 +71,13 @@ def _flush(occluded16, scene, pk, valid, k, lane, weight, kept_lane, y, vis, dim
 
 @numba.njit(parallel=True, cache=True)
 def _pooled_cast(occluded16, scene, vectors, colour, luma, origins, normals, table, cls, straddle, representative,
-                 thr, start, sparsity, out_all, out_kept, out_vis, out_dim, out_cast):
+                 thr, start, sparsity, out_kept, out_vis, out_dim, out_cast):
     n = len(origins)
     n_el = len(vectors)
     blocks = (n + CAST_BLOCK - 1) // CAST_BLOCK
     for blk in numba.prange(blocks):
         p0, p1 = blk * CAST_BLOCK, min(n, (blk + 1) * CAST_BLOCK)
         m = p1 - p0
-        all_ = np.zeros((m, 3))
         kept = np.zeros((m, 3))
         vis = np.zeros((m, 3))
         dim = np.zeros(m)
@@ -102,9 +101,6 @@ def _pooled_cast(occluded16, scene, vectors, colour, luma, origins, normals, tab
                 e = max(np.float32(0.0), normals[p, 0] * vx + normals[p, 1] * vy + normals[p, 2] * vz)
                 if e == 0.0:
                     continue
-                all_[q, 0] += e * c0
-                all_[q, 1] += e * c1
-                all_[q, 2] += e * c2
                 t = thr[p]
                 if e >= t:                  # kept: counts its E_i
                     kept[q, 0] += e * c0
@@ -129,11 +125,23 @@ def _pooled_cast(occluded16, scene, vectors, colour, luma, origins, normals, tab
                     k = 0
             if k > 0:
                 _flush(occluded16, scene, pk, valid, k, lane, weight, kept_lane, y, vis, dim, c0, c1, c2)
-        out_all[p0:p1] = all_
         out_kept[p0:p1] = kept
         out_vis[p0:p1] = vis
         out_dim[p0:p1] = dim
         out_cast[p0:p1] = cast
+
+
+@numba.njit(parallel=True, cache=True)
+def _unshadowed_sums(normals, vectors, colour, out):
+    """out (U, 3) += sum_i max(0, n_u . v_i) colour_i over the elements, per
+    normal (U, 3), in _pooled_cast's arithmetic (float32 E_i, float64 sums)."""
+    for u in numba.prange(len(normals)):
+        for r in range(len(vectors)):
+            e = max(np.float32(0.0), normals[u, 0] * vectors[r, 0] + normals[u, 1] * vectors[r, 1]
+                    + normals[u, 2] * vectors[r, 2])
+            out[u, 0] += e * colour[r, 0]
+            out[u, 1] += e * colour[r, 1]
+            out[u, 2] += e * colour[r, 2]
 
 
 def pooled_cast(embree_scene, vectors: np.ndarray, colour: np.ndarray, luma: np.ndarray, origins: np.ndarray,
@@ -149,14 +157,22 @@ def pooled_cast(embree_scene, vectors: np.ndarray, colour: np.ndarray, luma: np.
     vis (N, 3) the visible kept, dim (N,) the visible sampled luminance, each
     sampled ray counting sparsity * thr, cast (N,) the same for every sampled ray).
     """
+    from skypoint.light.lod import unique_rows
+
     n = len(origins)
-    out = (np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n), np.zeros(n))
-    _pooled_cast(embree_scene._occluded16, int(embree_scene.scene), np.ascontiguousarray(vectors, np.float32),
-                 np.ascontiguousarray(colour, np.float32), np.ascontiguousarray(luma, np.float32), origins,
-                 np.ascontiguousarray(normals, np.float32), np.ascontiguousarray(table, np.float32), cls,
+    v32, c32 = np.ascontiguousarray(vectors, np.float32), np.ascontiguousarray(colour, np.float32)
+    n32 = np.ascontiguousarray(normals, np.float32)
+    out = (np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n), np.zeros(n))
+    _pooled_cast(embree_scene._occluded16, int(embree_scene.scene), v32, c32,
+                 np.ascontiguousarray(luma, np.float32), origins, n32, np.ascontiguousarray(table, np.float32), cls,
                  np.asarray(straddle, np.float32), np.ascontiguousarray(representative, np.float32),
                  np.asarray(thr, np.float32), np.asarray(start, np.float32), np.float32(sparsity), *out)
-    return out
+    # the unshadowed sum depends on the normal alone: once per plane
+    # orientation, not per point (~30 % of the loop's E_i work before)
+    uniq, _, inverse = unique_rows(n32)
+    all_u = np.zeros((len(uniq), 3))
+    _unshadowed_sums(np.ascontiguousarray(uniq, np.float32), v32, c32, all_u)
+    return (all_u[inverse],) + out
 
 
 @numba.njit(parallel=True, cache=True)
