@@ -313,9 +313,18 @@ LOD_MU_SAMPLED_WHITE_FRACTION: float = 1.0 / 4.0
 #: 0.97 / 1.14 / 1.29 % at sparsity 1 / 2 / 3 (2.3x / 3.3x / 3.8x faster than
 #: LOD off); 257 points within 1 m, 1.05 % at sparsity 2 in the same time;
 #: 513 points, 1.01 % but 10 % slower; reach 2 m, 1.22 % (the shadows change).
-LOD_POOL_SPARSITY: float = 2.0
-LOD_POOL_WINDOW: int = 257
-LOD_POOL_REACH_M: float = 1.0
+#: With the starts spread along the window (pooled.window_starts) and the
+#: biweight, on all database points of both samples (16-ray reference on
+#: 40k / 100k of them, mean |dE|/E, boxes / townscape; LOD off 1.57 / 3.61 %;
+#: the boxes times of one scratch run, LOD off ~13 s there): sparsity 2,
+#: 257 points within 1 m 0.80 / 2.92 % (hash starts 0.91 / 3.08 %);
+#: 2, 513 within 1.5 m 0.75 / 2.86 %; 3, 513 within 1.5 m 0.83 / 3.01 % in
+#: ~15 % less time; 4, 513 within 1.5 m 0.90 / 3.09 %; 3, 385 within
+#: 1.25 m 0.85 / 3.07 %. Sparsity 3 with 513 points within 1.5 m: both more
+#: accurate and faster than the hash starts at 2.
+LOD_POOL_SPARSITY: float = 3.0
+LOD_POOL_WINDOW: int = 513
+LOD_POOL_REACH_M: float = 1.5
 #: Default mu of the pooled residual, a fraction of the exposure white so
 #: large that every point keeps only its LOD_POOL_MIN_ELEMENTS brightest
 #: elements (with more kept, bench/lod_estimators.py found the pooled estimate

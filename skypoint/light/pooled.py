@@ -214,6 +214,26 @@ def plane_key(normals: np.ndarray) -> np.ndarray:
     return q[:, 0] + 256 * q[:, 1] + 65536 * q[:, 2]
 
 
+def window_starts(normals: np.ndarray, rank: np.ndarray | None = None) -> np.ndarray:
+    """(N,) float32 in [0, 1): each point's sampling start for its dropped
+    elements, frac(k / golden ratio) at its place k in the windows' (plane
+    orientation, Morton) order. A point of one plane orientation samples
+    element i iff its start lies in an arc of length ~E_i / (sparsity * thr)
+    of the circle, so starts spread evenly along the window stratify which
+    of its points sample each element: a window of W points samples element
+    i close to W times that, not a binomial draw of it (hash starts were
+    +14 % error on the boxes, +6 % on the townscape, same rays).
+    Independent of the stratum class (the point hash), so an element's
+    strata are not tied to which points fire on it. rank: (N,) the points'
+    Morton order (their order as given when None)."""
+    n = len(normals)
+    rank = np.arange(n) if rank is None else np.asarray(rank)
+    order = np.lexsort((rank, plane_key(normals)))
+    place = np.empty(n, np.float64)
+    place[order] = np.arange(n)
+    return np.minimum(np.mod(place * 0.6180339887498949, 1.0), 0.99999994).astype(np.float32)
+
+
 def window_sums(points: np.ndarray, normals: np.ndarray, num: np.ndarray, den: np.ndarray, window: int,
                 reach: float, rank: np.ndarray | None = None, guide: np.ndarray | None = None,
                 tolerance: float = np.inf, kernel: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -174,12 +174,14 @@ class RaycastBackend:
         unshadowed (None when sampled), "all" (N, 3) sum over every element, "sun" (N,) sun
         visibility in [0, 1].
         """
+        from skypoint.light.pooled import window_starts
+
         h, cls, origins = self._ray_inputs(points, normals)
         lod = bool(np.any(thr > 0))
         pooled = lod and (residual == "pooled" if residual else self.pooled)
         weighted = lod and not pooled and (residual == "sampled" if residual else self.sampled)
         if pooled:      # one pass: the sums over all and the kept elements, and the thinning
-            out = dict(zip(("all", "kept"), thin_pooled(et, thr, self._pooled_start(h),
+            out = dict(zip(("all", "kept"), thin_pooled(et, thr, window_starts(normals, rank),
                                                         self.pool_sparsity, self.colour)))
         else:
             out = {"all": (et.T @ self.colour).astype(np.float64)}
@@ -231,12 +233,12 @@ class RaycastBackend:
                      rank: np.ndarray | None = None) -> dict:
         """chunk_visibility with the pooled residual, in one compiled loop
         (skypoint/light/pooled.py pooled_cast): no (elements x points) array."""
-        from skypoint.light.pooled import pooled_cast
+        from skypoint.light.pooled import pooled_cast, window_starts
 
         h, cls, origins = self._ray_inputs(points, normals)
         all_, kept_all, kept_vis, dim_vis, dim_cast = pooled_cast(
             self.rays.scene, self.vectors, self.colour, self.luma, origins, normals,
-            self.strata_dirs[0], cls, self.straddle, self.representative, thr, self._pooled_start(h),
+            self.strata_dirs[0], cls, self.straddle, self.representative, thr, window_starts(normals, rank),
             self.pool_sparsity)
         vis, sparse = self._pool(points, normals, kept_vis, dim_vis, dim_cast, kept_all, all_, rank)
         return {"all": all_, "eval": None, "sun": self._sun(origins, normals), "vis": vis, "sparse": sparse}
@@ -279,12 +281,8 @@ class RaycastBackend:
         return kept_vis + residual * frac[:, None], sample_at_point(weight, dim_vis, dim_cast)
 
     @staticmethod
-    def _pooled_start(h: np.ndarray) -> np.ndarray:
-        """(N,) float32 in [0, 1): the pooled residual's sampling starts, from
-        hash bits independent of the stratum class. _sampling_start's
-        class-aligned starts would tie which strata of an element a window
-        samples to which points fire on it, and the window's average would
-        weigh an edge element's strata unevenly (+1.1 % on a canyon floor)."""
+    def _hash_start(h: np.ndarray) -> np.ndarray:
+        """(N,) float32 in [0, 1) from hash bits independent of the stratum class."""
         return ((h >> np.uint32(8)).astype(np.float32) / np.float32(2**24)).astype(np.float32)
 
     def _sampling_start(self, h: np.ndarray, cls: np.ndarray) -> np.ndarray:
@@ -294,7 +292,7 @@ class RaycastBackend:
         and a packet keeps one direction; the classes' starts are scrambled
         (a fixed permutation) so an element is not sampled by a run of
         neighbouring strata only."""
-        return ((self.class_order[cls] + self._pooled_start(h)) / np.float32(self.strata)).astype(np.float32)
+        return ((self.class_order[cls] + self._hash_start(h)) / np.float32(self.strata)).astype(np.float32)
 
     def _buffered_visibility(self, et: np.ndarray, origins: np.ndarray, normals: np.ndarray,
                              cls: np.ndarray) -> None:
