@@ -314,8 +314,9 @@ LOD_MU_SAMPLED_WHITE_FRACTION: float = 1.0 / 4.0
 #: LOD off); 257 points within 1 m, 1.05 % at sparsity 2 in the same time;
 #: 513 points, 1.01 % but 10 % slower; reach 2 m, 1.22 % (the shadows change).
 #: With the starts spread along the window (pooled.window_starts) and the
-#: biweight, on all database points of both samples (16-ray reference on
-#: 40k / 100k of them, mean |dE|/E, boxes / townscape; LOD off 1.57 / 3.61 %;
+#: biweight (mean |dE|/E from a 16-ray reference; boxes: bench/illuminance.py's
+#: 619k points, 40k scored; townscape: its 683k database points, 100k
+#: scored; LOD off 1.57 / 3.61 %;
 #: the boxes times of one scratch run, LOD off ~13 s there): sparsity 2,
 #: 257 points within 1 m 0.80 / 2.92 % (hash starts 0.91 / 3.08 %);
 #: 2, 513 within 1.5 m 0.75 / 2.86 %; 3, 513 within 1.5 m 0.83 / 3.01 % in

@@ -20,7 +20,9 @@ within LOD_POOL_GUIDE_TOLERANCE of its own), each weighted by the biweight
 (1 - r^2 / LOD_POOL_REACH_M^2)^2 of its distance r: C_q is the light q's sampled rays would
 bring unshadowed, D_q what the visible ones bring. A plane that sees the
 whole residual gets exactly R_p; a window that cast no residual ray gets the
-visible fraction of its kept elements. A point whose window weighs less
+visible fraction of its kept elements. The points' sampling starts step
+by the golden ratio along the window's order (window_starts), so a window
+samples each dropped element by its share of its points. A point whose window weighs less
 than LOD_POOL_MIN_NEIGHBOURS points, or none of whose own residual rays saw
 the sky (a dark corner, where a neighbour's few per cent would be many times
 its own sky), is evaluated again with the sampled residual
