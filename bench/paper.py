@@ -69,6 +69,24 @@ def rerender_experiment(scene, sky, path, elements, n_timed: int) -> dict:
             "rerender_frames_timed": int(len(frames))}
 
 
+def warm_up(scene, sky, n_elements: int) -> None:
+    """Compile the colouring's loops (numba, cached on disk, recompiled after
+    an edit or on a fresh install) outside the timings: each residual, on
+    points at the first triangles' centres."""
+    from skypoint.light.illuminance import IlluminanceEngine
+    from skypoint.light.result import LodInputs
+    from skypoint.sky import split_sky
+
+    k = min(scene.n_triangles, 4000)
+    p = scene.corners[:k].mean(axis=1)
+    n = scene.face_normals[:k]
+    lod = LodInputs(np.full(k, 10.0), np.full(k, 1e-4), np.ones(k))
+    for ambient in ("pooled", "sampled"):
+        IlluminanceEngine(scene, split_sky(sky, elements=n_elements), sky.sun, backend="raycast",
+                          ambient=ambient).evaluate(p, n, lod)
+    IlluminanceEngine(scene, split_sky(sky, elements=n_elements), sky.sun, backend="raycast").evaluate(p, n)
+
+
 def database_experiment(scene, sky, sky_toml, path, n_elements: int, db_path: Path) -> dict:
     """preprocess (acquire + LOD colouring, the pooled residual), --no-lod and
     --lod-residual sampled recolourings, playback fps."""
@@ -76,6 +94,7 @@ def database_experiment(scene, sky, sky_toml, path, n_elements: int, db_path: Pa
     from skypoint.render.export import open_source
     from skypoint.render.play import benchmark
 
+    warm_up(scene, sky, n_elements)
     t = time.perf_counter()
     rep = preprocess(scene, path, db_path, sky=sky, sky_toml=sky_toml, lod=True, elements=n_elements)
     whole = time.perf_counter() - t
