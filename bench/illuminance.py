@@ -249,7 +249,7 @@ def main() -> None:
               f" (before: {before:.0f} MB; inputs {big_p.nbytes * 2 / 2**20:.0f} MB, outputs"
               f" {(r.sky_rgb.nbytes + r.sky_lux.nbytes * 2 + r.elements_used.nbytes) / 2**20:.0f} MB)")
     if len(results) == 2:
-        (ta, a), (tb, b) = results.values()
+        (ta, a, _, _), (tb, b, _, _) = results.values()     # LOD off of each backend
         rel = np.abs(a.sky_lux - b.sky_lux) / np.maximum(a.sky_lux, 1e-9)
         print(f"raycast/gpu time ratio (LOD off) {ta / tb:.2f}; sky median |d|/E {np.median(rel) * 100:.2f} %;"
               f" sun lit/shadowed agreement {np.mean((a.sun_lux > 0) == (b.sun_lux > 0)) * 100:.2f} %")
