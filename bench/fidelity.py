@@ -2,8 +2,8 @@
 fidelity: mean |d| <= 2/255 after the common tone map, holes <= 0.5 %).
 
 Builds the README demo's database (the townscape sample, 72 frames at
-400x240, as `skypoint preprocess` makes it; cached under the system temp
-folder) or takes --db, renders frames with the point renderer (the export's
+400x240, as scripts/demo.sh's `skypoint preprocess --max-splat-px 2` makes
+it; cached under the system temp folder) or takes --db, renders frames with the point renderer (the export's
 sRGB path) and with `skypoint render`'s direct renderer, and prints per
 frame: the mean absolute 8-bit difference, the share of the mesh's pixels
 the points leave empty, and how much of the difference lies on edges (pixels
@@ -12,6 +12,11 @@ silhouettes and shadow edges, where surfels overhang by a pixel or two)
 against the surfaces' interiors.
 
     python bench/fidelity.py [--db DB --scene SCENE.obj] [--frames 0,10,30,50,70] [--samples 1]
+                             [--max-splat-px 8]
+
+--max-splat-px N builds the demo database with `skypoint preprocess
+--max-splat-px N` instead (cached per N; 8 is preprocess's default): surfels
+reaching at most N px overhang silhouettes less, for more points.
 
 Both renders carry one jittered ray per sky element: where a frame's points
 were acquired from other eyes their surface samples differ from the direct
@@ -34,15 +39,19 @@ import numpy as np
 EDGE_STEP_8BIT = 24
 
 
-def demo_database() -> tuple[Path, Path]:
-    """(database, scene.obj) of the README demo, made once and cached."""
+def demo_database(max_splat_px: int | None = None) -> tuple[Path, Path]:
+    """(database, scene.obj) of the README demo, made once and cached
+    (with `--max-splat-px max_splat_px` when given)."""
     d = Path(tempfile.gettempdir()) / "skypoint_bench_fidelity"
-    db, town = d / "townscape.db", d / "townscape"
+    town = d / "townscape"
+    db = d / ("townscape.db" if max_splat_px is None else f"townscape_splat{max_splat_px}.db")
     if not db.exists():
         sp = [sys.executable, "-m", "skypoint"]
-        subprocess.run(sp + ["sample", "townscape", "--out", str(town)], check=True)
+        if not (town / "scene.obj").exists():
+            subprocess.run(sp + ["sample", "townscape", "--out", str(town)], check=True)
+        extra = [] if max_splat_px is None else ["--max-splat-px", str(max_splat_px)]
         subprocess.run(sp + ["preprocess", str(town / "scene.obj"), "--path", str(town / "path.json"), "--sky",
-                             str(town / "sky.toml"), "--db", str(db) + ".part", "--quiet"], check=True)
+                             str(town / "sky.toml"), "--db", str(db) + ".part", "--quiet"] + extra, check=True)
         Path(str(db) + ".part").rename(db)
     return db, town / "scene.obj"
 
@@ -71,6 +80,8 @@ def main() -> None:
     ap.add_argument("--scene", type=Path, nargs="+", help="its scene files (with --db)")
     ap.add_argument("--frames", default="0,10,30,50,70")
     ap.add_argument("--samples", type=int, default=1, help="rays per sky element of the direct render")
+    ap.add_argument("--max-splat-px", type=int, default=2,
+                    help="build the demo database with this --max-splat-px (without --db; the demo's 2)")
     args = ap.parse_args()
     from skypoint.gl.context import shared_context
     from skypoint.render.export import open_source, path_exposure
@@ -82,7 +93,7 @@ def main() -> None:
     from skypoint.scene import load_scene
 
     if args.db is None:
-        db, scene_file = demo_database()
+        db, scene_file = demo_database(args.max_splat_px)
         scenes = [scene_file]
     else:
         db, scenes = args.db, args.scene

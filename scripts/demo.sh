@@ -10,7 +10,9 @@ OUT=demo-out
 mkdir -p "$OUT"
 start=$(date +%s)
 $SP sample townscape --out "$OUT/townscape"
+# --max-splat-px 2: splats reach at most 2 px, so near walls do not overhang
+# their silhouettes (1.5x the points; README "Fidelity")
 $SP preprocess "$OUT/townscape/scene.obj" --path "$OUT/townscape/path.json" --sky "$OUT/townscape/sky.toml" \
-    --db "$OUT/townscape.db"
+    --db "$OUT/townscape.db" --max-splat-px 2
 $SP export "$OUT/townscape.db" --out "$OUT/flythrough.mp4"
 echo "demo finished in $(( $(date +%s) - start )) s: $(pwd)/$OUT/flythrough.mp4"

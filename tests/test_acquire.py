@@ -124,18 +124,21 @@ def _mesh_depth(scene, path, k, rc=None):
     return depth
 
 
-def test_every_townscape_frame_is_covered(townscape, tmp_path):
+@pytest.mark.parametrize("max_splat_px", [None, 2])
+def test_every_townscape_frame_is_covered(townscape, tmp_path, max_splat_px):
     """After preprocessing, the stored points splatted by their footprint (the
     acquisition's own rule, in numpy) cover >= 99.5 % of the mesh's pixels in
     every frame; by construction every uncovered pixel got a point, so only
     pixels where GL and the ray caster disagree on the visible surface (edge
-    pixels) may miss."""
+    pixels) may miss. The same with splats cut at 2 px (--max-splat-px 2),
+    which takes more points."""
     from skypoint.db import open_database, preprocess
 
     path = dataclasses.replace(townscape.path, resolution=(100, 60))
-    preprocess(townscape.scene, path, tmp_path / "t.db")
+    preprocess(townscape.scene, path, tmp_path / "t.db", max_splat_px=max_splat_px)
     with open_database(tmp_path / "t.db") as db:
         pts = db.read(["position", "normal", "footprint", "frame"])
+        assert db.max_splat_px == (8 if max_splat_px is None else max_splat_px)
     import open3d as o3d
 
     rc = o3d.t.geometry.RaycastingScene()
@@ -144,18 +147,21 @@ def test_every_townscape_frame_is_covered(townscape, tmp_path):
     for k in range(path.n_frames):
         depth = _mesh_depth(townscape.scene, path, k, rc)
         mesh = np.isfinite(depth)
-        cov = covered_pixels(path, k, depth, pts["position"], pts["normal"], pts["footprint"], pts["frame"])
+        cov = covered_pixels(path, k, depth, pts["position"], pts["normal"], pts["footprint"], pts["frame"],
+                             max_splat_px)
         worst = min(worst, (cov & mesh).sum() / mesh.sum())
     assert worst >= 0.995
 
 
-def test_gpu_and_numpy_coverage_agree(townscape, gl_ctx):
+@pytest.mark.parametrize("max_splat_px", [None, 2])
+def test_gpu_and_numpy_coverage_agree(townscape, gl_ctx, max_splat_px):
     """The shader and its numpy twin mark the same pixels (float32 vs float64
-    differ only where a ray grazes a surfel's rim: under 0.5 % of pixels)."""
+    differ only where a ray grazes a surfel's rim: under 0.5 % of pixels),
+    with splats of the default reach and cut at 2 px."""
     from skypoint.db.acquire import Acquirer
 
     path = dataclasses.replace(townscape.path, resolution=(120, 72))
-    acq = Acquirer(townscape.scene, path, gl_ctx)
+    acq = Acquirer(townscape.scene, path, gl_ctx, max_splat_px)
     cols = acq.acquire(10)
     acq.add_points(cols["position"], cols["normal_oct"], cols["footprint"], 10)
     k = 16
@@ -167,7 +173,7 @@ def test_gpu_and_numpy_coverage_agree(townscape, gl_ctx):
     n, f = path.near, path.far
     depth = np.where(ids_all > 0, 2 * n * f / (f + n - z_ndc * (f - n)), np.inf)
     np_cov = covered_pixels(path, k, depth, cols["position"], decode_octahedral(cols["normal_oct"]),
-                            cols["footprint"], np.full(len(cols["position"]), 10))
+                            cols["footprint"], np.full(len(cols["position"]), 10), max_splat_px)
     assert gl_cov.sum() > 1000
     assert (gl_cov != np_cov).mean() < 0.005
 

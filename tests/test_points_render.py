@@ -43,12 +43,12 @@ def _pixel_point(view: View, row: int, col: int, dist: float) -> np.ndarray:
     return dist * (x * b[0] + y * b[1] + b[2])
 
 
-def _render(gl_ctx, pts, rgb, fp, normal=None, res=(8, 8), exposure=1e-2, method="compute"):
+def _render(gl_ctx, pts, rgb, fp, normal=None, res=(8, 8), exposure=1e-2, method="compute", max_splat_px=None):
     from skypoint.render.points import PointRenderer
 
     view = _view(res)
     cloud = make_cloud(pts, rgb, fp, normal=normal, acquired_from=None if normal is None else
-                       np.broadcast_to(view.eye, np.asarray(pts).shape))
+                       np.broadcast_to(view.eye, np.asarray(pts).shape), max_splat_px=max_splat_px)
     r = PointRenderer(gl_ctx, cloud, res, sky_map(FlatSky(), 64), method)
     frame = r.render(view, exposure)
     r.release()
@@ -161,6 +161,22 @@ def test_surfel_splat_grows_with_footprint_and_faces_by_normal(gl_ctx):
     assert 30 <= (big.coverage == 1).sum() <= 50
     edge_on = _render(gl_ctx, [p], [[50, 50, 50]], [(5 * pix) ** 2], np.array([[1.0, 0.0, 0.0]]), (16, 16))
     assert (edge_on.coverage == 1).sum() <= 1  # seen edge-on, a surfel is (almost) nothing
+
+
+@pytest.mark.gl
+def test_a_cloud_draws_no_splat_beyond_its_max_splat_px(gl_ctx):
+    """A database made with --max-splat-px N (PointCloud.max_splat_px) draws
+    every splat within N px of its centre: a surfel 7 px across is cut to the
+    5 x 5 box of reach 2, wherever the renderer's own MAX_SPLAT_PX is."""
+    view = _view((16, 16))
+    p = _pixel_point(view, 8, 8, 10.0)
+    pix = 2 * np.tan(np.radians(30)) / 16 * 10.0
+    facing = np.array([[0.0, -1.0, 0.0]])
+    full = _render(gl_ctx, [p], [[50, 50, 50]], [(5 * pix) ** 2], facing, (16, 16))
+    cut = _render(gl_ctx, [p], [[50, 50, 50]], [(5 * pix) ** 2], facing, (16, 16), max_splat_px=2)
+    rows, cols = np.nonzero(cut.coverage == 1)
+    assert 16 <= len(rows) <= 25 < (full.coverage == 1).sum()
+    assert rows.max() - rows.min() <= 4 and cols.max() - cols.min() <= 4
 
 
 @pytest.mark.gl

@@ -202,6 +202,37 @@ def test_refuses_other_scene_and_path(small_boxes, townscape, tmp_path, capsys):
         assert before[f].tobytes() == after[f].tobytes()
 
 
+def test_max_splat_px_is_recorded_and_kept(small_boxes, tmp_path, capsys):
+    """--max-splat-px N: a new database records N (skypoint info shows it)
+    and acquires more points than with the default reach; resuming it with
+    another N is refused before any write, without N it resumes as made; an
+    N outside 1-8 is one line and creates nothing."""
+    from skypoint.cli.main import main
+
+    a = _sample_dir(small_boxes, tmp_path / "a", (48, 48))
+    common = [str(a / "scene.obj"), "--path", str(a / "path.json"), "--quiet"]
+    main(["preprocess", *common, "--db", str(tmp_path / "d.db")])
+    main(["preprocess", *common, "--db", str(tmp_path / "c.db"), "--max-splat-px", "2"])
+    with open_database(tmp_path / "d.db") as d, open_database(tmp_path / "c.db") as c:
+        assert (d.max_splat_px, c.max_splat_px) == (8, 2)
+        assert c.n_points > d.n_points
+        before = c.read(POINT_FIELDS)
+    capsys.readouterr()
+    main(["info", str(tmp_path / "c.db")])
+    assert "at most 2 px" in capsys.readouterr().out
+    code, err = _run(["preprocess", *common, "--db", str(tmp_path / "c.db"), "--max-splat-px", "3"], capsys)
+    assert code == 2 and err.count("\n") == 1 and "made with --max-splat-px 2, not 3" in err
+    main(["preprocess", *common, "--db", str(tmp_path / "c.db")])
+    with open_database(tmp_path / "c.db") as c:
+        after = c.read(POINT_FIELDS)
+    for f in POINT_FIELDS:
+        assert before[f].tobytes() == after[f].tobytes()
+    for bad in ("0", "9"):
+        code, err = _run(["preprocess", *common, "--db", str(tmp_path / "n.db"), "--max-splat-px", bad], capsys)
+        assert code == 2 and err.count("\n") == 1 and "--max-splat-px must be a whole number" in err
+    assert not (tmp_path / "n.db").exists()
+
+
 def test_unwritable_database_location(small_boxes, tmp_path, capsys):
     a = _sample_dir(small_boxes, tmp_path / "a", (32, 32))
     blocker = tmp_path / "file"

@@ -30,6 +30,7 @@ def command(db_file: str, as_json: bool) -> None:
         lines.append("  bounds:      " + " .. ".join("(" + ", ".join(f"{x:.1f}" for x in b) + ")" for b in (lo, hi)))
     lines.append(f"  scene:       {info['scene_fingerprint']} {' '.join(info['scene_sources'])}".rstrip())
     lines.append(f"  path:        {info['path_fingerprint']}")
+    lines.append(f"  splats:      at most {info['max_splat_px']} px from a point's centre")
     if not info["colourings"]:
         lines.append("  colourings:  none")
     for c in info["colourings"]:

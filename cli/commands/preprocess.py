@@ -20,20 +20,27 @@ from skypoint.cli.options import RESIDUAL_OPTION, light_options
 @click.option("--db", "db_file", required=True, type=click.Path(dir_okay=False),
               help="Point database (created if missing, resumed or recoloured if not).")
 @click.option("--quiet", is_flag=True, help="No progress bars.")
+@click.option("--max-splat-px", type=int, default=None,
+              help="Largest reach (px, 1-8) of a point's splat, in acquisition and playback (a new database; "
+                   "default 8). Smaller acquires more points and draws silhouettes closer to the mesh: 2 gave "
+                   "1.5x the points and 2.0 -> 1.5/255 mean difference from direct renders on the townscape.")
 @light_options
 @RESIDUAL_OPTION
 def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_file: str, backend: str,
-            no_lod: bool, mu: float | None, elements: int | None, quiet: bool, lod_residual: str) -> None:
+            no_lod: bool, mu: float | None, elements: int | None, quiet: bool, lod_residual: str,
+            max_splat_px: int | None) -> None:
     """Preprocess a camera path into an on-disk point database."""
     from pathlib import Path
 
     from skypoint.camera_path import load_path
     from skypoint.db import preprocess
+    from skypoint.db.pipeline import check_splat_px
     from skypoint.errors import InputError
     from skypoint.scene import load_scene
 
     if mu is not None and not (mu > 0 and mu < float("inf")):
         raise InputError(f"--mu must be a positive number, got {mu}")
+    check_splat_px(max_splat_px)
     # Read every input before the database is touched: a bad file creates nothing.
     scene_data = load_scene(list(scene))
     path = load_path(path_file)
@@ -60,7 +67,8 @@ def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_fil
     t0 = time.perf_counter()
     try:
         report = preprocess(scene_data, path, db_file, sky=sky, sky_toml=sky_text, lod=not no_lod, mu=mu,
-                            elements=elements, backend=backend, residual=lod_residual, progress=progress)
+                            elements=elements, backend=backend, residual=lod_residual, progress=progress,
+                            max_splat_px=max_splat_px)
     finally:
         for bar in bars.values():
             bar.close()

@@ -34,7 +34,10 @@ _MAX_GROUPS = 65535
 class Acquirer:
     """Owns the GL objects of acquisition for one scene and camera path."""
 
-    def __init__(self, scene: Scene, path: CameraPath, ctx=None):
+    def __init__(self, scene: Scene, path: CameraPath, ctx=None, max_splat_px: int | None = None):
+        """max_splat_px: the largest reach (px) a stored point's surfel covers
+        (defaults.COVER_MAX_SPLAT_PX when None); the database's playback draws
+        no larger, so smaller costs points and buys tighter silhouettes."""
         import moderngl
 
         from skypoint.gl.context import shared_context
@@ -42,6 +45,7 @@ class Acquirer:
 
         self.ctx = ctx or shared_context()
         self.scene, self.path = scene, path
+        self.max_splat_px = int(defaults.COVER_MAX_SPLAT_PX if max_splat_px is None else max_splat_px)
         self._normals = scene.face_normals
         self._corners = scene.vertices[scene.triangles]          # (T, 3, 3) float64, once
         self._trajectory = PolylineDistance(path.polyline)
@@ -175,7 +179,7 @@ class Acquirer:
         tan = float(np.tan(np.radians(path.fov_y) / 2))
         half = (tan * path.aspect, tan)
         # the shader's own per-point frustum margin: a splat reaches max_radius + 1 px out
-        margin = tuple(1.0 + 2.0 * (defaults.COVER_MAX_SPLAT_PX + 1) / s for s in (w, h))
+        margin = tuple(1.0 + 2.0 * (self.max_splat_px + 1) / s for s in (w, h))
         planes = frustum_planes(path.eyes[k], right, up, fwd, half, margin, path.near)
         visible = blocks_in_view(self._block_lo, self._block_hi, path.eyes[k], planes)
         self.blocks_dispatched = len(visible)
@@ -197,7 +201,7 @@ class Acquirer:
         cs["pixel_angle"].value = pixel_angle(path)
         cs["min_facing"].value = defaults.COVER_MIN_FACING_COS
         cs["min_cos"].value = defaults.FOOTPRINT_MIN_COS
-        cs["max_radius"].value = defaults.COVER_MAX_SPLAT_PX
+        cs["max_radius"].value = self.max_splat_px
         self.depth_tex.use(location=1)
         cs["depth_tex"].value = 1
         self._eyes.bind_to_storage_buffer(1)

@@ -34,13 +34,15 @@ def surfel_axes(position: np.ndarray, normal: np.ndarray, footprint: np.ndarray,
 
 
 def covered_pixels(path: CameraPath, k: int, mesh_depth: np.ndarray, position: np.ndarray, normal: np.ndarray,
-                   footprint: np.ndarray, frame: np.ndarray) -> np.ndarray:
+                   footprint: np.ndarray, frame: np.ndarray, max_splat_px: int | None = None) -> np.ndarray:
     """(h, w) bool, top row first: pixels of frame k covered by the points.
 
     mesh_depth: (h, w) eye depth (m, along the view axis) of the mesh in each
     pixel, inf where there is none. position, normal (N, 3); footprint (N,) m^2;
-    frame (N,) the frame that acquired each point.
+    frame (N,) the frame that acquired each point; max_splat_px: the largest
+    reach (px) of a surfel (defaults.COVER_MAX_SPLAT_PX when None).
     """
+    cap = defaults.COVER_MAX_SPLAT_PX if max_splat_px is None else int(max_splat_px)
     w, h = path.resolution
     eye = path.eyes[k]
     right, up, fwd = path.basis(k)
@@ -51,14 +53,14 @@ def covered_pixels(path: CameraPath, k: int, mesh_depth: np.ndarray, position: n
     dist = np.linalg.norm(to_eye, axis=1)
     z = (p - eye) @ fwd
     # in front, facing the eye, and projecting within a splat of the image
-    margin = 1.0 + 2.0 * (defaults.COVER_MAX_SPLAT_PX + 1) / min(w, h)
+    margin = 1.0 + 2.0 * (cap + 1) / min(w, h)
     zs = np.maximum(z, path.near)
     keep = (np.einsum("ij,ij->i", n, to_eye) >= defaults.COVER_MIN_FACING_COS * dist) & (z > path.near) & \
         (np.abs((p - eye) @ right) <= margin * zs * tan * path.aspect) & (np.abs((p - eye) @ up) <= margin * zs * tan)
     p, n, dist, z = p[keep], n[keep], dist[keep], z[keep]
     u, v, ru, rv = surfel_axes(p, n, np.asarray(footprint)[keep], path.eyes[np.asarray(frame)[keep]])
     pixel_angle = 2 * tan / h
-    big_r = np.minimum(1.1 * ru * dist / (z * z * pixel_angle), defaults.COVER_MAX_SPLAT_PX)
+    big_r = np.minimum(1.1 * ru * dist / (z * z * pixel_angle), cap)
     # projected centre in pixels with the origin at the bottom-left, as in GL
     fx = ((p - eye) @ right / (z * tan * path.aspect) * 0.5 + 0.5) * w
     fy = ((p - eye) @ up / (z * tan) * 0.5 + 0.5) * h

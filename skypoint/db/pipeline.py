@@ -14,9 +14,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from skypoint import defaults
 from skypoint.camera_path import CameraPath
 from skypoint.db.colour import ColourReport, Illuminate, colour_database
 from skypoint.db.store import PointDatabase, open_database
+from skypoint.errors import DatabaseError, InputError
 from skypoint.scene import Scene
 
 #: progress(stage, done, total): stage "frames" (frames) or "colour" (points).
@@ -39,11 +41,25 @@ class PreprocessReport:
     size_bytes: int = 0
 
 
+#: The range --max-splat-px accepts: the point renderer's raster loops grow
+#: with its square, and its passes are built and tested up to MAX_SPLAT_PX.
+SPLAT_PX_RANGE = (1, defaults.MAX_SPLAT_PX)
+
+
+def check_splat_px(value: int | None) -> int | None:
+    """value, or InputError outside SPLAT_PX_RANGE."""
+    lo, hi = SPLAT_PX_RANGE
+    if value is not None and not (lo <= int(value) <= hi):
+        raise InputError(f"--max-splat-px must be a whole number of pixels from {lo} to {hi}, got {value}")
+    return value
+
+
 def acquire_frames(db: PointDatabase, scene: Scene, path: CameraPath, progress: Progress | None = None,
                    ctx=None, stop_after: int | None = None, split: dict[str, float] | None = None) -> int:
     """Acquire the frames not yet in `db`; returns how many were acquired.
     stop_after: acquire at most this many frames (tests of resumption);
-    split: filled with seconds per stage (Acquirer.timings plus "store")."""
+    split: filled with seconds per stage (Acquirer.timings plus "store").
+    Surfels reach at most the database's max_splat_px."""
     from skypoint.db.acquire import Acquirer
 
     start, n = db.frames_done, path.n_frames
@@ -51,7 +67,7 @@ def acquire_frames(db: PointDatabase, scene: Scene, path: CameraPath, progress: 
         progress("frames", start, n)
     if start >= n:
         return 0
-    acq = Acquirer(scene, path, ctx)
+    acq = Acquirer(scene, path, ctx, db.max_splat_px)
     try:
         # The coverage state of frame `start`: every point stored so far, as stored.
         for cid, frame, count, _ in db.chunks(range(start)):
@@ -78,16 +94,28 @@ def acquire_frames(db: PointDatabase, scene: Scene, path: CameraPath, progress: 
 
 def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None, sky_toml: str | None = None,
                lod: bool = True, mu: float | None = None, elements: int | None = None, backend: str = "auto",
-               residual: str = "auto", illuminate: Illuminate | None = None, progress: Progress | None = None) -> PreprocessReport:
+               residual: str = "auto", illuminate: Illuminate | None = None, progress: Progress | None = None,
+               max_splat_px: int | None = None) -> PreprocessReport:
     """Build or resume the point database `db_path` for `scene` seen along
     `path`, and colour it under `sky` (a Sky, with its file text `sky_toml`)
-    if given. DatabaseError, before anything is written, for a database of
-    another scene or path."""
+    if given. max_splat_px: the largest reach (px) of a point's surfel in
+    acquisition and playback (a new database; COVER_MAX_SPLAT_PX when None):
+    smaller acquires more points and overhangs silhouettes less.
+    DatabaseError, before anything is written, for a database of another
+    scene or path or of another max_splat_px."""
+    check_splat_px(max_splat_px)
     db = open_database(db_path, "w")
     try:
         before = db.n_points
+        if db.meta("scene_fingerprint") is not None:
+            have = db.max_splat_px
+            if max_splat_px is not None and int(max_splat_px) != have:
+                raise DatabaseError(f"made with --max-splat-px {have}, not {max_splat_px}; use another --db or "
+                                    "delete this one", db_path)
+        splat_px = int(defaults.COVER_MAX_SPLAT_PX if max_splat_px is None else max_splat_px)
         db.initialise(scene.fingerprint(), path.fingerprint(), path.to_json(),
-                      {"scene_sources": json.dumps(list(scene.sources)), "triangles": str(scene.n_triangles)})
+                      {"scene_sources": json.dumps(list(scene.sources)), "triangles": str(scene.n_triangles),
+                       "max_splat_px": str(splat_px)})
         t0 = time.perf_counter()
         split: dict[str, float] = {}
         acquired = acquire_frames(db, scene, path, progress, split=split)

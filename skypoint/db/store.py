@@ -199,6 +199,15 @@ class PointDatabase:
         return True
 
     @property
+    def max_splat_px(self) -> int:
+        """The largest reach (px) of a point's surfel: what the acquisition
+        covered with, so what playback may draw (meta max_splat_px; databases
+        made before it was recorded: COVER_MAX_SPLAT_PX)."""
+        from skypoint import defaults
+
+        return int(self.meta("max_splat_px", str(defaults.COVER_MAX_SPLAT_PX)))
+
+    @property
     def n_points(self) -> int:
         return int(self._q("SELECT COALESCE(SUM(n), 0) FROM chunks")[0][0])
 
@@ -237,6 +246,7 @@ class PointDatabase:
                 "scene_fingerprint": self.meta("scene_fingerprint"),
                 "path_fingerprint": self.meta("path_fingerprint"),
                 "scene_sources": json.loads(self.meta("scene_sources", "[]")),
+                "max_splat_px": self.max_splat_px,
                 "created": self.meta("created"),
                 "size_bytes": size}
 

@@ -318,7 +318,7 @@ class PointRenderer:
             self._uniform_values = {
                 "view_proj": tuple(vp.ravel()), "size": self.size,
                 "splat_k": float(defaults.SPLAT_SCALE * view.focal_px()), "focal": float(view.focal_px()),
-                "max_half": int(defaults.MAX_SPLAT_PX), "exposure": float(exposure),
+                "max_half": int(self.cloud.max_splat_px), "exposure": float(exposure),
                 # mat3 uniform is column-major: columns = our rows, so ray_basis[i] is row i
                 "ray_basis": tuple(view.ray_basis().astype(np.float32).ravel()), "sky_cube": 0,
                 "eye": tuple(np.asarray(view.eye, np.float32)), "has_normal": int(self.cloud.normal is not None),

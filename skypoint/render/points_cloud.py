@@ -52,6 +52,9 @@ class PointCloud:
     normal: np.ndarray | None = None
     axis_u: np.ndarray | None = None
     radii: np.ndarray | None = None
+    #: the largest reach (px) a splat is drawn with: the database's own
+    #: (the reach its acquisition covered with), else MAX_SPLAT_PX
+    max_splat_px: int = defaults.MAX_SPLAT_PX
 
     @property
     def n_points(self) -> int:
@@ -118,11 +121,12 @@ def lod_order(n: int, chunk: int) -> np.ndarray:
 
 def make_cloud(position: np.ndarray, rgb: np.ndarray, footprint: np.ndarray, lux: np.ndarray | None = None,
                normal: np.ndarray | None = None, acquired_from: np.ndarray | None = None,
-               chunk: int = CHUNK_POINTS) -> PointCloud:
+               chunk: int = CHUNK_POINTS, max_splat_px: int | None = None) -> PointCloud:
     """Sort points in Morton order, chunk them, order each chunk for LOD
     (lod_order). Arrays as in PointCloud
     (any float dtype; copied to float32). acquired_from: (n, 3) eye of the
-    frame that acquired each point (shapes its surfel); None: a facing disc."""
+    frame that acquired each point (shapes its surfel); None: a facing disc.
+    max_splat_px: PointCloud's (MAX_SPLAT_PX when None)."""
     position = np.asarray(position, np.float32).reshape(-1, 3)
     n = position.shape[0]
     rgb = np.asarray(rgb, np.float32).reshape(n, 3)
@@ -148,7 +152,8 @@ def make_cloud(position: np.ndarray, rgb: np.ndarray, footprint: np.ndarray, lux
         bounds = np.stack([lo, hi], axis=1).astype(np.float32)
     else:
         bounds = np.zeros((0, 2, 3), np.float32)
-    return PointCloud(position, rgb, footprint, lux, chunk_start, bounds, normal, axis_u, radii)
+    return PointCloud(position, rgb, footprint, lux, chunk_start, bounds, normal, axis_u, radii,
+                      int(defaults.MAX_SPLAT_PX if max_splat_px is None else max_splat_px))
 
 
 def cloud_from_database(db, colouring: str | None = None, frames=None) -> PointCloud:
@@ -156,4 +161,5 @@ def cloud_from_database(db, colouring: str | None = None, frames=None) -> PointC
     Raises DatabaseError (from the reader) when it has no colours."""
     data = db.read(list(CLOUD_FIELDS), colouring=colouring, frames=frames)
     eyes = db.camera_path().eyes[np.asarray(data["frame"], np.int64)]
-    return make_cloud(data["position"], data["rgb"], data["footprint"], data["lux"], data["normal"], eyes)
+    return make_cloud(data["position"], data["rgb"], data["footprint"], data["lux"], data["normal"], eyes,
+                      max_splat_px=min(db.max_splat_px, defaults.MAX_SPLAT_PX))
