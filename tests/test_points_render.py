@@ -180,6 +180,26 @@ def test_a_cloud_draws_no_splat_beyond_its_max_splat_px(gl_ctx):
 
 
 @pytest.mark.gl
+def test_the_renderer_s_reach_can_be_raised_past_its_cloud_s(gl_ctx):
+    """play's free flight draws a --max-splat-px 2 cloud with MAX_SPLAT_PX
+    (renderer.max_splat_px): the same surfel whole again."""
+    from skypoint import defaults
+    from skypoint.render.points import PointRenderer
+
+    view = _view((16, 16))
+    p = _pixel_point(view, 8, 8, 10.0)
+    pix = 2 * np.tan(np.radians(30)) / 16 * 10.0
+    cloud = make_cloud([p], [[50, 50, 50]], [(5 * pix) ** 2], normal=np.array([[0.0, -1.0, 0.0]]),
+                       acquired_from=view.eye[None, :], max_splat_px=2)
+    r = PointRenderer(gl_ctx, cloud, (16, 16), sky_map(FlatSky(), 64))
+    cut = (r.render(view, 1e-2).coverage == 1).sum()
+    r.max_splat_px = defaults.MAX_SPLAT_PX
+    whole = (r.render(view, 1e-2).coverage == 1).sum()
+    r.release()
+    assert cut <= 25 and 30 <= whole <= 50
+
+
+@pytest.mark.gl
 def test_a_one_pixel_crack_is_filled_but_a_silhouette_does_not_grow(gl_ctx):
     view = _view((12, 12))
     ring = [(r, c) for r in range(3, 6) for c in range(3, 6) if (r, c) != (4, 4)]

@@ -16,6 +16,7 @@ from typing import Callable
 
 import numpy as np
 
+from skypoint import defaults
 from skypoint.errors import GLUnavailableError
 from skypoint.render.export import PlaybackSource, path_exposure
 from skypoint.render.play_camera import PlayState
@@ -128,6 +129,9 @@ class PlayWindow:
         s = self.state
         k_exp = self.base_exposure * 2.0 ** s.stops
         self.ctx.screen.use()
+        # off the path the full reach: fewer holes where the camera comes
+        # nearer than the path did (on it, the database's own reach)
+        self.renderer.max_splat_px = defaults.MAX_SPLAT_PX if s.free else self.renderer.cloud.max_splat_px
         self.renderer.draw(s.view(), k_exp, display=True, framebuffer=self.ctx.screen)
         if self._want_shot:
             self._want_shot = False

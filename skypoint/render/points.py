@@ -221,6 +221,11 @@ class PointRenderer:
         self.ctx, self.cloud, self.method = ctx, cloud, method
         self.size = (int(resolution[0]), int(resolution[1]))
         self.points_drawn = 0
+        #: the largest reach (px) a splat is drawn with: the cloud's own (its
+        #: database's --max-splat-px) on the path; play raises it to
+        #: MAX_SPLAT_PX in free flight, where the camera may come nearer than
+        #: any frame that acquired the points and a small reach leaves holes
+        self.max_splat_px = int(cloud.max_splat_px)
         #: set True to have each compute draw wait for the GPU after every stage
         #: and add its milliseconds to stage_ms (bench/playback.py's breakdown)
         self.profile = False
@@ -311,14 +316,15 @@ class PointRenderer:
         """Set the frame's uniforms that `prog` has (computed once per view and
         exposure: a frame sets them on three programs)."""
         # by identity: a View is frozen, and the reference held keeps its id unique
-        if self._uniform_view is not view or self._uniform_exposure != exposure:
+        if (self._uniform_view is not view or self._uniform_exposure != exposure
+                or self._uniform_values.get("max_half") != self.max_splat_px):
             vp = view.view_projection().T.astype(np.float32)  # column-major for GL
             # packed keys (points_key.glsl): log2 depth from near (0) to far (4094)
             scale = (PACKED_DEPTH_STEPS - 1) / np.log2(view.far / view.near)
             self._uniform_values = {
                 "view_proj": tuple(vp.ravel()), "size": self.size,
                 "splat_k": float(defaults.SPLAT_SCALE * view.focal_px()), "focal": float(view.focal_px()),
-                "max_half": int(self.cloud.max_splat_px), "exposure": float(exposure),
+                "max_half": int(self.max_splat_px), "exposure": float(exposure),
                 # mat3 uniform is column-major: columns = our rows, so ray_basis[i] is row i
                 "ray_basis": tuple(view.ray_basis().astype(np.float32).ravel()), "sky_cube": 0,
                 "eye": tuple(np.asarray(view.eye, np.float32)), "has_normal": int(self.cloud.normal is not None),
