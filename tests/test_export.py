@@ -21,8 +21,9 @@ def skypoint(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess
     return subprocess.run([sys.executable, "-m", "skypoint", *args], capture_output=True, text=True, cwd=cwd)
 
 
-def make_tiny_db(folder: Path, sky: bool = True, path_override=None) -> Path:
-    """The townscape's first 24 frames (every 4th) at 160x96, preprocessed with 32 sky elements."""
+def make_tiny_db(folder: Path, sky: bool = True, path_override=None, extra: tuple[str, ...] = ()) -> Path:
+    """The townscape's first 24 frames (every 4th) at 160x96, preprocessed with 32 sky elements
+    (extra: more preprocess arguments)."""
     from skypoint.samples.townscape import townscape_sample
     from skypoint.samples.writer import write_sample
 
@@ -34,7 +35,7 @@ def make_tiny_db(folder: Path, sky: bool = True, path_override=None) -> Path:
     args = ["preprocess", str(files["scene"]), "--path", str(files["path"]), "--db", str(db), "--elements", "32", "--quiet"]
     if sky:
         args += ["--sky", str(files["sky"])]
-    r = skypoint(*args)
+    r = skypoint(*args, *extra)
     assert r.returncode == 0, r.stderr
     return db
 
@@ -212,3 +213,39 @@ def test_database_still_being_written_exports_what_is_committed(tiny_db, tmp_pat
 
     with av.open(str(tmp_path / "p.mp4")) as c:
         assert len(list(c.decode(video=0))) == FRAMES
+
+
+@pytest.mark.gl
+def test_a_tighter_splat_reach_brings_later_frames_nearer_the_still(tiny_db, tmp_path):
+    """--max-splat-px 2: the surfels of points acquired far back no longer
+    overhang silhouettes and smear shadow edges by up to 8 px, at the cost of
+    more points; later frames come nearer the direct render (measured 6.0-9.1
+    -> 4.8-5.3/255 at 160x96, 38k -> 54k points), with no more holes."""
+    from skypoint.render.export import open_source
+    from skypoint.render.points import PointRenderer
+    from skypoint.render.points_sky import sky_map
+    from skypoint.render.points_view import View
+    from skypoint.render.still import render_frame
+    from skypoint.render.tonemap import exposure_for_sky, to_8bit
+    from skypoint.scene import load_scene
+    from skypoint.gl.context import shared_context
+
+    tight = make_tiny_db(tmp_path, extra=("--max-splat-px", "2"))
+    scene = load_scene([tight.parent / "scene.obj"])
+    errors = {}
+    for name, db in (("default", tiny_db), ("tight", tight)):
+        src = open_source(db)
+        k = exposure_for_sky(src.sky)
+        renderer = PointRenderer(shared_context(), src.cloud, src.path.resolution, sky_map(src.sky))
+        errors[name] = []
+        for f in (3, 5):
+            view = View.from_path(src.path, f)
+            still = render_frame(scene, src.sky, src.path, f, elements=32)
+            errors[name].append(np.abs(renderer.render_srgb(view, k).astype(float) - to_8bit(still.linear, k)).mean())
+            holes = (np.isfinite(still.lux) & (renderer.render(view, k).coverage == 0)).mean()
+            assert holes <= defaults.EXPORT_HOLE_FRACTION_TOL, (name, f, holes)
+        renderer.release()
+        errors[name + " points"] = src.cloud.n_points
+    assert errors["tight points"] > errors["default points"]
+    for d, t in zip(errors["default"], errors["tight"]):
+        assert t <= 0.75 * d, errors
