@@ -81,10 +81,11 @@ def warm_up(scene, sky, n_elements: int) -> None:
     p = scene.corners[:k].mean(axis=1)
     n = scene.face_normals[:k]
     lod = LodInputs(np.full(k, 10.0), np.full(k, 1e-4), np.ones(k))
+    elements = split_sky(sky, elements=n_elements)
     for ambient in ("pooled", "sampled"):
-        IlluminanceEngine(scene, split_sky(sky, elements=n_elements), sky.sun, backend="raycast",
-                          ambient=ambient).evaluate(p, n, lod)
-    IlluminanceEngine(scene, split_sky(sky, elements=n_elements), sky.sun, backend="raycast").evaluate(p, n)
+        engine = IlluminanceEngine(scene, elements, sky.sun, backend="raycast", ambient=ambient)
+        engine.evaluate(p, n, lod)
+    engine.evaluate(p, n)                                   # no LOD (the same loops whatever the residual)
 
 
 def database_experiment(scene, sky, sky_toml, path, n_elements: int, db_path: Path) -> dict:

@@ -34,13 +34,11 @@ def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_fil
 
     from skypoint.camera_path import load_path
     from skypoint.db import preprocess
-    from skypoint.db.pipeline import check_splat_px
     from skypoint.errors import InputError
     from skypoint.scene import load_scene
 
     if mu is not None and not (mu > 0 and mu < float("inf")):
         raise InputError(f"--mu must be a positive number, got {mu}")
-    check_splat_px(max_splat_px)
     # Read every input before the database is touched: a bad file creates nothing.
     scene_data = load_scene(list(scene))
     path = load_path(path_file)

@@ -46,12 +46,11 @@ class PreprocessReport:
 SPLAT_PX_RANGE = (1, defaults.MAX_SPLAT_PX)
 
 
-def check_splat_px(value: int | None) -> int | None:
-    """value, or InputError outside SPLAT_PX_RANGE."""
+def check_splat_px(value: int | None) -> None:
+    """InputError for a value outside SPLAT_PX_RANGE (None: the default)."""
     lo, hi = SPLAT_PX_RANGE
     if value is not None and not (lo <= int(value) <= hi):
         raise InputError(f"--max-splat-px must be a whole number of pixels from {lo} to {hi}, got {value}")
-    return value
 
 
 def acquire_frames(db: PointDatabase, scene: Scene, path: CameraPath, progress: Progress | None = None,
