@@ -14,6 +14,10 @@ alternating, so load from other processes hits both alike.
 Targets: >= 60 fps without a GPU (2 cores, llvmpipe), >= 7x naive; on a
 GPU >= 1e9 points/s; export of 30 frames <= 5 s.
 
+stages_ms: cull_clear (the CPU's chunk LOD and the key buffer's clear),
+fast_pass, large_pass, resolve (the fullscreen pass), crack_fill (its
+fill pass over the listed crack candidates).
+
 The compute renderer draws fewer points than the cloud holds (point LOD,
 skypoint.render.points): compute_points_per_frame is what it drew. On a
 shared machine fps follow the other processes' load; stages_ms are wall

@@ -395,8 +395,7 @@ class PointRenderer:
             prog.run(groups)
             self.ctx.memory_barrier()
             t = self._lap(f"{name}_pass", t)
-        self._resolve(False, view, exposure, display)
-        self._lap("resolve", t)
+        self._resolve(False, view, exposure, display, t)
 
     def _write_work(self, work: np.ndarray) -> None:
         data = work.tobytes()
@@ -431,10 +430,9 @@ class PointRenderer:
             prog.run_indirect(self._large)
             self.ctx.memory_barrier()
             t = self._lap("large_pass", t)
-        self._resolve(True, view, exposure, display)
-        self._lap("resolve", t)
+        self._resolve(True, view, exposure, display, t)
 
-    def _resolve(self, packed: bool, view: View, exposure: float, display: bool) -> None:
+    def _resolve(self, packed: bool, view: View, exposure: float, display: bool, t: float) -> None:
         """The fullscreen resolve into this renderer's target (the single pass's
         keys when packed, else the two-pass buffers), then its fill pass over
         the crack candidates it listed (shaders/points_resolve.glsl), which
@@ -447,12 +445,14 @@ class PointRenderer:
         self.ctx.disable(self.ctx.DEPTH_TEST)
         self._vao(prog).render(vertices=3)
         self.ctx.memory_barrier()
+        t = self._lap("resolve", t)
         for unit, tex in enumerate(self._target(display).color_attachments):
             tex.bind_to_image(unit, read=False, write=True)
         prog = self._program("cracks" + suffix, display)
         self._uniforms(prog, view, exposure)
         prog.run_indirect(self._cracks)
         self.ctx.memory_barrier()
+        self._lap("crack_fill", t)
 
     def _vao(self, prog):
         key = ("vao", id(prog))
