@@ -9,9 +9,20 @@ of wide streets) between the two ends of the longest such route in the tile
 LOOK_AHEAD metres along the route. Deterministic: no random choice.
 
     python bench/city_path.py --out city_path.json [--frames 300] [--check DIR]
+        [--scene BUILDINGS.obj ... [--terrain TERRAIN.obj ...]]
 
 writes the path JSON (for `skypoint render`, `skypoint preprocess`,
 `bench/paper.py --path`); --check writes a few frames' ID buffers as PNG.
+Default: Den Haag's buildings and terrain. Another city: its building
+files as --scene, its terrain as --terrain; without a terrain the ground is
+taken flat at the lowest point of the buildings and written beside the path
+as OUT_ground.obj, to be added to the scene (else the street shows the sky's
+black ground below the horizon):
+
+    python bench/city_path.py --scene ../shared/data/cities/ingolstadt/ingolstadt.obj \
+        --out ing_path.json --frames 60 --resolution 512 384
+    skypoint preprocess ../shared/data/cities/ingolstadt/ingolstadt.obj ing_path_ground.obj \
+        --path ing_path.json --sky samples/skies/clear_sun.toml --db ing.skydb
 """
 from __future__ import annotations
 
@@ -41,6 +52,24 @@ def _raycaster(vertices: np.ndarray, triangles: np.ndarray):
     rc = o3d.t.geometry.RaycastingScene()
     rc.add_triangles(vertices.astype(np.float32), triangles.astype(np.uint32))
     return rc
+
+
+class FlatGround:
+    """A terrain for a model without one: the plane z = `height` over the
+    buildings' plan extent (two triangles), for street_route and city_path."""
+
+    def __init__(self, buildings, height: float | None = None):
+        lo, hi = buildings.vertices.min(axis=0), buildings.vertices.max(axis=0)
+        z = float(lo[2]) if height is None else float(height)
+        self.vertices = np.array([[lo[0], lo[1], z], [hi[0], lo[1], z], [hi[0], hi[1], z], [lo[0], hi[1], z]])
+        self.triangles = np.array([[0, 1, 2], [0, 2, 3]])
+
+    def write_obj(self, path: Path) -> None:
+        """The plane as a Wavefront OBJ (facing up, one 'ground' group)."""
+        lines = ["# flat ground for a city model without terrain (bench/city_path.py)", "g ground"]
+        lines += [f"v {x:.3f} {y:.3f} {z:.3f}" for x, y, z in self.vertices]
+        lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in self.triangles]
+        path.write_text("\n".join(lines) + "\n")
 
 
 def _down(rc, xy: np.ndarray, top: float) -> np.ndarray:
@@ -137,15 +166,23 @@ def city_path(buildings, terrain, frames: int = 300, resolution=(1280, 720), fov
     return make_path(eyes, targets, resolution, fov_y=fov_y, near=near, far=far)
 
 
-def denhaag_workload(frames: int = 300, resolution=(1280, 720)):
-    """(scene, path, sky_toml): Den Haag buildings + terrain, the street path,
-    the boxes sample's clear sky (471 elements)."""
+def city_workload(building_files, terrain_files=(), frames: int = 300, resolution=(1280, 720)):
+    """(scene, path, sky_toml, terrain): the scene of the building and terrain
+    files, the street path, the boxes sample's clear sky (471 elements) and
+    the terrain the path stands on (a FlatGround without terrain files: not
+    in the scene; FlatGround.write_obj writes it)."""
     from skypoint.samples.boxes import SKY_TOML
     from skypoint.scene import load_scene
 
-    buildings, terrain = load_scene([DENHAAG_FILES[0]]), load_scene([DENHAAG_FILES[1]])
-    scene = load_scene(list(DENHAAG_FILES))
-    return scene, city_path(buildings, terrain, frames, resolution), SKY_TOML
+    buildings = load_scene(list(building_files))
+    terrain = load_scene(list(terrain_files)) if terrain_files else FlatGround(buildings)
+    scene = load_scene(list(building_files) + list(terrain_files))
+    return scene, city_path(buildings, terrain, frames, resolution), SKY_TOML, terrain
+
+
+def denhaag_workload(frames: int = 300, resolution=(1280, 720)):
+    """city_workload of Den Haag's buildings and terrain."""
+    return city_workload(DENHAAG_FILES[:1], DENHAAG_FILES[1:], frames, resolution)[:3]
 
 
 def check_frames(scene, path, out: Path, frames: tuple[int, ...] | None = None) -> list[dict]:
@@ -184,8 +221,21 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=300)
     ap.add_argument("--resolution", type=int, nargs=2, default=(1280, 720))
     ap.add_argument("--check", type=Path, help="write ID buffers of a few frames here")
+    ap.add_argument("--scene", type=Path, action="append", help="building mesh file (repeatable; default Den Haag)")
+    ap.add_argument("--terrain", type=Path, action="append", default=[],
+                    help="terrain mesh file (repeatable; default: Den Haag's with Den Haag, else flat ground)")
     args = ap.parse_args()
-    scene, path, _ = denhaag_workload(args.frames, tuple(args.resolution))
+    if args.scene:
+        scene, path, _, terrain = city_workload(args.scene, args.terrain, args.frames, tuple(args.resolution))
+        if isinstance(terrain, FlatGround):
+            ground = args.out.with_name(args.out.stem + "_ground.obj")
+            terrain.write_obj(ground)
+            print(f"{ground}: flat ground at z = {terrain.vertices[0, 2]:.2f} m; add it to the scene")
+            from skypoint.scene import load_scene
+
+            scene = load_scene(list(args.scene) + [ground])
+    else:
+        scene, path, _ = denhaag_workload(args.frames, tuple(args.resolution))
     args.out.write_text(json.dumps(path.to_json(), indent=1))
     length = float(np.linalg.norm(np.diff(path.eyes, axis=0), axis=1).sum())
     print(f"{args.out}: {path.n_frames} frames, {length:.0f} m of street")
