@@ -87,6 +87,29 @@ def test_concurrent_reader(tmp_path, rng):
     writer.close()
 
 
+def test_no_journal_files_left(tmp_path, rng):
+    """A closed database is one file: readers after the writer leave no -wal
+    or -shm beside it, and a writer that resumes under an open reader still
+    commits frames the reader sees (the file goes back to WAL while written)."""
+    path = tmp_path / "j.db"
+    _fake_db(path, rng, frames=(0,)).close()
+    for _ in range(2):
+        with open_database(path, "r") as r:
+            assert r.n_points == 500
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["j.db"]
+    reader = open_database(path, "r")
+    writer = open_database(path, "w")
+    writer.add_frame(1, _fake_columns(rng, 200), 0.0)
+    assert reader.n_points == 700 and reader.frames_done == 2
+    writer.close()        # the reader is open: the file stays in WAL mode
+    reader.close()
+    with open_database(path, "w") as w:
+        assert w.n_points == 700
+    with open_database(path, "r") as r:
+        assert r.n_points == 700 and r.frames_done == 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["j.db"]
+
+
 def test_newer_schema_refused(tmp_path, rng):
     _fake_db(tmp_path / "n.db", rng).close()
     c = sqlite3.connect(tmp_path / "n.db")

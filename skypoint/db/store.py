@@ -1,4 +1,4 @@
-"""PointDatabase: the on-disk point store (SQLite, WAL) and its reader API.
+"""PointDatabase: the on-disk point store (SQLite; WAL while written) and its reader API.
 
 Readers (mode "r") open the file read-only and may do so while `preprocess`
 writes: WAL gives each query a consistent snapshot, and a chunk never changes
@@ -165,6 +165,16 @@ class PointDatabase:
             raise DatabaseError(f"cannot write the database ({exc})", self.path) from None
 
     def close(self) -> None:
+        """Close; the writer first checkpoints the WAL into the file and leaves
+        WAL mode, so the file stands alone: read-only openers of a WAL file
+        cannot remove the -wal and -shm files they create, which would be left
+        beside the database after every `skypoint info`, play or export.
+        (Skipped while a reader still has the file open: it stays in WAL mode
+        until the next writer closes.)"""
+        if self.mode == "w":
+            with contextlib.suppress(sqlite3.Error):
+                self._conn.execute("PRAGMA busy_timeout = 0")
+                self._conn.execute("PRAGMA journal_mode = DELETE")
         self._conn.close()
 
     def __enter__(self) -> "PointDatabase":
