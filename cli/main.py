@@ -28,6 +28,7 @@ COMMANDS: dict[str, str] = {
     "export": "export",
     "render": "render",
     "view": "view",
+    "path": "path",
 }
 
 

@@ -1,0 +1,162 @@
+"""`skypoint path`: a street-level flythrough of a city model that came
+without one (skypoint/camera_street.py)."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from skypoint import camera_street as cs
+from skypoint.camera_path import load_path
+from skypoint.errors import InputError
+from skypoint.samples.geometry import boxes
+from skypoint.scene import load_scene, make_scene
+from skypoint.scene_obj import write_obj
+
+
+def _run(argv, capsys):
+    """The real entry point: (exit code, stdout, stderr)."""
+    from skypoint.cli.main import main
+
+    code = 0
+    try:
+        main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def _clearance(scene, eyes: np.ndarray, directions: int = 32) -> np.ndarray:
+    """(N,) distance (m) from each eye to the nearest surface along level
+    rays in `directions` directions."""
+    import open3d as o3d
+
+    rc = o3d.t.geometry.RaycastingScene()
+    rc.add_triangles(scene.vertices.astype(np.float32), scene.triangles.astype(np.uint32))
+    a = np.arange(directions) * 2 * np.pi / directions
+    d = np.column_stack([np.cos(a), np.sin(a), np.zeros_like(a)])
+    rays = np.concatenate([np.repeat(eyes, directions, axis=0), np.tile(d, (len(eyes), 1))], axis=1)
+    t = rc.cast_rays(o3d.core.Tensor(rays.astype(np.float32)))["t_hit"].numpy()
+    return t.reshape(len(eyes), directions).min(axis=1)
+
+
+def _below(scene, eyes: np.ndarray) -> np.ndarray:
+    """(N,) height (m) of the first surface straight below each eye."""
+    import open3d as o3d
+
+    rc = o3d.t.geometry.RaycastingScene()
+    rc.add_triangles(scene.vertices.astype(np.float32), scene.triangles.astype(np.uint32))
+    rays = np.concatenate([eyes, np.tile([0.0, 0.0, -1.0], (len(eyes), 1))], axis=1)
+    return eyes[:, 2] - rc.cast_rays(o3d.core.Tensor(rays.astype(np.float32)))["t_hit"].numpy()
+
+
+def _street_of_shells(tmp_path):
+    """Two rows of 12 m high building shells along y, a 16 m street between,
+    no ground: the shared Ingolstadt and Rotterdam models' case."""
+    y0 = np.arange(0.0, 200.0, 25.0)
+    lo = np.concatenate([np.column_stack([np.full_like(y0, -30.0), y0, np.zeros_like(y0)]),
+                         np.column_stack([np.full_like(y0, 8.0), y0, np.zeros_like(y0)])])
+    hi = lo + np.array([22.0, 20.0, 12.0])
+    v, t = boxes(lo, hi)
+    path = tmp_path / "shells.obj"
+    write_obj(make_scene(v + [0.0, 0.0, 3.0], t), path)   # its lowest point at z = 3
+    return path
+
+
+def test_townscape_path_keeps_to_its_streets(townscape):
+    """Every eye stands in a street: 1.7 m above what is under it (the
+    sample's road at z = 0 or a 0.15 m kerb) and clear of the walls by the route's clearance (>= 3 m from anything
+    built on a 2 m grid: at least 3 - sqrt(2) m at the cell's corner; the
+    route's smoothing cuts corners by well under that)."""
+    street = cs.street_path(townscape.scene, frames=40, resolution=(160, 96), fps=24.0)
+    p = street.path
+    assert p.n_frames == 40 and tuple(p.resolution) == (160, 96) and p.fps == 24.0
+    assert not street.ground_missing
+    under = _below(townscape.scene, p.eyes)
+    np.testing.assert_allclose(p.eyes[:, 2] - under, cs.EYE_HEIGHT, atol=1e-5)
+    assert under.min() >= -1e-6 and under.max() <= 0.15 + 1e-5
+    assert _clearance(townscape.scene, p.eyes).min() >= 1.0
+    step = np.linalg.norm(np.diff(p.eyes, axis=0), axis=1)
+    assert step.min() > 0 and step.max() < 3 * step.mean()   # an even walk, no jumps
+    assert street.length == pytest.approx(step.sum())
+    # it looks along the street: the target is LOOK_AHEAD ahead, level
+    np.testing.assert_allclose(np.linalg.norm(p.targets - p.eyes, axis=1), cs.LOOK_AHEAD, rtol=0.1)
+
+
+def test_cli_writes_a_path_preprocess_reads(townscape, tmp_path, capsys):
+    from skypoint.samples.writer import write_sample
+
+    files = write_sample(townscape, tmp_path / "town")
+    out = tmp_path / "street.json"
+    code, stdout, err = _run(["path", str(files["scene"]), "--out", str(out), "--frames", "12",
+                              "--resolution", "200", "120"], capsys)
+    assert code == 0 and err == "", err
+    assert stdout.startswith(f"wrote {out}: 12 frames at 200x120 along ")
+    p = load_path(out)
+    assert p.n_frames == 12 and tuple(p.resolution) == (200, 120)
+    assert json.loads(out.read_text())["fps"] == 30.0
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["street.json", "town"]   # no ground needed
+
+
+def test_shells_without_ground_get_flat_ground(tmp_path, capsys):
+    shells = _street_of_shells(tmp_path)
+    out = tmp_path / "p.json"
+    code, stdout, err = _run(["path", str(shells), "--out", str(out), "--frames", "20"], capsys)
+    assert code == 0, err
+    ground_file = tmp_path / "p_ground.obj"
+    assert f"wrote {ground_file}" in stdout and "add to the scene" in stdout
+    ground = load_scene([ground_file])
+    scene = load_scene([shells])
+    assert ground.n_triangles == 2
+    np.testing.assert_allclose(ground.vertices[:, 2], 3.0)           # the model's lowest point
+    assert (ground.face_normals[:, 2] > 0.99).all()                  # facing up
+    g_lo, g_hi = ground.bounds
+    s_lo, s_hi = scene.bounds
+    assert (g_lo[:2] <= s_lo[:2]).all() and (g_hi[:2] >= s_hi[:2]).all()
+    p = load_path(out)
+    np.testing.assert_allclose(p.eyes[:, 2], 3.0 + cs.EYE_HEIGHT, atol=1e-6)
+    # down the street between the rows (x in -8..8), not round the outside
+    assert np.abs(p.eyes[:, 0]).max() <= 8.0 - 1.0
+    assert np.ptp(p.eyes[:, 1]) > 100.0
+
+
+def test_terrain_is_walked_on(tmp_path):
+    """With --terrain the eyes follow the terrain's height (a 1:20 slope here)."""
+    shells = load_scene([_street_of_shells(tmp_path)])
+    v = np.array([[-60.0, -30.0, 0.0], [60.0, -30.0, 0.0], [60.0, 240.0, 13.5], [-60.0, 240.0, 13.5]])
+    slope = make_scene(v, [[0, 1, 2], [0, 2, 3]])
+    street = cs.street_path(shells, slope, frames=20, resolution=(64, 64))
+    ground = (street.path.eyes[:, 1] + 30.0) / 20.0
+    np.testing.assert_allclose(street.path.eyes[:, 2], ground + cs.EYE_HEIGHT, atol=1e-3)
+
+
+def test_den_haag_with_its_terrain(cities):
+    d = cities / "denhaag"
+    buildings, terrain = load_scene([d / "denhaag.obj"]), load_scene([d / "denhaag_terrain.obj"])
+    street = cs.street_path(buildings, terrain, frames=30, resolution=(64, 64))
+    assert not street.ground_missing and street.length > 500.0
+    assert _clearance(buildings, street.path.eyes).min() >= 1.0
+
+
+def test_bad_models_are_one_line_and_write_nothing(tmp_path, capsys):
+    # one block over the whole built area, on a ground plane: no street
+    v, t = boxes(np.array([[0.0, 0.0, 0.0]]), np.array([[200.0, 200.0, 10.0]]))
+    v = np.concatenate([v, [[-20, -20, 0], [220, -20, 0], [220, 220, 0], [-20, 220, 0]]])
+    t = np.concatenate([t, np.array([[0, 1, 2], [0, 2, 3]]) + 8])
+    block = tmp_path / "block.obj"
+    write_obj(make_scene(v, t), block)
+    # a ground plane only: nothing built
+    flat = tmp_path / "flat.obj"
+    write_obj(make_scene([[0, 0, 0], [200, 0, 0], [200, 200, 0], [0, 200, 0]], [[0, 1, 2], [0, 2, 3]]), flat)
+    before = sorted(f.name for f in tmp_path.iterdir())
+    for model, words in ((block, "no open ground"), (flat, "nothing built")):
+        code, stdout, err = _run(["path", str(model), "--out", str(tmp_path / "p.json")], capsys)
+        assert code == 2 and len(err.strip().splitlines()) == 1, err
+        assert str(model) in err and words in err, err
+    code, _, err = _run(["path", str(block), "--out", str(tmp_path / "missing" / "p.json")], capsys)
+    assert code == 2 and "p.json" in err and "not writable" in err, err
+    assert sorted(f.name for f in tmp_path.iterdir()) == before
+    with pytest.raises(InputError, match="at least 2 frames"):
+        cs.street_path(load_scene([block]), frames=1)
