@@ -44,7 +44,11 @@ def demo_database(max_splat_px: int | None = None) -> tuple[Path, Path]:
     (with `--max-splat-px max_splat_px` when given)."""
     d = Path(tempfile.gettempdir()) / "skypoint_bench_fidelity"
     town = d / "townscape"
-    db = d / ("townscape.db" if max_splat_px is None else f"townscape_splat{max_splat_px}.db")
+    from skypoint import defaults
+
+    # one per acquisition rule: the reach and the surfels' elongation cap
+    db = d / (("townscape" if max_splat_px is None else f"townscape_splat{max_splat_px}")
+              + f"_e{defaults.SURFEL_MAX_ELONGATION:g}.db")
     if not db.exists():
         sp = [sys.executable, "-m", "skypoint"]
         if not (town / "scene.obj").exists():

@@ -55,7 +55,11 @@ def workload(n_points: int):
     sample = boxes_sample()
     sky = make_sky(12, horizontal_illuminance=15000.0, sun=make_sun(40.0, 150.0, 75000.0))
     path = sample.path
-    cache = Path(tempfile.gettempdir()) / f"skypoint_bench_playback_{n_points}_{path.fingerprint()[:8]}.npz"
+    from skypoint import defaults
+
+    # the points acquired depend on the surfels' shape (coverage by drawing)
+    cache = Path(tempfile.gettempdir()) / (f"skypoint_bench_playback_{n_points}_{path.fingerprint()[:8]}"
+                                           f"_e{defaults.SURFEL_MAX_ELONGATION:g}.npz")
     if cache.exists():
         pts = dict(np.load(cache))
     else:

@@ -36,6 +36,7 @@ uniform float pixel_angle;       // angular size of one pixel at the centre (rad
 uniform float min_facing;        // COVER_MIN_FACING_COS
 uniform float min_cos;           // FOOTPRINT_MIN_COS
 uniform int max_radius;          // COVER_MAX_SPLAT_PX
+uniform float max_elongation;    // SURFEL_MAX_ELONGATION: ru <= max_elongation * rv
 
 vec3 decode_octahedral(uint bits) {
     vec2 f = unpackSnorm2x16(bits);           // (x, y) = first, second int16
@@ -77,8 +78,10 @@ void main() {
     vec3 u = ray0 - dot(ray0, n) * n;
     u = dot(u, u) > 1e-12 ? normalize(u) : normalize(cross(n, abs(n.z) < 0.9 ? vec3(0, 0, 1) : vec3(1, 0, 0)));
     vec3 v = cross(n, u);
-    // Ellipse through the rectangle's corners: semi-axes sqrt(2) * half sides.
-    float ru = 0.70710678 * a / cos0, rv = 0.70710678 * a;
+    // Ellipse through the rectangle's corners: semi-axes sqrt(2) * half
+    // sides, the long one capped (a grazing point would smear along the
+    // surface; the strip beyond is left to later frames' points).
+    float ru = 0.70710678 * a * min(1.0 / cos0, max_elongation), rv = 0.70710678 * a;
 
     // Pixels whose centres can fall inside: within the long semi-axis R (in
     // pixels at this distance; off-axis pixels are smaller by cos(alpha) =

@@ -146,14 +146,12 @@ EXPORT_HOLE_FRACTION_TOL: float = 0.005
 POINT_FRAME_MEAN_ABS_REGRESSION_8BIT: float = 3.0
 #: The same for frames drawing points acquired far back along the path at a
 #: low resolution (tests/test_export.py: the townscape's first 24 frames,
-#: every 4th, at 160x96; frames 3 and 5): 7.9-9.1, the same with LOD off
-#: (7.9 / 8.8) as with either LOD residual. The street's points, acquired at
-#: grazing angles 100 m back, are surfels many pixels long along the street
-#: and smear the shadow edges across it; letting a surfel cover at most 3 px
-#: instead of COVER_MAX_SPLAT_PX (more points acquired as the camera nears)
-#: took frame 5 only from 9.1 to 8.3 for 23 % more points. A regression
-#: bound, not the target.
-EXPORT_LATER_FRAME_REGRESSION_8BIT: float = 10.0
+#: every 4th, at 160x96; frames 3 and 5): 6.1 and 4.5. The street's points,
+#: acquired at grazing angles 100 m back, smeared the shadow edges across it
+#: while their surfels were many pixels long along the street (7.9-9.1 then);
+#: SURFEL_MAX_ELONGATION keeps them within 2:1. A regression bound, not the
+#: target.
+EXPORT_LATER_FRAME_REGRESSION_8BIT: float = 7.5
 
 # --- point database (issue 5) ----------------------------------------------
 
@@ -181,6 +179,23 @@ COVER_MIN_FACING_COS: float = -0.02
 #: their footprint d^2 * omega / |cos| is clamped here (1/0.01 = 100 pixels
 #: stretched along the surface is already far past any splat size).
 FOOTPRINT_MIN_COS: float = 0.01
+
+#: A point's surfel is the ellipse through its acquisition pixel's corners,
+#: 1/cos longer along the acquisition ray's trace on the surface; its long
+#: semi-axis is kept within this many times its short one. A grazing street's
+#: point would otherwise stretch over many pixels of the view that comes
+#: nearer and smear its one colour (a shadow's edge) along the street; capped,
+#: the acquisition (the same rule: shaders/coverage.glsl, db/coverage.py)
+#: leaves the rest of that strip uncovered and takes new points there where
+#: a later frame sees it larger. `python bench/fidelity.py --max-splat-px 8`
+#: (townscape, 72 frames at 400x240; mean 8-bit difference from direct
+#: renders over frames 0-70): uncapped (100 = 1 / FOOTPRINT_MIN_COS) 683k
+#: points, 2.67/255; 4: 563k, 1.98; 2: 606k, 1.75; 1.5: 702k, 1.85; 1 (discs):
+#: 942k, 1.82. With --max-splat-px 2: uncapped 1.02M, 1.87; 2: 1.07M, 1.53.
+#: Recorded in the database (meta surfel_max_elongation); one made before
+#: it was: SURFEL_LEGACY_ELONGATION.
+SURFEL_MAX_ELONGATION: float = 2.0
+SURFEL_LEGACY_ELONGATION: float = 1.0 / FOOTPRINT_MIN_COS
 
 #: Points coloured per call of the illuminance engine (the issue's 256k): keeps
 #: memory bounded (~0.5 KB per point with 471 elements of LOD scratch) and lets

@@ -139,6 +139,7 @@ def test_every_townscape_frame_is_covered(townscape, tmp_path, max_splat_px):
     with open_database(tmp_path / "t.db") as db:
         pts = db.read(["position", "normal", "footprint", "frame"])
         assert db.max_splat_px == (8 if max_splat_px is None else max_splat_px)
+        elongation = db.surfel_max_elongation
     import open3d as o3d
 
     rc = o3d.t.geometry.RaycastingScene()
@@ -148,20 +149,21 @@ def test_every_townscape_frame_is_covered(townscape, tmp_path, max_splat_px):
         depth = _mesh_depth(townscape.scene, path, k, rc)
         mesh = np.isfinite(depth)
         cov = covered_pixels(path, k, depth, pts["position"], pts["normal"], pts["footprint"], pts["frame"],
-                             max_splat_px)
+                             max_splat_px, elongation)
         worst = min(worst, (cov & mesh).sum() / mesh.sum())
     assert worst >= 0.995
 
 
-@pytest.mark.parametrize("max_splat_px", [None, 2])
-def test_gpu_and_numpy_coverage_agree(townscape, gl_ctx, max_splat_px):
+@pytest.mark.parametrize("max_splat_px, elongation", [(None, None), (2, None), (None, 100.0)])
+def test_gpu_and_numpy_coverage_agree(townscape, gl_ctx, max_splat_px, elongation):
     """The shader and its numpy twin mark the same pixels (float32 vs float64
     differ only where a ray grazes a surfel's rim: under 0.5 % of pixels),
-    with splats of the default reach and cut at 2 px."""
+    with splats of the default reach and cut at 2 px, and with surfels capped
+    at the default elongation and uncapped (databases made before the cap)."""
     from skypoint.db.acquire import Acquirer
 
     path = dataclasses.replace(townscape.path, resolution=(120, 72))
-    acq = Acquirer(townscape.scene, path, gl_ctx, max_splat_px)
+    acq = Acquirer(townscape.scene, path, gl_ctx, max_splat_px, elongation)
     cols = acq.acquire(10)
     acq.add_points(cols["position"], cols["normal_oct"], cols["footprint"], 10)
     k = 16
@@ -173,7 +175,7 @@ def test_gpu_and_numpy_coverage_agree(townscape, gl_ctx, max_splat_px):
     n, f = path.near, path.far
     depth = np.where(ids_all > 0, 2 * n * f / (f + n - z_ndc * (f - n)), np.inf)
     np_cov = covered_pixels(path, k, depth, cols["position"], decode_octahedral(cols["normal_oct"]),
-                            cols["footprint"], np.full(len(cols["position"]), 10), max_splat_px)
+                            cols["footprint"], np.full(len(cols["position"]), 10), max_splat_px, elongation)
     assert gl_cov.sum() > 1000
     assert (gl_cov != np_cov).mean() < 0.005
 
@@ -200,3 +202,33 @@ def test_point_pages_and_blocks_do_not_change_coverage(small_boxes, gl_ctx, monk
     many, n_many = covered(777)
     assert n_one == 1 and n_many > 3
     assert one.tobytes() == many.tobytes()
+
+
+def test_surfel_elongation_is_capped(rng):
+    """A surfel is the ellipse through its acquisition pixel's corners: semi-
+    axes sqrt(1/2) a / cos and sqrt(1/2) a, a = sqrt(footprint cos), on the
+    tangent plane. Its long one stays within SURFEL_MAX_ELONGATION times the
+    short one; surfels seen nearer face-on than that are unchanged."""
+    from skypoint import defaults
+    from skypoint.db.coverage import surfel_axes
+
+    n = 2000
+    normal = rng.normal(size=(n, 3))
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    pos = rng.uniform(-5, 5, (n, 3))
+    eye = pos + rng.normal(size=(n, 3)) * 10
+    fp = rng.uniform(1e-4, 1e-2, n)
+    ray = (pos - eye) / np.linalg.norm(pos - eye, axis=1, keepdims=True)
+    cos = np.maximum(np.abs(np.einsum("ij,ij->i", ray, normal)), defaults.FOOTPRINT_MIN_COS)
+    a = np.sqrt(fp * cos)
+    for k in (defaults.SURFEL_MAX_ELONGATION, 4.0, defaults.SURFEL_LEGACY_ELONGATION):
+        u, v, ru, rv = surfel_axes(pos, normal, fp, eye, k)
+        np.testing.assert_allclose(rv, np.sqrt(0.5) * a)
+        np.testing.assert_allclose(ru, np.sqrt(0.5) * a * np.minimum(1 / cos, k))
+        assert (ru <= k * rv * (1 + 1e-12)).all()
+        np.testing.assert_allclose(np.einsum("ij,ij->i", u, normal), 0.0, atol=1e-12)   # on the tangent plane
+        np.testing.assert_allclose(np.einsum("ij,ij->i", v, normal), 0.0, atol=1e-12)
+    assert (1 / cos > defaults.SURFEL_MAX_ELONGATION).mean() > 0.2    # the cap was exercised
+    # the legacy value leaves every surfel as it was
+    _, _, ru, rv = surfel_axes(pos, normal, fp, eye, defaults.SURFEL_LEGACY_ELONGATION)
+    np.testing.assert_allclose(ru / rv, 1 / cos)

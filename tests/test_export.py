@@ -103,9 +103,9 @@ def test_png_frames_match_the_still_render_and_have_no_holes(tiny_db, tmp_path):
     # frame 0 draws only the points it acquired: the issue's target holds
     # (measured 0.8-1.0)
     assert diffs[0] <= defaults.EXPORT_MEAN_ABS_TOL_8BIT, diffs
-    # later frames also draw points acquired up to 100 m back at 160x96, the
-    # street's at grazing angles, whose long surfels smear the shadow edges
-    # along the street (EXPORT_LATER_FRAME_REGRESSION_8BIT)
+    # later frames also draw points acquired up to 100 m back at 160x96,
+    # whose one colour each now spans a pixel or more of the nearer view
+    # (EXPORT_LATER_FRAME_REGRESSION_8BIT)
     assert max(diffs[1:]) <= defaults.EXPORT_LATER_FRAME_REGRESSION_8BIT, diffs
 
 
@@ -219,8 +219,9 @@ def test_database_still_being_written_exports_what_is_committed(tiny_db, tmp_pat
 def test_a_tighter_splat_reach_brings_later_frames_nearer_the_still(tiny_db, tmp_path):
     """--max-splat-px 2: the surfels of points acquired far back no longer
     overhang silhouettes and smear shadow edges by up to 8 px, at the cost of
-    more points; later frames come nearer the direct render (measured 6.0-9.1
-    -> 4.8-5.3/255 at 160x96, 38k -> 54k points), with no more holes."""
+    more points; later frames come nearer the direct render (measured
+    6.1 / 4.5 -> 5.1 / 3.6 at 160x96, 45k -> 54k points; 6.0-9.1 -> 4.8-5.3
+    before the surfels' elongation was capped), with no more holes."""
     from skypoint.render.export import open_source
     from skypoint.render.points import PointRenderer
     from skypoint.render.points_sky import sky_map
@@ -248,4 +249,4 @@ def test_a_tighter_splat_reach_brings_later_frames_nearer_the_still(tiny_db, tmp
         errors[name + " points"] = src.cloud.n_points
     assert errors["tight points"] > errors["default points"]
     for d, t in zip(errors["default"], errors["tight"]):
-        assert t <= 0.75 * d, errors
+        assert t <= 0.9 * d, errors

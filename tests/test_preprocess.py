@@ -233,6 +233,68 @@ def test_max_splat_px_is_recorded_and_kept(small_boxes, tmp_path, capsys):
     assert not (tmp_path / "n.db").exists()
 
 
+def test_surfel_elongation_is_recorded_and_kept(small_boxes, tmp_path, capsys, monkeypatch):
+    """A new database records the surfels' elongation cap (skypoint info and
+    the cloud played back use it); a database resumed after the default
+    changed keeps acquiring with its own, so its coverage and playback stay
+    one rule; a database made before the cap was recorded reads as uncapped."""
+    import sqlite3
+
+    from skypoint import defaults
+    from skypoint.cli.main import main
+    from skypoint.db.pipeline import acquire_frames
+    from skypoint.render.points_cloud import cloud_from_database
+    from skypoint.scene import load_scene
+    from skypoint.camera_path import load_path
+
+    a = _sample_dir(small_boxes, tmp_path / "a", (48, 48))
+    scene, path = load_scene([a / "scene.obj"]), load_path(a / "path.json")
+    # half the frames with the default cap, the rest after the default changed
+    db = open_database(tmp_path / "e.db", "w")
+    db.initialise(scene.fingerprint(), path.fingerprint(), path.to_json(),
+                  {"surfel_max_elongation": repr(defaults.SURFEL_MAX_ELONGATION)})
+    acquire_frames(db, scene, path, stop_after=path.n_frames // 2)
+    db.close()
+    monkeypatch.setattr(defaults, "SURFEL_MAX_ELONGATION", 7.0)
+    main(["preprocess", str(a / "scene.obj"), "--path", str(a / "path.json"), "--quiet", "--db", str(tmp_path / "e.db")])
+    monkeypatch.undo()
+    main(["preprocess", str(a / "scene.obj"), "--path", str(a / "path.json"), "--quiet", "--db", str(tmp_path / "f.db")])
+    with open_database(tmp_path / "e.db") as e, open_database(tmp_path / "f.db") as f:
+        assert e.surfel_max_elongation == f.surfel_max_elongation == defaults.SURFEL_MAX_ELONGATION
+        assert e.frames_done == path.n_frames
+        for field in POINT_FIELDS:      # resumed with its own cap: the same points as in one go
+            assert e.read([field])[field].tobytes() == f.read([field])[field].tobytes(), field
+    capsys.readouterr()
+    main(["info", str(tmp_path / "f.db")])
+    assert f"at most {defaults.SURFEL_MAX_ELONGATION:g}:1 long" in capsys.readouterr().out
+    # without the record (a database made before the cap): read as uncapped, as those were acquired
+    c = sqlite3.connect(tmp_path / "f.db")
+    c.execute("DELETE FROM meta WHERE key = 'surfel_max_elongation'")
+    c.commit()
+    c.close()
+    with open_database(tmp_path / "f.db") as f:
+        assert f.surfel_max_elongation == defaults.SURFEL_LEGACY_ELONGATION
+        pts = f.read(["position", "normal", "footprint", "frame"])
+    capsys.readouterr()
+    main(["info", str(tmp_path / "f.db")])
+    assert "uncapped elongation" in capsys.readouterr().out
+    # playback reads the cap from the database: colour it, then compare radii
+    from skypoint.db.colour import colour_database
+    from skypoint.sky import load_sky
+
+    sky = load_sky(a / "sky.toml")
+    for name, want in (("f.db", defaults.SURFEL_LEGACY_ELONGATION), ("e.db", defaults.SURFEL_MAX_ELONGATION)):
+        with open_database(tmp_path / name, "w") as d:
+            colour_database(d, scene, sky, (a / "sky.toml").read_text(), elements=16, backend="raycast")
+        with open_database(tmp_path / name) as d:
+            cloud = cloud_from_database(d)
+        ratio = cloud.radii[:, 0] / cloud.radii[:, 1]
+        assert ratio.max() <= want * (1 + 1e-5)
+        if want > defaults.SURFEL_MAX_ELONGATION:
+            assert ratio.max() > 2 * defaults.SURFEL_MAX_ELONGATION   # grazing points stay long
+    assert len(pts["position"]) == len(cloud.position)
+
+
 def test_unwritable_database_location(small_boxes, tmp_path, capsys):
     a = _sample_dir(small_boxes, tmp_path / "a", (32, 32))
     blocker = tmp_path / "file"

@@ -11,6 +11,7 @@ import click
 @click.option("--json", "as_json", is_flag=True, help="Print JSON (points, frames, frames_done, resolution, ...).")
 def command(db_file: str, as_json: bool) -> None:
     """Summary of a point database."""
+    from skypoint import defaults
     from skypoint.db import open_database
 
     with open_database(db_file, "r") as db:
@@ -30,7 +31,9 @@ def command(db_file: str, as_json: bool) -> None:
         lines.append("  bounds:      " + " .. ".join("(" + ", ".join(f"{x:.1f}" for x in b) + ")" for b in (lo, hi)))
     lines.append(f"  scene:       {info['scene_fingerprint']} {' '.join(info['scene_sources'])}".rstrip())
     lines.append(f"  path:        {info['path_fingerprint']}")
-    lines.append(f"  splats:      at most {info['max_splat_px']} px from a point's centre")
+    elong = info["surfel_max_elongation"]
+    shape = "uncapped elongation" if elong >= defaults.SURFEL_LEGACY_ELONGATION else f"at most {elong:g}:1 long"
+    lines.append(f"  splats:      at most {info['max_splat_px']} px from a point's centre, {shape}")
     if not info["colourings"]:
         lines.append("  colourings:  none")
     for c in info["colourings"]:

@@ -34,10 +34,12 @@ _MAX_GROUPS = 65535
 class Acquirer:
     """Owns the GL objects of acquisition for one scene and camera path."""
 
-    def __init__(self, scene: Scene, path: CameraPath, ctx=None, max_splat_px: int | None = None):
+    def __init__(self, scene: Scene, path: CameraPath, ctx=None, max_splat_px: int | None = None,
+                 max_elongation: float | None = None):
         """max_splat_px: the largest reach (px) a stored point's surfel covers
         (defaults.COVER_MAX_SPLAT_PX when None); the database's playback draws
-        no larger, so smaller costs points and buys tighter silhouettes."""
+        no larger, so smaller costs points and buys tighter silhouettes;
+        max_elongation: the surfels' (coverage.surfel_axes; the database's)."""
         import moderngl
 
         from skypoint.gl.context import shared_context
@@ -46,6 +48,7 @@ class Acquirer:
         self.ctx = ctx or shared_context()
         self.scene, self.path = scene, path
         self.max_splat_px = int(defaults.COVER_MAX_SPLAT_PX if max_splat_px is None else max_splat_px)
+        self.max_elongation = float(defaults.SURFEL_MAX_ELONGATION if max_elongation is None else max_elongation)
         self._normals = scene.face_normals
         self._corners = scene.vertices[scene.triangles]          # (T, 3, 3) float64, once
         self._trajectory = PolylineDistance(path.polyline)
@@ -201,6 +204,7 @@ class Acquirer:
         cs["pixel_angle"].value = pixel_angle(path)
         cs["min_facing"].value = defaults.COVER_MIN_FACING_COS
         cs["min_cos"].value = defaults.FOOTPRINT_MIN_COS
+        cs["max_elongation"].value = self.max_elongation
         cs["max_radius"].value = self.max_splat_px
         self.depth_tex.use(location=1)
         cs["depth_tex"].value = 1

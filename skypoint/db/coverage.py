@@ -15,10 +15,12 @@ from skypoint import defaults
 from skypoint.camera_path import CameraPath
 
 
-def surfel_axes(position: np.ndarray, normal: np.ndarray, footprint: np.ndarray,
-                acquired_from: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def surfel_axes(position: np.ndarray, normal: np.ndarray, footprint: np.ndarray, acquired_from: np.ndarray,
+                max_elongation: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(u (N,3), v (N,3), ru (N,), rv (N,)): the surfel ellipse's unit axes and
-    semi-axes (m) from the footprint and the eye (N, 3) that acquired each point."""
+    semi-axes (m) from the footprint and the eye (N, 3) that acquired each
+    point; ru <= max_elongation * rv (defaults.SURFEL_MAX_ELONGATION when None)."""
+    k = defaults.SURFEL_MAX_ELONGATION if max_elongation is None else float(max_elongation)
     p, n = np.asarray(position, np.float64), np.asarray(normal, np.float64)
     ray0 = p - acquired_from
     ray0 /= np.linalg.norm(ray0, axis=1, keepdims=True)
@@ -30,17 +32,19 @@ def surfel_axes(position: np.ndarray, normal: np.ndarray, footprint: np.ndarray,
     alt = np.where((np.abs(n[:, 2]) < 0.9)[:, None], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
     u = np.where((ulen ** 2 > 1e-12)[:, None], u / np.maximum(ulen, 1e-300)[:, None], np.cross(n, alt))
     u /= np.linalg.norm(u, axis=1, keepdims=True)
-    return u, np.cross(n, u), np.sqrt(0.5) * a / cos0, np.sqrt(0.5) * a
+    return u, np.cross(n, u), np.sqrt(0.5) * a * np.minimum(1.0 / cos0, k), np.sqrt(0.5) * a
 
 
 def covered_pixels(path: CameraPath, k: int, mesh_depth: np.ndarray, position: np.ndarray, normal: np.ndarray,
-                   footprint: np.ndarray, frame: np.ndarray, max_splat_px: int | None = None) -> np.ndarray:
+                   footprint: np.ndarray, frame: np.ndarray, max_splat_px: int | None = None,
+                   max_elongation: float | None = None) -> np.ndarray:
     """(h, w) bool, top row first: pixels of frame k covered by the points.
 
     mesh_depth: (h, w) eye depth (m, along the view axis) of the mesh in each
     pixel, inf where there is none. position, normal (N, 3); footprint (N,) m^2;
     frame (N,) the frame that acquired each point; max_splat_px: the largest
-    reach (px) of a surfel (defaults.COVER_MAX_SPLAT_PX when None).
+    reach (px) of a surfel (defaults.COVER_MAX_SPLAT_PX when None);
+    max_elongation: surfel_axes'.
     """
     cap = defaults.COVER_MAX_SPLAT_PX if max_splat_px is None else int(max_splat_px)
     w, h = path.resolution
@@ -58,7 +62,8 @@ def covered_pixels(path: CameraPath, k: int, mesh_depth: np.ndarray, position: n
     keep = (np.einsum("ij,ij->i", n, to_eye) >= defaults.COVER_MIN_FACING_COS * dist) & (z > path.near) & \
         (np.abs((p - eye) @ right) <= margin * zs * tan * path.aspect) & (np.abs((p - eye) @ up) <= margin * zs * tan)
     p, n, dist, z = p[keep], n[keep], dist[keep], z[keep]
-    u, v, ru, rv = surfel_axes(p, n, np.asarray(footprint)[keep], path.eyes[np.asarray(frame)[keep]])
+    u, v, ru, rv = surfel_axes(p, n, np.asarray(footprint)[keep], path.eyes[np.asarray(frame)[keep]],
+                               max_elongation)
     pixel_angle = 2 * tan / h
     big_r = np.minimum(1.1 * ru * dist / (z * z * pixel_angle), cap)
     # projected centre in pixels with the origin at the bottom-left, as in GL

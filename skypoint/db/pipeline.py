@@ -58,7 +58,8 @@ def acquire_frames(db: PointDatabase, scene: Scene, path: CameraPath, progress: 
     """Acquire the frames not yet in `db`; returns how many were acquired.
     stop_after: acquire at most this many frames (tests of resumption);
     split: filled with seconds per stage (Acquirer.timings plus "store").
-    Surfels reach at most the database's max_splat_px."""
+    Surfels reach at most the database's max_splat_px and are capped at its
+    surfel_max_elongation."""
     from skypoint.db.acquire import Acquirer
 
     start, n = db.frames_done, path.n_frames
@@ -66,7 +67,7 @@ def acquire_frames(db: PointDatabase, scene: Scene, path: CameraPath, progress: 
         progress("frames", start, n)
     if start >= n:
         return 0
-    acq = Acquirer(scene, path, ctx, db.max_splat_px)
+    acq = Acquirer(scene, path, ctx, db.max_splat_px, db.surfel_max_elongation)
     try:
         # The coverage state of frame `start`: every point stored so far, as stored.
         for cid, frame, count, _ in db.chunks(range(start)):
@@ -112,9 +113,12 @@ def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None,
                 raise DatabaseError(f"made with --max-splat-px {have}, not {max_splat_px}; use another --db or "
                                     "delete this one", db_path)
         splat_px = int(defaults.COVER_MAX_SPLAT_PX if max_splat_px is None else max_splat_px)
+        # a new database takes today's surfel cap; a resumed one keeps its own
+        elongation = (defaults.SURFEL_MAX_ELONGATION if db.meta("scene_fingerprint") is None
+                      else db.surfel_max_elongation)
         db.initialise(scene.fingerprint(), path.fingerprint(), path.to_json(),
                       {"scene_sources": json.dumps(list(scene.sources)), "triangles": str(scene.n_triangles),
-                       "max_splat_px": str(splat_px)})
+                       "max_splat_px": str(splat_px), "surfel_max_elongation": repr(float(elongation))})
         t0 = time.perf_counter()
         split: dict[str, float] = {}
         acquired = acquire_frames(db, scene, path, progress, split=split)

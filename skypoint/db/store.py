@@ -218,6 +218,16 @@ class PointDatabase:
         return int(self.meta("max_splat_px", str(defaults.COVER_MAX_SPLAT_PX)))
 
     @property
+    def surfel_max_elongation(self) -> float:
+        """The cap on a surfel's long semi-axis over its short one that the
+        acquisition covered with, so what playback draws (meta
+        surfel_max_elongation; databases made before it was recorded:
+        SURFEL_LEGACY_ELONGATION, i.e. uncapped)."""
+        from skypoint import defaults
+
+        return float(self.meta("surfel_max_elongation", repr(defaults.SURFEL_LEGACY_ELONGATION)))
+
+    @property
     def n_points(self) -> int:
         return int(self._q("SELECT COALESCE(SUM(n), 0) FROM chunks")[0][0])
 
@@ -257,6 +267,7 @@ class PointDatabase:
                 "path_fingerprint": self.meta("path_fingerprint"),
                 "scene_sources": json.loads(self.meta("scene_sources", "[]")),
                 "max_splat_px": self.max_splat_px,
+                "surfel_max_elongation": self.surfel_max_elongation,
                 "created": self.meta("created"),
                 "size_bytes": size}
 

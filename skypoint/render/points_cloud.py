@@ -121,12 +121,14 @@ def lod_order(n: int, chunk: int) -> np.ndarray:
 
 def make_cloud(position: np.ndarray, rgb: np.ndarray, footprint: np.ndarray, lux: np.ndarray | None = None,
                normal: np.ndarray | None = None, acquired_from: np.ndarray | None = None,
-               chunk: int = CHUNK_POINTS, max_splat_px: int | None = None) -> PointCloud:
+               chunk: int = CHUNK_POINTS, max_splat_px: int | None = None,
+               max_elongation: float | None = None) -> PointCloud:
     """Sort points in Morton order, chunk them, order each chunk for LOD
     (lod_order). Arrays as in PointCloud
     (any float dtype; copied to float32). acquired_from: (n, 3) eye of the
     frame that acquired each point (shapes its surfel); None: a facing disc.
-    max_splat_px: PointCloud's (MAX_SPLAT_PX when None)."""
+    max_splat_px: PointCloud's (MAX_SPLAT_PX when None); max_elongation: the
+    surfels' cap (coverage.surfel_axes; its default when None)."""
     position = np.asarray(position, np.float32).reshape(-1, 3)
     n = position.shape[0]
     rgb = np.asarray(rgb, np.float32).reshape(n, 3)
@@ -142,7 +144,7 @@ def make_cloud(position: np.ndarray, rgb: np.ndarray, footprint: np.ndarray, lux
         normal = np.asarray(normal, np.float32).reshape(n, 3)[order]
         eye = (position.astype(np.float64) + normal if acquired_from is None
                else np.asarray(acquired_from, np.float64).reshape(n, 3)[order])
-        u, _, ru, rv = surfel_axes(position, normal, footprint, eye)
+        u, _, ru, rv = surfel_axes(position, normal, footprint, eye, max_elongation)
         axis_u, radii = u.astype(np.float32), np.stack([ru, rv], axis=1).astype(np.float32)
     starts = np.arange(0, n, chunk, dtype=np.int64)
     chunk_start = np.append(starts, n).astype(np.int64)
@@ -162,4 +164,5 @@ def cloud_from_database(db, colouring: str | None = None, frames=None) -> PointC
     data = db.read(list(CLOUD_FIELDS), colouring=colouring, frames=frames)
     eyes = db.camera_path().eyes[np.asarray(data["frame"], np.int64)]
     return make_cloud(data["position"], data["rgb"], data["footprint"], data["lux"], data["normal"], eyes,
-                      max_splat_px=min(db.max_splat_px, defaults.MAX_SPLAT_PX))
+                      max_splat_px=min(db.max_splat_px, defaults.MAX_SPLAT_PX),
+                      max_elongation=db.surfel_max_elongation)
