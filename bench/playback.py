@@ -1,10 +1,10 @@
-"""Playback speed on the paper workload (issue 6): ~720k points at 512x512
+"""Playback speed on the paper workload (issue 6): ~750k points at 512x512
 on the boxes sample's 30-frame path. Prints, from one run: fps of the compute
 rasteriser and of naive GL_POINTS on the same data and their ratio, points/s,
 the compute renderer's per-stage milliseconds (the bottleneck), the time to
 export the 30 frames to MP4, and the machine's load average.
 
-    python bench/playback.py [--points 720000] [--db DB] [--seconds 3] [--repeat 3]
+    python bench/playback.py [--points 0] [--db DB] [--seconds 3] [--repeat 3]
 
 Without --db the points are acquired from the mesh the paper's way
 (skypoint.render.points_synthetic; cached under the system temp folder);
@@ -44,7 +44,9 @@ from pathlib import Path
 import numpy as np
 
 
-def workload(n_points: int):
+def workload(n_points: int = 0):
+    """The boxes sample's path, its points acquired from the mesh the paper's
+    way, stopping at n_points (0: every frame's, 752k; the paper had ~720k)."""
     from skypoint.gl.context import shared_context
     from skypoint.render.export import PlaybackSource
     from skypoint.render.points_cloud import make_cloud
@@ -63,7 +65,7 @@ def workload(n_points: int):
     if cache.exists():
         pts = dict(np.load(cache))
     else:
-        pts = acquire_points(shared_context(), sample.scene, path, sky, limit=n_points)
+        pts = acquire_points(shared_context(), sample.scene, path, sky, limit=n_points or None)
         np.savez(cache, **pts)
     cloud = make_cloud(pts["position"], pts["rgb"], pts["footprint"], pts["lux"], pts["normal"],
                        path.eyes[pts["frame"]])
@@ -138,7 +140,8 @@ def measure_playback(source, seconds: float = 3.0, repeat: int = 3, export: bool
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--points", type=int, default=720_000)
+    ap.add_argument("--points", type=int, default=0,
+                    help="stop acquiring at this many points (0: the whole path, 752k)")
     ap.add_argument("--db", default=None, help="also measure this skypoint database")
     ap.add_argument("--seconds", type=float, default=3.0)
     ap.add_argument("--repeat", type=int, default=3)

@@ -36,7 +36,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--a", default="{}", help="variant A (JSON; default: as shipped)")
     ap.add_argument("--b", default="{}", help="variant B (JSON)")
-    ap.add_argument("--points", type=int, default=720_000)
+    ap.add_argument("--points", type=int, default=0, help="as bench/playback.py's (0: the whole path)")
     ap.add_argument("--rounds", type=int, default=6, help="passes of the path per variant")
     args = ap.parse_args()
     import skypoint.render.points as P

@@ -71,11 +71,16 @@ class PointCloud:
 
     def chunk_area(self) -> tuple[np.ndarray, np.ndarray]:
         """The surface each chunk stands for, for point LOD (points_view.lod_chunks):
-        (c,) float64 m^2, its footprints' sum, and (c, 3) the sums of footprint
-        x |normal_x|, |normal_y|, |normal_z| (without normals each the sum)."""
+        (c,) float64 m^2, the sum of what its points stand for, and (c, 3) the
+        sums of that x |normal_x|, |normal_y|, |normal_z| (without normals each
+        the sum). A point stands for its surfel's rectangle 2 ru x 2 rv / 2 =
+        2 ru rv: its footprint, but for a grazing one whose surfel is capped
+        (coverage.surfel_axes), where later points cover the rest of the
+        footprint's strip and would count it again."""
         if not self.n_chunks:
             return np.zeros(0), np.zeros((0, 3))
-        f = self.footprint.astype(np.float64)
+        f = (self.footprint.astype(np.float64) if self.radii is None
+             else 2.0 * self.radii[:, 0].astype(np.float64) * self.radii[:, 1])
         at = self.chunk_start[:-1]
         weight = np.ones((len(f), 3)) if self.normal is None else np.abs(self.normal.astype(np.float64))
         return np.add.reduceat(f, at), np.add.reduceat(f[:, None] * weight, at, axis=0)
