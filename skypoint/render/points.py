@@ -24,10 +24,10 @@ Point LOD (compute): a far chunk draws only a prefix of its points
 (points_cloud.lod_order makes every prefix an even subset), about
 LOD_POINTS_PER_PIXEL per pixel its surface can cover
 (points_view.lod_chunks), with its surfels grown to stand for the rest:
-points denser than pixels add nothing to the image. On the boxes path it
-draws ~30 % fewer points (~290k a frame of 720k; the 1024-point chunks cull
-another ~10 %), changing the coverage of 0.01 % of the pixels on average and
-0.1 % at most, the mean 8-bit value by < 0.15.
+points denser than pixels add nothing to the image. On the boxes database
+(760k points) it draws ~340k a frame, where culling the 1024-point chunks
+leaves ~395k, changing the coverage of 0.01 % of the pixels on average and
+0.09 % at most, the mean 8-bit value by 0.02 (0.13 at most).
 
 Splats: a point is its surfel (the database's coverage ellipse). One whose
 bounding sphere projects under POINT_FAST_SPLAT_PX takes the fast path (the
