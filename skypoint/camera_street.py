@@ -192,7 +192,7 @@ def street_route(plan: _Plan, max_length: float = MAX_LENGTH, source: str | None
     if along[-1] > max_length:        # keep the middle max_length metres
         mid = along[-1] / 2
         pts = pts[(along >= mid - max_length / 2) & (along <= mid + max_length / 2)]
-    if len(pts) < 2 or np.linalg.norm(pts[-1] - pts[0]) < LOOK_AHEAD + CELL:
+    if along[-1] < LOOK_AHEAD + CELL:   # the eye needs room to look LOOK_AHEAD along it
         raise InputError(f"the open ground is too small for a street path (its longest route is "
                          f"{along[-1]:.0f} m; at least {LOOK_AHEAD + CELL:.0f} m needed)", source)
     return pts

@@ -160,3 +160,19 @@ def test_bad_models_are_one_line_and_write_nothing(tmp_path, capsys):
     assert sorted(f.name for f in tmp_path.iterdir()) == before
     with pytest.raises(InputError, match="at least 2 frames"):
         cs.street_path(load_scene([block]), frames=1)
+
+
+def test_too_small_an_open_area_is_one_line(tmp_path, capsys):
+    """A courtyard 10 m across inside a block: open ground, but no room for a
+    walk with the eye looking LOOK_AHEAD metres along it."""
+    lo = np.array([[0.0, 0.0, 0.0], [0.0, 50.0, 0.0], [0.0, 10.0, 0.0], [40.0, 10.0, 0.0]])
+    hi = np.array([[90.0, 40.0, 10.0], [90.0, 90.0, 10.0], [30.0, 50.0, 10.0], [90.0, 50.0, 10.0]])
+    v, t = boxes(lo, hi)
+    v = np.concatenate([v, [[-20, -20, 0], [110, -20, 0], [110, 110, 0], [-20, 110, 0]]])
+    t = np.concatenate([t, np.array([[0, 1, 2], [0, 2, 3]]) + len(v) - 4])
+    court = tmp_path / "court.obj"
+    write_obj(make_scene(v, t), court)
+    code, _, err = _run(["path", str(court), "--out", str(tmp_path / "p.json")], capsys)
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert "the open ground is too small for a street path" in err and str(court) in err, err
+    assert not (tmp_path / "p.json").exists()
