@@ -192,6 +192,8 @@ FOOTPRINT_MIN_COS: float = 0.01
 #: renders over frames 0-70): uncapped (100 = 1 / FOOTPRINT_MIN_COS) 683k
 #: points, 2.67/255; 4: 563k, 1.98; 2: 606k, 1.75; 1.5: 702k, 1.85; 1 (discs):
 #: 942k, 1.82. With --max-splat-px 2: uncapped 1.02M, 1.87; 2: 1.07M, 1.53.
+#: (Measured before point LOD counted a point's area as its surfel's; after
+#: it, 2 gives 1.77 and, with --max-splat-px 2, 1.55.)
 #: Recorded in the database (meta surfel_max_elongation); one made before
 #: it was: SURFEL_LEGACY_ELONGATION.
 SURFEL_MAX_ELONGATION: float = 2.0
