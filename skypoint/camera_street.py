@@ -13,7 +13,8 @@ MIN_CLEARANCE and MAX_CLEARANCE; the route is the
 cheapest walk (cost per metre 1 + STREET_WIDTH / clearance, so it keeps to
 the middle of wide streets) between the two ends of the longest such route
 in the largest open area (a double sweep of Dijkstra), at most MAX_LENGTH
-metres of its middle. Eyes sit EYE_HEIGHT above the ground, looking
+metres of its middle. A model wider than MAX_PLAN is planned over its
+central square that wide, so memory and time stay bounded on a whole city. Eyes sit EYE_HEIGHT above the ground, looking
 LOOK_AHEAD metres along the route. Deterministic: no random choice.
 
 A model whose streets have no ground (building shells only, like the shared
@@ -42,6 +43,8 @@ EYE_HEIGHT = 1.7      # m above the ground
 LOOK_AHEAD = 20.0     # m along the route
 MAX_LENGTH = 900.0    # longest route used (m)
 EDGE_MARGIN = 15.0    # m kept from the model's plan edge
+MAX_PLAN = 2400.0     # a larger model is planned over its central square this wide (m):
+                      # 1.4M cells at most, and the route keeps only MAX_LENGTH of its middle anyway
 SMOOTHING_CELLS = 3.0  # Gaussian smoothing of the route (grid cells)
 
 
@@ -83,6 +86,10 @@ class _Plan:
     def __init__(self, buildings: Scene, terrain: Scene | None):
         lo, hi = buildings.bounds
         self.low = float(lo[2])
+        centre = 0.5 * (lo[:2] + hi[:2])
+        lo, hi = lo.copy(), hi.copy()
+        lo[:2] = np.maximum(lo[:2], centre - MAX_PLAN / 2)
+        hi[:2] = np.minimum(hi[:2], centre + MAX_PLAN / 2)
         self.top = float(hi[2] if terrain is None else max(hi[2], terrain.bounds[1, 2])) + 10.0
         self.terrain = terrain
         self._rc = _raycaster(buildings)

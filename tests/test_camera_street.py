@@ -176,3 +176,17 @@ def test_too_small_an_open_area_is_one_line(tmp_path, capsys):
     assert code == 2 and len(err.strip().splitlines()) == 1, err
     assert "the open ground is too small for a street path" in err and str(court) in err, err
     assert not (tmp_path / "p.json").exists()
+
+
+def test_a_long_town_is_planned_over_its_middle(tmp_path):
+    """A 6 km street of shells: the plan is its central MAX_PLAN square (time
+    and memory bounded), and the route keeps to the middle MAX_LENGTH metres."""
+    y0 = np.arange(0.0, 6000.0, 25.0)
+    lo = np.concatenate([np.column_stack([np.full_like(y0, -30.0), y0, np.zeros_like(y0)]),
+                         np.column_stack([np.full_like(y0, 8.0), y0, np.zeros_like(y0)])])
+    v, t = boxes(lo, lo + np.array([22.0, 20.0, 12.0]))
+    street = cs.street_path(make_scene(v, t), frames=30, resolution=(64, 64))
+    y = street.path.eyes[:, 1]
+    assert np.abs(y - 3000.0).max() <= cs.MAX_PLAN / 2
+    assert np.ptp(y) <= cs.MAX_LENGTH and np.ptp(y) > 0.8 * (cs.MAX_LENGTH - cs.LOOK_AHEAD)
+    assert np.abs(street.path.eyes[:, 0]).max() <= 7.0
