@@ -114,7 +114,7 @@ class _Plan:
         xs = np.arange(x0 + margin, x1 - margin, CELL)
         ys = np.arange(y0 + margin, y1 - margin, CELL)
         self.gx, self.gy = np.meshgrid(xs, ys, indexing="xy")
-        xy = self.xy(self.gx.ravel(), self.gy.ravel())
+        xy = np.column_stack([self.gx.ravel(), self.gy.ravel()])
         down = _vertical(self._rc, xy, self.top, up=False).reshape(self.gx.shape)
         if self.terrain is None:
             from scipy.ndimage import minimum_filter
@@ -136,10 +136,6 @@ class _Plan:
             self.built = np.isfinite(down)
             self.open_ok = np.isfinite(_vertical(self._ground_rc, xy, self.top, up=False)).reshape(self.gx.shape)
             self.has_ground = self.open_ok
-
-    @staticmethod
-    def xy(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        return np.column_stack([x, y])
 
     def ground_height(self, xy: np.ndarray) -> np.ndarray:
         """(N,) ground height (m) under plan points on open ground: the terrain's,

@@ -33,8 +33,7 @@ def _clearance(scene, eyes: np.ndarray, directions: int = 32) -> np.ndarray:
     rays in `directions` directions."""
     import open3d as o3d
 
-    rc = o3d.t.geometry.RaycastingScene()
-    rc.add_triangles(scene.vertices.astype(np.float32), scene.triangles.astype(np.uint32))
+    rc = cs._raycaster(scene)
     a = np.arange(directions) * 2 * np.pi / directions
     d = np.column_stack([np.cos(a), np.sin(a), np.zeros_like(a)])
     rays = np.concatenate([np.repeat(eyes, directions, axis=0), np.tile(d, (len(eyes), 1))], axis=1)
@@ -46,10 +45,9 @@ def _below(scene, eyes: np.ndarray) -> np.ndarray:
     """(N,) height (m) of the first surface straight below each eye."""
     import open3d as o3d
 
-    rc = o3d.t.geometry.RaycastingScene()
-    rc.add_triangles(scene.vertices.astype(np.float32), scene.triangles.astype(np.uint32))
     rays = np.concatenate([eyes, np.tile([0.0, 0.0, -1.0], (len(eyes), 1))], axis=1)
-    return eyes[:, 2] - rc.cast_rays(o3d.core.Tensor(rays.astype(np.float32)))["t_hit"].numpy()
+    t = cs._raycaster(scene).cast_rays(o3d.core.Tensor(rays.astype(np.float32)))["t_hit"].numpy()
+    return eyes[:, 2] - t
 
 
 def _street_of_shells(tmp_path):

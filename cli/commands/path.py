@@ -37,13 +37,14 @@ def command(scene, out, terrain, frames, resolution, fov_y, fps) -> None:
     street = street_path(buildings, ground, frames, resolution, fov_y, fps)
     written = [out_path]
     ground_file = ground_file_for(out_path)
-    if street.ground_missing:
+    flat = flat_ground(buildings) if street.ground_missing else None
+    if flat is not None:
         written.append(ground_file)
     tmp = [p.with_name(f".{p.name}.writing-{os.getpid()}") for p in written]
     try:   # both files or neither
         tmp[0].write_text(json.dumps(street.path.to_json(), indent=1) + "\n")
-        if street.ground_missing:
-            tmp[1].write_text(ground_obj(flat_ground(buildings)))
+        if flat is not None:
+            tmp[1].write_text(ground_obj(flat))
         for t, p in zip(tmp, written):
             os.replace(t, p)
     except OSError as exc:
@@ -52,7 +53,7 @@ def command(scene, out, terrain, frames, resolution, fov_y, fps) -> None:
         raise OutputError(f"cannot write the path ({exc.strerror})", out) from None
     w, h = street.path.resolution
     click.echo(f"wrote {out_path}: {street.path.n_frames} frames at {w}x{h} along {street.length:.0f} m of street")
-    if street.ground_missing:
-        z = float(buildings.bounds[0, 2])
+    if flat is not None:
+        z = float(flat.vertices[0, 2])
         click.echo(f"wrote {ground_file}: the streets have no ground in the model; flat ground at z = {z:.2f} m "
                    f"to add to the scene: skypoint preprocess {' '.join(scene)} {ground_file} --path {out_path} ...")

@@ -107,15 +107,15 @@ def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None,
     db = open_database(db_path, "w")
     try:
         before = db.n_points
-        if db.meta("scene_fingerprint") is not None:
+        new = db.meta("scene_fingerprint") is None
+        if not new:
             have = db.max_splat_px
             if max_splat_px is not None and int(max_splat_px) != have:
                 raise DatabaseError(f"made with --max-splat-px {have}, not {max_splat_px}; use another --db or "
                                     "delete this one", db_path)
         splat_px = int(defaults.COVER_MAX_SPLAT_PX if max_splat_px is None else max_splat_px)
         # a new database takes today's surfel cap; a resumed one keeps its own
-        elongation = (defaults.SURFEL_MAX_ELONGATION if db.meta("scene_fingerprint") is None
-                      else db.surfel_max_elongation)
+        elongation = defaults.SURFEL_MAX_ELONGATION if new else db.surfel_max_elongation
         db.initialise(scene.fingerprint(), path.fingerprint(), path.to_json(),
                       {"scene_sources": json.dumps(list(scene.sources)), "triangles": str(scene.n_triangles),
                        "max_splat_px": str(splat_px), "surfel_max_elongation": repr(float(elongation))})
