@@ -148,8 +148,14 @@ def test_bad_models_are_one_line_and_write_nothing(tmp_path, capsys):
     # a ground plane only: nothing built
     flat = tmp_path / "flat.obj"
     write_obj(make_scene([[0, 0, 0], [200, 0, 0], [200, 200, 0], [0, 200, 0]], [[0, 1, 2], [0, 2, 3]]), flat)
+    # one 10 m house on a ground plane: its built area leaves no grid inside the margin
+    v, t = boxes(np.array([[0.0, 0.0, 0.0]]), np.array([[10.0, 10.0, 6.0]]))
+    v = np.concatenate([v, [[-50, -50, 0], [60, -50, 0], [60, 60, 0], [-50, 60, 0]]])
+    t = np.concatenate([t, np.array([[0, 1, 2], [0, 2, 3]]) + 8])
+    house = tmp_path / "house.obj"
+    write_obj(make_scene(v, t), house)
     before = sorted(f.name for f in tmp_path.iterdir())
-    for model, words in ((block, "no open ground"), (flat, "nothing built")):
+    for model, words in ((block, "no open ground"), (flat, "nothing built"), (house, "built area")):
         code, stdout, err = _run(["path", str(model), "--out", str(tmp_path / "p.json")], capsys)
         assert code == 2 and len(err.strip().splitlines()) == 1, err
         assert str(model) in err and words in err, err
