@@ -166,6 +166,24 @@ def test_bad_database_one_line(tmp_path, rng, capsys, damage):
     assert not (tmp_path / "o.npz").exists()
 
 
+@pytest.mark.parametrize("key, value, why", [("max_splat_px", "abc", "not a number"),
+                                             ("max_splat_px", "2.5", "not a whole number"),
+                                             ("surfel_max_elongation", "nan", "not a number"),
+                                             ("surfel_max_elongation", "0.5", "below 1")])
+def test_bad_meta_value_one_line(tmp_path, rng, capsys, key, value, why):
+    """A hand-edited database whose playback parameters are no valid number
+    is named with the key, not a bare ValueError."""
+    f = tmp_path / "m.db"
+    _fake_db(f, rng).close()
+    c = sqlite3.connect(f)
+    c.execute("INSERT OR REPLACE INTO meta (key, value) VALUES (?, ?)", (key, value))
+    c.commit()
+    c.close()
+    code, err = _run(["info", str(f)], capsys)
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith(f"skypoint: error: {f}: meta {key} is ") and why in err
+
+
 def test_points_bad_extension(tmp_path, rng, capsys):
     _fake_db(tmp_path / "e.db", rng).close()
     code, err = _run(["points", str(tmp_path / "e.db"), "--out", str(tmp_path / "o.xyz")], capsys)

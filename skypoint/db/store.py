@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import datetime as dt
 import json
+import math
 import os
 import sqlite3
 import struct
@@ -215,7 +216,10 @@ class PointDatabase:
         made before it was recorded: COVER_MAX_SPLAT_PX)."""
         from skypoint import defaults
 
-        return int(self.meta("max_splat_px", str(defaults.COVER_MAX_SPLAT_PX)))
+        value = self._meta_number("max_splat_px", defaults.COVER_MAX_SPLAT_PX)
+        if value != int(value) or value < 1:
+            raise DatabaseError(f"meta max_splat_px is {value:g}, not a whole number of pixels >= 1", self.path)
+        return int(value)
 
     @property
     def surfel_max_elongation(self) -> float:
@@ -225,7 +229,26 @@ class PointDatabase:
         SURFEL_LEGACY_ELONGATION, i.e. uncapped)."""
         from skypoint import defaults
 
-        return float(self.meta("surfel_max_elongation", repr(defaults.SURFEL_LEGACY_ELONGATION)))
+        value = self._meta_number("surfel_max_elongation", defaults.SURFEL_LEGACY_ELONGATION)
+        if value < 1.0:
+            raise DatabaseError(f"meta surfel_max_elongation is {value:g}, below 1 (a surfel's long axis over its "
+                                "short one)", self.path)
+        return value
+
+    def _meta_number(self, key: str, default: float) -> float:
+        """A numeric meta value (default when missing); DatabaseError naming
+        the file and the key when it is no finite number (a hand-edited or
+        damaged database)."""
+        text = self.meta(key)
+        if text is None:
+            return float(default)
+        try:
+            value = float(text)
+        except ValueError:
+            value = float("nan")
+        if not math.isfinite(value):
+            raise DatabaseError(f"meta {key} is {text!r}, not a number", self.path)
+        return value
 
     @property
     def n_points(self) -> int:
