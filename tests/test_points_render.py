@@ -238,6 +238,58 @@ def test_point_lod_draws_a_far_dense_wall_with_fewer_points_and_the_same_image(g
     assert np.abs(full.linear[both] - lod.linear[both]).mean() < 0.3  # the ramp is 1.4 per pixel
 
 
+def test_chunk_area_counts_ground_seen_twice_at_grazing_angles_once():
+    """A 3.1 m square of ground sampled by two frames far off at grazing
+    angles: the footprints count it twice, the capped surfels a fraction of
+    it; LOD's estimate is the one sheet the chunk's box holds."""
+    g = np.arange(32) * 0.1
+    x, y = np.meshgrid(g, g)
+    grid = np.stack([x.ravel(), y.ravel(), np.zeros(x.size)], axis=1)
+    pts = np.concatenate([grid, grid + [0.05, 0.05, 0.0]])
+    eye = np.broadcast_to([1.5, -50.0, 1.7], pts.shape)
+    cloud = make_cloud(pts, np.ones((len(pts), 3)), np.full(len(pts), 0.01),
+                       normal=np.tile([0.0, 0.0, 1.0], (len(pts), 1)), acquired_from=eye, chunk=4096)
+    area, axis_area = cloud.chunk_area()
+    surfels = (2.0 * cloud.radii[:, 0] * cloud.radii[:, 1]).sum()
+    assert surfels < 0.5 * 3.15**2 < 2 * 3.15**2 < cloud.footprint.sum()
+    assert area[0] == pytest.approx(3.15**2, rel=1e-5) and axis_area[0, 2] == pytest.approx(3.15**2, rel=1e-5)
+    assert axis_area[0, 0] == axis_area[0, 1] == 0.0     # no wall: nothing seen along x or y
+
+
+@pytest.mark.gl
+def test_point_lod_keeps_ground_seen_at_grazing_angles_closed(gl_ctx):
+    """A walk along open ground, points acquired the paper's way on every
+    frame; its first frame sees the far ground at grazing angles, where a
+    point's capped surfel covers a sliver of its footprint's strip. LOD
+    must count the surface by footprints: by the surfels it drew 55 % of
+    the points and left 0.8 % of the ground empty; every point closes it."""
+    from skypoint.render import points as P
+    from skypoint.render.points_synthetic import MeshIDRenderer, acquire_points
+    from skypoint.scene import make_scene
+
+    v = np.array([[-1000.0, -10.0, 0.0], [1000.0, -10.0, 0.0], [1000.0, 1000.0, 0.0], [-1000.0, 1000.0, 0.0]])
+    scene = make_scene(v, [[0, 1, 2], [0, 2, 3]])
+    y = np.linspace(0.0, 60.0, 20)
+    eyes = np.stack([np.zeros(20), y, np.full(20, 1.7)], axis=1)
+    path = make_path(eyes, eyes + [0.0, 50.0, -1.0], resolution=(256, 192), far=2000.0)
+    pts = acquire_points(gl_ctx, scene, path, FlatSky())
+    cloud = make_cloud(pts["position"], pts["rgb"], pts["footprint"], pts["lux"], pts["normal"], path.eyes[pts["frame"]])
+    view = View.from_path(path, 0)
+    ids = MeshIDRenderer(gl_ctx, scene, path.resolution)
+    ground = ids.render(view).triangle >= 0
+    ids.release()
+    r = P.PointRenderer(gl_ctx, cloud, path.resolution, sky_map(FlatSky(), 64))
+    holes = {}
+    for lod in (None, P.LOD_POINTS_PER_PIXEL):
+        r.lod = lod
+        holes[lod] = (ground & (r.render(view, 1e-2).coverage == 0)).sum() / ground.sum()
+    r.release()
+    assert r.points_drawn < 0.95 * cloud.n_points      # LOD leaves the far ground's surplus out
+    assert holes[None] == 0.0
+    # a tenth of the export's budget: what a sparse prefix's 1-px cracks may leave
+    assert holes[P.LOD_POINTS_PER_PIXEL] <= 0.1 * defaults.EXPORT_HOLE_FRACTION_TOL, holes
+
+
 @pytest.fixture(scope="module")
 def town_points(gl_ctx, townscape):
     """The townscape at 200x120 with points acquired the paper's way on every

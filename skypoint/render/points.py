@@ -24,10 +24,13 @@ Point LOD (compute): a far chunk draws only a prefix of its points
 (points_cloud.lod_order makes every prefix an even subset), about
 LOD_POINTS_PER_PIXEL per pixel its surface can cover
 (points_view.lod_chunks), with its surfels grown to stand for the rest:
-points denser than pixels add nothing to the image. On the boxes database
-(760k points) it draws ~340k a frame, where culling the 1024-point chunks
-leaves ~395k, changing the coverage of 0.01 % of the pixels on average and
-0.09 % at most, the mean 8-bit value by 0.02 (0.13 at most).
+points denser than pixels add nothing to the image. By bench/point_lod.py,
+on the boxes path (752k points) culling the 1024-point chunks keeps ~420k a
+frame and LOD draws ~373k, changing the coverage of 0.0002 % of the pixels
+and the mean 8-bit value by 0.0005; on a Rotterdam street (3.76M points,
+`skypoint path`) culling keeps 2.1M and LOD draws 0.40M, changing the
+coverage of 0.02 % and the 8-bit value by 0.11. What LOD counts as a
+chunk's surface: PointCloud.chunk_area.
 
 Splats: a point is its surfel (the database's coverage ellipse). One whose
 bounding sphere projects under POINT_FAST_SPLAT_PX takes the fast path (the

@@ -71,19 +71,41 @@ class PointCloud:
 
     def chunk_area(self) -> tuple[np.ndarray, np.ndarray]:
         """The surface each chunk stands for, for point LOD (points_view.lod_chunks):
-        (c,) float64 m^2, the sum of what its points stand for, and (c, 3) the
-        sums of that x |normal_x|, |normal_y|, |normal_z| (without normals each
-        the sum). A point stands for its surfel's rectangle 2 ru x 2 rv / 2 =
-        2 ru rv: its footprint, but for a grazing one whose surfel is capped
-        (coverage.surfel_axes), where later points cover the rest of the
-        footprint's strip and would count it again."""
+        (c,) float64 m^2, its area, and (c, 3) its area projected along x, y
+        and z (the sum of area x |normal_x|, |normal_y|, |normal_z|).
+
+        LOD needs an upper bound, and the points give two estimates: their
+        footprints' sum bounds the surface from above (each frame's
+        footprints tile what it saw) but counts ground that successive
+        frames saw many times over, once a frame (a grazing point's capped
+        surfel, coverage.surfel_axes, covers a sliver of its footprint's
+        strip, and the next frame takes points between the slivers); their
+        surfels' sum (2 ru rv each) counts the overlap once but is a
+        fraction of ground seen from one frame only. One sheet of surface
+        in the chunk's box projects along an axis onto at most the box's
+        face, so per axis: min(footprints, max(surfels, face)), and the area
+        min(footprints, max(surfels, the axes' sum)). By bench/point_lod.py
+        (--area surfels, footprints): by the surfels alone LOD left 0.32 %
+        of the mesh's pixels empty on the boxes path's frame 0 and 0.60 % on
+        a Rotterdam street's (this rule: 0.01 %, 0.10 %; every point: 0.01 %,
+        0); by the footprints alone it draws 7 % more points on the boxes
+        path (399k against 373k a frame). Without normals: the footprints."""
         if not self.n_chunks:
             return np.zeros(0), np.zeros((0, 3))
-        f = (self.footprint.astype(np.float64) if self.radii is None
-             else 2.0 * self.radii[:, 0].astype(np.float64) * self.radii[:, 1])
         at = self.chunk_start[:-1]
-        weight = np.ones((len(f), 3)) if self.normal is None else np.abs(self.normal.astype(np.float64))
-        return np.add.reduceat(f, at), np.add.reduceat(f[:, None] * weight, at, axis=0)
+        foot = self.footprint.astype(np.float64)
+        if self.normal is None or self.radii is None:
+            area = np.add.reduceat(foot, at)
+            return area, np.repeat(area[:, None], 3, axis=1)
+        n = np.abs(self.normal.astype(np.float64))
+        surf = 2.0 * self.radii[:, 0].astype(np.float64) * self.radii[:, 1]
+        e = (self.chunk_bounds[:, 1] - self.chunk_bounds[:, 0]).astype(np.float64)
+        face = np.stack([e[:, 1] * e[:, 2], e[:, 0] * e[:, 2], e[:, 0] * e[:, 1]], axis=1)
+        axis_area = np.minimum(np.add.reduceat(foot[:, None] * n, at, axis=0),
+                               np.maximum(np.add.reduceat(surf[:, None] * n, at, axis=0), face))
+        area = np.minimum(np.add.reduceat(foot, at),
+                          np.maximum(np.add.reduceat(surf, at), axis_area.sum(axis=1)))
+        return area, axis_area
 
 
 def morton_order(position: np.ndarray, bits: int = 10) -> np.ndarray:

@@ -85,16 +85,15 @@ def lod_chunks(bounds: np.ndarray, counts: np.ndarray, area: np.ndarray, axis_ar
     to draw of each (m,) int64, a prefix of the chunk).
 
     bounds (c, 2, 3) chunk boxes, counts (c,) their points, area (c,) m^2 the
-    surface they stand for (the sum of their footprints), axis_area (c, 3)
-    the sums of footprint * |normal_x|, |normal_y|, |normal_z|
-    (PointCloud.chunk_area). A chunk whose surface can cover at most P pixels
-    draws min(count, max(ceil(points_per_pixel * P), least)) points (fewer
-    than a block of the renderer's saves next to nothing); None draws every
-    point of the visible chunks.
+    surface they stand for and axis_area (c, 3) its projections along x, y,
+    z (PointCloud.chunk_area: estimates from above). A chunk whose surface
+    can cover at most P pixels draws min(count, max(ceil(points_per_pixel *
+    P), least)) points (fewer than a block of the renderer's saves next to
+    nothing); None draws every point of the visible chunks.
 
     P bounds the projection from above, so the density drawn on screen is at
     least points_per_pixel: the area seen towards the box's centre direction
-    w, sum_x axis_area_x |w_x| (>= sum footprint |n . w|), plus area x the
+    w, sum_x axis_area_x |w_x| (>= the integral of |n . w|), plus area x the
     box's angular radius for directions off w, at most area; at the box's
     nearest view depth d and its largest angle theta off the view axis
     (at most the image corner's), where a pixel's solid angle is least:

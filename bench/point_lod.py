@@ -1,0 +1,110 @@
+"""What the point renderer's LOD leaves out and what that costs the image
+(issue 6). Per frame of a path: the points frustum culling keeps, the points
+LOD draws, and against drawing every kept point the pixels whose coverage
+changed, the mean 8-bit change, and the holes (mesh pixels no point covers)
+with and without LOD.
+
+    python bench/point_lod.py [--db DB --scene SCENE.obj ...] [--frames 0,10,20,29]
+                              [--area shipped|footprints|surfels]
+
+Without --db: bench/playback.py's workload (the boxes path, points acquired
+the paper's way). --area picks what LOD counts as a chunk's surface: the
+renderer's rule (PointCloud.chunk_area), or the sum of the points'
+footprints or of their surfels (2 ru rv) alone, the two estimates that rule
+combines. A frame of more than PACKED_MAX_SLOTS points is drawn without LOD
+by the two-pass fallback (printed), whose ties at silhouettes differ.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+def surface_estimates(cloud) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """{rule: (area (c,), axis_area (c, 3))} for --area."""
+    at = cloud.chunk_start[:-1]
+    n = np.ones((cloud.n_points, 3)) if cloud.normal is None else np.abs(cloud.normal.astype(np.float64))
+    out = {"shipped": cloud.chunk_area()}
+    foot = cloud.footprint.astype(np.float64)
+    out["footprints"] = (np.add.reduceat(foot, at), np.add.reduceat(foot[:, None] * n, at, axis=0))
+    if cloud.radii is not None:
+        surf = 2.0 * cloud.radii[:, 0].astype(np.float64) * cloud.radii[:, 1]
+        out["surfels"] = (np.add.reduceat(surf, at), np.add.reduceat(surf[:, None] * n, at, axis=0))
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--db", type=Path, help="database (default: bench/playback.py's boxes workload)")
+    ap.add_argument("--scene", type=Path, nargs="+", help="its scene files (with --db)")
+    ap.add_argument("--frames", default="0,10,20,29")
+    ap.add_argument("--area", default="shipped", choices=("shipped", "footprints", "surfels"))
+    args = ap.parse_args()
+    from skypoint.gl.context import shared_context
+    from skypoint.render import points as P
+    from skypoint.render.export import open_source, path_exposure
+    from skypoint.render.points_sky import sky_map
+    from skypoint.render.points_synthetic import MeshIDRenderer
+    from skypoint.render.points_view import View, visible_chunks
+    from skypoint.render.tonemap import to_8bit
+    from skypoint.scene import load_scene
+
+    if args.db is None:
+        from playback import workload
+        from skypoint.samples.boxes import boxes_sample
+
+        source, scene, name = workload(0), boxes_sample().scene, "boxes workload"
+    else:
+        if not args.scene:
+            sys.exit("--db needs --scene (the database's scene files)")
+        source, scene, name = open_source(args.db), load_scene(args.scene), str(args.db)
+    cloud, path = source.cloud, source.path
+    estimates = surface_estimates(cloud)
+    if args.area not in estimates:
+        sys.exit(f"--area {args.area}: the points have no surfels (no normals)")
+    ctx = shared_context()
+    k = path_exposure(source.sky, cloud)
+    r = P.PointRenderer(ctx, cloud, path.resolution, sky_map(source.sky))
+    r._chunk_area, r._chunk_axis_area = estimates[args.area]
+    ids = MeshIDRenderer(ctx, scene, path.resolution)
+    print(f"{name}: {cloud.n_points} points in {cloud.n_chunks} chunks, {path.n_frames} frames at "
+          f"{path.resolution[0]}x{path.resolution[1]}; LOD by {args.area} "
+          f"({P.LOD_POINTS_PER_PIXEL} points per pixel)")
+    rows = []
+    frames = [f for f in (int(v) for v in args.frames.split(",")) if f < path.n_frames]
+    try:
+        for f in frames:
+            view = View.from_path(path, f)
+            mesh = ids.render(view).triangle >= 0
+            kept = int(cloud.chunk_counts[visible_chunks(cloud.chunk_bounds, view.view_projection())].sum())
+            r.lod = None
+            full = r.render(view, k)
+            full_img = to_8bit(full.linear, k).astype(np.float64)
+            r.lod = P.LOD_POINTS_PER_PIXEL
+            lod = r.render(view, k)
+            drawn = r.points_drawn
+            lod_img = to_8bit(lod.linear, k).astype(np.float64)
+            changed = float(((full.coverage > 0) != (lod.coverage > 0)).mean())
+            delta = float(np.abs(full_img - lod_img).mean())
+            holes = [float((mesh & (x.coverage == 0)).sum() / max(mesh.sum(), 1)) for x in (full, lod)]
+            fallback = " (two-pass)" if kept > P.PACKED_MAX_SLOTS else ""
+            rows.append((kept, drawn, changed, delta, *holes))
+            print(f"  frame {f:3d}: kept {kept:8d}, LOD draws {drawn:8d} ({drawn / max(kept, 1):.2f}); coverage "
+                  f"changed on {changed * 100:.4f} % of pixels, mean 8-bit change {delta:.4f}; holes "
+                  f"{holes[0] * 100:.3f} % every point{fallback}, {holes[1] * 100:.3f} % with LOD")
+    finally:
+        r.release()
+        ids.release()
+    m = np.mean(rows, axis=0)
+    print(f"  mean: kept {m[0]:.0f}, LOD draws {m[1]:.0f} ({m[1] / max(m[0], 1):.2f}); coverage changed "
+          f"{m[2] * 100:.4f} %, 8-bit change {m[3]:.4f}; holes {m[4] * 100:.3f} % every point, "
+          f"{m[5] * 100:.3f} % with LOD (worst frame {max(row[5] for row in rows) * 100:.3f} %)")
+
+
+if __name__ == "__main__":
+    main()
