@@ -5,13 +5,14 @@ changed, the mean 8-bit change, and the holes (mesh pixels no point covers)
 with and without LOD.
 
     python bench/point_lod.py [--db DB --scene SCENE.obj ...] [--frames 0,10,20,29]
-                              [--area shipped|footprints|surfels]
+                              [--area shipped|footprints|surfels] [--per-pixel 2.5]
 
 Without --db: bench/playback.py's workload (the boxes path, points acquired
 the paper's way). --area picks what LOD counts as a chunk's surface: the
 renderer's rule (PointCloud.chunk_area), or the sum of the points'
 footprints or of their surfels (2 ru rv) alone, the two estimates that rule
-combines. A frame of more than PACKED_MAX_SLOTS points is drawn without LOD
+combines; --per-pixel the points drawn per pixel a chunk's surface can
+cover (the renderer's LOD_POINTS_PER_PIXEL). A frame of more than PACKED_MAX_SLOTS points is drawn without LOD
 by the two-pass fallback (printed), whose ties at silhouettes differ.
 """
 from __future__ import annotations
@@ -44,6 +45,7 @@ def main() -> None:
     ap.add_argument("--scene", type=Path, nargs="+", help="its scene files (with --db)")
     ap.add_argument("--frames", default="0,10,20,29")
     ap.add_argument("--area", default="shipped", choices=("shipped", "footprints", "surfels"))
+    ap.add_argument("--per-pixel", type=float, default=None, help="LOD's points per pixel (default: the renderer's)")
     args = ap.parse_args()
     from skypoint.gl.context import shared_context
     from skypoint.render import points as P
@@ -67,6 +69,7 @@ def main() -> None:
     estimates = surface_estimates(cloud)
     if args.area not in estimates:
         sys.exit(f"--area {args.area}: the points have no surfels (no normals)")
+    per_pixel = P.LOD_POINTS_PER_PIXEL if args.per_pixel is None else args.per_pixel
     ctx = shared_context()
     k = path_exposure(source.sky, cloud)
     r = P.PointRenderer(ctx, cloud, path.resolution, sky_map(source.sky))
@@ -74,7 +77,7 @@ def main() -> None:
     ids = MeshIDRenderer(ctx, scene, path.resolution)
     print(f"{name}: {cloud.n_points} points in {cloud.n_chunks} chunks, {path.n_frames} frames at "
           f"{path.resolution[0]}x{path.resolution[1]}; LOD by {args.area} "
-          f"({P.LOD_POINTS_PER_PIXEL} points per pixel)")
+          f"({per_pixel:g} points per pixel)")
     rows = []
     frames = [f for f in (int(v) for v in args.frames.split(",")) if f < path.n_frames]
     try:
@@ -85,7 +88,7 @@ def main() -> None:
             r.lod = None
             full = r.render(view, k)
             full_img = to_8bit(full.linear, k).astype(np.float64)
-            r.lod = P.LOD_POINTS_PER_PIXEL
+            r.lod = per_pixel
             lod = r.render(view, k)
             drawn = r.points_drawn
             lod_img = to_8bit(lod.linear, k).astype(np.float64)
