@@ -1,4 +1,4 @@
-"""Playback speed on the paper workload (issue 6): ~750k points at 512x512
+"""Playback speed on the paper workload (issue 6): ~800k points at 512x512
 on the boxes sample's 30-frame path. Prints, from one run: fps of the compute
 rasteriser and of naive GL_POINTS on the same data and their ratio, points/s,
 the compute renderer's per-stage milliseconds (the bottleneck), the time to
@@ -24,13 +24,13 @@ shared machine fps follow the other processes' load; stages_ms are wall
 milliseconds with the GPU waited for after each stage, and cpu_frame the
 process's CPU ms per frame (all of llvmpipe's threads, which also counts
 their waiting: compare it between versions only under the same load).
-Boxes workload, quiet machine (load 0.7-0.9): compute 47-52 fps, GL_POINTS
-14-15, ratio 3.4; stages fast 11.8, large 4.8, resolve 6.5 ms (large 2.9
-after its loops kept to the ellipse's row spans). The same
-run of the session before (resolve with the crack fill inline, fast and
-medium splats as separate code) gave 41-42 fps where this version gave
-44-50 (alternating A/B on one machine): llvmpipe runs every branch any lane
-of a SIMD row takes, so code that few pixels or points need costs all.
+Boxes workload on a 2.1 GHz host (load 0.8-1.0): compute 30-33 fps,
+GL_POINTS 11-12, ratio 2.8; stages fast 17.5, large 3.5, resolve 6.1,
+crack fill 0.2 ms. Before the workload's acquisition took a crack the
+resolve filled for a hole (WORKLOAD_RULE 2), ~5 % of each frame's pixels
+were such cracks, unlike a database's (~0.1 %), and the crack candidates'
+atomics and fill cost 4-5 ms of a frame. llvmpipe runs every branch any
+lane of a SIMD row takes, so code that few pixels or points need costs all.
 """
 from __future__ import annotations
 
@@ -44,9 +44,14 @@ from pathlib import Path
 import numpy as np
 
 
+#: Bumped when acquire_points' rule changes, so the cached workload is rebuilt
+#: (2: a crack the resolve filled is a hole, not covered).
+WORKLOAD_RULE = 2
+
+
 def workload(n_points: int = 0):
     """The boxes sample's path, its points acquired from the mesh the paper's
-    way, stopping at n_points (0: every frame's, 752k; the paper had ~720k)."""
+    way, stopping at n_points (0: every frame's, 803k; the paper had ~720k)."""
     from skypoint.gl.context import shared_context
     from skypoint.render.export import PlaybackSource
     from skypoint.render.points_cloud import make_cloud
@@ -61,7 +66,7 @@ def workload(n_points: int = 0):
 
     # the points acquired depend on the surfels' shape (coverage by drawing)
     cache = Path(tempfile.gettempdir()) / (f"skypoint_bench_playback_{n_points}_{path.fingerprint()[:8]}"
-                                           f"_e{defaults.SURFEL_MAX_ELONGATION:g}.npz")
+                                           f"_e{defaults.SURFEL_MAX_ELONGATION:g}_v{WORKLOAD_RULE}.npz")
     if cache.exists():
         pts = dict(np.load(cache))
     else:
@@ -141,7 +146,7 @@ def measure_playback(source, seconds: float = 3.0, repeat: int = 3, export: bool
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--points", type=int, default=0,
-                    help="stop acquiring at this many points (0: the whole path, 752k)")
+                    help="stop acquiring at this many points (0: the whole path, 803k)")
     ap.add_argument("--db", default=None, help="also measure this skypoint database")
     ap.add_argument("--seconds", type=float, default=3.0)
     ap.add_argument("--repeat", type=int, default=3)

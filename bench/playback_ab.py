@@ -11,7 +11,7 @@ and module constants of skypoint.render.points (LOCAL, PER_THREAD,
 MEDIUM_PX, LOD_POINTS_PER_PIXEL):
 
     python bench/playback_ab.py --b '{"consts": {"PER_THREAD": 4}}'
-    python bench/playback_ab.py --b '{"defines": {"MY_SWITCH": 1}}'
+    python bench/playback_ab.py --b '{"defines": {"MY_SWITCH": 1}}' [--db DB]
 
 Prints each variant's fps over --rounds passes of the path, the ratio B/A,
 and the mean 8-bit difference of their images (0: the same frames).
@@ -37,6 +37,7 @@ def main() -> None:
     ap.add_argument("--a", default="{}", help="variant A (JSON; default: as shipped)")
     ap.add_argument("--b", default="{}", help="variant B (JSON)")
     ap.add_argument("--points", type=int, default=0, help="as bench/playback.py's (0: the whole path)")
+    ap.add_argument("--db", type=Path, help="a database instead of bench/playback.py's workload")
     ap.add_argument("--rounds", type=int, default=6, help="passes of the path per variant")
     args = ap.parse_args()
     import skypoint.render.points as P
@@ -57,7 +58,12 @@ def main() -> None:
         for key, value in {**shipped, **variants[name].get("consts", {})}.items():
             setattr(P, key, value)
 
-    source = workload(args.points)
+    if args.db is None:
+        source = workload(args.points)
+    else:
+        from skypoint.render.export import open_source
+
+        source = open_source(args.db)
     path = source.path
     renderers = {}
     for name, v in variants.items():

@@ -261,8 +261,8 @@ def test_point_lod_keeps_ground_seen_at_grazing_angles_closed(gl_ctx):
     """A walk along open ground, points acquired the paper's way on every
     frame; its first frame sees the far ground at grazing angles, where a
     point's capped surfel covers a sliver of its footprint's strip. LOD
-    must count the surface by footprints: by the surfels it drew 55 % of
-    the points and left 0.8 % of the ground empty; every point closes it."""
+    must not count the surface by the surfels alone, which left 0.7 % of
+    the ground empty; every point closes it."""
     from skypoint.render import points as P
     from skypoint.render.points_synthetic import MeshIDRenderer, acquire_points
     from skypoint.scene import make_scene

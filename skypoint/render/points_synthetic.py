@@ -114,7 +114,8 @@ def acquire_points(ctx, scene: Scene, path: CameraPath, sky, frames=None, dedupe
     """Points (position, normal, rgb, footprint, lux, triangle, frame) at the pixel
     centres' surface points of each frame's newly covered pixels. With dedupe,
     pixels already covered by earlier points (drawn with PointRenderer at the
-    mesh's depth) add nothing, as in the paper; `limit` stops at that many points."""
+    mesh's depth; a crack its resolve filled is not covered) add nothing, as
+    in the paper; `limit` stops at that many points."""
     from skypoint.render.points import PointRenderer
     from skypoint.render.points_cloud import make_cloud
 
@@ -136,9 +137,11 @@ def acquire_points(ctx, scene: Scene, path: CameraPath, sky, frames=None, dedupe
             r = PointRenderer(ctx, cloud, path.resolution, blank)
             r.lod = None  # coverage of every point, as the database's acquisition tests it
             drawn = r.render(view, 1.0)
-            # covered: a point drawn at the mesh's depth there (one behind a wall covers nothing)
+            # covered: a point drawn at the mesh's depth there (one behind a wall covers
+            # nothing); a crack the resolve filled from its neighbours (coverage 0.5) is
+            # a hole between the points, as in the database's acquisition (db/coverage.py)
             tol = g.depth * (COVER_REL + _pixel_angle(view) * _tan_incidence(view, g, normals))
-            take &= ~((drawn.coverage > 0) & (np.abs(drawn.depth - g.depth) <= tol))
+            take &= ~((drawn.coverage == 1.0) & (np.abs(drawn.depth - g.depth) <= tol))
             r.release()
         tri = g.triangle[take]
         world = g.world[take].astype(np.float64)
