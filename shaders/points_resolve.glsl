@@ -2,8 +2,8 @@
 // fullscreen triangle; each pixel shows the colour its winning point wrote,
 // fills a crack from its neighbours, or shows the sky.
 //
-// Crack fill (depth-aware, screen space): an empty pixel with at least
-// FILL_MIN of its 8 neighbours covered takes the mean of the neighbours whose
+// Crack fill (depth-aware, screen space; twice, see the fill pass): an
+// empty pixel with at least FILL_MIN of its 8 neighbours covered takes the mean of the neighbours whose
 // depth is within DEPTH_TOL of the nearest of them (so a crack in a wall takes
 // the wall, not what shows through it). Beside a straight silhouette at most 3
 // neighbours are covered, so outlines against the sky do not grow.
@@ -26,7 +26,11 @@ layout(local_size_x = LOCAL) in;
 #endif
 #include "points_sky.glsl"
 #include "points_rgb9e5.glsl"
+#if defined FILL_STAGE && FILL_STAGE == 2
+layout(std430, binding = 2) buffer Keys { uint keys[]; };                // ~key, 0 = empty
+#else
 layout(std430, binding = 2) readonly buffer Keys { uint keys[]; };       // ~key, 0 = empty
+#endif
 uniform ivec2 size;
 uniform float exposure;
 #if defined PACKED
@@ -93,10 +97,11 @@ float key_depth(uint stored) { return uintBitsToFloat(~stored & ~((1u << uint(23
 #endif
 
 // Crack fill of empty pixel pix (see the header): false if it is no crack,
-// else its value (as value_at) and nearest neighbour's depth bucket.
-bool fill(ivec2 pix, out vec4 value, out float nearest) {
+// else its value (as value_at), nearest neighbour's depth bucket and key.
+bool fill(ivec2 pix, out vec4 value, out float nearest, out uint nearest_key) {
     int covered = 0;
     nearest = 3.0e38;
+    nearest_key = 0u;
     for (int dy = -1; dy <= 1; ++dy)
         for (int dx = -1; dx <= 1; ++dx) {
             ivec2 q = pix + ivec2(dx, dy);
@@ -104,7 +109,9 @@ bool fill(ivec2 pix, out vec4 value, out float nearest) {
             uint k = keys[q.y * size.x + q.x];
             if (k == 0u) continue;
             covered += 1;
-            nearest = min(nearest, key_depth(k));
+            float kd = key_depth(k);
+            if (kd < nearest) nearest_key = k;
+            nearest = min(nearest, kd);
         }
     value = vec4(0.0);
     if (covered < FILL_MIN) return false;
@@ -193,15 +200,40 @@ void store(ivec2 pix, vec4 v, float cover, float depth, float exposure) {
 #endif
 
 // The fill pass: one thread per listed candidate; a crack (see the header)
-// overwrites the sky the resolve wrote with its neighbours' mean.
+// overwrites the sky the resolve wrote with its neighbours' mean. PACKED
+// frames fill twice, so a gap two pixels deep (where a far chunk's LOD
+// prefix leaves grazing ground sparse) closes from both sides: stage 1
+// fills and records each filled candidate's nearest neighbour's key (by
+// its index in the list), stage 2 writes those keys into the key buffer,
+// stage 3 fills the candidates still empty, with the first fills among
+// their neighbours. (Two threads of one stage never write a key another
+// reads.) On a Rotterdam street's first frame the second fill halved the
+// holes (0.081 to 0.041 % of the pixels) for ~0.6 ms a frame on llvmpipe
+// (most of it the two dispatches). Without PACKED stage 1 alone runs,
+// without the record.
+#if defined FILL_STAGE && defined PACKED
+layout(std430, binding = 11) buffer FillKeys { uint fill_keys[]; };
+#endif
 void main() {
     uint at = gl_GlobalInvocationID.x;
     if (at >= crack_count) return;
     int p = int(cracks[at]);
+#if defined FILL_STAGE && FILL_STAGE == 2
+    if (fill_keys[at] != 0u) keys[p] = fill_keys[at];
+#else
+#if defined FILL_STAGE && FILL_STAGE == 3
+    if (keys[p] != 0u) return;  // filled by stage 1
+#endif
     ivec2 pix = ivec2(p % size.x, p / size.x);
     vec4 value;
     float nearest;
-    if (fill(pix, value, nearest)) store(pix, value, 0.5, nearest, exposure);
+    uint nearest_key;
+    bool filled = fill(pix, value, nearest, nearest_key);
+    if (filled) store(pix, value, 0.5, nearest, exposure);
+#if defined FILL_STAGE && FILL_STAGE == 1 && defined PACKED
+    fill_keys[at] = filled ? nearest_key : 0u;
+#endif
+#endif
 }
 #endif
 #endif

@@ -213,6 +213,29 @@ def test_a_one_pixel_crack_is_filled_but_a_silhouette_does_not_grow(gl_ctx):
 
 
 @pytest.mark.gl
+def test_a_gap_two_pixels_deep_closes_in_the_second_fill(gl_ctx):
+    """A 2 x 3 px gap in a wall of one point per pixel: its corners see 5
+    covered neighbours and fill first; its middles see 3 until then, 5
+    after. A 2 x 5 gap's middle pixels see 4 even then and stay empty (sky):
+    the fill closes cracks, it does not paint over holes."""
+    from skypoint.render.points import PointRenderer
+
+    view = _view((16, 16))
+    gap = {(r, c) for r in (4, 5) for c in (3, 4, 5)} | {(r, c) for r in (10, 11) for c in range(4, 9)}
+    cells = [(r, c) for r in range(16) for c in range(16) if (r, c) not in gap]
+    pts = [_pixel_point(view, r, c, 10.0) for r, c in cells]
+    cloud = make_cloud(pts, [[40.0] * 3] * len(pts), [1e-4] * len(pts))
+    r = PointRenderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64))
+    r.lod = None  # each point its one pixel
+    f = r.render(view, 1e-2)
+    r.release()
+    assert np.all(f.coverage[4:6, 3:6] == 0.5)
+    np.testing.assert_allclose(f.linear[4:6, 3:6], 40.0, rtol=RGB9E5_REL)
+    assert np.all(f.coverage[10:12, 4:9][:, [0, 4]] == 0.5)         # the long gap's ends fill
+    assert np.all(f.coverage[10:12, 6] == 0.0)                       # its middle stays open
+
+
+@pytest.mark.gl
 def test_point_lod_draws_a_far_dense_wall_with_fewer_points_and_the_same_image(gl_ctx):
     """A wall 40 m away sampled at ~36 points per pixel: with LOD about
     LOD_POINTS_PER_PIXEL per pixel are drawn, the image keeps its coverage

@@ -10,10 +10,10 @@ Two methods, chosen by name:
   shaders/points_key.glsl, frame_blocks); small and medium surfels are
   splatted there (points_fast.glsl), the few large ones by an indirect
   dispatch (points_large.glsl); the fullscreen resolve fetches each winner's
-  colour, shows the sky and lists the empty pixels that may be cracks, and a
-  compute pass over that list fills the 1-2 px cracks (llvmpipe runs every
-  branch of a shader under lane masks, so inline the fill cost every pixel
-  ~40 % of the resolve). Frames drawing more than
+  colour, shows the sky and lists the empty pixels that may be cracks, and
+  compute passes over that list fill the cracks, twice, so gaps 2 px deep
+  close (llvmpipe runs every branch of a shader under lane masks, so inline
+  the fill cost every pixel ~40 % of the resolve). Frames drawing more than
   PACKED_MAX_SLOTS points fall back to the two-pass form without LOD (depth
   bucket then distance by atomics, then the point holding the key writes its
   colour: points_depth.glsl, points_colour.glsl).
@@ -260,8 +260,10 @@ class PointRenderer:
             self._work = ctx.buffer(reserve=8 * max(cloud.n_chunks, 1024))
             # the large-point list: indirect dispatch size (3), count, slots
             self._large = ctx.buffer(reserve=16 + 4 * min(cloud.n_points, PACKED_MAX_SLOTS) + 4)
-            # the resolve's crack candidates for its fill pass: dispatch size, count, pixels
+            # the resolve's crack candidates for its fill pass: dispatch size, count, pixels;
+            # the key each filled candidate takes for the second fill (by list index)
             self._cracks = ctx.buffer(reserve=16 + 4 * w * h)
+            self._fill_keys = ctx.buffer(reserve=4 * w * h)
         else:
             self._point_vaos: dict[bool, object] = {}
 
@@ -283,10 +285,12 @@ class PointRenderer:
         if key not in self._programs:
             from skypoint.gl.programs import load_compute, load_program
 
-            if name in ("cracks", "cracks_packed"):  # the resolve's fill pass
-                packed = {"PACKED": 1} if name == "cracks_packed" else {}
+            if name.startswith("cracks"):  # the resolve's fill pass (points_resolve.glsl's stages)
+                stage = {"cracks": {}, "cracks_packed": {"PACKED": 1, "FILL_STAGE": 1},
+                         "cracks_commit": {"PACKED": 1, "FILL_STAGE": 2},
+                         "cracks_again": {"PACKED": 1, "FILL_STAGE": 3}}[name]
                 self._programs[key] = load_compute(self.ctx, "points_resolve.glsl",
-                                                   {**self._defines(display), **packed})
+                                                   {**self._defines(display), **stage})
             elif name in ("depth", "colour", "fast", "large"):
                 # only the colour pass differs between the outputs
                 self._programs[key] = load_compute(self.ctx, f"points_{name}.glsl",
@@ -451,10 +455,13 @@ class PointRenderer:
         t = self._lap("resolve", t)
         for unit, tex in enumerate(self._target(display).color_attachments):
             tex.bind_to_image(unit, read=False, write=True)
-        prog = self._program("cracks" + suffix, display)
-        self._uniforms(prog, view, exposure)
-        prog.run_indirect(self._cracks)
-        self.ctx.memory_barrier()
+        self._fill_keys.bind_to_storage_buffer(11)
+        # packed: fill, write the fills' keys, fill what is still empty (two px deep)
+        for name in ("cracks_packed", "cracks_commit", "cracks_again") if packed else ("cracks",):
+            prog = self._program(name, display)
+            self._uniforms(prog, view, exposure)
+            prog.run_indirect(self._cracks)
+            self.ctx.memory_barrier()
         self._lap("crack_fill", t)
 
     def _vao(self, prog):
@@ -515,5 +522,5 @@ class PointRenderer:
         for buf in (self._pts, self._surf, self._lux, self._sky):
             buf.release()
         if self.method == "compute":
-            for buf in self._pixels + [self._work, self._large, self._cracks]:
+            for buf in self._pixels + [self._work, self._large, self._cracks, self._fill_keys]:
                 buf.release()
