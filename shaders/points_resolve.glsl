@@ -3,10 +3,11 @@
 // fills a crack from its neighbours, or shows the sky.
 //
 // Crack fill (depth-aware, screen space; twice, see the fill pass): an
-// empty pixel with at least FILL_MIN of its 8 neighbours covered takes the mean of the neighbours whose
-// depth is within DEPTH_TOL of the nearest of them (so a crack in a wall takes
-// the wall, not what shows through it). Beside a straight silhouette at most 3
-// neighbours are covered, so outlines against the sky do not grow.
+// empty pixel with at least FILL_MIN of its 8 neighbours covered takes the
+// mean of the neighbours whose depth is within DEPTH_TOL of the nearest of
+// them (so a crack in a wall takes the wall, not what shows through it).
+// Beside a straight silhouette at most 3 neighbours are covered, so outlines
+// against the sky do not grow.
 // Depths here are the keys' depth buckets (2^-DEPTH_MANTISSA relative), except
 // the one written out (LINEAR: the exact depth of the winning hit).
 // PACKED (the single pass, points_key.glsl): a key holds the winning point's
