@@ -85,11 +85,12 @@ class PointCloud:
         in the chunk's box projects along an axis onto at most the box's
         face, so per axis: min(footprints, max(surfels, face)), and the area
         min(footprints, max(surfels, the axes' sum)). By bench/point_lod.py
-        (--area surfels, footprints): by the surfels alone LOD left 0.25 %
-        of the mesh's pixels empty on the boxes path's frame 0 and 0.60 % on
-        a Rotterdam street's (this rule: 0.005 %, 0.10 %; every point: 0,
-        0); by the footprints alone it draws 8 % more points on the boxes
-        path (436k against 404k a frame). Without normals: the footprints."""
+        (--area surfels, footprints): by the surfels alone LOD left 0.41 %
+        of the mesh's pixels empty on a Rotterdam street's frame 0 and
+        0.08 % on the boxes path's (this rule: 0.05 %, 0.001 %; every
+        point: 0); by the footprints alone it draws 14 % more points on the
+        Rotterdam street and 8 % more on the boxes path (436k against 404k a
+        frame). Without normals: the footprints."""
         if not self.n_chunks:
             return np.zeros(0), np.zeros((0, 3))
         at = self.chunk_start[:-1]
