@@ -26,10 +26,10 @@ LOD_POINTS_PER_PIXEL per pixel its surface can cover
 (points_view.lod_chunks), with its surfels grown to stand for the rest:
 points denser than pixels add nothing to the image. By bench/point_lod.py,
 on the boxes path (803k points) culling the 1024-point chunks keeps ~442k a
-frame and LOD draws ~404k, changing the coverage of 0.001 % of the pixels
-and the mean 8-bit value by 0.002; on a Rotterdam street (3.76M points,
+frame and LOD draws ~404k, changing the coverage of 0.0001 % of the pixels
+and the mean 8-bit value by 0.0005; on a Rotterdam street (3.76M points,
 `skypoint path`) culling keeps 2.1M and LOD draws 0.40M, changing the
-coverage of 0.02 % and the 8-bit value by 0.11. What LOD counts as a
+coverage of 0.013 % and the 8-bit value by 0.10. What LOD counts as a
 chunk's surface: PointCloud.chunk_area.
 
 Splats: a point is its surfel (the database's coverage ellipse). One whose
