@@ -6,12 +6,14 @@ both variants draw the same cloud, path and sky in turns (the order swapped
 every round), so the load hits both alike: A against A gave ratios of
 0.96-0.97 (two renderers in one process also run slower than one alone,
 ~40 against ~48 fps), so only a change beyond ~5 % shows. A variant is a
-JSON object of extra shader defines (for an #if in shaders/points_*.glsl)
-and module constants of skypoint.render.points (LOCAL, PER_THREAD,
-MEDIUM_PX, LOD_POINTS_PER_PIXEL):
+JSON object of extra shader defines (for an #if in shaders/points_*.glsl),
+module constants of skypoint.render.points (LOCAL, PER_THREAD, MEDIUM_PX,
+LOD_POINTS_PER_PIXEL) and the surface point LOD counts (bench/point_lod.py's
+--area: shipped, footprints, surfels):
 
     python bench/playback_ab.py --b '{"consts": {"PER_THREAD": 4}}'
     python bench/playback_ab.py --b '{"defines": {"MY_SWITCH": 1}}' [--db DB]
+    python bench/playback_ab.py --b '{"area": "surfels"}'
 
 Prints each variant's fps over --rounds passes of the path, the ratio B/A,
 and the mean 8-bit difference of their images (0: the same frames).
@@ -42,6 +44,7 @@ def main() -> None:
     args = ap.parse_args()
     import skypoint.render.points as P
     from playback import workload
+    from point_lod import surface_estimates
     from skypoint.gl.context import shared_context
     from skypoint.render.export import path_exposure
     from skypoint.render.points_sky import sky_map
@@ -52,6 +55,8 @@ def main() -> None:
         unknown = set(v.get("consts", {})) - set(CONSTANTS)
         if unknown:
             sys.exit(f"unknown constants {sorted(unknown)}; valid: {', '.join(CONSTANTS)}")
+        if v.get("area", "shipped") not in ("shipped", "footprints", "surfels"):
+            sys.exit(f"unknown area {v['area']!r}; valid: shipped, footprints, surfels")
     shipped = {name: getattr(P, name) for name in CONSTANTS}
 
     def use(name: str) -> None:
@@ -71,6 +76,8 @@ def main() -> None:
         r = P.PointRenderer(shared_context(), source.cloud, path.resolution, sky_map(source.sky))
         base, extra = r._defines, v.get("defines", {})
         r._defines = lambda display, base=base, extra=extra: {**base(display), **extra}
+        if "area" in v:
+            r._chunk_area, r._chunk_axis_area = surface_estimates(source.cloud)[v["area"]]
         renderers[name] = r
     k = path_exposure(source.sky, source.cloud)
     views = [View.from_path(path, f) for f in range(path.n_frames)]
