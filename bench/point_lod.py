@@ -12,8 +12,9 @@ the paper's way). --area picks what LOD counts as a chunk's surface: the
 renderer's rule (PointCloud.chunk_area), or the sum of the points'
 footprints or of their surfels (2 ru rv) alone, the two estimates that rule
 combines; --per-pixel the points drawn per pixel a chunk's surface can
-cover (the renderer's LOD_POINTS_PER_PIXEL). A frame of more than PACKED_MAX_SLOTS points is drawn without LOD
-by the two-pass fallback (printed), whose ties at silhouettes differ.
+cover (the renderer's LOD_POINTS_PER_PIXEL). A frame of more than
+PACKED_MAX_SLOTS points is drawn without LOD by the two-pass fallback
+(printed), whose ties at silhouettes differ.
 """
 from __future__ import annotations
 
@@ -27,16 +28,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 
 def surface_estimates(cloud) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """{rule: (area (c,), axis_area (c, 3))} for --area."""
-    at = cloud.chunk_start[:-1]
-    n = np.ones((cloud.n_points, 3)) if cloud.normal is None else np.abs(cloud.normal.astype(np.float64))
-    out = {"shipped": cloud.chunk_area()}
-    foot = cloud.footprint.astype(np.float64)
-    out["footprints"] = (np.add.reduceat(foot, at), np.add.reduceat(foot[:, None] * n, at, axis=0))
-    if cloud.radii is not None:
-        surf = 2.0 * cloud.radii[:, 0].astype(np.float64) * cloud.radii[:, 1]
-        out["surfels"] = (np.add.reduceat(surf, at), np.add.reduceat(surf[:, None] * n, at, axis=0))
-    return out
+    """{rule: (area (c,), axis_area (c, 3))} for --area: the renderer's rule
+    and the two estimates it combines (PointCloud.chunk_area_sums)."""
+    return {"shipped": cloud.chunk_area(), **cloud.chunk_area_sums()}
 
 
 def main() -> None:

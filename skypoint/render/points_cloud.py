@@ -91,22 +91,33 @@ class PointCloud:
         point: 0); by the footprints alone it draws 14 % more points on the
         Rotterdam street and 8 % more on the boxes path (436k against 404k a
         frame). Without normals: the footprints."""
-        if not self.n_chunks:
-            return np.zeros(0), np.zeros((0, 3))
-        at = self.chunk_start[:-1]
-        foot = self.footprint.astype(np.float64)
-        if self.normal is None or self.radii is None:
-            area = np.add.reduceat(foot, at)
-            return area, np.repeat(area[:, None], 3, axis=1)
-        n = np.abs(self.normal.astype(np.float64))
-        surf = 2.0 * self.radii[:, 0].astype(np.float64) * self.radii[:, 1]
+        sums = self.chunk_area_sums()
+        foot_area, foot_axis = sums["footprints"]
+        if "surfels" not in sums:
+            return foot_area, foot_axis
+        surf_area, surf_axis = sums["surfels"]
         e = (self.chunk_bounds[:, 1] - self.chunk_bounds[:, 0]).astype(np.float64)
         face = np.stack([e[:, 1] * e[:, 2], e[:, 0] * e[:, 2], e[:, 0] * e[:, 1]], axis=1)
-        axis_area = np.minimum(np.add.reduceat(foot[:, None] * n, at, axis=0),
-                               np.maximum(np.add.reduceat(surf[:, None] * n, at, axis=0), face))
-        area = np.minimum(np.add.reduceat(foot, at),
-                          np.maximum(np.add.reduceat(surf, at), axis_area.sum(axis=1)))
-        return area, axis_area
+        axis_area = np.minimum(foot_axis, np.maximum(surf_axis, face))
+        return np.minimum(foot_area, np.maximum(surf_area, axis_area.sum(axis=1))), axis_area
+
+    def chunk_area_sums(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """The two estimates chunk_area combines, each (area (c,), its
+        projections (c, 3)) as chunk_area returns: "footprints", the sums
+        of the points' footprints, and, with normals, "surfels", of their
+        surfels' 2 ru rv."""
+        at = self.chunk_start[:-1]
+        n = np.ones((self.n_points, 3)) if self.normal is None else np.abs(self.normal.astype(np.float64))
+
+        def sums(per_point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            if not self.n_chunks:
+                return np.zeros(0), np.zeros((0, 3))
+            return np.add.reduceat(per_point, at), np.add.reduceat(per_point[:, None] * n, at, axis=0)
+
+        out = {"footprints": sums(self.footprint.astype(np.float64))}
+        if self.normal is not None and self.radii is not None:
+            out["surfels"] = sums(2.0 * self.radii[:, 0].astype(np.float64) * self.radii[:, 1])
+        return out
 
 
 def morton_order(position: np.ndarray, bits: int = 10) -> np.ndarray:
