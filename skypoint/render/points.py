@@ -58,9 +58,12 @@ import numpy as np
 from skypoint import defaults
 from skypoint.errors import InputError
 from skypoint.render.points_cloud import PointCloud
+from skypoint.render.points_cpu import CpuSplatter
 from skypoint.render.points_view import View, lod_chunks
 
-METHODS = ("compute", "points")
+METHODS = ("compute", "cpu", "points")
+#: What "auto" (resolve_method) may pick, and the CLI's choices.
+METHOD_CHOICES = ("auto",) + METHODS
 #: The single-pass key (shaders/points_key.glsl): 12 bits of log depth over a
 #: 20-bit slot, the point's rank among the points drawn this frame, which the
 #: frame hands out in blocks of BLOCK_POINTS (a block: a run of one chunk's
@@ -82,6 +85,20 @@ PER_THREAD = 8
 #: one-pixel path; at 2.5 per pixel (a lower bound: the area is taken face-on
 #: at the box's nearest depth) the crack fill closes what sampling leaves.
 LOD_POINTS_PER_PIXEL = 2.5
+
+
+def resolve_method(ctx, method: str) -> str:
+    """The point method `method` names on context ctx: "auto" is "cpu" on
+    software GL (llvmpipe: the single pass is faster as compiled loops than
+    as a compute shader on the same cores, bench/playback.py) and "compute"
+    on a GPU; the others are themselves."""
+    if method == "auto":
+        from skypoint.gl.context import is_software
+
+        return "cpu" if is_software(ctx) else "compute"
+    if method not in METHODS:
+        raise InputError(f"unknown point method '{method}'; valid: {', '.join(METHOD_CHOICES)}")
+    return method
 
 
 def rgb9e5(rgb: np.ndarray) -> np.ndarray:
@@ -219,8 +236,7 @@ class PointRenderer:
 
     def __init__(self, ctx, cloud: PointCloud, resolution: tuple[int, int], sky_table: np.ndarray,
                  method: str = "compute"):
-        if method not in METHODS:
-            raise InputError(f"unknown point method '{method}'; valid: {', '.join(METHODS)}")
+        method = resolve_method(ctx, method)
         self.ctx, self.cloud, self.method = ctx, cloud, method
         self.size = (int(resolution[0]), int(resolution[1]))
         self.points_drawn = 0
@@ -250,7 +266,8 @@ class PointRenderer:
         self.lod: float | None = LOD_POINTS_PER_PIXEL
         self._chunk_counts = cloud.chunk_counts
         self._chunk_area, self._chunk_axis_area = cloud.chunk_area()
-        if method == "compute":
+        self._cpu = CpuSplatter(pts, surf, cloud.normal is not None, self.size) if method == "cpu" else None
+        if method != "points":
             w, h = self.size
             # per pixel: ~key, RGB9E5 colour, then (linear frames only) lux, depth
             self._pixels = [ctx.buffer(reserve=4 * w * h) for _ in range(4)]
@@ -270,7 +287,7 @@ class PointRenderer:
     # --- programs and targets ------------------------------------------------
     def _defines(self, display: bool) -> dict[str, object]:
         d: dict[str, object] = {"LOCAL": LOCAL, "PER_THREAD": PER_THREAD,
-                                "GROUPS_PER_CHUNK": self._groups_per_chunk if self.method == "compute" else 1,
+                                "GROUPS_PER_CHUNK": self._groups_per_chunk if self.method != "points" else 1,
                                 "DEPTH_TOL": f"{defaults.POINT_DEPTH_TOLERANCE:.6f}",
                                 "DEPTH_MANTISSA": defaults.POINT_DEPTH_KEY_MANTISSA_BITS,
                                 "FAST_PX": f"{defaults.POINT_FAST_SPLAT_PX:.6f}",
@@ -319,9 +336,9 @@ class PointRenderer:
         if name in prog:
             prog[name].value = value
 
-    def _uniforms(self, prog, view: View, exposure: float) -> None:
-        """Set the frame's uniforms that `prog` has (computed once per view and
-        exposure: a frame sets them on three programs)."""
+    def _uniform_dict(self, view: View, exposure: float) -> dict[str, object]:
+        """The frame's uniform values (computed once per view and exposure: a
+        frame sets them on several programs, and the cpu method reads them)."""
         # by identity: a View is frozen, and the reference held keeps its id unique
         if (self._uniform_view is not view or self._uniform_exposure != exposure
                 or self._uniform_values.get("max_half") != self.max_splat_px):
@@ -338,7 +355,11 @@ class PointRenderer:
                 "min_facing": float(defaults.COVER_MIN_FACING_COS), "depth_scale": float(scale),
                 "depth_offset": float(-np.log2(view.near) * scale)}
             self._uniform_view, self._uniform_exposure = view, exposure
-        for name, value in self._uniform_values.items():
+        return self._uniform_values
+
+    def _uniforms(self, prog, view: View, exposure: float) -> None:
+        """Set the frame's uniforms that `prog` has."""
+        for name, value in self._uniform_dict(view, exposure).items():
             self._set(prog, name, value)
 
     # --- drawing ---------------------------------------------------------------
@@ -348,7 +369,7 @@ class PointRenderer:
         if tuple(view.resolution) != self.size:
             raise InputError(f"view resolution {view.resolution} differs from the renderer's {self.size}")
         self._sky.use(0)
-        if self.method == "compute":
+        if self.method != "points":
             # always into the offscreen target: the resolve's fill pass stores
             # into its textures as images, which a window's framebuffer has not
             target = self._target(display)
@@ -415,16 +436,23 @@ class PointRenderer:
         packed resolve; blocks: (b, 2) uint32 from frame_blocks, b a whole
         number of workgroups' worth, b * BLOCK_POINTS <= PACKED_MAX_SLOTS."""
         keys = self._pixels[0]
-        keys.clear()
+        if self._cpu is not None:  # the cpu method: the single pass here, its keys uploaded
+            t = self._lap("cull_clear", t)
+            keys.write(self._cpu.keys(blocks, self._uniform_dict(view, exposure), defaults.POINT_FAST_SPLAT_PX,
+                                      MEDIUM_PX, defaults.POINT_KEY_DIST_BIAS))
+            t = self._lap("cpu_splat", t)
+        else:
+            keys.clear()
         keys.bind_to_storage_buffer(2)
-        t = self._lap("cull_clear", t)
+        if self._cpu is None:
+            t = self._lap("cull_clear", t)
         if len(blocks):
             self._write_work(blocks)  # before binding: bind ranges are the size at bind time
         self._pts.bind_to_storage_buffer(0)
         self._surf.bind_to_storage_buffer(1)
         self._work.bind_to_storage_buffer(4)
         self._lux.bind_to_storage_buffer(5)
-        if len(blocks):
+        if len(blocks) and self._cpu is None:
             self._large.write(np.array([0, 1, 1, 0], np.uint32).tobytes())
             self._large.bind_to_storage_buffer(8)
             prog = self._program("fast", False)
@@ -521,6 +549,6 @@ class PointRenderer:
             obj.release()
         for buf in (self._pts, self._surf, self._lux, self._sky):
             buf.release()
-        if self.method == "compute":
+        if self.method != "points":
             for buf in self._pixels + [self._work, self._large, self._cracks, self._fill_keys]:
                 buf.release()

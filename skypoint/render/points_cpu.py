@@ -1,0 +1,327 @@
+"""The single pass of the point rasteriser on the CPU (paper §4.3 playback):
+the packed keys of shaders/points_fast.glsl and points_large.glsl, computed
+by compiled loops over the frame's blocks, for the GL resolve to finish.
+
+Why: on Mesa's llvmpipe (no GPU) the compute shader runs on the same cores
+as these loops, but a SIMD row of its lanes runs every branch any lane
+takes and scatters its atomics lane by lane; here each point takes only its
+own branch and writes plain stores into a key buffer of its thread's own
+(the threads' buffers are merged by max, which is what atomicMax computes,
+so the keys are the same whatever the order). By bench/playback.py the
+pass takes about half llvmpipe's time on the boxes path. On a GPU the
+compute shader is far faster: PointRenderer's "auto" picks this only on
+software GL (skypoint.gl.context.is_software).
+
+The keys are those of shaders/points_key.glsl bit for bit where the float
+arithmetic agrees (here float64, there float32: a point whose depth lies
+within rounding of a step's edge may land one step off, ~0.17 % of its
+depth), so the resolve, the crack fill and every output are shared with
+the compute method.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from skypoint.jit import numba
+
+#: The frame's scalars, in the order _splat reads them from its `frame` array.
+_SCALARS = ("w", "h", "focal", "splat_k", "min_facing", "fast_px", "medium_px", "dist_bias",
+            "depth_scale", "depth_offset", "max_half", "has_normal")
+#: Blocks a thread takes in a row before the next thread's turn: near
+#: chunks (large splats) come in runs, and this spreads them over the threads.
+_STRIPE = 16
+
+
+@numba.njit(cache=True, inline="always")
+def _store(keys, p, q, slot):
+    """atomicMax of the complemented key (quantised depth q, slot) at pixel p."""
+    # in int64, then 32 bits: numba widens uint32 arithmetic, and a widened
+    # complement would compare above every stored key
+    key = np.uint32(0xFFFFFFFF - ((np.int64(q) << 20) | np.int64(slot)))
+    if key > keys[p]:
+        keys[p] = key
+
+
+@numba.njit(cache=True, inline="always")
+def _biased_key_q(d, dist, dist_bias, depth_scale, depth_offset):
+    """points_key.glsl's point_key depth step (before truncation)."""
+    biased = d * (1.0 + dist_bias * dist / (dist + 0.5))
+    return min(max(np.log2(biased) * depth_scale + depth_offset, 0.0), 4094.0)
+
+
+@numba.njit(cache=True)
+def _large(keys, slot, x, y, z, ux, uy, uz, vx, vy, vz, px, py, d0, cx, cy, vp, rb, eye, f):
+    """points_large.glsl for one point with normals: every pixel of the
+    ellipse's screen box (reach clipped to max_half) whose centre ray meets
+    it, keyed at the hit's depth. Per pixel the ray test as there, with the
+    ray's dot products stepped along the row."""
+    w, h = int(f[0]), int(f[1])
+    dist_bias, depth_scale, depth_offset, max_half = f[7], f[8], f[9], f[10]
+    ru = max(np.sqrt(ux * ux + uy * uy + uz * uz), 1e-6)
+    rv = max(np.sqrt(vx * vx + vy * vy + vz * vz), 1e-6)
+    # unit axes and normal (points_splat.glsl's unpack_surfel)
+    sux, suy, suz = ux / ru, uy / ru, uz / ru
+    svx, svy, svz = vx / rv, vy / rv, vz / rv
+    nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+    nl = max(np.sqrt(nx * nx + ny * ny + nz * nz), 1e-30)
+    nx, ny, nz = nx / nl, ny / nl, nz / nl
+    # screen half-extent of the ellipse, linearised at its centre
+    tx, ty = 0.5 * w / d0, -0.5 * h / d0
+    cux = vp[0, 0] * ux + vp[0, 1] * uy + vp[0, 2] * uz
+    cuy = vp[1, 0] * ux + vp[1, 1] * uy + vp[1, 2] * uz
+    cuw = vp[3, 0] * ux + vp[3, 1] * uy + vp[3, 2] * uz
+    cvx = vp[0, 0] * vx + vp[0, 1] * vy + vp[0, 2] * vz
+    cvy = vp[1, 0] * vx + vp[1, 1] * vy + vp[1, 2] * vz
+    cvw = vp[3, 0] * vx + vp[3, 1] * vy + vp[3, 2] * vz
+    dux, duy = (cux - cx * cuw / d0) * tx, (cuy - cy * cuw / d0) * ty
+    dvx, dvy = (cvx - cx * cvw / d0) * tx, (cvy - cy * cvw / d0) * ty
+    ex = min(1.05 * np.sqrt(dux * dux + dvx * dvx), max_half)
+    ey = min(1.05 * np.sqrt(duy * duy + dvy * dvy), max_half)
+    lox, loy = max(int(np.ceil(px - ex - 0.5)), 0), max(int(np.ceil(py - ey - 0.5)), 0)
+    hix, hiy = min(int(np.floor(px + ex - 0.5)) + 1, w), min(int(np.floor(py + ey - 0.5)) + 1, h)
+    # the pixel ray dir(x, y) = ray0 + x ray_x + y ray_y; its dots with n, u, v
+    rxx, rxy, rxz = rb[0, 0] * (2.0 / w), rb[0, 1] * (2.0 / w), rb[0, 2] * (2.0 / w)
+    ryx, ryy, ryz = rb[1, 0] * (-2.0 / h), rb[1, 1] * (-2.0 / h), rb[1, 2] * (-2.0 / h)
+    r0x = rb[2, 0] + rb[0, 0] * (1.0 / w - 1.0) + rb[1, 0] * (1.0 - 1.0 / h)
+    r0y = rb[2, 1] + rb[0, 1] * (1.0 / w - 1.0) + rb[1, 1] * (1.0 - 1.0 / h)
+    r0z = rb[2, 2] + rb[0, 2] * (1.0 / w - 1.0) + rb[1, 2] * (1.0 - 1.0 / h)
+    relx, rely, relz = x - eye[0], y - eye[1], z - eye[2]
+    c_n = relx * nx + rely * ny + relz * nz
+    c_u = relx * sux + rely * suy + relz * suz
+    c_v = relx * svx + rely * svy + relz * svz
+    gx_n, gx_u, gx_v = rxx * nx + rxy * ny + rxz * nz, rxx * sux + rxy * suy + rxz * suz, rxx * svx + rxy * svy + rxz * svz
+    gy_n, gy_u, gy_v = ryx * nx + ryy * ny + ryz * nz, ryx * sux + ryy * suy + ryz * suz, ryx * svx + ryy * svy + ryz * svz
+    a_n = r0x * nx + r0y * ny + r0z * nz + lox * gx_n + loy * gy_n
+    a_u = r0x * sux + r0y * suy + r0z * suz + lox * gx_u + loy * gy_u
+    a_v = r0x * svx + r0y * svy + r0z * svz + lox * gx_v + loy * gy_v
+    inv_ru, inv_rv = 1.0 / ru, 1.0 / rv
+    for yy in range(loy, hiy):
+        # the row's span of the ellipse (points_large.glsl: a quadratic in t)
+        x0, x1 = lox, hix
+        l0u, l0v = (c_n * a_u - c_u * a_n) * inv_ru, (c_n * a_v - c_v * a_n) * inv_rv
+        l1u, l1v = (c_n * gx_u - c_u * gx_n) * inv_ru, (c_n * gx_v - c_v * gx_n) * inv_rv
+        qa = l1u * l1u + l1v * l1v - gx_n * gx_n
+        qb = 2.0 * (l0u * l1u + l0v * l1v - a_n * gx_n)
+        qc = l0u * l0u + l0v * l0v - a_n * a_n
+        disc = qb * qb - 4.0 * qa * qc
+        if qa > 1e-12:
+            if disc < 0.0:
+                x0 = hix
+            else:
+                root = np.sqrt(disc)
+                x0 = max(lox, lox + int(np.floor((-qb - root) / (2.0 * qa))))
+                x1 = min(hix, lox + int(np.ceil((-qb + root) / (2.0 * qa))) + 1)
+        for xx in range(x0, x1):
+            g_n = a_n + (xx - lox) * gx_n
+            if abs(g_n) < 1e-8:
+                continue
+            d = c_n / g_n
+            e_u = (d * (a_u + (xx - lox) * gx_u) - c_u) * inv_ru
+            e_v = (d * (a_v + (xx - lox) * gx_v) - c_v) * inv_rv
+            if e_u * e_u + e_v * e_v > 1.0 or d <= 0.0:
+                continue
+            ox, oy = xx + 0.5 - px, yy + 0.5 - py
+            q = _biased_key_q(d, np.sqrt(ox * ox + oy * oy), dist_bias, depth_scale, depth_offset)
+            _store(keys, yy * w + xx, q, slot)
+        a_n += gy_n
+        a_u += gy_u
+        a_v += gy_v
+
+
+@numba.njit(cache=True)
+def _square(keys, slot, r, px, py, d0, f):
+    """points_large.glsl without normals: a facing square, at least the
+    pixel the point is in, keyed at its centre's depth."""
+    w, h = int(f[0]), int(f[1])
+    splat_k, dist_bias, depth_scale, depth_offset, max_half = f[3], f[7], f[8], f[9], f[10]
+    half = 0.5 * min(max(np.floor(splat_k * r / d0 + 0.5), 1.0), 2.0 * max_half)
+    lox, loy = max(int(np.ceil(px - half - 0.5)), 0), max(int(np.ceil(py - half - 0.5)), 0)
+    hix, hiy = min(int(np.floor(px + half - 0.5)) + 1, w), min(int(np.floor(py + half - 0.5)) + 1, h)
+    fx, fy = int(np.floor(px)), int(np.floor(py))
+    lox, loy = max(min(lox, fx), 0), max(min(loy, fy), 0)
+    hix, hiy = min(max(hix, fx + 1), w), min(max(hiy, fy + 1), h)
+    for yy in range(loy, hiy):
+        for xx in range(lox, hix):
+            ox, oy = xx + 0.5 - px, yy + 0.5 - py
+            q = _biased_key_q(d0, np.sqrt(ox * ox + oy * oy), dist_bias, depth_scale, depth_offset)
+            _store(keys, yy * w + xx, q, slot)
+
+
+@numba.njit(cache=True, inline="always")
+def _pixel(keys, slot, px, py, q0, f):
+    """points_fast.glsl's fast path: the pixel the centre px, py is in, at
+    depth step q0 (log2 depth, scaled) lengthened by the distance bias."""
+    w, h, dist_bias, depth_scale = int(f[0]), int(f[1]), f[7], f[8]
+    ix, iy = int(np.floor(px)), int(np.floor(py))
+    if 0 <= ix < w and 0 <= iy < h:
+        ox, oy = ix + 0.5 - px, iy + 0.5 - py
+        dist = np.sqrt(ox * ox + oy * oy)
+        e = dist_bias * dist / (dist + 0.5)
+        _store(keys, iy * w + ix, min(max(q0 + depth_scale * 1.4426950 * (e - 0.5 * e * e), 0.0), 4094.0), slot)
+
+
+@numba.njit(cache=True, inline="always")
+def _medium(keys, slot, px, py, q0, a00, a01, a10, a11, wgu, wgv, extx, exty, f):
+    """points_fast.glsl's medium splat: the pixels of its box (reach extx,
+    exty) whose centres map into the unit disc by the inverse (a00 a01;
+    a10 a11) of its ellipse's 2x2 map, the depth linearised by wgu, wgv."""
+    w, h, dist_bias, depth_scale = int(f[0]), int(f[1]), f[7], f[8]
+    lox, loy = max(int(np.ceil(px - extx - 0.5)), 0), max(int(np.ceil(py - exty - 0.5)), 0)
+    hix, hiy = min(int(np.floor(px + extx - 0.5)), w - 1), min(int(np.floor(py + exty - 0.5)), h - 1)
+    for yy in range(loy, hiy + 1):
+        oy = yy + 0.5 - py
+        for xx in range(lox, hix + 1):
+            ox = xx + 0.5 - px
+            a, b = a00 * ox + a01 * oy, a10 * ox + a11 * oy
+            if a * a + b * b > 1.0:
+                continue
+            dist = np.sqrt(ox * ox + oy * oy)
+            # relative depth change; log2(1 + e) to second order
+            e = (1.0 + a * wgu + b * wgv) * (1.0 + dist_bias * dist / (dist + 0.5)) - 1.0
+            _store(keys, yy * w + xx, min(max(q0 + depth_scale * 1.4426950 * (e - 0.5 * e * e), 0.0), 4094.0), slot)
+
+
+@numba.njit(parallel=True, cache=True, fastmath=True, boundscheck=False)
+def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
+    """Every slot of the frame's blocks into its thread's row of keys (T, w h)
+    (cleared here): points_fast.glsl's fast and medium splats, the large ones
+    as points_large.glsl. soa: (9, n) float32 x, y, z, U, V (with normals)
+    or (4, n) x, y, z and the square's half side (without).
+
+    With normals a block takes two loops: the first classifies each point
+    and sets up its splat without branches (skipped: 0, its pixel: 1,
+    medium: 2, large: 3), the second draws; by bench/playback.py's
+    workload ~25 % faster than one loop branching per point."""
+    w, h = int(f[0]), int(f[1])
+    focal, splat_k, min_facing, fast_px, medium_px = f[2], f[3], f[4], f[5], f[6]
+    dist_bias, depth_scale, depth_offset, max_half, has_normal = f[7], f[8], f[9], f[10], f[11] != 0.0
+    n_threads, n_blocks = keys.shape[0], blocks.shape[0]
+    m00, m01, m02, m03 = vp[0, 0], vp[0, 1], vp[0, 2], vp[0, 3]
+    m10, m11, m12, m13 = vp[1, 0], vp[1, 1], vp[1, 2], vp[1, 3]
+    m20, m21, m22, m23 = vp[2, 0], vp[2, 1], vp[2, 2], vp[2, 3]
+    m30, m31, m32, m33 = vp[3, 0], vp[3, 1], vp[3, 2], vp[3, 3]
+    r00, r01, r02, r10, r11, r12 = rb[0, 0], rb[0, 1], rb[0, 2], rb[1, 0], rb[1, 1], rb[1, 2]
+    r20, r21, r22 = rb[2, 0], rb[2, 1], rb[2, 2]
+    # min_facing < 0: back-facing beyond the margin is dn < 0 and dn^2 > min_facing^2 |n|^2 |e|^2
+    facing2, fast2, medium2 = min_facing * min_facing, fast_px * fast_px, medium_px * medium_px
+    for t in numba.prange(n_threads):
+        out = keys[t]
+        out[:] = 0
+        setup = np.empty((13, 64))  # per point of a block: px, py, d, inverse map, wg, ext, clip x, y
+        kind = np.empty(64, np.int32)
+        for stripe in range(t * _STRIPE, n_blocks, n_threads * _STRIPE):
+            for b in range(stripe, min(stripe + _STRIPE, n_blocks)):
+                first, count, g = blocks[b, 0], blocks[b, 1] & 0xFFFF, grow[b]
+                if not has_normal:
+                    for k in range(count):
+                        i, slot = first + k, b * 64 + k
+                        x, y, z = soa[0, i], soa[1, i], soa[2, i]
+                        cx = m00 * x + m01 * y + m02 * z + m03
+                        cy = m10 * x + m11 * y + m12 * z + m13
+                        cz = m20 * x + m21 * y + m22 * z + m23
+                        d = m30 * x + m31 * y + m32 * z + m33
+                        if d <= 0.0 or cz < -d or cz > d:
+                            continue
+                        px, py = (cx / d * 0.5 + 0.5) * w, (0.5 - cy / d * 0.5) * h
+                        if px < -max_half or py < -max_half or px > w + max_half or py > h + max_half:
+                            continue
+                        r = soa[3, i] * g
+                        if splat_k * r < 1.5 * d:  # the square rounds to 1 px
+                            _pixel(out, slot, px, py, np.log2(d) * depth_scale + depth_offset, f)
+                        else:
+                            _square(out, slot, r, px, py, d, f)
+                    continue
+                for k in range(count):
+                    i = first + k
+                    x, y, z = soa[0, i], soa[1, i], soa[2, i]
+                    cx = m00 * x + m01 * y + m02 * z + m03
+                    cy = m10 * x + m11 * y + m12 * z + m13
+                    cz = m20 * x + m21 * y + m22 * z + m23
+                    d = m30 * x + m31 * y + m32 * z + m33
+                    inv_d = 1.0 / d
+                    ndx, ndy = cx * inv_d, cy * inv_d
+                    px, py = (ndx * 0.5 + 0.5) * w, (0.5 - ndy * 0.5) * h
+                    inside = ((d > 0.0) & (cz >= -d) & (cz <= d) & (px >= -max_half) & (py >= -max_half)
+                              & (px <= w + max_half) & (py <= h + max_half))
+                    ux, uy, uz = soa[3, i] * g, soa[4, i] * g, soa[5, i] * g
+                    vx, vy, vz = soa[6, i] * g, soa[7, i] * g, soa[8, i] * g
+                    nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+                    ex, ey, ez = eye[0] - x, eye[1] - y, eye[2] - z
+                    dn = nx * ex + ny * ey + nz * ez
+                    back = (dn < 0.0) & (dn * dn > facing2 * (nx * nx + ny * ny + nz * nz) * (ex * ex + ey * ey + ez * ez))
+                    # the bounding sphere, stretched off-axis by <= 1 / cos^2, under fast_px
+                    rx, ry, rz = ndx * r00 + ndy * r10 + r20, ndx * r01 + ndy * r11 + r21, ndx * r02 + ndy * r12 + r22
+                    s = focal * (rx * rx + ry * ry + rz * rz)
+                    fast = max(ux * ux + uy * uy + uz * uz, vx * vx + vy * vy + vz * vz) * s * s < fast2 * d * d
+                    # the ellipse's 2x2 map from its unit disc to pixels
+                    tx, ty = 0.5 * w * inv_d, -0.5 * h * inv_d
+                    cuw, cvw = m30 * ux + m31 * uy + m32 * uz, m30 * vx + m31 * vy + m32 * vz
+                    dux = (m00 * ux + m01 * uy + m02 * uz - ndx * cuw) * tx
+                    duy = (m10 * ux + m11 * uy + m12 * uz - ndy * cuw) * ty
+                    dvx = (m00 * vx + m01 * vy + m02 * vz - ndx * cvw) * tx
+                    dvy = (m10 * vx + m11 * vy + m12 * vz - ndy * cvw) * ty
+                    ext2x, ext2y = 1.1025 * (dux * dux + dvx * dvx), 1.1025 * (duy * duy + dvy * dvy)
+                    det = dux * dvy - dvx * duy
+                    small = (ext2x <= medium2) & (ext2y <= medium2)
+                    one = fast | (small & (abs(det) <= 1e-4))  # an edge-on sliver: its pixel
+                    kind[k] = np.int32(inside & ~back) * (np.int32(one) + np.int32(~one) * (np.int32(2) + np.int32(~small)))
+                    inv_det = 1.0 / det
+                    setup[0, k], setup[1, k], setup[2, k] = px, py, d
+                    setup[3, k], setup[4, k] = dvy * inv_det, -dvx * inv_det
+                    setup[5, k], setup[6, k] = -duy * inv_det, dux * inv_det
+                    setup[7, k], setup[8, k] = cuw * inv_d, cvw * inv_d
+                    setup[9, k], setup[10, k] = np.sqrt(ext2x), np.sqrt(ext2y)
+                    setup[11, k], setup[12, k] = cx, cy
+                for k in range(count):
+                    c = kind[k]
+                    if c == 0:
+                        continue
+                    slot, px, py, d = b * 64 + k, setup[0, k], setup[1, k], setup[2, k]
+                    if c == 3:
+                        i = first + k
+                        _large(out, slot, soa[0, i], soa[1, i], soa[2, i], soa[3, i] * g, soa[4, i] * g, soa[5, i] * g,
+                               soa[6, i] * g, soa[7, i] * g, soa[8, i] * g, px, py, d, setup[11, k], setup[12, k],
+                               vp, rb, eye, f)
+                        continue
+                    q0 = np.log2(d) * depth_scale + depth_offset
+                    if c == 2:
+                        _medium(out, slot, px, py, q0, setup[3, k], setup[4, k], setup[5, k], setup[6, k],
+                                setup[7, k], setup[8, k], setup[9, k], setup[10, k], f)
+                    else:
+                        _pixel(out, slot, px, py, q0, f)
+
+
+class CpuSplatter:
+    """The packed keys of one frame on the CPU, for one PointCloud's points as
+    PointRenderer packs them (pack_points: the same half-float surfels)."""
+
+    def __init__(self, pts: np.ndarray, surf: np.ndarray, has_normal: bool, size: tuple[int, int]):
+        halves = np.ascontiguousarray(surf[:, :3]).view(np.float16).astype(np.float32)
+        # (9, n) or (4, n) float32: x, y, z, then U, V or the square's half side
+        self.soa = np.ascontiguousarray(np.concatenate(
+            [pts[:, :3].view(np.float32).T, (halves[:, :6] if has_normal else halves[:, :1]).T]))
+        self.has_normal = has_normal
+        self.size = size
+        threads = numba.get_num_threads()
+        self._keys = np.zeros((threads, size[0] * size[1]), np.uint32)
+        self._out = np.zeros(size[0] * size[1], np.uint32)
+
+    def keys(self, blocks: np.ndarray, uniforms: dict, fast_px: float, medium_px: float,
+             dist_bias: float) -> np.ndarray:
+        """(w h,) uint32 complemented keys (row 0 = top) of the frame's blocks
+        (frame_blocks) under PointRenderer's uniform values."""
+        w, h = self.size
+        vals = {"w": w, "h": h, "focal": uniforms["focal"], "splat_k": uniforms["splat_k"],
+                "min_facing": uniforms["min_facing"], "fast_px": fast_px, "medium_px": medium_px,
+                "dist_bias": dist_bias, "depth_scale": uniforms["depth_scale"],
+                "depth_offset": uniforms["depth_offset"], "max_half": uniforms["max_half"],
+                "has_normal": float(self.has_normal)}
+        f = np.array([vals[k] for k in _SCALARS], np.float64)
+        vp = np.asarray(uniforms["view_proj"], np.float64).reshape(4, 4).T  # back to row-major
+        rb = np.asarray(uniforms["ray_basis"], np.float64).reshape(3, 3)
+        eye = np.asarray(uniforms["eye"], np.float64)
+        grow = (blocks[:, 1] >> 16).astype(np.uint16).view(np.float16).astype(np.float64)
+        _splat(blocks, grow, self.soa, vp, rb, eye, f, self._keys)
+        if self._keys.shape[0] == 1:
+            return self._keys[0]
+        return np.maximum.reduce(self._keys, axis=0, out=self._out)
