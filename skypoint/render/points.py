@@ -58,7 +58,7 @@ import numpy as np
 from skypoint import defaults
 from skypoint.errors import InputError
 from skypoint.render.points_cloud import PointCloud
-from skypoint.render.points_cpu import CpuSplatter
+from skypoint.render.points_cpu import CpuSplatter, resolve_srgb, srgb_colours
 from skypoint.render.points_view import View, lod_chunks
 
 METHODS = ("compute", "cpu", "points")
@@ -255,6 +255,13 @@ class PointRenderer:
         self._surf = ctx.buffer(surf.tobytes() or bytes(16))
         self._lux = ctx.buffer(lux.tobytes() or bytes(16))
         cube = sky_cube(sky_table)
+        #: the cpu method's display frames: the packed colours and sky faces
+        #: its resolve reads, and the last such frame (h, w, 4), else None
+        self._cpu_colour = np.ascontiguousarray(pts[:, 3]) if method == "cpu" else None
+        self._cpu_cube = cube if method == "cpu" else None
+        self._cpu_image: np.ndarray | None = None
+        self._cpu_srgb = np.zeros(len(pts) if method == "cpu" else 0, np.uint32)  # srgb_colours at:
+        self._cpu_srgb_exposure: float | None = None
         self._sky = ctx.texture_cube(cube.shape[1:3][::-1], 3, cube.tobytes(), dtype="f4")
         self._programs: dict[tuple[str, bool], object] = {}
         self._uniform_view: View | None = None  # the view (and exposure) _uniform_values are for
@@ -394,6 +401,7 @@ class PointRenderer:
 
     def _draw_compute(self, view: View, exposure: float, display: bool) -> None:
         t = self._lap("before", time.perf_counter())
+        self._cpu_image = None
         starts = self.cloud.chunk_start
         chunks, drawn = lod_chunks(self.cloud.chunk_bounds, self._chunk_counts, self._chunk_area,
                                    self._chunk_axis_area, view, self.lod, BLOCK_POINTS)
@@ -436,11 +444,25 @@ class PointRenderer:
         packed resolve; blocks: (b, 2) uint32 from frame_blocks, b a whole
         number of workgroups' worth, b * BLOCK_POINTS <= PACKED_MAX_SLOTS."""
         keys = self._pixels[0]
-        if self._cpu is not None:  # the cpu method: the single pass here, its keys uploaded
+        if self._cpu is not None:  # the cpu method: the single pass here
             t = self._lap("cull_clear", t)
-            keys.write(self._cpu.keys(blocks, self._uniform_dict(view, exposure), defaults.POINT_FAST_SPLAT_PX,
-                                      MEDIUM_PX, defaults.POINT_KEY_DIST_BIAS))
+            uniforms = self._uniform_dict(view, exposure)
+            cpu_keys = self._cpu.keys(blocks, uniforms, defaults.POINT_FAST_SPLAT_PX, MEDIUM_PX,
+                                      defaults.POINT_KEY_DIST_BIAS)
             t = self._lap("cpu_splat", t)
+            if display:  # and the resolve: the frame goes up as a texture
+                if self._cpu_srgb_exposure != exposure:
+                    srgb_colours(self._cpu_colour, float(exposure), self._cpu_srgb)
+                    self._cpu_srgb_exposure = exposure
+                image = resolve_srgb(cpu_keys, blocks, self._cpu_colour, self._cpu_srgb, exposure, self._cpu_cube,
+                                     view.ray_basis(), self.size, uniforms["depth_scale"],
+                                     defaults.HOLE_FILL_NEIGHBOURS, defaults.POINT_DEPTH_TOLERANCE)
+                t = self._lap("cpu_resolve", t)
+                self._target(True).color_attachments[0].write(np.ascontiguousarray(image[::-1]).tobytes())
+                self._cpu_image = image
+                self._lap("upload", t)
+                return
+            keys.write(cpu_keys)  # linear frames: the GL resolve
         else:
             keys.clear()
         keys.bind_to_storage_buffer(2)
@@ -521,6 +543,8 @@ class PointRenderer:
     def render_srgb(self, view: View, exposure: float) -> np.ndarray:
         """(h, w, 3) uint8 sRGB frame, top row first (the window's image)."""
         self.draw(view, exposure, display=True)
+        if self._cpu_image is not None:  # the cpu method's frame, as uploaded
+            return np.ascontiguousarray(self._cpu_image[..., :3])
         w, h = self.size
         data = np.frombuffer(self._target(True).read(components=3, alignment=1), np.uint8)
         return np.ascontiguousarray(data.reshape(h, w, 3)[::-1])

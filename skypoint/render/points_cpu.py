@@ -325,3 +325,220 @@ class CpuSplatter:
         if self._keys.shape[0] == 1:
             return self._keys[0]
         return np.maximum.reduce(self._keys, axis=0, out=self._out)
+
+
+# --- the resolve of display frames ---------------------------------------------
+# points_resolve.glsl's packed resolve and its crack fill for DISPLAY frames,
+# here too: on llvmpipe the fullscreen pass and the fill's three dispatches
+# cost more than the single pass above (bench/playback.py's stages).
+
+
+@numba.njit(cache=True, inline="always")
+def _rgb9e5(c):
+    """points_rgb9e5.glsl's decode_rgb9e5: (r, g, b) of packed colour c."""
+    scale = 2.0 ** (float(c >> np.uint32(27)) - 24.0)
+    return (float(c & np.uint32(511)) * scale, float((c >> np.uint32(9)) & np.uint32(511)) * scale,
+            float((c >> np.uint32(18)) & np.uint32(511)) * scale)
+
+
+@numba.njit(cache=True, inline="always")
+def _srgb8(c):
+    """points_sky.glsl's fast_srgb of display-linear c, as GL stores it into
+    an 8-bit unorm target (rounded)."""
+    c = min(max(c, 0.0), 1.0)
+    if c < 0.0031308:
+        v = 12.92 * c
+    else:
+        s1 = np.sqrt(c)
+        s2 = np.sqrt(s1)
+        v = 0.6423819242 * s1 + 0.7120918456 * s2 - 0.3368622549 * np.sqrt(s2) - 0.0175683630 * c
+    return np.uint8(int(min(max(v, 0.0), 1.0) * 255.0 + 0.5))
+
+
+@numba.njit(cache=True, inline="always")
+def _sky(cube, dx, dy, dz):
+    """The cube map sky (skypoint.render.points.sky_cube's faces) towards
+    (dx, dy, dz), (r, g, b): GL's face selection (OpenGL 4.5 table 8.19)
+    and bilinear filter within the face, clamped at its edges."""
+    ax, ay, az = abs(dx), abs(dy), abs(dz)
+    if ax >= ay and ax >= az:
+        fi, ma, sc, tc = (0, ax, -dz, -dy) if dx >= 0.0 else (1, ax, dz, -dy)
+    elif ay >= az:
+        fi, ma, sc, tc = (2, ay, dx, dz) if dy >= 0.0 else (3, ay, dx, -dz)
+    else:
+        fi, ma, sc, tc = (4, az, dx, -dy) if dz >= 0.0 else (5, az, -dx, -dy)
+    f = cube.shape[1]
+    u = (sc / ma + 1.0) * 0.5 * f - 0.5
+    v = (tc / ma + 1.0) * 0.5 * f - 0.5
+    u0, v0 = int(np.floor(u)), int(np.floor(v))
+    fu, fv = u - u0, v - v0
+    ua, ub = min(max(u0, 0), f - 1), min(max(u0 + 1, 0), f - 1)
+    va, vb = min(max(v0, 0), f - 1), min(max(v0 + 1, 0), f - 1)
+    w00, w01, w10, w11 = (1.0 - fu) * (1.0 - fv), fu * (1.0 - fv), (1.0 - fu) * fv, fu * fv
+    r = w00 * cube[fi, va, ua, 0] + w01 * cube[fi, va, ub, 0] + w10 * cube[fi, vb, ua, 0] + w11 * cube[fi, vb, ub, 0]
+    g = w00 * cube[fi, va, ua, 1] + w01 * cube[fi, va, ub, 1] + w10 * cube[fi, vb, ua, 1] + w11 * cube[fi, vb, ub, 1]
+    b = w00 * cube[fi, va, ua, 2] + w01 * cube[fi, va, ub, 2] + w10 * cube[fi, vb, ua, 2] + w11 * cube[fi, vb, ub, 2]
+    return r, g, b
+
+
+@numba.njit(cache=True, inline="always")
+def _winner(k, blocks):
+    """Index of the point holding stored (complemented) key k."""
+    slot = (~k) & np.uint32(0xFFFFF)
+    return blocks[slot >> np.uint32(6), 0] + (slot & np.uint32(63))
+
+
+@numba.njit(cache=True)
+def _fill(keys, blocks, colour, exposure, w, h, p, fill_min, log_tol, out_rgb):
+    """points_resolve.glsl's fill of empty pixel p: whether it is a crack (at
+    least fill_min of its 8 neighbours covered), its value (the mean of the
+    neighbours within log_tol, in key steps, of the nearest) into out_rgb,
+    and the nearest neighbour's key (the first in scan order at the least
+    depth step). The key's depth step stands for its depth bucket: both
+    are monotone in the depth, so the comparisons are the same."""
+    x, y = p % w, p // w
+    covered, nearest_q, nearest_key = 0, 1 << 30, np.uint32(0)
+    for dy in range(-1, 2):
+        for dx in range(-1, 2):
+            qx, qy = x + dx, y + dy
+            if (dx == 0 and dy == 0) or qx < 0 or qy < 0 or qx >= w or qy >= h:
+                continue
+            k = keys[qy * w + qx]
+            if k == 0:
+                continue
+            covered += 1
+            q = int((~k) >> np.uint32(20))
+            if q < nearest_q:
+                nearest_q, nearest_key = q, k
+    if covered < fill_min:
+        return False, nearest_key
+    m, r, g, b = 0.0, 0.0, 0.0, 0.0
+    for dy in range(-1, 2):
+        for dx in range(-1, 2):
+            qx, qy = x + dx, y + dy
+            if qx < 0 or qy < 0 or qx >= w or qy >= h:
+                continue
+            k = keys[qy * w + qx]
+            if k == 0 or int((~k) >> np.uint32(20)) - nearest_q > log_tol:
+                continue
+            cr, cg, cb = _rgb9e5(colour[_winner(k, blocks)])
+            r, g, b, m = r + cr, g + cg, b + cb, m + 1.0
+    out_rgb[0], out_rgb[1], out_rgb[2] = r / m * exposure, g / m * exposure, b / m * exposure
+    return True, nearest_key
+
+
+#: Display-linear values per step of the sky's sRGB table (srgb_table).
+_SRGB_STEPS = 65535
+
+
+def srgb_table() -> np.ndarray:
+    """(_SRGB_STEPS + 1,) uint8: _srgb8 of each step c / _SRGB_STEPS, for
+    the sky's pixels (a step moves the 8-bit value by <= 0.05 of a level)."""
+    return _srgb_table(_SRGB_STEPS)
+
+
+@numba.njit(cache=True)
+def _srgb_table(steps):
+    out = np.empty(steps + 1, np.uint8)
+    for i in range(steps + 1):
+        out[i] = _srgb8(i / steps)
+    return out
+
+
+@numba.njit(cache=True, inline="always")
+def _srgb_lut(lut, r, g, b):
+    """RGBA word (alpha 255) of display-linear (r, g, b) by the table."""
+    n = len(lut) - 1
+    ir = int(min(max(r, 0.0), 1.0) * n + 0.5)
+    ig = int(min(max(g, 0.0), 1.0) * n + 0.5)
+    ib = int(min(max(b, 0.0), 1.0) * n + 0.5)
+    return (np.uint32(lut[ir]) | (np.uint32(lut[ig]) << np.uint32(8)) | (np.uint32(lut[ib]) << np.uint32(16))
+            | np.uint32(0xFF000000))
+
+
+@numba.njit(parallel=True, cache=True, fastmath=True, boundscheck=False)
+def srgb_colours(colour, exposure, out):
+    """out (n,) uint32: each RGB9E5 colour x exposure as GL's 8-bit sRGB
+    target holds it (r | g << 8 | b << 16 | 255 << 24): the display
+    resolve's per-pixel work becomes one load, for as long as the exposure
+    holds."""
+    for i in numba.prange(len(colour)):
+        r, g, b = _rgb9e5(colour[i])
+        out[i] = (np.uint32(_srgb8(r * exposure)) | (np.uint32(_srgb8(g * exposure)) << np.uint32(8))
+                  | (np.uint32(_srgb8(b * exposure)) << np.uint32(16)) | np.uint32(0xFF000000))
+
+
+@numba.njit(parallel=True, cache=True, fastmath=True, boundscheck=False)
+def _resolve_rows(keys, blocks, srgb, exposure, cube, lut, rb, image, candidate, n_threads):
+    """Covered pixels show their winner's colour (srgb: srgb_colours'),
+    empty ones the sky; an empty one with a covered edge neighbour is
+    marked a crack candidate. image: (h, w) uint32 RGBA. The rows are
+    dealt out to the n_threads threads in turn: the sky, whose pixels cost
+    ~10 times a covered one's, is a band."""
+    h, w = image.shape[0], image.shape[1]
+    for t in numba.prange(n_threads):
+        for y in range(t, h, n_threads):
+            ndy = 1.0 - (y + 0.5) / h * 2.0
+            for x in range(w):
+                p = y * w + x
+                k = keys[p]
+                candidate[p] = False
+                if k != 0:
+                    image[y, x] = srgb[_winner(k, blocks)]
+                    continue
+                ndx = (x + 0.5) / w * 2.0 - 1.0
+                r, g, b = _sky(cube, ndx * rb[0, 0] + ndy * rb[1, 0] + rb[2, 0],
+                               ndx * rb[0, 1] + ndy * rb[1, 1] + rb[2, 1], ndx * rb[0, 2] + ndy * rb[1, 2] + rb[2, 2])
+                image[y, x] = _srgb_lut(lut, r * exposure, g * exposure, b * exposure)
+                ax, bx, ay, by = max(x - 1, 0), min(x + 1, w - 1), max(y - 1, 0), min(y + 1, h - 1)
+                candidate[p] = (keys[y * w + ax] | keys[y * w + bx] | keys[ay * w + x] | keys[by * w + x]) != 0
+
+
+@numba.njit(cache=True)
+def _fill_cracks(keys, blocks, colour, exposure, image, candidate, fill_min, log_tol):
+    """The fill pass, twice (points_resolve.glsl's stages 1-3): fill the
+    candidates, give each filled one its nearest neighbour's key, fill the
+    ones still empty from those."""
+    h, w = image.shape[0], image.shape[1]
+    cracks = np.flatnonzero(candidate)
+    rgb = np.empty(3)
+    taken = np.zeros(len(cracks), np.uint32)
+    for stage in range(2):
+        for j in range(len(cracks)):
+            p = cracks[j]
+            if stage == 1 and keys[p] != 0:
+                continue  # filled by the first
+            filled, key = _fill(keys, blocks, colour, exposure, w, h, p, fill_min, log_tol, rgb)
+            if filled:
+                image[p // w, p % w] = (np.uint32(_srgb8(rgb[0])) | (np.uint32(_srgb8(rgb[1])) << np.uint32(8))
+                                        | (np.uint32(_srgb8(rgb[2])) << np.uint32(16)) | np.uint32(0xFF000000))
+                taken[j] = key
+        if stage == 0:
+            for j in range(len(cracks)):
+                if taken[j] != 0:
+                    keys[cracks[j]] = taken[j]
+
+
+_LUT = srgb_table()
+
+
+def resolve_srgb(keys: np.ndarray, blocks: np.ndarray, colour: np.ndarray, srgb: np.ndarray, exposure: float,
+                 cube: np.ndarray, ray_basis: np.ndarray, size: tuple[int, int], depth_scale: float,
+                 fill_min: int, depth_tol: float) -> np.ndarray:
+    """(h, w, 4) uint8 sRGB frame (row 0 = top, alpha 255) of the packed keys
+    (w h,) uint32, which the crack fill's second round overwrites (its
+    fills take their nearest neighbour's key): points_resolve.glsl's packed
+    DISPLAY resolve and fill pass. colour: (n,) uint32 RGB9E5, srgb: the
+    same at this exposure (srgb_colours); cube: (6, f, f, 3) float32 sky
+    faces (sky_cube); depth_tol: relative, as the shader's DEPTH_TOL, taken
+    here in key steps (depth_scale per octave)."""
+    w, h = size
+    image = np.empty((h, w), np.uint32)
+    candidate = np.empty(w * h, np.bool_)
+    rb = np.asarray(ray_basis, np.float64).reshape(3, 3)
+    _resolve_rows(keys, blocks, srgb, float(exposure), cube, _LUT, rb, image, candidate, numba.get_num_threads())
+    # the shader compares bucket depths d_k > d_nearest (1 + tol): here key
+    # steps, q_k - q_nearest > log2(1 + tol) depth_scale
+    log_tol = float(np.log2(1.0 + depth_tol) * depth_scale)
+    _fill_cracks(keys, blocks, colour, float(exposure), image, candidate, int(fill_min), log_tol)
+    return image.view(np.uint8).reshape(h, w, 4)
