@@ -126,10 +126,12 @@ def database_experiment(scene, sky, sky_toml, path, n_elements: int, db_path: Pa
                                                                   ((True, lod_cols), (False, full_cols),
                                                                    ("sampled", sampled_cols))})
     source = open_source(db_path, keys[True])
-    # best of 3 alternating runs each, so another process's load hits both alike
-    runs = [(benchmark(source, "compute"), benchmark(source, "points")) for _ in range(3)]
-    fast = max((f for f, _ in runs), key=lambda b: b["fps"])
-    naive = max((n for _, n in runs), key=lambda b: b["fps"])
+    # best of 3 alternating runs each, so another process's load hits all alike;
+    # "auto" is what play and export use (the cpu method on software GL)
+    runs = [(benchmark(source, "auto"), benchmark(source, "compute"), benchmark(source, "points")) for _ in range(3)]
+    fast = max((f for f, _, _ in runs), key=lambda b: b["fps"])
+    shader = max((c for _, c, _ in runs), key=lambda b: b["fps"])
+    naive = max((n for _, _, n in runs), key=lambda b: b["fps"])
     return {"points": rep.points, "acquire_s": rep.seconds.get("acquire", float("nan")),
             "colour_s": rep.seconds.get("colour", float("nan")), "preprocess_s": whole,
             "colour_nolod_s": full_colour, "colour_lod_speedup": full_colour / max(rep.seconds.get("colour", 1e-9), 1e-9),
@@ -140,7 +142,8 @@ def database_experiment(scene, sky, sky_toml, path, n_elements: int, db_path: Pa
             "colour_sampled_ref_err": reference["sampled"],
             "elements_used_lod": float(lod_cols["elements_used"].mean()),
             "elements_used_nolod": float(full_cols["elements_used"].mean()),
-            "playback_fps": fast["fps"], "playback_naive_fps": naive["fps"],
+            "playback_fps": fast["fps"], "playback_method": fast["method"], "playback_compute_fps": shader["fps"],
+            "playback_naive_fps": naive["fps"],
             "playback_ratio": fast["fps"] / naive["fps"], "db_bytes": os.path.getsize(db_path),
             "points_per_frame": per_frame, "_db_keys": keys}
 
@@ -288,7 +291,9 @@ ROWS = [("points", "points acquired", "{:,.0f}"), ("acquire_s", "acquisition (s)
         ("colour_nolod_ref_err", "sky lux from a converged reference¹, no LOD", "{:.2%}"),
         ("colour_lod_ref_err", "sky lux from a converged reference¹, LOD", "{:.2%}"),
         ("colour_sampled_ref_err", "sky lux from a converged reference¹, sampled-residual LOD", "{:.2%}"),
-        ("playback_fps", "point playback (fps)", "{:.1f}"), ("playback_naive_fps", "naive GL_POINTS (fps)", "{:.1f}"),
+        ("playback_fps", "point playback, play's default method (fps)", "{:.1f}"),
+        ("playback_compute_fps", "point playback, the compute shader (fps)", "{:.1f}"),
+        ("playback_naive_fps", "naive GL_POINTS (fps)", "{:.1f}"),
         ("playback_ratio", "playback / naive (×)", "{:.2f}"),
         ("rerender_s_per_frame", "re-render one frame directly (s)", "{:.1f}"),
         ("rerender_total_s", "re-render the whole path (s)", "{:.0f}"),
@@ -328,7 +333,8 @@ def results_markdown(all_results: dict[str, dict], out: Path = HERE) -> str:
                      f"{w.get('resolution', '?')}, {w.get('elements', '?')} sky elements; {m.get('cpu', '?')}, "
                      f"{m.get('cores', '?')} cores, GL: {m.get('gl', '?')}, load average {m.get('load_average', 0):.1f} "
                      f"at the start, {all_results[n].get('date', '')}; re-render timed on "
-                     f"{all_results[n].get('rerender_frames_timed', '?')} frames and scaled to the path.")
+                     f"{all_results[n].get('rerender_frames_timed', '?')} frames and scaled to the path; "
+                     f"play's default point method: {all_results[n].get('playback_method', 'compute')}.")
     lines += ["", "## Figures", "", "![time per stage](paper_stages.png)", "",
               "![LOD error vs speed-up](paper_lod_sweep.png)", "", "![points per frame](paper_points_per_frame.png)", ""]
     for n in names:

@@ -1,36 +1,38 @@
 """Playback speed on the paper workload (issue 6): ~800k points at 512x512
-on the boxes sample's 30-frame path. Prints, from one run: fps of the compute
-rasteriser and of naive GL_POINTS on the same data and their ratio, points/s,
-the compute renderer's per-stage milliseconds (the bottleneck), the time to
-export the 30 frames to MP4, and the machine's load average.
+on the boxes sample's 30-frame path. Prints, from one run: fps of the point
+renderer play uses (method "auto": the cpu single pass and display resolve
+on software GL, the compute shader on a GPU), of the other point method and
+of naive GL_POINTS on the same data, and the ratios to GL_POINTS; points/s,
+each method's per-stage milliseconds (the bottleneck), the time to export
+the 30 frames to MP4, and the machine's load average.
 
     python bench/playback.py [--points 0] [--db DB] [--seconds 3] [--repeat 3]
 
 Without --db the points are acquired from the mesh the paper's way
 (skypoint.render.points_synthetic; cached under the system temp folder);
 with --db the same figures are printed for the synthetic workload and the
-database. fps are the best of --repeat runs, compute and GL_POINTS
-alternating, so load from other processes hits both alike.
+database. fps are the best of --repeat runs, the methods alternating, so
+load from other processes hits them alike.
 Targets: >= 60 fps without a GPU (2 cores, llvmpipe), >= 7x naive; on a
 GPU >= 1e9 points/s; export of 30 frames <= 5 s.
 
-stages_ms: cull_clear (the CPU's chunk LOD and the key buffer's clear),
-fast_pass, large_pass, resolve (the fullscreen pass), crack_fill (its
-fill pass over the listed crack candidates).
+stages_ms, compute: cull_clear (the CPU's chunk LOD and the key buffer's
+clear), fast_pass, large_pass, resolve (the fullscreen pass), crack_fill
+(its fill pass over the listed crack candidates); cpu: cull_clear,
+cpu_splat (points_cpu's single pass, all splat sizes), cpu_resolve (its
+resolve and crack fill), upload (the frame into the target texture).
 
-The compute renderer draws fewer points than the cloud holds (point LOD,
-skypoint.render.points): compute_points_per_frame is what it drew. On a
+The renderer draws fewer points than the cloud holds (point LOD,
+skypoint.render.points): points_per_frame is what it drew. On a
 shared machine fps follow the other processes' load; stages_ms are wall
 milliseconds with the GPU waited for after each stage, and cpu_frame the
-process's CPU ms per frame (all of llvmpipe's threads, which also counts
-their waiting: compare it between versions only under the same load).
-Boxes workload on a 2.1 GHz host (load 0.8-1.0): compute 30-33 fps,
-GL_POINTS 11-12, ratio 2.8; stages fast 17.5, large 3.5, resolve 6.1,
-crack fill 0.2 ms. Before the workload's acquisition took a crack the
-resolve filled for a hole (WORKLOAD_RULE 2), ~5 % of each frame's pixels
-were such cracks, unlike a database's (~0.1 %), and the crack candidates'
-atomics and fill cost 4-5 ms of a frame. llvmpipe runs every branch any
-lane of a SIMD row takes, so code that few pixels or points need costs all.
+process's CPU ms per frame (all threads, which also counts their waiting:
+compare it between versions only under the same load).
+Boxes workload on a 2.1 GHz host (load 0.8-1.0), session 8: compute 30-33
+fps, GL_POINTS 11-12, ratio 2.8; stages fast 17.5, large 3.5, resolve 6.1,
+crack fill 0.2 ms. llvmpipe runs every branch any lane of a SIMD row takes,
+so code that few pixels or points need costs all; the cpu method's loops
+branch per point.
 """
 from __future__ import annotations
 
@@ -77,7 +79,7 @@ def workload(n_points: int = 0):
     return PlaybackSource(cloud, path, sky, "boxes_sample")
 
 
-def stage_breakdown(source) -> dict[str, float]:
+def stage_breakdown(source, method: str = "compute") -> dict[str, float]:
     """Mean ms per frame of each compute stage over the path (GPU waited for
     after every stage, so the sum is a little above a frame's time), and
     "cpu_frame": the process's CPU ms per frame (all of llvmpipe's threads;
@@ -91,7 +93,7 @@ def stage_breakdown(source) -> dict[str, float]:
 
     path = source.path
     k = path_exposure(source.sky, source.cloud)
-    r = PointRenderer(shared_context(), source.cloud, path.resolution, sky_map(source.sky))
+    r = PointRenderer(shared_context(), source.cloud, path.resolution, sky_map(source.sky), method)
     views = [View.from_path(path, f) for f in range(path.n_frames)]
     r.render_srgb(views[0], k)
     cpu = []
@@ -111,28 +113,38 @@ def stage_breakdown(source) -> dict[str, float]:
 
 def measure_playback(source, seconds: float = 3.0, repeat: int = 3, export: bool = True) -> dict:
     """Playback figures of one PlaybackSource (points + path + sky), e.g.
-    from workload() or skypoint.render.export.open_source(db):
-    {"points", "resolution", "frames", "renderer", "compute_fps",
-    "gl_points_fps", "ratio", "compute_points_per_second", "stages_ms",
-    "export_seconds", "load_average"}. fps: best of `repeat` alternating runs."""
+    from workload() or skypoint.render.export.open_source(db): the point
+    renderer play uses ("method": auto's pick, its "fps", "ratio" to naive
+    GL_POINTS, "points_per_second", "points_per_frame"), then per method
+    (compute, cpu, points) "<method>_fps" and its runs and, for compute and
+    cpu, "<method>_ratio" and "stages_ms"; "export_seconds",
+    "load_average". fps: best of `repeat` runs, the methods alternating."""
+    from skypoint.gl.context import shared_context
     from skypoint.render.export import export_frames
     from skypoint.render.play import benchmark
+    from skypoint.render.points import resolve_method
 
     load0 = os.getloadavg()[0]
-    compute, naive = [], []
+    methods = ("compute", "cpu", "points")
+    runs: dict[str, list[dict]] = {m: [] for m in methods}
     for _ in range(repeat):
-        compute.append(benchmark(source, "compute", seconds / repeat))
-        naive.append(benchmark(source, "points", seconds / repeat))
-    best_c = max(compute, key=lambda b: b["fps"])
-    best_n = max(naive, key=lambda b: b["fps"])
-    out = {"points": source.cloud.n_points, "resolution": best_c["resolution"], "frames": source.path.n_frames,
-           "renderer": best_c["renderer"], "compute_fps": round(best_c["fps"], 1),
-           "compute_fps_runs": [round(b["fps"], 1) for b in compute],
-           "gl_points_fps": round(best_n["fps"], 1), "gl_points_fps_runs": [round(b["fps"], 1) for b in naive],
-           "ratio": round(best_c["fps"] / best_n["fps"], 2),
-           "compute_points_per_second": round(best_c["points_per_second"]),
-           "compute_points_per_frame": round(best_c["points_per_second"] / best_c["fps"]),
-           "stages_ms": stage_breakdown(source)}
+        for m in methods:
+            runs[m].append(benchmark(source, m, seconds / repeat))
+    best = {m: max(r, key=lambda b: b["fps"]) for m, r in runs.items()}
+    auto = resolve_method(shared_context(), "auto")
+    naive = best["points"]["fps"]
+    out = {"points": source.cloud.n_points, "resolution": best[auto]["resolution"], "frames": source.path.n_frames,
+           "renderer": best[auto]["renderer"], "method": auto, "fps": round(best[auto]["fps"], 1),
+           "ratio": round(best[auto]["fps"] / naive, 2),
+           "points_per_second": round(best[auto]["points_per_second"]),
+           "points_per_frame": round(best[auto]["points_per_second"] / best[auto]["fps"])}
+    for m in methods:
+        name = "gl_points" if m == "points" else m
+        out[f"{name}_fps"] = round(best[m]["fps"], 1)
+        out[f"{name}_fps_runs"] = [round(b["fps"], 1) for b in runs[m]]
+        if m != "points":
+            out[f"{m}_ratio"] = round(best[m]["fps"] / naive, 2)
+    out["stages_ms"] = {m: stage_breakdown(source, m) for m in ("compute", "cpu")}
     if export:
         with tempfile.TemporaryDirectory() as tmp:
             exp = export_frames(source, Path(tmp) / "bench.mp4", "mp4", progress=False)

@@ -8,12 +8,14 @@ every round), so the load hits both alike: A against A gave ratios of
 ~40 against ~48 fps), so only a change beyond ~5 % shows. A variant is a
 JSON object of extra shader defines (for an #if in shaders/points_*.glsl),
 module constants of skypoint.render.points (LOCAL, PER_THREAD, MEDIUM_PX,
-LOD_POINTS_PER_PIXEL) and the surface point LOD counts (bench/point_lod.py's
---area: shipped, footprints, surfels):
+LOD_POINTS_PER_PIXEL), the surface point LOD counts (bench/point_lod.py's
+--area: shipped, footprints, surfels) and the point method ("method":
+compute, the default here, for the shader defines; cpu; points):
 
     python bench/playback_ab.py --b '{"consts": {"PER_THREAD": 4}}'
     python bench/playback_ab.py --b '{"defines": {"MY_SWITCH": 1}}' [--db DB]
     python bench/playback_ab.py --b '{"area": "surfels"}'
+    python bench/playback_ab.py --b '{"method": "cpu"}'
 
 Prints each variant's fps over --rounds passes of the path, the ratio B/A,
 and the mean 8-bit difference of their images (0: the same frames).
@@ -73,7 +75,8 @@ def main() -> None:
     renderers = {}
     for name, v in variants.items():
         use(name)
-        r = P.PointRenderer(shared_context(), source.cloud, path.resolution, sky_map(source.sky))
+        r = P.PointRenderer(shared_context(), source.cloud, path.resolution, sky_map(source.sky),
+                            v.get("method", "compute"))
         base, extra = r._defines, v.get("defines", {})
         r._defines = lambda display, base=base, extra=extra: {**base(display), **extra}
         if "area" in v:

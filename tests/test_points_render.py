@@ -91,7 +91,7 @@ def test_sky_map_lookup_matches_the_sky_model():
 
 
 @pytest.mark.gl
-@pytest.mark.parametrize("method", ["compute", "points"])
+@pytest.mark.parametrize("method", ["compute", "cpu", "points"])
 def test_the_sky_behind_the_points_is_the_sky_model_towards_each_pixel(gl_ctx, method):
     """The sky (a cube map resampled from the lat-long map) and the sRGB
     encoding (square roots, no pow) match the model through tonemap.to_8bit,
@@ -118,7 +118,7 @@ def test_the_sky_behind_the_points_is_the_sky_model_towards_each_pixel(gl_ctx, m
 
 
 @pytest.mark.gl
-@pytest.mark.parametrize("method", ["compute", "points"])
+@pytest.mark.parametrize("method", ["compute", "cpu", "points"])
 def test_one_point_lights_its_pixel_and_the_rest_is_sky(gl_ctx, method):
     view = _view()
     p = _pixel_point(view, 3, 5, 10.0)
@@ -133,38 +133,41 @@ def test_one_point_lights_its_pixel_and_the_rest_is_sky(gl_ctx, method):
 
 
 @pytest.mark.gl
-def test_nearest_surface_wins_and_on_it_the_point_centred_nearest_the_pixel(gl_ctx):
+@pytest.mark.parametrize("method", ["compute", "cpu"])
+def test_nearest_surface_wins_and_on_it_the_point_centred_nearest_the_pixel(gl_ctx, method):
     view = _view()
     w, h = view.resolution
     centred = _pixel_point(view, 4, 4, 10.0)
     off = 10.0 * (0.3 / w * 2) * view.ray_basis()[0]  # 0.3 px to the right at 10 m: same pixel
     behind = _pixel_point(view, 4, 4, 11.0)            # 10 % behind, centred
-    f = _render(gl_ctx, [centred, centred + off, behind], [[10, 10, 10], [30, 30, 30], [1000, 1000, 1000]], [1e-4] * 3)
+    f = _render(gl_ctx, [centred, centred + off, behind], [[10, 10, 10], [30, 30, 30], [1000, 1000, 1000]], [1e-4] * 3, method=method)
     # same depth bucket: the point nearer the pixel centre; the one behind is hidden
     np.testing.assert_allclose(f.linear[4, 4], 10.0, rtol=RGB9E5_REL)
-    f = _render(gl_ctx, [centred + off, behind], [[30, 30, 30], [1000, 1000, 1000]], [1e-4] * 2)
+    f = _render(gl_ctx, [centred + off, behind], [[30, 30, 30], [1000, 1000, 1000]], [1e-4] * 2, method=method)
     np.testing.assert_allclose(f.linear[4, 4], 30.0, rtol=RGB9E5_REL)  # nearer wins though off-centre
     assert f.depth[4, 4] == pytest.approx(10.0, rel=1e-5)
 
 
 @pytest.mark.gl
-def test_surfel_splat_grows_with_footprint_and_faces_by_normal(gl_ctx):
+@pytest.mark.parametrize("method", ["compute", "cpu"])
+def test_surfel_splat_grows_with_footprint_and_faces_by_normal(gl_ctx, method):
     view = _view((16, 16))
     p = _pixel_point(view, 8, 8, 10.0)
     pix = 2 * np.tan(np.radians(30)) / 16 * 10.0  # pixel size (m) at 10 m
     facing = np.array([[0.0, -1.0, 0.0]])
-    small = _render(gl_ctx, [p], [[50, 50, 50]], [pix**2 * 0.5], facing, (16, 16))
-    big = _render(gl_ctx, [p], [[50, 50, 50]], [(5 * pix) ** 2], facing, (16, 16))
+    small = _render(gl_ctx, [p], [[50, 50, 50]], [pix**2 * 0.5], facing, (16, 16), method=method)
+    big = _render(gl_ctx, [p], [[50, 50, 50]], [(5 * pix) ** 2], facing, (16, 16), method=method)
     assert (small.coverage == 1).sum() == 1
     # a facing square pixel patch of 5x5 px: its surfel is the ellipse through
     # the corners, a disc of radius 5/sqrt(2) = 3.5 px: pi r^2 = 39 px
     assert 30 <= (big.coverage == 1).sum() <= 50
-    edge_on = _render(gl_ctx, [p], [[50, 50, 50]], [(5 * pix) ** 2], np.array([[1.0, 0.0, 0.0]]), (16, 16))
+    edge_on = _render(gl_ctx, [p], [[50, 50, 50]], [(5 * pix) ** 2], np.array([[1.0, 0.0, 0.0]]), (16, 16), method=method)
     assert (edge_on.coverage == 1).sum() <= 1  # seen edge-on, a surfel is (almost) nothing
 
 
 @pytest.mark.gl
-def test_a_cloud_draws_no_splat_beyond_its_max_splat_px(gl_ctx):
+@pytest.mark.parametrize("method", ["compute", "cpu"])
+def test_a_cloud_draws_no_splat_beyond_its_max_splat_px(gl_ctx, method):
     """A database made with --max-splat-px N (PointCloud.max_splat_px) draws
     every splat within N px of its centre: a surfel 7 px across is cut to the
     5 x 5 box of reach 2, wherever the renderer's own MAX_SPLAT_PX is."""
@@ -172,8 +175,8 @@ def test_a_cloud_draws_no_splat_beyond_its_max_splat_px(gl_ctx):
     p = _pixel_point(view, 8, 8, 10.0)
     pix = 2 * np.tan(np.radians(30)) / 16 * 10.0
     facing = np.array([[0.0, -1.0, 0.0]])
-    full = _render(gl_ctx, [p], [[50, 50, 50]], [(5 * pix) ** 2], facing, (16, 16))
-    cut = _render(gl_ctx, [p], [[50, 50, 50]], [(5 * pix) ** 2], facing, (16, 16), max_splat_px=2)
+    full = _render(gl_ctx, [p], [[50, 50, 50]], [(5 * pix) ** 2], facing, (16, 16), method=method)
+    cut = _render(gl_ctx, [p], [[50, 50, 50]], [(5 * pix) ** 2], facing, (16, 16), max_splat_px=2, method=method)
     rows, cols = np.nonzero(cut.coverage == 1)
     assert 16 <= len(rows) <= 25 < (full.coverage == 1).sum()
     assert rows.max() - rows.min() <= 4 and cols.max() - cols.min() <= 4
@@ -200,13 +203,14 @@ def test_the_renderer_s_reach_can_be_raised_past_its_cloud_s(gl_ctx):
 
 
 @pytest.mark.gl
-def test_a_one_pixel_crack_is_filled_but_a_silhouette_does_not_grow(gl_ctx):
+@pytest.mark.parametrize("method", ["compute", "cpu"])
+def test_a_one_pixel_crack_is_filled_but_a_silhouette_does_not_grow(gl_ctx, method):
     view = _view((12, 12))
     ring = [(r, c) for r in range(3, 6) for c in range(3, 6) if (r, c) != (4, 4)]
     edge = [(r, 9) for r in range(0, 12)]  # a one-column line: neighbours beside it see 3 covered
     pts = [_pixel_point(view, r, c, 10.0) for r, c in ring + edge]
     rgb = [[10.0 * (i + 1)] * 3 for i in range(len(ring))] + [[5.0] * 3] * len(edge)
-    f = _render(gl_ctx, pts, rgb, [1e-4] * len(pts), res=(12, 12))
+    f = _render(gl_ctx, pts, rgb, [1e-4] * len(pts), res=(12, 12), method=method)
     assert f.coverage[4, 4] == 0.5
     np.testing.assert_allclose(f.linear[4, 4], np.mean(rgb[:len(ring)], axis=0), rtol=RGB9E5_REL)
     assert np.all(f.coverage[:, 8] == 0) and np.all(f.coverage[:, 10] == 0)
@@ -393,3 +397,93 @@ def test_two_pass_fallback_matches_the_single_pass(gl_ctx, town_points, monkeypa
     double = r.render_srgb(view, k).astype(float)
     r.release()
     assert np.abs(single - double).mean() < 0.5
+
+
+@pytest.mark.gl
+def test_the_cpu_single_pass_writes_the_compute_shader_s_keys(gl_ctx, town_points):
+    """The cpu method's single pass (points_cpu) against points_fast.glsl and
+    points_large.glsl on townscape frames: the same pixels covered, and the
+    same winner wherever float64 here and float32 there put a depth on the
+    same side of a key step's edge (a step is ~0.2 % of the depth, rounding
+    ~1e-7: a flip per ~1e4 contested pixels)."""
+    from skypoint.render.points import PointRenderer
+    from skypoint.render.tonemap import exposure_for_sky
+
+    scene, path, sky, pts = town_points
+    cloud = make_cloud(pts["position"], pts["rgb"], pts["footprint"], pts["lux"], pts["normal"], path.eyes[pts["frame"]])
+    k = exposure_for_sky(sky)
+    rs = {m: PointRenderer(gl_ctx, cloud, path.resolution, sky_map(sky), m) for m in ("compute", "cpu")}
+    for f in (0, 8, 40):
+        view = View.from_path(path, f)
+        keys = {}
+        for m, r in rs.items():
+            r.render(view, k)  # linear frames upload the cpu keys for the GL resolve
+            keys[m] = np.frombuffer(r._pixels[0].read(), np.uint32).copy()
+        covered = keys["compute"] != 0
+        assert covered.mean() > 0.5
+        assert np.array_equal(covered, keys["cpu"] != 0)
+        slot = {m: (~v) & 0xFFFFF for m, v in keys.items()}
+        assert (slot["cpu"] == slot["compute"])[covered].mean() >= 0.999
+    for r in rs.values():
+        r.release()
+
+
+@pytest.mark.gl
+def test_the_cpu_resolve_shows_the_gl_resolve_s_frame(gl_ctx, town_points):
+    """The cpu method's display frames (its own resolve, sky and double crack
+    fill) against the compute method's, every pixel: equal but for 8-bit
+    rounding ties (the sky's sRGB table steps 0.05 of a level)."""
+    from skypoint.render.points import PointRenderer
+    from skypoint.render.tonemap import exposure_for_sky
+
+    scene, path, sky, pts = town_points
+    cloud = make_cloud(pts["position"], pts["rgb"], pts["footprint"], pts["lux"], pts["normal"], path.eyes[pts["frame"]])
+    k = exposure_for_sky(sky)
+    rs = {m: PointRenderer(gl_ctx, cloud, path.resolution, sky_map(sky), m) for m in ("compute", "cpu")}
+    for f in (0, 8, 40, path.n_frames - 1):
+        view = View.from_path(path, f)
+        a, b = (rs[m].render_srgb(view, k).astype(int) for m in ("compute", "cpu"))
+        assert np.abs(a - b).max() <= 1 and np.abs(a - b).mean() < 0.01, f
+    # the frame went up for the window too: what the target holds is what came back
+    w, h = path.resolution
+    held = np.frombuffer(rs["cpu"]._target(True).read(components=3, alignment=1), np.uint8).reshape(h, w, 3)[::-1]
+    assert np.array_equal(held, b)
+    for r in rs.values():
+        r.release()
+
+
+@pytest.mark.gl
+def test_the_cpu_resolve_closes_a_gap_two_pixels_deep(gl_ctx):
+    """test_a_gap_two_pixels_deep_closes_in_the_second_fill on the cpu
+    method's display frame: the 2 x 3 gap takes the wall's colour, the 2 x 5
+    gap's middle the sky's, as in the GL resolve's frame."""
+    from skypoint.render.points import PointRenderer
+
+    view = _view((16, 16))
+    gap = {(r, c) for r in (4, 5) for c in (3, 4, 5)} | {(r, c) for r in (10, 11) for c in range(4, 9)}
+    cells = [(r, c) for r in range(16) for c in range(16) if (r, c) not in gap]
+    pts = [_pixel_point(view, r, c, 10.0) for r, c in cells]
+    cloud = make_cloud(pts, [[40.0, 20.0, 10.0]] * len(pts), [1e-4] * len(pts))
+    frames = {}
+    for m in ("compute", "cpu"):
+        r = PointRenderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64), m)
+        r.lod = None
+        frames[m] = r.render_srgb(view, 1e-2).astype(int)
+        r.release()
+    cpu = frames["cpu"]
+    wall, sky = cpu[0, 0], cpu[10, 6]
+    assert np.abs(wall - sky).max() > 50
+    assert np.all(cpu[4:6, 3:6] == wall) and np.all(cpu[10:12, [4, 8]] == wall)
+    assert np.all(cpu[10:12, 6] == sky)
+    assert np.abs(cpu - frames["compute"]).max() <= 1
+
+
+def test_auto_picks_the_cpu_single_pass_on_software_gl_and_rejects_unknown_methods(gl_ctx):
+    from skypoint.errors import InputError
+    from skypoint.gl.context import is_software
+    from skypoint.render.points import resolve_method
+
+    assert resolve_method(gl_ctx, "auto") == ("cpu" if is_software(gl_ctx) else "compute")
+    assert resolve_method(gl_ctx, "points") == "points"
+    with pytest.raises(InputError, match="unknown point method 'splats'.*auto"):
+        resolve_method(gl_ctx, "splats")

@@ -12,8 +12,10 @@ import click
 @click.option("--exposure", "stops", default=0.0, show_default=True, type=float,
               help="Exposure change in stops from the path's automatic exposure.")
 @click.option("--colouring", default=None, help="Which colouring of the database (default: the latest).")
-@click.option("--method", default="compute", show_default=True, type=click.Choice(["compute", "points"]),
-              help="Point renderer: compute rasteriser or plain GL_POINTS.")
+@click.option("--method", default="auto", show_default=True,
+              type=click.Choice(["auto", "compute", "cpu", "points"]),
+              help="Point renderer: auto (cpu on software GL, else compute), the compute-shader "
+                   "rasteriser, its single pass and display resolve as compiled CPU loops, or plain GL_POINTS.")
 @click.option("--screenshots", "shots", default=".", show_default=True, type=click.Path(file_okay=False),
               help="Folder for S screenshots.")
 def command(db: str, benchmark: bool, stops: float, colouring: str | None, method: str, shots: str) -> None:

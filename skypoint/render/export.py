@@ -91,7 +91,7 @@ def path_exposure(sky, cloud: PointCloud, stops: float = 0.0) -> float:
 
 
 def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", frames: range | None = None,
-                  stops: float = 0.0, method: str = "compute", progress: bool = True, ctx=None) -> ExportResult:
+                  stops: float = 0.0, method: str = "auto", progress: bool = True, ctx=None) -> ExportResult:
     """Render `frames` (default all) of the source's path and write them.
 
     mp4: one H.264 file at the path's fps; png: out/frame_K.png sRGB; exr:

@@ -22,7 +22,7 @@ from skypoint.render.export import PlaybackSource, path_exposure
 from skypoint.render.play_camera import PlayState
 
 
-def benchmark(source: PlaybackSource, method: str = "compute", min_seconds: float = 2.0, ctx=None) -> dict:
+def benchmark(source: PlaybackSource, method: str = "auto", min_seconds: float = 2.0, ctx=None) -> dict:
     """Render the path offscreen (sRGB frames read back, as a window shows
     them) as fast as possible: {"fps", "points", "points_per_second",
     "frames", "method", "renderer", "resolution"}."""
@@ -45,13 +45,13 @@ def benchmark(source: PlaybackSource, method: str = "compute", min_seconds: floa
     dt = time.perf_counter() - t0
     r.release()
     return {"fps": n / dt, "points": source.cloud.n_points, "points_per_second": drawn / dt, "frames": n,
-            "method": method, "renderer": renderer_name(ctx), "resolution": list(path.resolution)}
+            "method": r.method, "renderer": renderer_name(ctx), "resolution": list(path.resolution)}
 
 
 class PlayWindow:
     """The window app; `run()` blocks until the window closes."""
 
-    def __init__(self, source: PlaybackSource, stops: float = 0.0, method: str = "compute",
+    def __init__(self, source: PlaybackSource, stops: float = 0.0, method: str = "auto",
                  screenshot_dir: str | Path = ".", log: Callable[[str], None] | None = None):
         import pyglet
 

@@ -235,7 +235,7 @@ class PointRenderer:
     """
 
     def __init__(self, ctx, cloud: PointCloud, resolution: tuple[int, int], sky_table: np.ndarray,
-                 method: str = "compute"):
+                 method: str = "auto"):
         method = resolve_method(ctx, method)
         self.ctx, self.cloud, self.method = ctx, cloud, method
         self.size = (int(resolution[0]), int(resolution[1]))
