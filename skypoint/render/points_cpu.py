@@ -21,6 +21,9 @@ the compute method.
 from __future__ import annotations
 
 import numpy as np
+from llvmlite import ir
+from numba.core import types
+from numba.extending import intrinsic
 
 from skypoint.jit import numba
 
@@ -30,6 +33,39 @@ _SCALARS = ("w", "h", "focal", "splat_k", "min_facing", "fast_px", "medium_px", 
 #: Blocks a thread takes in a row before the next thread's turn: near
 #: chunks (large splats) come in runs, and this spreads them over the threads.
 _STRIPE = 16
+
+
+@intrinsic
+def _float_bits(typingctx, x):
+    """The bits of float64 x as an int64 (no conversion)."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+    return types.int64(types.float64), codegen
+
+
+@intrinsic
+def _bits_float(typingctx, b):
+    """The float64 whose bits are int64 b."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+    return types.float64(types.int64), codegen
+
+
+@numba.njit(cache=True, inline="always")
+def _log2(x):
+    """log2 of x > 0 (normal), to ~1e-9: its exponent plus the log of its
+    mantissa m in [sqrt(1/2), sqrt(2)) by the series 2 atanh((m - 1) / (m + 1)).
+    libm's log2 cost a quarter of the single pass (one per point, one per
+    pixel of a large splat)."""
+    b = _float_bits(x)
+    e = (b >> 52) - 1023
+    m = _bits_float((b & 0x000FFFFFFFFFFFFF) | 0x3FF0000000000000)  # in [1, 2)
+    if m > 1.4142135623730951:
+        m *= 0.5
+        e += 1
+    s = (m - 1.0) / (m + 1.0)  # |s| <= 0.172: the next term, s^11 / 11, is < 4e-10
+    s2 = s * s
+    return e + 2.8853900817779268 * s * (1.0 + s2 * (1.0 / 3.0 + s2 * (0.2 + s2 * (1.0 / 7.0 + s2 / 9.0))))
 
 
 @numba.njit(cache=True, inline="always")
@@ -46,7 +82,7 @@ def _store(keys, p, q, slot):
 def _biased_key_q(d, dist, dist_bias, depth_scale, depth_offset):
     """points_key.glsl's point_key depth step (before truncation)."""
     biased = d * (1.0 + dist_bias * dist / (dist + 0.5))
-    return min(max(np.log2(biased) * depth_scale + depth_offset, 0.0), 4094.0)
+    return min(max(_log2(biased) * depth_scale + depth_offset, 0.0), 4094.0)
 
 
 @numba.njit(cache=True)
@@ -227,7 +263,7 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
                             continue
                         r = soa[3, i] * g
                         if splat_k * r < 1.5 * d:  # the square rounds to 1 px
-                            _pixel(out, slot, px, py, np.log2(d) * depth_scale + depth_offset, f)
+                            _pixel(out, slot, px, py, _log2(d) * depth_scale + depth_offset, f)
                         else:
                             _square(out, slot, r, px, py, d, f)
                     continue
@@ -283,7 +319,7 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
                                soa[6, i] * g, soa[7, i] * g, soa[8, i] * g, px, py, d, setup[11, k], setup[12, k],
                                vp, rb, eye, f)
                         continue
-                    q0 = np.log2(d) * depth_scale + depth_offset
+                    q0 = _log2(d) * depth_scale + depth_offset
                     if c == 2:
                         _medium(out, slot, px, py, q0, setup[3, k], setup[4, k], setup[5, k], setup[6, k],
                                 setup[7, k], setup[8, k], setup[9, k], setup[10, k], f)
