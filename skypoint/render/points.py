@@ -58,7 +58,7 @@ import numpy as np
 from skypoint import defaults
 from skypoint.errors import InputError
 from skypoint.render.points_cloud import PointCloud
-from skypoint.render.points_cpu import CpuSplatter, resolve_srgb, srgb_colours
+from skypoint.render.points_cpu import CpuSplatter, resolve_srgb, srgb_colours, top_rgb
 from skypoint.render.points_view import View, lod_chunks
 
 METHODS = ("compute", "cpu", "points")
@@ -458,7 +458,7 @@ class PointRenderer:
                                      view.ray_basis(), self.size, uniforms["depth_scale"],
                                      defaults.HOLE_FILL_NEIGHBOURS, defaults.POINT_DEPTH_TOLERANCE)
                 t = self._lap("cpu_resolve", t)
-                self._target(True).color_attachments[0].write(np.ascontiguousarray(image[::-1]).tobytes())
+                self._target(True).color_attachments[0].write(image)
                 self._cpu_image = image
                 self._lap("upload", t)
                 return
@@ -544,7 +544,7 @@ class PointRenderer:
         """(h, w, 3) uint8 sRGB frame, top row first (the window's image)."""
         self.draw(view, exposure, display=True)
         if self._cpu_image is not None:  # the cpu method's frame, as uploaded
-            return np.ascontiguousarray(self._cpu_image[..., :3])
+            return top_rgb(self._cpu_image)
         w, h = self.size
         data = np.frombuffer(self._target(True).read(components=3, alignment=1), np.uint8)
         return np.ascontiguousarray(data.reshape(h, w, 3)[::-1])

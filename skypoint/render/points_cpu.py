@@ -508,7 +508,9 @@ def srgb_colours(colour, exposure, out):
 def _resolve_rows(keys, blocks, srgb, exposure, cube, lut, rb, image, candidate, n_threads):
     """Covered pixels show their winner's colour (srgb: srgb_colours'),
     empty ones the sky; an empty one with a covered edge neighbour is
-    marked a crack candidate. image: (h, w) uint32 RGBA. The rows are
+    marked a crack candidate. image: (h, w) uint32 RGBA, bottom row first
+    (as a GL texture; pixel row y of the keys, 0 = top, is row h - 1 - y
+    of the image). The rows are
     dealt out to the n_threads threads in turn: the sky, whose pixels cost
     ~10 times a covered one's, is a band."""
     h, w = image.shape[0], image.shape[1]
@@ -520,12 +522,12 @@ def _resolve_rows(keys, blocks, srgb, exposure, cube, lut, rb, image, candidate,
                 k = keys[p]
                 candidate[p] = False
                 if k != 0:
-                    image[y, x] = srgb[_winner(k, blocks)]
+                    image[h - 1 - y, x] = srgb[_winner(k, blocks)]
                     continue
                 ndx = (x + 0.5) / w * 2.0 - 1.0
                 r, g, b = _sky(cube, ndx * rb[0, 0] + ndy * rb[1, 0] + rb[2, 0],
                                ndx * rb[0, 1] + ndy * rb[1, 1] + rb[2, 1], ndx * rb[0, 2] + ndy * rb[1, 2] + rb[2, 2])
-                image[y, x] = _srgb_lut(lut, r * exposure, g * exposure, b * exposure)
+                image[h - 1 - y, x] = _srgb_lut(lut, r * exposure, g * exposure, b * exposure)
                 ax, bx, ay, by = max(x - 1, 0), min(x + 1, w - 1), max(y - 1, 0), min(y + 1, h - 1)
                 candidate[p] = (keys[y * w + ax] | keys[y * w + bx] | keys[ay * w + x] | keys[by * w + x]) != 0
 
@@ -546,7 +548,7 @@ def _fill_cracks(keys, blocks, colour, exposure, image, candidate, fill_min, log
                 continue  # filled by the first
             filled, key = _fill(keys, blocks, colour, exposure, w, h, p, fill_min, log_tol, rgb)
             if filled:
-                image[p // w, p % w] = (np.uint32(_srgb8(rgb[0])) | (np.uint32(_srgb8(rgb[1])) << np.uint32(8))
+                image[h - 1 - p // w, p % w] = (np.uint32(_srgb8(rgb[0])) | (np.uint32(_srgb8(rgb[1])) << np.uint32(8))
                                         | (np.uint32(_srgb8(rgb[2])) << np.uint32(16)) | np.uint32(0xFF000000))
                 taken[j] = key
         if stage == 0:
@@ -561,7 +563,8 @@ _LUT = srgb_table()
 def resolve_srgb(keys: np.ndarray, blocks: np.ndarray, colour: np.ndarray, srgb: np.ndarray, exposure: float,
                  cube: np.ndarray, ray_basis: np.ndarray, size: tuple[int, int], depth_scale: float,
                  fill_min: int, depth_tol: float) -> np.ndarray:
-    """(h, w, 4) uint8 sRGB frame (row 0 = top, alpha 255) of the packed keys
+    """(h, w, 4) uint8 sRGB frame (alpha 255; bottom row first, as GL's
+    textures: top_rgb turns it) of the packed keys
     (w h,) uint32, which the crack fill's second round overwrites (its
     fills take their nearest neighbour's key): points_resolve.glsl's packed
     DISPLAY resolve and fill pass. colour: (n,) uint32 RGB9E5, srgb: the
@@ -578,3 +581,20 @@ def resolve_srgb(keys: np.ndarray, blocks: np.ndarray, colour: np.ndarray, srgb:
     log_tol = float(np.log2(1.0 + depth_tol) * depth_scale)
     _fill_cracks(keys, blocks, colour, float(exposure), image, candidate, int(fill_min), log_tol)
     return image.view(np.uint8).reshape(h, w, 4)
+
+
+@numba.njit(parallel=True, cache=True)
+def _flip_rgb(image, out):
+    h = image.shape[0]
+    for y in numba.prange(h):
+        for x in range(image.shape[1]):
+            for ch in range(3):
+                out[y, x, ch] = image[h - 1 - y, x, ch]
+
+
+def top_rgb(image: np.ndarray) -> np.ndarray:
+    """(h, w, 3) uint8, top row first, of resolve_srgb's (h, w, 4) frame (in
+    compiled loops: numpy's strided copy took ~1 ms at 512 x 512)."""
+    out = np.empty((image.shape[0], image.shape[1], 3), np.uint8)
+    _flip_rgb(image, out)
+    return out

@@ -7,6 +7,7 @@ nothing to the image but time."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -39,8 +40,16 @@ class View:
         return look_at(self.eye, self.target)
 
     def view_projection(self) -> np.ndarray:
-        """(4, 4) float64 world -> clip (OpenGL)."""
-        return perspective(self.fov_y, self.aspect, self.near, self.far) @ self.view_matrix()
+        """(4, 4) float64 world -> clip (OpenGL); read-only (computed once: a
+        frame asks for it several times, and numpy's small-array calls add
+        up to a millisecond a frame)."""
+        return self._view_projection
+
+    @cached_property
+    def _view_projection(self) -> np.ndarray:
+        vp = perspective(self.fov_y, self.aspect, self.near, self.far) @ self.view_matrix()
+        vp.flags.writeable = False
+        return vp
 
     def focal_px(self) -> float:
         """Pixels per unit of tan(angle) vertically: h / (2 tan(fov_y / 2))."""
@@ -48,10 +57,17 @@ class View:
 
     def ray_basis(self) -> np.ndarray:
         """(3, 3) float64 rows right*tan*aspect, up*tan, forward: the direction
-        through NDC (x, y) is x*row0 + y*row1 + row2 (CameraPath.pixel_directions)."""
+        through NDC (x, y) is x*row0 + y*row1 + row2 (CameraPath.pixel_directions);
+        read-only, computed once."""
+        return self._ray_basis
+
+    @cached_property
+    def _ray_basis(self) -> np.ndarray:
         r, u, f = camera_basis(self.eye, self.target)
         t = np.tan(np.radians(self.fov_y) / 2.0)
-        return np.stack([r * t * self.aspect, u * t, f])
+        basis = np.stack([r * t * self.aspect, u * t, f])
+        basis.flags.writeable = False
+        return basis
 
 
 def _cull(bounds: np.ndarray, view_projection: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
