@@ -392,10 +392,12 @@ def _srgb8(c):
 
 
 @numba.njit(cache=True, inline="always")
-def _sky(cube, dx, dy, dz):
-    """The cube map sky (skypoint.render.points.sky_cube's faces) towards
-    (dx, dy, dz), (r, g, b): GL's face selection (OpenGL 4.5 table 8.19)
-    and bilinear filter within the face, clamped at its edges."""
+def _sky(cube, f, dx, dy, dz):
+    """The cube map sky towards (dx, dy, dz), (r, g, b): GL's face selection
+    (OpenGL 4.5 table 8.19) and bilinear filter within the face, clamped
+    at its edges. cube: skypoint.render.points.sky_cube's (6, f, f, 3)
+    faces, flattened (one index computation per texel, unsigned: numba
+    wraps negative indices, which cost a select per index)."""
     ax, ay, az = abs(dx), abs(dy), abs(dz)
     if ax >= ay and ax >= az:
         fi, ma, sc, tc = (0, ax, -dz, -dy) if dx >= 0.0 else (1, ax, dz, -dy)
@@ -403,17 +405,21 @@ def _sky(cube, dx, dy, dz):
         fi, ma, sc, tc = (2, ay, dx, dz) if dy >= 0.0 else (3, ay, dx, -dz)
     else:
         fi, ma, sc, tc = (4, az, dx, -dy) if dz >= 0.0 else (5, az, -dx, -dy)
-    f = cube.shape[1]
-    u = (sc / ma + 1.0) * 0.5 * f - 0.5
-    v = (tc / ma + 1.0) * 0.5 * f - 0.5
+    half = 0.5 * f / ma
+    u = sc * half + 0.5 * f - 0.5
+    v = tc * half + 0.5 * f - 0.5
     u0, v0 = int(np.floor(u)), int(np.floor(v))
     fu, fv = u - u0, v - v0
     ua, ub = min(max(u0, 0), f - 1), min(max(u0 + 1, 0), f - 1)
     va, vb = min(max(v0, 0), f - 1), min(max(v0 + 1, 0), f - 1)
+    row_a, row_b = (fi * f + va) * f, (fi * f + vb) * f
+    i00, i01 = np.uint64(3 * (row_a + ua)), np.uint64(3 * (row_a + ub))
+    i10, i11 = np.uint64(3 * (row_b + ua)), np.uint64(3 * (row_b + ub))
     w00, w01, w10, w11 = (1.0 - fu) * (1.0 - fv), fu * (1.0 - fv), (1.0 - fu) * fv, fu * fv
-    r = w00 * cube[fi, va, ua, 0] + w01 * cube[fi, va, ub, 0] + w10 * cube[fi, vb, ua, 0] + w11 * cube[fi, vb, ub, 0]
-    g = w00 * cube[fi, va, ua, 1] + w01 * cube[fi, va, ub, 1] + w10 * cube[fi, vb, ua, 1] + w11 * cube[fi, vb, ub, 1]
-    b = w00 * cube[fi, va, ua, 2] + w01 * cube[fi, va, ub, 2] + w10 * cube[fi, vb, ua, 2] + w11 * cube[fi, vb, ub, 2]
+    one, two = np.uint64(1), np.uint64(2)
+    r = w00 * cube[i00] + w01 * cube[i01] + w10 * cube[i10] + w11 * cube[i11]
+    g = w00 * cube[i00 + one] + w01 * cube[i01 + one] + w10 * cube[i10 + one] + w11 * cube[i11 + one]
+    b = w00 * cube[i00 + two] + w01 * cube[i01 + two] + w10 * cube[i10 + two] + w11 * cube[i11 + two]
     return r, g, b
 
 
@@ -514,6 +520,7 @@ def _resolve_rows(keys, blocks, srgb, exposure, cube, lut, rb, image, candidate,
     dealt out to the n_threads threads in turn: the sky, whose pixels cost
     ~10 times a covered one's, is a band."""
     h, w = image.shape[0], image.shape[1]
+    faces, flat = cube.shape[1], cube.reshape(-1)
     for t in numba.prange(n_threads):
         for y in range(t, h, n_threads):
             ndy = 1.0 - (y + 0.5) / h * 2.0
@@ -525,7 +532,7 @@ def _resolve_rows(keys, blocks, srgb, exposure, cube, lut, rb, image, candidate,
                     image[h - 1 - y, x] = srgb[_winner(k, blocks)]
                     continue
                 ndx = (x + 0.5) / w * 2.0 - 1.0
-                r, g, b = _sky(cube, ndx * rb[0, 0] + ndy * rb[1, 0] + rb[2, 0],
+                r, g, b = _sky(flat, faces, ndx * rb[0, 0] + ndy * rb[1, 0] + rb[2, 0],
                                ndx * rb[0, 1] + ndy * rb[1, 1] + rb[2, 1], ndx * rb[0, 2] + ndy * rb[1, 2] + rb[2, 2])
                 image[h - 1 - y, x] = _srgb_lut(lut, r * exposure, g * exposure, b * exposure)
                 ax, bx, ay, by = max(x - 1, 0), min(x + 1, w - 1), max(y - 1, 0), min(y + 1, h - 1)
