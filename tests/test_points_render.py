@@ -487,3 +487,45 @@ def test_auto_picks_the_cpu_single_pass_on_software_gl_and_rejects_unknown_metho
     assert resolve_method(gl_ctx, "points") == "points"
     with pytest.raises(InputError, match="unknown point method 'splats'.*auto"):
         resolve_method(gl_ctx, "splats")
+
+
+@pytest.mark.gl
+def test_the_cpu_single_pass_draws_facing_squares_as_the_shader_does(gl_ctx, rng):
+    """A cloud without normals (facing squares, 1 to 9 px a side) through
+    both single passes: the same keys (a square's depth is its centre's,
+    so only a step or a box edge within rounding could differ: the centres
+    are off the pixel centres, where an even square's edge would be a tie)."""
+    from skypoint.render.points import PointRenderer
+
+    view = _view((48, 48))
+    w, h = view.resolution
+    rows, cols = rng.uniform(-0.5, h - 0.5, 300), rng.uniform(-0.5, w - 0.5, 300)
+    dist = rng.uniform(5.0, 40.0, 300)
+    pts = [_pixel_point(view, r, c, d) for r, c, d in zip(rows, cols, dist)]
+    pix = 2 * np.tan(np.radians(30)) / h * dist  # a pixel's size (m) at each point's depth
+    fp = (pix * rng.uniform(0.5, 9.0, 300)) ** 2
+    cloud = make_cloud(pts, rng.uniform(1, 100, (300, 3)), fp)
+    keys = {}
+    for m in ("compute", "cpu"):
+        r = PointRenderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64), m)
+        r.lod = None
+        r.render(view, 1e-2)
+        keys[m] = np.frombuffer(r._pixels[0].read(), np.uint32).copy()
+        r.release()
+    assert (keys["compute"] != 0).mean() > 0.5
+    assert (keys["cpu"] == keys["compute"]).mean() >= 0.999
+
+
+def test_the_cpu_log2_is_libm_s_to_a_billionth():
+    from skypoint.jit import numba
+    from skypoint.render.points_cpu import _log2
+
+    @numba.njit
+    def many(x):
+        out = np.empty_like(x)
+        for i in range(len(x)):
+            out[i] = _log2(x[i])
+        return out
+
+    x = np.concatenate([np.exp2(np.linspace(-30, 30, 20001)), [1.0, 2.0, np.sqrt(2.0), 0.1, 1e5]])
+    np.testing.assert_allclose(many(x), np.log2(x), rtol=0, atol=2e-9)

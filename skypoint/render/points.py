@@ -17,6 +17,13 @@ Two methods, chosen by name:
   PACKED_MAX_SLOTS points fall back to the two-pass form without LOD (depth
   bucket then distance by atomics, then the point holding the key writes its
   colour: points_depth.glsl, points_colour.glsl).
+- "cpu": the single pass and, for display frames, the resolve and crack
+  fill as compiled CPU loops (skypoint.render.points_cpu: the same keys,
+  the same frames), the display frame uploaded as a texture; linear frames
+  go through the GL resolve with the CPU's keys. Faster than "compute" on
+  software GL (llvmpipe runs a shader's every branch under lane masks),
+  which is where "auto" (resolve_method) picks it. Its copy of the points
+  costs 36 bytes each beside the GL buffers.
 - "points": plain GL_POINTS with the same splat size, the fallback where
   compute shaders are missing and the baseline of bench/playback.py.
 
@@ -231,7 +238,7 @@ class PointRenderer:
 
     ctx: a moderngl context (skypoint.gl.context.shared_context() headless).
     sky_table: (hs, ws, 3) float32 lat-long sky map (points_sky.sky_map).
-    method: "compute" or "points".
+    method: "auto", "compute", "cpu" or "points" (resolve_method).
     """
 
     def __init__(self, ctx, cloud: PointCloud, resolution: tuple[int, int], sky_table: np.ndarray,

@@ -564,7 +564,7 @@ def _fill_cracks(keys, blocks, colour, exposure, image, candidate, fill_min, log
                     keys[cracks[j]] = taken[j]
 
 
-_LUT = srgb_table()
+_LUT: list[np.ndarray] = []  # srgb_table(), made on first use (compiling it costs a second)
 
 
 def resolve_srgb(keys: np.ndarray, blocks: np.ndarray, colour: np.ndarray, srgb: np.ndarray, exposure: float,
@@ -582,7 +582,9 @@ def resolve_srgb(keys: np.ndarray, blocks: np.ndarray, colour: np.ndarray, srgb:
     image = np.empty((h, w), np.uint32)
     candidate = np.empty(w * h, np.bool_)
     rb = np.asarray(ray_basis, np.float64).reshape(3, 3)
-    _resolve_rows(keys, blocks, srgb, float(exposure), cube, _LUT, rb, image, candidate, numba.get_num_threads())
+    if not _LUT:
+        _LUT.append(srgb_table())
+    _resolve_rows(keys, blocks, srgb, float(exposure), cube, _LUT[0], rb, image, candidate, numba.get_num_threads())
     # the shader compares bucket depths d_k > d_nearest (1 + tol): here key
     # steps, q_k - q_nearest > log2(1 + tol) depth_scale
     log_tol = float(np.log2(1.0 + depth_tol) * depth_scale)
