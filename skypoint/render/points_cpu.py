@@ -592,18 +592,23 @@ def resolve_srgb(keys: np.ndarray, blocks: np.ndarray, colour: np.ndarray, srgb:
     return image.view(np.uint8).reshape(h, w, 4)
 
 
-@numba.njit(parallel=True, cache=True)
-def _flip_rgb(image, out):
-    h = image.shape[0]
+@numba.njit(parallel=True, cache=True, boundscheck=False)
+def _flip_rgb(words, h, w, out):
+    """out (h w 3,) bytes, top row first, of RGBA words (h w,) bottom row first."""
     for y in numba.prange(h):
-        for x in range(image.shape[1]):
-            for ch in range(3):
-                out[y, x, ch] = image[h - 1 - y, x, ch]
+        src, dst = np.uint64((h - 1 - y) * w), np.uint64(3 * y * w)
+        for x in range(w):
+            c = words[src + np.uint64(x)]
+            o = dst + np.uint64(3 * x)
+            out[o] = np.uint8(c & np.uint32(0xFF))
+            out[o + np.uint64(1)] = np.uint8((c >> np.uint32(8)) & np.uint32(0xFF))
+            out[o + np.uint64(2)] = np.uint8((c >> np.uint32(16)) & np.uint32(0xFF))
 
 
 def top_rgb(image: np.ndarray) -> np.ndarray:
     """(h, w, 3) uint8, top row first, of resolve_srgb's (h, w, 4) frame (in
     compiled loops: numpy's strided copy took ~1 ms at 512 x 512)."""
-    out = np.empty((image.shape[0], image.shape[1], 3), np.uint8)
-    _flip_rgb(image, out)
-    return out
+    h, w = image.shape[:2]
+    out = np.empty(h * w * 3, np.uint8)
+    _flip_rgb(image.reshape(-1).view(np.uint32), h, w, out)
+    return out.reshape(h, w, 3)
