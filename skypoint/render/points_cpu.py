@@ -498,13 +498,13 @@ def _srgb_lut(lut, r, g, b):
             | np.uint32(0xFF000000))
 
 
-@numba.njit(parallel=True, cache=True, fastmath=True, boundscheck=False)
+@numba.njit(cache=True, fastmath=True, boundscheck=False)
 def srgb_colours(colour, exposure, out):
     """out (n,) uint32: each RGB9E5 colour x exposure as GL's 8-bit sRGB
     target holds it (r | g << 8 | b << 16 | 255 << 24): the display
     resolve's per-pixel work becomes one load, for as long as the exposure
     holds."""
-    for i in numba.prange(len(colour)):
+    for i in range(len(colour)):  # serial: once per exposure, and a parallel loop costs seconds to compile
         r, g, b = _rgb9e5(colour[i])
         out[i] = (np.uint32(_srgb8(r * exposure)) | (np.uint32(_srgb8(g * exposure)) << np.uint32(8))
                   | (np.uint32(_srgb8(b * exposure)) << np.uint32(16)) | np.uint32(0xFF000000))
@@ -592,10 +592,10 @@ def resolve_srgb(keys: np.ndarray, blocks: np.ndarray, colour: np.ndarray, srgb:
     return image.view(np.uint8).reshape(h, w, 4)
 
 
-@numba.njit(parallel=True, cache=True, boundscheck=False)
+@numba.njit(cache=True, boundscheck=False)
 def _flip_rgb(words, h, w, out):
     """out (h w 3,) bytes, top row first, of RGBA words (h w,) bottom row first."""
-    for y in numba.prange(h):
+    for y in range(h):
         src, dst = np.uint64((h - 1 - y) * w), np.uint64(3 * y * w)
         for x in range(w):
             c = words[src + np.uint64(x)]
