@@ -1,6 +1,8 @@
-"""The single pass of the point rasteriser on the CPU (paper §4.3 playback):
-the packed keys of shaders/points_fast.glsl and points_large.glsl, computed
-by compiled loops over the frame's blocks, for the GL resolve to finish.
+"""The point rasteriser's "cpu" method (paper §4.3 playback): the single
+pass (the packed keys of shaders/points_fast.glsl and points_large.glsl)
+and, for display frames, the resolve with its double crack fill
+(points_resolve.glsl), as compiled loops; skypoint.render.points uploads the
+frame, or for linear frames the keys for the GL resolve.
 
 Why: on Mesa's llvmpipe (no GPU) the compute shader runs on the same cores
 as these loops, but a SIMD row of its lanes runs every branch any lane
@@ -15,8 +17,8 @@ software GL (skypoint.gl.context.is_software).
 The keys are those of shaders/points_key.glsl bit for bit where the float
 arithmetic agrees (here float64, there float32: a point whose depth lies
 within rounding of a step's edge may land one step off, ~0.17 % of its
-depth), so the resolve, the crack fill and every output are shared with
-the compute method.
+depth), and the display frames the GL resolve's to one 8-bit level
+(tests/test_points_render.py).
 """
 from __future__ import annotations
 
@@ -27,7 +29,7 @@ from numba.extending import intrinsic
 
 from skypoint.jit import numba
 
-#: The frame's scalars, in the order _splat reads them from its `frame` array.
+#: The frame's scalars, in the order _splat reads them from its array `f`.
 _SCALARS = ("w", "h", "focal", "splat_k", "min_facing", "fast_px", "medium_px", "dist_bias",
             "depth_scale", "depth_offset", "max_half", "has_normal")
 #: Blocks a thread takes in a row before the next thread's turn: near
@@ -366,7 +368,8 @@ class CpuSplatter:
 # --- the resolve of display frames ---------------------------------------------
 # points_resolve.glsl's packed resolve and its crack fill for DISPLAY frames,
 # here too: on llvmpipe the fullscreen pass and the fill's three dispatches
-# cost more than the single pass above (bench/playback.py's stages).
+# had cost ~10 ms a frame on the boxes path, these loops ~3 (bench/playback.py's
+# stages).
 
 
 @numba.njit(cache=True, inline="always")
