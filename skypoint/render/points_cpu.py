@@ -368,7 +368,7 @@ class CpuSplatter:
 # --- the resolve of display frames ---------------------------------------------
 # points_resolve.glsl's packed resolve and its crack fill for DISPLAY frames,
 # here too: on llvmpipe the fullscreen pass and the fill's three dispatches
-# had cost ~10 ms a frame on the boxes path, these loops ~3 (bench/playback.py's
+# had cost ~10 ms a frame on the boxes path, these loops 3-5 (bench/playback.py's
 # stages).
 
 
