@@ -97,6 +97,8 @@ def test_window_pause_step_speed_exposure_and_screenshot(tiny_db, xvfb, tmp_path
 
     p = Player(tiny_db, xvfb, tmp_path)
     try:
+        # Xvfb's GL is llvmpipe: auto plays with the CPU single pass
+        assert any(line.startswith("ready") and line.rstrip().endswith("method cpu") for line in p.lines), p.lines
         s = _state(p.key("space"))
         assert s["playing"] == "0"
         k0 = int(s["frame"])
@@ -150,6 +152,9 @@ def test_benchmark_prints_fps_and_points(tiny_db):
     with open_database(tiny_db) as db:
         assert out["points"] == db.n_points
     assert out["fps"] > 1.0 and out["frames"] >= 6
+    from skypoint.gl.context import is_software, shared_context
+
+    assert out["method"] == ("cpu" if is_software(shared_context()) else "compute")  # what auto picks
 
 
 def test_play_state_steps_and_loops():

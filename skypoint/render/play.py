@@ -140,7 +140,7 @@ class PlayWindow:
         self._times = [t for t in self._times if now - t < 1.0] + [now]
         if self.hud:
             self.label.text = (f"{len(self._times)} fps  frame {s.k}/{s.path.n_frames}  "
-                               f"{self.renderer.points_drawn:,} points  {s.stops:+g} EV")
+                               f"{self.renderer.points_drawn:,} points  {s.stops:+g} EV  {self.renderer.method}")
             _ = self.ctx.error  # pyglet checks glGetError after each call: start clean
             self.label.draw()
         _ = self.ctx.error  # moderngl leaves GL errors unread; pyglet would raise them as its own
@@ -160,6 +160,7 @@ class PlayWindow:
 
     def run(self) -> None:
         self.pyglet.clock.schedule_interval(self.tick, 1.0 / 120.0)
-        self.log(f"ready {self.source.cloud.n_points} points, {self.source.path.n_frames} frames")
+        self.log(f"ready {self.source.cloud.n_points} points, {self.source.path.n_frames} frames, "
+                 f"method {self.renderer.method}")
         self.report()
         self.pyglet.app.run(interval=0)  # the window's context, and with it the renderer, ends here
