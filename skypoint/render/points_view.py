@@ -12,6 +12,7 @@ from functools import cached_property
 import numpy as np
 
 from skypoint.camera_path import CameraPath, camera_basis, look_at, perspective
+from skypoint.jit import numba
 
 
 @dataclass(frozen=True)
@@ -75,18 +76,39 @@ def _cull(bounds: np.ndarray, view_projection: np.ndarray) -> tuple[np.ndarray, 
     their boxes' nearest view depth (m,) m: the least clip w over the box).
     A box is outside plane a.p + b >= 0 when the plane's largest value over
     it, a.centre + |a|.half + b, is negative: the same as all 8 corners
-    outside, without building them (a third of the time per frame)."""
-    if bounds.shape[0] == 0:
-        return np.zeros(0, np.int64), np.zeros(0)
-    b = np.asarray(bounds, np.float64)
-    centre, half = 0.5 * (b[:, 1] + b[:, 0]), 0.5 * (b[:, 1] - b[:, 0])
+    outside, without building them. In one compiled loop (numpy's calls on
+    a few thousand chunks had cost ~0.5 ms a frame)."""
+    b = np.ascontiguousarray(bounds, np.float64).reshape(-1, 2, 3)
     vp = np.asarray(view_projection, np.float64)
     w = vp[3]
-    planes = np.stack([w - vp[0], w + vp[0], w - vp[1], w + vp[1], w - vp[2], w + vp[2]])  # (6, 4)
-    top = centre @ planes[:, :3].T + half @ np.abs(planes[:, :3]).T + planes[:, 3]  # (c, 6)
-    keep = np.flatnonzero(np.all(top >= 0.0, axis=1))
-    depth = centre[keep] @ w[:3] - half[keep] @ np.abs(w[:3]) + w[3]
-    return keep, depth
+    planes = np.ascontiguousarray(np.stack([w - vp[0], w + vp[0], w - vp[1], w + vp[1], w - vp[2], w + vp[2]]))
+    keep = np.empty(b.shape[0], np.int64)
+    depth = np.empty(b.shape[0])
+    m = _cull_loop(b, planes, np.ascontiguousarray(w), keep, depth)
+    return keep[:m], depth[:m]
+
+
+@numba.njit(cache=True)
+def _cull_loop(bounds, planes, w, keep, depth):
+    """_cull's loop: fills keep[:m], depth[:m] and returns m."""
+    m = 0
+    for c in range(bounds.shape[0]):
+        cx, cy, cz = (0.5 * (bounds[c, 1, 0] + bounds[c, 0, 0]), 0.5 * (bounds[c, 1, 1] + bounds[c, 0, 1]),
+                      0.5 * (bounds[c, 1, 2] + bounds[c, 0, 2]))
+        hx, hy, hz = (0.5 * (bounds[c, 1, 0] - bounds[c, 0, 0]), 0.5 * (bounds[c, 1, 1] - bounds[c, 0, 1]),
+                      0.5 * (bounds[c, 1, 2] - bounds[c, 0, 2]))
+        inside = True
+        for k in range(6):
+            top = (cx * planes[k, 0] + cy * planes[k, 1] + cz * planes[k, 2] + hx * abs(planes[k, 0])
+                   + hy * abs(planes[k, 1]) + hz * abs(planes[k, 2]) + planes[k, 3])
+            if top < 0.0:
+                inside = False
+                break
+        if inside:
+            keep[m] = c
+            depth[m] = cx * w[0] + cy * w[1] + cz * w[2] - (hx * abs(w[0]) + hy * abs(w[1]) + hz * abs(w[2])) + w[3]
+            m += 1
+    return m
 
 
 def visible_chunks(bounds: np.ndarray, view_projection: np.ndarray) -> np.ndarray:
