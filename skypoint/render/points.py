@@ -65,12 +65,11 @@ import numpy as np
 from skypoint import defaults
 from skypoint.errors import InputError
 from skypoint.render.points_cloud import PointCloud
-from skypoint.render.points_cpu import CpuSplatter, resolve_srgb, srgb_colours, top_rgb
+from skypoint.render.points_cpu import CpuRasteriser, top_rgb
 from skypoint.render.points_view import View, lod_chunks
 
-METHODS = ("compute", "cpu", "points")
-#: What "auto" (resolve_method) may pick, and the CLI's choices.
-METHOD_CHOICES = ("auto",) + METHODS
+#: The methods a renderer runs; "auto" (resolve_method) names one of the first two.
+METHODS = tuple(m for m in defaults.POINT_METHODS if m != "auto")
 #: The single-pass key (shaders/points_key.glsl): 12 bits of log depth over a
 #: 20-bit slot, the point's rank among the points drawn this frame, which the
 #: frame hands out in blocks of BLOCK_POINTS (a block: a run of one chunk's
@@ -104,7 +103,7 @@ def resolve_method(ctx, method: str) -> str:
 
         return "cpu" if is_software(ctx) else "compute"
     if method not in METHODS:
-        raise InputError(f"unknown point method '{method}'; valid: {', '.join(METHOD_CHOICES)}")
+        raise InputError(f"unknown point method '{method}'; valid: {', '.join(defaults.POINT_METHODS)}")
     return method
 
 
@@ -262,13 +261,8 @@ class PointRenderer:
         self._surf = ctx.buffer(surf.tobytes() or bytes(16))
         self._lux = ctx.buffer(lux.tobytes() or bytes(16))
         cube = sky_cube(sky_table)
-        #: the cpu method's display frames: the packed colours and sky faces
-        #: its resolve reads, and the last such frame (h, w, 4), else None
-        self._cpu_colour = np.ascontiguousarray(pts[:, 3]) if method == "cpu" else None
-        self._cpu_cube = cube if method == "cpu" else None
+        #: the cpu method's last display frame (h, w, 4), else None
         self._cpu_image: np.ndarray | None = None
-        self._cpu_srgb = np.zeros(len(pts) if method == "cpu" else 0, np.uint32)  # srgb_colours at:
-        self._cpu_srgb_exposure: float | None = None
         self._sky = ctx.texture_cube(cube.shape[1:3][::-1], 3, cube.tobytes(), dtype="f4")
         self._programs: dict[tuple[str, bool], object] = {}
         self._uniform_view: View | None = None  # the view (and exposure) _uniform_values are for
@@ -280,7 +274,7 @@ class PointRenderer:
         self.lod: float | None = LOD_POINTS_PER_PIXEL
         self._chunk_counts = cloud.chunk_counts
         self._chunk_area, self._chunk_axis_area = cloud.chunk_area()
-        self._cpu = CpuSplatter(pts, surf, cloud.normal is not None, self.size) if method == "cpu" else None
+        self._cpu = CpuRasteriser(pts, surf, cloud.normal is not None, self.size, cube) if method == "cpu" else None
         if method != "points":
             w, h = self.size
             # per pixel: ~key, RGB9E5 colour, then (linear frames only) lux, depth
@@ -458,12 +452,8 @@ class PointRenderer:
                                       defaults.POINT_KEY_DIST_BIAS)
             t = self._lap("cpu_splat", t)
             if display:  # and the resolve: the frame goes up as a texture
-                if self._cpu_srgb_exposure != exposure:
-                    srgb_colours(self._cpu_colour, float(exposure), self._cpu_srgb)
-                    self._cpu_srgb_exposure = exposure
-                image = resolve_srgb(cpu_keys, blocks, self._cpu_colour, self._cpu_srgb, exposure, self._cpu_cube,
-                                     view.ray_basis(), self.size, uniforms["depth_scale"],
-                                     defaults.HOLE_FILL_NEIGHBOURS, defaults.POINT_DEPTH_TOLERANCE)
+                image = self._cpu.display(cpu_keys, blocks, exposure, view.ray_basis(), uniforms["depth_scale"],
+                                          defaults.HOLE_FILL_NEIGHBOURS, defaults.POINT_DEPTH_TOLERANCE)
                 t = self._lap("cpu_resolve", t)
                 self._target(True).color_attachments[0].write(image)
                 self._cpu_image = image
@@ -472,9 +462,8 @@ class PointRenderer:
             keys.write(cpu_keys)  # linear frames: the GL resolve
         else:
             keys.clear()
-        keys.bind_to_storage_buffer(2)
-        if self._cpu is None:
             t = self._lap("cull_clear", t)
+        keys.bind_to_storage_buffer(2)
         if len(blocks):
             self._write_work(blocks)  # before binding: bind ranges are the size at bind time
         self._pts.bind_to_storage_buffer(0)

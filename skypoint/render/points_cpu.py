@@ -87,12 +87,20 @@ def _biased_key_q(d, dist, dist_bias, depth_scale, depth_offset):
     return min(max(_log2(biased) * depth_scale + depth_offset, 0.0), 4094.0)
 
 
+@numba.njit(cache=True, inline="always")
+def _linear_key_q(q0, e, depth_scale):
+    """points_fast.glsl's depth step of a pixel whose depth is the centre's
+    (step q0) times 1 + e: log2(1 + e) to second order (e < 5 %)."""
+    return min(max(q0 + depth_scale * 1.4426950 * (e - 0.5 * e * e), 0.0), 4094.0)
+
+
 @numba.njit(cache=True)
-def _large(keys, slot, x, y, z, ux, uy, uz, vx, vy, vz, px, py, d0, cx, cy, vp, rb, eye, f):
+def _large(keys, slot, x, y, z, ux, uy, uz, vx, vy, vz, px, py, extx, exty, rb, eye, f):
     """points_large.glsl for one point with normals: every pixel of the
-    ellipse's screen box (reach clipped to max_half) whose centre ray meets
-    it, keyed at the hit's depth. Per pixel the ray test as there, with the
-    ray's dot products stepped along the row."""
+    ellipse's screen box (reach extx, exty, as _splat linearised it,
+    clipped to max_half) whose centre ray meets it, keyed at the hit's
+    depth. Per pixel the ray test as there, with the ray's dot products
+    stepped along the row."""
     w, h = int(f[0]), int(f[1])
     dist_bias, depth_scale, depth_offset, max_half = f[7], f[8], f[9], f[10]
     ru = max(np.sqrt(ux * ux + uy * uy + uz * uz), 1e-6)
@@ -103,18 +111,7 @@ def _large(keys, slot, x, y, z, ux, uy, uz, vx, vy, vz, px, py, d0, cx, cy, vp, 
     nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
     nl = max(np.sqrt(nx * nx + ny * ny + nz * nz), 1e-30)
     nx, ny, nz = nx / nl, ny / nl, nz / nl
-    # screen half-extent of the ellipse, linearised at its centre
-    tx, ty = 0.5 * w / d0, -0.5 * h / d0
-    cux = vp[0, 0] * ux + vp[0, 1] * uy + vp[0, 2] * uz
-    cuy = vp[1, 0] * ux + vp[1, 1] * uy + vp[1, 2] * uz
-    cuw = vp[3, 0] * ux + vp[3, 1] * uy + vp[3, 2] * uz
-    cvx = vp[0, 0] * vx + vp[0, 1] * vy + vp[0, 2] * vz
-    cvy = vp[1, 0] * vx + vp[1, 1] * vy + vp[1, 2] * vz
-    cvw = vp[3, 0] * vx + vp[3, 1] * vy + vp[3, 2] * vz
-    dux, duy = (cux - cx * cuw / d0) * tx, (cuy - cy * cuw / d0) * ty
-    dvx, dvy = (cvx - cx * cvw / d0) * tx, (cvy - cy * cvw / d0) * ty
-    ex = min(1.05 * np.sqrt(dux * dux + dvx * dvx), max_half)
-    ey = min(1.05 * np.sqrt(duy * duy + dvy * dvy), max_half)
+    ex, ey = min(extx, max_half), min(exty, max_half)
     lox, loy = max(int(np.ceil(px - ex - 0.5)), 0), max(int(np.ceil(py - ey - 0.5)), 0)
     hix, hiy = min(int(np.floor(px + ex - 0.5)) + 1, w), min(int(np.floor(py + ey - 0.5)) + 1, h)
     # the pixel ray dir(x, y) = ray0 + x ray_x + y ray_y; its dots with n, u, v
@@ -194,8 +191,7 @@ def _pixel(keys, slot, px, py, q0, f):
     if 0 <= ix < w and 0 <= iy < h:
         ox, oy = ix + 0.5 - px, iy + 0.5 - py
         dist = np.sqrt(ox * ox + oy * oy)
-        e = dist_bias * dist / (dist + 0.5)
-        _store(keys, iy * w + ix, min(max(q0 + depth_scale * 1.4426950 * (e - 0.5 * e * e), 0.0), 4094.0), slot)
+        _store(keys, iy * w + ix, _linear_key_q(q0, dist_bias * dist / (dist + 0.5), depth_scale), slot)
 
 
 @numba.njit(cache=True, inline="always")
@@ -214,9 +210,8 @@ def _medium(keys, slot, px, py, q0, a00, a01, a10, a11, wgu, wgv, extx, exty, f)
             if a * a + b * b > 1.0:
                 continue
             dist = np.sqrt(ox * ox + oy * oy)
-            # relative depth change; log2(1 + e) to second order
-            e = (1.0 + a * wgu + b * wgv) * (1.0 + dist_bias * dist / (dist + 0.5)) - 1.0
-            _store(keys, yy * w + xx, min(max(q0 + depth_scale * 1.4426950 * (e - 0.5 * e * e), 0.0), 4094.0), slot)
+            e = (1.0 + a * wgu + b * wgv) * (1.0 + dist_bias * dist / (dist + 0.5)) - 1.0  # relative depth change
+            _store(keys, yy * w + xx, _linear_key_q(q0, e, depth_scale), slot)
 
 
 @numba.njit(parallel=True, cache=True, fastmath=True, boundscheck=False)
@@ -245,7 +240,7 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
     for t in numba.prange(n_threads):
         out = keys[t]
         out[:] = 0
-        setup = np.empty((13, 64))  # per point of a block: px, py, d, inverse map, wg, ext, clip x, y
+        setup = np.empty((11, 64))  # per point of a block: px, py, d, inverse map, depth slopes, reach
         kind = np.empty(64, np.int32)
         for stripe in range(t * _STRIPE, n_blocks, n_threads * _STRIPE):
             for b in range(stripe, min(stripe + _STRIPE, n_blocks)):
@@ -309,7 +304,6 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
                     setup[5, k], setup[6, k] = -duy * inv_det, dux * inv_det
                     setup[7, k], setup[8, k] = cuw * inv_d, cvw * inv_d
                     setup[9, k], setup[10, k] = np.sqrt(ext2x), np.sqrt(ext2y)
-                    setup[11, k], setup[12, k] = cx, cy
                 for k in range(count):
                     c = kind[k]
                     if c == 0:
@@ -318,8 +312,7 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
                     if c == 3:
                         i = first + k
                         _large(out, slot, soa[0, i], soa[1, i], soa[2, i], soa[3, i] * g, soa[4, i] * g, soa[5, i] * g,
-                               soa[6, i] * g, soa[7, i] * g, soa[8, i] * g, px, py, d, setup[11, k], setup[12, k],
-                               vp, rb, eye, f)
+                               soa[6, i] * g, soa[7, i] * g, soa[8, i] * g, px, py, setup[9, k], setup[10, k], rb, eye, f)
                         continue
                     q0 = _log2(d) * depth_scale + depth_offset
                     if c == 2:
@@ -329,20 +322,37 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
                         _pixel(out, slot, px, py, q0, f)
 
 
-class CpuSplatter:
-    """The packed keys of one frame on the CPU, for one PointCloud's points as
-    PointRenderer packs them (pack_points: the same half-float surfels)."""
+class CpuRasteriser:
+    """The cpu method's frames for one PointCloud's points as PointRenderer
+    packs them (pack_points: the same half-float surfels and RGB9E5
+    colours): their packed keys, and the display frame of those keys.
+    cube: the sky's (6, f, f, 3) float32 faces (sky_cube)."""
 
-    def __init__(self, pts: np.ndarray, surf: np.ndarray, has_normal: bool, size: tuple[int, int]):
+    def __init__(self, pts: np.ndarray, surf: np.ndarray, has_normal: bool, size: tuple[int, int],
+                 cube: np.ndarray):
         halves = np.ascontiguousarray(surf[:, :3]).view(np.float16).astype(np.float32)
         # (9, n) or (4, n) float32: x, y, z, then U, V or the square's half side
         self.soa = np.ascontiguousarray(np.concatenate(
             [pts[:, :3].view(np.float32).T, (halves[:, :6] if has_normal else halves[:, :1]).T]))
         self.has_normal = has_normal
         self.size = size
+        self.colour = np.ascontiguousarray(pts[:, 3])
+        self.cube = cube
         threads = numba.get_num_threads()
         self._keys = np.zeros((threads, size[0] * size[1]), np.uint32)
         self._out = np.zeros(size[0] * size[1], np.uint32)
+        self._srgb = np.zeros(len(pts), np.uint32)  # srgb_colours at exposure:
+        self._srgb_exposure: float | None = None
+
+    def display(self, keys: np.ndarray, blocks: np.ndarray, exposure: float, ray_basis: np.ndarray,
+                depth_scale: float, fill_min: int, depth_tol: float) -> np.ndarray:
+        """resolve_srgb's frame of the keys (which it overwrites), the points'
+        sRGB colours recomputed only when the exposure changes."""
+        if self._srgb_exposure != exposure:
+            srgb_colours(self.colour, float(exposure), self._srgb)
+            self._srgb_exposure = exposure
+        return resolve_srgb(keys, blocks, self.colour, self._srgb, exposure, self.cube, ray_basis, self.size,
+                            depth_scale, fill_min, depth_tol)
 
     def keys(self, blocks: np.ndarray, uniforms: dict, fast_px: float, medium_px: float,
              dist_bias: float) -> np.ndarray:
