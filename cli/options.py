@@ -6,6 +6,8 @@ from typing import Callable
 
 import click
 
+from skypoint import defaults
+
 LIGHT_OPTIONS = (
     click.option("--backend", type=click.Choice(["auto", "gpu", "raycast"]), default="auto", show_default=True,
                  help="Visibility: gpu shadow maps or exact ray casting; auto takes gpu on a hardware OpenGL "
@@ -38,3 +40,10 @@ def light_options(command: Callable) -> Callable:
     for option in reversed(LIGHT_OPTIONS):
         command = option(command)
     return command
+
+
+#: The point renderer, for the commands that draw the database (play, export).
+POINT_METHOD_OPTION = click.option(
+    "--method", default="auto", show_default=True, type=click.Choice(defaults.POINT_METHODS),
+    help="Point renderer: auto (cpu on software GL, else compute), the compute-shader rasteriser, its single "
+         "pass and display resolve as compiled CPU loops, or plain GL_POINTS.")

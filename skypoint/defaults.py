@@ -6,6 +6,11 @@ from __future__ import annotations
 #: 0.2-0.3 of weathered concrete and asphalt used in daylighting studies.
 DEFAULT_ALBEDO: tuple[float, float, float] = (0.35, 0.35, 0.35)
 
+#: The point renderer's methods (skypoint.render.points): auto, the choice
+#: of play and export, picks cpu on software GL (llvmpipe, where the compiled
+#: loops beat the compute shader on the same cores) and compute on a GPU.
+POINT_METHODS: tuple[str, ...] = ("auto", "compute", "cpu", "points")
+
 #: Triangles with area below this (m^2) are degenerate and dropped on load:
 #: 1e-10 m^2 is far under the 1 mm vertex grid of the city models (1e-6 m^2).
 DEGENERATE_AREA_M2: float = 1e-10

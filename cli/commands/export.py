@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import click
 
+from skypoint.cli.options import POINT_METHOD_OPTION
+
 
 @click.command(name="export")
 @click.argument("db", type=click.Path(dir_okay=False))
@@ -12,10 +14,7 @@ import click
 @click.option("--exposure", "stops", default=0.0, show_default=True, type=float,
               help="Exposure change in stops from the path's automatic exposure.")
 @click.option("--colouring", default=None, help="Which colouring of the database (default: the latest).")
-@click.option("--method", default="auto", show_default=True,
-              type=click.Choice(["auto", "compute", "cpu", "points"]),
-              help="Point renderer: auto (cpu on software GL, else compute), the compute-shader "
-                   "rasteriser, its single pass and display resolve as compiled CPU loops, or plain GL_POINTS.")
+@POINT_METHOD_OPTION
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def command(db: str, out: str, fmt: str | None, frames: str | None, stops: float, colouring: str | None,
             method: str, quiet: bool) -> None:

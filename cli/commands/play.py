@@ -5,6 +5,8 @@ import json
 
 import click
 
+from skypoint.cli.options import POINT_METHOD_OPTION
+
 
 @click.command(name="play")
 @click.argument("db", type=click.Path(dir_okay=False))
@@ -12,10 +14,7 @@ import click
 @click.option("--exposure", "stops", default=0.0, show_default=True, type=float,
               help="Exposure change in stops from the path's automatic exposure.")
 @click.option("--colouring", default=None, help="Which colouring of the database (default: the latest).")
-@click.option("--method", default="auto", show_default=True,
-              type=click.Choice(["auto", "compute", "cpu", "points"]),
-              help="Point renderer: auto (cpu on software GL, else compute), the compute-shader "
-                   "rasteriser, its single pass and display resolve as compiled CPU loops, or plain GL_POINTS.")
+@POINT_METHOD_OPTION
 @click.option("--screenshots", "shots", default=".", show_default=True, type=click.Path(file_okay=False),
               help="Folder for S screenshots.")
 def command(db: str, benchmark: bool, stops: float, colouring: str | None, method: str, shots: str) -> None:
