@@ -9,7 +9,7 @@ import pytest
 
 from skypoint import defaults
 from skypoint.camera_path import make_path
-from skypoint.render.points_cloud import make_cloud, morton_order
+from skypoint.render.points_cloud import PointCloud, make_cloud, morton_order
 from skypoint.render.points_sky import sample_sky_map, sky_map
 from skypoint.render.points_view import View, visible_chunks
 
@@ -41,6 +41,12 @@ def _pixel_point(view: View, row: int, col: int, dist: float) -> np.ndarray:
     b = view.ray_basis()
     x, y = (col + 0.5) / w * 2 - 1, 1 - (row + 0.5) / h * 2
     return dist * (x * b[0] + y * b[1] + b[2])
+
+
+def _acquired_cloud(pts: dict, path) -> PointCloud:
+    """The cloud of points_synthetic.acquire_points' points along `path`
+    (each surfel shaped by the eye of the frame that acquired it)."""
+    return make_cloud(pts["position"], pts["rgb"], pts["footprint"], pts["lux"], pts["normal"], path.eyes[pts["frame"]])
 
 
 def _render(gl_ctx, pts, rgb, fp, normal=None, res=(8, 8), exposure=1e-2, method="compute", max_splat_px=None):
@@ -300,7 +306,7 @@ def test_point_lod_keeps_ground_seen_at_grazing_angles_closed(gl_ctx):
     eyes = np.stack([np.zeros(20), y, np.full(20, 1.7)], axis=1)
     path = make_path(eyes, eyes + [0.0, 50.0, -1.0], resolution=(256, 192), far=2000.0)
     pts = acquire_points(gl_ctx, scene, path, FlatSky())
-    cloud = make_cloud(pts["position"], pts["rgb"], pts["footprint"], pts["lux"], pts["normal"], path.eyes[pts["frame"]])
+    cloud = _acquired_cloud(pts, path)
     view = View.from_path(path, 0)
     ids = MeshIDRenderer(gl_ctx, scene, path.resolution)
     ground = ids.render(view).triangle >= 0
@@ -339,7 +345,7 @@ def test_acquisition_frames_match_the_id_buffer_and_have_no_holes(gl_ctx, town_p
     from skypoint.render.tonemap import exposure_for_sky, to_8bit
 
     scene, path, sky, pts = town_points
-    cloud = make_cloud(pts["position"], pts["rgb"], pts["footprint"], pts["lux"], pts["normal"], path.eyes[pts["frame"]])
+    cloud = _acquired_cloud(pts, path)
     k = exposure_for_sky(sky)
     r = PointRenderer(gl_ctx, cloud, path.resolution, sky_map(sky))
     ids = MeshIDRenderer(gl_ctx, scene, path.resolution)
@@ -366,7 +372,7 @@ def test_compute_and_gl_points_agree_on_a_townscape_frame(gl_ctx, town_points):
     from skypoint.render.tonemap import exposure_for_sky
 
     scene, path, sky, pts = town_points
-    cloud = make_cloud(pts["position"], pts["rgb"], pts["footprint"], pts["lux"], pts["normal"], path.eyes[pts["frame"]])
+    cloud = _acquired_cloud(pts, path)
     k = exposure_for_sky(sky)
     images = {}
     for method in ("compute", "points"):
@@ -387,7 +393,7 @@ def test_two_pass_fallback_matches_the_single_pass(gl_ctx, town_points, monkeypa
     from skypoint.render.tonemap import exposure_for_sky
 
     scene, path, sky, pts = town_points
-    cloud = make_cloud(pts["position"], pts["rgb"], pts["footprint"], pts["lux"], pts["normal"], path.eyes[pts["frame"]])
+    cloud = _acquired_cloud(pts, path)
     k = exposure_for_sky(sky)
     r = P.PointRenderer(gl_ctx, cloud, path.resolution, sky_map(sky))
     r.lod = None
@@ -410,7 +416,7 @@ def test_the_cpu_single_pass_writes_the_compute_shader_s_keys(gl_ctx, town_point
     from skypoint.render.tonemap import exposure_for_sky
 
     scene, path, sky, pts = town_points
-    cloud = make_cloud(pts["position"], pts["rgb"], pts["footprint"], pts["lux"], pts["normal"], path.eyes[pts["frame"]])
+    cloud = _acquired_cloud(pts, path)
     k = exposure_for_sky(sky)
     rs = {m: PointRenderer(gl_ctx, cloud, path.resolution, sky_map(sky), m) for m in ("compute", "cpu")}
     for f in (0, 8, 40):
@@ -437,7 +443,7 @@ def test_the_cpu_resolve_shows_the_gl_resolve_s_frame(gl_ctx, town_points):
     from skypoint.render.tonemap import exposure_for_sky
 
     scene, path, sky, pts = town_points
-    cloud = make_cloud(pts["position"], pts["rgb"], pts["footprint"], pts["lux"], pts["normal"], path.eyes[pts["frame"]])
+    cloud = _acquired_cloud(pts, path)
     k = exposure_for_sky(sky)
     rs = {m: PointRenderer(gl_ctx, cloud, path.resolution, sky_map(sky), m) for m in ("compute", "cpu")}
     for f in (0, 8, 40, path.n_frames - 1):
