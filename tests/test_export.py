@@ -162,6 +162,18 @@ def test_unknown_format_is_one_line_and_writes_nothing(tiny_db, tmp_path):
     assert not (tmp_path / "x").exists()
 
 
+@pytest.mark.parametrize("command", ["export", "play"])
+def test_an_unknown_point_method_is_click_s_usage_line_and_writes_nothing(tiny_db, tmp_path, command):
+    """A --method outside defaults.POINT_METHODS: click's usage error (its
+    one Error line naming the option and the choices), exit 2, no output."""
+    args = ["--out", str(tmp_path / "x.mp4")] if command == "export" else ["--benchmark"]
+    r = skypoint(command, str(tiny_db), *args, "--method", "splats")
+    errors = [ln for ln in r.stderr.splitlines() if ln.startswith("Error:")]
+    assert r.returncode == 2 and len(errors) == 1, r.stderr
+    assert "'--method'" in errors[0] and "'splats'" in errors[0] and "'auto', 'compute', 'cpu', 'points'" in errors[0]
+    assert not r.stdout and not (tmp_path / "x.mp4").exists()
+
+
 @pytest.mark.gl
 def test_unwritable_output_is_one_line_and_leaves_nothing(tiny_db, tmp_path):
     blocker = tmp_path / "file"
