@@ -76,8 +76,10 @@ def _store(keys, p, q, slot):
     # in int64, then 32 bits: numba widens uint32 arithmetic, and a widened
     # complement would compare above every stored key
     key = np.uint32(0xFFFFFFFF - ((np.int64(q) << 20) | np.int64(slot)))
-    if key > keys[p]:
-        keys[p] = key
+    # stored whether or not it wins (a select, not a branch): which point wins
+    # a pixel is data, and the mispredicted branch cost ~8 % of the pass
+    old = keys[p]
+    keys[p] = key if key > old else old
 
 
 @numba.njit(cache=True, inline="always")
