@@ -496,6 +496,33 @@ def test_auto_picks_the_cpu_single_pass_on_software_gl_and_rejects_unknown_metho
 
 
 @pytest.mark.gl
+def test_the_cpu_method_says_when_its_first_frame_compiles(gl_ctx, tmp_path):
+    """needs_compiling (play's and export's notice): False once a display
+    frame has loaded every loop in this process; True where numba's cache
+    is empty (that process only asks: nothing is compiled there)."""
+    import os
+    import subprocess
+    import sys
+
+    from skypoint.render.points import PointRenderer
+    from skypoint.render.points_cpu import needs_compiling
+
+    view = _view()
+    cloud = make_cloud([_pixel_point(view, 3, 5, 10.0)], [[40.0, 20.0, 10.0]], [1e-4])
+    r = PointRenderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64), "cpu")
+    r.render_srgb(view, 1e-2)
+    r.release()
+    assert not needs_compiling()
+    again = PointRenderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64), "cpu")
+    assert not again.compiles_first_frame
+    again.release()
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    ask = "from skypoint.render.points_cpu import needs_compiling; print(needs_compiling())"
+    out = subprocess.run([sys.executable, "-c", ask], capture_output=True, text=True, env=env, check=True)
+    assert out.stdout.strip() == "True"
+
+
+@pytest.mark.gl
 def test_the_cpu_single_pass_draws_facing_squares_as_the_shader_does(gl_ctx, rng):
     """A cloud without normals (facing squares, 1 to 9 px a side) through
     both single passes: the same keys (a square's depth is its centre's,

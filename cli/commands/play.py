@@ -27,7 +27,7 @@ def command(db: str, benchmark: bool, stops: float, colouring: str | None, metho
     if benchmark:
         from skypoint.render.play import benchmark as run_benchmark
 
-        click.echo(json.dumps(run_benchmark(source, method)))
+        click.echo(json.dumps(run_benchmark(source, method, log=lambda line: click.echo(line, err=True))))
         return
     from skypoint.render.play import PlayWindow
 

@@ -101,6 +101,7 @@ def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", fra
     from skypoint.gl.context import shared_context
     from skypoint.render.frames_io import MP4Writer, SequenceWriter, check_format, write_exr, write_png
     from skypoint.render.points import PointRenderer
+    from skypoint.render.points_cpu import COMPILE_NOTICE
     from skypoint.render.points_sky import sky_map
     from skypoint.render.points_view import View
 
@@ -113,8 +114,11 @@ def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", fra
     ctx = ctx or shared_context()
     renderer = PointRenderer(ctx, source.cloud, path.resolution, sky_map(source.sky), method)
     writer = MP4Writer(out, path.fps, path.resolution) if fmt == "mp4" else SequenceWriter(out, fmt)
+    bar = tqdm(frames, desc=f"export {out.name}", unit="frame", disable=not progress, leave=False)
+    if renderer.compiles_first_frame:
+        bar.set_postfix_str(COMPILE_NOTICE)
     try:
-        for k in tqdm(frames, desc=f"export {out.name}", unit="frame", disable=not progress, leave=False):
+        for k in bar:
             view = View.from_path(path, k)
             if fmt == "exr":
                 frame = renderer.render(view, k_exp)
@@ -123,6 +127,9 @@ def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", fra
             # the renderer's sRGB target is tonemap.to_8bit done on the GPU (clamp
             # of k*L, IEC sRGB, round to nearest): one 3-byte readback per frame
             image = renderer.render_srgb(view, k_exp)
+            if renderer.compiles_first_frame:
+                renderer.compiles_first_frame = False
+                bar.set_postfix_str("")
             if fmt == "mp4":
                 writer.write(image)
             else:

@@ -22,12 +22,15 @@ from skypoint.render.export import PlaybackSource, path_exposure
 from skypoint.render.play_camera import PlayState
 
 
-def benchmark(source: PlaybackSource, method: str = "auto", min_seconds: float = 2.0, ctx=None) -> dict:
+def benchmark(source: PlaybackSource, method: str = "auto", min_seconds: float = 2.0, ctx=None,
+              log: Callable[[str], None] | None = None) -> dict:
     """Render the path offscreen (sRGB frames read back, as a window shows
     them) as fast as possible: {"fps", "points", "points_per_second",
-    "frames", "method", "renderer", "resolution"}."""
+    "frames", "method", "renderer", "resolution"}. log: told when the
+    warm-up frame compiles the cpu method's loops."""
     from skypoint.gl.context import renderer_name, shared_context
     from skypoint.render.points import PointRenderer
+    from skypoint.render.points_cpu import COMPILE_NOTICE
     from skypoint.render.points_sky import sky_map
     from skypoint.render.points_view import View
 
@@ -36,6 +39,8 @@ def benchmark(source: PlaybackSource, method: str = "auto", min_seconds: float =
     k_exp = path_exposure(source.sky, source.cloud)
     r = PointRenderer(ctx, source.cloud, path.resolution, sky_map(source.sky), method)
     views = [View.from_path(path, k) for k in range(path.n_frames)]
+    if r.compiles_first_frame and log is not None:
+        log(COMPILE_NOTICE)
     r.render_srgb(views[0], k_exp)  # compile and warm up
     n, drawn, t0 = 0, 0, time.perf_counter()
     while n < path.n_frames or time.perf_counter() - t0 < min_seconds:
@@ -160,6 +165,10 @@ class PlayWindow:
 
     def run(self) -> None:
         self.pyglet.clock.schedule_interval(self.tick, 1.0 / 120.0)
+        if self.renderer.compiles_first_frame:  # the first on_draw waits for it
+            from skypoint.render.points_cpu import COMPILE_NOTICE
+
+            self.log(COMPILE_NOTICE)
         self.log(f"ready {self.source.cloud.n_points} points, {self.source.path.n_frames} frames, "
                  f"method {self.renderer.method}")
         self.report()

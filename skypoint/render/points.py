@@ -65,7 +65,7 @@ import numpy as np
 from skypoint import defaults
 from skypoint.errors import InputError
 from skypoint.render.points_cloud import PointCloud
-from skypoint.render.points_cpu import CpuRasteriser, top_rgb
+from skypoint.render.points_cpu import CpuRasteriser, needs_compiling, top_rgb
 from skypoint.render.points_view import View, lod_chunks
 
 #: The methods a renderer runs; "auto" (resolve_method) names one of the first two.
@@ -275,6 +275,8 @@ class PointRenderer:
         self._chunk_counts = cloud.chunk_counts
         self._chunk_area, self._chunk_axis_area = cloud.chunk_area()
         self._cpu = CpuRasteriser(pts, surf, cloud.normal is not None, self.size, cube) if method == "cpu" else None
+        #: the first frame compiles the cpu method's loops (points_cpu.needs_compiling)
+        self.compiles_first_frame = method == "cpu" and needs_compiling()
         if method != "points":
             w, h = self.size
             # per pixel: ~key, RGB9E5 colour, then (linear frames only) lux, depth

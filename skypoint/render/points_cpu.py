@@ -627,3 +627,24 @@ def top_rgb(image: np.ndarray) -> np.ndarray:
     out = np.empty(h * w * 3, np.uint8)
     _flip_rgb(image.reshape(-1).view(np.uint32), h, w, out)
     return out.reshape(h, w, 3)
+
+
+#: What play and export say while the first frame compiles (needs_compiling).
+COMPILE_NOTICE = "compiling the cpu point rasteriser for this machine (first run only, ~20 s; cached after)"
+
+
+def needs_compiling() -> bool:
+    """Whether the first cpu frame will compile these loops (~15-20 s on 2
+    cores) rather than load them: none of the entry loops compiled in this
+    process or found in numba's on-disk cache for this source, so play and
+    export can say why the first frame waits. Best effort: it reads numba's
+    cache index (an internal), and says False where that is not there."""
+    for loop in (_splat, _resolve_rows, _fill_cracks, srgb_colours, _srgb_table, _flip_rgb):
+        if loop.signatures:
+            continue
+        try:
+            if not loop._cache._cache_file._load_index():
+                return True
+        except Exception:  # numba's internals changed: say nothing rather than guess
+            return False
+    return False
