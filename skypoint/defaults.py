@@ -123,7 +123,9 @@ POINT_DEPTH_KEY_MANTISSA_BITS: int = 7
 
 #: A surfel whose bounding sphere projects under this radius (px) covers at
 #: most the pixel its centre is in, and is drawn as that one pixel without
-#: the ellipse test (the fast path, most points on the path).
+#: the ellipse test (the fast path). On the boxes database's path that is
+#: 9 % of the points drawn: 71 % are medium splats (a box of <= 4x4 px),
+#: 4 % large and 16 % skipped (off screen or facing away).
 POINT_FAST_SPLAT_PX: float = 0.5
 
 #: The single-pass key (shaders/points_key.glsl) lengthens a point's depth by
