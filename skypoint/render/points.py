@@ -285,8 +285,10 @@ class PointRenderer:
             # the frame's blocks (single pass) or visible chunks (two-pass),
             # grown as needed; (0, 0) entries pad the blocks to whole workgroups
             self._work = ctx.buffer(reserve=8 * max(cloud.n_chunks, 1024))
-            # the large-point list: indirect dispatch size (3), count, slots
-            self._large = ctx.buffer(reserve=16 + 4 * min(cloud.n_points, PACKED_MAX_SLOTS) + 4)
+            # the large-point list: indirect dispatch size (3), count, slots (the
+            # compute single pass's; the cpu method draws its large points itself)
+            slots = min(cloud.n_points, PACKED_MAX_SLOTS) if method == "compute" else 0
+            self._large = ctx.buffer(reserve=16 + 4 * slots + 4)
             # the resolve's crack candidates for its fill pass: dispatch size, count, pixels;
             # the key each filled candidate takes for the second fill (by list index)
             self._cracks = ctx.buffer(reserve=16 + 4 * w * h)
