@@ -76,6 +76,25 @@ def test_morton_order_is_a_permutation_and_chunks_bound_their_points(rng):
     assert np.median(volume) < 0.3 * 100.0**3
 
 
+def test_lod_order_sorts_each_run_by_level_and_morton_order_interleaves_the_axes_bits(rng):
+    """The orders as their definitions say, against the whole-array forms
+    they replaced (which took ~100 bytes a point): lod_order sorts by (run,
+    level, index in the run); morton_order by the 30-bit interleaved code."""
+    from skypoint.render.points_cloud import lod_order
+
+    for n, chunk in ((0, 8), (5, 8), (64, 8), (1000, 64), (4099, 1024), (7, 1)):
+        i = np.arange(n)
+        local, bits = i % chunk, max(int(chunk - 1).bit_length(), 1)
+        trailing = np.array([(int(x) & -int(x)).bit_length() - 1 if x else bits for x in local], np.int64)
+        level = np.where(local == 0, 0, bits - trailing)
+        assert np.array_equal(lod_order(n, chunk), np.lexsort((local, level, i // chunk))), (n, chunk)
+    p = rng.uniform(-50, 50, (5000, 3)).astype(np.float32)
+    p64 = p.astype(np.float64)
+    q = ((p64 - p64.min(axis=0)) / (p64.max(axis=0) - p64.min(axis=0)) * 1023).astype(np.uint64)
+    code = sum(((q[:, a] >> np.uint64(b)) & np.uint64(1)) << np.uint64(3 * b + a) for b in range(10) for a in range(3))
+    assert np.array_equal(morton_order(p), np.argsort(code, kind="stable"))
+
+
 def test_frustum_culling_keeps_chunks_ahead_and_drops_those_behind():
     bounds = np.array([[[-1, 9, -1], [1, 11, 1]], [[-1, -11, -1], [1, -9, 1]], [[50, 9, -1], [52, 11, 1]]], np.float32)
     assert visible_chunks(bounds, _view().view_projection()).tolist() == [0]

@@ -468,11 +468,13 @@ class PointDatabase:
 
     def read(self, fields: Sequence[str], colouring: str | None = None,
              frames: range | None = None) -> dict[str, np.ndarray]:
-        """iter_chunks concatenated (empty arrays of the right shape if no points)."""
+        """iter_chunks concatenated (empty arrays of the right shape if no points).
+        A field's chunks are let go once it is joined, so the peak is the
+        points once plus the largest field, not twice the points."""
         parts = list(self.iter_chunks(fields, colouring, frames))
-        if parts:
-            return {f: np.concatenate([p[f] for p in parts]) for f in fields}
-        return {f: _empty(f) for f in fields}
+        if not parts:
+            return {f: _empty(f) for f in fields}
+        return {f: np.concatenate([p.pop(f) for p in parts]) for f in dict.fromkeys(fields)}
 
 
 def _empty(field: str) -> np.ndarray:

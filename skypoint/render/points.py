@@ -64,7 +64,7 @@ import numpy as np
 
 from skypoint import defaults
 from skypoint.errors import InputError
-from skypoint.render.points_cloud import PointCloud
+from skypoint.render.points_cloud import BUILD_BLOCK, PointCloud
 from skypoint.render.points_cpu import CpuRasteriser, needs_compiling, top_rgb
 from skypoint.render.points_view import View, lod_chunks
 
@@ -166,22 +166,25 @@ def pack_points(cloud: PointCloud) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     (shaders/points_surfel.glsl): the semi-axis vectors U = ru u, V = rv (n x u)
     (m) as six half floats [U.xy, U.z | V.x, V.yz, 0] (without normals word 0
     holds half-float sqrt(footprint), a facing square); (n,) float32 lux, read
-    only for linear frames."""
+    only for linear frames. Packed BUILD_BLOCK points at a time, so the
+    float64 work stays a few tens of MB."""
     n = cloud.n_points
     pts = np.zeros((n, 4), np.uint32)
     pts[:, :3] = cloud.position.astype(np.float32).view(np.uint32)
-    pts[:, 3] = rgb9e5(cloud.rgb)
     surf = np.zeros((n, 4), np.uint32)
-    half = np.zeros((n, 6), np.float16)
-    if cloud.normal is not None:
-        u = np.asarray(cloud.axis_u, np.float64)
-        v = np.cross(np.asarray(cloud.normal, np.float64), u)
-        r = np.minimum(np.asarray(cloud.radii, np.float64), 65000.0)
-        half[:, :3] = u * r[:, :1]
-        half[:, 3:] = v * r[:, 1:]
-    else:
-        half[:, 0] = np.sqrt(np.maximum(cloud.footprint, 0.0))
-    surf[:, :3] = half.view(np.uint32).reshape(n, 3)
+    for a in range(0, n, BUILD_BLOCK):
+        b = min(a + BUILD_BLOCK, n)
+        pts[a:b, 3] = rgb9e5(cloud.rgb[a:b])
+        half = np.zeros((b - a, 6), np.float16)
+        if cloud.normal is not None:
+            u = np.asarray(cloud.axis_u[a:b], np.float64)
+            v = np.cross(np.asarray(cloud.normal[a:b], np.float64), u)
+            r = np.minimum(np.asarray(cloud.radii[a:b], np.float64), 65000.0)
+            half[:, :3] = u * r[:, :1]
+            half[:, 3:] = v * r[:, 1:]
+        else:
+            half[:, 0] = np.sqrt(np.maximum(cloud.footprint[a:b], 0.0))
+        surf[a:b, :3] = half.view(np.uint32).reshape(b - a, 3)
     lux = np.zeros(n, np.float32) if cloud.lux is None else np.asarray(cloud.lux, np.float32)
     return pts, surf, lux
 
@@ -257,9 +260,10 @@ class PointRenderer:
         self.stage_ms: dict[str, float] = {}
         pts, surf, lux = pack_points(cloud)
         # at least 16 bytes: GL buffers may not be empty
-        self._pts = ctx.buffer(pts.tobytes() or bytes(16))
-        self._surf = ctx.buffer(surf.tobytes() or bytes(16))
-        self._lux = ctx.buffer(lux.tobytes() or bytes(16))
+        # from the arrays' memory (a bytes copy of each had doubled the peak)
+        self._pts = ctx.buffer(pts if len(pts) else bytes(16))
+        self._surf = ctx.buffer(surf if len(surf) else bytes(16))
+        self._lux = ctx.buffer(lux if len(lux) else bytes(16))
         cube = sky_cube(sky_table)
         #: the cpu method's last display frame (h, w, 4), else None
         self._cpu_image: np.ndarray | None = None

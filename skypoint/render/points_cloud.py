@@ -120,18 +120,28 @@ class PointCloud:
         return out
 
 
+#: Points per block of make_cloud's and pack_points' float64 work: their
+#: temporaries stay a few tens of MB however many points there are (a
+#: whole-array pass had peaked at ~400 bytes a point opening a database).
+BUILD_BLOCK = 1 << 18
+
+
 def morton_order(position: np.ndarray, bits: int = 10) -> np.ndarray:
     """(n,) int64 permutation sorting points along a 3-D Morton (Z-order) curve,
-    so neighbours in memory are neighbours in space and on screen."""
-    p = np.asarray(position, np.float64)
+    so neighbours in memory are neighbours in space and on screen. One axis
+    at a time, in 32-bit codes where 3 bits fit (a few bytes a point beside
+    the result)."""
+    p = np.asarray(position)
     if p.shape[0] == 0:
         return np.zeros(0, np.int64)
-    lo, hi = p.min(axis=0), p.max(axis=0)
-    q = ((p - lo) / np.maximum(hi - lo, 1e-9) * ((1 << bits) - 1)).astype(np.uint64)
-    code = np.zeros(p.shape[0], np.uint64)
-    for b in range(bits):
-        for axis in range(3):
-            code |= ((q[:, axis] >> np.uint64(b)) & np.uint64(1)) << np.uint64(3 * b + axis)
+    lo, hi = p.min(axis=0).astype(np.float64), p.max(axis=0).astype(np.float64)
+    span = np.maximum(hi - lo, 1e-9)
+    word = np.uint32 if 3 * bits <= 32 else np.uint64
+    code = np.zeros(p.shape[0], word)
+    for axis in range(3):
+        q = ((p[:, axis].astype(np.float64) - lo[axis]) / span[axis] * ((1 << bits) - 1)).astype(word)
+        for b in range(bits):
+            code |= ((q >> word(b)) & word(1)) << word(3 * b + axis)
     return np.argsort(code, kind="stable")
 
 
@@ -146,16 +156,28 @@ def lod_order(n: int, chunk: int) -> np.ndarray:
     prefix that ends inside a level is twice as dense over the part of the
     run that level has reached: at least half its mean density everywhere.
     (Bit-reversed order would spread that part too, but scatters the lanes:
-    8 % more time per point on llvmpipe.)"""
-    local = np.arange(n, dtype=np.int64) % max(chunk, 1)
+    8 % more time per point on llvmpipe.) Every full run has the same
+    order, so it is worked out once and repeated."""
+    chunk = max(chunk, 1)
     bits = max(int(chunk - 1).bit_length(), 1)
-    tz = np.full(n, bits, np.int64)  # i = 0: level 0
+    full, rest = divmod(n, chunk)
+    out = np.empty(n, np.int64)
+    if full:
+        out[:full * chunk] = (np.arange(full, dtype=np.int64)[:, None] * chunk + _run_order(chunk, bits)).ravel()
+    if rest:
+        out[full * chunk:] = full * chunk + _run_order(rest, bits)
+    return out
+
+
+def _run_order(m: int, bits: int) -> np.ndarray:
+    """lod_order within one run of m points (bits: the full run's)."""
+    local = np.arange(m, dtype=np.int64)
+    tz = np.full(m, bits, np.int64)  # i = 0: level 0
     for b in range(bits - 1, -1, -1):
         tz = np.where((local != 0) & (local % (1 << b) == 0) & (tz == bits), b, tz)
     level = bits - tz
     level[local == 0] = 0
-    run = np.arange(n, dtype=np.int64) // max(chunk, 1)
-    return np.lexsort((local, level, run))
+    return np.lexsort((local, level))
 
 
 def make_cloud(position: np.ndarray, rgb: np.ndarray, footprint: np.ndarray, lux: np.ndarray | None = None,
@@ -167,13 +189,14 @@ def make_cloud(position: np.ndarray, rgb: np.ndarray, footprint: np.ndarray, lux
     (any float dtype; copied to float32). acquired_from: (n, 3) eye of the
     frame that acquired each point (shapes its surfel); None: a facing disc.
     max_splat_px: PointCloud's (MAX_SPLAT_PX when None); max_elongation: the
-    surfels' cap (coverage.surfel_axes; its default when None)."""
+    surfels' cap (coverage.surfel_axes; its default when None). The surfels
+    are worked out BUILD_BLOCK points at a time."""
     position = np.asarray(position, np.float32).reshape(-1, 3)
     n = position.shape[0]
-    rgb = np.asarray(rgb, np.float32).reshape(n, 3)
-    footprint = np.asarray(footprint, np.float32).reshape(n)
     order = morton_order(position)[lod_order(n, chunk)]
-    position, rgb, footprint = position[order], rgb[order], footprint[order]
+    position = position[order]
+    rgb = np.asarray(rgb, np.float32).reshape(n, 3)[order]
+    footprint = np.asarray(footprint, np.float32).reshape(n)[order]
     if lux is not None:
         lux = np.asarray(lux, np.float32).reshape(n)[order]
     axis_u = radii = None
@@ -181,10 +204,15 @@ def make_cloud(position: np.ndarray, rgb: np.ndarray, footprint: np.ndarray, lux
         from skypoint.db.coverage import surfel_axes
 
         normal = np.asarray(normal, np.float32).reshape(n, 3)[order]
-        eye = (position.astype(np.float64) + normal if acquired_from is None
-               else np.asarray(acquired_from, np.float64).reshape(n, 3)[order])
-        u, _, ru, rv = surfel_axes(position, normal, footprint, eye, max_elongation)
-        axis_u, radii = u.astype(np.float32), np.stack([ru, rv], axis=1).astype(np.float32)
+        eyes = None if acquired_from is None else np.asarray(acquired_from).reshape(n, 3)
+        axis_u, radii = np.empty((n, 3), np.float32), np.empty((n, 2), np.float32)
+        for a in range(0, n, BUILD_BLOCK):
+            b = min(a + BUILD_BLOCK, n)
+            p = position[a:b].astype(np.float64)
+            eye = p + normal[a:b] if eyes is None else np.asarray(eyes[order[a:b]], np.float64)
+            u, _, ru, rv = surfel_axes(p, normal[a:b], footprint[a:b], eye, max_elongation)
+            axis_u[a:b], radii[a:b, 0], radii[a:b, 1] = u, ru, rv
+    del order
     starts = np.arange(0, n, chunk, dtype=np.int64)
     chunk_start = np.append(starts, n).astype(np.int64)
     if n:
@@ -201,7 +229,8 @@ def cloud_from_database(db, colouring: str | None = None, frames=None) -> PointC
     """Read every committed point of an open skypoint database into a PointCloud.
     Raises DatabaseError (from the reader) when it has no colours."""
     data = db.read(list(CLOUD_FIELDS), colouring=colouring, frames=frames)
-    eyes = db.camera_path().eyes[np.asarray(data["frame"], np.int64)]
+    # the eye of each point's frame, float32 as the positions (12 bytes a point, not 24)
+    eyes = db.camera_path().eyes.astype(np.float32)[np.asarray(data.pop("frame"), np.int64)]
     return make_cloud(data["position"], data["rgb"], data["footprint"], data["lux"], data["normal"], eyes,
                       max_splat_px=min(db.max_splat_px, defaults.MAX_SPLAT_PX),
                       max_elongation=db.surfel_max_elongation)

@@ -332,10 +332,14 @@ class CpuRasteriser:
 
     def __init__(self, pts: np.ndarray, surf: np.ndarray, has_normal: bool, size: tuple[int, int],
                  cube: np.ndarray):
-        halves = np.ascontiguousarray(surf[:, :3]).view(np.float16).astype(np.float32)
         # (9, n) or (4, n) float32: x, y, z, then U, V or the square's half side
-        self.soa = np.ascontiguousarray(np.concatenate(
-            [pts[:, :3].view(np.float32).T, (halves[:, :6] if has_normal else halves[:, :1]).T]))
+        # (filled in blocks: no whole-array temporaries beside it)
+        n, extra = len(pts), 6 if has_normal else 1
+        self.soa = np.empty((3 + extra, n), np.float32)
+        self.soa[:3] = pts[:, :3].view(np.float32).T
+        for a in range(0, n, 1 << 18):
+            halves = np.ascontiguousarray(surf[a:a + (1 << 18), :3]).view(np.float16)
+            self.soa[3:, a:a + len(halves)] = halves[:, :extra].T
         self.has_normal = has_normal
         self.size = size
         self.colour = np.ascontiguousarray(pts[:, 3])
