@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from skypoint import defaults
+from skypoint.jit import numba
 
 #: Database fields a PointCloud is read from.
 CLOUD_FIELDS = ("position", "normal", "rgb", "footprint", "lux", "frame")
@@ -105,19 +106,37 @@ class PointCloud:
         """The two estimates chunk_area combines, each (area (c,), its
         projections (c, 3)) as chunk_area returns: "footprints", the sums
         of the points' footprints, and, with normals, "surfels", of their
-        surfels' 2 ru rv."""
-        at = self.chunk_start[:-1]
-        n = np.ones((self.n_points, 3)) if self.normal is None else np.abs(self.normal.astype(np.float64))
-
-        def sums(per_point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            if not self.n_chunks:
-                return np.zeros(0), np.zeros((0, 3))
-            return np.add.reduceat(per_point, at), np.add.reduceat(per_point[:, None] * n, at, axis=0)
-
-        out = {"footprints": sums(self.footprint.astype(np.float64))}
-        if self.normal is not None and self.radii is not None:
-            out["surfels"] = sums(2.0 * self.radii[:, 0].astype(np.float64) * self.radii[:, 1])
+        surfels' 2 ru rv (one compiled pass each: numpy's float64 copies of
+        the normals had taken 1.5 s and 100 bytes a point on 4.3M points)."""
+        c = self.n_chunks
+        if self.normal is None:
+            if not c:
+                return {"footprints": (np.zeros(0), np.zeros((0, 3)))}
+            area = np.add.reduceat(self.footprint.astype(np.float64), self.chunk_start[:-1])
+            return {"footprints": (area, np.repeat(area[:, None], 3, axis=1))}
+        out = {}
+        for name in ("footprints", "surfels") if self.radii is not None else ("footprints",):
+            area, axis = np.zeros(c), np.zeros((c, 3))
+            radii = self.radii if self.radii is not None else np.zeros((0, 2), np.float32)
+            _chunk_sums(self.chunk_start, self.footprint, radii, self.normal, name == "surfels", area, axis)
+            out[name] = (area, axis)
         return out
+
+
+@numba.njit(cache=True)
+def _chunk_sums(start, footprint, radii, normal, surfels, area, axis):
+    """Per chunk c (points start[c]:start[c + 1]): area[c] = the sum of each
+    point's weight (its footprint, or its surfel's 2 ru rv), axis[c] = of
+    weight x |normal| per axis."""
+    for c in range(len(start) - 1):
+        s, sx, sy, sz = 0.0, 0.0, 0.0, 0.0
+        for i in range(start[c], start[c + 1]):
+            w = 2.0 * float(radii[i, 0]) * float(radii[i, 1]) if surfels else float(footprint[i])
+            s += w
+            sx += w * abs(float(normal[i, 0]))
+            sy += w * abs(float(normal[i, 1]))
+            sz += w * abs(float(normal[i, 2]))
+        area[c], axis[c, 0], axis[c, 1], axis[c, 2] = s, sx, sy, sz
 
 
 #: Points per block of make_cloud's and pack_points' float64 work: their
