@@ -34,5 +34,10 @@ fi
 extra=""
 [ "${1:-}" = "--test" ] && extra="[test]"
 # A wheel install, not -e: shaders and the CLI must come from the installed package.
-.venv/bin/python -m pip install -q ".${extra}"
+# pip byte-compiles every installed file one at a time (~45 s of the install on
+# 2 cores): instead compileall on all cores, leaving out the packages' own test
+# suites (a file it cannot compile is compiled at import, if ever imported).
+.venv/bin/python -m pip install -q --no-compile ".${extra}"
+SITE=$(.venv/bin/python -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
+.venv/bin/python -m compileall -qq -j 0 -x '[/\\]tests?[/\\]' "$SITE" || true
 echo "skypoint installed in $(pwd)/.venv ($(.venv/bin/skypoint --version))"
