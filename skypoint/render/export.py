@@ -118,7 +118,9 @@ def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", fra
     if renderer.compiles_first_frame:
         bar.set_postfix_str(COMPILE_NOTICE)
     try:
-        for k in bar:
+        for i, k in enumerate(bar):
+            if i == 1 and renderer.compiles_first_frame:
+                bar.set_postfix_str("")  # the first frame compiled the loops
             view = View.from_path(path, k)
             if fmt == "exr":
                 frame = renderer.render(view, k_exp)
@@ -127,9 +129,6 @@ def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", fra
             # the renderer's sRGB target is tonemap.to_8bit done on the GPU (clamp
             # of k*L, IEC sRGB, round to nearest): one 3-byte readback per frame
             image = renderer.render_srgb(view, k_exp)
-            if renderer.compiles_first_frame:
-                renderer.compiles_first_frame = False
-                bar.set_postfix_str("")
             if fmt == "mp4":
                 writer.write(image)
             else:
