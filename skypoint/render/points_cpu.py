@@ -28,6 +28,7 @@ from numba.core import types
 from numba.extending import intrinsic
 
 from skypoint.jit import numba
+from skypoint.render.points_cloud import BUILD_BLOCK
 
 #: The frame's scalars, in the order _splat reads them from its array `f`.
 _SCALARS = ("w", "h", "focal", "splat_k", "min_facing", "fast_px", "medium_px", "dist_bias",
@@ -337,8 +338,8 @@ class CpuRasteriser:
         n, extra = len(pts), 6 if has_normal else 1
         self.soa = np.empty((3 + extra, n), np.float32)
         self.soa[:3] = pts[:, :3].view(np.float32).T
-        for a in range(0, n, 1 << 18):
-            halves = np.ascontiguousarray(surf[a:a + (1 << 18), :3]).view(np.float16)
+        for a in range(0, n, BUILD_BLOCK):
+            halves = np.ascontiguousarray(surf[a:a + BUILD_BLOCK, :3]).view(np.float16)
             self.soa[3:, a:a + len(halves)] = halves[:, :extra].T
         self.has_normal = has_normal
         self.size = size
