@@ -515,6 +515,41 @@ def test_auto_picks_the_cpu_single_pass_on_software_gl_and_rejects_unknown_metho
 
 
 @pytest.mark.gl
+def test_the_cpu_method_draws_past_the_packed_key_s_million_slots(gl_ctx):
+    """A display frame of more than PACKED_MAX_SLOTS points stays on the cpu
+    single pass (its keys hold 32-bit slots): a near red roof whose points
+    all sit past slot 2^20 (last in Morton order: the highest z) hides a
+    blue ground of 1.1M points; a slot cut to 20 bits would name a blue
+    point. The compute method's two-pass fallback shows the same."""
+    from skypoint.render import points as P
+
+    g = np.linspace(-17.0, 17.0, 1050)  # the view at 50 m: +-18.2 m, so every chunk is drawn
+    ground = np.stack([*np.meshgrid(g, g, indexing="ij"), np.zeros((1050, 1050))], axis=-1).reshape(-1, 3)
+    r = np.linspace(-3.6, 3.6, 400)  # the view at 10 m: +-3.64 m
+    roof = np.stack([*np.meshgrid(r, r, indexing="ij"), np.full((400, 400), 40.0)], axis=-1).reshape(-1, 3)
+    pos = np.concatenate([ground, roof])
+    rgb = np.concatenate([np.tile([[0.0, 0.0, 50.0]], (len(ground), 1)), np.tile([[50.0, 0.0, 0.0]], (len(roof), 1))])
+    fp = np.concatenate([np.full(len(ground), (34 / 1050) ** 2), np.full(len(roof), (7.2 / 400) ** 2)])
+    normal = np.tile([[0.0, 0.0, 1.0]], (len(pos), 1))
+    view = View(np.array([0.0, 0.0, 50.0]), np.array([0.0, 1.0, 0.0]), 40.0, 1.0, 200.0, (32, 32))
+    cloud = make_cloud(pos, rgb, fp, normal=normal, acquired_from=np.broadcast_to(view.eye, pos.shape))
+    assert cloud.n_points > P.PACKED_MAX_SLOTS
+    assert np.all(np.flatnonzero(cloud.position[:, 2] > 1.0) >= P.PACKED_MAX_SLOTS)  # the roof's slots
+    frames = {}
+    for m in ("cpu", "compute"):
+        rend = P.PointRenderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64), m)
+        rend.lod = None  # every point: 1.26M slots
+        frames[m] = rend.render_srgb(view, 1e-2).astype(int)
+        assert rend.points_drawn == cloud.n_points
+        rend.release()
+    f = frames["cpu"]
+    roof_px = (np.abs(f[..., 0] - 188) <= 2) & (f[..., 2] < 20)  # 50 x 1e-2 = 0.5 linear: sRGB 188
+    assert roof_px.mean() > 0.9  # the rest is the white sky past the roof's edge
+    assert not np.any((f[..., 2] > 100) & (f[..., 0] < 100))  # no ground point wins
+    assert np.abs(f - frames["compute"]).max() <= 1
+
+
+@pytest.mark.gl
 def test_the_cpu_method_says_when_its_first_frame_compiles(gl_ctx, tmp_path):
     """needs_compiling (play's and export's notice): False once a display
     frame has loaded every loop in this process; True where numba's cache

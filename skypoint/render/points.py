@@ -23,7 +23,9 @@ Two methods, chosen by name:
   go through the GL resolve with the CPU's keys. Faster than "compute" on
   software GL (llvmpipe runs a shader's every branch under lane masks),
   which is where "auto" (resolve_method) picks it. Its copy of the points
-  costs 36 bytes each beside the GL buffers.
+  costs 36 bytes each beside the GL buffers. Its keys hold a 32-bit slot,
+  so its display frames keep point LOD past PACKED_MAX_SLOTS (a 1280x720
+  city path draws 1-5M points a frame); only its linear frames fall back.
 - "points": plain GL_POINTS with the same splat size, the fallback where
   compute shaders are missing and the baseline of bench/playback.py.
 
@@ -65,7 +67,7 @@ import numpy as np
 from skypoint import defaults
 from skypoint.errors import InputError
 from skypoint.render.points_cloud import BUILD_BLOCK, PointCloud
-from skypoint.render.points_cpu import CpuRasteriser, needs_compiling, top_rgb
+from skypoint.render.points_cpu import WIDE_MAX_SLOTS, CpuRasteriser, needs_compiling, top_rgb, wide_to_packed
 from skypoint.render.points_view import View, lod_chunks
 
 #: The methods a renderer runs; "auto" (resolve_method) names one of the first two.
@@ -415,7 +417,9 @@ class PointRenderer:
         chunks, drawn = lod_chunks(self.cloud.chunk_bounds, self._chunk_counts, self._chunk_area,
                                    self._chunk_axis_area, view, self.lod, BLOCK_POINTS)
         blocks = frame_blocks(starts[chunks], self._chunk_counts[chunks], drawn)
-        if len(blocks) * BLOCK_POINTS <= PACKED_MAX_SLOTS:
+        # the cpu method's display frames keep 32-bit slots (points_cpu's wide keys)
+        limit = WIDE_MAX_SLOTS if self._cpu is not None and display else PACKED_MAX_SLOTS
+        if len(blocks) * BLOCK_POINTS <= limit:
             self.points_drawn = int(drawn.sum())
             self._draw_packed(view, exposure, display, blocks, t)
             return
@@ -451,7 +455,8 @@ class PointRenderer:
     def _draw_packed(self, view: View, exposure: float, display: bool, blocks: np.ndarray, t: float) -> None:
         """The single pass (shaders/points_fast.glsl, points_large.glsl) and the
         packed resolve; blocks: (b, 2) uint32 from frame_blocks, b a whole
-        number of workgroups' worth, b * BLOCK_POINTS <= PACKED_MAX_SLOTS."""
+        number of workgroups' worth, b * BLOCK_POINTS <= PACKED_MAX_SLOTS (the
+        cpu method's display frames: <= WIDE_MAX_SLOTS)."""
         keys = self._pixels[0]
         if self._cpu is not None:  # the cpu method: the single pass here
             t = self._lap("cull_clear", t)
@@ -467,7 +472,7 @@ class PointRenderer:
                 self._cpu_image = image
                 self._lap("upload", t)
                 return
-            keys.write(cpu_keys)  # linear frames: the GL resolve
+            keys.write(wide_to_packed(cpu_keys))  # linear frames: the GL resolve
         else:
             keys.clear()
             t = self._lap("cull_clear", t)

@@ -33,6 +33,12 @@ from skypoint.render.points_cloud import BUILD_BLOCK
 #: The frame's scalars, in the order _splat reads them from its array `f`.
 _SCALARS = ("w", "h", "focal", "splat_k", "min_facing", "fast_px", "medium_px", "dist_bias",
             "depth_scale", "depth_offset", "max_half", "has_normal")
+#: The cpu keys: the shader's 12-bit depth step over a 32-bit slot (not 20),
+#: complemented within 44 bits in a uint64; 0 is an empty pixel. wide_to_packed
+#: turns them into the shader's 32-bit keys (linear frames' GL resolve).
+_WIDE_MAX = (1 << 44) - 1
+#: Slots (points drawn in a frame) the cpu method's keys can tell apart.
+WIDE_MAX_SLOTS = 1 << 32
 #: Blocks a thread takes in a row before the next thread's turn: near
 #: chunks (large splats) come in runs, and this spreads them over the threads.
 _STRIPE = 16
@@ -73,10 +79,12 @@ def _log2(x):
 
 @numba.njit(cache=True, inline="always")
 def _store(keys, p, q, slot):
-    """atomicMax of the complemented key (quantised depth q, slot) at pixel p."""
-    # in int64, then 32 bits: numba widens uint32 arithmetic, and a widened
-    # complement would compare above every stored key
-    key = np.uint32(0xFFFFFFFF - ((np.int64(q) << 20) | np.int64(slot)))
+    """atomicMax of the complemented key (quantised depth q, slot) at pixel p:
+    the shader's key with a 32-bit slot (WIDE_KEY), so a frame may draw more
+    than its 2^20 points."""
+    # in int64, then unsigned: numba widens mixed unsigned arithmetic, and a
+    # widened complement would compare above every stored key
+    key = np.uint64(_WIDE_MAX - ((np.int64(q) << 32) | np.int64(slot)))
     # stored whether or not it wins (a select, not a branch): which point wins
     # a pixel is data, and the mispredicted branch cost ~8 % of the pass
     old = keys[p]
@@ -346,8 +354,8 @@ class CpuRasteriser:
         self.colour = np.ascontiguousarray(pts[:, 3])
         self.cube = cube
         threads = numba.get_num_threads()
-        self._keys = np.zeros((threads, size[0] * size[1]), np.uint32)
-        self._out = np.zeros(size[0] * size[1], np.uint32)
+        self._keys = np.zeros((threads, size[0] * size[1]), np.uint64)
+        self._out = np.zeros(size[0] * size[1], np.uint64)
         self._srgb = np.zeros(len(pts), np.uint32)  # srgb_colours at exposure:
         self._srgb_exposure: float | None = None
 
@@ -363,7 +371,7 @@ class CpuRasteriser:
 
     def keys(self, blocks: np.ndarray, uniforms: dict, fast_px: float, medium_px: float,
              dist_bias: float) -> np.ndarray:
-        """(w h,) uint32 complemented keys (row 0 = top) of the frame's blocks
+        """(w h,) uint64 complemented wide keys (_store; row 0 = top) of the frame's blocks
         (frame_blocks) under PointRenderer's uniform values."""
         w, h = self.size
         vals = {"w": w, "h": h, "focal": uniforms["focal"], "splat_k": uniforms["splat_k"],
@@ -446,8 +454,14 @@ def _sky(cube, f, dx, dy, dz):
 @numba.njit(cache=True, inline="always")
 def _winner(k, blocks):
     """Index of the point holding stored (complemented) key k."""
-    slot = (~k) & np.uint32(0xFFFFF)
-    return blocks[slot >> np.uint32(6), 0] + (slot & np.uint32(63))
+    slot = (np.uint64(_WIDE_MAX) - k) & np.uint64(0xFFFFFFFF)
+    return blocks[slot >> np.uint64(6), 0] + (slot & np.uint64(63))
+
+
+@numba.njit(cache=True, inline="always")
+def _depth_step(k):
+    """The depth step (12 bits) of stored wide key k != 0."""
+    return int((np.uint64(_WIDE_MAX) - k) >> np.uint64(32))
 
 
 @numba.njit(cache=True)
@@ -459,7 +473,7 @@ def _fill(keys, blocks, colour, exposure, w, h, p, fill_min, log_tol, out_rgb):
     depth step). The key's depth step stands for its depth bucket: both
     are monotone in the depth, so the comparisons are the same."""
     x, y = p % w, p // w
-    covered, nearest_q, nearest_key = 0, 1 << 30, np.uint32(0)
+    covered, nearest_q, nearest_key = 0, 1 << 30, np.uint64(0)
     for dy in range(-1, 2):
         for dx in range(-1, 2):
             qx, qy = x + dx, y + dy
@@ -469,7 +483,7 @@ def _fill(keys, blocks, colour, exposure, w, h, p, fill_min, log_tol, out_rgb):
             if k == 0:
                 continue
             covered += 1
-            q = int((~k) >> np.uint32(20))
+            q = _depth_step(k)
             if q < nearest_q:
                 nearest_q, nearest_key = q, k
     if covered < fill_min:
@@ -481,7 +495,7 @@ def _fill(keys, blocks, colour, exposure, w, h, p, fill_min, log_tol, out_rgb):
             if qx < 0 or qy < 0 or qx >= w or qy >= h:
                 continue
             k = keys[qy * w + qx]
-            if k == 0 or int((~k) >> np.uint32(20)) - nearest_q > log_tol:
+            if k == 0 or _depth_step(k) - nearest_q > log_tol:
                 continue
             cr, cg, cb = _rgb9e5(colour[_winner(k, blocks)])
             r, g, b, m = r + cr, g + cg, b + cb, m + 1.0
@@ -567,7 +581,7 @@ def _fill_cracks(keys, blocks, colour, exposure, image, candidate, fill_min, log
     h, w = image.shape[0], image.shape[1]
     cracks = np.flatnonzero(candidate)
     rgb = np.empty(3)
-    taken = np.zeros(len(cracks), np.uint32)
+    taken = np.zeros(len(cracks), np.uint64)
     for stage in range(2):
         for j in range(len(cracks)):
             p = cracks[j]
@@ -592,7 +606,7 @@ def resolve_srgb(keys: np.ndarray, blocks: np.ndarray, colour: np.ndarray, srgb:
                  fill_min: int, depth_tol: float) -> np.ndarray:
     """(h, w, 4) uint8 sRGB frame (alpha 255; bottom row first, as GL's
     textures: top_rgb turns it) of the packed keys
-    (w h,) uint32, which the crack fill's second round overwrites (its
+    (w h,) uint64 (wide: _store), which the crack fill's second round overwrites (its
     fills take their nearest neighbour's key): points_resolve.glsl's packed
     DISPLAY resolve and fill pass. colour: (n,) uint32 RGB9E5, srgb: the
     same at this exposure (srgb_colours); cube: (6, f, f, 3) float32 sky
@@ -653,3 +667,13 @@ def needs_compiling() -> bool:
         except Exception:  # numba's internals changed: say nothing rather than guess
             return False
     return False
+
+
+def wide_to_packed(keys: np.ndarray) -> np.ndarray:
+    """(m,) uint32 keys of the shader's packing (points_key.glsl: 12-bit depth
+    step over a 20-bit slot, complemented) of the cpu method's wide keys, for
+    the GL resolve of linear frames; the frame's slots must be < 2^20."""
+    k = np.asarray(keys, np.uint64)
+    inner = np.uint64(_WIDE_MAX) - k  # (step << 32) | slot where covered
+    packed = ((inner >> np.uint64(32)) << np.uint64(20)) | (inner & np.uint64(0xFFFFF))
+    return np.where(k == 0, np.uint32(0), (np.uint64(0xFFFFFFFF) - packed).astype(np.uint32)).astype(np.uint32)
