@@ -13,8 +13,8 @@ renderer's rule (PointCloud.chunk_area), or the sum of the points'
 footprints or of their surfels (2 ru rv) alone, the two estimates that rule
 combines; --per-pixel the points drawn per pixel a chunk's surface can
 cover (the renderer's LOD_POINTS_PER_PIXEL). A frame of more than
-PACKED_MAX_SLOTS points is drawn without LOD by the two-pass fallback
-(printed), whose ties at silhouettes differ.
+PACKED_MAX_SLOTS points is drawn by the two-pass fallback (printed), whose
+ties at silhouettes differ.
 """
 from __future__ import annotations
 

@@ -4,7 +4,8 @@
 // GPUs without 64-bit atomics such as Mesa llvmpipe).
 //
 // Points stay resident in SSBOs. One dispatch per pass walks the chunks the CPU
-// found inside the frustum: work[c] = (first point, count). Points facing away
+// found inside the frustum: work[c] = (first point, count | surfel growth << 16:
+// the prefix the point LOD keeps, as half float). Points facing away
 // from the eye are skipped. A point whose surfel is certainly under FAST_PX px
 // in radius takes the fast path: it owns the one pixel its centre falls in (no
 // ellipse test). A larger one is drawn as its surfel (points_splat.glsl): every
@@ -52,15 +53,16 @@ uint pixel_key(float d, float dist) {
 void visit(uint i, int p, uint key, float d);
 
 // Slow path: the pixels of point i's surfel (or square) box. clip: its clip
-// position, px its centre in pixels, radii the packed half-float word.
-void splat_large(uint i, vec3 pos, vec4 clip, vec2 px, uvec4 surf) {
+// position, px its centre in pixels, radii the packed half-float word, grow
+// the point LOD's surfel growth (1: none).
+void splat_large(uint i, vec3 pos, vec4 clip, vec2 px, uvec4 surf, float grow) {
     Splat sp;
     sp.d = clip.w;
     sp.px = px;
     vec2 to_px = vec2(0.5 * float(size.x), -0.5 * float(size.y));
     vec2 ext;
     if (has_normal != 0) {
-        sp.s = unpack_surfel(pos, surf, 1.0);
+        sp.s = unpack_surfel(pos, surf, grow);
         // screen half-extent of the ellipse, linearised at its centre
         vec2 r = 1.0 / sp.s.inv_r;
         vec4 cu = view_proj * vec4(sp.s.u * r.x, 0.0), cv = view_proj * vec4(sp.s.v * r.y, 0.0);
@@ -69,7 +71,7 @@ void splat_large(uint i, vec3 pos, vec4 clip, vec2 px, uvec4 surf) {
         // 5 % for the perspective the linearisation misses on near surfels
         ext = min(1.05 * sqrt(du * du + dv * dv), vec2(float(max_half)));
     } else {
-        sp.half_side = 0.5 * clamp(floor(splat_k * unpackHalf2x16(surf.x).x / sp.d + 0.5), 1.0,
+        sp.half_side = 0.5 * clamp(floor(splat_k * grow * unpackHalf2x16(surf.x).x / sp.d + 0.5), 1.0,
                                    2.0 * float(max_half));
         ext = vec2(sp.half_side);
     }
@@ -91,7 +93,7 @@ void splat_large(uint i, vec3 pos, vec4 clip, vec2 px, uvec4 surf) {
 
 // Point i: culled, or drawn by the fast or the slow path. Kept flat (no
 // structs) because llvmpipe spills large locals: this is the hot loop.
-void splat(uint i) {
+void splat(uint i, float grow) {
     uvec4 pt = points[i];
     vec3 pos = uintBitsToFloat(pt.xyz);
     vec4 clip;
@@ -99,11 +101,11 @@ void splat(uint i) {
     if (!project_point(pos, clip, ndc, px)) return;
     float d = clip.w;
     uvec4 surf = surfels[i];
-    float radius = unpackHalf2x16(surf.x).x;
+    float radius = unpackHalf2x16(surf.x).x * grow;
     bool fast;
     if (has_normal != 0) {
         vec3 su, sv;
-        surfel_axes(surf, 1.0, su, sv);
+        surfel_axes(surf, grow, su, sv);
         vec3 n = normalize(cross(su, sv));
         radius = sqrt(max(dot(su, su), dot(sv, sv)));
         vec3 to_eye = eye - pos;
@@ -118,7 +120,7 @@ void splat(uint i) {
     }
     // a loop, not an if: llvmpipe runs both sides of an if under a lane mask,
     // but skips a loop no lane enters -- the slow path costs only where taken
-    for (bool large = !fast; large; large = false) splat_large(i, pos, clip, px, surf);
+    for (bool large = !fast; large; large = false) splat_large(i, pos, clip, px, surf, grow);
     if (!fast) return;
     ivec2 pix = ivec2(floor(px));
     if (any(lessThan(pix, ivec2(0))) || any(greaterThanEqual(pix, size))) return;
@@ -129,9 +131,11 @@ void main() {
     uint chunk = gl_WorkGroupID.x / uint(GROUPS_PER_CHUNK);
     uint sub = gl_WorkGroupID.x % uint(GROUPS_PER_CHUNK);
     uvec2 wk = work[chunk];
+    uint count = wk.y & 0xFFFFu;              // the prefix the point LOD keeps
+    float grow = unpackHalf2x16(wk.y).y;      // its surfels' growth
     for (uint j = 0u; j < uint(PER_THREAD); ++j) {
         uint i = (sub * uint(PER_THREAD) + j) * uint(LOCAL) + gl_LocalInvocationID.x;
-        if (i >= wk.y) break;
-        splat(wk.x + i);
+        if (i >= count) break;
+        splat(wk.x + i, grow);
     }
 }

@@ -550,6 +550,37 @@ def test_the_cpu_method_draws_past_the_packed_key_s_million_slots(gl_ctx):
 
 
 @pytest.mark.gl
+def test_the_two_pass_fallback_draws_the_lod_prefixes_with_grown_surfels(gl_ctx, town_points, monkeypatch):
+    """Frames past PACKED_MAX_SLOTS take the two-pass form over the same LOD
+    prefixes, surfels grown (points_raster.glsl reads each chunk's growth):
+    with the limit lowered so every townscape frame falls back, LOD draws
+    fewer points and the frame stays that of every point (as the single
+    pass's LOD does, bench/point_lod.py)."""
+    from skypoint.render import points as P
+    from skypoint.render.tonemap import exposure_for_sky, to_8bit
+
+    scene, path, sky, pts = town_points
+    cloud = _acquired_cloud(pts, path)
+    k = exposure_for_sky(sky)
+    monkeypatch.setattr(P, "PACKED_MAX_SLOTS", 256)
+    r = P.PointRenderer(gl_ctx, cloud, path.resolution, sky_map(sky), "compute")
+    fewer = 0
+    for f in (0, path.n_frames // 2, path.n_frames - 1):
+        view = View.from_path(path, f)
+        r.lod = None
+        full = r.render(view, k)
+        every = r.points_drawn
+        r.lod = P.LOD_POINTS_PER_PIXEL
+        lod = r.render(view, k)
+        fewer += every - r.points_drawn
+        assert r.points_drawn <= every
+        assert ((full.coverage > 0) != (lod.coverage > 0)).mean() < 1e-3
+        assert np.abs(to_8bit(full.linear, k).astype(float) - to_8bit(lod.linear, k)).mean() < 0.5
+    r.release()
+    assert fewer > 0  # LOD left points out somewhere on the path
+
+
+@pytest.mark.gl
 def test_the_cpu_method_says_when_its_first_frame_compiles(gl_ctx, tmp_path):
     """needs_compiling (play's and export's notice): False once a display
     frame has loaded every loop in this process; True where numba's cache

@@ -14,9 +14,9 @@ Two methods, chosen by name:
   compute passes over that list fill the cracks, twice, so gaps 2 px deep
   close (llvmpipe runs every branch of a shader under lane masks, so inline
   the fill cost every pixel ~40 % of the resolve). Frames drawing more than
-  PACKED_MAX_SLOTS points fall back to the two-pass form without LOD (depth
-  bucket then distance by atomics, then the point holding the key writes its
-  colour: points_depth.glsl, points_colour.glsl).
+  PACKED_MAX_SLOTS points fall back to the two-pass form (depth bucket then
+  distance by atomics, then the point holding the key writes its colour:
+  points_depth.glsl, points_colour.glsl) over the same LOD prefixes.
 - "cpu": the single pass and, for display frames, the resolve and crack
   fill as compiled CPU loops (skypoint.render.points_cpu: the same keys,
   the same frames), the display frame uploaded as a texture; linear frames
@@ -76,7 +76,7 @@ METHODS = tuple(m for m in defaults.POINT_METHODS if m != "auto")
 #: 20-bit slot, the point's rank among the points drawn this frame, which the
 #: frame hands out in blocks of BLOCK_POINTS (a block: a run of one chunk's
 #: points, blocks[slot >> 6]). A frame drawing more than PACKED_MAX_SLOTS
-#: slots falls back to the two-pass key (without LOD).
+#: slots falls back to the two-pass key (over the same LOD prefixes).
 PACKED_DEPTH_STEPS = 4095
 BLOCK_POINTS = 64
 PACKED_MAX_SLOTS = 1 << 20
@@ -423,9 +423,12 @@ class PointRenderer:
             self.points_drawn = int(drawn.sum())
             self._draw_packed(view, exposure, display, blocks, t)
             return
-        # too many slots for the packed key: two passes over whole chunks
-        work = np.stack([starts[chunks], self._chunk_counts[chunks]], axis=1).astype(np.uint32)
-        self.points_drawn = int(work[:, 1].sum())
+        # too many slots for the packed key: two passes over each chunk's LOD
+        # prefix (count | half-float surfel growth << 16, as frame_blocks)
+        grow = np.sqrt(self._chunk_counts[chunks] / np.maximum(drawn, 1)).astype(np.float16)
+        work = np.stack([starts[chunks], drawn.astype(np.uint32) | (grow.view(np.uint16).astype(np.uint32) << 16)],
+                        axis=1).astype(np.uint32)
+        self.points_drawn = int(drawn.sum())
         used = self._pixels[:2] if display else self._pixels
         for buf in used:
             buf.clear()  # zero: no key (keys are stored complemented), black

@@ -210,6 +210,8 @@ def make_cloud(position: np.ndarray, rgb: np.ndarray, footprint: np.ndarray, lux
     max_splat_px: PointCloud's (MAX_SPLAT_PX when None); max_elongation: the
     surfels' cap (coverage.surfel_axes; its default when None). The surfels
     are worked out BUILD_BLOCK points at a time."""
+    if not 1 <= chunk <= 0xFFFF:  # the renderer packs a chunk's count in 16 bits
+        raise ValueError(f"chunk must be 1..65535 points, got {chunk}")
     position = np.asarray(position, np.float32).reshape(-1, 3)
     n = position.shape[0]
     order = morton_order(position)[lod_order(n, chunk)]
