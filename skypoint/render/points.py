@@ -191,6 +191,15 @@ def pack_points(cloud: PointCloud) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return pts, surf, lux
 
 
+def growth_bits(count: np.ndarray, drawn: np.ndarray) -> np.ndarray:
+    """(c,) uint32: each chunk's surfel growth sqrt(count / drawn), which keeps
+    the drawn prefix's surfels the chunk's area, as a half float shifted to
+    the high 16 bits (the shaders' unpackHalf2x16(word).y), for a work word
+    count | growth."""
+    grow = np.sqrt(np.asarray(count, np.float64) / np.maximum(np.asarray(drawn, np.int64), 1)).astype(np.float16)
+    return grow.view(np.uint16).astype(np.uint32) << 16
+
+
 def frame_blocks(first: np.ndarray, count: np.ndarray, drawn: np.ndarray) -> np.ndarray:
     """The single pass's work: (b, 2) uint32 blocks [first point, points |
     half-float surfel growth << 16] of <= BLOCK_POINTS points each, covering
@@ -207,10 +216,9 @@ def frame_blocks(first: np.ndarray, count: np.ndarray, drawn: np.ndarray) -> np.
         return out
     chunk = np.repeat(np.arange(len(drawn)), nb)
     offset = (np.arange(total) - np.repeat(np.cumsum(nb) - nb, nb)) * BLOCK_POINTS
-    grow = np.sqrt(np.asarray(count, np.float64) / np.maximum(drawn, 1)).astype(np.float16)
     out[:total, 0] = np.asarray(first, np.int64)[chunk] + offset
     out[:total, 1] = (np.minimum(drawn[chunk] - offset, BLOCK_POINTS).astype(np.uint32)
-                      | (grow.view(np.uint16).astype(np.uint32)[chunk] << 16))
+                      | growth_bits(count, drawn)[chunk])
     return out
 
 
@@ -424,9 +432,8 @@ class PointRenderer:
             self._draw_packed(view, exposure, display, blocks, t)
             return
         # too many slots for the packed key: two passes over each chunk's LOD
-        # prefix (count | half-float surfel growth << 16, as frame_blocks)
-        grow = np.sqrt(self._chunk_counts[chunks] / np.maximum(drawn, 1)).astype(np.float16)
-        work = np.stack([starts[chunks], drawn.astype(np.uint32) | (grow.view(np.uint16).astype(np.uint32) << 16)],
+        # prefix (count | surfel growth, as frame_blocks' words)
+        work = np.stack([starts[chunks], drawn.astype(np.uint32) | growth_bits(self._chunk_counts[chunks], drawn)],
                         axis=1).astype(np.uint32)
         self.points_drawn = int(drawn.sum())
         used = self._pixels[:2] if display else self._pixels
