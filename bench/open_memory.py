@@ -10,7 +10,7 @@ context), beside the PointCloud's own arrays (the floor any design keeps).
     python bench/open_memory.py --db DB [--methods cpu,compute,points]
 
 The first frame's time includes compiling the cpu method's loops when they
-are not in numba's cache yet (points_cpu.needs_compiling, printed).
+are not in numba's cache yet (PointRenderer.compiles_first_frame, printed).
 Den Haag (4.33M points) on the 2-core host, session 10: open 4.3-7.0 s
 (17.6 s before open_source worked in blocks), renderer 1.5 s (compute) to
 3.1 s (cpu), peak 1.04 GB (1.9 GB before), ~200 bytes a point above the
@@ -43,7 +43,6 @@ def measure(db: str, method: str) -> dict:
     from skypoint.gl.context import shared_context
     from skypoint.render.export import open_source, path_exposure
     from skypoint.render.points import PointRenderer
-    from skypoint.render.points_cpu import needs_compiling
     from skypoint.render.points_sky import sky_map
     from skypoint.render.points_view import View
 
@@ -52,9 +51,9 @@ def measure(db: str, method: str) -> dict:
     t0 = time.perf_counter()
     source = open_source(db)
     t1 = time.perf_counter()
-    compiles = needs_compiling()
     r = PointRenderer(ctx, source.cloud, source.path.resolution, sky_map(source.sky), method)
     t2 = time.perf_counter()
+    compiles = r.compiles_first_frame
     r.render_srgb(View.from_path(source.path, 0), path_exposure(source.sky, source.cloud))
     t3 = time.perf_counter()
     cloud = source.cloud

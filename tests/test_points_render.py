@@ -93,6 +93,8 @@ def test_lod_order_sorts_each_run_by_level_and_morton_order_interleaves_the_axes
     q = ((p64 - p64.min(axis=0)) / (p64.max(axis=0) - p64.min(axis=0)) * 1023).astype(np.uint64)
     code = sum(((q[:, a] >> np.uint64(b)) & np.uint64(1)) << np.uint64(3 * b + a) for b in range(10) for a in range(3))
     assert np.array_equal(morton_order(p), np.argsort(code, kind="stable"))
+    with pytest.raises(ValueError, match="chunk must be 1..65535 points, got 65536"):
+        make_cloud(p, np.ones_like(p), np.ones(len(p)), chunk=1 << 16)  # the renderer packs counts in 16 bits
 
 
 def test_frustum_culling_keeps_chunks_ahead_and_drops_those_behind():

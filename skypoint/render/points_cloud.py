@@ -115,9 +115,9 @@ class PointCloud:
             area = np.add.reduceat(self.footprint.astype(np.float64), self.chunk_start[:-1])
             return {"footprints": (area, np.repeat(area[:, None], 3, axis=1))}
         out = {}
+        radii = self.radii if self.radii is not None else np.zeros((0, 2), np.float32)
         for name in ("footprints", "surfels") if self.radii is not None else ("footprints",):
             area, axis = np.zeros(c), np.zeros((c, 3))
-            radii = self.radii if self.radii is not None else np.zeros((0, 2), np.float32)
             _chunk_sums(self.chunk_start, self.footprint, radii, self.normal, name == "surfels", area, axis)
             out[name] = (area, axis)
         return out

@@ -80,7 +80,7 @@ def _log2(x):
 @numba.njit(cache=True, inline="always")
 def _store(keys, p, q, slot):
     """atomicMax of the complemented key (quantised depth q, slot) at pixel p:
-    the shader's key with a 32-bit slot (WIDE_KEY), so a frame may draw more
+    the shader's key with a 32-bit slot (_WIDE_MAX), so a frame may draw more
     than its 2^20 points."""
     # in int64, then unsigned: numba widens mixed unsigned arithmetic, and a
     # widened complement would compare above every stored key
@@ -654,8 +654,8 @@ COMPILE_NOTICE = "compiling the cpu point rasteriser for this machine (first run
 
 def needs_compiling() -> bool:
     """Whether the first cpu frame will compile these loops (~15-20 s on 2
-    cores) rather than load them: none of the entry loops compiled in this
-    process or found in numba's on-disk cache for this source, so play and
+    cores) rather than load them: an entry loop neither compiled in this
+    process nor found in numba's on-disk cache for this source, so play and
     export can say why the first frame waits. Best effort: it reads numba's
     cache index (an internal), and says False where that is not there."""
     for loop in (_splat, _resolve_rows, _fill_cracks, srgb_colours, _srgb_table, _flip_rgb):
@@ -676,4 +676,4 @@ def wide_to_packed(keys: np.ndarray) -> np.ndarray:
     k = np.asarray(keys, np.uint64)
     inner = np.uint64(_WIDE_MAX) - k  # (step << 32) | slot where covered
     packed = ((inner >> np.uint64(32)) << np.uint64(20)) | (inner & np.uint64(0xFFFFF))
-    return np.where(k == 0, np.uint32(0), (np.uint64(0xFFFFFFFF) - packed).astype(np.uint32)).astype(np.uint32)
+    return np.where(k == 0, np.uint32(0), (np.uint64(0xFFFFFFFF) - packed).astype(np.uint32))
