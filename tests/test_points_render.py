@@ -430,9 +430,9 @@ def test_two_pass_fallback_matches_the_single_pass(gl_ctx, town_points, monkeypa
 def test_the_cpu_single_pass_writes_the_compute_shader_s_keys(gl_ctx, town_points):
     """The cpu method's single pass (points_cpu) against points_fast.glsl and
     points_large.glsl on townscape frames: the same pixels covered, and the
-    same winner wherever float64 here and float32 there put a depth on the
-    same side of a key step's edge (a step is ~0.2 % of the depth, rounding
-    ~1e-7: a flip per ~1e4 contested pixels)."""
+    same winner wherever the two orders of float operations put a depth on
+    the same side of a key step's edge (a step is ~0.2 % of the depth,
+    rounding ~1e-7: a flip per ~1e4 contested pixels)."""
     from skypoint.render.points import PointRenderer
     from skypoint.render.tonemap import exposure_for_sky
 
@@ -649,3 +649,25 @@ def test_the_cpu_log2_is_libm_s_to_a_billionth():
 
     x = np.concatenate([np.exp2(np.linspace(-30, 30, 20001)), [1.0, 2.0, np.sqrt(2.0), 0.1, 1e5]])
     np.testing.assert_allclose(many(x), np.log2(x), rtol=0, atol=2e-9)
+
+
+def test_the_cpu_float32_log2_is_libm_s_to_the_float32_rounding_of_its_result():
+    """The classify loop's depth step: log2 to 2e-7 plus half an ulp of the
+    result (a key step is ~1/250 of an octave: < 1e-3 of a step)."""
+    from skypoint.jit import numba
+    from skypoint.render.points_cpu import _log2_32
+
+    @numba.njit
+    def many(x):
+        out = np.empty(len(x), np.float32)
+        for i in range(len(x)):
+            out[i] = _log2_32(x[i])
+        return out
+
+    x = np.concatenate([np.exp2(np.linspace(-30, 30, 20001)), [1.0, 2.0, np.sqrt(2.0), 0.1, 1e5]]).astype(np.float32)
+    # either side of sqrt(2), where the mantissa is halved
+    edge = np.float32(np.sqrt(2.0)) * np.exp2(np.arange(-20, 21)).astype(np.float32)
+    x = np.concatenate([x, edge, np.nextafter(edge, np.float32(0)), np.nextafter(edge, np.float32(np.inf))])
+    exact = np.log2(x.astype(np.float64))
+    err = np.abs(many(x).astype(np.float64) - exact)
+    assert np.all(err <= 2e-7 + 0.5 * np.spacing(np.abs(exact).astype(np.float32)).astype(np.float64) + 1e-12)

@@ -15,8 +15,9 @@ compute shader is far faster: PointRenderer's "auto" picks this only on
 software GL (skypoint.gl.context.is_software).
 
 The keys are those of shaders/points_key.glsl bit for bit where the float
-arithmetic agrees (here float64, there float32: a point whose depth lies
-within rounding of a step's edge may land one step off, ~0.17 % of its
+arithmetic agrees (the classify loop is float32 as the shader, the splats'
+pixels float64; the order of operations differs, so a point whose depth
+lies within rounding of a step's edge may land one step off, ~0.17 % of its
 depth), and the display frames the GL resolve's to one 8-bit level
 (tests/test_points_render.py).
 """
@@ -58,6 +59,37 @@ def _bits_float(typingctx, b):
     def codegen(context, builder, signature, args):
         return builder.bitcast(args[0], ir.DoubleType())
     return types.float64(types.int64), codegen
+
+
+@intrinsic
+def _f32_bits(typingctx, x):
+    """The bits of float32 x as an int32 (no conversion)."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(32))
+    return types.int32(types.float32), codegen
+
+
+@intrinsic
+def _bits_f32(typingctx, b):
+    """The float32 whose bits are int32 b."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.FloatType())
+    return types.float32(types.int32), codegen
+
+
+@numba.njit(cache=True, inline="always")
+def _log2_32(x):
+    """_log2 in float32, for the classify loop's SIMD lanes (8 where float64
+    has 4), to ~2e-7: the key's depth step moves by < 1e-4 of a step."""
+    b = _f32_bits(x)
+    big = (b & np.int32(0x007FFFFF)) > np.int32(0x003504F3)  # mantissa > sqrt(2)
+    # the mantissa in [sqrt(1/2), sqrt(2)): exponent 127, or 126 where it is big
+    m = _bits_f32((b & np.int32(0x007FFFFF)) | (np.int32(0x3F800000) - (np.int32(big) << np.int32(23))))
+    e = np.float32((b >> np.int32(23)) - np.int32(127) + np.int32(big))
+    s = (m - np.float32(1.0)) / (m + np.float32(1.0))  # |s| <= 0.172: s^9 / 9 < 2e-8
+    s2 = s * s
+    return e + np.float32(2.8853900817779268) * s * (np.float32(1.0) + s2 * (np.float32(1.0 / 3.0) + s2 * (
+        np.float32(0.2) + s2 * np.float32(1.0 / 7.0))))
 
 
 @numba.njit(cache=True, inline="always")
@@ -105,7 +137,7 @@ def _linear_key_q(q0, e, depth_scale):
     return min(max(q0 + depth_scale * 1.4426950 * (e - 0.5 * e * e), 0.0), 4094.0)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=True, boundscheck=False, error_model="numpy")
 def _large(keys, slot, x, y, z, ux, uy, uz, vx, vy, vz, px, py, extx, exty, rb, eye, f):
     """points_large.glsl for one point with normals: every pixel of the
     ellipse's screen box (reach extx, exty, as _splat linearised it,
@@ -157,18 +189,20 @@ def _large(keys, slot, x, y, z, ux, uy, uz, vx, vy, vz, px, py, extx, exty, rb, 
                 root = np.sqrt(disc)
                 x0 = max(lox, lox + int(np.floor((-qb - root) / (2.0 * qa))))
                 x1 = min(hix, lox + int(np.ceil((-qb + root) / (2.0 * qa))) + 1)
+        # the row's pixels without a branch (SIMD lanes): each stores its key
+        # where it wins and its ray meets the ellipse, else puts back the key it read
         for xx in range(x0, x1):
             g_n = a_n + (xx - lox) * gx_n
-            if abs(g_n) < 1e-8:
-                continue
-            d = c_n / g_n
+            meets = abs(g_n) >= 1e-8
+            d = c_n / (g_n if meets else 1.0)
             e_u = (d * (a_u + (xx - lox) * gx_u) - c_u) * inv_ru
             e_v = (d * (a_v + (xx - lox) * gx_v) - c_v) * inv_rv
-            if e_u * e_u + e_v * e_v > 1.0 or d <= 0.0:
-                continue
             ox, oy = xx + 0.5 - px, yy + 0.5 - py
             q = _biased_key_q(d, np.sqrt(ox * ox + oy * oy), dist_bias, depth_scale, depth_offset)
-            _store(keys, yy * w + xx, q, slot)
+            key = np.uint64(_WIDE_MAX - ((np.int64(q) << 32) | np.int64(slot)))
+            p = np.uint64(yy * w + xx)
+            old = keys[p]
+            keys[p] = key if meets & (e_u * e_u + e_v * e_v <= 1.0) & (d > 0.0) & (key > old) else old
         a_n += gy_n
         a_u += gy_u
         a_v += gy_v
@@ -235,7 +269,10 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
     With normals a block takes two loops: the first classifies each point
     and sets up its splat without branches (skipped: 0, its pixel: 1,
     medium: 2, large: 3), the second draws; by bench/playback.py's
-    workload ~25 % faster than one loop branching per point."""
+    workload ~25 % faster than one loop branching per point. The first is
+    float32 in SIMD lanes (8 a row) and takes each point's depth step
+    (_log2_32) there, not in the second, which branches per point: a
+    tenth of the pass."""
     w, h = int(f[0]), int(f[1])
     focal, splat_k, min_facing, fast_px, medium_px = f[2], f[3], f[4], f[5], f[6]
     dist_bias, depth_scale, depth_offset, max_half, has_normal = f[7], f[8], f[9], f[10], f[11] != 0.0
@@ -248,10 +285,27 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
     r20, r21, r22 = rb[2, 0], rb[2, 1], rb[2, 2]
     # min_facing < 0: back-facing beyond the margin is dn < 0 and dn^2 > min_facing^2 |n|^2 |e|^2
     facing2, fast2, medium2 = min_facing * min_facing, fast_px * fast_px, medium_px * medium_px
+    # the classify loop's values in float32 (the shader's precision): twice
+    # the SIMD lanes of float64. It projects the points relative to the eye
+    # (the translation taken into the matrix in float64), so far from the
+    # origin the projection keeps the float32 positions' own precision.
+    f32 = np.float32
+    e0, e1, e2 = f32(eye[0]), f32(eye[1]), f32(eye[2])
+    ex0, ey0, ez0 = float(e0), float(e1), float(e2)
+    a00, a01, a02, a03 = f32(m00), f32(m01), f32(m02), f32(m00 * ex0 + m01 * ey0 + m02 * ez0 + m03)
+    a10, a11, a12, a13 = f32(m10), f32(m11), f32(m12), f32(m10 * ex0 + m11 * ey0 + m12 * ez0 + m13)
+    a20, a21, a22, a23 = f32(m20), f32(m21), f32(m22), f32(m20 * ex0 + m21 * ey0 + m22 * ez0 + m23)
+    a30, a31, a32, a33 = f32(m30), f32(m31), f32(m32), f32(m30 * ex0 + m31 * ey0 + m32 * ez0 + m33)
+    b00, b01, b02, b10, b11, b12 = f32(r00), f32(r01), f32(r02), f32(r10), f32(r11), f32(r12)
+    b20, b21, b22 = f32(r20), f32(r21), f32(r22)
+    wf, hf, mh, focal32 = f32(w), f32(h), f32(max_half), f32(focal)
+    facing2_32, fast2_32, medium2_32 = f32(facing2), f32(fast2), f32(medium2)
+    zero, half, one, reach2, sliver = f32(0.0), f32(0.5), f32(1.0), f32(1.1025), f32(1e-4)
+    dscale32, doff32 = f32(depth_scale), f32(depth_offset)
     for t in numba.prange(n_threads):
         out = keys[t]
         out[:] = 0
-        setup = np.empty((11, 64))  # per point of a block: px, py, d, inverse map, depth slopes, reach
+        setup = np.empty((12, 64), np.float32)  # per point of a block: px, py, d, inverse map, depth slopes, reach, q0
         kind = np.empty(64, np.int32)
         for stripe in range(t * _STRIPE, n_blocks, n_threads * _STRIPE):
             for b in range(stripe, min(stripe + _STRIPE, n_blocks)):
@@ -275,60 +329,66 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
                         else:
                             _square(out, slot, r, px, py, d, f)
                     continue
+                g32 = np.float32(g)
                 for k in range(count):
                     i = first + k
-                    x, y, z = soa[0, i], soa[1, i], soa[2, i]
-                    cx = m00 * x + m01 * y + m02 * z + m03
-                    cy = m10 * x + m11 * y + m12 * z + m13
-                    cz = m20 * x + m21 * y + m22 * z + m23
-                    d = m30 * x + m31 * y + m32 * z + m33
-                    inv_d = 1.0 / d
+                    # the point from the eye, and the eye from the point (facing)
+                    x, y, z = soa[0, i] - e0, soa[1, i] - e1, soa[2, i] - e2
+                    cx = a00 * x + a01 * y + a02 * z + a03
+                    cy = a10 * x + a11 * y + a12 * z + a13
+                    cz = a20 * x + a21 * y + a22 * z + a23
+                    d = a30 * x + a31 * y + a32 * z + a33
+                    inv_d = one / d
                     ndx, ndy = cx * inv_d, cy * inv_d
-                    px, py = (ndx * 0.5 + 0.5) * w, (0.5 - ndy * 0.5) * h
-                    inside = ((d > 0.0) & (cz >= -d) & (cz <= d) & (px >= -max_half) & (py >= -max_half)
-                              & (px <= w + max_half) & (py <= h + max_half))
-                    ux, uy, uz = soa[3, i] * g, soa[4, i] * g, soa[5, i] * g
-                    vx, vy, vz = soa[6, i] * g, soa[7, i] * g, soa[8, i] * g
+                    px, py = (ndx * half + half) * wf, (half - ndy * half) * hf
+                    inside = ((d > zero) & (cz >= -d) & (cz <= d) & (px >= -mh) & (py >= -mh)
+                              & (px <= wf + mh) & (py <= hf + mh))
+                    ux, uy, uz = soa[3, i] * g32, soa[4, i] * g32, soa[5, i] * g32
+                    vx, vy, vz = soa[6, i] * g32, soa[7, i] * g32, soa[8, i] * g32
                     nx, ny, nz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
-                    ex, ey, ez = eye[0] - x, eye[1] - y, eye[2] - z
+                    ex, ey, ez = -x, -y, -z
                     dn = nx * ex + ny * ey + nz * ez
-                    back = (dn < 0.0) & (dn * dn > facing2 * (nx * nx + ny * ny + nz * nz) * (ex * ex + ey * ey + ez * ez))
+                    back = (dn < zero) & (dn * dn > facing2_32 * (nx * nx + ny * ny + nz * nz) * (ex * ex + ey * ey + ez * ez))
                     # the bounding sphere, stretched off-axis by <= 1 / cos^2, under fast_px
-                    rx, ry, rz = ndx * r00 + ndy * r10 + r20, ndx * r01 + ndy * r11 + r21, ndx * r02 + ndy * r12 + r22
-                    s = focal * (rx * rx + ry * ry + rz * rz)
-                    fast = max(ux * ux + uy * uy + uz * uz, vx * vx + vy * vy + vz * vz) * s * s < fast2 * d * d
+                    rx, ry, rz = ndx * b00 + ndy * b10 + b20, ndx * b01 + ndy * b11 + b21, ndx * b02 + ndy * b12 + b22
+                    s = focal32 * (rx * rx + ry * ry + rz * rz)
+                    fast = max(ux * ux + uy * uy + uz * uz, vx * vx + vy * vy + vz * vz) * s * s < fast2_32 * d * d
                     # the ellipse's 2x2 map from its unit disc to pixels
-                    tx, ty = 0.5 * w * inv_d, -0.5 * h * inv_d
-                    cuw, cvw = m30 * ux + m31 * uy + m32 * uz, m30 * vx + m31 * vy + m32 * vz
-                    dux = (m00 * ux + m01 * uy + m02 * uz - ndx * cuw) * tx
-                    duy = (m10 * ux + m11 * uy + m12 * uz - ndy * cuw) * ty
-                    dvx = (m00 * vx + m01 * vy + m02 * vz - ndx * cvw) * tx
-                    dvy = (m10 * vx + m11 * vy + m12 * vz - ndy * cvw) * ty
-                    ext2x, ext2y = 1.1025 * (dux * dux + dvx * dvx), 1.1025 * (duy * duy + dvy * dvy)
+                    tx, ty = half * wf * inv_d, -half * hf * inv_d
+                    cuw, cvw = a30 * ux + a31 * uy + a32 * uz, a30 * vx + a31 * vy + a32 * vz
+                    dux = (a00 * ux + a01 * uy + a02 * uz - ndx * cuw) * tx
+                    duy = (a10 * ux + a11 * uy + a12 * uz - ndy * cuw) * ty
+                    dvx = (a00 * vx + a01 * vy + a02 * vz - ndx * cvw) * tx
+                    dvy = (a10 * vx + a11 * vy + a12 * vz - ndy * cvw) * ty
+                    ext2x, ext2y = reach2 * (dux * dux + dvx * dvx), reach2 * (duy * duy + dvy * dvy)
                     det = dux * dvy - dvx * duy
-                    small = (ext2x <= medium2) & (ext2y <= medium2)
-                    one = fast | (small & (abs(det) <= 1e-4))  # an edge-on sliver: its pixel
-                    kind[k] = np.int32(inside & ~back) * (np.int32(one) + np.int32(~one) * (np.int32(2) + np.int32(~small)))
-                    inv_det = 1.0 / det
+                    small = (ext2x <= medium2_32) & (ext2y <= medium2_32)
+                    one_px = fast | (small & (abs(det) <= sliver))  # an edge-on sliver: its pixel
+                    kind[k] = np.int32(inside & ~back) * (np.int32(one_px) + np.int32(~one_px) * (np.int32(2) + np.int32(~small)))
+                    inv_det = one / det
                     setup[0, k], setup[1, k], setup[2, k] = px, py, d
                     setup[3, k], setup[4, k] = dvy * inv_det, -dvx * inv_det
                     setup[5, k], setup[6, k] = -duy * inv_det, dux * inv_det
                     setup[7, k], setup[8, k] = cuw * inv_d, cvw * inv_d
                     setup[9, k], setup[10, k] = np.sqrt(ext2x), np.sqrt(ext2y)
+                    setup[11, k] = _log2_32(d) * dscale32 + doff32  # the centre's depth step
                 for k in range(count):
                     c = kind[k]
                     if c == 0:
                         continue
-                    slot, px, py, d = b * 64 + k, setup[0, k], setup[1, k], setup[2, k]
+                    # the draw in float64 (the keys' depth steps are the shader's to ~1e-9)
+                    slot, px, py, d = b * 64 + k, float(setup[0, k]), float(setup[1, k]), float(setup[2, k])
                     if c == 3:
                         i = first + k
                         _large(out, slot, soa[0, i], soa[1, i], soa[2, i], soa[3, i] * g, soa[4, i] * g, soa[5, i] * g,
-                               soa[6, i] * g, soa[7, i] * g, soa[8, i] * g, px, py, setup[9, k], setup[10, k], rb, eye, f)
+                               soa[6, i] * g, soa[7, i] * g, soa[8, i] * g, px, py, float(setup[9, k]),
+                               float(setup[10, k]), rb, eye, f)
                         continue
-                    q0 = _log2(d) * depth_scale + depth_offset
+                    q0 = float(setup[11, k])
                     if c == 2:
-                        _medium(out, slot, px, py, q0, setup[3, k], setup[4, k], setup[5, k], setup[6, k],
-                                setup[7, k], setup[8, k], setup[9, k], setup[10, k], f)
+                        _medium(out, slot, px, py, q0, float(setup[3, k]), float(setup[4, k]), float(setup[5, k]),
+                                float(setup[6, k]), float(setup[7, k]), float(setup[8, k]), float(setup[9, k]),
+                                float(setup[10, k]), f)
                     else:
                         _pixel(out, slot, px, py, q0, f)
 
