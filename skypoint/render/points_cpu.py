@@ -240,23 +240,24 @@ def _pixel(keys, slot, px, py, q0, f):
 
 
 @numba.njit(cache=True, inline="always")
-def _medium(keys, slot, px, py, q0, a00, a01, a10, a11, wgu, wgv, extx, exty, f):
-    """points_fast.glsl's medium splat: the pixels of its box (reach extx,
-    exty) whose centres map into the unit disc by the inverse (a00 a01;
-    a10 a11) of its ellipse's 2x2 map, the depth linearised by wgu, wgv."""
-    w, h, dist_bias, depth_scale = int(f[0]), int(f[1]), f[7], f[8]
-    lox, loy = max(int(np.ceil(px - extx - 0.5)), 0), max(int(np.ceil(py - exty - 0.5)), 0)
-    hix, hiy = min(int(np.floor(px + extx - 0.5)), w - 1), min(int(np.floor(py + exty - 0.5)), h - 1)
-    for yy in range(loy, hiy + 1):
-        oy = yy + 0.5 - py
-        for xx in range(lox, hix + 1):
-            ox = xx + 0.5 - px
+def _medium(keys, slot, p0, cols, rows, ox0, oy0, q0, a00, a01, a10, a11, wgu, wgv, f):
+    """points_fast.glsl's medium splat: the pixels of its box (cols x rows
+    from pixel p0, whose centre is ox0, oy0 from the point's: the classify
+    loop clipped it) whose centres map into the unit disc by the inverse
+    (a00 a01; a10 a11) of its ellipse's 2x2 map, the depth linearised by
+    wgu, wgv."""
+    w, dist_bias, depth_scale = int(f[0]), f[7], f[8]
+    for r in range(rows):
+        oy = oy0 + r
+        row = p0 + r * w
+        for c in range(cols):
+            ox = ox0 + c
             a, b = a00 * ox + a01 * oy, a10 * ox + a11 * oy
             if a * a + b * b > 1.0:
                 continue
             dist = np.sqrt(ox * ox + oy * oy)
             e = (1.0 + a * wgu + b * wgv) * (1.0 + dist_bias * dist / (dist + 0.5)) - 1.0  # relative depth change
-            _store(keys, yy * w + xx, _linear_key_q(q0, e, depth_scale), slot)
+            _store(keys, row + c, _linear_key_q(q0, e, depth_scale), slot)
 
 
 @numba.njit(parallel=True, cache=True, fastmath=True, boundscheck=False)
@@ -305,7 +306,9 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
     for t in numba.prange(n_threads):
         out = keys[t]
         out[:] = 0
-        setup = np.empty((12, 64), np.float32)  # per point of a block: px, py, d, inverse map, depth slopes, reach, q0
+        # per point of a block: px, py, d, inverse map, depth slopes, reach, q0, box corner's offset
+        setup = np.empty((14, 64), np.float32)
+        box = np.empty((3, 64), np.int32)  # a medium splat's first pixel, columns, rows
         kind = np.empty(64, np.int32)
         for stripe in range(t * _STRIPE, n_blocks, n_threads * _STRIPE):
             for b in range(stripe, min(stripe + _STRIPE, n_blocks)):
@@ -370,8 +373,19 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
                     setup[3, k], setup[4, k] = dvy * inv_det, -dvx * inv_det
                     setup[5, k], setup[6, k] = -duy * inv_det, dux * inv_det
                     setup[7, k], setup[8, k] = cuw * inv_d, cvw * inv_d
-                    setup[9, k], setup[10, k] = np.sqrt(ext2x), np.sqrt(ext2y)
+                    reach_x, reach_y = np.sqrt(ext2x), np.sqrt(ext2y)
+                    setup[9, k], setup[10, k] = reach_x, reach_y
                     setup[11, k] = _log2_32(d) * dscale32 + doff32  # the centre's depth step
+                    # a medium splat's box, clipped to the frame (clamped first: no
+                    # out-of-range conversions in the lanes of other kinds)
+                    lox = min(max(np.ceil(px - reach_x - half), zero), wf)
+                    loy = min(max(np.ceil(py - reach_y - half), zero), hf)
+                    hix = min(max(np.floor(px + reach_x - half), -one), wf - one)
+                    hiy = min(max(np.floor(py + reach_y - half), -one), hf - one)
+                    setup[12, k], setup[13, k] = lox + half - px, loy + half - py
+                    box[0, k] = np.int32(loy) * np.int32(w) + np.int32(lox)
+                    box[1, k] = max(np.int32(hix - lox + one), np.int32(0))
+                    box[2, k] = max(np.int32(hiy - loy + one), np.int32(0))
                 for k in range(count):
                     c = kind[k]
                     if c == 0:
@@ -386,9 +400,9 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
                         continue
                     q0 = float(setup[11, k])
                     if c == 2:
-                        _medium(out, slot, px, py, q0, float(setup[3, k]), float(setup[4, k]), float(setup[5, k]),
-                                float(setup[6, k]), float(setup[7, k]), float(setup[8, k]), float(setup[9, k]),
-                                float(setup[10, k]), f)
+                        _medium(out, slot, box[0, k], box[1, k], box[2, k], float(setup[12, k]), float(setup[13, k]),
+                                q0, float(setup[3, k]), float(setup[4, k]), float(setup[5, k]), float(setup[6, k]),
+                                float(setup[7, k]), float(setup[8, k]), f)
                     else:
                         _pixel(out, slot, px, py, q0, f)
 
