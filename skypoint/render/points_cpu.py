@@ -43,6 +43,8 @@ WIDE_MAX_SLOTS = 1 << 32
 #: Blocks a thread takes in a row before the next thread's turn: near
 #: chunks (large splats) come in runs, and this spreads them over the threads.
 _STRIPE = 16
+#: SIMD lanes of a large splat's row loop (float64 in 256-bit vectors).
+_LANES = 4
 
 
 @intrinsic
@@ -190,8 +192,11 @@ def _large(keys, slot, x, y, z, ux, uy, uz, vx, vy, vz, px, py, extx, exty, rb, 
                 x0 = max(lox, lox + int(np.floor((-qb - root) / (2.0 * qa))))
                 x1 = min(hix, lox + int(np.ceil((-qb + root) / (2.0 * qa))) + 1)
         # the row's pixels without a branch (SIMD lanes): each stores its key
-        # where it wins and its ray meets the ellipse, else puts back the key it read
-        for xx in range(x0, x1):
+        # where it wins and its ray meets the ellipse, else puts back the key
+        # it read. The span is padded to whole rows of _LANES lanes (those past
+        # x1 store nothing), so no pixel takes the loop's scalar remainder;
+        # the keys have _LANES - 1 slack entries past the frame for them to read.
+        for xx in range(x0, x0 + ((max(x1 - x0, 0) + _LANES - 1) & -_LANES)):
             g_n = a_n + (xx - lox) * gx_n
             meets = abs(g_n) >= 1e-8
             d = c_n / (g_n if meets else 1.0)
@@ -202,7 +207,7 @@ def _large(keys, slot, x, y, z, ux, uy, uz, vx, vy, vz, px, py, extx, exty, rb, 
             key = np.uint64(_WIDE_MAX - ((np.int64(q) << 32) | np.int64(slot)))
             p = np.uint64(yy * w + xx)
             old = keys[p]
-            keys[p] = key if meets & (e_u * e_u + e_v * e_v <= 1.0) & (d > 0.0) & (key > old) else old
+            keys[p] = key if meets & (e_u * e_u + e_v * e_v <= 1.0) & (d > 0.0) & (key > old) & (xx < x1) else old
         a_n += gy_n
         a_u += gy_u
         a_v += gy_v
@@ -428,7 +433,8 @@ class CpuRasteriser:
         self.colour = np.ascontiguousarray(pts[:, 3])
         self.cube = cube
         threads = numba.get_num_threads()
-        self._keys = np.zeros((threads, size[0] * size[1]), np.uint64)
+        # each thread's frame of keys, then _LANES - 1 slack entries (_large's rows)
+        self._keys = np.zeros((threads, size[0] * size[1] + _LANES - 1), np.uint64)
         self._out = np.zeros(size[0] * size[1], np.uint64)
         self._srgb = np.zeros(len(pts), np.uint32)  # srgb_colours at exposure:
         self._srgb_exposure: float | None = None
@@ -459,9 +465,10 @@ class CpuRasteriser:
         eye = np.asarray(uniforms["eye"], np.float64)
         grow = (blocks[:, 1] >> 16).astype(np.uint16).view(np.float16).astype(np.float64)
         _splat(blocks, grow, self.soa, vp, rb, eye, f, self._keys)
-        if self._keys.shape[0] == 1:
-            return self._keys[0]
-        return np.maximum.reduce(self._keys, axis=0, out=self._out)
+        frame = self._keys[:, :self._out.size]
+        if frame.shape[0] == 1:
+            return frame[0]
+        return np.maximum.reduce(frame, axis=0, out=self._out)
 
 
 # --- the resolve of display frames ---------------------------------------------
