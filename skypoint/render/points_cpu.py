@@ -47,36 +47,20 @@ _STRIPE = 16
 _LANES = 4
 
 
-@intrinsic
-def _float_bits(typingctx, x):
-    """The bits of float64 x as an int64 (no conversion)."""
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], ir.IntType(64))
-    return types.int64(types.float64), codegen
+def _bitcast(source, target) -> intrinsic:
+    """A compiled-code intrinsic that reads a value of numba type `source`
+    as one of `target`, bit for bit (no conversion; the same width)."""
+    def cast(typingctx, x):
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], context.get_value_type(target))
+        return target(source), codegen
+    return intrinsic(cast)
 
 
-@intrinsic
-def _bits_float(typingctx, b):
-    """The float64 whose bits are int64 b."""
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], ir.DoubleType())
-    return types.float64(types.int64), codegen
-
-
-@intrinsic
-def _f32_bits(typingctx, x):
-    """The bits of float32 x as an int32 (no conversion)."""
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], ir.IntType(32))
-    return types.int32(types.float32), codegen
-
-
-@intrinsic
-def _bits_f32(typingctx, b):
-    """The float32 whose bits are int32 b."""
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], ir.FloatType())
-    return types.float32(types.int32), codegen
+_float_bits = _bitcast(types.float64, types.int64)  # float64 -> its bits
+_bits_float = _bitcast(types.int64, types.float64)  # bits -> float64
+_f32_bits = _bitcast(types.float32, types.int32)  # float32 -> its bits
+_bits_f32 = _bitcast(types.int32, types.float32)  # bits -> float32
 
 
 @numba.njit(cache=True, inline="always")
