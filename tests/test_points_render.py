@@ -459,7 +459,10 @@ def test_the_cpu_single_pass_writes_the_compute_shader_s_keys(gl_ctx, town_point
 def test_the_cpu_resolve_shows_the_gl_resolve_s_frame(gl_ctx, town_points):
     """The cpu method's display frames (its own resolve, sky and double crack
     fill) against the compute method's, every pixel: equal but for 8-bit
-    rounding ties (the sky's sRGB table steps 0.05 of a level)."""
+    rounding ties (the sky's sRGB table steps 0.05 of a level) and for the
+    pixels whose winner the two single passes' float arithmetic tells apart
+    (at most 0.1 %, as test_the_cpu_single_pass_writes_the_compute_shader_s_keys
+    bounds them; the cpu's projection is float64, the shader's matrix float32)."""
     from skypoint.render.points import PointRenderer
     from skypoint.render.tonemap import exposure_for_sky
 
@@ -470,7 +473,9 @@ def test_the_cpu_resolve_shows_the_gl_resolve_s_frame(gl_ctx, town_points):
     for f in (0, 8, 40, path.n_frames - 1):
         view = View.from_path(path, f)
         a, b = (rs[m].render_srgb(view, k).astype(int) for m in ("compute", "cpu"))
-        assert np.abs(a - b).max() <= 1 and np.abs(a - b).mean() < 0.01, f
+        other_winner = (np.abs(a - b) > 1).any(axis=-1)
+        assert other_winner.mean() <= 1e-3, f
+        assert np.abs(a - b)[~other_winner].mean() < 0.01, f
     # the frame went up for the window too: what the target holds is what came back
     w, h = path.resolution
     held = np.frombuffer(rs["cpu"]._target(True).read(components=3, alignment=1), np.uint8).reshape(h, w, 3)[::-1]
@@ -671,3 +676,42 @@ def test_the_cpu_float32_log2_is_libm_s_to_the_float32_rounding_of_its_result():
     exact = np.log2(x.astype(np.float64))
     err = np.abs(many(x).astype(np.float64) - exact)
     assert np.all(err <= 2e-7 + 0.5 * np.spacing(np.abs(exact).astype(np.float32)).astype(np.float64) + 1e-12)
+
+
+@pytest.mark.gl
+def test_the_cpu_single_pass_keeps_its_precision_far_from_the_origin(gl_ctx, town_points):
+    """A city in national-grid metres: the townscape's points and eyes moved
+    400 km (snapped to 1/32 m, float32's step there, so the float32
+    positions move exactly) give the cpu keys of the townscape where it
+    is. The classify loop projects in float32 relative to the eye, with the
+    float64 projection; from the origin in float32 it is centimetres off
+    there (a float32 of 4e5 m keeps 3 cm), a quarter pixel at 20 m."""
+    from skypoint import defaults
+    from skypoint.render import points as P
+
+    scene, path, sky, pts = town_points
+    snap = lambda a: np.round(np.asarray(a, np.float64) * 32.0) / 32.0  # noqa: E731
+    near = dict(pts, position=snap(pts["position"]))
+    cloud = _acquired_cloud(near, path)
+    packed, surf, _ = P.pack_points(cloud)
+    offset = np.array([400_000.0, 300_000.0, 0.0])
+    far_packed = packed.copy()
+    far_packed[:, :3] = (packed[:, :3].view(np.float32) + offset.astype(np.float32)).view(np.uint32)
+    assert np.array_equal(far_packed[:, :3].view(np.float32) - offset.astype(np.float32),
+                          packed[:, :3].view(np.float32))  # moved exactly
+    r = P.PointRenderer(gl_ctx, cloud, path.resolution, sky_map(sky), "cpu")
+    args = (defaults.POINT_FAST_SPLAT_PX, P.MEDIUM_PX, defaults.POINT_KEY_DIST_BIAS)
+    here = P.CpuRasteriser(packed, surf, True, path.resolution, r._cpu.cube)
+    there = P.CpuRasteriser(far_packed, surf, True, path.resolution, r._cpu.cube)
+    for f in (0, 8, 40):
+        v = View.from_path(path, f)
+        v = View(snap(v.eye), v.target, v.fov_y, v.near, v.far, v.resolution)
+        moved = View(v.eye + offset, v.target + offset, v.fov_y, v.near, v.far, v.resolution)
+        chunks, drawn = P.lod_chunks(cloud.chunk_bounds, r._chunk_counts, r._chunk_area, r._chunk_axis_area, v,
+                                     r.lod, P.BLOCK_POINTS)
+        blocks = P.frame_blocks(cloud.chunk_start[chunks], r._chunk_counts[chunks], drawn)
+        a = here.keys(blocks, dict(r._uniform_dict(v, 1.0)), *args).copy()
+        b = there.keys(blocks, dict(r._uniform_dict(moved, 1.0)), *args)
+        assert (a != 0).mean() > 0.5
+        assert (a == b).mean() >= 0.999, f
+    r.release()

@@ -379,7 +379,10 @@ class PointRenderer:
                 "ray_basis": tuple(view.ray_basis().astype(np.float32).ravel()), "sky_cube": 0,
                 "eye": tuple(np.asarray(view.eye, np.float32)), "has_normal": int(self.cloud.normal is not None),
                 "min_facing": float(defaults.COVER_MIN_FACING_COS), "depth_scale": float(scale),
-                "depth_offset": float(-np.log2(view.near) * scale)}
+                "depth_offset": float(-np.log2(view.near) * scale),
+                # not uniforms: the cpu method's float64 projection and eye (far from
+                # the origin the float32 matrix's translation is centimetres off)
+                "view_proj_f64": view.view_projection(), "eye_f64": np.asarray(view.eye, np.float64)}
             self._uniform_view, self._uniform_exposure = view, exposure
         return self._uniform_values
 

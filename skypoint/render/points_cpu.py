@@ -444,9 +444,9 @@ class CpuRasteriser:
                 "depth_offset": uniforms["depth_offset"], "max_half": uniforms["max_half"],
                 "has_normal": float(self.has_normal)}
         f = np.array([vals[k] for k in _SCALARS], np.float64)
-        vp = np.asarray(uniforms["view_proj"], np.float64).reshape(4, 4).T  # back to row-major
+        vp = np.ascontiguousarray(uniforms["view_proj_f64"], np.float64)  # row-major
         rb = np.asarray(uniforms["ray_basis"], np.float64).reshape(3, 3)
-        eye = np.asarray(uniforms["eye"], np.float64)
+        eye = np.asarray(uniforms["eye_f64"], np.float64)
         grow = (blocks[:, 1] >> 16).astype(np.uint16).view(np.float16).astype(np.float64)
         _splat(blocks, grow, self.soa, vp, rb, eye, f, self._keys)
         frame = self._keys[:, :self._out.size]
