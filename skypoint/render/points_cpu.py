@@ -96,13 +96,19 @@ def _log2(x):
 
 
 @numba.njit(cache=True, inline="always")
-def _store(keys, p, q, slot):
-    """atomicMax of the complemented key (quantised depth q, slot) at pixel p:
-    the shader's key with a 32-bit slot (_WIDE_MAX), so a frame may draw more
-    than its 2^20 points."""
+def _wide_key(q, slot):
+    """The complemented key of quantised depth q and slot: the shader's key
+    with a 32-bit slot (_WIDE_MAX), so a frame may draw more than its 2^20
+    points."""
     # in int64, then unsigned: numba widens mixed unsigned arithmetic, and a
     # widened complement would compare above every stored key
-    key = np.uint64(_WIDE_MAX - ((np.int64(q) << 32) | np.int64(slot)))
+    return np.uint64(_WIDE_MAX - ((np.int64(q) << 32) | np.int64(slot)))
+
+
+@numba.njit(cache=True, inline="always")
+def _store(keys, p, q, slot):
+    """atomicMax of _wide_key(q, slot) at pixel p."""
+    key = _wide_key(q, slot)
     # stored whether or not it wins (a select, not a branch): which point wins
     # a pixel is data, and the mispredicted branch cost ~8 % of the pass
     old = keys[p]
@@ -188,7 +194,7 @@ def _large(keys, slot, x, y, z, ux, uy, uz, vx, vy, vz, px, py, extx, exty, rb, 
             e_v = (d * (a_v + (xx - lox) * gx_v) - c_v) * inv_rv
             ox, oy = xx + 0.5 - px, yy + 0.5 - py
             q = _biased_key_q(d, np.sqrt(ox * ox + oy * oy), dist_bias, depth_scale, depth_offset)
-            key = np.uint64(_WIDE_MAX - ((np.int64(q) << 32) | np.int64(slot)))
+            key = _wide_key(q, slot)
             p = np.uint64(yy * w + xx)
             old = keys[p]
             keys[p] = key if meets & (e_u * e_u + e_v * e_v <= 1.0) & (d > 0.0) & (key > old) & (xx < x1) else old
@@ -271,8 +277,6 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
     m10, m11, m12, m13 = vp[1, 0], vp[1, 1], vp[1, 2], vp[1, 3]
     m20, m21, m22, m23 = vp[2, 0], vp[2, 1], vp[2, 2], vp[2, 3]
     m30, m31, m32, m33 = vp[3, 0], vp[3, 1], vp[3, 2], vp[3, 3]
-    r00, r01, r02, r10, r11, r12 = rb[0, 0], rb[0, 1], rb[0, 2], rb[1, 0], rb[1, 1], rb[1, 2]
-    r20, r21, r22 = rb[2, 0], rb[2, 1], rb[2, 2]
     # min_facing < 0: back-facing beyond the margin is dn < 0 and dn^2 > min_facing^2 |n|^2 |e|^2
     facing2, fast2, medium2 = min_facing * min_facing, fast_px * fast_px, medium_px * medium_px
     # the classify loop's values in float32 (the shader's precision): twice
@@ -286,8 +290,9 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
     a10, a11, a12, a13 = f32(m10), f32(m11), f32(m12), f32(m10 * ex0 + m11 * ey0 + m12 * ez0 + m13)
     a20, a21, a22, a23 = f32(m20), f32(m21), f32(m22), f32(m20 * ex0 + m21 * ey0 + m22 * ez0 + m23)
     a30, a31, a32, a33 = f32(m30), f32(m31), f32(m32), f32(m30 * ex0 + m31 * ey0 + m32 * ez0 + m33)
-    b00, b01, b02, b10, b11, b12 = f32(r00), f32(r01), f32(r02), f32(r10), f32(r11), f32(r12)
-    b20, b21, b22 = f32(r20), f32(r21), f32(r22)
+    b00, b01, b02 = f32(rb[0, 0]), f32(rb[0, 1]), f32(rb[0, 2])
+    b10, b11, b12 = f32(rb[1, 0]), f32(rb[1, 1]), f32(rb[1, 2])
+    b20, b21, b22 = f32(rb[2, 0]), f32(rb[2, 1]), f32(rb[2, 2])
     wf, hf, mh, focal32 = f32(w), f32(h), f32(max_half), f32(focal)
     facing2_32, fast2_32, medium2_32 = f32(facing2), f32(fast2), f32(medium2)
     zero, half, one, reach2, sliver = f32(0.0), f32(0.5), f32(1.0), f32(1.1025), f32(1e-4)
