@@ -15,10 +15,10 @@ compute shader is far faster: PointRenderer's "auto" picks this only on
 software GL (skypoint.gl.context.is_software).
 
 The keys are those of shaders/points_key.glsl bit for bit where the float
-arithmetic agrees (the classify loop is float32 as the shader, the splats'
-pixels float64; the order of operations differs, so a point whose depth
-lies within rounding of a step's edge may land one step off, ~0.17 % of its
-depth), and the display frames the GL resolve's to one 8-bit level
+arithmetic agrees (the classify loop and its one-pixel keys are float32 as
+the shader, the larger splats' pixels float64; the order of operations
+differs, so a point whose depth lies within rounding of a step's edge may
+land one step off, ~0.17 % of its depth), and the display frames the GL resolve's to one 8-bit level
 (tests/test_points_render.py).
 """
 from __future__ import annotations
@@ -263,12 +263,15 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
     or (4, n) x, y, z and the square's half side (without).
 
     With normals a block takes two loops: the first classifies each point
-    and sets up its splat without branches (skipped: 0, its pixel: 1,
+    and sets up its splat without branches (skipped: 0, one pixel: 1,
     medium: 2, large: 3), the second draws; by bench/playback.py's
     workload ~25 % faster than one loop branching per point. The first is
     float32 in SIMD lanes (8 a row) and takes each point's depth step
-    (_log2_32) there, not in the second, which branches per point: a
-    tenth of the pass."""
+    (_log2_32) there, and the key of a splat that covers one pixel (a
+    fast point's, or a medium one's whose box is one pixel), so the second
+    only stores those; it draws the medium and large ones. A medium splat
+    whose box holds no pixel centre (half of them on the boxes path) is
+    skipped."""
     w, h = int(f[0]), int(f[1])
     focal, splat_k, min_facing, fast_px, medium_px = f[2], f[3], f[4], f[5], f[6]
     dist_bias, depth_scale, depth_offset, max_half, has_normal = f[7], f[8], f[9], f[10], f[11] != 0.0
@@ -297,13 +300,17 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
     facing2_32, fast2_32, medium2_32 = f32(facing2), f32(fast2), f32(medium2)
     zero, half, one, reach2, sliver = f32(0.0), f32(0.5), f32(1.0), f32(1.1025), f32(1e-4)
     dscale32, doff32 = f32(depth_scale), f32(depth_offset)
+    bias32, kscale32 = f32(dist_bias), f32(depth_scale * 1.4426950)
     for t in numba.prange(n_threads):
         out = keys[t]
         out[:] = 0
         # per point of a block: px, py, d, inverse map, depth slopes, reach, q0, box corner's offset
         setup = np.empty((14, 64), np.float32)
-        box = np.empty((3, 64), np.int32)  # a medium splat's first pixel, columns, rows
+        # a medium splat's first pixel, columns, rows; a one-pixel splat's pixel and depth step
+        box = np.empty((5, 64), np.int32)
         kind = np.empty(64, np.int32)
+        order = np.empty(64, np.int32)
+        ones = np.empty(64, np.int32)
         for stripe in range(t * _STRIPE, n_blocks, n_threads * _STRIPE):
             for b in range(stripe, min(stripe + _STRIPE, n_blocks)):
                 first, count, g = blocks[b, 0], blocks[b, 1] & 0xFFFF, grow[b]
@@ -361,7 +368,6 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
                     det = dux * dvy - dvx * duy
                     small = (ext2x <= medium2_32) & (ext2y <= medium2_32)
                     one_px = fast | (small & (abs(det) <= sliver))  # an edge-on sliver: its pixel
-                    kind[k] = np.int32(inside & ~back) * (np.int32(one_px) + np.int32(~one_px) * (np.int32(2) + np.int32(~small)))
                     inv_det = one / det
                     setup[0, k], setup[1, k], setup[2, k] = px, py, d
                     setup[3, k], setup[4, k] = dvy * inv_det, -dvx * inv_det
@@ -380,10 +386,47 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
                     box[0, k] = np.int32(loy) * np.int32(w) + np.int32(lox)
                     box[1, k] = max(np.int32(hix - lox + one), np.int32(0))
                     box[2, k] = max(np.int32(hiy - loy + one), np.int32(0))
+                    # one pixel's key here, in the lanes: a fast point's (the pixel its
+                    # centre is in) or a medium splat's whose box is one pixel (if its
+                    # centre is in the ellipse). The depth step as _linear_key_q: the
+                    # centre's step split into whole and fraction (exact) so the sum
+                    # keeps float64's precision where it matters, at the step's edge
+                    fx = min(max(np.floor(px), -one), wf)
+                    fy = min(max(np.floor(py), -one), hf)
+                    sx, sy = (fx, fy) if one_px else (lox, loy)
+                    ox, oy = sx + half - px, sy + half - py
+                    ea, eb = setup[3, k] * ox + setup[4, k] * oy, setup[5, k] * ox + setup[6, k] * oy
+                    dist = np.sqrt(ox * ox + oy * oy)
+                    lengthen = bias32 * dist / (dist + half)
+                    e = lengthen if one_px else (one + ea * setup[7, k] + eb * setup[8, k]) * (one + lengthen) - one
+                    q0 = setup[11, k]
+                    whole = np.floor(q0)
+                    step = min(max(whole + np.floor((q0 - whole) + kscale32 * (e - half * e * e)), zero), f32(4094.0))
+                    box[3, k] = np.int32(sy) * np.int32(w) + np.int32(sx)
+                    box[4, k] = np.int32(step)
+                    single = ((one_px & (fx >= zero) & (fy >= zero) & (fx < wf) & (fy < hf))
+                              | (~one_px & small & (hix == lox) & (hiy == loy) & (ea * ea + eb * eb <= one)))
+                    # a medium splat whose box holds no pixel centre draws nothing
+                    multi = ~one_px & small & (hix >= lox) & (hiy >= loy) & ((hix > lox) | (hiy > loy))
+                    kind[k] = np.int32(inside & ~back) * (np.int32(single) + np.int32(multi) * np.int32(2)
+                                                          + np.int32(~one_px & ~small) * np.int32(3))
+                # the points listed by what is left to do (without a branch): store
+                # a key, or draw a medium or large splat. Branching per point on its
+                # kind, every other one mispredicted (most medium splats' boxes are
+                # empty or one pixel on the boxes path)
+                n_one, n_draw = 0, 0
                 for k in range(count):
                     c = kind[k]
-                    if c == 0:
-                        continue
+                    ones[n_one] = k
+                    n_one += c == 1
+                    order[n_draw] = k
+                    n_draw += c >= 2
+                for j in range(n_one):
+                    k = ones[j]
+                    _store(out, box[3, k], box[4, k], b * 64 + k)
+                for j in range(n_draw):
+                    k = order[j]
+                    c = kind[k]
                     # the draw in float64 (the keys' depth steps are the shader's to ~1e-9)
                     slot, px, py, d = b * 64 + k, float(setup[0, k]), float(setup[1, k]), float(setup[2, k])
                     if c == 3:
@@ -393,12 +436,9 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
                                float(setup[10, k]), rb, eye, f)
                         continue
                     q0 = float(setup[11, k])
-                    if c == 2:
-                        _medium(out, slot, box[0, k], box[1, k], box[2, k], float(setup[12, k]), float(setup[13, k]),
-                                q0, float(setup[3, k]), float(setup[4, k]), float(setup[5, k]), float(setup[6, k]),
-                                float(setup[7, k]), float(setup[8, k]), f)
-                    else:
-                        _pixel(out, slot, px, py, q0, f)
+                    _medium(out, slot, box[0, k], box[1, k], box[2, k], float(setup[12, k]), float(setup[13, k]),
+                            q0, float(setup[3, k]), float(setup[4, k]), float(setup[5, k]), float(setup[6, k]),
+                            float(setup[7, k]), float(setup[8, k]), f)
 
 
 class CpuRasteriser:
