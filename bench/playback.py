@@ -20,7 +20,8 @@ stages_ms, compute: cull_clear (the CPU's chunk LOD and the key buffer's
 clear), fast_pass, large_pass, resolve (the fullscreen pass), crack_fill
 (its fill pass over the listed crack candidates); cpu: cull_clear,
 cpu_splat (points_cpu's single pass, all splat sizes), cpu_resolve (its
-resolve and crack fill), upload (the frame into the target texture).
+resolve and crack fill); the frame goes up into a texture only when a
+window shows it (PointRenderer.display_target), not here.
 
 The renderer draws fewer points than the cloud holds (point LOD,
 skypoint.render.points): points_per_frame is what it drew. On a

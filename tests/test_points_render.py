@@ -476,10 +476,10 @@ def test_the_cpu_resolve_shows_the_gl_resolve_s_frame(gl_ctx, town_points):
         other_winner = (np.abs(a - b) > 1).any(axis=-1)
         assert other_winner.mean() <= 1e-3, f
         assert np.abs(a - b)[~other_winner].mean() < 0.01, f
-    # the frame went up for the window too: what the target holds is what came back
+    # the frame goes up for a window: what the display target holds is what came back
     w, h = path.resolution
-    held = np.frombuffer(rs["cpu"]._target(True).read(components=3, alignment=1), np.uint8).reshape(h, w, 3)[::-1]
-    assert np.array_equal(held, b)
+    held = np.frombuffer(rs["cpu"].display_target().read(components=3, alignment=1), np.uint8)
+    assert np.array_equal(held.reshape(h, w, 3)[::-1], b)
     for r in rs.values():
         r.release()
 

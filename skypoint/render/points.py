@@ -19,7 +19,8 @@ Two methods, chosen by name:
   points_depth.glsl, points_colour.glsl) over the same LOD prefixes.
 - "cpu": the single pass and, for display frames, the resolve and crack
   fill as compiled CPU loops (skypoint.render.points_cpu: the same keys,
-  the same frames), the display frame uploaded as a texture; linear frames
+  the same frames), the display frame uploaded as a texture when a window
+  shows it (display_target); linear frames
   go through the GL resolve with the CPU's keys. Faster than "compute" on
   software GL (llvmpipe runs a shader's every branch under lane masks),
   which is where "auto" (resolve_method) picks it. Its copy of the points
@@ -66,6 +67,7 @@ import numpy as np
 
 from skypoint import defaults
 from skypoint.errors import InputError
+from skypoint.jit import numba
 from skypoint.render.points_cloud import BUILD_BLOCK, PointCloud
 from skypoint.render.points_cpu import WIDE_MAX_SLOTS, CpuRasteriser, needs_compiling, top_rgb, wide_to_packed
 from skypoint.render.points_view import View, lod_chunks
@@ -208,18 +210,24 @@ def frame_blocks(first: np.ndarray, count: np.ndarray, drawn: np.ndarray) -> np.
     surfels' area the chunk's. Padded with empty blocks to whole workgroups
     (LOCAL * PER_THREAD slots); slot s is point blocks[s >> 6].x + (s & 63)."""
     drawn = np.asarray(drawn, np.int64)
-    nb = -(-drawn // BLOCK_POINTS)
-    total = int(nb.sum())
+    total = int((-(-drawn // BLOCK_POINTS)).sum())
     per_group = LOCAL * PER_THREAD // BLOCK_POINTS
     out = np.zeros((-(-total // per_group) * per_group, 2), np.uint32)
-    if not total:
-        return out
-    chunk = np.repeat(np.arange(len(drawn)), nb)
-    offset = (np.arange(total) - np.repeat(np.cumsum(nb) - nb, nb)) * BLOCK_POINTS
-    out[:total, 0] = np.asarray(first, np.int64)[chunk] + offset
-    out[:total, 1] = (np.minimum(drawn[chunk] - offset, BLOCK_POINTS).astype(np.uint32)
-                      | growth_bits(count, drawn)[chunk])
+    if total:
+        _blocks_loop(np.asarray(first, np.int64), drawn, growth_bits(count, drawn), BLOCK_POINTS, out)
     return out
+
+
+@numba.njit(cache=True)
+def _blocks_loop(first, drawn, grow, block, out):
+    """frame_blocks' rows, chunk by chunk (numpy's repeat and cumsum had
+    cost ~0.2 ms a frame)."""
+    b = 0
+    for c in range(len(drawn)):
+        for offset in range(0, drawn[c], block):
+            out[b, 0] = first[c] + offset
+            out[b, 1] = np.uint32(min(drawn[c] - offset, block)) | grow[c]
+            b += 1
 
 
 _PARKING: dict[int, object] = {}
@@ -275,8 +283,10 @@ class PointRenderer:
         self._surf = ctx.buffer(surf if len(surf) else bytes(16))
         self._lux = ctx.buffer(lux if len(lux) else bytes(16))
         cube = sky_cube(sky_table)
-        #: the cpu method's last display frame (h, w, 4), else None
+        #: the cpu method's last display frame (h, w, 4), else None; and whether
+        #: it waits to go up into the display target (display_target)
         self._cpu_image: np.ndarray | None = None
+        self._cpu_pending = False
         self._sky = ctx.texture_cube(cube.shape[1:3][::-1], 3, cube.tobytes(), dtype="f4")
         self._programs: dict[tuple[str, bool], object] = {}
         self._uniform_view: View | None = None  # the view (and exposure) _uniform_values are for
@@ -405,7 +415,7 @@ class PointRenderer:
             target.use()
             self._draw_compute(view, exposure, display)
             if framebuffer is not None:
-                self.ctx.copy_framebuffer(framebuffer, target)
+                self.ctx.copy_framebuffer(framebuffer, self.display_target() if display else target)
                 framebuffer.use()
         else:
             fbo = framebuffer if framebuffer is not None else self._target(display)
@@ -423,7 +433,7 @@ class PointRenderer:
 
     def _draw_compute(self, view: View, exposure: float, display: bool) -> None:
         t = self._lap("before", time.perf_counter())
-        self._cpu_image = None
+        self._cpu_image, self._cpu_pending = None, False
         starts = self.cloud.chunk_start
         chunks, drawn = lod_chunks(self.cloud.chunk_bounds, self._chunk_counts, self._chunk_area,
                                    self._chunk_axis_area, view, self.lod, BLOCK_POINTS)
@@ -477,13 +487,11 @@ class PointRenderer:
             cpu_keys = self._cpu.keys(blocks, uniforms, defaults.POINT_FAST_SPLAT_PX, MEDIUM_PX,
                                       defaults.POINT_KEY_DIST_BIAS)
             t = self._lap("cpu_splat", t)
-            if display:  # and the resolve: the frame goes up as a texture
+            if display:  # and the resolve; the frame goes up as a texture when shown (display_target)
                 image = self._cpu.display(cpu_keys, blocks, exposure, view.ray_basis(), uniforms["depth_scale"],
                                           defaults.HOLE_FILL_NEIGHBOURS, defaults.POINT_DEPTH_TOLERANCE)
-                t = self._lap("cpu_resolve", t)
-                self._target(True).color_attachments[0].write(image)
-                self._cpu_image = image
-                self._lap("upload", t)
+                self._lap("cpu_resolve", t)
+                self._cpu_image, self._cpu_pending = image, True
                 return
             keys.write(wide_to_packed(cpu_keys))  # linear frames: the GL resolve
         else:
@@ -562,10 +570,23 @@ class PointRenderer:
         self.points_drawn = self.cloud.n_points
 
     # --- results ---------------------------------------------------------------
+    def display_target(self):
+        """The framebuffer holding the last display frame: the cpu method's
+        frame goes up into its texture here, when first asked for (a window
+        shows it; render_srgb and export read the frame itself, so theirs
+        never goes up)."""
+        target = self._target(True)
+        if self._cpu_pending:
+            t = time.perf_counter()
+            target.color_attachments[0].write(self._cpu_image)
+            self._cpu_pending = False
+            self._lap("upload", t)
+        return target
+
     def render_srgb(self, view: View, exposure: float) -> np.ndarray:
         """(h, w, 3) uint8 sRGB frame, top row first (the window's image)."""
         self.draw(view, exposure, display=True)
-        if self._cpu_image is not None:  # the cpu method's frame, as uploaded
+        if self._cpu_image is not None:  # the cpu method's frame, as display_target holds it
             return top_rgb(self._cpu_image)
         w, h = self.size
         data = np.frombuffer(self._target(True).read(components=3, alignment=1), np.uint8)

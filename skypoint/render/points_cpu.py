@@ -2,7 +2,8 @@
 pass (the packed keys of shaders/points_fast.glsl and points_large.glsl)
 and, for display frames, the resolve with its double crack fill
 (points_resolve.glsl), as compiled loops; skypoint.render.points uploads the
-frame, or for linear frames the keys for the GL resolve.
+frame when a window shows it, or for linear frames the keys for the GL
+resolve.
 
 Why: on Mesa's llvmpipe (no GPU) the compute shader runs on the same cores
 as these loops, but a SIMD row of its lanes runs every branch any lane

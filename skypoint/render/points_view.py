@@ -141,19 +141,37 @@ def lod_chunks(bounds: np.ndarray, counts: np.ndarray, area: np.ndarray, axis_ar
     n = np.asarray(counts, np.int64)[vis]
     if points_per_pixel is None or not len(vis):
         return vis, n
-    box = np.asarray(bounds, np.float64)[vis]
-    to_box = box.mean(axis=1) - view.eye
-    dist = np.maximum(np.linalg.norm(to_box, axis=1), 1e-9)
-    spread = np.arcsin(np.minimum(0.5 * np.linalg.norm(box[:, 1] - box[:, 0], axis=1) / dist, 1.0))
-    a = np.asarray(area, np.float64)[vis]
-    seen = np.minimum(np.abs(np.asarray(axis_area, np.float64)[vis] * (to_box / dist[:, None])).sum(axis=1)
-                      + a * spread, a)
-    # 1 / cos of the largest angle off the view axis in the box (<= the image corner's)
     t = np.tan(np.radians(view.fov_y) / 2.0)
-    corner = np.arctan(t * np.sqrt(1.0 + view.aspect**2))
-    fwd = view.ray_basis()[2]
-    off = np.arccos(np.clip(to_box @ fwd / dist, -1.0, 1.0)) + spread
-    stretch = 1.0 / np.cos(np.minimum(off, corner))
-    pixels = seen * (view.focal_px() / np.maximum(depth, view.near)) ** 2 * stretch
-    want = np.maximum(np.ceil(points_per_pixel * pixels), least)
-    return vis, np.where(depth > view.near, np.minimum(n, want), n).astype(np.int64)
+    corner = float(np.arctan(t * np.sqrt(1.0 + view.aspect**2)))
+    drawn = np.empty(len(vis), np.int64)
+    _lod_loop(np.ascontiguousarray(bounds, np.float64).reshape(-1, 2, 3), np.asarray(area, np.float64),
+              np.ascontiguousarray(axis_area, np.float64), vis, depth, n, np.asarray(view.eye, np.float64),
+              np.ascontiguousarray(view.ray_basis()[2]), float(view.focal_px()), float(view.near), corner,
+              float(points_per_pixel), float(least), drawn)
+    return vis, drawn
+
+
+@numba.njit(cache=True)
+def _lod_loop(bounds, area, axis_area, vis, depth, n, eye, fwd, focal, near, corner, points_per_pixel, least,
+              drawn):
+    """lod_chunks' rule per visible chunk vis[j] (nearest view depth
+    depth[j], n[j] points) into drawn[j], in one compiled loop (numpy's
+    calls on the few hundred visible chunks had cost ~0.4 ms a frame)."""
+    for j in range(len(vis)):
+        c = vis[j]
+        if depth[j] <= near:
+            drawn[j] = n[j]
+            continue
+        tx = 0.5 * (bounds[c, 0, 0] + bounds[c, 1, 0]) - eye[0]
+        ty = 0.5 * (bounds[c, 0, 1] + bounds[c, 1, 1]) - eye[1]
+        tz = 0.5 * (bounds[c, 0, 2] + bounds[c, 1, 2]) - eye[2]
+        dist = max(np.sqrt(tx * tx + ty * ty + tz * tz), 1e-9)
+        sx, sy, sz = bounds[c, 1, 0] - bounds[c, 0, 0], bounds[c, 1, 1] - bounds[c, 0, 1], bounds[c, 1, 2] - bounds[c, 0, 2]
+        spread = np.arcsin(min(0.5 * np.sqrt(sx * sx + sy * sy + sz * sz) / dist, 1.0))
+        a = area[c]
+        seen = min(axis_area[c, 0] * abs(tx / dist) + axis_area[c, 1] * abs(ty / dist)
+                   + axis_area[c, 2] * abs(tz / dist) + a * spread, a)
+        # 1 / cos of the largest angle off the view axis in the box (<= the image corner's)
+        off = np.arccos(min(max((tx * fwd[0] + ty * fwd[1] + tz * fwd[2]) / dist, -1.0), 1.0)) + spread
+        pixels = seen * (focal / max(depth[j], near)) ** 2 / np.cos(min(off, corner))
+        drawn[j] = min(n[j], int(max(np.ceil(points_per_pixel * pixels), least)))
