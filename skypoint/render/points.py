@@ -69,7 +69,7 @@ from skypoint import defaults
 from skypoint.errors import InputError
 from skypoint.jit import numba
 from skypoint.render.points_cloud import BUILD_BLOCK, PointCloud
-from skypoint.render.points_cpu import WIDE_MAX_SLOTS, CpuRasteriser, needs_compiling, top_rgb, wide_to_packed
+from skypoint.render.points_cpu import WIDE_MAX_SLOTS, CpuRasteriser, needs_compiling, wide_to_packed
 from skypoint.render.points_view import View, lod_chunks
 
 #: The methods a renderer runs; "auto" (resolve_method) names one of the first two.
@@ -283,8 +283,9 @@ class PointRenderer:
         self._surf = ctx.buffer(surf if len(surf) else bytes(16))
         self._lux = ctx.buffer(lux if len(lux) else bytes(16))
         cube = sky_cube(sky_table)
-        #: the cpu method's last display frame (h, w, 4), else None; and whether
-        #: it waits to go up into the display target (display_target)
+        #: the cpu method's last display frame, else None: (h, w, 4) bottom row
+        #: first, or render_srgb's (h, w, 3) top row first; and whether it waits
+        #: to go up into the display target (display_target)
         self._cpu_image: np.ndarray | None = None
         self._cpu_pending = False
         self._sky = ctx.texture_cube(cube.shape[1:3][::-1], 3, cube.tobytes(), dtype="f4")
@@ -405,6 +406,11 @@ class PointRenderer:
     def draw(self, view: View, exposure: float, display: bool = True, framebuffer=None) -> None:
         """Render into `framebuffer` (default: this renderer's offscreen target).
         exposure: 1/(cd/m^2) from skypoint.render.tonemap.exposure_for_sky."""
+        self._draw(view, exposure, display, framebuffer, False)
+
+    def _draw(self, view: View, exposure: float, display: bool, framebuffer, top_rgb: bool) -> None:
+        """draw; top_rgb: the frame is for reading back (render_srgb), so the
+        cpu method resolves it top row first, as it is returned."""
         if tuple(view.resolution) != self.size:
             raise InputError(f"view resolution {view.resolution} differs from the renderer's {self.size}")
         self._sky.use(0)
@@ -413,7 +419,7 @@ class PointRenderer:
             # into its textures as images, which a window's framebuffer has not
             target = self._target(display)
             target.use()
-            self._draw_compute(view, exposure, display)
+            self._draw_compute(view, exposure, display, top_rgb)
             if framebuffer is not None:
                 self.ctx.copy_framebuffer(framebuffer, self.display_target() if display else target)
                 framebuffer.use()
@@ -431,7 +437,7 @@ class PointRenderer:
         self.stage_ms[stage] = self.stage_ms.get(stage, 0.0) + 1e3 * (t - t0)
         return t
 
-    def _draw_compute(self, view: View, exposure: float, display: bool) -> None:
+    def _draw_compute(self, view: View, exposure: float, display: bool, top_rgb: bool = False) -> None:
         t = self._lap("before", time.perf_counter())
         self._cpu_image, self._cpu_pending = None, False
         starts = self.cloud.chunk_start
@@ -442,7 +448,7 @@ class PointRenderer:
         limit = WIDE_MAX_SLOTS if self._cpu is not None and display else PACKED_MAX_SLOTS
         if len(blocks) * BLOCK_POINTS <= limit:
             self.points_drawn = int(drawn.sum())
-            self._draw_packed(view, exposure, display, blocks, t)
+            self._draw_packed(view, exposure, display, blocks, t, top_rgb)
             return
         # too many slots for the packed key: two passes over each chunk's LOD
         # prefix (count | surfel growth, as frame_blocks' words)
@@ -475,7 +481,8 @@ class PointRenderer:
             self._work.orphan(len(data))
         self._work.write(data)
 
-    def _draw_packed(self, view: View, exposure: float, display: bool, blocks: np.ndarray, t: float) -> None:
+    def _draw_packed(self, view: View, exposure: float, display: bool, blocks: np.ndarray, t: float,
+                     top_rgb: bool = False) -> None:
         """The single pass (shaders/points_fast.glsl, points_large.glsl) and the
         packed resolve; blocks: (b, 2) uint32 from frame_blocks, b a whole
         number of workgroups' worth, b * BLOCK_POINTS <= PACKED_MAX_SLOTS (the
@@ -489,7 +496,7 @@ class PointRenderer:
             t = self._lap("cpu_splat", t)
             if display:  # and the resolve; the frame goes up as a texture when shown (display_target)
                 image = self._cpu.display(cpu_keys, blocks, exposure, view.ray_basis(), uniforms["depth_scale"],
-                                          defaults.HOLE_FILL_NEIGHBOURS, defaults.POINT_DEPTH_TOLERANCE)
+                                          defaults.HOLE_FILL_NEIGHBOURS, defaults.POINT_DEPTH_TOLERANCE, top_rgb)
                 self._lap("cpu_resolve", t)
                 self._cpu_image, self._cpu_pending = image, True
                 return
@@ -578,16 +585,19 @@ class PointRenderer:
         target = self._target(True)
         if self._cpu_pending:
             t = time.perf_counter()
-            target.color_attachments[0].write(self._cpu_image)
+            image = self._cpu_image
+            if image.shape[2] == 3:  # render_srgb's (top row first): as a GL texture's rows
+                image = np.concatenate([image[::-1], np.full(image.shape[:2] + (1,), 255, np.uint8)], axis=2)
+            target.color_attachments[0].write(image)
             self._cpu_pending = False
             self._lap("upload", t)
         return target
 
     def render_srgb(self, view: View, exposure: float) -> np.ndarray:
         """(h, w, 3) uint8 sRGB frame, top row first (the window's image)."""
-        self.draw(view, exposure, display=True)
-        if self._cpu_image is not None:  # the cpu method's frame, as display_target holds it
-            return top_rgb(self._cpu_image)
+        self._draw(view, exposure, True, None, True)
+        if self._cpu_image is not None:  # the cpu method's frame, resolved top row first
+            return self._cpu_image
         w, h = self.size
         data = np.frombuffer(self._target(True).read(components=3, alignment=1), np.uint8)
         return np.ascontiguousarray(data.reshape(h, w, 3)[::-1])

@@ -470,14 +470,14 @@ class CpuRasteriser:
         self._srgb_exposure: float | None = None
 
     def display(self, keys: np.ndarray, blocks: np.ndarray, exposure: float, ray_basis: np.ndarray,
-                depth_scale: float, fill_min: int, depth_tol: float) -> np.ndarray:
+                depth_scale: float, fill_min: int, depth_tol: float, top_rgb: bool = False) -> np.ndarray:
         """resolve_srgb's frame of the keys (which it overwrites), the points'
         sRGB colours recomputed only when the exposure changes."""
         if self._srgb_exposure != exposure:
             srgb_colours(self.colour, float(exposure), self._srgb)
             self._srgb_exposure = exposure
         return resolve_srgb(keys, blocks, self.colour, self._srgb, exposure, self.cube, ray_basis, self.size,
-                            depth_scale, fill_min, depth_tol)
+                            depth_scale, fill_min, depth_tol, top_rgb)
 
     def keys(self, blocks: np.ndarray, uniforms: dict, fast_px: float, medium_px: float,
              dist_bias: float) -> np.ndarray:
@@ -655,16 +655,27 @@ def srgb_colours(colour, exposure, out):
                   | (np.uint32(_srgb8(b * exposure)) << np.uint32(16)) | np.uint32(0xFF000000))
 
 
+@numba.njit(cache=True, inline="always")
+def _put(image, rgb, h, x, y, word):
+    """Pixel x, y (row 0 = top) of a display frame, RGBA word `word`: into
+    rgb (h, w, 3) bytes, top row first, where it has rows (a frame read back),
+    else into image (h, w) RGBA words, bottom row first (a GL texture's)."""
+    if rgb.shape[0]:
+        rgb[y, x, 0] = np.uint8(word & np.uint32(0xFF))
+        rgb[y, x, 1] = np.uint8((word >> np.uint32(8)) & np.uint32(0xFF))
+        rgb[y, x, 2] = np.uint8((word >> np.uint32(16)) & np.uint32(0xFF))
+    else:
+        image[h - 1 - y, x] = word
+
+
 @numba.njit(parallel=True, cache=True, fastmath=True, boundscheck=False)
-def _resolve_rows(keys, blocks, srgb, exposure, cube, lut, rb, image, candidate, n_threads):
+def _resolve_rows(keys, blocks, srgb, exposure, cube, lut, rb, image, rgb, candidate, n_threads):
     """Covered pixels show their winner's colour (srgb: srgb_colours'),
     empty ones the sky; an empty one with a covered edge neighbour is
-    marked a crack candidate. image: (h, w) uint32 RGBA, bottom row first
-    (as a GL texture; pixel row y of the keys, 0 = top, is row h - 1 - y
-    of the image). The rows are
-    dealt out to the n_threads threads in turn: the sky, whose pixels cost
-    ~10 times a covered one's, is a band."""
-    h, w = image.shape[0], image.shape[1]
+    marked a crack candidate. Into image or rgb (_put: the one with rows).
+    The rows are dealt out to the n_threads threads in turn: the sky, whose
+    pixels cost ~10 times a covered one's, is a band."""
+    h, w = max(image.shape[0], rgb.shape[0]), max(image.shape[1], rgb.shape[1])
     faces, flat = cube.shape[1], cube.reshape(-1)
     for t in numba.prange(n_threads):
         for y in range(t, h, n_threads):
@@ -674,34 +685,34 @@ def _resolve_rows(keys, blocks, srgb, exposure, cube, lut, rb, image, candidate,
                 k = keys[p]
                 candidate[p] = False
                 if k != 0:
-                    image[h - 1 - y, x] = srgb[_winner(k, blocks)]
+                    _put(image, rgb, h, x, y, srgb[_winner(k, blocks)])
                     continue
                 ndx = (x + 0.5) / w * 2.0 - 1.0
                 r, g, b = _sky(flat, faces, ndx * rb[0, 0] + ndy * rb[1, 0] + rb[2, 0],
                                ndx * rb[0, 1] + ndy * rb[1, 1] + rb[2, 1], ndx * rb[0, 2] + ndy * rb[1, 2] + rb[2, 2])
-                image[h - 1 - y, x] = _srgb_lut(lut, r * exposure, g * exposure, b * exposure)
+                _put(image, rgb, h, x, y, _srgb_lut(lut, r * exposure, g * exposure, b * exposure))
                 ax, bx, ay, by = max(x - 1, 0), min(x + 1, w - 1), max(y - 1, 0), min(y + 1, h - 1)
                 candidate[p] = (keys[y * w + ax] | keys[y * w + bx] | keys[ay * w + x] | keys[by * w + x]) != 0
 
 
 @numba.njit(cache=True)
-def _fill_cracks(keys, blocks, colour, exposure, image, candidate, fill_min, log_tol):
+def _fill_cracks(keys, blocks, colour, exposure, image, rgb, candidate, fill_min, log_tol):
     """The fill pass, twice (points_resolve.glsl's stages 1-3): fill the
     candidates, give each filled one its nearest neighbour's key, fill the
-    ones still empty from those."""
-    h, w = image.shape[0], image.shape[1]
+    ones still empty from those. Into image or rgb, as _resolve_rows."""
+    h, w = max(image.shape[0], rgb.shape[0]), max(image.shape[1], rgb.shape[1])
     cracks = np.flatnonzero(candidate)
-    rgb = np.empty(3)
+    mean = np.empty(3)
     taken = np.zeros(len(cracks), np.uint64)
     for stage in range(2):
         for j in range(len(cracks)):
             p = cracks[j]
             if stage == 1 and keys[p] != 0:
                 continue  # filled by the first
-            filled, key = _fill(keys, blocks, colour, exposure, w, h, p, fill_min, log_tol, rgb)
+            filled, key = _fill(keys, blocks, colour, exposure, w, h, p, fill_min, log_tol, mean)
             if filled:
-                image[h - 1 - p // w, p % w] = (np.uint32(_srgb8(rgb[0])) | (np.uint32(_srgb8(rgb[1])) << np.uint32(8))
-                                        | (np.uint32(_srgb8(rgb[2])) << np.uint32(16)) | np.uint32(0xFF000000))
+                _put(image, rgb, h, p % w, p // w, (np.uint32(_srgb8(mean[0])) | (np.uint32(_srgb8(mean[1])) << np.uint32(8))
+                                                    | (np.uint32(_srgb8(mean[2])) << np.uint32(16)) | np.uint32(0xFF000000)))
                 taken[j] = key
         if stage == 0:
             for j in range(len(cracks)):
@@ -714,9 +725,10 @@ _LUT: list[np.ndarray] = []  # srgb_table(), made on first use (compiling it cos
 
 def resolve_srgb(keys: np.ndarray, blocks: np.ndarray, colour: np.ndarray, srgb: np.ndarray, exposure: float,
                  cube: np.ndarray, ray_basis: np.ndarray, size: tuple[int, int], depth_scale: float,
-                 fill_min: int, depth_tol: float) -> np.ndarray:
+                 fill_min: int, depth_tol: float, top_rgb: bool = False) -> np.ndarray:
     """(h, w, 4) uint8 sRGB frame (alpha 255; bottom row first, as GL's
-    textures: top_rgb turns it) of the packed keys
+    textures), or with top_rgb the (h, w, 3) frame top row first (as read
+    back: written so, where turning it after had cost ~0.4 ms), of the packed keys
     (w h,) uint64 (wide: _store), which the crack fill's second round overwrites (its
     fills take their nearest neighbour's key): points_resolve.glsl's packed
     DISPLAY resolve and fill pass. colour: (n,) uint32 RGB9E5, srgb: the
@@ -724,39 +736,20 @@ def resolve_srgb(keys: np.ndarray, blocks: np.ndarray, colour: np.ndarray, srgb:
     faces (sky_cube); depth_tol: relative, as the shader's DEPTH_TOL, taken
     here in key steps (depth_scale per octave)."""
     w, h = size
-    image = np.empty((h, w), np.uint32)
+    # the frame's array, and an empty one of the other layout (_put)
+    image = np.empty((0 if top_rgb else h, w), np.uint32)
+    rgb = np.empty((h if top_rgb else 0, w, 3), np.uint8)
     candidate = np.empty(w * h, np.bool_)
     rb = np.asarray(ray_basis, np.float64).reshape(3, 3)
     if not _LUT:
         _LUT.append(srgb_table())
-    _resolve_rows(keys, blocks, srgb, float(exposure), cube, _LUT[0], rb, image, candidate, numba.get_num_threads())
+    _resolve_rows(keys, blocks, srgb, float(exposure), cube, _LUT[0], rb, image, rgb, candidate,
+                  numba.get_num_threads())
     # the shader compares bucket depths d_k > d_nearest (1 + tol): here key
     # steps, q_k - q_nearest > log2(1 + tol) depth_scale
     log_tol = float(np.log2(1.0 + depth_tol) * depth_scale)
-    _fill_cracks(keys, blocks, colour, float(exposure), image, candidate, int(fill_min), log_tol)
-    return image.view(np.uint8).reshape(h, w, 4)
-
-
-@numba.njit(cache=True, boundscheck=False)
-def _flip_rgb(words, h, w, out):
-    """out (h w 3,) bytes, top row first, of RGBA words (h w,) bottom row first."""
-    for y in range(h):
-        src, dst = np.uint64((h - 1 - y) * w), np.uint64(3 * y * w)
-        for x in range(w):
-            c = words[src + np.uint64(x)]
-            o = dst + np.uint64(3 * x)
-            out[o] = np.uint8(c & np.uint32(0xFF))
-            out[o + np.uint64(1)] = np.uint8((c >> np.uint32(8)) & np.uint32(0xFF))
-            out[o + np.uint64(2)] = np.uint8((c >> np.uint32(16)) & np.uint32(0xFF))
-
-
-def top_rgb(image: np.ndarray) -> np.ndarray:
-    """(h, w, 3) uint8, top row first, of resolve_srgb's (h, w, 4) frame (in
-    compiled loops: numpy's strided copy took ~1 ms at 512 x 512)."""
-    h, w = image.shape[:2]
-    out = np.empty(h * w * 3, np.uint8)
-    _flip_rgb(image.reshape(-1).view(np.uint32), h, w, out)
-    return out.reshape(h, w, 3)
+    _fill_cracks(keys, blocks, colour, float(exposure), image, rgb, candidate, int(fill_min), log_tol)
+    return rgb if top_rgb else image.view(np.uint8).reshape(h, w, 4)
 
 
 #: What play and export say while the first frame compiles (needs_compiling).
@@ -769,7 +762,7 @@ def needs_compiling() -> bool:
     process nor found in numba's on-disk cache for this source, so play and
     export can say why the first frame waits. Best effort: it reads numba's
     cache index (an internal), and says False where that is not there."""
-    for loop in (_splat, _resolve_rows, _fill_cracks, srgb_colours, _srgb_table, _flip_rgb):
+    for loop in (_splat, _resolve_rows, _fill_cracks, srgb_colours, _srgb_table):
         if loop.signatures:
             continue
         try:
