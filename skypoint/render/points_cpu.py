@@ -669,10 +669,12 @@ def _put(image, rgb, h, x, y, word):
 
 
 @numba.njit(parallel=True, cache=True, fastmath=True, boundscheck=False)
-def _resolve_rows(keys, blocks, srgb, exposure, cube, lut, rb, image, rgb, candidate, n_threads):
+def _resolve_rows(keys, blocks, srgb, exposure, cube, lut, rb, image, rgb, row_cracks, row_count, n_threads):
     """Covered pixels show their winner's colour (srgb: srgb_colours'),
-    empty ones the sky; an empty one with a covered edge neighbour is
-    marked a crack candidate. Into image or rgb (_put: the one with rows).
+    empty ones the sky; an empty one with a covered edge neighbour is a
+    crack candidate: row y's columns into row_cracks[y, :row_count[y]], in
+    order (no pass over the whole frame to list them: numba's flatnonzero of
+    a mask had cost 0.3 ms). Into image or rgb (_put: the one with rows).
     The rows are dealt out to the n_threads threads in turn: the sky, whose
     pixels cost ~10 times a covered one's, is a band."""
     h, w = max(image.shape[0], rgb.shape[0]), max(image.shape[1], rgb.shape[1])
@@ -680,10 +682,10 @@ def _resolve_rows(keys, blocks, srgb, exposure, cube, lut, rb, image, rgb, candi
     for t in numba.prange(n_threads):
         for y in range(t, h, n_threads):
             ndy = 1.0 - (y + 0.5) / h * 2.0
+            n = 0
             for x in range(w):
                 p = y * w + x
                 k = keys[p]
-                candidate[p] = False
                 if k != 0:
                     _put(image, rgb, h, x, y, srgb[_winner(k, blocks)])
                     continue
@@ -692,16 +694,24 @@ def _resolve_rows(keys, blocks, srgb, exposure, cube, lut, rb, image, rgb, candi
                                ndx * rb[0, 1] + ndy * rb[1, 1] + rb[2, 1], ndx * rb[0, 2] + ndy * rb[1, 2] + rb[2, 2])
                 _put(image, rgb, h, x, y, _srgb_lut(lut, r * exposure, g * exposure, b * exposure))
                 ax, bx, ay, by = max(x - 1, 0), min(x + 1, w - 1), max(y - 1, 0), min(y + 1, h - 1)
-                candidate[p] = (keys[y * w + ax] | keys[y * w + bx] | keys[ay * w + x] | keys[by * w + x]) != 0
+                row_cracks[y, n] = x
+                n += (keys[y * w + ax] | keys[y * w + bx] | keys[ay * w + x] | keys[by * w + x]) != 0
+            row_count[y] = n
 
 
 @numba.njit(cache=True)
-def _fill_cracks(keys, blocks, colour, exposure, image, rgb, candidate, fill_min, log_tol):
+def _fill_cracks(keys, blocks, colour, exposure, image, rgb, row_cracks, row_count, fill_min, log_tol):
     """The fill pass, twice (points_resolve.glsl's stages 1-3): fill the
-    candidates, give each filled one its nearest neighbour's key, fill the
-    ones still empty from those. Into image or rgb, as _resolve_rows."""
+    candidates (_resolve_rows' lists, in scan order), give each filled one
+    its nearest neighbour's key, fill the ones still empty from those. Into
+    image or rgb, as _resolve_rows."""
     h, w = max(image.shape[0], rgb.shape[0]), max(image.shape[1], rgb.shape[1])
-    cracks = np.flatnonzero(candidate)
+    cracks = np.empty(row_count.sum(), np.int64)
+    n = 0
+    for y in range(h):
+        for i in range(row_count[y]):
+            cracks[n] = y * w + row_cracks[y, i]
+            n += 1
     mean = np.empty(3)
     taken = np.zeros(len(cracks), np.uint64)
     for stage in range(2):
@@ -739,16 +749,17 @@ def resolve_srgb(keys: np.ndarray, blocks: np.ndarray, colour: np.ndarray, srgb:
     # the frame's array, and an empty one of the other layout (_put)
     image = np.empty((0 if top_rgb else h, w), np.uint32)
     rgb = np.empty((h if top_rgb else 0, w, 3), np.uint8)
-    candidate = np.empty(w * h, np.bool_)
+    row_cracks = np.empty((h, w), np.int32)  # only the candidates' entries are written
+    row_count = np.empty(h, np.int64)
     rb = np.asarray(ray_basis, np.float64).reshape(3, 3)
     if not _LUT:
         _LUT.append(srgb_table())
-    _resolve_rows(keys, blocks, srgb, float(exposure), cube, _LUT[0], rb, image, rgb, candidate,
+    _resolve_rows(keys, blocks, srgb, float(exposure), cube, _LUT[0], rb, image, rgb, row_cracks, row_count,
                   numba.get_num_threads())
     # the shader compares bucket depths d_k > d_nearest (1 + tol): here key
     # steps, q_k - q_nearest > log2(1 + tol) depth_scale
     log_tol = float(np.log2(1.0 + depth_tol) * depth_scale)
-    _fill_cracks(keys, blocks, colour, float(exposure), image, rgb, candidate, int(fill_min), log_tol)
+    _fill_cracks(keys, blocks, colour, float(exposure), image, rgb, row_cracks, row_count, int(fill_min), log_tol)
     return rgb if top_rgb else image.view(np.uint8).reshape(h, w, 4)
 
 
