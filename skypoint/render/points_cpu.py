@@ -498,7 +498,11 @@ class CpuRasteriser:
         frame = self._keys[:, :self._out.size]
         if frame.shape[0] == 1:
             return frame[0]
-        return np.maximum.reduce(frame, axis=0, out=self._out)
+        # pairwise (numpy's reduce along the thread axis took 1.5 times as long)
+        np.maximum(frame[0], frame[1], out=self._out)
+        for part in frame[2:]:
+            np.maximum(self._out, part, out=self._out)
+        return self._out
 
 
 # --- the resolve of display frames ---------------------------------------------
