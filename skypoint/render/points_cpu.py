@@ -190,11 +190,15 @@ def _large(keys, slot, x, y, z, ux, uy, uz, vx, vy, vz, px, py, extx, exty, rb, 
         for xx in range(x0, x0 + ((max(x1 - x0, 0) + _LANES - 1) & -_LANES)):
             g_n = a_n + (xx - lox) * gx_n
             meets = abs(g_n) >= 1e-8
-            d = c_n / (g_n if meets else 1.0)
+            ox, oy = xx + 0.5 - px, yy + 0.5 - py
+            dist = np.sqrt(ox * ox + oy * oy)
+            # the hit's depth c_n / g_n and its lengthening by the distance bias
+            # (points_key.glsl: d (1 + bias dist / (dist + 0.5))) by one division
+            r = c_n / ((g_n if meets else 1.0) * (dist + 0.5))
+            d = r * (dist + 0.5)
             e_u = (d * (a_u + (xx - lox) * gx_u) - c_u) * inv_ru
             e_v = (d * (a_v + (xx - lox) * gx_v) - c_v) * inv_rv
-            ox, oy = xx + 0.5 - px, yy + 0.5 - py
-            q = _biased_key_q(d, np.sqrt(ox * ox + oy * oy), dist_bias, depth_scale, depth_offset)
+            q = min(max(_log2(r * (dist + 0.5 + dist_bias * dist)) * depth_scale + depth_offset, 0.0), 4094.0)
             key = _wide_key(q, slot)
             p = np.uint64(yy * w + xx)
             old = keys[p]
