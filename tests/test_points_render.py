@@ -102,6 +102,32 @@ def test_frustum_culling_keeps_chunks_ahead_and_drops_those_behind():
     assert visible_chunks(bounds, _view().view_projection()).tolist() == [0]
 
 
+def test_frame_blocks_cover_each_chunk_s_drawn_prefix_in_blocks_of_64(rng):
+    """The single pass's work list: every drawn point of every chunk in
+    exactly one block, in order, a block <= BLOCK_POINTS points of one
+    chunk, each word carrying its chunk's surfel growth; empty blocks pad
+    it to whole workgroups."""
+    from skypoint.render import points as P
+
+    count = np.array([1000, 64, 1, 200, 5000])
+    drawn = np.array([130, 64, 0, 200, 65])
+    first = np.concatenate([[0], np.cumsum(count)[:-1]])
+    blocks = P.frame_blocks(first, count, drawn)
+    per_group = P.LOCAL * P.PER_THREAD // P.BLOCK_POINTS
+    assert len(blocks) % per_group == 0
+    n = blocks[:, 1] & 0xFFFF
+    used = blocks[n > 0]
+    assert np.all(n <= P.BLOCK_POINTS) and not np.any(blocks[n == 0])
+    covered = np.concatenate([np.arange(b[0], b[0] + (b[1] & 0xFFFF)) for b in used])
+    want = np.concatenate([np.arange(f, f + d) for f, d in zip(first, drawn)])
+    assert np.array_equal(covered, want)  # each drawn point once, in order
+    chunk = np.searchsorted(first, used[:, 0], side="right") - 1
+    assert np.all(used[:, 0] + (used[:, 1] & 0xFFFF) <= first[chunk] + drawn[chunk])  # within its chunk
+    grow = (used[:, 1] >> 16).astype(np.uint16).view(np.float16).astype(float)
+    assert np.allclose(grow, np.sqrt(count[chunk] / drawn[chunk]), rtol=1e-3)  # half-float growth
+    assert len(P.frame_blocks(first, count, np.zeros(5, np.int64))) == 0
+
+
 def test_sky_map_lookup_matches_the_sky_model():
     from skypoint.sky.model import make_sky, make_sun
 
