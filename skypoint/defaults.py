@@ -15,6 +15,13 @@ POINT_METHODS: tuple[str, ...] = ("auto", "compute", "cpu", "points")
 #: 1e-10 m^2 is far under the 1 mm vertex grid of the city models (1e-6 m^2).
 DEGENERATE_AREA_M2: float = 1e-10
 
+#: Vertices this far from the origin (m) are warned of on load: float32, the
+#: GL passes' and the database's positions, steps 1/128 m there (7.8 mm,
+#: a tenth of a pixel at 20 m at the paper's 512 px over 60 degrees) and
+#: twice that at each doubling; 3 cm at projected coordinates of 4e5 m.
+#: The bundled cities are moved near the origin for this.
+FAR_FROM_ORIGIN_M: float = 65536.0
+
 #: Number of sky elements the paper used in its experiments (section 5).
 PAPER_ELEMENTS: int = 471
 
