@@ -19,8 +19,8 @@ The keys are those of shaders/points_key.glsl bit for bit where the float
 arithmetic agrees (the classify loop and its one-pixel keys are float32 as
 the shader, the larger splats' pixels float64; the order of operations
 differs, so a point whose depth lies within rounding of a step's edge may
-land one step off, ~0.17 % of its depth), and the display frames the GL resolve's to one 8-bit level
-(tests/test_points_render.py).
+land one step off, ~0.17 % of its depth), and the display frames the GL
+resolve's to one 8-bit level (tests/test_points_render.py).
 """
 from __future__ import annotations
 
@@ -117,10 +117,16 @@ def _store(keys, p, q, slot):
 
 
 @numba.njit(cache=True, inline="always")
+def _depth_q(biased, depth_scale, depth_offset):
+    """points_key.glsl's depth step (before truncation) of a depth already
+    lengthened by the distance bias."""
+    return min(max(_log2(biased) * depth_scale + depth_offset, 0.0), 4094.0)
+
+
+@numba.njit(cache=True, inline="always")
 def _biased_key_q(d, dist, dist_bias, depth_scale, depth_offset):
     """points_key.glsl's point_key depth step (before truncation)."""
-    biased = d * (1.0 + dist_bias * dist / (dist + 0.5))
-    return min(max(_log2(biased) * depth_scale + depth_offset, 0.0), 4094.0)
+    return _depth_q(d * (1.0 + dist_bias * dist / (dist + 0.5)), depth_scale, depth_offset)
 
 
 @numba.njit(cache=True, inline="always")
@@ -198,7 +204,7 @@ def _large(keys, slot, x, y, z, ux, uy, uz, vx, vy, vz, px, py, extx, exty, rb, 
             d = r * (dist + 0.5)
             e_u = (d * (a_u + (xx - lox) * gx_u) - c_u) * inv_ru
             e_v = (d * (a_v + (xx - lox) * gx_v) - c_v) * inv_rv
-            q = min(max(_log2(r * (dist + 0.5 + dist_bias * dist)) * depth_scale + depth_offset, 0.0), 4094.0)
+            q = _depth_q(r * (dist + 0.5 + dist_bias * dist), depth_scale, depth_offset)
             key = _wide_key(q, slot)
             p = np.uint64(yy * w + xx)
             old = keys[p]
@@ -309,8 +315,8 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
     for t in numba.prange(n_threads):
         out = keys[t]
         out[:] = 0
-        # per point of a block: px, py, d, inverse map, depth slopes, reach, q0, box corner's offset
-        setup = np.empty((14, 64), np.float32)
+        # per point of a block: px, py, inverse map, depth slopes, reach, q0, box corner's offset
+        setup = np.empty((13, 64), np.float32)
         # a medium splat's first pixel, columns, rows; a one-pixel splat's pixel and depth step
         box = np.empty((5, 64), np.int32)
         kind = np.empty(64, np.int32)
@@ -374,20 +380,20 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
                     small = (ext2x <= medium2_32) & (ext2y <= medium2_32)
                     one_px = fast | (small & (abs(det) <= sliver))  # an edge-on sliver: its pixel
                     inv_det = one / det
-                    setup[0, k], setup[1, k], setup[2, k] = px, py, d
-                    setup[3, k], setup[4, k] = dvy * inv_det, -dvx * inv_det
-                    setup[5, k], setup[6, k] = -duy * inv_det, dux * inv_det
-                    setup[7, k], setup[8, k] = cuw * inv_d, cvw * inv_d
+                    setup[0, k], setup[1, k] = px, py
+                    setup[2, k], setup[3, k] = dvy * inv_det, -dvx * inv_det
+                    setup[4, k], setup[5, k] = -duy * inv_det, dux * inv_det
+                    setup[6, k], setup[7, k] = cuw * inv_d, cvw * inv_d
                     reach_x, reach_y = np.sqrt(ext2x), np.sqrt(ext2y)
-                    setup[9, k], setup[10, k] = reach_x, reach_y
-                    setup[11, k] = _log2_32(d) * dscale32 + doff32  # the centre's depth step
+                    setup[8, k], setup[9, k] = reach_x, reach_y
+                    setup[10, k] = _log2_32(d) * dscale32 + doff32  # the centre's depth step
                     # a medium splat's box, clipped to the frame (clamped first: no
                     # out-of-range conversions in the lanes of other kinds)
                     lox = min(max(np.ceil(px - reach_x - half), zero), wf)
                     loy = min(max(np.ceil(py - reach_y - half), zero), hf)
                     hix = min(max(np.floor(px + reach_x - half), -one), wf - one)
                     hiy = min(max(np.floor(py + reach_y - half), -one), hf - one)
-                    setup[12, k], setup[13, k] = lox + half - px, loy + half - py
+                    setup[11, k], setup[12, k] = lox + half - px, loy + half - py
                     box[0, k] = np.int32(loy) * np.int32(w) + np.int32(lox)
                     box[1, k] = max(np.int32(hix - lox + one), np.int32(0))
                     box[2, k] = max(np.int32(hiy - loy + one), np.int32(0))
@@ -400,11 +406,11 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
                     fy = min(max(np.floor(py), -one), hf)
                     sx, sy = (fx, fy) if one_px else (lox, loy)
                     ox, oy = sx + half - px, sy + half - py
-                    ea, eb = setup[3, k] * ox + setup[4, k] * oy, setup[5, k] * ox + setup[6, k] * oy
+                    ea, eb = setup[2, k] * ox + setup[3, k] * oy, setup[4, k] * ox + setup[5, k] * oy
                     dist = np.sqrt(ox * ox + oy * oy)
                     lengthen = bias32 * dist / (dist + half)
-                    e = lengthen if one_px else (one + ea * setup[7, k] + eb * setup[8, k]) * (one + lengthen) - one
-                    q0 = setup[11, k]
+                    e = lengthen if one_px else (one + ea * setup[6, k] + eb * setup[7, k]) * (one + lengthen) - one
+                    q0 = setup[10, k]
                     whole = np.floor(q0)
                     step = min(max(whole + np.floor((q0 - whole) + kscale32 * (e - half * e * e)), zero), f32(4094.0))
                     box[3, k] = np.int32(sy) * np.int32(w) + np.int32(sx)
@@ -433,17 +439,17 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
                     k = order[j]
                     c = kind[k]
                     # the draw in float64 (the keys' depth steps are the shader's to ~1e-9)
-                    slot, px, py, d = b * 64 + k, float(setup[0, k]), float(setup[1, k]), float(setup[2, k])
+                    slot, px, py = b * 64 + k, float(setup[0, k]), float(setup[1, k])
                     if c == 3:
                         i = first + k
                         _large(out, slot, soa[0, i], soa[1, i], soa[2, i], soa[3, i] * g, soa[4, i] * g, soa[5, i] * g,
-                               soa[6, i] * g, soa[7, i] * g, soa[8, i] * g, px, py, float(setup[9, k]),
-                               float(setup[10, k]), rb, eye, f)
+                               soa[6, i] * g, soa[7, i] * g, soa[8, i] * g, px, py, float(setup[8, k]),
+                               float(setup[9, k]), rb, eye, f)
                         continue
-                    q0 = float(setup[11, k])
-                    _medium(out, slot, box[0, k], box[1, k], box[2, k], float(setup[12, k]), float(setup[13, k]),
-                            q0, float(setup[3, k]), float(setup[4, k]), float(setup[5, k]), float(setup[6, k]),
-                            float(setup[7, k]), float(setup[8, k]), f)
+                    q0 = float(setup[10, k])
+                    _medium(out, slot, box[0, k], box[1, k], box[2, k], float(setup[11, k]), float(setup[12, k]),
+                            q0, float(setup[2, k]), float(setup[3, k]), float(setup[4, k]), float(setup[5, k]),
+                            float(setup[6, k]), float(setup[7, k]), f)
 
 
 class CpuRasteriser:
@@ -536,6 +542,13 @@ def _srgb8(c):
         s2 = np.sqrt(s1)
         v = 0.6423819242 * s1 + 0.7120918456 * s2 - 0.3368622549 * np.sqrt(s2) - 0.0175683630 * c
     return np.uint8(int(min(max(v, 0.0), 1.0) * 255.0 + 0.5))
+
+
+@numba.njit(cache=True, inline="always")
+def _rgba(r, g, b):
+    """The display frame's RGBA word (alpha 255) of 8-bit sRGB r, g, b."""
+    return (np.uint32(r) | (np.uint32(g) << np.uint32(8)) | (np.uint32(b) << np.uint32(16))
+            | np.uint32(0xFF000000))
 
 
 @numba.njit(cache=True, inline="always")
@@ -650,8 +663,7 @@ def _srgb_lut(lut, r, g, b):
     ir = int(min(max(r, 0.0), 1.0) * n + 0.5)
     ig = int(min(max(g, 0.0), 1.0) * n + 0.5)
     ib = int(min(max(b, 0.0), 1.0) * n + 0.5)
-    return (np.uint32(lut[ir]) | (np.uint32(lut[ig]) << np.uint32(8)) | (np.uint32(lut[ib]) << np.uint32(16))
-            | np.uint32(0xFF000000))
+    return _rgba(lut[ir], lut[ig], lut[ib])
 
 
 @numba.njit(cache=True, fastmath=True, boundscheck=False)
@@ -662,8 +674,7 @@ def srgb_colours(colour, exposure, out):
     holds."""
     for i in range(len(colour)):  # serial: once per exposure, and a parallel loop costs seconds to compile
         r, g, b = _rgb9e5(colour[i])
-        out[i] = (np.uint32(_srgb8(r * exposure)) | (np.uint32(_srgb8(g * exposure)) << np.uint32(8))
-                  | (np.uint32(_srgb8(b * exposure)) << np.uint32(16)) | np.uint32(0xFF000000))
+        out[i] = _rgba(_srgb8(r * exposure), _srgb8(g * exposure), _srgb8(b * exposure))
 
 
 @numba.njit(cache=True, inline="always")
@@ -679,6 +690,12 @@ def _put(image, rgb, h, x, y, word):
         image[h - 1 - y, x] = word
 
 
+@numba.njit(cache=True, inline="always")
+def _frame_size(image, rgb):
+    """(h, w) of a display frame held in image or rgb (_put: the one with rows)."""
+    return max(image.shape[0], rgb.shape[0]), max(image.shape[1], rgb.shape[1])
+
+
 @numba.njit(parallel=True, cache=True, fastmath=True, boundscheck=False)
 def _resolve_rows(keys, blocks, srgb, exposure, cube, lut, rb, image, rgb, row_cracks, row_count, n_threads):
     """Covered pixels show their winner's colour (srgb: srgb_colours'),
@@ -690,7 +707,7 @@ def _resolve_rows(keys, blocks, srgb, exposure, cube, lut, rb, image, rgb, row_c
     pixels cost ~10 times a covered one's, is a band. A row's sky pixels
     are listed as it goes and their sky taken after, in SIMD lanes: on the
     boxes path 0.5 ms a frame less than in the scalar loop (the same frames)."""
-    h, w = max(image.shape[0], rgb.shape[0]), max(image.shape[1], rgb.shape[1])
+    h, w = _frame_size(image, rgb)
     faces, flat = cube.shape[1], cube.reshape(-1)
     for t in numba.prange(n_threads):
         sky_x = np.empty(w, np.int64)  # the row's sky pixels, and their words
@@ -725,7 +742,7 @@ def _fill_cracks(keys, blocks, colour, exposure, image, rgb, row_cracks, row_cou
     candidates (_resolve_rows' lists, in scan order), give each filled one
     its nearest neighbour's key, fill the ones still empty from those. Into
     image or rgb, as _resolve_rows."""
-    h, w = max(image.shape[0], rgb.shape[0]), max(image.shape[1], rgb.shape[1])
+    h, w = _frame_size(image, rgb)
     cracks = np.empty(row_count.sum(), np.int64)
     n = 0
     for y in range(h):
@@ -741,8 +758,7 @@ def _fill_cracks(keys, blocks, colour, exposure, image, rgb, row_cracks, row_cou
                 continue  # filled by the first
             filled, key = _fill(keys, blocks, colour, exposure, w, h, p, fill_min, log_tol, mean)
             if filled:
-                _put(image, rgb, h, p % w, p // w, (np.uint32(_srgb8(mean[0])) | (np.uint32(_srgb8(mean[1])) << np.uint32(8))
-                                                    | (np.uint32(_srgb8(mean[2])) << np.uint32(16)) | np.uint32(0xFF000000)))
+                _put(image, rgb, h, p % w, p // w, _rgba(_srgb8(mean[0]), _srgb8(mean[1]), _srgb8(mean[2])))
                 taken[j] = key
         if stage == 0:
             for j in range(len(cracks)):
