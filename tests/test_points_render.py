@@ -102,7 +102,7 @@ def test_frustum_culling_keeps_chunks_ahead_and_drops_those_behind():
     assert visible_chunks(bounds, _view().view_projection()).tolist() == [0]
 
 
-def test_frame_blocks_cover_each_chunk_s_drawn_prefix_in_blocks_of_64(rng):
+def test_frame_blocks_cover_each_chunk_s_drawn_prefix_in_blocks_of_64():
     """The single pass's work list: every drawn point of every chunk in
     exactly one block, in order, a block <= BLOCK_POINTS points of one
     chunk, each word carrying its chunk's surfel growth; empty blocks pad

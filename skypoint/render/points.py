@@ -437,7 +437,7 @@ class PointRenderer:
         self.stage_ms[stage] = self.stage_ms.get(stage, 0.0) + 1e3 * (t - t0)
         return t
 
-    def _draw_compute(self, view: View, exposure: float, display: bool, top_rgb: bool = False) -> None:
+    def _draw_compute(self, view: View, exposure: float, display: bool, top_rgb: bool) -> None:
         t = self._lap("before", time.perf_counter())
         self._cpu_image, self._cpu_pending = None, False
         starts = self.cloud.chunk_start
@@ -482,7 +482,7 @@ class PointRenderer:
         self._work.write(data)
 
     def _draw_packed(self, view: View, exposure: float, display: bool, blocks: np.ndarray, t: float,
-                     top_rgb: bool = False) -> None:
+                     top_rgb: bool) -> None:
         """The single pass (shaders/points_fast.glsl, points_large.glsl) and the
         packed resolve; blocks: (b, 2) uint32 from frame_blocks, b a whole
         number of workgroups' worth, b * BLOCK_POINTS <= PACKED_MAX_SLOTS (the
