@@ -1,63 +1,13 @@
-"""The point renderer (paper §4.3, playback): draws a PointCloud from a View
-with the sky behind it, fast on llvmpipe and on real GPUs.
+"""The point renderer (paper §4.3, playback): PointRenderer draws a PointCloud
+from a View, with the sky behind it, into offscreen targets or a window.
 
-Two methods, chosen by name:
-- "compute": a compute-shader rasteriser after Schuetz et al. (2021) in a
-  32-bit single-pass form (llvmpipe has no 64-bit atomics): one pass over the
-  drawn points keeps per pixel the smallest packed key (12-bit log depth,
-  lengthened <= POINT_KEY_DIST_BIAS by the distance to the pixel centre, over
-  the point's 20-bit slot, its rank among the frame's drawn points:
-  shaders/points_key.glsl, frame_blocks); small and medium surfels are
-  splatted there (points_fast.glsl), the few large ones by an indirect
-  dispatch (points_large.glsl); the fullscreen resolve fetches each winner's
-  colour, shows the sky and lists the empty pixels that may be cracks, and
-  compute passes over that list fill the cracks, twice, so gaps 2 px deep
-  close (llvmpipe runs every branch of a shader under lane masks, so inline
-  the fill cost every pixel ~40 % of the resolve). Frames drawing more than
-  PACKED_MAX_SLOTS points fall back to the two-pass form (depth bucket then
-  distance by atomics, then the point holding the key writes its colour:
-  points_depth.glsl, points_colour.glsl) over the same LOD prefixes.
-- "cpu": the single pass and, for display frames, the resolve and crack
-  fill as compiled CPU loops (skypoint.render.points_cpu: the same keys,
-  the same frames), the display frame uploaded as a texture when a window
-  shows it (display_target); linear frames
-  go through the GL resolve with the CPU's keys. Faster than "compute" on
-  software GL (llvmpipe runs a shader's every branch under lane masks),
-  which is where "auto" (resolve_method) picks it. Its copy of the points
-  costs 36 bytes each beside the GL buffers. Its keys hold a 32-bit slot,
-  so its display frames keep point LOD past PACKED_MAX_SLOTS (a 1280x720
-  city path draws 1-5M points a frame); only its linear frames fall back.
-- "points": plain GL_POINTS with the same splat size, the fallback where
-  compute shaders are missing and the baseline of bench/playback.py.
-
-Point LOD (compute): a far chunk draws only a prefix of its points
-(points_cloud.lod_order makes every prefix an even subset), about
-LOD_POINTS_PER_PIXEL per pixel its surface can cover
-(points_view.lod_chunks), with its surfels grown to stand for the rest:
-points denser than pixels add nothing to the image. By bench/point_lod.py,
-on the boxes path (803k points) culling the 1024-point chunks keeps ~442k a
-frame and LOD draws ~404k, changing the coverage of 0.0001 % of the pixels
-and the mean 8-bit value by 0.0005; on a Rotterdam street (3.76M points,
-`skypoint path`) culling keeps 2.1M and LOD draws 0.40M, changing the
-coverage of 0.013 % and the 8-bit value by 0.10. What LOD counts as a
-chunk's surface: PointCloud.chunk_area.
-
-Splats: a point is its surfel (the database's coverage ellipse). One whose
-bounding sphere projects under POINT_FAST_SPLAT_PX takes the fast path (the
-pixel its centre is in, no ellipse test); larger ones are ray-tested over
-their screen box (at most MAX_SPLAT_PX from the centre), which keeps surfaces
-closed near the viewer; the depth-aware crack fill catches the 1-px gaps
-that sub-pixel camera motion leaves between 1-px splats.
-
-The single pass reads 32 bytes per point (position and RGB9E5 colour, 16,
-of which the colour is unused; surfel, 16: its semi-axis vectors as half
-floats, which need no decoding); the resolve reads the winners' colour (and
-lux, linear frames only). Data stays resident: positions and
-colours are uploaded once; per frame only the frame's blocks go up and only
-the final image comes back. The sky is a cube map (sky_cube) and the sRGB
-encoding has no pow (shaders/points_sky.glsl): on llvmpipe the lat-long
-map's normalize, atan and acos and pow's log2 and exp2 had been ~40 % of the
-resolve.
+Methods, chosen by name (resolve_method; "auto" picks one per context):
+"compute" (a single-pass compute-shader rasteriser after Schuetz et al. 2021,
+packed 32-bit keys, crack fill; two-pass above PACKED_MAX_SLOTS points),
+"cpu" (the same keys and frames from compiled loops, skypoint.render.points_cpu)
+and "points" (plain GL_POINTS, where compute shaders are missing).
+Far chunks draw an LOD prefix of their points (points_view.lod_chunks).
+See docs/playback.md for the keys, the splats, the crack fill and point LOD.
 """
 from __future__ import annotations
 
@@ -86,7 +36,7 @@ PACKED_MAX_SLOTS = 1 << 20
 #: drawn in the hot pass over their box of at most 4x4 pixels (points_fast.glsl): 1.5 px is
 #: the most a 4-pixel-centre row can hold.
 MEDIUM_PX = 1.5
-#: Workgroup size and points per thread of the compute passes (issue 6: 128-256).
+#: Workgroup size and points per thread of the compute passes.
 LOCAL = 128
 PER_THREAD = 8
 #: Point LOD (points_view.lod_chunks): a far chunk draws this many points per
@@ -99,9 +49,9 @@ LOD_POINTS_PER_PIXEL = 2.5
 
 def resolve_method(ctx, method: str) -> str:
     """The point method `method` names on context ctx: "auto" is "cpu" on
-    software GL (llvmpipe: the single pass is faster as compiled loops than
-    as a compute shader on the same cores, bench/playback.py) and "compute"
-    on a GPU; the others are themselves."""
+    software GL (there the compiled loops beat a compute shader on the same
+    cores: docs/playback.md#cpu-rasteriser) and "compute" on a GPU; the others
+    are themselves."""
     if method == "auto":
         from skypoint.gl.context import is_software
 
@@ -220,8 +170,8 @@ def frame_blocks(first: np.ndarray, count: np.ndarray, drawn: np.ndarray) -> np.
 
 @numba.njit(cache=True)
 def _blocks_loop(first, drawn, grow, block, out):
-    """frame_blocks' rows, chunk by chunk (numpy's repeat and cumsum had
-    cost ~0.2 ms a frame)."""
+    """frame_blocks' rows, chunk by chunk (a compiled loop: numpy's repeat and
+    cumsum cost more per frame)."""
     b = 0
     for c in range(len(drawn)):
         for offset in range(0, drawn[c], block):
@@ -273,12 +223,12 @@ class PointRenderer:
         #: any frame that acquired the points and a small reach leaves holes
         self.max_splat_px = int(cloud.max_splat_px)
         #: set True to have each compute draw wait for the GPU after every stage
-        #: and add its milliseconds to stage_ms (bench/playback.py's breakdown)
+        #: and add its milliseconds to stage_ms (read by bench/playback.py)
         self.profile = False
         self.stage_ms: dict[str, float] = {}
         pts, surf, lux = pack_points(cloud)
         # at least 16 bytes: GL buffers may not be empty
-        # from the arrays' memory (a bytes copy of each had doubled the peak)
+        # from the arrays' memory (a bytes copy of each would double the peak)
         self._pts = ctx.buffer(pts if len(pts) else bytes(16))
         self._surf = ctx.buffer(surf if len(surf) else bytes(16))
         self._lux = ctx.buffer(lux if len(lux) else bytes(16))

@@ -1,16 +1,9 @@
-"""Points as the renderer wants them: plain arrays, sorted for cache locality
-and cut into chunks with bounds for CPU frustum culling and point LOD (no GL
-here).
-
-Chunks are runs of CHUNK_POINTS points along a Morton curve, so each is a
-compact piece of surface. Inside a chunk the points are ordered coarse to
-fine (lod_order): a prefix is every k-th point along the curve, an even
-subset of the chunk's surface, so a far chunk can be drawn as a prefix
-(points_view.lod_chunks) with its surfels grown to stand for the points
-left out.
-
+"""Points as the renderer wants them (no GL here): plain arrays in chunks of
+CHUNK_POINTS along a Morton curve, with bounds for CPU frustum culling and
+point LOD. Inside a chunk the points run coarse to fine (lod_order), so any
+prefix is an even subset that a far chunk can draw (points_view.lod_chunks).
 The renderer takes a PointCloud, not the database, so it can be tested on
-synthetic points and fed from any source.
+synthetic points and fed from any source. See docs/lod.md#point-lod.
 """
 from __future__ import annotations
 
@@ -75,23 +68,10 @@ class PointCloud:
         (c,) float64 m^2, its area, and (c, 3) its area projected along x, y
         and z (the sum of area x |normal_x|, |normal_y|, |normal_z|).
 
-        LOD needs an upper bound, and the points give two estimates: their
-        footprints' sum bounds the surface from above (each frame's
-        footprints tile what it saw) but counts ground that successive
-        frames saw many times over, once a frame (a grazing point's capped
-        surfel, coverage.surfel_axes, covers a sliver of its footprint's
-        strip, and the next frame takes points between the slivers); their
-        surfels' sum (2 ru rv each) counts the overlap once but is a
-        fraction of ground seen from one frame only. One sheet of surface
-        in the chunk's box projects along an axis onto at most the box's
-        face, so per axis: min(footprints, max(surfels, face)), and the area
-        min(footprints, max(surfels, the axes' sum)). By bench/point_lod.py
-        (--area surfels, footprints): by the surfels alone LOD left 0.41 %
-        of the mesh's pixels empty on a Rotterdam street's frame 0 and
-        0.08 % on the boxes path's (this rule: 0.05 %, 0.001 %; every
-        point: 0); by the footprints alone it draws 14 % more points on the
-        Rotterdam street and 8 % more on the boxes path (436k against 404k a
-        frame). Without normals: the footprints."""
+        Per axis min(footprints, max(surfels, the box's face)), the area
+        min(footprints, max(surfels, the axes' sum)): an upper bound from the
+        two estimates of chunk_area_sums. Without normals: the footprints.
+        Why both: docs/lod.md#chunk-area."""
         sums = self.chunk_area_sums()
         foot_area, foot_axis = sums["footprints"]
         if "surfels" not in sums:
@@ -106,8 +86,8 @@ class PointCloud:
         """The two estimates chunk_area combines, each (area (c,), its
         projections (c, 3)) as chunk_area returns: "footprints", the sums
         of the points' footprints, and, with normals, "surfels", of their
-        surfels' 2 ru rv (one compiled pass each: numpy's float64 copies of
-        the normals had taken 1.5 s and 100 bytes a point on 4.3M points)."""
+        surfels' 2 ru rv (one compiled pass each, with no float64 copies of
+        the normals)."""
         c = self.n_chunks
         if self.normal is None:
             if not c:
@@ -141,7 +121,7 @@ def _chunk_sums(start, footprint, radii, normal, surfels, area, axis):
 
 #: Points per block of make_cloud's and pack_points' float64 work: their
 #: temporaries stay a few tens of MB however many points there are (a
-#: whole-array pass had peaked at ~400 bytes a point opening a database).
+#: whole-array pass would hold several float64 copies of every point).
 BUILD_BLOCK = 1 << 18
 
 
@@ -174,9 +154,8 @@ def lod_order(n: int, chunk: int) -> np.ndarray:
     Morton order: the renderer's SIMD lanes then touch nearby pixels). A
     prefix that ends inside a level is twice as dense over the part of the
     run that level has reached: at least half its mean density everywhere.
-    (Bit-reversed order would spread that part too, but scatters the lanes:
-    8 % more time per point on llvmpipe.) Every full run has the same
-    order, so it is worked out once and repeated."""
+    Every full run has the same order, so it is worked out once and
+    repeated."""
     chunk = max(chunk, 1)
     bits = max(int(chunk - 1).bit_length(), 1)
     full, rest = divmod(n, chunk)

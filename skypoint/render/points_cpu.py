@@ -1,26 +1,13 @@
-"""The point rasteriser's "cpu" method (paper §4.3 playback): the single
-pass (the packed keys of shaders/points_fast.glsl and points_large.glsl)
-and, for display frames, the resolve with its double crack fill
-(points_resolve.glsl), as compiled loops; skypoint.render.points uploads the
-frame when a window shows it, or for linear frames the keys for the GL
-resolve.
+"""The point rasteriser's "cpu" method (paper §4.3 playback): the single pass
+(the packed keys of shaders/points_fast.glsl and points_large.glsl) and, for
+display frames, the resolve with its double crack fill (points_resolve.glsl),
+as compiled loops. skypoint.render.points uploads the display frame when a
+window shows it, or the keys for the GL resolve of linear frames.
 
-Why: on Mesa's llvmpipe (no GPU) the compute shader runs on the same cores
-as these loops, but a SIMD row of its lanes runs every branch any lane
-takes and scatters its atomics lane by lane; here each point takes only its
-own branch and writes plain stores into a key buffer of its thread's own
-(the threads' buffers are merged by max, which is what atomicMax computes,
-so the keys are the same whatever the order). By bench/playback.py the
-pass takes about half llvmpipe's time on the boxes path. On a GPU the
-compute shader is far faster: PointRenderer's "auto" picks this only on
-software GL (skypoint.gl.context.is_software).
-
-The keys are those of shaders/points_key.glsl bit for bit where the float
-arithmetic agrees (the classify loop and its one-pixel keys are float32 as
-the shader, the larger splats' pixels float64; the order of operations
-differs, so a point whose depth lies within rounding of a step's edge may
-land one step off, ~0.17 % of its depth), and the display frames the GL
-resolve's to one 8-bit level (tests/test_points_render.py).
+The keys equal shaders/points_key.glsl's where the float arithmetic agrees (a
+depth within rounding of a step's edge may land one step off); display frames
+equal the GL resolve's to one 8-bit level (tests/test_points_render.py).
+Why compiled loops beat llvmpipe's compute shader: docs/playback.md#cpu-rasteriser.
 """
 from __future__ import annotations
 
@@ -82,9 +69,9 @@ def _log2_32(x):
 @numba.njit(cache=True, inline="always")
 def _log2(x):
     """log2 of x > 0 (normal), to ~1e-9: its exponent plus the log of its
-    mantissa m in [sqrt(1/2), sqrt(2)) by the series 2 atanh((m - 1) / (m + 1)).
-    libm's log2 cost a quarter of the single pass (one per point, one per
-    pixel of a large splat)."""
+    mantissa m in [sqrt(1/2), sqrt(2)) by the series 2 atanh((m - 1) / (m + 1)),
+    cheaper than libm's log2 in the hot loops (one per point, one per pixel
+    of a large splat)."""
     b = _float_bits(x)
     e = (b >> 52) - 1023
     m = _bits_float((b & 0x000FFFFFFFFFFFFF) | 0x3FF0000000000000)  # in [1, 2)
@@ -111,7 +98,7 @@ def _store(keys, p, q, slot):
     """atomicMax of _wide_key(q, slot) at pixel p."""
     key = _wide_key(q, slot)
     # stored whether or not it wins (a select, not a branch): which point wins
-    # a pixel is data, and the mispredicted branch cost ~8 % of the pass
+    # a pixel is data, and a branch on it would mispredict
     old = keys[p]
     keys[p] = key if key > old else old
 
@@ -275,14 +262,11 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
 
     With normals a block takes two loops: the first classifies each point
     and sets up its splat without branches (skipped: 0, one pixel: 1,
-    medium: 2, large: 3), the second draws; by bench/playback.py's
-    workload ~25 % faster than one loop branching per point. The first is
-    float32 in SIMD lanes (8 a row) and takes each point's depth step
-    (_log2_32) there, and the key of a splat that covers one pixel (a
-    fast point's, or a medium one's whose box is one pixel), so the second
-    only stores those; it draws the medium and large ones. A medium splat
-    whose box holds no pixel centre (half of them on the boxes path) is
-    skipped."""
+    medium: 2, large: 3), the second draws (no per-point branch). The first
+    is float32 in SIMD lanes and also takes each point's depth step and the
+    key of a splat that covers one pixel, so the second only stores those
+    and draws the medium and large ones. A medium splat whose box holds no
+    pixel centre is skipped."""
     w, h = int(f[0]), int(f[1])
     focal, splat_k, min_facing, fast_px, medium_px = f[2], f[3], f[4], f[5], f[6]
     dist_bias, depth_scale, depth_offset, max_half, has_normal = f[7], f[8], f[9], f[10], f[11] != 0.0
@@ -423,8 +407,8 @@ def _splat(blocks, grow, soa, vp, rb, eye, f, keys):
                                                           + np.int32(~one_px & ~small) * np.int32(3))
                 # the points listed by what is left to do (without a branch): store
                 # a key, or draw a medium or large splat. Branching per point on its
-                # kind, every other one mispredicted (most medium splats' boxes are
-                # empty or one pixel on the boxes path)
+                # kind would mispredict (most medium splats' boxes are empty or
+                # one pixel)
                 n_one, n_draw = 0, 0
                 for k in range(count):
                     c = kind[k]
@@ -508,7 +492,7 @@ class CpuRasteriser:
         frame = self._keys[:, :self._out.size]
         if frame.shape[0] == 1:
             return frame[0]
-        # pairwise (numpy's reduce along the thread axis took 1.5 times as long)
+        # pairwise (quicker than numpy's reduce along the thread axis)
         np.maximum(frame[0], frame[1], out=self._out)
         for part in frame[2:]:
             np.maximum(self._out, part, out=self._out)
@@ -517,9 +501,8 @@ class CpuRasteriser:
 
 # --- the resolve of display frames ---------------------------------------------
 # points_resolve.glsl's packed resolve and its crack fill for DISPLAY frames,
-# here too: on llvmpipe the fullscreen pass and the fill's three dispatches
-# had cost ~10 ms a frame on the boxes path, these loops 3-5 (bench/playback.py's
-# stages).
+# here too: on llvmpipe these loops beat the fullscreen pass and the fill's
+# three dispatches (docs/playback.md#cpu-rasteriser).
 
 
 @numba.njit(cache=True, inline="always")
@@ -672,7 +655,7 @@ def srgb_colours(colour, exposure, out):
     target holds it (r | g << 8 | b << 16 | 255 << 24): the display
     resolve's per-pixel work becomes one load, for as long as the exposure
     holds."""
-    for i in range(len(colour)):  # serial: once per exposure, and a parallel loop costs seconds to compile
+    for i in range(len(colour)):  # serial: once per exposure, and a parallel loop is slow to compile
         r, g, b = _rgb9e5(colour[i])
         out[i] = _rgba(_srgb8(r * exposure), _srgb8(g * exposure), _srgb8(b * exposure))
 
@@ -701,12 +684,11 @@ def _resolve_rows(keys, blocks, srgb, exposure, cube, lut, rb, image, rgb, row_c
     """Covered pixels show their winner's colour (srgb: srgb_colours'),
     empty ones the sky; an empty one with a covered edge neighbour is a
     crack candidate: row y's columns into row_cracks[y, :row_count[y]], in
-    order (no pass over the whole frame to list them: numba's flatnonzero of
-    a mask had cost 0.3 ms). Into image or rgb (_put: the one with rows).
-    The rows are dealt out to the n_threads threads in turn: the sky, whose
-    pixels cost ~10 times a covered one's, is a band. A row's sky pixels
-    are listed as it goes and their sky taken after, in SIMD lanes: on the
-    boxes path 0.5 ms a frame less than in the scalar loop (the same frames)."""
+    order, with no pass over the whole frame to list them. Into image or rgb
+    (_put: the one with rows). The rows are dealt out to the n_threads
+    threads in turn, as the sky, whose pixels cost most, is a band. A row's
+    sky pixels are listed as it goes and their sky taken after, in SIMD
+    lanes."""
     h, w = _frame_size(image, rgb)
     faces, flat = cube.shape[1], cube.reshape(-1)
     for t in numba.prange(n_threads):
@@ -774,7 +756,7 @@ def resolve_srgb(keys: np.ndarray, blocks: np.ndarray, colour: np.ndarray, srgb:
                  fill_min: int, depth_tol: float, top_rgb: bool = False) -> np.ndarray:
     """(h, w, 4) uint8 sRGB frame (alpha 255; bottom row first, as GL's
     textures), or with top_rgb the (h, w, 3) frame top row first (as read
-    back: written so, where turning it after had cost ~0.4 ms), of the packed keys
+    back: written so, not flipped after), of the packed keys
     (w h,) uint64 (wide: _store), which the crack fill's second round overwrites (its
     fills take their nearest neighbour's key): points_resolve.glsl's packed
     DISPLAY resolve and fill pass. colour: (n,) uint32 RGB9E5, srgb: the
@@ -804,8 +786,8 @@ COMPILE_NOTICE = "compiling the cpu point rasteriser for this machine (first run
 
 
 def needs_compiling() -> bool:
-    """Whether the first cpu frame will compile these loops (~15-20 s on 2
-    cores) rather than load them: an entry loop neither compiled in this
+    """Whether the first cpu frame will compile these loops rather than
+    load them: an entry loop neither compiled in this
     process nor found in numba's on-disk cache for this source, so play and
     export can say why the first frame waits. Best effort: it reads numba's
     cache index (an internal), and says False where that is not there."""

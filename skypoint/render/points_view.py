@@ -76,8 +76,8 @@ def _cull(bounds: np.ndarray, view_projection: np.ndarray) -> tuple[np.ndarray, 
     their boxes' nearest view depth (m,) m: the least clip w over the box).
     A box is outside plane a.p + b >= 0 when the plane's largest value over
     it, a.centre + |a|.half + b, is negative: the same as all 8 corners
-    outside, without building them. In one compiled loop (numpy's calls on
-    a few thousand chunks had cost ~0.5 ms a frame)."""
+    outside, without building them. In one compiled loop (cheaper than
+    numpy's calls per frame)."""
     b = np.ascontiguousarray(bounds, np.float64).reshape(-1, 2, 3)
     vp = np.asarray(view_projection, np.float64)
     w = vp[3]
@@ -129,14 +129,10 @@ def lod_chunks(bounds: np.ndarray, counts: np.ndarray, area: np.ndarray, axis_ar
     P), least)) points (fewer than a block of the renderer's saves next to
     nothing); None draws every point of the visible chunks.
 
-    P bounds the projection from above, so the density drawn on screen is at
-    least points_per_pixel: the area seen towards the box's centre direction
-    w, sum_x axis_area_x |w_x| (>= the integral of |n . w|), plus area x the
-    box's angular radius for directions off w, at most area; at the box's
-    nearest view depth d and its largest angle theta off the view axis
-    (at most the image corner's), where a pixel's solid angle is least:
-    P = that * focal^2 / d^2 / cos(theta). A box reaching the near plane
-    draws everything."""
+    P bounds the projection from above (the box's nearest depth, its largest
+    angle off the view axis), so the density drawn on screen is at least
+    points_per_pixel; a box reaching the near plane draws everything.
+    The bound: docs/lod.md#point-lod."""
     vis, depth = _cull(bounds, view.view_projection())
     n = np.asarray(counts, np.int64)[vis]
     if points_per_pixel is None or not len(vis):
@@ -155,8 +151,8 @@ def lod_chunks(bounds: np.ndarray, counts: np.ndarray, area: np.ndarray, axis_ar
 def _lod_loop(bounds, area, axis_area, vis, depth, n, eye, fwd, focal, near, corner, points_per_pixel, least,
               drawn):
     """lod_chunks' rule per visible chunk vis[j] (nearest view depth
-    depth[j], n[j] points) into drawn[j], in one compiled loop (numpy's
-    calls on the few hundred visible chunks had cost ~0.4 ms a frame)."""
+    depth[j], n[j] points) into drawn[j], in one compiled loop (cheaper
+    than numpy's calls per frame)."""
     for j in range(len(vis)):
         c = vis[j]
         if depth[j] <= near:

@@ -1,25 +1,13 @@
 """Direct still renders with skylight (paper §3) — the reference image.
 
-The mesh is seen through an ID buffer (the acquisition's, paper §4.1), each
-pixel's view ray meets its triangle exactly, and the light at that surface
-point comes from the illuminance engine: every sky element through its shadow
-map (or ray cast) plus the sun, summed in float — the modern form of the
-paper's accumulation buffer — with the paper's adaptive shadow maps for a
-view (regions from near to far, §3.2) and per-polygon LOD (§3.3): the polygon's
-distance d_p from the eye, M_p = area x |cos| towards the eye, the same alpha
-(1 / pixel solid angle) and mu as the point database, the residual estimated
-as the engine's backend does (raycast: sampled; gpu: scaled ambient).
-Pixels without geometry show the sky's own luminance in that direction.
-
-On the raycast backend (one sample per element) the rays are cast by
-skypoint/render/still_lod.py's compiled loop: the engine's rays and
-estimator, built from the few plane normals of a frame's pixels instead of a
-dense (elements x pixels) array (the full image is the engine's to float
-rounding, ~1.2x faster on the boxes). With `pool` K > 1
-(`skypoint render --lod-pool K`) the LOD residual's shadowing is pooled over
-the K x K pixels of one plane around each pixel (within 1 m; still_lod's
-docstring): with granularity "pixel" and K = 5 the boxes still casts ~5 %
-of the full image's sky rays (bench/still.py).
+The mesh is seen through an ID buffer (paper §4.1), each pixel's view ray
+meets its triangle exactly, and the light there comes from the illuminance
+engine: every sky element through its shadow map or ray cast, plus the sun,
+with the paper's view regions (§3.2) and per-polygon or per-pixel LOD (§3.3).
+On the raycast backend the rays are cast by skypoint/render/still_lod.py's
+compiled loop; `pool` K > 1 pools the LOD residual's shadowing over K x K
+pixels of one plane. Pixels without geometry show the sky.
+See docs/lod.md#stills.
 """
 from __future__ import annotations
 
@@ -41,9 +29,8 @@ STILL_REGIONS = 2
 #: M_p = area x cos, d_p to its centre); "pixel" treats every pixel's surface
 #: sample as a database point (M_p = its footprint x cos, so alpha M_p / d_p^2 = 1).
 LOD_GRANULARITIES = ("polygon", "pixel")
-#: A still casts a few million rays (its LOD image ~4M on the boxes frame),
-#: so the BVH is built at Embree's medium quality: 0.06 s instead of the
-#: colouring's 0.25 s for 300k triangles, for ~5 % slower rays
+#: A still casts a few million rays, so the BVH is built at Embree's medium
+#: quality: a quicker build for slightly slower rays
 #: (skypoint.light.embree.BUILD_QUALITIES).
 STILL_BVH_QUALITY = "medium"
 

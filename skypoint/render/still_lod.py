@@ -1,49 +1,13 @@
 """Still-image light with the LOD residual pooled in image space (raycast):
 `skypoint render --lod-pool K`, and the still's compiled ray loop.
 
-The LOD rule is the paper's (§3.3) and the point database's: at pixel p the
-top j_p elements with R_sp(j) = alpha R_p(j) M_p / d_p^2 < mu (lux x
-pixels; at least LOD_MIN_ELEMENTS) each get one ray, as without LOD. What
-changes is the residual R_p, the light of the dropped elements: the paper
-draws it as ambient (unshadowed), the database samples it per point (each
-dropped element with probability E_i / E_thr, unbiased, but LOD_MIN_ELEMENTS
-plus R_p / E_thr rays: ~30 % of the full count on the boxes). In a still,
-neighbouring pixels of one plane are centimetres apart and their dim sky is
-shadowed alike, so here the residual's *visible fraction* is shared:
-
-* pixel p samples its dropped elements systematically (element order) with
-  probability E_i / T_p, T_p = m_p E_thr(p), m_p the pixels in the K x K
-  window around p that share its plane (same normal and plane offset, within
-  (K/2 + 1) pixel footprints and POOL_REACH_M); the systematic start is
-  interleaved over the K x K tile (interleaved sampling, Keller & Heidrich
-  2001), so the window's pixels sample different elements and together cast
-  about the residual rays one pixel would at E_thr;
-* its residual is its unshadowed residual U_p times the pooled visible
-  fraction, R_p ~= U_p * sum_q V_q / sum_q C_q per RGB channel (q over those
-  pixels, C_q the light the sampled rays stand for, V_q the part of it that
-  saw the sky; a ratio estimator, so an open plane is exact); a window that
-  cast no residual ray takes p's kept elements' visible fraction.
-
-The estimate is the residual's shadowing box-filtered over <= K x K pixels
-(<= 1 m) of one plane: unbiased where that shadowing is smooth (the dim sky,
-soft sky shadows), blurred where a dim element's shadow edge crosses the
-window. Its error, like the paper's ambient term's, is bounded by R_p, so mu
-(lux x pixels) still bounds the light whose shadowing is approximated. The
-bright elements and the sun stay per pixel. K = 1 does not pool: every pixel
-samples its own residual, the engine's estimator (boxes, 512x512, 471
-elements, default mu, --lod-granularity pixel: K = 1 casts 33 % of the full
-image's sky rays at 0.20/255 mean difference, K = 5 5.4 % at 0.26/255;
-bench/still.py).
-
-The rays: from the frame's few plane normals, tables of each normal's E_i
-(descending order, rank, running sums of the dropped ones) replace the
-engine's dense (elements x points) array; a compiled loop per block of
-pixels (Morton then stratum-class order, RaycastBackend.order) writes, per
-element, the rays of the pixels that keep it and of those that sampled it,
-straight into Embree packets (skypoint/light/embree.py; the same rays,
-directions and stratum jitter as RaycastBackend, so a full image is the
-engine's to float rounding). Without Embree's library (open3d) the same
-rays go through a buffer and RaycastVisibility.occluded.
+The LOD rule is the paper's (§3.3): pixel p keeps its top elements, one ray
+each. Its residual (the dropped elements' light) is its unshadowed residual
+times the visible fraction pooled over the pixels of its plane in the K x K
+window around it, sampled with interleaved starts (Keller & Heidrich 2001).
+K = 1 does not pool (the engine's estimator). With Embree the rays go
+straight into packets (skypoint.light.embree), else through a buffer and
+RaycastVisibility.occluded. See docs/lod.md#pooled.
 """
 from __future__ import annotations
 
@@ -63,9 +27,7 @@ TASK_PIXELS = 256
 #: offsets n.x differ by under PLANE_TOL_M + PLANE_TOL_REL * distance (m); they
 #: pool only within (radius + 1.5) footprints (d theta / cos) of each other and
 #: at most POOL_REACH_M apart: far pixels (metres wide) pool little, so a
-#: shadow edge on a far wall stays sharp (boxes, 5 x 5: 6 pixels over 10/255
-#: instead of 30 without the limit, mean 0.263 instead of 0.271, 5.4 % of the
-#: rays instead of 5.0 %).
+#: shadow edge on a far wall stays sharp (docs/lod.md#pooled).
 POOL_REACH_M = 1.0
 PLANE_TOL_M, PLANE_TOL_REL = 1e-3, 1e-4
 
