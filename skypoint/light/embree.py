@@ -1,17 +1,12 @@
 """Occlusion rays through Embree 4's C API, 16 rays to a packet.
 
-open3d's RaycastingScene traces one ray at a time; the sky rays of a chunk
-come in runs of ~16 with one direction from neighbouring points (element-
-major order, skypoint/light/raycast.py), which is what Embree's packet
-traversal (rtcOccluded16, AVX-512) is for: 24.6 M rays/s against open3d's
-15.1 M on this 2-core machine (1.6x), same rays, same answers
-(bench/illuminance.py prints both, from one ray buffer). The sky rays are built inside the packet loop itself
-(element_visibility: no ray buffer, ~15 % less time than writing one). The
-library is the one the embreex wheel ships (trimesh's
-Embree binding); its Python layer is not used, only the C functions, called
-from a compiled loop (numba, cached on disk: the C function is an argument)
-through ctypes. Without it, or with
-SKYPOINT_RAY_ENGINE=open3d, the ray caster uses open3d.
+A chunk's sky rays come in runs of ~16 with one direction from neighbouring
+points (element-major order, skypoint/light/raycast.py): what Embree's
+packet traversal (rtcOccluded16) is for. The sky rays are built inside the
+packet loop itself (element_visibility: no ray buffer). The library is the
+one the embreex wheel ships; only its C functions are used, called through
+ctypes from compiled loops (numba, cached on disk). Without it, or with
+SKYPOINT_RAY_ENGINE=open3d, the ray caster uses open3d. See docs/visibility.md.
 
 Embree 4 structures used (rtcore_ray.h): RTCRay16 is structure-of-arrays,
 12 rows of 16 (org x y z, tnear, dir x y z, time, tfar, mask, id, flags),
@@ -32,9 +27,9 @@ RTC_GEOMETRY_TYPE_TRIANGLE = 0
 RTC_BUFFER_TYPE_INDEX, RTC_BUFFER_TYPE_VERTEX = 0, 1
 RTC_FORMAT_UINT3, RTC_FORMAT_FLOAT3 = 0x5003, 0x9003
 #: Embree's BVH build qualities. "high" is for many queries (a colouring's
-#: hundreds of millions of rays): 0.25 s for the boxes' 300k triangles on 2
-#: cores, ~5 % faster traversal; "medium" (Embree's default) builds in 0.06 s,
-#: which pays where a few million rays follow (a still image).
+#: hundreds of millions of rays): a slower build, faster traversal; "medium"
+#: (Embree's default) builds quicker, which pays where a few million rays
+#: follow (a still image).
 RTC_BUILD_QUALITY_MEDIUM, RTC_BUILD_QUALITY_HIGH = 1, 2
 BUILD_QUALITIES = {"medium": RTC_BUILD_QUALITY_MEDIUM, "high": RTC_BUILD_QUALITY_HIGH}
 PACKET = 16

@@ -3,20 +3,13 @@
     engine = IlluminanceEngine(scene, elements, sun, backend="auto")
     result = engine.evaluate(points, normals, lod)     # Illuminance, lux
 
-E_sky(p) = sum_i H_i(p) E_i(p) over the elements LOD keeps, plus the residual
-of the rest: raycast samples the dropped elements (each with probability
-E_i / threshold, counting the threshold: an unbiased estimate, our extension
-of the paper's ambient term, skypoint/light/ray_kernels.py thin_below); gpu
-adds it as ambient light scaled by the visible fraction of the kept elements.
-E_i = max(0, n . v_i) with v_i = L_i w_i d_i the element's illuminance vector
-(exact for a plane that sees the whole element), H_i visibility sampled
-inside the element (skypoint/light/sampling.py).
-E_sun(p) = DNI * max(0, n . s) * H_sun(p).
-
-Backends: "raycast" (open3d/Embree, exact, the reference) and "gpu" (one shadow
-map per element and region in a depth atlas, moderngl). "auto" takes gpu on a
-hardware GL renderer and raycast on a software one (llvmpipe): on this 2-core
-llvmpipe machine raycast is the faster (bench/illuminance.py measures both).
+E_sky(p) = sum_i H_i(p) E_i(p) over the elements LOD keeps, plus a residual
+estimate for the rest (the `ambient` estimators); E_i = max(0, n . v_i), v_i
+the element's illuminance vector, H_i its visibility sampled inside the
+element (skypoint/light/sampling.py). E_sun(p) = DNI * max(0, n . s) * H_sun(p).
+Backends: "raycast" (open3d/Embree, exact, the reference) and "gpu" (shadow
+maps, moderngl); "auto" takes gpu on hardware GL, raycast on software GL.
+See docs/visibility.md and docs/lod.md#residual.
 """
 from __future__ import annotations
 
@@ -55,11 +48,11 @@ def choose_backend(backend: str) -> str:
 
 def default_ambient(backend: str, samples: int = 1) -> str:
     """The residual estimator "auto" means for a backend: on raycast (rays are
-    what LOD saves) "pooled" with one sample per element (a database's
-    colouring: 2-3x fewer rays than the sampled residual and nearer a
-    converged reference, bench/lod_pooled.py), "sampled" with several (its
-    sum converges without bias as samples grow, the pooled one to within its
-    window's spatial averaging); "scaled" on gpu (its maps are drawn anyway)."""
+    what LOD saves) "pooled" with one sample per element (fewer rays than the
+    sampled residual for a database's colouring: docs/lod.md#pooled),
+    "sampled" with several (it converges without bias as samples grow, the
+    pooled one to within its window's averaging); "scaled" on gpu (its maps
+    are drawn anyway)."""
     if choose_backend(backend) != "raycast":
         return "scaled"
     return "pooled" if int(samples) == 1 else "sampled"
@@ -101,19 +94,16 @@ class IlluminanceEngine:
         the exposure white that depends on the residual estimator); pixel_solid_angle: Omega_pixel (sr), alpha = 1/Omega.
     samples: visibility samples per (point, element) pair, 1..ELEMENT_STRATA
         (raycast: jittered rays; gpu: shadow maps per element at jittered directions).
-    ambient: "auto" (default_ambient: pooled on raycast with one sample,
-        sampled with several, scaled on gpu), "sampled" (the dropped
-        elements sampled with probability E_i / threshold, raycast only: every
-        sampled ray costs what LOD saves elsewhere, and the sum stays unbiased),
-        "pooled" (raycast only: the dropped elements sampled more sparsely and
-        their visible fraction pooled over neighbouring points of one plane,
-        skypoint/light/pooled.py; its default mu keeps LOD_POOL_MIN_ELEMENTS),
-        "scaled" (the residual times the visible fraction of the evaluated
-        elements) or "plain" (the unshadowed residual, as in the paper).
+    ambient: the residual estimator. "auto" (default_ambient); "sampled"
+        (raycast: each dropped element sampled with probability
+        E_i / threshold, unbiased); "pooled" (raycast: sampled more sparsely,
+        the visible fraction pooled over one plane's neighbours,
+        skypoint/light/pooled.py); "scaled" (the residual times the kept
+        elements' visible fraction); "plain" (unshadowed, the paper's).
     pool_sparsity: how many times more sparsely than "sampled" the pooled
         residual samples the dropped elements (>= 1; LOD_POOL_SPARSITY).
     bvh_quality: raycast's BVH build, "high" (default: many rays, a colouring)
-        or "medium" (builds 4x faster, traverses ~5 % slower: a still image).
+        or "medium" (a quicker build, slower rays: a still image).
     gpu_options: keyword arguments of GpuVisibility (regions="grid"|"view",
         viewer=eye, n_regions=2, tile=..., sun_tile=...).
     """

@@ -10,14 +10,10 @@ point's area projected towards the viewer at its nearest approach) and d_p
 that nearest distance (m): M_p / d_p^2 is the solid angle the point subtends,
 so alpha * M_p / d_p^2 is its size in screen pixels and R_sp is its lux error
 summed over the pixels it covers. The smallest j with R_sp(j) < mu is kept
-(j_p); the residual R_p(j_p) is added back: by the paper as unshadowed
-ambient light; here (raycast) by sampling the dropped elements with
-probability E_i / E_threshold, which is unbiased, so mu bounds the light that
-is sampled rather than evaluated element by element, and the error is a
-fraction of it (std <= sqrt(E_threshold * R_p) / 2).
-
-Points of one flat facet share their E_i, so they share one sort; otherwise
-each point's positive E_i are planned in compiled code (ray_kernels).
+(j_p); the residual R_p(j_p) is estimated by the engine's `ambient`
+estimator (docs/lod.md#residual). Points of one flat facet share their E_i,
+so they share one sort; otherwise each point's positive E_i are planned in
+compiled code (ray_kernels).
 """
 from __future__ import annotations
 
@@ -85,7 +81,7 @@ def unique_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(unique rows, index of each one's first row, inverse) of a (N, 3) float32,
     like np.unique(a, axis=0, return_index=True, return_inverse=True) (exact
     equality of the bits) but by a lexsort of two integer keys: np.unique with
-    axis sorts rows as opaque records, ~25 ms for a chunk of 32k normals."""
+    axis sorts rows as opaque records, which is slow."""
     b = np.ascontiguousarray(a, np.float32).view(np.uint32).astype(np.uint64)
     hi, lo = (b[:, 0] << np.uint64(32)) | b[:, 1], b[:, 2]
     order = np.lexsort((lo, hi))

@@ -1,41 +1,15 @@
 """The pooled LOD residual (raycast, the default with one ray per element):
 neighbouring points of one plane share the visible fraction of the sky
-elements LOD drops.
+elements LOD drops (paper §3.3 keeps each point's brightest elements).
 
-LOD keeps a point's brightest elements (paper §3.3) and the residual R_p of
-the rest has to be estimated. The sampled residual (the raycast default)
-samples the dropped elements at each point with probability E_i / T: without
-bias, but a point's own few samples are noisy, so it needs T small, i.e. many
-rays. Visibility of the dimmer sky varies over the scale of the distance to
-the occluders, metres, while database points lie centimetres apart, so here a
-point's dropped elements are sampled `sparsity` times more sparsely and its
-residual is
-
-    R_p * sum_q D_q / sum_q C_q,
-
-a ratio estimator over the points q of its window (LOD_POOL_WINDOW points
-around it in (plane orientation, Morton) order, of the same orientation,
-within LOD_POOL_REACH_M, and with a visible fraction of their kept elements
-within LOD_POOL_GUIDE_TOLERANCE of its own), each weighted by the biweight
-(1 - r^2 / LOD_POOL_REACH_M^2)^2 of its distance r: C_q is the light q's sampled rays would
-bring unshadowed, D_q what the visible ones bring. A plane that sees the
-whole residual gets exactly R_p; a window that cast no residual ray gets the
-visible fraction of its kept elements. The points' sampling starts step
-by the golden ratio along the window's order (window_starts), so a window
-samples each dropped element by its share of its points. A point whose window weighs less
-than LOD_POOL_MIN_NEIGHBOURS points, or none of whose own residual rays saw
-the sky (a dark corner, where a neighbour's few per cent would be many times
-its own sky), is evaluated again with the sampled residual
-(skypoint/light/illuminance.py). The still renderer's
---lod-pool is the same idea in pixels. The window lies inside one engine
-chunk, so a point's value depends (within the sampling noise) on which
-points are coloured with it.
-
-With the Embree engine one compiled loop (pooled_cast) does a chunk's whole
-evaluation: per block of points and element it forms E_i = max(0, n . v_i),
-sums it, keeps or samples it (ray_kernels.thin_pooled's rule)
-and casts the rays in packets, with no (elements x points) array: at ~0.2 of
-LOD off's rays, the passes over that array would cost as much as the rays.
+A point samples its dropped elements `sparsity` times more sparsely than the
+sampled residual and takes R_p * sum_q D_q / sum_q C_q over its window of
+LOD_POOL_WINDOW same-plane points (biweight within LOD_POOL_REACH_M): C_q the
+light q's sampled rays would bring unshadowed, D_q what the visible ones
+bring. Points with too little window, or whose own residual rays all missed
+the sky, are evaluated again with the sampled residual. With Embree one
+compiled loop (pooled_cast) does a chunk's whole evaluation in packets.
+See docs/lod.md#pooled.
 """
 from __future__ import annotations
 
@@ -48,11 +22,9 @@ from skypoint.light.ray_kernels import element_direction
 
 #: Points per task of pooled_cast: a task loops over every element for its
 #: points, so the per-point sums and sampling states stay private to it.
-#: An element's rays of one task fill packets of 16 but the last: ~60 rays
-#: a point over ~470 elements are ~8 packets an element at 1024 points,
-#: one of them part-empty; 4096 points cast the boxes database's 705k in
-#: 3.09-3.11 s instead of 3.25 s (2048: 3.14, 8192: 3.11; the same values:
-#: each point's sums run over the elements in the same order).
+#: An element's rays of one task fill packets of 16 but the last, so larger
+#: tasks leave fewer part-empty packets. The values do not depend on it: each
+#: point's sums run over the elements in the same order.
 CAST_BLOCK = 4096
 
 
@@ -170,7 +142,7 @@ def pooled_cast(embree_scene, vectors: np.ndarray, colour: np.ndarray, luma: np.
                  np.asarray(straddle, np.float32), np.ascontiguousarray(representative, np.float32),
                  np.asarray(thr, np.float32), np.asarray(start, np.float32), np.float32(sparsity), *out)
     # the unshadowed sum depends on the normal alone: once per plane
-    # orientation, not per point (~30 % of the loop's E_i work before)
+    # orientation, not per point
     uniq, _, inverse = unique_rows(n32)
     all_u = np.zeros((len(uniq), 3))
     _unshadowed_sums(np.ascontiguousarray(uniq, np.float32), v32, c32, all_u)
@@ -198,8 +170,8 @@ def _window_sums(key, pos, num, den, guide, tol, half, reach2, kernel, out_num, 
         for b in range(max(start[a], a - half), min(stop[a], a + half + 1)):
             dx, dy, dz = pos[b, 0] - x, pos[b, 1] - y, pos[b, 2] - z
             r2 = dx * dx + dy * dy + dz * dz
-            # branch-free (a select, not a jump) so that the loop vectorises:
-            # 2.2x faster, the sums reassociated (fastmath) within ~1e-8
+            # branch-free (a select, not a jump) so that the loop vectorises;
+            # the sums reassociated (fastmath) within rounding
             u = 1.0 - r2 * inv_r2
             w = u * u if (r2 <= reach2) & (abs(guide[b] - g) <= tol) else 0.0
             sn += w * num[b]
@@ -223,11 +195,10 @@ def window_starts(normals: np.ndarray, rank: np.ndarray | None = None) -> np.nda
     element i iff its start lies in an arc of length ~E_i / (sparsity * thr)
     of the circle, so starts spread evenly along the window stratify which
     of its points sample each element: a window of W points samples element
-    i close to W times that, not a binomial draw of it (hash starts were
-    +14 % error on the boxes, +6 % on the townscape, same rays).
-    Independent of the stratum class (the point hash), so an element's
-    strata are not tied to which points fire on it. rank: (N,) the points'
-    Morton order (their order as given when None)."""
+    i close to W times that, not a binomial draw of it (hashed starts err
+    more for the same rays: docs/lod.md#pooled). Independent of the stratum
+    class, so an element's strata are not tied to which points fire on it.
+    rank: (N,) the points' Morton order (their order as given when None)."""
     n = len(normals)
     rank = np.arange(n) if rank is None else np.asarray(rank)
     order = np.lexsort((rank, plane_key(normals)))
@@ -291,6 +262,5 @@ def sample_at_point(weight: np.ndarray, visible: np.ndarray, cast: np.ndarray,
     whose own residual rays saw the sky (visible (N,) 0 where cast (N,) > 0).
     Such a point is in a dark corner (an arcade's back, a gap's floor) or
     beside one: its neighbours' fraction, a few per cent, would be its whole
-    sky many times over (on the townscape 0.4 % of the points, which had
-    carried 40 % of its mean |dE|/E)."""
+    sky many times over (few points, but much of the error: docs/lod.md#pooled)."""
     return (np.asarray(weight) < min_weight) | ((np.asarray(cast) > 0) & (np.asarray(visible) == 0))

@@ -1,11 +1,9 @@
 """Ray-buffer kernels for the raycast backend, compiled with numba.
 
 Building the (point, element) rays is a gather per ray (origin, stratum
-direction, a grazing fix). In numpy that took as long as Embree's traversal
-itself (~45 ns per ray, one core: bench/illuminance.py before this module);
-these loops write each ray once, in parallel over elements, at a few ns per
-ray. numba caches the compiled code beside this file, so only the first run
-after an install pays the compile (~2 s).
+direction, a grazing fix); these loops write each ray once, in parallel over
+elements. numba caches the compiled code beside this file, so only the first
+run after an install pays the compile.
 
 Layout: `rays` (M, 6) float32 [origin, unit direction] as open3d's
 RaycastingScene takes them; a pair's flat index is row * n_pts + point, the

@@ -9,9 +9,7 @@ together: what Embree's packets want. With the "embree" engine
 their visibility multiplies the energies in place; with open3d's
 RaycastingScene (the fallback) a ray buffer is written by compiled loops
 (skypoint/light/ray_kernels.py) and cast in one call per chunk. Either way
-Embree's traversal is ~80 % of the time (bench/illuminance.py: 24.6 M rays/s
-on 2 cores with packets from a buffer, 15.1 M with open3d's single rays;
-misses are cheaper than hits).
+the traversal dominates (docs/visibility.md#raycast).
 """
 from __future__ import annotations
 
@@ -26,7 +24,7 @@ from skypoint.scene import Scene
 
 #: Points per spatial block inside which rays are grouped by stratum class:
 #: small enough that consecutive rays start close together (Embree's packets
-#: stay coherent: 3x faster than random order), large enough that each
+#: stay coherent), large enough that each
 #: (element, block, class) run holds ~16 rays of one direction.
 BLOCK = 256
 
@@ -162,17 +160,15 @@ class RaycastBackend:
 
         points (N, 3) float64, normals (N, 3) float32 unit; et (n, N) float32 the
         unshadowed E_i (lux), overwritten; thr (N,) float32: an element is
-        evaluated iff E_i >= thr (0: all); with `sampled`, the others are
-        sampled with probability E_i / thr (ray_kernels.thin_below) and count
-        thr each, so "vis" estimates the whole sky without bias; with `pooled`,
-        they are sampled pool_sparsity times more sparsely and "vis" adds
-        each point's residual times its window's pooled visible fraction
-        (skypoint/light/pooled.py; rank: the points' Morton order, for its
-        windows, computed when None). residual "sampled" or "pooled" overrides
-        the backend's own (`sampled`, `pooled`) for this chunk. Returns float64
-        arrays: "vis" (N, 3) sum_i H_i E_i colour_i, "eval" (N, 3) the same
-        unshadowed (None when sampled), "all" (N, 3) sum over every element, "sun" (N,) sun
-        visibility in [0, 1].
+        evaluated iff E_i >= thr (0: all). The others: with `sampled`, sampled
+        with probability E_i / thr, each counting thr (unbiased); with
+        `pooled`, sampled pool_sparsity times more sparsely, the window's
+        pooled visible fraction applied (skypoint/light/pooled.py). rank: the
+        points' Morton order for the windows (computed when None). residual
+        "sampled" or "pooled" overrides the backend's own for this chunk.
+        Returns float64 arrays: "vis" (N, 3) sum_i H_i E_i colour_i, "eval"
+        (N, 3) the same unshadowed (None when sampled), "all" (N, 3) the sum
+        over every element, "sun" (N,) sun visibility in [0, 1].
         """
         from skypoint.light.pooled import window_starts
 
