@@ -21,7 +21,7 @@ from skypoint.scene import Scene
 
 #: Stored points live in SSBO pages of this many (24 B each, 96 MB a page):
 #: pages are never copied or reallocated, so memory is what is stored plus at
-#: most one page (a doubling buffer peaked at 3x: 2.8 GB for 36M city points).
+#: most one page (a doubling buffer would peak at three times the points).
 _PAGE_POINTS = 1 << 22
 #: Block table and visible list grow by doubling from this many blocks.
 _INITIAL_BLOCKS = 1 << 10

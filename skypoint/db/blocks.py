@@ -1,7 +1,7 @@
 """Spatial blocks of stored points for the coverage pass (paper §4.1).
 
-Most stored points are out of view in any one frame (on the boxes path ~50k
-of 700k are in the frustum). The coverage shader therefore works on blocks:
+Most stored points are out of view in any one frame, so the coverage
+shader works on blocks:
 each frame's new points are put in Morton order and cut into blocks of
 BLOCK_POINTS (one compute work group each), and every frame only the blocks
 whose bounding box can reach the image are dispatched. The cull is

@@ -114,7 +114,7 @@ def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None,
                 raise DatabaseError(f"made with --max-splat-px {have}, not {max_splat_px}; use another --db or "
                                     "delete this one", db_path)
         splat_px = int(defaults.COVER_MAX_SPLAT_PX if max_splat_px is None else max_splat_px)
-        # a new database takes today's surfel cap; a resumed one keeps its own
+        # a new database takes the current default surfel cap; a resumed one keeps its own
         elongation = defaults.SURFEL_MAX_ELONGATION if new else db.surfel_max_elongation
         db.initialise(scene.fingerprint(), path.fingerprint(), path.to_json(),
                       {"scene_sources": json.dumps(list(scene.sources)), "triangles": str(scene.n_triangles),
