@@ -1,35 +1,14 @@
 """Sky hemisphere -> sky elements (paper §3.1), adaptive or fixed.
 
-Adaptive: every element's energy I = integral of L dw (cd/m^2 sr; the paper's
-I = L*dA on the unit sphere) stays <= epsilon. L*dw and not L*cos Z*dw,
-because an element lights walls as well as roofs: its energy is what it can
-give to a surface facing it, whatever that surface's orientation; weighting by
-cos Z would leave the bright sky near the horizon coarse, where it lights
-facades most.
-
-The split starts from the whole hemisphere and cuts the cell of largest energy
-(a heap) until the target is met: in 2 x 2 (zenith at equal cos Z = equal
-solid-angle halves, azimuth in halves), or in 2 only along a side more than
-twice as long as the other, so cells stay roughly square. Splitting the largest
-first and stopping when max energy <= epsilon builds exactly the tree of
-"split while energy > epsilon", so a target count needs no bisection: it
-stops at the count nearest N (each cut adds 1 or 3) and reports epsilon = the
-largest remaining energy.
-
-Round the sun (cells reaching within SKY_CIRCUMSOLAR_DEG of it, sun-relative
-skies only) the threshold is SKY_CIRCUMSOLAR_TIGHTENING times smaller: the
-paper refines there because the luminance changes rapidly (the indicatrix's
-cusp), and energy alone does not when the horizon is nearly as bright as the
-aureole (a high sun). So every element's energy is <= epsilon, and <= epsilon
-/ 4 in the aureole.
-
-Each element stores, from Gauss quadrature over the cell: the solid angle,
-direction = the normalised illuminance vector v = integral of L w dw, and
-luminance = |v| / dw. Then L*dw*(n . d) = n . v is the exact illuminance on
-any plane that sees the whole element (Σ L cos Z dw is the hemisphere integral,
-not an approximation of it); |v| / dw is below the plain mean of L over the
-cell by the cell's cosine spread (0.1-0.3 % at ~471 elements), which
-`mean_luminance` gives.
+Adaptive: the cell of largest energy I = integral of L dw (cd/m^2 sr; L dw,
+not L cos Z dw, so the bright sky near the horizon that lights facades is
+not left coarse) is cut, 2 x 2 or 2 along a long side, until every element's
+energy is <= epsilon, or SKY_CIRCUMSOLAR_TIGHTENING times less in the
+aureole; a target count stops at the count nearest N. Each element stores,
+from Gauss quadrature over the cell, its solid angle, direction (the
+normalised illuminance vector v = integral of L w dw) and luminance |v| / dw,
+so n . v is the exact illuminance on a plane that sees the whole element.
+See docs/sky.md#elements.
 """
 from __future__ import annotations
 

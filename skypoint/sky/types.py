@@ -90,7 +90,7 @@ class SkyElements:
 
         u, v: arrays broadcastable to (..., n) in [0, 1); returns (..., n, 3).
         Used to sample visibility over an element's area rather than at one
-        direction (one direction per element gives ±20 % errors in narrow openings).
+        direction (one direction per element errs badly in narrow openings).
         """
         zmin, zmax, amin, amax = (self.bounds[:, k] for k in range(4))
         cmin, cmax = np.cos(zmax), np.cos(zmin)
