@@ -1,26 +1,14 @@
 """A street-level flythrough of a city model (`skypoint path`): the camera
 path a user needs before `preprocess` when the city came without one.
 
-The path follows open ground. On a plan grid of CELL metres, vertical rays
-find what is built: with a separate terrain, any hit of the building mesh;
-without one, a first hit from above more than BUILT_HEIGHT above the ground
-(a surface below it: a floor or the model's ground; else the lowest first
-hit within GROUND_WINDOW, the streets around a roof without a floor; else
-the model's lowest point), so a mesh holding its own streets works as it is. The grid spans
-the built area, EDGE_MARGIN inside it. A free cell's clearance is its
-distance to the nearest built one, and it is street where that is between
-MIN_CLEARANCE and MAX_CLEARANCE; the route is the
-cheapest walk (cost per metre 1 + STREET_WIDTH / clearance, so it keeps to
-the middle of wide streets) between the two ends of the longest such route
-in the largest open area (a double sweep of Dijkstra), at most MAX_LENGTH
-metres of its middle. A model wider than MAX_PLAN is planned over its
-central square that wide, so memory and time stay bounded on a whole city. Eyes sit EYE_HEIGHT above the ground, looking
-LOOK_AHEAD metres along the route. Deterministic: no random choice.
-
-A model whose streets have no ground (building shells only, like the shared
-Ingolstadt model) gets flat_ground: the plane of its lowest point under the
-whole plan, to be added to the scene, else its streets show the sky's black
-ground below the horizon.
+Vertical rays on a plan grid of CELL metres find what is built (with or
+without a separate terrain); free cells with a clearance between
+MIN_CLEARANCE and MAX_CLEARANCE are street. The route is the cheapest walk
+along the middle of the streets between the ends of the longest route in the
+largest open area, at most MAX_LENGTH metres of its middle, planned over at
+most MAX_PLAN metres; eyes sit EYE_HEIGHT above the ground, looking
+LOOK_AHEAD metres along it. Deterministic. A model whose streets have no
+ground gets flat_ground, a plane to add to the scene. See docs/cli.md#path.
 """
 from __future__ import annotations
 

@@ -3,8 +3,7 @@
 Written here rather than through open3d because open3d's OBJ reader keeps
 neither groups nor per-face material names as labels and reports no line
 numbers for malformed files; this reader keeps `g`/`o` groups and `usemtl`
-materials per triangle, takes `Kd` as albedo, fan-triangulates n-gons, and
-reads 300k triangles in about a second (bench/scene_load.py).
+materials per triangle, takes `Kd` as albedo and fan-triangulates n-gons.
 """
 from __future__ import annotations
 
