@@ -11,12 +11,12 @@ from skypoint import defaults
 LIGHT_OPTIONS = (
     click.option("--backend", type=click.Choice(["auto", "gpu", "raycast"]), default="auto", show_default=True,
                  help="Visibility: gpu shadow maps or exact ray casting; auto takes gpu on a hardware OpenGL "
-                      "renderer and raycast on a software one (llvmpipe), where it is faster."),
+                      "renderer and raycast on a software one (llvmpipe)."),
     click.option("--no-lod", is_flag=True, help="Evaluate every sky element (no LOD)."),
     click.option("--mu", type=click.FloatRange(min=0.0), default=None,
                  help="LOD bound in lux x screen pixels on the light not evaluated element by element "
-                      "(default: with the ray caster's sampled residual exposure white / 4; the pooled one "
-                      "keeps each point's 2 brightest elements; white / 816 with the gpu's scaled ambient)."),
+                      "(default: exposure white / 4 for the sampled residual, white / 816 for the scaled one; "
+                      "the pooled one keeps each point's 2 brightest elements)."),
     click.option("--elements", type=click.IntRange(min=1), default=None,
                  help="Sky elements (default: the sky file's [sampling], else 471)."),
 )
@@ -28,11 +28,10 @@ RESIDUAL_OPTION = click.option(
     "--lod-residual", type=click.Choice(["auto", "sampled", "pooled", "scaled", "plain"]), default="auto",
     show_default=True,
     help="How LOD estimates the light of the elements it drops: pooled (raycast's auto with one sample per "
-         "element, as a database's colouring: sampled sparsely and pooled over neighbouring points of a "
-         "plane; 2-3x faster than --no-lod on the boxes database and nearer a converged reference than it), "
-         "sampled (raycast's auto with several samples: sampled at each point, unbiased), scaled (the gpu's "
-         "auto: unshadowed, times the visible fraction of the kept elements) or plain (unshadowed, the "
-         "paper's ambient). See the README.")
+         "element: sampled sparsely, pooled over neighbouring points of a plane), sampled (raycast's auto "
+         "with several samples: sampled at each point, unbiased), scaled (the gpu's auto: unshadowed, times "
+         "the kept elements' visible fraction) or plain (unshadowed, the paper's ambient). "
+         "See docs/lod.md#residual.")
 
 
 def light_options(command: Callable) -> Callable:

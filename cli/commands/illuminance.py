@@ -15,8 +15,8 @@ from skypoint.cli.options import RESIDUAL_OPTION, light_options
               help="OUT.npz: sky_lux, sun_lux, elements_used, sky_rgb (written atomically).")
 @click.option("--samples", type=click.IntRange(1, 16), default=16, show_default=True,
               help="Visibility samples per (point, element): jittered rays / shadow maps inside the element. "
-                   "Sensor grids are small, so the default buys accuracy: 16 keeps a street-canyon floor within "
-                   "1 % (1 sample: up to ~14 % at a single point); use 1-4 for millions of points.")
+                   "Sensor grids are small, so the default buys accuracy (one sample is noisy at single points "
+                   "in narrow openings); use 1-4 for millions of points. See docs/validation.md.")
 @light_options
 @RESIDUAL_OPTION
 def command(scene_files: tuple[str, ...], sky_file: str, points_file: str, out_file: str, backend: str,

@@ -22,8 +22,7 @@ from skypoint.cli.options import RESIDUAL_OPTION, light_options
 @click.option("--quiet", is_flag=True, help="No progress bars.")
 @click.option("--max-splat-px", type=int, default=None,
               help="Largest reach (px, 1-8) of a point's splat, in acquisition and playback (a new database; "
-                   "default 8). Smaller acquires more points and draws silhouettes closer to the mesh: on the "
-                   "townscape 2 gave 1.8x the points and frames 1.55/255 from direct renders instead of 1.77.")
+                   "default 8). Smaller acquires more points and draws silhouettes closer to the mesh.")
 @light_options
 @RESIDUAL_OPTION
 def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_file: str, backend: str,

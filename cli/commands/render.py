@@ -21,7 +21,7 @@ EXTENSIONS = (".png", ".exr")
               help="polygon: the paper's per-polygon LOD; pixel: each pixel's sample as a database point.")
 @click.option("--lod-pool", "lod_pool", type=click.IntRange(min=1), default=1, show_default=True,
               help="raycast: the LOD residual's shadowing shared by the K x K pixels of one plane around each pixel "
-                   "(K odd; 1: each pixel samples its own; see skypoint/render/still_lod.py).")
+                   "(K odd; 1: each pixel samples its own). See docs/lod.md#pooled.")
 @click.option("--regions", type=click.IntRange(min=1), default=2, show_default=True, help="Adaptive shadow-map regions, near to far (gpu).")
 @click.option("--samples", type=click.IntRange(1, 16), default=1, show_default=True,
               help="Visibility samples per (pixel, element); more give smoother skylight (false-colour studies).")
