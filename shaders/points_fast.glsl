@@ -4,11 +4,11 @@
 // the point LOD keeps, whose surfels grow to stand for the points left out).
 // A point whose surfel certainly projects under FAST_PX px in radius owns the
 // pixel its centre falls in: one atomicMax of its complemented packed key
-// (points_key.glsl). A medium one (screen box within MEDIUM_PX of
-// its centre, most points on the path) is splatted here over its box (at
-// most 4x4 pixels): its surfel's ellipse and depth linearised at the centre (a 2x2 map
-// from the ellipse's unit disc to pixels, exact to well under a pixel at
-// these sizes), so per pixel a few multiply-adds replace the ray test.
+// (points_key.glsl). A medium one (screen box within MEDIUM_PX of its
+// centre) is splatted here over its box of at most 4x4 pixels: its surfel's
+// ellipse and depth are linearised at the centre (a 2x2 map from the
+// ellipse's unit disc to pixels, exact to well under a pixel at these
+// sizes), so per pixel a few multiply-adds replace the ray test.
 // Larger ones are appended to the large list
 // for points_large.glsl (exact ellipse splats), which writes the same keys;
 // the resolve then fetches the winner's colour by its slot. Per point this

@@ -16,7 +16,7 @@
 // (px) from the pixel centre to the point's projected centre: on one surface
 // the point centred nearest the pixel wins (0.3 px off costs 0.3 %, more than
 // one depth step), and a surface more than DIST_BIAS in front always wins --
-// the old two-pass key's "depth bucket, then distance" in one word.
+// the two-pass key's "depth bucket, then distance" in one word.
 // Needs uniforms depth_scale, depth_offset; define DIST_BIAS.
 uniform float depth_scale;   // 4094 / log2(far / near)
 uniform float depth_offset;  // -log2(near) * depth_scale

@@ -2,10 +2,9 @@
 // per point the hot pass (points_fast.glsl) listed as too large for one
 // pixel; it is drawn as its surfel (points_splat.glsl: every pixel of the
 // ellipse's screen box whose centre ray meets it, at the hit's depth; here
-// with the ray's dot products stepped along each row, which halved the pass
-// on llvmpipe, and only over the ellipse's exact span of each row, which
-// took ~4 % off a frame) or, without normals, as a facing square, writing
-// the same packed keys.
+// with the ray's dot products stepped along each row, and only over the
+// ellipse's exact span of each row) or, without normals, as a facing square,
+// writing the same packed keys.
 // Dispatched indirectly with the size the hot pass counted.
 // Defines: LOCAL, DIST_BIAS.
 #if defined COMPUTE_SHADER

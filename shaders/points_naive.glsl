@@ -1,6 +1,6 @@
 // Plain GL_POINTS drawing of the stored points (paper §4.3 playback as the
 // paper did it): the fallback where compute shaders are missing, and the
-// baseline of bench/playback.py. Same splat size rule as the compute
+// playback benchmarks' baseline. Same splat size rule as the compute
 // rasteriser's squares (points_raster.glsl), for surfels the square around
 // the surfel's projected ellipse; hardware depth test, no averaging.
 #include "common.glsl"

@@ -154,8 +154,8 @@ bool crack_candidate(ivec2 pix) {
 // The resolve: a covered pixel shows its point, an empty one the sky; an
 // empty one that may be a crack is listed for the fill pass below. llvmpipe
 // runs every branch any lane of a SIMD row takes, under a lane mask, loops'
-// first trips and code after discard included: the fill inline cost ~40 % of
-// the resolve for the ~1 % of pixels that are candidates.
+// first trips and code after discard included, so the fill, which few pixels
+// need, runs as its own pass (docs/playback.md#crack-fill).
 void main() {
     ivec2 pix = ivec2(int(gl_FragCoord.x), size.y - 1 - int(gl_FragCoord.y));
     int p = pix.y * size.x + pix.x;
@@ -208,10 +208,7 @@ void store(ivec2 pix, vec4 v, float cover, float depth, float exposure) {
 // its index in the list), stage 2 writes those keys into the key buffer,
 // stage 3 fills the candidates still empty, with the first fills among
 // their neighbours. (Two threads of one stage never write a key another
-// reads.) On a Rotterdam street's first frame the second fill halved the
-// holes (0.081 to 0.041 % of the pixels) for ~0.6 ms a frame on llvmpipe
-// (most of it the two dispatches). Without PACKED stage 1 alone runs,
-// without the record.
+// reads.) Without PACKED stage 1 alone runs, without the record.
 #if defined FILL_STAGE && defined PACKED
 layout(std430, binding = 11) buffer FillKeys { uint fill_keys[]; };
 #endif

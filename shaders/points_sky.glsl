@@ -2,8 +2,7 @@
 // luminance towards them). Included by the resolve and the GL_POINTS programs.
 // The sky is a cube map resampled once from the lat-long sky map
 // (skypoint.render.points.sky_cube): a pixel's ray direction needs neither
-// normalising nor atan/acos, which on llvmpipe made the sky a quarter of the
-// resolve's time; linear filter.
+// normalising nor atan/acos, both slow on llvmpipe; linear filter.
 uniform samplerCube sky_cube;  // linear RGB cd/m^2, world directions (z up)
 uniform mat3 ray_basis;        // rows: right*tan*aspect, up*tan, forward
 

@@ -748,7 +748,7 @@ def _fill_cracks(keys, blocks, colour, exposure, image, rgb, row_cracks, row_cou
                     keys[cracks[j]] = taken[j]
 
 
-_LUT: list[np.ndarray] = []  # srgb_table(), made on first use (compiling it costs a second)
+_LUT: list[np.ndarray] = []  # srgb_table(), made on first use (it compiles a loop)
 
 
 def resolve_srgb(keys: np.ndarray, blocks: np.ndarray, colour: np.ndarray, srgb: np.ndarray, exposure: float,
