@@ -8,8 +8,7 @@ into groups of NEAREST_GROUP_SEGMENTS consecutive ones, each inside a sphere
 (c, r). A point q is at least |q - c| - r from a group and at most |q - c| + r
 from the polyline, so a group whose lower bound exceeds the best distance so
 far cannot hold the nearest segment and is skipped. The loop over points is
-compiled (numba, in parallel): on the 300-frame city path it was most of the
-acquisition's time in numpy.
+compiled (numba, in parallel).
 """
 from __future__ import annotations
 

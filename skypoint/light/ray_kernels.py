@@ -103,8 +103,8 @@ def scale_pairs(et: np.ndarray, offsets: np.ndarray, factor: np.ndarray) -> None
 
 # --- LOD plan and the sampled residual (paper §3.3) -------------------------
 # The plan needs each point's E_i in ascending order; numpy's row sort plus
-# cumsum and masks on a (points, elements) array cost more than the rays LOD
-# saved. Here a point whose allowance is below its smallest E_i (the common
+# cumsum and masks on a (points, elements) array could cost more than the rays
+# LOD saves. Here a point whose allowance is below its smallest E_i (the common
 # case near the path) needs one pass, the others a histogram and a sort of
 # the one bin where the running sum crosses the allowance.
 
