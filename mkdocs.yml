@@ -1,0 +1,32 @@
+# The method, one page per stage: bash scripts/docs.sh builds it (strict:
+# a broken internal link or anchor fails). The user's guide is README.md.
+site_name: skypoint
+site_description: City meshes lit by the sun and the whole CIE sky with shadows, stored as a point database and played back fast
+docs_dir: docs
+theme:
+  name: mkdocs
+nav:
+  - Home: index.md
+  - Sky: sky.md
+  - Visibility: visibility.md
+  - LOD: lod.md
+  - Point database: database.md
+  - Point playback: playback.md
+  - Validation: validation.md
+  - Benchmarks: benchmarks.md
+  - Architecture: architecture.md
+  - Input files: formats.md
+  - Command line: cli.md
+validation:
+  nav:
+    omitted_files: warn
+    not_found: warn
+  links:
+    not_found: warn
+    anchors: warn
+    absolute_links: warn
+    unrecognized_links: warn
+markdown_extensions:
+  - toc:
+      permalink: false
+  - tables
