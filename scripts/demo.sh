@@ -11,7 +11,7 @@ mkdir -p "$OUT"
 start=$(date +%s)
 $SP sample townscape --out "$OUT/townscape"
 # --max-splat-px 2: splats reach at most 2 px, so near walls do not overhang
-# their silhouettes (1.8x the points; README "Point database")
+# their silhouettes (docs/database.md, "Coverage and surfels")
 $SP preprocess "$OUT/townscape/scene.obj" --path "$OUT/townscape/path.json" --sky "$OUT/townscape/sky.toml" \
     --db "$OUT/townscape.db" --max-splat-px 2
 $SP export "$OUT/townscape.db" --out "$OUT/flythrough.mp4"
