@@ -1,7 +1,8 @@
 """The Den Haag street path of the benchmarks (bench/paper.py's real city,
 bench/preprocess.py --city): `skypoint path` (skypoint/camera_street.py) on
 Den Haag's buildings and terrain, plus ID-buffer pictures of a few frames to
-check what it sees.
+check what it sees. Writes bench/results/city-path.json (frames, street
+length, what the checked frames show).
 
     python bench/city_path.py --out city_path.json [--frames 300] [--resolution 1280 720] [--check DIR]
 
@@ -21,21 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parent.parent
-DENHAAG = REPO.parent / "shared" / "data" / "cities" / "denhaag"
-DENHAAG_FILES = (DENHAAG / "denhaag.obj", DENHAAG / "denhaag_terrain.obj")
-
-
-def denhaag_workload(frames: int = 300, resolution=(1280, 720)):
-    """(scene, path, sky_toml): Den Haag buildings + terrain, the street path,
-    the boxes sample's clear sky (471 elements)."""
-    from skypoint.camera_street import street_path
-    from skypoint.samples.boxes import SKY_TOML
-    from skypoint.scene import load_scene
-
-    buildings, terrain = load_scene([DENHAAG_FILES[0]]), load_scene([DENHAAG_FILES[1]])
-    scene = load_scene(list(DENHAAG_FILES))
-    return scene, street_path(buildings, terrain, frames, resolution).path, SKY_TOML
+from _common import denhaag_workload, machine, write_result
 
 
 def check_frames(scene, path, out: Path, frames: tuple[int, ...] | None = None) -> list[dict]:
@@ -75,13 +62,17 @@ def main() -> None:
     ap.add_argument("--resolution", type=int, nargs=2, default=(1280, 720))
     ap.add_argument("--check", type=Path, help="write ID buffers of a few frames here")
     args = ap.parse_args()
+    info = machine()
     scene, path, _ = denhaag_workload(args.frames, tuple(args.resolution))
     args.out.write_text(json.dumps(path.to_json(), indent=1))
     length = float(np.linalg.norm(np.diff(path.eyes, axis=0), axis=1).sum())
     print(f"{args.out}: {path.n_frames} frames, {length:.0f} m of street")
+    figures = {"frames": path.n_frames, "resolution": list(path.resolution), "street_m": length}
     if args.check:
-        for row in check_frames(scene, path, args.check):
+        figures["checked"] = check_frames(scene, path, args.check)
+        for row in figures["checked"]:
             print(row)
+    write_result("city-path", figures, machine_info=info)
 
 
 if __name__ == "__main__":

@@ -1,5 +1,5 @@
-"""How close point playback comes to a direct render of the same frame (issue 6's
-fidelity: mean |d| <= 2/255 after the common tone map, holes <= 0.5 %).
+"""How close point playback comes to a direct render of the same frame (the
+target: mean |d| <= 2/255 after the common tone map, holes <= 0.5 %).
 
 Builds the README demo's database (the townscape sample, 72 frames at
 400x240, as scripts/demo.sh's `skypoint preprocess --max-splat-px 2` makes
@@ -23,6 +23,7 @@ were acquired from other eyes their surface samples differ from the direct
 render's pixels and so does the noise (their interiors differ by about it;
 frame 0 draws the points acquired from its own pixels). --samples N renders
 the direct image with N rays per element, nearer the light itself.
+Writes bench/results/fidelity.json.
 """
 from __future__ import annotations
 
@@ -33,6 +34,8 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from _common import machine, write_result
 
 #: A step between neighbouring pixels of the direct render larger than this
 #: (any channel, 8-bit) marks an edge: a silhouette or a shadow boundary.
@@ -87,6 +90,7 @@ def main() -> None:
     ap.add_argument("--max-splat-px", type=int, default=2,
                     help="build the demo database with this --max-splat-px (without --db; the demo's 2)")
     args = ap.parse_args()
+    info = machine()
     from skypoint.gl.context import shared_context
     from skypoint.render.export import open_source, path_exposure
     from skypoint.render.points import PointRenderer
@@ -128,6 +132,12 @@ def main() -> None:
         renderer.release()
     m = np.mean(rows, axis=0)
     print(f"  mean over the frames: {m[0]:.2f}/255 (edges {m[3]:.2f}, interiors {m[4]:.2f}), holes {m[1] * 100:.2f} %")
+    keys = ("mean_diff_8bit", "holes", "edge_share", "edge_diff_8bit", "interior_diff_8bit")
+    write_result("fidelity", {"db": "demo" if args.db is None else str(db), "points": src.cloud.n_points,
+                              "max_splat_px": args.max_splat_px if args.db is None else None,
+                              "samples": args.samples,
+                              "frames": [{"frame": f, **dict(zip(keys, row))} for f, row in zip(frames, rows)],
+                              "mean": dict(zip(keys, m))}, machine_info=info)
 
 
 if __name__ == "__main__":

@@ -1,33 +1,32 @@
-"""Benchmark of issue 4: sky + sun illuminance on the boxes sample.
+"""Sky + sun illuminance on the boxes sample, per visibility backend.
 
-    python bench/illuminance.py [--triangles 300000] [--stride 3] [--backends raycast,gpu]
+    python bench/illuminance.py [--triangles 300000] [--stride 3] [--backends raycast,gpu] [--limit N]
 
 Points: every `stride`-th pixel of the 30 frames of the sample's path, cast
-with Embree (stride 3: ~700k points on visible surfaces, the paper's count),
-with LOD inputs as the database would store them (1-pixel footprints).
-Prints, per backend, seconds with LOD off and on, points x elements per
-second, the LOD speed-up and error (mean |dE|/E against LOD off, and the mean
-8-bit difference of a white surface under the one exposure rule), and the
-GPU's shadow-map texel sizes; the pooled residual (raycast, --pooled
-sparsities: its time, speed-up and error against LOD off); the two ray engines (Embree packets, open3d)
-on the same rays; then a mu sweep of the sampled residual (lod_sweep,
-reusable by the paper-results script), LOD off, the default LOD (the pooled
-residual on raycast) and the sampled residual against a converged reference
-(16 rays per element: LOD off's own sampling noise is the floor any LOD
-error against LOD off sits on), and the peak RSS of a scaled run (--rss-points).
-Ratios are measured in the same run; each time is the best of --repeat runs
-(the machine is shared: the load average is printed with the figures).
+with Embree (stride 3: about the paper's point count), with LOD inputs as the
+database would store them (1-pixel footprints). Measures, per backend,
+seconds with LOD off and on, points x elements per second, the LOD speed-up
+and error (mean |dE|/E against LOD off, and the mean 8-bit difference of a
+white surface under the one exposure rule), and the GPU's shadow-map texel
+sizes; the pooled residual (raycast, --pooled sparsities: its time, speed-up
+and error against LOD off); the two ray engines (Embree packets, open3d) on
+the same rays; a mu sweep of the sampled residual (lod_sweep); LOD off, the
+default LOD and the sampled residual against a converged reference (16 rays
+per element: LOD off's own sampling noise is the floor any LOD error against
+LOD off sits on); the agreement of the raycast and gpu backends; the peak
+RSS of a scaled run (--rss-points). Ratios are measured in the same run; each
+time is the best of --repeat runs. Writes bench/results/illuminance.json.
 """
 from __future__ import annotations
 
 import argparse
 import os
-import resource
 import time
 import tomllib
 
 import numpy as np
 
+from _common import best_time, machine, peak_rss_mb, write_result
 from skypoint.light.illuminance import IlluminanceEngine
 from skypoint.light.lod import exposure_white
 from skypoint.light.viewpoints import points_from_path
@@ -39,16 +38,6 @@ from skypoint.sky import sky_from_dict, split_sky
 def eight_bit(lux: np.ndarray, k: float) -> np.ndarray:
     """8-bit sRGB of a white Lambertian surface under `lux` (luminance lux/pi)."""
     return np.round(linear_to_srgb(tone_map((lux / np.pi)[:, None], k))[:, 0] * 255.0)
-
-
-def best_time(fn, repeat: int):
-    """(seconds, result): the fastest of `repeat` calls of fn()."""
-    best, out = np.inf, None
-    for _ in range(max(1, repeat)):
-        t = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t)
-    return best, out
 
 
 def lod_sweep(engine: IlluminanceEngine, points: np.ndarray, normals: np.ndarray, lod, fractions,
@@ -82,10 +71,11 @@ def lod_sweep(engine: IlluminanceEngine, points: np.ndarray, normals: np.ndarray
 
 
 def pooled_rows(scene, el, sun, pts, nrm, lod, sparsities, reference, exposure: float,
-                repeat: int) -> dict:
+                repeat: int, rows: list | None = None) -> dict:
     """Time the pooled LOD residual at each sparsity on every point (its
     windows need the neighbours) against LOD off's (seconds, Illuminance)
-    measured in the same run; print a row each and return {sparsity: Illuminance}."""
+    measured in the same run; print a row each (appended to `rows` as a
+    dict) and return {sparsity: Illuminance}."""
     from skypoint.light.result import LodInputs
 
     t_off, off = reference
@@ -102,19 +92,25 @@ def pooled_rows(scene, el, sun, pts, nrm, lod, sparsities, reference, exposure: 
               f" kept) | speed-up {t_off / t:.2f}x | LOD error mean {rel.mean() * 100:.3f} %"
               f" (p99 {np.percentile(rel, 99) * 100:.1f} %), 8-bit white-surface diff mean {d8.mean():.3f}"
               f" (max {d8.max():.0f}) | load {os.getloadavg()[0]:.1f}")
+        if rows is not None:
+            rows.append({"sparsity": sp, "seconds": t, "speedup": t_off / t,
+                         "elements": float(r.elements_used.mean()), "rel_error_mean": float(rel.mean()),
+                         "rel_error_p99": float(np.percentile(rel, 99)), "d8_mean": float(d8.mean()),
+                         "d8_max": float(d8.max())})
         out[sp] = r
     return out
 
 
-def ray_engines(scene, el, sun, points, normals, repeat: int) -> None:
+def ray_engines(scene, el, sun, points, normals, repeat: int) -> dict:
     """Rays per second of the two ray engines on the same sky rays (the first
-    chunk's, as the engine casts them) and whether they agree, ray for ray."""
+    chunk's, as the engine casts them) and whether they agree, ray for ray:
+    {rays, points, embree_mrays_s, open3d_mrays_s, ratio, agree} ({} without embreex)."""
     from skypoint.light.embree import find_library
     from skypoint.light.raycast import RaycastVisibility
 
     if find_library() is None:
         print("ray engines: embreex is not installed, only open3d")
-        return
+        return {}
     eng = IlluminanceEngine(scene, el, sun, backend="raycast")
     vb = eng.visibility
     n = min(len(points), vb.chunk)
@@ -139,6 +135,8 @@ def ray_engines(scene, el, sun, points, normals, repeat: int) -> None:
     print(f"ray engines on {len(rays)} sky rays of {n} points: embree packets {speed['embree']:.1f} M rays/s,"
           f" open3d {speed['open3d']:.1f} M rays/s, ratio {speed['embree'] / speed['open3d']:.2f};"
           f" {np.mean(hits['embree'] == hits['open3d']) * 100:.4f} % of rays agree | load {os.getloadavg()[0]:.1f}")
+    return {"rays": len(rays), "points": n, "embree_mrays_s": speed["embree"], "open3d_mrays_s": speed["open3d"],
+            "ratio": speed["embree"] / speed["open3d"], "agree": float(np.mean(hits["embree"] == hits["open3d"]))}
 
 
 def main() -> None:
@@ -160,6 +158,7 @@ def main() -> None:
     ap.add_argument("--rss-points", type=int, default=0,
                     help="also colour this many points (tiled copies) through compute_illuminance and print peak RSS")
     args = ap.parse_args()
+    info = machine()
 
     s = boxes_sample(args.triangles)
     sky = sky_from_dict(tomllib.loads(s.sky_toml))
@@ -174,6 +173,9 @@ def main() -> None:
     print(f"scene: {s.scene.n_triangles} triangles, {len(el)} elements, {len(pts)} points "
           f"({time.perf_counter() - t:.1f} s to cast them)")
     k = auto_exposure(sky.horizontal_illuminance, sky.sun.direct_normal_illuminance, sky.sun.altitude_deg)
+    figures: dict = {"workload": {"triangles": s.scene.n_triangles, "elements": len(el), "points": len(pts),
+                                  "stride": args.stride, "limit": args.limit, "repeat": args.repeat},
+                     "backends": {}}
     results, pooled = {}, {}
     for backend in args.backends.split(","):
         t = time.perf_counter()
@@ -191,18 +193,27 @@ def main() -> None:
               f" LOD error mean {rel.mean() * 100:.3f} % (max {rel.max() * 100:.1f} %),"
               f" 8-bit white-surface diff mean {d8.mean():.3f} (max {d8.max():.0f}) | mu {eng.mu:.0f} lux px"
               f" ({eng.ambient} residual) | load {os.getloadavg()[0]:.1f}")
+        row = {"setup_s": setup, "lod_off_s": t_off, "lod_on_s": t_on, "speedup": t_off / t_on,
+               "mpoint_elements_per_s": pairs_off / t_off / 1e6, "elements_off": float(off.elements_used.mean()),
+               "elements_on": float(on.elements_used.mean()), "rel_error_mean": float(rel.mean()),
+               "rel_error_max": float(rel.max()), "d8_mean": float(d8.mean()), "d8_max": float(d8.max()),
+               "mu": float(eng.mu), "residual": eng.ambient}
         if backend == "gpu":
             tex = np.asarray(eng.visibility.texel_sizes)
             print(f"[gpu] sky shadow-map texels: median {np.median(tex) * 100:.1f} cm,"
                   f" 90th percentile {np.percentile(tex, 90) * 100:.1f} cm over {len(tex)} maps")
+            row.update({"texel_median_m": float(np.median(tex)), "texel_p90_m": float(np.percentile(tex, 90)),
+                        "shadow_maps": len(tex)})
+        figures["backends"][backend] = row
         eng.close()
         results[backend] = (t_off, off, on, eng.ambient)
         if backend == "raycast" and args.pooled:
+            figures["pooled"] = []
             pooled = pooled_rows(s.scene, el, sky.sun, pts, nrm, lod, [float(v) for v in args.pooled.split(",")],
-                                 (t_off, off), k, args.repeat)
+                                 (t_off, off), k, args.repeat, figures["pooled"])
     white = exposure_white(el, sky.sun)
     if "raycast" in results:
-        ray_engines(s.scene, el, sky.sun, pts, nrm, max(args.repeat, 2))
+        figures["ray_engines"] = ray_engines(s.scene, el, sky.sun, pts, nrm, max(args.repeat, 2))
     if args.sweep and "raycast" in results:
         from skypoint.light.result import LodInputs
         step = slice(None, None, args.sweep_step)
@@ -219,6 +230,7 @@ def main() -> None:
                   f" speed-up {r['speedup']:.2f}x, {r['elements']:.0f} elements/point, |dE|/E mean"
                   f" {r['rel_error_mean'] * 100:.3f} % (p99 {r['rel_error_p99'] * 100:.1f} %), 8-bit mean"
                   f" {r['d8_mean']:.3f} (max {r['d8_max']:.0f})")
+        figures["mu_sweep"] = {"white_lux": float(white), "step": args.sweep_step, "rows": rows}
     if args.reference_points and "raycast" in results:
         # LOD off has its own sampling noise (one jittered ray per element):
         # both against a reference with 16 rays per element on a random subset
@@ -236,16 +248,23 @@ def main() -> None:
         print(f"against 16 rays per element ({len(sub)} points): LOD off {err(off.sky_lux[sub]):.2f} %, LOD on"
               f" (default mu, {on_ambient} residual) {err(on.sky_lux[sub]):.2f} %, sampled residual"
               f" {err(sampled.sky_lux):.2f} %{pooled_part} mean |dE|/E of sky lux")
+        figures["reference"] = {"points": len(sub), "lod_off": err(off.sky_lux[sub]) / 100,
+                                "lod_on": err(on.sky_lux[sub]) / 100, "lod_on_residual": on_ambient,
+                                "sampled": err(sampled.sky_lux) / 100,
+                                **{f"pooled_x{sp:g}": err(r.sky_lux[sub]) / 100 for sp, r in pooled.items()}}
     if args.rss_points:
         from skypoint.light.illuminance import compute_illuminance
         reps = -(-args.rss_points // len(pts))
         big_p = np.tile(pts, (reps, 1))[:args.rss_points]
         big_n = np.tile(nrm, (reps, 1))[:args.rss_points]
-        before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        before = peak_rss_mb()
         t = time.perf_counter()
         r = compute_illuminance(s.scene, el, sky.sun, big_p, big_n, None, backend="raycast")
-        print(f"{args.rss_points} points through compute_illuminance (LOD off): {time.perf_counter() - t:.1f} s,"
-              f" peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB"
+        seconds = time.perf_counter() - t
+        figures["rss"] = {"points": args.rss_points, "seconds": seconds, "peak_rss_mb": peak_rss_mb(),
+                          "before_mb": before}
+        print(f"{args.rss_points} points through compute_illuminance (LOD off): {seconds:.1f} s,"
+              f" peak RSS {peak_rss_mb():.0f} MB"
               f" (before: {before:.0f} MB; inputs {big_p.nbytes * 2 / 2**20:.0f} MB, outputs"
               f" {(r.sky_rgb.nbytes + r.sky_lux.nbytes * 2 + r.elements_used.nbytes) / 2**20:.0f} MB)")
     if len(results) == 2:
@@ -253,6 +272,13 @@ def main() -> None:
         rel = np.abs(a.sky_lux - b.sky_lux) / np.maximum(a.sky_lux, 1e-9)
         print(f"raycast/gpu time ratio (LOD off) {ta / tb:.2f}; sky median |d|/E {np.median(rel) * 100:.2f} %;"
               f" sun lit/shadowed agreement {np.mean((a.sun_lux > 0) == (b.sun_lux > 0)) * 100:.2f} %")
+        names = list(results)
+        figures["backend_agreement"] = {"backends": names, "time_ratio_lod_off": ta / tb,
+                                        "sky_rel_diff_median": float(np.median(rel)),
+                                        "sky_rel_diff_p95": float(np.percentile(rel, 95)),
+                                        "sun_agreement": float(np.mean((a.sun_lux > 0) == (b.sun_lux > 0)))}
+    figures["load_average_after"] = os.getloadavg()[0]
+    write_result("illuminance", figures, machine_info=info)
 
 
 if __name__ == "__main__":

@@ -1,4 +1,4 @@
-"""How far can a residual estimator take database LOD? (issue 4's >= 3x at <= 1 %)
+"""How far can a residual estimator take database LOD? (the target: >= 3x at <= 1 %)
 
 Every ray of LOD off is cast once for a contiguous run of the boxes path's
 points (stride 3: the database's density) and kept: the visibility H_i(p)
@@ -19,8 +19,9 @@ residual can be scored exactly against LOD off, without casting again:
 
 Prints, per mu (a fraction of the exposure white; 1e6: the LOD_MIN_ELEMENTS
 floor) and estimator, the fraction of LOD off's rays cast and the mean
-|dE|/E of sky lux and of sky + sun. A 3x colouring needs at most ~0.25 of the
-rays (the planning and sums cost ~0.2 of LOD off's time).
+|dE|/E of sky lux and of sky + sun. A 3x colouring needs well under a third
+of the rays (the planning and sums cost a share of LOD off's time).
+Writes bench/results/lod-estimators.json.
 
 Run: python bench/lod_estimators.py [--points 40000] [--start 150000]
 """
@@ -32,6 +33,7 @@ import tomllib
 
 import numpy as np
 
+from _common import machine, write_result
 from skypoint.light.illuminance import IlluminanceEngine, morton_order
 from skypoint.light.lod import exposure_white, plan_lod, screen_weight
 from skypoint.light.raycast import offset_origins
@@ -95,8 +97,8 @@ def pooled_fraction(D: np.ndarray, U: np.ndarray, points: np.ndarray, normals: n
 
 
 def study(engine: IlluminanceEngine, pts: np.ndarray, nrm: np.ndarray, weight: np.ndarray, white: float,
-          label: str) -> None:
-    """Print the estimators' ray fractions and errors for one run of points."""
+          label: str) -> list[dict]:
+    """Print the estimators' ray fractions and errors for one run of points; return them as rows."""
     E, H, h = visibility_matrix(engine, pts, nrm)
     sun = engine.evaluate(pts, nrm).sun_lux
     full = (E * H).sum(axis=0)
@@ -106,9 +108,12 @@ def study(engine: IlluminanceEngine, pts: np.ndarray, nrm: np.ndarray, weight: n
     print(f"{len(pts)} points ({label}), {E.shape[0]} elements,"
           f" {np.mean(sun > 0) * 100:.1f} % sunlit | load {os.getloadavg()[0]:.1f}")
 
-    def score(est: np.ndarray) -> str:
+    rows = []
+
+    def score(est: np.ndarray, **row) -> str:
         sky_err = np.mean(np.abs(est - full)[ok] / full[ok]) * 100
         tot_err = np.mean(np.abs(est - full) / np.maximum(full + sun, 1e-9)) * 100
+        rows.append({"run": label, **row, "sky_rel_err": float(sky_err) / 100, "total_rel_err": float(tot_err) / 100})
         return f"sky {sky_err:5.2f} %, sky + sun {tot_err:5.2f} %"
 
     index = np.arange(E.shape[0])
@@ -128,11 +133,14 @@ def study(engine: IlluminanceEngine, pts: np.ndarray, nrm: np.ndarray, weight: n
                 samp = systematic(dropped, T, start, order)
                 D = (H * samp).sum(axis=0) * T
                 rays = (kept | samp).sum() / total_rays
-                print(f"  {name} T x {m}: {rays:.3f} of the rays, {score(kept_vis + D)}")
+                print(f"  {name} T x {m}: {rays:.3f} of the rays, "
+                      f"{score(kept_vis + D, mu_fraction=frac, estimator=name, m=m, rays=float(rays))}")
                 if name == "sampled" and m > 1:
                     for k in (8, 32):
                         est = kept_vis + U * pooled_fraction(D, U, pts, nrm, k)
-                        print(f"  pooled {k}, T x {m}: {rays:.3f} of the rays, {score(est)}")
+                        print(f"  pooled {k}, T x {m}: {rays:.3f} of the rays, "
+                              f"{score(est, mu_fraction=frac, estimator=f'pooled {k}', m=m, rays=float(rays))}")
+    return rows
 
 
 def main() -> None:
@@ -142,6 +150,8 @@ def main() -> None:
                     help="where the runs start in Morton order (comma-separated; on the boxes path 99.7, 47 and 50 %% of their points are sunlit)")
     ap.add_argument("--stride", type=int, default=3)
     args = ap.parse_args()
+    info = machine(gl=False)
+    rows = []
     s = boxes_sample(300_000)
     sky = sky_from_dict(tomllib.loads(s.sky_toml))
     el = split_sky(sky, elements=471)
@@ -150,9 +160,10 @@ def main() -> None:
     morton = morton_order(vp.points)
     for first in (int(v) for v in args.start.split(",")):
         run = morton[first:first + args.points]
-        study(engine, vp.points[run], vp.normals[run], screen_weight(vp.lod, engine.alpha)[run],
+        rows += study(engine, vp.points[run], vp.normals[run], screen_weight(vp.lod, engine.alpha)[run],
               exposure_white(el, sky.sun), f"Morton run from {first}, stride {args.stride}")
     engine.close()
+    write_result("lod-estimators", {"points": args.points, "stride": args.stride, "rows": rows}, machine_info=info)
 
 
 if __name__ == "__main__":

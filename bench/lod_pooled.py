@@ -8,8 +8,8 @@ one engine each (best of --repeat) and scored against a converged reference
 energy-weighted error sum |dE| / sum E, and the share of points more than
 20 % off (where pooling took a neighbour's sky). The townscape's mean is
 dominated by its few points with under 1 % of their open sky (relative
-errors of several times there): a 20k-point subset's mean spreads by +-1.5 %
-between draws, hence the 100k default.
+errors of several times there), so a small subset's mean spreads between
+draws, hence the 100k default. Writes bench/results/lod-pooled.json.
 
     python bench/lod_pooled.py [--samples boxes,townscape] [--reference-points 100000] [--repeat 1]
 
@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from _common import machine, write_result
 from skypoint.db import open_database, preprocess
 from skypoint.light.illuminance import IlluminanceEngine
 from skypoint.light.result import LodInputs
@@ -46,8 +47,8 @@ def database_points(sample):
     return c["position"].astype(np.float64), c["normal"].astype(np.float64), lod, omega
 
 
-def study(name: str, sample, n_ref: int, repeat: int) -> None:
-    """Print one sample's rows."""
+def study(name: str, sample, n_ref: int, repeat: int) -> list[dict]:
+    """Print one sample's rows and return them."""
     sky = sky_from_dict(tomllib.loads(sample.sky_toml))
     el = split_sky(sky, elements=471)
     p, n, lod, omega = database_points(sample)
@@ -57,7 +58,7 @@ def study(name: str, sample, n_ref: int, repeat: int) -> None:
     ok = ref.sky_lux > 1.0
     print(f"[{name}] {sample.scene.n_triangles} triangles, {len(p)} points, path at"
           f" {sample.path.resolution[0]}x{sample.path.resolution[1]} | load {os.getloadavg()[0]:.1f}")
-    base = None
+    base, rows = None, []
     for label, ambient, use_lod in (("LOD off", "auto", False), ("sampled", "sampled", True),
                                     ("pooled", "pooled", True)):
         eng = IlluminanceEngine(sample.scene, el, sky.sun, backend="raycast", ambient=ambient,
@@ -76,6 +77,10 @@ def study(name: str, sample, n_ref: int, repeat: int) -> None:
         print(f"  {label:8s} {dt:6.2f} s ({base / dt:.2f}x LOD off) | from the converged reference: mean"
               f" {rel.mean() * 100:.2f} %, energy {diff.sum() / ref.sky_lux[ok].sum() * 100:.2f} %,"
               f" {np.mean(rel > 0.2) * 100:.2f} % of points over 20 % | {r.elements_used.mean():.0f} elements/point")
+        rows.append({"sample": name, "points": len(p), "colouring": label, "seconds": dt, "speedup": base / dt,
+                     "ref_rel_err_mean": float(rel.mean()), "ref_energy_err": float(diff.sum() / ref.sky_lux[ok].sum()),
+                     "share_over_20pc": float(np.mean(rel > 0.2)), "elements": float(r.elements_used.mean())})
+    return rows
 
 
 def main() -> None:
@@ -84,6 +89,8 @@ def main() -> None:
     ap.add_argument("--reference-points", type=int, default=100_000)
     ap.add_argument("--repeat", type=int, default=1, help="time each colouring this many times, keep the best")
     args = ap.parse_args()
+    info = machine(gl=False)
+    rows = []
     for name in args.samples.split(","):
         if name == "boxes":
             from skypoint.samples.boxes import boxes_sample
@@ -91,7 +98,9 @@ def main() -> None:
         else:
             from skypoint.samples.townscape import townscape_sample
             sample = townscape_sample()
-        study(name, sample, args.reference_points, args.repeat)
+        rows += study(name, sample, args.reference_points, args.repeat)
+    write_result("lod-pooled", {"reference_points": args.reference_points, "repeat": args.repeat, "rows": rows},
+                 machine_info=info)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
-"""Memory and time of opening a database for `play` / `export` (issue 6; the
-design rule: memory bounded by what the points need, for tens of millions
-of them). Per point method, in a fresh process of its own: the seconds to
+"""Memory and time of opening a database for `play` / `export` (the design
+rule: memory bounded by what the points need, for tens of millions of
+them). Per point method, in a fresh process of its own: the seconds to
 read the points (export.open_source: the database's chunks, Morton and LOD
 order, surfels), to build the renderer (packing, GL buffers, the cpu
 method's copy) and to draw the first frame; the peak and the steady RSS,
@@ -11,12 +11,8 @@ context), beside the PointCloud's own arrays (the floor any design keeps).
 
 The first frame's time includes compiling the cpu method's loops when they
 are not in numba's cache yet (PointRenderer.compiles_first_frame, printed).
-Den Haag (4.33M points) on the 2-core host, session 10: open 4.3-7.0 s
-(17.6 s before open_source worked in blocks), renderer 1.5 s (compute) to
-3.1 s (cpu), peak 1.04 GB (1.9 GB before), ~200 bytes a point above the
-baseline against the cloud's own 64. This host's first touch of fresh
-memory is slow (~1 s for the cpu method's 156 MB copy), so the seconds
-move with the megabytes.
+A host's first touch of fresh memory can be slow, so the seconds move with
+the megabytes. Writes bench/results/open-memory.json.
 """
 from __future__ import annotations
 
@@ -27,6 +23,8 @@ import resource
 import subprocess
 import sys
 import time
+
+from _common import machine, write_result
 
 
 def _rss_mb() -> float:
@@ -78,6 +76,7 @@ def main() -> None:
     if args.child:
         print(json.dumps(measure(args.db, args.child)))
         return
+    info = machine()
     out = []
     for m in args.methods.split(","):
         run = subprocess.run([sys.executable, __file__, "--db", args.db, "--child", m], capture_output=True,
@@ -85,7 +84,9 @@ def main() -> None:
         if run.returncode != 0:
             sys.exit(f"{m}: {run.stderr.strip().splitlines()[-1] if run.stderr.strip() else 'failed'}")
         out.append(json.loads(run.stdout.strip().splitlines()[-1]))
-    print(json.dumps({"db": args.db, "cores": os.cpu_count(), "runs": out}, indent=1))
+    report = {"db": args.db, "cores": os.cpu_count(), "runs": out}
+    print(json.dumps(report, indent=1))
+    write_result("open-memory", report, machine_info=info)
 
 
 if __name__ == "__main__":

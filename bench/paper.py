@@ -7,8 +7,9 @@ or on a real city with --scene FILE... --path PATH.json:
     playback (points acquired, acquisition time, colouring time, playback fps);
   * LOD vs --no-lod colouring of the database (time, mean |dE|/E), and a mu sweep.
 Each figure is measured in the same run as its baseline and printed as a ratio
-beside the paper's number. Results go to bench/results/<name>.json; RESULTS.md
-(one column per results file) and the plots are rewritten from all of them.
+beside the paper's number. Results go to bench/results/paper-<name>.json;
+RESULTS.md (one column per paper-*.json) and the plots are rewritten from all
+of them.
 
 Run: python bench/paper.py                      # the paper workload
      python bench/paper.py --name denhaag --scene ../shared/data/cities/denhaag/denhaag.obj \
@@ -19,40 +20,19 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
-import resource
 import shutil
 import sys
 import tempfile
-import time
 import tomllib
+import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-
-#: The paper's figures (section 5), for the table's first column.
-PAPER = {"still_full_s": 107.2, "still_lod_s": 69.8, "still_speedup": 1.5, "still_mean_diff_8bit": 7.2,
-         "rerender_s_per_frame": 120.0, "rerender_total_s": 3600.0, "points": 720_000,
-         "colour_s": 45 * 60.0, "playback_fps": 9.5, "elements": 471}
+from _common import HERE, PAPER, machine, peak_rss_mb, still_compare, write_result
 
 
-def machine() -> dict:
-    """What the figures were measured on."""
-    from skypoint.gl.context import renderer_name, shared_context
-
-    cpu = platform.processor() or "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"cpu": cpu, "cores": os.cpu_count(), "gl": renderer_name(shared_context()),
-            "python": platform.python_version(), "load_average": os.getloadavg()[0]}
 
 
 def rerender_experiment(scene, sky, path, elements, n_timed: int) -> dict:
@@ -309,10 +289,20 @@ ROWS = [("points", "points acquired", "{:,.0f}"), ("acquire_s", "acquisition (s)
         ("db_bytes", "database size (bytes)", "{:,.0f}")]
 
 
+def load_results(results_dir: Path) -> dict[str, dict]:
+    """{column name: figures} of every results_dir/paper-<name>.json, each
+    file's "results" with its "machine" and "date" beside them."""
+    out = {}
+    for p in sorted(results_dir.glob("paper-*.json")):
+        doc = json.loads(p.read_text())
+        out[p.stem.removeprefix("paper-")] = {**doc["results"], "machine": doc["machine"], "date": doc["date"]}
+    return out
+
+
 def results_markdown(all_results: dict[str, dict], out: Path = HERE) -> str:
     names = list(all_results)
     lines = ["# skypoint: the paper's experiments, reproduced", "",
-             "Written by `python bench/paper.py` (one column per run in `bench/results/`). The paper's column is "
+             "Written by `python bench/paper.py` (one column per `bench/results/paper-*.json`). The paper's column is "
              "Takada, Dobashi & Yamamoto §5 (Athlon XP 1700+, GeForce3). Each skypoint figure was measured in the "
              "same run as its baseline.", "",
              "| | paper | " + " | ".join(names) + " |", "|---|---|" + "---|" * len(names)]
@@ -346,7 +336,7 @@ def results_markdown(all_results: dict[str, dict], out: Path = HERE) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--name", default="boxes", help="column name (results/<name>.json)")
+    ap.add_argument("--name", default="boxes", help="column name (results/paper-<name>.json)")
     ap.add_argument("--scene", action="append", help="scene files (default: the boxes sample)")
     ap.add_argument("--path", dest="path_file", help="camera path JSON (with --scene)")
     ap.add_argument("--sky", dest="sky_file", help="sky TOML (default: the boxes sample's clear sky)")
@@ -386,8 +376,8 @@ def main(argv: list[str] | None = None) -> None:
     sky = sky_from_dict(tomllib.loads(sky_toml), args.sky_file)
     elements = split_sky(sky, elements=args.elements)
     frame = path.n_frames // 2 if args.frame is None else args.frame
-    res: dict = {"machine": machine(), "date": time.strftime("%Y-%m-%d %H:%M"),
-                 "workload": {"triangles": scene.n_triangles, "frames": path.n_frames,
+    info = machine()
+    res: dict = {"smoke": bool(args.smoke), "workload": {"triangles": scene.n_triangles, "frames": path.n_frames,
                               "resolution": "x".join(map(str, path.resolution)), "elements": len(elements)}}
     print(f"[{args.name}] {scene.n_triangles} triangles, {path.n_frames} frames, {len(elements)} elements", flush=True)
     tmp = Path(tempfile.mkdtemp(prefix="skypoint-paper-"))
@@ -399,13 +389,10 @@ def main(argv: list[str] | None = None) -> None:
         print(f"  database: {res['points']:,} points, acquire {res['acquire_s']:.1f} s, colour {res['colour_s']:.1f} s "
               f"(no LOD {res['colour_nolod_s']:.1f} s), playback {res['playback_fps']:.1f} fps", flush=True)
         res["mu_sweep"] = mu_sweep(scene, sky, path, elements, db_path, res.pop("_db_keys"))
-        print(f"  mu sweep (error of sky + sun, of sky): " + ", ".join(
+        print("  mu sweep (error of sky + sun, of sky): " + ", ".join(
             f"×{s['mu_factor']:g}: {s['speedup']:.2f}x {s['mean_rel_err']:.2%} {s['mean_rel_err_sky']:.2%}"
                                           for s in res["mu_sweep"]), flush=True)
-        sys.path.insert(0, str(HERE))  # bench/still.py: the same experiment on its own (also under -P)
-        from still import compare
-
-        still = compare(scene, sky, path, elements, frame, repeat=3)
+        still = still_compare(scene, sky, path, elements, frame, repeat=3)
         a, b = still.pop("_images")
         res.update({k: v for k, v in still.items() if not k.startswith("_")})  # "_": images, not figures
         print(f"  still: full {res['still_full_s']:.1f} s, LOD {res['still_lod_s']:.1f} s, "
@@ -433,13 +420,12 @@ def main(argv: list[str] | None = None) -> None:
     finally:
         if args.keep_db is None:
             shutil.rmtree(tmp, ignore_errors=True)
-    res["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    results_dir.mkdir(parents=True, exist_ok=True)
-    (results_dir / f"{args.name}.json").write_text(json.dumps(res, indent=1, default=float))
-    all_results = {p.stem: json.loads(p.read_text()) for p in sorted(results_dir.glob("*.json"))}
+    res["peak_rss_mb"] = peak_rss_mb()
+    write_result(f"paper-{args.name}", res, argv, results_dir, machine_info=info)
+    all_results = load_results(results_dir)
     plots(all_results, out)
     (out / "RESULTS.md").write_text(results_markdown(all_results, out))
-    print(results_markdown({args.name: res}, out))
+    print(results_markdown({args.name: all_results[args.name]}, out))
 
 
 if __name__ == "__main__":

@@ -1,20 +1,16 @@
-"""Playback speed on the paper workload (issue 6): ~800k points at 512x512
-on the boxes sample's 30-frame path. Prints, from one run: fps of the point
+"""Playback speed on the paper workload: the boxes sample's 30-frame path at
+512x512, its points acquired from the mesh the paper's way
+(skypoint.render.points_synthetic; cached under the system temp folder), and
+with --db a database as well. Measures, from one run: fps of the point
 renderer play uses (method "auto": the cpu single pass and display resolve
 on software GL, the compute shader on a GPU), of the other point method and
 of naive GL_POINTS on the same data, and the ratios to GL_POINTS; points/s,
-each method's per-stage milliseconds (the bottleneck), the time to export
-the 30 frames to MP4, and the machine's load average.
+each method's per-stage milliseconds, the time to export the 30 frames to
+MP4, and the load average. fps are the best of --repeat runs, the methods
+alternating, so load from other processes hits them alike.
+Writes bench/results/playback.json.
 
     python bench/playback.py [--points 0] [--db DB] [--seconds 3] [--repeat 3]
-
-Without --db the points are acquired from the mesh the paper's way
-(skypoint.render.points_synthetic; cached under the system temp folder);
-with --db the same figures are printed for the synthetic workload and the
-database. fps are the best of --repeat runs, the methods alternating, so
-load from other processes hits them alike.
-Targets: >= 60 fps without a GPU (2 cores, llvmpipe), >= 7x naive; on a
-GPU >= 1e9 points/s; export of 30 frames <= 5 s.
 
 stages_ms, compute: cull_clear (the CPU's chunk LOD and the key buffer's
 clear), fast_pass, large_pass, resolve (the fullscreen pass), crack_fill
@@ -24,16 +20,10 @@ resolve and crack fill); the frame goes up into a texture only when a
 window shows it (PointRenderer.display_target), not here.
 
 The renderer draws fewer points than the cloud holds (point LOD,
-skypoint.render.points): points_per_frame is what it drew. On a
-shared machine fps follow the other processes' load; stages_ms are wall
-milliseconds with the GPU waited for after each stage, and cpu_frame the
-process's CPU ms per frame (all threads, which also counts their waiting:
-compare it between versions only under the same load).
-Boxes workload on a 2.1 GHz host (load 0.8-1.0), session 8: compute 30-33
-fps, GL_POINTS 11-12, ratio 2.8; stages fast 17.5, large 3.5, resolve 6.1,
-crack fill 0.2 ms. llvmpipe runs every branch any lane of a SIMD row takes,
-so code that few pixels or points need costs all; the cpu method's loops
-branch per point.
+skypoint.render.points): points_per_frame is what it drew. stages_ms are
+wall milliseconds with the GPU waited for after each stage, and cpu_frame
+the process's CPU ms per frame (all threads, which also counts their
+waiting: compare it between versions only under the same load).
 """
 from __future__ import annotations
 
@@ -44,41 +34,7 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
-
-#: Bumped when acquire_points' rule changes, so the cached workload is rebuilt
-#: (2: a crack the resolve filled is a hole, not covered).
-WORKLOAD_RULE = 2
-
-
-def workload(n_points: int = 0):
-    """The boxes sample's path, its points acquired from the mesh the paper's
-    way, stopping at n_points (0: every frame's, 803k; the paper had ~720k)."""
-    from skypoint.gl.context import shared_context
-    from skypoint.render.export import PlaybackSource
-    from skypoint.render.points_cloud import make_cloud
-    from skypoint.render.points_synthetic import acquire_points
-    from skypoint.samples.boxes import boxes_sample
-    from skypoint.sky.model import make_sky, make_sun
-
-    sample = boxes_sample()
-    sky = make_sky(12, horizontal_illuminance=15000.0, sun=make_sun(40.0, 150.0, 75000.0))
-    path = sample.path
-    from skypoint import defaults
-
-    # the points acquired depend on the surfels' shape (coverage by drawing)
-    cache = Path(tempfile.gettempdir()) / (f"skypoint_bench_playback_{n_points}_{path.fingerprint()[:8]}"
-                                           f"_e{defaults.SURFEL_MAX_ELONGATION:g}_v{WORKLOAD_RULE}.npz")
-    if cache.exists():
-        pts = dict(np.load(cache))
-    else:
-        pts = acquire_points(shared_context(), sample.scene, path, sky, limit=n_points or None)
-        np.savez(cache, **pts)
-    cloud = make_cloud(pts["position"], pts["rgb"], pts["footprint"], pts["lux"], pts["normal"],
-                       path.eyes[pts["frame"]])
-    return PlaybackSource(cloud, path, sky, "boxes_sample")
-
+from _common import machine, playback_workload, write_result
 
 def stage_breakdown(source, method: str = "compute") -> dict[str, float]:
     """Mean ms per frame of each compute stage over the path (GPU waited for
@@ -114,7 +70,7 @@ def stage_breakdown(source, method: str = "compute") -> dict[str, float]:
 
 def measure_playback(source, seconds: float = 3.0, repeat: int = 3, export: bool = True) -> dict:
     """Playback figures of one PlaybackSource (points + path + sky), e.g.
-    from workload() or skypoint.render.export.open_source(db): the point
+    from playback_workload() or skypoint.render.export.open_source(db): the point
     renderer play uses ("method": auto's pick, its "fps", "ratio" to naive
     GL_POINTS, "points_per_second", "points_per_frame"), then per method
     (compute, cpu, points) "<method>_fps" and its runs and, for compute and
@@ -159,21 +115,23 @@ def measure_playback(source, seconds: float = 3.0, repeat: int = 3, export: bool
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--points", type=int, default=0,
-                    help="stop acquiring at this many points (0: the whole path, 803k)")
+                    help="stop acquiring at this many points (0: the whole path)")
     ap.add_argument("--db", default=None, help="also measure this skypoint database")
     ap.add_argument("--seconds", type=float, default=3.0)
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     from skypoint.render.export import open_source
 
+    info = machine()
     t0 = time.perf_counter()
-    source = workload(args.points)
+    source = playback_workload(args.points)
     report = {"synthetic": measure_playback(source, args.seconds, args.repeat)}
     report["synthetic"]["workload_seconds"] = round(time.perf_counter() - t0, 1)
     if args.db:
         report["database"] = measure_playback(open_source(args.db), args.seconds, args.repeat)
         report["database"]["db"] = str(args.db)
     print(json.dumps(report, indent=1))
+    write_result("playback", report, machine_info=info)
 
 
 if __name__ == "__main__":

@@ -1,24 +1,24 @@
 """Two variants of the point renderer, timed in one process, interleaved.
 
-On this shared 2-core VM two runs of one version differ by up to 10-20 %
-in fps (bench/playback.py's runs), which hides most single changes. Here
-both variants draw the same cloud, path and sky in turns (the order swapped
-every round), so the load hits both alike: A against A gave ratios of
-0.96-0.97 (two renderers in one process also run slower than one alone,
-~40 against ~48 fps), so only a change beyond ~5 % shows. A variant is a
-JSON object of extra shader defines (for an #if in shaders/points_*.glsl),
-module constants of skypoint.render.points (LOCAL, PER_THREAD, MEDIUM_PX,
-LOD_POINTS_PER_PIXEL), the surface point LOD counts (bench/point_lod.py's
---area: shipped, footprints, surfels) and the point method ("method":
-compute, the default here, for the shader defines; cpu; points):
+On a shared machine two runs of one version differ in fps more than most
+single changes do. Here both variants draw the same cloud, path and sky in
+turns (the order swapped every round), so the load hits both alike; run A
+against A first to see the noise floor (two renderers in one process also
+run slower than one alone). A variant is a JSON object of extra shader
+defines (for an #if in shaders/points_*.glsl), module constants of
+skypoint.render.points (LOCAL, PER_THREAD, MEDIUM_PX, LOD_POINTS_PER_PIXEL),
+the surface point LOD counts (bench/point_lod.py's --area: shipped,
+footprints, surfels) and the point method ("method": compute, the default
+here, for the shader defines; cpu; points):
 
     python bench/playback_ab.py --b '{"consts": {"PER_THREAD": 4}}'
     python bench/playback_ab.py --b '{"defines": {"MY_SWITCH": 1}}' [--db DB]
     python bench/playback_ab.py --b '{"area": "surfels"}'
     python bench/playback_ab.py --b '{"method": "cpu"}'
 
-Prints each variant's fps over --rounds passes of the path, the ratio B/A,
+Measures each variant's fps over --rounds passes of the path, the ratio B/A,
 and the mean 8-bit difference of their images (0: the same frames).
+Writes bench/results/playback-ab.json.
 """
 from __future__ import annotations
 
@@ -31,7 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import machine, playback_workload, surface_estimates, write_result
+
 #: The module constants a variant may set (read per frame or per program).
 CONSTANTS = ("LOCAL", "PER_THREAD", "MEDIUM_PX", "LOD_POINTS_PER_PIXEL")
 
@@ -41,12 +42,10 @@ def main() -> None:
     ap.add_argument("--a", default="{}", help="variant A (JSON; default: as shipped)")
     ap.add_argument("--b", default="{}", help="variant B (JSON)")
     ap.add_argument("--points", type=int, default=0, help="as bench/playback.py's (0: the whole path)")
-    ap.add_argument("--db", type=Path, help="a database instead of bench/playback.py's workload")
+    ap.add_argument("--db", type=Path, help="a database instead of the boxes playback workload")
     ap.add_argument("--rounds", type=int, default=6, help="passes of the path per variant")
     args = ap.parse_args()
     import skypoint.render.points as P
-    from playback import workload
-    from point_lod import surface_estimates
     from skypoint.gl.context import shared_context
     from skypoint.render.export import path_exposure
     from skypoint.render.points_sky import sky_map
@@ -65,8 +64,9 @@ def main() -> None:
         for key, value in {**shipped, **variants[name].get("consts", {})}.items():
             setattr(P, key, value)
 
+    info = machine()
     if args.db is None:
-        source = workload(args.points)
+        source = playback_workload(args.points)
     else:
         from skypoint.render.export import open_source
 
@@ -103,6 +103,10 @@ def main() -> None:
           f" | mean 8-bit difference {diff:.4f} | {frames} frames each | load {load0:.1f} -> {os.getloadavg()[0]:.1f}")
     for r in renderers.values():
         r.release()
+    write_result("playback-ab", {"variants": variants, "frames": frames, "fps_a": frames / seconds["A"],
+                                 "fps_b": frames / seconds["B"], "ratio_b_a": seconds["A"] / seconds["B"],
+                                 "mean_diff_8bit": float(diff), "load_average": [load0, os.getloadavg()[0]]},
+                 machine_info=info)
 
 
 if __name__ == "__main__":

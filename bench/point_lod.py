@@ -1,13 +1,13 @@
-"""What the point renderer's LOD leaves out and what that costs the image
-(issue 6). Per frame of a path: the points frustum culling keeps, the points
-LOD draws, and against drawing every kept point the pixels whose coverage
-changed, the mean 8-bit change, and the holes (mesh pixels no point covers)
-with and without LOD.
+"""What the point renderer's LOD leaves out and what that costs the image.
+Per frame of a path: the points frustum culling keeps, the points LOD draws,
+and against drawing every kept point the pixels whose coverage changed, the
+mean 8-bit change, and the holes (mesh pixels no point covers) with and
+without LOD. Writes bench/results/point-lod.json.
 
     python bench/point_lod.py [--db DB --scene SCENE.obj ...] [--frames 0,10,20,29]
                               [--area shipped|footprints|surfels] [--per-pixel 2.5]
 
-Without --db: bench/playback.py's workload (the boxes path, points acquired
+Without --db: the boxes playback workload (the boxes path, points acquired
 the paper's way). --area picks what LOD counts as a chunk's surface: the
 renderer's rule (PointCloud.chunk_area), or the sum of the points'
 footprints or of their surfels (2 ru rv) alone, the two estimates that rule
@@ -24,18 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-
-def surface_estimates(cloud) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """{rule: (area (c,), axis_area (c, 3))} for --area: the renderer's rule
-    and the two estimates it combines (PointCloud.chunk_area_sums)."""
-    return {"shipped": cloud.chunk_area(), **cloud.chunk_area_sums()}
+from _common import machine, playback_workload, surface_estimates, write_result
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--db", type=Path, help="database (default: bench/playback.py's boxes workload)")
+    ap.add_argument("--db", type=Path, help="database (default: the boxes playback workload)")
     ap.add_argument("--scene", type=Path, nargs="+", help="its scene files (with --db)")
     ap.add_argument("--frames", default="0,10,20,29")
     ap.add_argument("--area", default="shipped", choices=("shipped", "footprints", "surfels"))
@@ -50,11 +44,11 @@ def main() -> None:
     from skypoint.render.tonemap import to_8bit
     from skypoint.scene import load_scene
 
+    info = machine()
     if args.db is None:
-        from playback import workload
         from skypoint.samples.boxes import boxes_sample
 
-        source, scene, name = workload(0), boxes_sample().scene, "boxes workload"
+        source, scene, name = playback_workload(0), boxes_sample().scene, "boxes workload"
     else:
         if not args.scene:
             sys.exit("--db needs --scene (the database's scene files)")
@@ -101,6 +95,10 @@ def main() -> None:
     print(f"  mean: kept {m[0]:.0f}, LOD draws {m[1]:.0f} ({m[1] / max(m[0], 1):.2f}); coverage changed "
           f"{m[2] * 100:.4f} %, 8-bit change {m[3]:.4f}; holes {m[4] * 100:.3f} % every point, "
           f"{m[5] * 100:.3f} % with LOD (worst frame {max(row[5] for row in rows) * 100:.3f} %)")
+    keys = ("kept", "drawn", "coverage_changed", "mean_diff_8bit", "holes_all", "holes_lod")
+    write_result("point-lod", {"workload": name, "area": args.area, "per_pixel": per_pixel,
+                               "frames": [{"frame": f, **dict(zip(keys, row))} for f, row in zip(frames, rows)],
+                               "mean": dict(zip(keys, m))}, machine_info=info)
 
 
 if __name__ == "__main__":

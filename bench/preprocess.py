@@ -1,34 +1,27 @@
 """Preprocess speed and size on the paper workload (boxes: 300k triangles, 30
 frames at 512x512, 471 elements) or, with --city, Den Haag with the generated
-300-frame 1280x720 street path (bench/city_path.py). Prints points,
+300-frame 1280x720 street path (_common.denhaag_workload). Measures points,
 acquisition seconds with the per-frame split (ID draw, coverage, numpy,
 store), colouring seconds, whole preprocess, bytes per point on disk and peak
-memory. Targets (2-core llvmpipe machine): acquisition <= 5 s, whole
-preprocess <= 20 s (boxes); <= 10 min, <= 4 GB (city).
+memory, printed beside the targets (acquisition <= 5 s, whole preprocess
+<= 20 s on the boxes; <= 10 min, <= 4 GB on the city), with the load average.
+Writes bench/results/preprocess.json (preprocess-city.json with --city).
 
     python bench/preprocess.py [--city] [--no-colour] [--backend raycast] [--runs N]
 
 Other scripts call run_preprocess_bench(scene, path, sky_toml, ...) -> dict.
-The load average is printed with every run: other processes share the cores.
 """
 from __future__ import annotations
 
 import argparse
 import os
-import resource
 import sqlite3
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-
-
-def peak_rss_mib() -> float:
-    """Peak resident memory of this process so far (MiB; Linux ru_maxrss is KiB)."""
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-
+from _common import machine, peak_rss_mb, write_result
 
 def run_preprocess_bench(scene, path, sky_toml: str | None, *, backend: str = "auto", db_path: Path | None = None,
                          elements: int | None = None, progress=None) -> dict:
@@ -66,7 +59,7 @@ def run_preprocess_bench(scene, path, sky_toml: str | None, *, backend: str = "a
             "preprocess_s": whole, "point_bytes_per_point": sum(per_col.values()) / n,
             "column_bytes_per_point": {k: v / n for k, v in per_col.items()},
             "colour_bytes_per_point": colour_bytes / n, "file_bytes_per_point": rep.size_bytes / n,
-            "file_mb": rep.size_bytes / 1e6, "peak_rss_mib": peak_rss_mib(),
+            "file_mb": rep.size_bytes / 1e6, "peak_rss_mib": peak_rss_mb(),
             "load_before": load, "load_after": os.getloadavg()[0]}
 
 
@@ -95,9 +88,9 @@ def main() -> None:
     ap.add_argument("--backend", default="auto")
     ap.add_argument("--runs", type=int, default=1, help="repeat (acquisition figures vary with the load)")
     args = ap.parse_args()
+    info = machine()
     if args.city:
-        sys.path.insert(0, str(HERE))
-        from city_path import denhaag_workload
+        from _common import denhaag_workload
 
         scene, path, sky_toml = denhaag_workload()
         name = "city (Den Haag, bench/city_path.py)"
@@ -107,9 +100,14 @@ def main() -> None:
         s = boxes_sample()
         scene, path, sky_toml = s.scene, s.path, s.sky_toml
         name = "boxes (paper workload)"
+    runs = []
     for _ in range(args.runs):
         r = run_preprocess_bench(scene, path, None if args.no_colour else sky_toml, backend=args.backend)
         report(name, r, args.city)
+        runs.append(r)
+    write_result("preprocess-city" if args.city else "preprocess",
+                 {"workload": name, "colour": not args.no_colour, "backend": args.backend, "runs": runs},
+                 machine_info=info)
 
 
 if __name__ == "__main__":
