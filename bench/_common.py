@@ -82,12 +82,13 @@ def best_time(fn, repeat: int = 1) -> tuple[float, object]:
 # --- results files ----------------------------------------------------------------------------------------------
 
 def _commit() -> str | None:
-    """The checkout's short commit, '+dirty' when the tree has changes; None outside git."""
+    """The checkout's short commit, '+dirty' when tracked files outside bench/results
+    have changes; None outside git."""
     try:
         sha = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True,
                              text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--untracked-files=no", "--",
+                                ".", ":!bench/results"], capture_output=True, text=True, timeout=10).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return None
     return (sha + ("+dirty" if dirty else "")) or None
