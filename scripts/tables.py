@@ -1,0 +1,406 @@
+"""Fill the generated tables of README.md and docs/*.md from bench/results/*.json.
+
+A block
+
+    <!-- BEGIN GENERATED: NAME -->
+    ...
+    <!-- END GENERATED: NAME -->
+
+is rewritten with NAME's table (RENDERERS), which ends with a line naming its
+results file(s), machine and date. A block whose results file is missing says
+which bench script makes it.
+
+    python scripts/tables.py [--check] [--root DIR] [--results DIR] [FILE.md ...]
+
+--check writes nothing and exits 1 when a file would change (CI); an unknown
+block name, or a BEGIN without its END, exits 2 naming the file and the block.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+
+BEGIN = re.compile(r"<!-- BEGIN GENERATED: ([\w.-]+) -->")
+END = re.compile(r"<!-- END GENERATED: ([\w.-]+) -->")
+
+#: The command that makes each results file (the hint of a missing one).
+COMMANDS = {"paper-boxes": "python bench/paper.py",
+            "paper-denhaag": "python bench/paper.py --name denhaag --scene ... --path city_path.json"}
+
+
+class TablesError(Exception):
+    """A markdown file's generated blocks cannot be filled (unknown name, unclosed block)."""
+
+
+# --- results files ----------------------------------------------------------------------------------------------
+
+def command_for(name: str) -> str:
+    """The bench command that writes bench/results/<name>.json."""
+    return COMMANDS.get(name, f"python bench/{name.replace('-', '_')}.py")
+
+
+def load(results_dir: Path, name: str) -> dict | None:
+    """The parsed results_dir/<name>.json, None when there is none."""
+    path = Path(results_dir) / f"{name}.json"
+    if not path.exists():
+        return None
+    return json.loads(path.read_text())
+
+
+def missing(name: str) -> str:
+    return f"(no results yet: run {command_for(name)})\n"
+
+
+def machine_text(m: dict) -> str:
+    """'cpu, N cores, GL renderer' of a results file's machine."""
+    parts = [str(m.get("cpu", "unknown cpu")), f"{m.get('cores', '?')} cores"]
+    if m.get("gl"):
+        parts.append(str(m["gl"]))
+    return ", ".join(parts)
+
+
+def source_line(*docs: dict) -> str:
+    """The table's last line: each results file with its command, machine and date."""
+    parts = []
+    for doc in docs:
+        date = str(doc.get("date", "?"))[:16].replace("T", " ")
+        parts.append(f"bench/results/{doc['name']}.json (`{doc.get('command', '?')}`), "
+                     f"{machine_text(doc.get('machine', {}))}, {date} UTC")
+    return "from " + "; ".join(parts) + "\n"
+
+
+# --- formatting -------------------------------------------------------------------------------------------------
+
+#: Keys whose fractions print as percentages.
+PERCENT = re.compile(r"(rel_err|rel_error|rel_diff|_err$|agreement|agree$|holes|share|coverage_changed)")
+
+
+def fmt(value, key: str = "") -> str:
+    """One cell: integers with thousands separators, fractions under PERCENT keys
+    as %, other floats to a sensible precision; None and NaN as a dash."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "—"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int):
+        return f"{value:,}"
+    if isinstance(value, float):
+        if PERCENT.search(key) and abs(value) <= 1.0:
+            return f"{value:.2%}" if abs(value) >= 1e-4 or value == 0 else f"{value * 100:.1e} %"
+        a = abs(value)
+        if a >= 1000:
+            return f"{value:,.0f}"
+        if a >= 10:
+            return f"{value:.1f}"
+        if a >= 0.01 or a == 0:
+            return f"{value:.2f}"
+        return f"{value:.2g}"
+    if isinstance(value, list):
+        return ", ".join(fmt(v, key) for v in value)
+    return str(value).replace("|", "\\|")
+
+
+def table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines) + "\n"
+
+
+def _is_scalar(v) -> bool:
+    return v is None or isinstance(v, (int, float, str, bool))
+
+
+def _flat(d: dict, prefix: str = "") -> list[tuple[str, object]]:
+    """(dotted key, value) of d's scalars and short scalar lists, nested dicts flattened."""
+    out = []
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out += _flat(v, key + ".")
+        elif _is_scalar(v) or (isinstance(v, list) and len(v) <= 8 and all(_is_scalar(x) for x in v)):
+            out.append((key, v))
+    return out
+
+
+def _records(rows: list[dict]) -> str:
+    """A table of a list of dicts: one column per scalar key (nested dicts flattened)."""
+    flat = [dict(_flat(r)) for r in rows]
+    keys = list(dict.fromkeys(k for r in flat for k in r))
+    return table(keys, [[fmt(r.get(k), k) for k in keys] for r in flat])
+
+
+def generic(results: dict) -> str:
+    """A figure/value table of results' scalars, then a table per list of dicts in it."""
+    parts = []
+    scalars = _flat({k: v for k, v in results.items() if not isinstance(v, list) or len(v) <= 8
+                     and all(_is_scalar(x) for x in v)})
+    if scalars:
+        parts.append(table(["figure", "value"], [[k, fmt(v, k)] for k, v in scalars]))
+
+    def lists(d: dict, prefix: str = ""):
+        for k, v in d.items():
+            if isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
+                yield prefix + k, v
+            elif isinstance(v, dict):
+                yield from lists(v, f"{prefix}{k}.")
+
+    for key, rows in lists(results):
+        parts.append(f"{key}:\n\n" + _records(rows))
+    return "\n".join(parts)
+
+
+def _doc_renderer(name: str, body):
+    """A renderer of one results file: body(results) -> markdown, then the source line."""
+    def render(results_dir: Path) -> str:
+        doc = load(results_dir, name)
+        if doc is None:
+            return missing(name)
+        return body(doc["results"]).rstrip("\n") + "\n\n" + source_line(doc)
+    render.__doc__ = f"bench/results/{name}.json as markdown."
+    return render
+
+
+# --- the tables -------------------------------------------------------------------------------------------------
+
+def _paper_layout():
+    """bench/paper.py's (ROWS, PAPER): the rows of its results table and the paper's figures."""
+    bench = REPO / "bench"
+    if str(bench) not in sys.path:
+        sys.path.insert(0, str(bench))      # paper.py imports bench/_common.py beside it
+    import paper
+
+    return paper.ROWS, paper.PAPER
+
+
+def paper_body(results: dict) -> str:
+    rows_spec, paper = _paper_layout()
+    rows = []
+    for key, label, f in rows_spec:
+        v = results.get(key)
+        if not isinstance(v, (int, float)) or not math.isfinite(v):
+            continue
+        p = paper.get(key)
+        rows.append([label, f.format(p) if p is not None else "—", f.format(v)])
+    w = results.get("workload", {})
+    head = (f"{w.get('triangles', 0):,} triangles, {w.get('frames', '?')} frames at {w.get('resolution', '?')}, "
+            f"{w.get('elements', '?')} sky elements" + (" (smoke run)" if results.get("smoke") else "") + ".\n\n")
+    return head + table(["", "paper §5", "skypoint"], rows)
+
+
+def illuminance_body(r: dict) -> str:
+    parts = []
+    w = r.get("workload", {})
+    parts.append(f"{w.get('points', 0):,} points on {w.get('triangles', 0):,} triangles, "
+                 f"{w.get('elements', '?')} sky elements.\n")
+    rows = [[b, fmt(x["lod_off_s"]), fmt(x["lod_on_s"]), fmt(x["speedup"]) + "×", fmt(x["rel_error_mean"], "rel_err"),
+             fmt(x["d8_mean"]), fmt(x["mpoint_elements_per_s"]), str(x.get("residual", ""))]
+            for b, x in r.get("backends", {}).items()]
+    if rows:
+        parts.append(table(["backend", "LOD off (s)", "LOD on (s)", "speed-up", "LOD mean \\|ΔE\\|/E",
+                            "LOD mean 8-bit diff", "M point-elements/s", "residual"], rows))
+    if "backend_agreement" in r:
+        a = r["backend_agreement"]
+        parts.append(table(["backends", "sky \\|Δ\\|/E median", "sky \\|Δ\\|/E p95", "sun lit/shadowed agree",
+                            "time ratio (LOD off)"],
+                           [[" vs ".join(a["backends"]), fmt(a["sky_rel_diff_median"], "rel_diff"),
+                             fmt(a["sky_rel_diff_p95"], "rel_diff"), fmt(a["sun_agreement"], "agreement"),
+                             fmt(a["time_ratio_lod_off"])]]))
+    if "reference" in r:
+        ref = r["reference"]
+        keys = [k for k in ref if k not in ("points", "lod_on_residual")]
+        parts.append(f"Mean \\|ΔE\\|/E of sky lux against 16 rays per element on {ref['points']:,} points:\n\n"
+                     + table(keys, [[fmt(ref[k], "rel_err") for k in keys]]))
+    if r.get("pooled"):
+        parts.append("Pooled residual:\n\n" + _records(r["pooled"]))
+    return "\n".join(parts)
+
+
+def still_body(r: dict) -> str:
+    rows = [["every element", fmt(r["still_full_s"]), "1.00×", "0", "0"],
+            ["LOD per polygon (the paper's)", fmt(r["still_lod_s"]), fmt(r["still_speedup"]) + "×",
+             fmt(r["still_mean_diff_8bit"]), fmt(r["still_max_diff_8bit"])],
+            ["LOD per pixel", fmt(r["still_pixel_lod_s"]), fmt(r["still_pixel_speedup"]) + "×",
+             fmt(r["still_pixel_mean_diff_8bit"]), "—"]]
+    if "still_pool_lod_s" in r:
+        p = r["still_pool"]
+        rows.append([f"LOD per pixel, residual pooled {p}×{p}", fmt(r["still_pool_lod_s"]),
+                     fmt(r["still_pool_speedup"]) + "×", fmt(r["still_pool_mean_diff_8bit"]),
+                     fmt(r["still_pool_max_diff_8bit"])])
+    head = (f"{r.get('triangles', 0):,} triangles, {r.get('elements', '?')} sky elements, frame "
+            f"{r.get('still_frame', '?')}, backend {r.get('backend', '?')}; fastest of {r.get('still_repeat', 1)} "
+            "renders each.\n\n")
+    return head + table(["still image", "seconds", "speed-up", "mean 8-bit diff", "max 8-bit diff"], rows)
+
+
+def playback_body(r: dict) -> str:
+    rows = []
+    for name, x in r.items():
+        if not isinstance(x, dict) or "fps" not in x:
+            continue
+        rows.append([name, f"{x['points']:,}", str(x.get("method", "?")), fmt(x["fps"]), fmt(x.get("compute_fps")),
+                     fmt(x.get("cpu_fps")), fmt(x.get("gl_points_fps")), fmt(x.get("ratio")) + "×",
+                     fmt(x.get("export_seconds"))])
+    return table(["points", "count", "play's method", "fps", "compute fps", "cpu fps", "naive GL_POINTS fps",
+                  "ratio", "export 30 frames (s)"], rows)
+
+
+def preprocess_body(r: dict) -> str:
+    rows = [[f"{x['points']:,}", fmt(x["acquire_s"]), fmt(x.get("colour_s")), fmt(x["preprocess_s"]),
+             fmt(x["file_bytes_per_point"]), fmt(x["peak_rss_mib"])] for x in r.get("runs", [])]
+    return (f"{r.get('workload', '?')}, backend {r.get('backend', '?')}.\n\n"
+            + table(["points", "acquisition (s)", "colouring (s)", "whole (s)", "file bytes/point", "peak RSS (MiB)"],
+                    rows))
+
+
+def summary(results_dir: Path) -> str:
+    """The README's accuracy-and-speed table: the headline figures of whichever results files exist."""
+    docs, rows = {}, []
+
+    def get(name: str):
+        if name not in docs:
+            docs[name] = load(results_dir, name)
+        return docs[name]
+
+    def row(label: str, value: str, name: str) -> None:
+        rows.append([label, value, f"`{name}`"])
+
+    ill = get("illuminance")
+    if ill:
+        a = ill["results"].get("backend_agreement")
+        if a:
+            row(f"sky illuminance, {' vs '.join(a['backends'])}: \\|Δ\\|/E median / p95",
+                f"{fmt(a['sky_rel_diff_median'], 'rel_diff')} / {fmt(a['sky_rel_diff_p95'], 'rel_diff')}", "illuminance")
+        ref = ill["results"].get("reference")
+        if ref:
+            row("sky illuminance from a converged reference, LOD off / LOD on (mean \\|ΔE\\|/E)",
+                f"{fmt(ref['lod_off'], 'rel_err')} / {fmt(ref['lod_on'], 'rel_err')}", "illuminance")
+    for city in ("boxes", "denhaag"):
+        doc = get(f"paper-{city}")
+        if not doc:
+            continue
+        r = doc["results"]
+        row(f"{city}: point playback, database vs naive GL_POINTS (fps)",
+            f"{fmt(r['playback_fps'])} vs {fmt(r['playback_naive_fps'])} ({fmt(r['playback_ratio'])}×)",
+            f"paper-{city}")
+        row(f"{city}: preprocess, {r['points']:,} points (s)",
+            f"{fmt(r['preprocess_s'])} (acquisition {fmt(r['acquire_s'])}, colouring {fmt(r['colour_s'])})",
+            f"paper-{city}")
+        row(f"{city}: colouring LOD speed-up, mean \\|ΔE\\|/E (sky + sun)",
+            f"{fmt(r['colour_lod_speedup'])}×, {fmt(r['colour_lod_mean_rel_err'], 'rel_err')}", f"paper-{city}")
+    st = get("still")
+    if st:
+        r = st["results"]
+        if "still_pool_speedup" in r:
+            row("still image LOD speed-up (per pixel, pooled), mean / max 8-bit difference",
+                f"{fmt(r['still_pool_speedup'])}×, {fmt(r['still_pool_mean_diff_8bit'])} / "
+                f"{r['still_pool_max_diff_8bit']}", "still")
+    elif get("paper-boxes") and "still_pool_speedup" in get("paper-boxes")["results"]:
+        r = get("paper-boxes")["results"]
+        row("still image LOD speed-up (per pixel, pooled), mean / max 8-bit difference",
+            f"{fmt(r['still_pool_speedup'])}×, {fmt(r['still_pool_mean_diff_8bit'])} / "
+            f"{r['still_pool_max_diff_8bit']}", "paper-boxes")
+    fid = get("fidelity")
+    if fid:
+        m = fid["results"]["mean"]
+        row("point playback against a direct render: mean 8-bit difference, holes",
+            f"{fmt(m['mean_diff_8bit'])}, {fmt(m['holes'], 'holes')}", "fidelity")
+    if not rows:
+        return "(no results yet: run the bench scripts, e.g. python bench/paper.py)\n"
+    used = [docs[n] for n in dict.fromkeys(r[2].strip("`") for r in rows)]
+    return table(["", "figure", "results"], rows) + "\n" + source_line(*used)
+
+
+#: NAME -> renderer(results_dir) -> markdown.
+RENDERERS = {"summary": summary,
+             "paper-boxes": _doc_renderer("paper-boxes", paper_body),
+             "paper-denhaag": _doc_renderer("paper-denhaag", paper_body),
+             "illuminance": _doc_renderer("illuminance", illuminance_body),
+             "still": _doc_renderer("still", still_body),
+             "playback": _doc_renderer("playback", playback_body),
+             "preprocess": _doc_renderer("preprocess", preprocess_body),
+             "preprocess-city": _doc_renderer("preprocess-city", preprocess_body)}
+for _name in ("scene-load", "sky", "lod-points", "fidelity", "point-lod", "lod-pooled", "lod-estimators",
+              "open-memory", "city-path", "playback-ab"):
+    RENDERERS[_name] = _doc_renderer(_name, generic)
+
+
+# --- filling files ----------------------------------------------------------------------------------------------
+
+def fill(text: str, results_dir: Path, where: str = "<text>") -> str:
+    """text with every generated block rewritten from results_dir. Raises
+    TablesError naming `where` and the block for an unknown name or an
+    unclosed block."""
+    out, pos = [], 0
+    while True:
+        m = BEGIN.search(text, pos)
+        if m is None:
+            out.append(text[pos:])
+            return "".join(out)
+        name = m.group(1)
+        end = END.search(text, m.end())
+        if end is None or end.group(1) != name:
+            raise TablesError(f"{where}: block {name!r} has no '<!-- END GENERATED: {name} -->'"
+                              + ("" if end is None else f" (the next END is {end.group(1)!r})"))
+        nxt = BEGIN.search(text, m.end())
+        if nxt is not None and nxt.start() < end.start():
+            raise TablesError(f"{where}: block {name!r} is not closed before block {nxt.group(1)!r}")
+        if name not in RENDERERS:
+            raise TablesError(f"{where}: unknown generated block {name!r} (known: {', '.join(RENDERERS)})")
+        body = RENDERERS[name](Path(results_dir)).rstrip("\n")
+        out.append(text[pos:m.end()] + "\n" + body + "\n")
+        out.append(end.group(0))
+        pos = end.end()
+
+
+def markdown_files(root: Path) -> list[Path]:
+    """root's README.md and docs/**/*.md, those that exist."""
+    files = [root / "README.md"] if (root / "README.md").exists() else []
+    if (root / "docs").is_dir():
+        files += sorted((root / "docs").rglob("*.md"))
+    return files
+
+
+def run(root: Path = REPO, results_dir: Path | None = None, files: list[Path] | None = None,
+        check: bool = False) -> list[Path]:
+    """Fill files (default: markdown_files(root)) from results_dir (default
+    root/bench/results); with check, write nothing. Returns the files that
+    changed (or would)."""
+    root = Path(root)
+    results_dir = root / "bench" / "results" if results_dir is None else Path(results_dir)
+    new = {}
+    for f in markdown_files(root) if files is None else [Path(p) for p in files]:
+        text = f.read_text()
+        filled = fill(text, results_dir, str(f))       # every file filled before any is written
+        if filled != text:
+            new[f] = filled
+    if not check:
+        for f, text in new.items():
+            f.write_text(text)
+    return list(new)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("files", nargs="*", type=Path, help="markdown files (default: README.md and docs/**/*.md)")
+    ap.add_argument("--root", type=Path, default=REPO, help="repository root (default: this checkout)")
+    ap.add_argument("--results", type=Path, default=None, help="results folder (default: ROOT/bench/results)")
+    ap.add_argument("--check", action="store_true", help="write nothing; exit 1 if a file would change")
+    args = ap.parse_args(argv)
+    try:
+        changed = run(args.root, args.results, args.files or None, args.check)
+    except TablesError as e:
+        print(f"tables.py: {e}", file=sys.stderr)
+        return 2
+    for f in changed:
+        print(f"{'would change' if args.check else 'rewrote'}: {f}")
+    return 1 if args.check and changed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,78 @@
+"""scripts/tables.py fills the generated blocks of markdown files from
+bench/results/*.json, and --check says whether a file is up to date."""
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def _tables():
+    spec = importlib.util.spec_from_file_location("skypoint_tables", REPO / "scripts" / "tables.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _result(folder: Path, name: str, results: dict) -> None:
+    doc = {"name": name, "command": f"python bench/{name}.py", "date": "2030-01-02T03:04:05+00:00", "commit": "abc",
+           "machine": {"cpu": "Test CPU", "cores": 3, "gl": "testgl"}, "results": results}
+    (folder / f"{name}.json").write_text(json.dumps(doc))
+
+
+def _block(name: str, body: str = "stale\n") -> str:
+    return f"<!-- BEGIN GENERATED: {name} -->\n{body}<!-- END GENERATED: {name} -->\n"
+
+
+@pytest.fixture
+def root(tmp_path):
+    results = tmp_path / "bench" / "results"
+    results.mkdir(parents=True)
+    _result(results, "sky", {"make_sky_ms": 3.5, "splits": [{"sky": "clear", "elements": 471, "ms": 40.0}]})
+    _result(results, "still", {"elements": 471, "triangles": 3000, "still_frame": 4, "backend": "auto",
+                               "still_repeat": 1, "still_full_s": 2.0, "still_lod_s": 1.9, "still_speedup": 1.05,
+                               "still_mean_diff_8bit": 0.01, "still_max_diff_8bit": 1, "still_pixel_lod_s": 1.0,
+                               "still_pixel_speedup": 2.0, "still_pixel_mean_diff_8bit": 0.2, "still_pool": 5,
+                               "still_pool_lod_s": 0.5, "still_pool_speedup": 4.0,
+                               "still_pool_mean_diff_8bit": 0.3, "still_pool_max_diff_8bit": 9})
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "README.md").write_text("# title\n\n" + _block("summary") + "\ntext after\n")
+    (tmp_path / "docs" / "bench.md").write_text(_block("sky") + "\n" + _block("fidelity"))
+    return tmp_path
+
+
+def test_fills_blocks_and_check_passes_after(root):
+    tables = _tables()
+    assert tables.main(["--root", str(root), "--check"]) == 1
+    assert (root / "README.md").read_text().count("stale") == 1        # --check wrote nothing
+    assert tables.main(["--root", str(root)]) == 0
+    readme = (root / "README.md").read_text()
+    assert "stale" not in readme and readme.startswith("# title\n\n<!-- BEGIN GENERATED: summary -->\n")
+    assert readme.endswith("<!-- END GENERATED: summary -->\n\ntext after\n")
+    assert "4.00×" in readme and "bench/results/still.json" in readme and "Test CPU, 3 cores, testgl" in readme
+    docs = (root / "docs" / "bench.md").read_text()
+    assert "| clear | 471 | 40.0 |" in docs and "from bench/results/sky.json" in docs and "2030-01-02 03:04" in docs
+    assert "(no results yet: run python bench/fidelity.py)" in docs
+    assert tables.main(["--root", str(root), "--check"]) == 0             # up to date: a second fill is a no-op
+
+
+def test_check_fails_when_results_change(root):
+    tables = _tables()
+    tables.main(["--root", str(root)])
+    _result(root / "bench" / "results", "sky", {"make_sky_ms": 9.9, "splits": []})
+    assert tables.run(root, check=True) == [root / "docs" / "bench.md"]
+
+
+def test_unknown_block_names_the_file_and_block(root, capsys):
+    tables = _tables()
+    bad = root / "docs" / "bad.md"
+    bad.write_text(_block("no-such-table"))
+    assert tables.main(["--root", str(root)]) == 2
+    err = capsys.readouterr().err
+    assert str(bad) in err and "'no-such-table'" in err
+    with pytest.raises(tables.TablesError, match="no '<!-- END GENERATED: sky -->'"):
+        tables.fill("<!-- BEGIN GENERATED: sky -->\n", root / "bench" / "results", "x.md")
