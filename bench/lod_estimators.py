@@ -19,9 +19,7 @@ residual can be scored exactly against LOD off, without casting again:
 
 Prints, per mu (a fraction of the exposure white; 1e6: the LOD_MIN_ELEMENTS
 floor) and estimator, the fraction of LOD off's rays cast and the mean
-|dE|/E of sky lux and of sky + sun. A 3x colouring needs well under a third
-of the rays (the planning and sums cost a share of LOD off's time).
-Writes bench/results/lod-estimators.json.
+|dE|/E of sky lux and of sky + sun. Writes bench/results/lod-estimators.json.
 
 Run: python bench/lod_estimators.py [--points 40000] [--start 150000]
 """
@@ -147,7 +145,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--points", type=int, default=40_000, help="a contiguous Morton run of this many points")
     ap.add_argument("--start", default="150000,400000,550000",
-                    help="where the runs start in Morton order (comma-separated; on the boxes path 99.7, 47 and 50 %% of their points are sunlit)")
+                    help="where the runs start in Morton order (comma-separated)")
     ap.add_argument("--stride", type=int, default=3)
     args = ap.parse_args()
     info = machine(gl=False)

@@ -1,4 +1,5 @@
-"""Where the pooled LOD residual helps and where it hurts (issue 4's LOD target).
+"""Where the pooled LOD residual helps and where it hurts (the database LOD
+target: >= 3x at <= 1 %).
 
 For each sample's database points (acquired along its own camera path, as
 `skypoint preprocess` would), LOD off, LOD with the sampled residual (the

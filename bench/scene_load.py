@@ -7,6 +7,7 @@ Run: python bench/scene_load.py
 """
 from __future__ import annotations
 
+import argparse
 import tempfile
 import time
 import warnings
@@ -27,6 +28,7 @@ def timed_load(paths: list[Path]) -> tuple[float, int]:
 
 
 def main() -> None:
+    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args()
     info = machine(gl=False)
     cities = cities_dir()
     rows = []

@@ -8,6 +8,8 @@ Run: python bench/sky.py
 """
 from __future__ import annotations
 
+import argparse
+
 import numpy as np
 
 from _common import best_time, machine, write_result
@@ -17,6 +19,7 @@ REPEATS = 5
 
 
 def main() -> None:
+    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args()
     info = machine(gl=False)
     skies = {
         "CIE 1 overcast": make_sky(1, zenith_luminance=4000.0),
