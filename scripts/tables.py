@@ -58,10 +58,12 @@ def missing(name: str) -> str:
 
 
 def machine_text(m: dict) -> str:
-    """'cpu, N cores, GL renderer' of a results file's machine."""
+    """'cpu, N cores, GL renderer, load L' of a results file's machine (the load at the start)."""
     parts = [str(m.get("cpu", "unknown cpu")), f"{m.get('cores', '?')} cores"]
     if m.get("gl"):
         parts.append(str(m["gl"]))
+    if isinstance(m.get("load_average"), (int, float)):
+        parts.append(f"load {m['load_average']:.1f}")
     return ", ".join(parts)
 
 
@@ -293,18 +295,15 @@ def summary(results_dir: Path) -> str:
             f"paper-{city}")
         row(f"{city}: colouring LOD speed-up, mean \\|ΔE\\|/E (sky + sun)",
             f"{fmt(r['colour_lod_speedup'])}×, {fmt(r['colour_lod_mean_rel_err'], 'rel_err')}", f"paper-{city}")
-    st = get("still")
-    if st:
-        r = st["results"]
-        if "still_pool_speedup" in r:
+    # the still figures of the paper run beside its other figures; bench/still.py's when there is none
+    for name in ("paper-boxes", "still"):
+        doc = get(name)
+        if doc and "still_pool_speedup" in doc["results"]:
+            r = doc["results"]
             row("still image LOD speed-up (per pixel, pooled), mean / max 8-bit difference",
                 f"{fmt(r['still_pool_speedup'])}×, {fmt(r['still_pool_mean_diff_8bit'])} / "
-                f"{r['still_pool_max_diff_8bit']}", "still")
-    elif get("paper-boxes") and "still_pool_speedup" in get("paper-boxes")["results"]:
-        r = get("paper-boxes")["results"]
-        row("still image LOD speed-up (per pixel, pooled), mean / max 8-bit difference",
-            f"{fmt(r['still_pool_speedup'])}×, {fmt(r['still_pool_mean_diff_8bit'])} / "
-            f"{r['still_pool_max_diff_8bit']}", "paper-boxes")
+                f"{r['still_pool_max_diff_8bit']}", name)
+            break
     fid = get("fidelity")
     if fid:
         m = fid["results"]["mean"]
