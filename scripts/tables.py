@@ -74,7 +74,7 @@ def source_line(*docs: dict) -> str:
         date = str(doc.get("date", "?"))[:16].replace("T", " ")
         parts.append(f"bench/results/{doc['name']}.json (`{doc.get('command', '?')}`), "
                      f"{machine_text(doc.get('machine', {}))}, {date} UTC")
-    return "from " + "; ".join(parts) + "\n"
+    return "from " + ";\n".join(parts) + "\n"      # one line a file (one paragraph when rendered)
 
 
 # --- formatting -------------------------------------------------------------------------------------------------
@@ -219,7 +219,11 @@ def illuminance_body(r: dict) -> str:
         parts.append(f"Mean \\|ΔE\\|/E of sky lux against 16 rays per element on {ref['points']:,} points:\n\n"
                      + table(keys, [[fmt(ref[k], "rel_err") for k in keys]]))
     if r.get("pooled"):
-        parts.append("Pooled residual:\n\n" + _records(r["pooled"]))
+        parts.append("Pooled residual (raycast):\n\n" + _records(r["pooled"]))
+    if r.get("mu_sweep"):
+        sw = r["mu_sweep"]
+        parts.append(f"mu sweep of the sampled residual (raycast, every {sw['step']}th point; mu = fraction × the "
+                     f"exposure white, {fmt(sw['white_lux'])} lux):\n\n" + _records(sw["rows"]))
     return "\n".join(parts)
 
 
