@@ -67,8 +67,13 @@ def machine_text(m: dict) -> str:
     return ", ".join(parts)
 
 
-def source_line(*docs: dict) -> str:
-    """The table's last line: each results file with its command, machine and date."""
+def source_line(*docs: dict, compact: bool = False) -> str:
+    """The table's last line: each results file with its command, machine and date
+    (compact: the file, its cpu and date only; the command and the rest are in the file)."""
+    if compact:
+        return "from " + "; ".join(
+            f"[{doc['name']}](bench/results/{doc['name']}.json) ({doc.get('machine', {}).get('cpu', '?')}, "
+            f"{str(doc.get('date', '?'))[:10]})" for doc in docs) + "\n"
     parts = []
     for doc in docs:
         date = str(doc.get("date", "?"))[:16].replace("T", " ")
@@ -316,7 +321,7 @@ def summary(results_dir: Path) -> str:
     if not rows:
         return "(no results yet: run the bench scripts, e.g. python bench/paper.py)\n"
     used = [docs[n] for n in dict.fromkeys(r[2].strip("`") for r in rows)]
-    return table(["", "figure", "results"], rows) + "\n" + source_line(*used)
+    return table(["", "figure", "results"], rows) + "\n" + source_line(*used, compact=True)
 
 
 #: NAME -> renderer(results_dir) -> markdown.
