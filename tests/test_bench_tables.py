@@ -53,7 +53,7 @@ def test_fills_blocks_and_check_passes_after(root):
     readme = (root / "README.md").read_text()
     assert "stale" not in readme and readme.startswith("# title\n\n<!-- BEGIN GENERATED: summary -->\n")
     assert readme.endswith("<!-- END GENERATED: summary -->\n\ntext after\n")
-    assert "4.00×" in readme and "bench/results/still.json" in readme and "Test CPU, 3 cores, testgl" in readme
+    assert "4.00×" in readme and "bench/results/still.json" in readme and "(Test CPU, 2030-01-02)" in readme  # the summary: file, cpu, date
     docs = (root / "docs" / "bench.md").read_text()
     assert "| clear | 471 | 40.0 |" in docs and "from bench/results/sky.json" in docs and "2030-01-02 03:04" in docs
     assert "(no results yet: run python bench/fidelity.py)" in docs
