@@ -16,12 +16,15 @@ from skypoint.defaults import DEFAULT_ALBEDO
 from skypoint.errors import InputError
 from skypoint.scene import Scene, register_reader
 
+#: Kd is a reflectance: a surface cannot reflect more light than reaches it, nor less than none.
+KD_RANGE = (0.0, 1.0)
+
 
 def read_mtl(path: Path) -> dict[str, tuple[float, float, float]]:
     """Material name -> Kd (linear RGB) from an MTL file."""
     kd: dict[str, tuple[float, float, float]] = {}
     current = None
-    for lineno, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+    for lineno, line in _logical_lines(path.read_text(errors="replace")):
         parts = line.split()
         if not parts or parts[0].startswith("#"):
             continue
@@ -37,6 +40,9 @@ def read_mtl(path: Path) -> dict[str, tuple[float, float, float]]:
                 rgb = rgb * 3
             if len(rgb) != 3:
                 raise InputError(f"Kd needs 3 numbers, got '{line.strip()}'", path, lineno)
+            if not all(KD_RANGE[0] <= c <= KD_RANGE[1] for c in rgb):  # False for NaN too
+                raise InputError(f"Kd must be 3 finite reflectances in [{KD_RANGE[0]:g}, {KD_RANGE[1]:g}] "
+                                 f"(an error, not clamped), got '{line.strip()}'", path, lineno)
             kd[current] = rgb  # type: ignore[assignment]
     return kd
 
@@ -57,10 +63,12 @@ def read_obj(path: Path) -> Scene:
     cur_mat, cur_grp = 0, 0
     materials: dict[str, tuple[float, float, float]] = {}
 
-    for lineno, line in enumerate(text.splitlines(), 1):
-        if not line or line[0] == "#":
+    for lineno, line in _logical_lines(text):
+        # statements split on any whitespace (tabs, leading blanks), as other OBJ readers do
+        parts = line.split(None, 1)
+        if not parts or parts[0][0] == "#":
             continue
-        head, _, rest = line.partition(" ")
+        head, rest = parts[0], (parts[1] if len(parts) > 1 else "")
         if head == "v":
             xyz = rest.split()
             if len(xyz) < 3:
@@ -119,6 +127,26 @@ def read_obj(path: Path) -> Scene:
     grps = np.asarray(face_grp, np.int32)[tri_face]
     lut = np.array([materials.get(n, DEFAULT_ALBEDO) for n in mat_names], np.float32)
     return Scene(vertices, tris, lut[mats], mats, grps, tuple(mat_names), tuple(grp_names), (str(path),))
+
+
+def _logical_lines(text: str):
+    """(line number, line) pairs, a line ending in a backslash joined to the
+    next (numbered by its first line)."""
+    lines = enumerate(text.splitlines(), 1)
+    if "\\" not in text:
+        yield from lines
+        return
+    pending, start = "", 0
+    for lineno, line in lines:
+        if not pending:
+            start = lineno
+        if line.rstrip().endswith("\\"):
+            pending += line.rstrip()[:-1] + " "
+            continue
+        yield start, pending + line
+        pending = ""
+    if pending:
+        yield start, pending
 
 
 def _triangulate(faces: list[list[int]]) -> tuple[np.ndarray, np.ndarray]:
