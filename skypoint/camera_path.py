@@ -19,7 +19,18 @@ from typing import Any, Sequence
 import numpy as np
 
 from skypoint.errors import InputError
-from skypoint.validate import check_keys, load_json, number
+from skypoint.validate import MAX_COORDINATE_M, check_keys, load_json, number
+
+#: Nearest near plane (m): float32 positions step ~8 mm at 65,536 m from the origin.
+MIN_NEAR_M = 0.01
+#: Largest far / near: a 24-bit depth buffer gives eye depth z to z / near * 2^-24
+#: relative, which at far must stay within the coverage rule's 0.5 % (0.005 * 2^24).
+MAX_FAR_OVER_NEAR = 80_000
+#: Farthest far plane (m): no two points within MAX_COORDINATE_M are farther apart (2 * sqrt(3) * 1e7).
+MAX_FAR_M = 4e7
+#: Widest fov_y (degrees): a pinhole image's edge pixel subtends cos^3(fov_y / 2) of the
+#: centre pixel's solid angle, under 2 % past 150, while the LOD and surfel sizes follow the centre.
+MAX_FOV_Y_DEG = 150.0
 
 PATH_KEYS = ("resolution", "fov_y", "near", "far", "fps", "cameras", "keyframes", "frames", "interpolation")
 CAMERA_KEYS = ("eye", "target")
@@ -155,7 +166,11 @@ def interpolate(keys: np.ndarray, frames: int, method: str) -> np.ndarray:
 def _vec3(value: Any, name: str, path: Path) -> np.ndarray:
     if not (isinstance(value, (list, tuple)) and len(value) == 3):
         raise InputError(f"'{name}' must be a list of 3 numbers, got {value!r}", path)
-    return np.array([number(x, name, path) for x in value])
+    v = np.array([number(x, name, path) for x in value])
+    if np.abs(v).max() > MAX_COORDINATE_M:
+        raise InputError(f"'{name}' lies {np.abs(v).max():.3g} m from the origin, past {MAX_COORDINATE_M:.0e} m "
+                         "(float32 positions step 1 m there); move the model and its path near the origin", path)
+    return v
 
 
 def _cameras(items: Any, name: str, path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -192,10 +207,23 @@ def path_from_dict(data: Any, path: str | Path = "<memory>") -> CameraPath:
     if min(res) <= 0:
         raise InputError(f"'resolution' must be positive, got {res!r}", path)
     fov = number(data["fov_y"], "fov_y", path, low=0, high=180, open_low=True, open_high=True)
+    if fov > MAX_FOV_Y_DEG:
+        raise InputError(f"'fov_y' must be at most {MAX_FOV_Y_DEG:g} degrees (wider, a pinhole image's edge pixels "
+                         f"shrink to under 2 % of the centre's solid angle), got {data['fov_y']!r}", path)
     near = number(data["near"], "near", path, positive=True)
     far = number(data["far"], "far", path, positive=True)
     if far <= near:
         raise InputError(f"'far' ({far}) must be greater than 'near' ({near})", path)
+    if near < MIN_NEAR_M:
+        raise InputError(f"'near' must be at least {MIN_NEAR_M:g} m (float32 positions step ~8 mm 65 km from the "
+                         f"origin), got {data['near']!r}", path)
+    if far > MAX_FAR_M:
+        raise InputError(f"'far' must be at most {MAX_FAR_M:.0e} m (the span of coordinates within "
+                         f"{MAX_COORDINATE_M:.0e} m of the origin), got {data['far']!r}", path)
+    if far > MAX_FAR_OVER_NEAR * near:
+        raise InputError(f"'far' / 'near' is {far / near:.3g}, past {MAX_FAR_OVER_NEAR:,}: the 24-bit depth buffer "
+                         "would not resolve depth at 'far' to the coverage test's 0.5 %; raise 'near' or lower 'far'",
+                         path)
     fps = number(data["fps"], "fps", path, positive=True)
     if ("cameras" in data) == ("keyframes" in data):
         raise InputError("give either 'cameras' (one per frame) or 'keyframes' with 'frames'", path)

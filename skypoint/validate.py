@@ -9,6 +9,10 @@ from typing import Any, Iterable
 
 from skypoint.errors import InputError
 
+#: Largest |coordinate| (m) of a scene vertex or camera: past any projected map
+#: coordinate (UTM northings reach 10,000 km); float32 positions step 1 m there.
+MAX_COORDINATE_M = 1e7
+
 
 def check_keys(table: dict, allowed: Iterable[str], path: str | Path | None, where: str) -> None:
     """Reject keys not in `allowed`, listing the valid ones."""

@@ -67,6 +67,10 @@ def acquire_frames(db: PointDatabase, scene: Scene, path: CameraPath, progress: 
         progress("frames", start, n)
     if start >= n:
         return 0
+    from skypoint.gl.context import check_frame_size, shared_context
+
+    ctx = ctx or shared_context()
+    check_frame_size(path.resolution, ctx, path.source)
     acq = Acquirer(scene, path, ctx, db.max_splat_px, db.surfel_max_elongation)
     try:
         # The coverage state of frame `start`: every point stored so far, as stored.
@@ -104,6 +108,10 @@ def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None,
     DatabaseError, before anything is written, for a database of another
     scene or path or of another max_splat_px."""
     check_splat_px(max_splat_px)
+    if not Path(db_path).exists():  # a frame past the GL limits fails before the database is made
+        from skypoint.gl.context import check_frame_size, shared_context
+
+        check_frame_size(path.resolution, shared_context(), path.source)
     db = open_database(db_path, "w")
     try:
         before = db.n_points

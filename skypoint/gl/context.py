@@ -53,3 +53,19 @@ def is_software(ctx) -> bool:
     """True on Mesa's software rasterisers (llvmpipe, softpipe)."""
     name = renderer_name(ctx).lower()
     return "llvmpipe" in name or "softpipe" in name or "swrast" in name
+
+
+def check_frame_size(resolution: tuple[int, int], ctx, source: str | None = None) -> None:
+    """InputError naming `source` (the path file) when a (width, height) frame
+    is past the context's largest texture, renderbuffer or viewport."""
+    from skypoint.errors import InputError
+
+    info = ctx.info
+    vw, vh = info.get("GL_MAX_VIEWPORT_DIMS", (1 << 30, 1 << 30))
+    side = min(int(info.get("GL_MAX_TEXTURE_SIZE", 1 << 30)), int(info.get("GL_MAX_RENDERBUFFER_SIZE", 1 << 30)))
+    lw, lh = min(side, int(vw)), min(side, int(vh))
+    w, h = resolution
+    if w > lw or h > lh:
+        raise InputError(f"'resolution' {w}x{h} is past this OpenGL's largest frame, {lw}x{lh} "
+                         f"(GL_MAX_TEXTURE_SIZE, GL_MAX_RENDERBUFFER_SIZE, GL_MAX_VIEWPORT_DIMS of "
+                         f"{renderer_name(ctx)})", source)

@@ -66,3 +66,67 @@ def test_mtl_kd_of_one_and_zero_are_reflectances(tmp_path):
     (tmp_path / "s.obj").write_text("mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl white\nf 1 2 3\n"
                                     "usemtl black\nf 1 3 2\n")
     np.testing.assert_array_equal(load_scene(tmp_path / "s.obj").albedo, [[1, 1, 1], [0, 0, 0]])
+
+
+BASE_PATH = {"resolution": [64, 48], "fov_y": 60.0, "near": 0.1, "far": 100.0, "fps": 24,
+             "cameras": [{"eye": [0, 0, 2], "target": [10, 0, 2]}]}
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"near": 1e-3, "far": 10.0}, r"'near' must be at least 0\.01 m"),
+    ({"near": 0.01, "far": 1000.0}, r"'far' / 'near' is 1e\+05, past 80,000: the 24-bit depth buffer"),
+    ({"far": 1e39}, r"'far' must be at most 4e\+07 m"),
+    ({"fov_y": 179.9}, r"'fov_y' must be at most 150 degrees"),
+    ({"cameras": [{"eye": [1e308, 0, 2], "target": [10, 0, 2]}]}, r"'cameras\[0\]\.eye' lies 1e\+308 m from the "
+                                                                   r"origin, past 1e\+07 m"),
+    ({"cameras": [{"eye": [0, 0, 2], "target": [0, -2e7, 2]}]}, r"'cameras\[0\]\.target' lies 2e\+07 m"),
+])
+def test_camera_path_past_depth_buffer_and_float32_is_refused_with_file_and_key(tmp_path, change, message):
+    import json
+
+    from skypoint.camera_path import load_path
+
+    (tmp_path / "path.json").write_text(json.dumps({**BASE_PATH, **change}))
+    with pytest.raises(InputError, match=rf"path\.json: {message}"):
+        load_path(tmp_path / "path.json")
+
+
+def test_camera_path_at_the_bounds_is_accepted(tmp_path):
+    import json
+
+    from skypoint.camera_path import load_path
+
+    edge = {**BASE_PATH, "near": 0.01, "far": 800.0, "fov_y": 150,
+            "cameras": [{"eye": [1e7, -1e7, 2], "target": [1e7 - 10, -1e7, 2]}]}
+    (tmp_path / "path.json").write_text(json.dumps(edge))
+    assert load_path(tmp_path / "path.json").far == 800.0
+
+
+class _Ctx:
+    info = {"GL_MAX_TEXTURE_SIZE": 4096, "GL_MAX_RENDERBUFFER_SIZE": 8192, "GL_MAX_VIEWPORT_DIMS": (8192, 2048),
+            "GL_RENDERER": "test"}
+
+
+def test_frame_size_is_checked_against_every_gl_limit():
+    from skypoint.gl.context import check_frame_size
+
+    check_frame_size((4096, 2048), _Ctx())
+    with pytest.raises(InputError, match=r"p\.json: 'resolution' 4097x10 is past this OpenGL's largest frame, "
+                                         r"4096x2048"):
+        check_frame_size((4097, 10), _Ctx(), "p.json")
+    with pytest.raises(InputError, match="10x2049"):
+        check_frame_size((10, 2049), _Ctx())
+
+
+@pytest.mark.gl
+def test_resolution_past_gl_limit_fails_before_the_database_is_made(tmp_path, gl_ctx):
+    from skypoint.camera_path import make_path
+    from skypoint.db.pipeline import preprocess
+    from skypoint.scene import make_scene
+
+    side = int(gl_ctx.info["GL_MAX_TEXTURE_SIZE"]) + 1
+    scene = make_scene([[0, 5, -1], [1, 5, -1], [0, 5, 1]], [[0, 1, 2]])
+    path = make_path([[0, 0, 0]], [[0, 1, 0]], resolution=(side, 2))
+    with pytest.raises(InputError, match=rf"'resolution' {side}x2 is past this OpenGL's largest frame"):
+        preprocess(scene, path, tmp_path / "p.db")
+    assert list(tmp_path.iterdir()) == []
