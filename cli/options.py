@@ -17,7 +17,7 @@ LIGHT_OPTIONS = (
                  help="LOD bound in lux x screen pixels on the light not evaluated element by element "
                       "(default: exposure white / 4 for the sampled residual, white / 816 for the scaled one; "
                       "the pooled one keeps each point's 2 brightest elements)."),
-    click.option("--elements", type=click.IntRange(min=1), default=None,
+    click.option("--elements", type=click.IntRange(min=1, max=defaults.MAX_SKY_ELEMENTS), default=None,
                  help="Sky elements (default: the sky file's [sampling], else 471)."),
 )
 

@@ -16,6 +16,7 @@ import numpy as np
 
 from skypoint.defaults import DEFAULT_ALBEDO, DEGENERATE_AREA_M2, FAR_FROM_ORIGIN_M
 from skypoint.errors import InputError
+from skypoint.validate import MAX_COORDINATE_M
 
 
 @dataclass(frozen=True)
@@ -126,14 +127,18 @@ def load_scene(paths: str | Path | Sequence[str | Path]) -> Scene:
 
 
 def clean_scene(scene: Scene, path: Path) -> Scene:
-    """Reject NaN/inf vertices and empty scenes; drop degenerate triangles;
-    warn of vertices far from the origin (FAR_FROM_ORIGIN_M)."""
+    """Reject NaN/inf vertices, vertices past MAX_COORDINATE_M and empty scenes;
+    drop degenerate triangles; warn of vertices far from the origin (FAR_FROM_ORIGIN_M)."""
     if scene.n_triangles == 0:
         raise InputError("the scene has no triangles", path)
     if not np.all(np.isfinite(scene.vertices)):
         bad = int(np.count_nonzero(~np.all(np.isfinite(scene.vertices), axis=1)))
         raise InputError(f"{bad} vertices are NaN or infinite", path)
     reach = float(np.abs(scene.vertices).max())
+    if reach > MAX_COORDINATE_M:
+        raise InputError(f"vertices lie up to {reach:.3g} m from the origin, past {MAX_COORDINATE_M:.0e} m (float32 "
+                         "positions step 1 m there); is the model in another unit? Scale it to metres and move it "
+                         "near the origin", path)
     if reach >= FAR_FROM_ORIGIN_M:
         step = float(np.spacing(np.float32(reach)))
         warnings.warn(f"{path}: vertices lie up to {reach:.0f} m from the origin, where float32 positions (the GL "

@@ -23,6 +23,10 @@ from skypoint.sky.cie import parameters
 from skypoint.sky.model import Sky, make_sky, make_sun
 from skypoint.sky.sun_position import solar_position
 
+#: Brightest zenith luminance (cd/m^2) or illuminance (lux) a sky file may give: ~7x the
+#: sun's 133,000 lux above the atmosphere, so no daylight is refused and float32 colours stay finite.
+MAX_LUMINOUS = 1e6
+
 TABLES = {
     "sky": ("type", "zenith_luminance", "horizontal_illuminance", "colour"),
     "sun": ("altitude", "azimuth", "latitude", "longitude", "time", "elevation", "pressure",
@@ -182,7 +186,7 @@ def _sun(w: _Where, sun: dict):
                 site[key] = _number(w, "sun", sun, key, positive=(key == "pressure"))
         pos = solar_position(when, lat, lon, **site)
         altitude, azimuth = pos.altitude, pos.azimuth
-    dni = _number(w, "sun", sun, "direct_normal_illuminance", low=0, high=math.inf, unit=" (lux)")
+    dni = _number(w, "sun", sun, "direct_normal_illuminance", low=0, high=MAX_LUMINOUS, unit=" (lux)")
     return make_sun(altitude, azimuth, dni, _colour(w, "sun", sun))
 
 
@@ -195,6 +199,9 @@ def _sampling(w: _Where, data: dict) -> tuple[int | None, float | None]:
         n = s["elements"]
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise w.error(f"[sampling] elements must be an integer >= 1, got {n!r}", "sampling", "elements")
+        if n > defaults.MAX_SKY_ELEMENTS:
+            raise w.error(f"[sampling] elements must be at most {defaults.MAX_SKY_ELEMENTS:,} (the cap an epsilon "
+                          f"has), got {n!r}", "sampling", "elements")
         elements = n
     if "epsilon" in s:
         epsilon = _number(w, "sampling", s, "epsilon", positive=True, unit=" (cd/m^2 sr)")
@@ -218,6 +225,9 @@ def _build(data: dict, w: _Where) -> Sky:
                       f"(lux), got {'both' if has_lz else 'neither'}", "sky")
     key = "zenith_luminance" if has_lz else "horizontal_illuminance"
     scale = _number(w, "sky", sky, key, positive=True, unit=" (cd/m^2)" if has_lz else " (lux)")
+    if scale > MAX_LUMINOUS:
+        raise w.error(f"[sky] {key} must be at most {MAX_LUMINOUS:g}{' (cd/m^2)' if has_lz else ' (lux)'}, "
+                      f"past any daylight, got {sky[key]!r}", "sky", key)
     sun = _sun(w, data["sun"]) if "sun" in data else None
     needs_sun = parameters(sky_type).sun_relative
     if needs_sun and sun is None:

@@ -30,6 +30,9 @@ def split_sky(sky: Sky, elements: int | None = None, epsilon: float | None = Non
         raise InputError("give either elements or epsilon, not both", sky.source)
     if elements is not None and (isinstance(elements, bool) or int(elements) != elements or elements < 1):
         raise InputError(f"the number of sky elements must be an integer >= 1, got {elements!r}", sky.source)
+    if elements is not None and elements > defaults.MAX_SKY_ELEMENTS:
+        raise InputError(f"the number of sky elements must be at most {defaults.MAX_SKY_ELEMENTS:,} (the cap an "
+                         f"epsilon has), got {elements!r}", sky.source)
     if epsilon is not None and not (math.isfinite(epsilon) and epsilon > 0.0):
         raise InputError(f"epsilon must be a positive number (cd/m^2 sr), got {epsilon!r}", sky.source)
 

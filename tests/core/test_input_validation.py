@@ -130,3 +130,42 @@ def test_resolution_past_gl_limit_fails_before_the_database_is_made(tmp_path, gl
     with pytest.raises(InputError, match=rf"'resolution' {side}x2 is past this OpenGL's largest frame"):
         preprocess(scene, path, tmp_path / "p.db")
     assert list(tmp_path.iterdir()) == []
+
+
+SKY = """[sky]
+type = 12
+horizontal_illuminance = {lux}
+
+[sun]
+altitude = 40.0
+azimuth = 150.0
+direct_normal_illuminance = {dni}
+{sampling}"""
+
+
+@pytest.mark.parametrize("lux, dni, sampling, message", [
+    (1e300, 0.0, "", r"sky\.toml:3: \[sky\] horizontal_illuminance must be at most 1e\+06 \(lux\)"),
+    (20000.0, 1e300, "", r"sky\.toml:8: \[sun\] direct_normal_illuminance must be within \[0, 1e\+06\]"),
+    (20000.0, 0.0, "\n[sampling]\nelements = 10000000\n",
+     r"sky\.toml:11: \[sampling\] elements must be at most 200,000 \(the cap an epsilon has\)"),
+])
+def test_sky_past_daylight_or_element_cap_is_refused_at_its_key(tmp_path, lux, dni, sampling, message):
+    from skypoint.sky import load_sky
+
+    (tmp_path / "sky.toml").write_text(SKY.format(lux=lux, dni=dni, sampling=sampling))
+    with pytest.raises(InputError, match=message):
+        load_sky(tmp_path / "sky.toml")
+
+
+def test_split_caps_elements_like_epsilon(tmp_path):
+    from skypoint.sky import load_sky, split_sky
+
+    (tmp_path / "sky.toml").write_text(SKY.format(lux=20000.0, dni=0.0, sampling=""))
+    with pytest.raises(InputError, match="must be at most 200,000"):
+        split_sky(load_sky(tmp_path / "sky.toml"), elements=10_000_000)
+
+
+def test_scene_in_another_unit_is_refused_with_its_file(tmp_path):
+    (tmp_path / "big.obj").write_text("v 0 0 0\nv 1e30 0 0\nv 0 1e30 0\nf 1 2 3\n")
+    with pytest.raises(InputError, match=r"big\.obj: vertices lie up to 1e\+30 m from the origin, past 1e\+07 m"):
+        load_scene(tmp_path / "big.obj")
