@@ -2,11 +2,26 @@
 render): one definition, so their names, checks and help stay the same."""
 from __future__ import annotations
 
+import math
 from typing import Callable
 
 import click
 
 from skypoint import defaults
+
+#: Widest --exposure shift (stops): 2^30 = 1e9, past the whole range of daylight (the sun's disc
+#: is 1.6e9 cd/m^2); 2^stops stays far from float overflow.
+MAX_EXPOSURE_STOPS = 30.0
+
+
+def check_exposure(ctx: click.Context, param: click.Parameter, value: float | None) -> float | None:
+    """click callback: --exposure finite and within +-MAX_EXPOSURE_STOPS, else InputError."""
+    from skypoint.errors import InputError
+
+    if value is not None and not (math.isfinite(value) and abs(value) <= MAX_EXPOSURE_STOPS):
+        raise InputError(f"must be a finite number of stops from {-MAX_EXPOSURE_STOPS:g} to "
+                         f"{MAX_EXPOSURE_STOPS:g}, got {value}", "--exposure")
+    return value
 
 LIGHT_OPTIONS = (
     click.option("--backend", type=click.Choice(["auto", "gpu", "raycast"]), default="auto", show_default=True,

@@ -29,6 +29,10 @@ def read_ply(path: Path) -> Scene:
     t = np.asarray(mesh.triangles, np.int64)
     if t.size == 0:
         raise InputError("no triangles could be read (is it a mesh PLY?)", path)
+    if t.min() < 0 or t.max() >= len(v):
+        face = int(np.flatnonzero((t < 0).any(axis=1) | (t >= len(v)).any(axis=1))[0])
+        bad = int(t[face][(t[face] < 0) | (t[face] >= len(v))][0])
+        raise InputError(f"face {face} (counting from 0) has vertex index {bad}, past the {len(v)} vertices (0..{len(v) - 1})", path)
     if mesh.has_vertex_colors():
         albedo = srgb_to_linear(np.asarray(mesh.vertex_colors)[t].mean(axis=1)).astype(np.float32)
     else:

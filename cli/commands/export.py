@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import click
 
-from skypoint.cli.options import POINT_METHOD_OPTION
+from skypoint.cli.options import POINT_METHOD_OPTION, check_exposure
 
 
 @click.command(name="export")
@@ -11,7 +11,7 @@ from skypoint.cli.options import POINT_METHOD_OPTION
 @click.option("--out", "out", required=True, type=click.Path(), help="OUT.mp4, or a folder for png/exr frames.")
 @click.option("--format", "fmt", default=None, help="mp4, png or exr (default: mp4 for *.mp4, else png).")
 @click.option("--frames", "frames", default=None, help="A:B (A included, B excluded) or K: render only these.")
-@click.option("--exposure", "stops", default=0.0, show_default=True, type=float,
+@click.option("--exposure", "stops", default=0.0, show_default=True, type=float, callback=check_exposure,
               help="Exposure change in stops from the path's automatic exposure.")
 @click.option("--colouring", default=None, help="Which colouring of the database (default: the latest).")
 @POINT_METHOD_OPTION

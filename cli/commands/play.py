@@ -5,13 +5,13 @@ import json
 
 import click
 
-from skypoint.cli.options import POINT_METHOD_OPTION
+from skypoint.cli.options import POINT_METHOD_OPTION, check_exposure
 
 
 @click.command(name="play")
 @click.argument("db", type=click.Path(dir_okay=False))
 @click.option("--benchmark", is_flag=True, help='Render the path offscreen as fast as possible; print JSON {"fps", "points"}.')
-@click.option("--exposure", "stops", default=0.0, show_default=True, type=float,
+@click.option("--exposure", "stops", default=0.0, show_default=True, type=float, callback=check_exposure,
               help="Exposure change in stops from the path's automatic exposure.")
 @click.option("--colouring", default=None, help="Which colouring of the database (default: the latest).")
 @POINT_METHOD_OPTION

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from skypoint.cli.options import light_options
+from skypoint.cli.options import check_exposure, light_options
 
 EXTENSIONS = (".png", ".exr")
 
@@ -25,7 +25,8 @@ EXTENSIONS = (".png", ".exr")
 @click.option("--regions", type=click.IntRange(min=1), default=2, show_default=True, help="Adaptive shadow-map regions, near to far (gpu).")
 @click.option("--samples", type=click.IntRange(1, 16), default=1, show_default=True,
               help="Visibility samples per (pixel, element); more give smoother skylight (false-colour studies).")
-@click.option("--exposure", type=float, default=0.0, show_default=True, help="Exposure shift in stops (PNG).")
+@click.option("--exposure", type=float, default=0.0, show_default=True, callback=check_exposure,
+              help="Exposure shift in stops (PNG).")
 @click.option("--falsecolour", is_flag=True, help="PNG: illuminance in false colour with a lux legend.")
 @click.option("--scale", type=click.FloatRange(min=0.0, min_open=True), default=None, help="False colour: lux at the top of the scale.")
 @click.option("--log", "log_decades", type=click.FloatRange(min=0.0), default=0.0, help="False colour: log scale over this many decades.")

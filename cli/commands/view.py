@@ -13,6 +13,8 @@ import click
 @click.option("--colouring", default=None, help="Which colouring of the database (default: the latest).")
 def command(db: str, by: str, screenshot: str | None, colouring: str | None) -> None:
     """Show the stored points coloured by one field, with a scalar bar and the camera path."""
-    from skypoint.render.view import load_view_data, show
+    from skypoint.render.view import check_display, load_view_data, show
 
+    if screenshot is None:
+        check_display()  # before the database is read
     show(load_view_data(db, by, colouring), by, screenshot)

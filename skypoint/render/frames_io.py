@@ -146,9 +146,15 @@ class SequenceWriter:
 
 
 def check_format(fmt: str, out: str | Path) -> str:
-    """The writer name for --format (or the output's extension when None)."""
+    """The writer name for --format, or, when None, for the output: mp4 for
+    *.mp4, png for a folder (no extension, or an existing folder). Any other
+    extension without --format is an InputError listing the known ones."""
     if fmt is None:
-        fmt = "mp4" if str(out).lower().endswith(".mp4") else "png"
+        suffix = Path(out).suffix.lower()
+        if suffix not in ("", ".mp4") and not Path(out).is_dir():
+            raise InputError(f"unknown output extension '{Path(out).suffix}'; known: .mp4 (a video), or a folder "
+                             "name without one for png/exr frames (or give --format png|exr)", out)
+        fmt = "mp4" if suffix == ".mp4" else "png"
     fmt = fmt.lower()
     if fmt not in FORMATS:
         raise InputError(f"unknown format '{fmt}'; valid: {', '.join(FORMATS)}", out)

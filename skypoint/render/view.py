@@ -36,11 +36,13 @@ def load_view_data(db_path: str | Path, by: str, colouring: str | None = None) -
 def show(data: dict[str, np.ndarray], by: str, screenshot: str | Path | None = None,
          window_size: tuple[int, int] = (1024, 768), point_size: float = 2.0) -> None:
     """Draw the points and the path; save `screenshot` offscreen, or open a window."""
+    off = screenshot is not None
+    if not off:
+        check_display()
     import pyvista as pv
 
     from skypoint.errors import OutputError
 
-    off = screenshot is not None
     plotter = pv.Plotter(off_screen=off, window_size=list(window_size))
     cloud = pv.PolyData(np.asarray(data["position"], np.float64))
     cloud[by] = data["values"]
@@ -65,3 +67,17 @@ def show(data: dict[str, np.ndarray], by: str, screenshot: str | Path | None = N
             plotter.close()
     else:
         plotter.show()
+
+
+def check_display() -> None:
+    """GLUnavailableError when a window cannot open: on Linux and other X11/Wayland
+    systems, neither DISPLAY nor WAYLAND_DISPLAY is set."""
+    import os
+    import sys
+
+    from skypoint.errors import GLUnavailableError
+
+    if sys.platform in ("win32", "darwin") or os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+        return
+    raise GLUnavailableError("no display to open a window on (DISPLAY is not set); use --screenshot OUT.png "
+                             "to render offscreen")
