@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from skypoint.camera_path import CameraPath, make_path
+from skypoint.camera_path import MAX_FAR_OVER_NEAR, CameraPath, make_path
 from skypoint.errors import InputError
 from skypoint.scene import Scene, make_scene
 
@@ -194,7 +194,8 @@ def street_path(buildings: Scene, terrain: Scene | None = None, frames: int = 30
                 near: float = 0.3, far: float | None = None) -> StreetPath:
     """A StreetPath of `frames` frames along street_route through `buildings`
     (standing on `terrain`, else on the model's own ground or its lowest
-    point); far defaults to the diagonal of the terrain, else of the model."""
+    point); far defaults to the diagonal of the terrain, else of the model
+    (at most camera_path.MAX_FAR_OVER_NEAR * near)."""
     from scipy.ndimage import gaussian_filter1d
 
     if frames < 2:
@@ -214,7 +215,7 @@ def street_path(buildings: Scene, terrain: Scene | None = None, frames: int = 30
     targets = np.column_stack([tgt_xy, z])
     if far is None:
         lo, hi = (buildings if terrain is None else terrain).bounds
-        far = float(np.linalg.norm(hi - lo))
+        far = min(float(np.linalg.norm(hi - lo)), MAX_FAR_OVER_NEAR * near)  # what a path file may hold
     # the route's cells: on most of them, is there ground in the model?
     cx = np.clip(np.round((route[:, 0] - plan.gx[0, 0]) / CELL).astype(int), 0, plan.gx.shape[1] - 1)
     cy = np.clip(np.round((route[:, 1] - plan.gy[0, 0]) / CELL).astype(int), 0, plan.gy.shape[0] - 1)

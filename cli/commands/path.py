@@ -18,7 +18,7 @@ import click
 @click.option("--frames", type=click.IntRange(min=2), default=150, show_default=True, help="Frames of the path.")
 @click.option("--resolution", type=(click.IntRange(min=1), click.IntRange(min=1)), default=(640, 360),
               show_default=True, help="Image width and height (px).")
-@click.option("--fov", "fov_y", type=click.FloatRange(1.0, 170.0), default=60.0, show_default=True,
+@click.option("--fov", "fov_y", type=click.FloatRange(1.0, 150.0), default=60.0, show_default=True,
               help="Vertical field of view (degrees).")
 @click.option("--fps", type=click.FloatRange(min=0.0, min_open=True), default=30.0, show_default=True,
               help="Frames per second of playback and export.")
