@@ -1,407 +1,290 @@
-"""One home for tolerances and defaults (STYLE: trimesh keeps them in one
-documented place). Each value says where it comes from; tests import them."""
+"""The tunable defaults, one frozen dataclass per stage and one instance of
+each (``defaults.LOD.pool_window``). Every field gives its unit and where the
+value comes from; the measurements behind a choice are in bench/results/.
+Physical and standard constants are in skypoint.constants, test bounds in
+tests/tolerances.py. Compiled code that needs a value at compile time binds it
+to a module global (``BLOCK = defaults.RAYCAST.stratum_block_points``)."""
 from __future__ import annotations
 
-#: Albedo of a triangle whose material gives none: a mid grey, close to the
-#: 0.2-0.3 of weathered concrete and asphalt used in daylighting studies.
-DEFAULT_ALBEDO: tuple[float, float, float] = (0.35, 0.35, 0.35)
+from dataclasses import dataclass
 
-#: The point renderer's methods (skypoint.render.points): auto, the choice
-#: of play and export, picks cpu on software GL (llvmpipe, where the compiled
-#: loops beat the compute shader on the same cores) and compute on a GPU.
-POINT_METHODS: tuple[str, ...] = ("auto", "compute", "cpu", "points")
-
-#: Triangles with area below this (m^2) are degenerate and dropped on load:
-#: 1e-10 m^2 is far under the 1 mm vertex grid of the city models (1e-6 m^2).
-DEGENERATE_AREA_M2: float = 1e-10
-
-#: Vertices this far from the origin (m) are warned of on load: float32, the
-#: GL passes' and the database's positions, steps 1/128 m there (7.8 mm,
-#: a tenth of a pixel at 20 m at the paper's 512 px over 60 degrees) and
-#: twice that at each doubling; 3 cm at projected coordinates of 4e5 m.
-#: The bundled cities are moved near the origin for this.
-FAR_FROM_ORIGIN_M: float = 65536.0
-
-#: Number of sky elements the paper used in its experiments (section 5).
-PAPER_ELEMENTS: int = 471
-
-#: Resolution and frame count of the paper's animation experiment.
-PAPER_RESOLUTION: tuple[int, int] = (512, 512)
-PAPER_FRAMES: int = 30
-
-#: Luminous efficacy Radiance uses to read radiance as luminance (lm/W).
-RADIANCE_EFFICACY: float = 179.0
-
-#: Solid angle of the sun's disk (sr): radius 0.2666 deg (mean), pi*r^2.
-SUN_SOLID_ANGLE_SR: float = 6.8e-5
-
-# --- sky (issue 3) -----------------------------------------------------------
-
-#: Gauss-Legendre nodes per axis inside each sky cell (in cos Z and azimuth).
-#: The CIE luminance is smooth inside a cell except at the sun's cusp; 6x6 nodes
-#: integrate a cell of the 471-element split to ~1e-7 relative (tests check 1e-3).
-SKY_CELL_GAUSS_NODES: int = 6
-
-#: Gauss-Legendre nodes per axis for the whole-hemisphere sky integral (four
-#: blocks meeting at the sun, so the circumsolar cusp sits on block corners).
-SKY_HEMISPHERE_GAUSS_NODES: int = 96
-
-#: Most elements an epsilon may ask for: 200k directional lights is far past
-#: any shadow-map budget; a smaller epsilon is almost surely a typo.
-MAX_SKY_ELEMENTS: int = 200_000
-
-#: Delta T = TT - UT (s) when a sky file gives none: IERS value for 2024-2026
-#: is 69.1-69.3 s; 1 s of error moves the sun by 0.004 deg.
-DEFAULT_DELTA_T_S: float = 69.2
-
-#: Standard atmosphere for solar refraction when the sky file gives none (SPA).
-DEFAULT_PRESSURE_MBAR: float = 1013.25
-DEFAULT_TEMPERATURE_C: float = 12.0
-
-#: Solar position accuracy required by issue 3 against published reference
-#: values (NREL SPA claims +-0.0003 deg; NOAA's spreadsheet ~0.0167 deg).
-SOLAR_POSITION_TOL_DEG: float = 0.02
-
-#: Sum of L*cos(Z)*dw over ~471 elements vs a fine quadrature (issue 3).
-SKY_ELEMENT_INTEGRAL_REL_TOL: float = 1e-3
-
-#: Radiance rtrace vs skypoint, unobstructed horizontal point. Sky: -ad 8192
-#: stratified hemisphere samples; plain Monte Carlo would have ~1/sqrt(8192)
-#: = 1.1 % noise, stratification lowers it, the clear sky's circumsolar peak
-#: raises it, so 2 %. Sun: one deterministic source ray, only the disk's
-#: solid-angle and cosine rounding remain, so 1 %.
-RADIANCE_SKY_REL_TOL: float = 0.02
-RADIANCE_SUN_REL_TOL: float = 0.01
-
-#: Default chromaticity (correlated colour temperature, K, CIE daylight locus)
-#: of the sky by CIE type group: overcast skies are near D65, clear blue skies
-#: 10 000-25 000 K (Henderson, "Daylight and its spectrum"); uniform is neutral.
-SKY_CCT_OVERCAST_K: float = 7000.0
-SKY_CCT_INTERMEDIATE_K: float = 9000.0
-SKY_CCT_CLEAR_K: float = 12000.0
-SKY_CCT_UNIFORM_K: float = 6504.0
-
-#: Direct sunlight CCT (K, Planckian locus) at the horizon and high in the sky,
-#: and the altitude scale (deg) of the change: ~2000 K at sunrise rising to
-#: ~5800 K above ~40 deg, the shape of measured beam CCTs.
-SUN_CCT_HORIZON_K: float = 2000.0
-SUN_CCT_HIGH_K: float = 5800.0
-SUN_CCT_ALTITUDE_SCALE_DEG: float = 12.0
-
-# --- point renderer (issue 6) ------------------------------------------------
-
-#: Points whose view depth is within this fraction of a pixel's nearest depth
-#: are averaged into it (Schuetz et al. 2021 use ~1 %): it blends the points of
-#: one surface (anti-aliasing) but not a wall and what lies 1 % behind it.
-POINT_DEPTH_TOLERANCE: float = 0.01
-
-#: Points without normals are squares of side round(SPLAT_SCALE * sqrt(footprint)
-#: * focal_px / depth): a point acquired at pixel spacing has
-#: sqrt(footprint)*focal/depth >= 1 on its own frame, so 1.0 gives 1-px splats
-#: there and grows them as the viewer approaches (points with normals are
-#: surfels, see shaders/points_splat.glsl).
-SPLAT_SCALE: float = 1.0
-
-#: Largest reach (px) of a splat from its centre (the rasteriser's cost grows
-#: with its square); the database's coverage test uses the same 8
-#: (COVER_MAX_SPLAT_PX); off the path, nearer surfels are cut and may leave holes.
-MAX_SPLAT_PX: int = 8
-
-#: An empty pixel with at least this many of its 8 neighbours covered is a
-#: crack and takes their average: a pixel beside a straight silhouette has
-#: at most 3 covered neighbours (5 at a concave corner), a 1-2 px crack 6-8.
-HOLE_FILL_NEIGHBOURS: int = 5
-
-#: Points per culling chunk of the point renderer (consecutive in Morton
-#: order): on the boxes path a quarter of the points in 4096-point chunks that
-#: pass the frustum test lie outside it (60 % on the last frames), and a
-#: smaller chunk's LOD follows its distance more closely; ~700 chunks for 720k
-#: points keep the CPU's per-frame culling under a millisecond.
-POINT_CHUNK: int = 1024
-
-#: A pixel shows the nearest depth bucket's point centred nearest the pixel
-#: centre; buckets keep this many float mantissa bits of the view depth, so
-#: they are 2^-7 = 0.4-0.8 % of the depth wide (Schuetz et al. 2021 average
-#: within ~1 %): points of one surface, hit by a pixel ray 1/2 px off at up
-#: to 75 degrees incidence (depth change < 0.5 % at 512 px, 60 deg fov),
-#: mostly share a bucket (across a bucket edge the nearer point wins), a
-#: wall 1 % in front of another does not.
-POINT_DEPTH_KEY_MANTISSA_BITS: int = 7
-
-#: A surfel whose bounding sphere projects under this radius (px) covers at
-#: most the pixel its centre is in, and is drawn as that one pixel without
-#: the ellipse test (the fast path). On the boxes database's path that is
-#: 9 % of the points drawn: 71 % are medium splats (a box of <= 4x4 px),
-#: 4 % large and 16 % skipped (off screen or facing away).
-POINT_FAST_SPLAT_PX: float = 0.5
-
-#: The single-pass key (shaders/points_key.glsl) lengthens a point's depth by
-#: up to this fraction with its distance from the pixel centre, so on one
-#: surface the point centred nearest the pixel wins and a surface more than
-#: this much nearer always does: the width of the two-pass key's depth
-#: buckets (0.4-0.8 %); 0.3 px off costs 0.3 %, above the ~0.17 % depth step.
-POINT_KEY_DIST_BIAS: float = 0.008
-
-#: Width (px) of the lat-long sky map sampled for pixels without points; the
-#: CIE clear sky changes by < 4 % per 0.35-deg texel, so bilinear lookup stays
-#: far under 1/255 of the direct evaluation.
-SKY_MAP_WIDTH: int = 1024
-
-#: Fidelity of an exported frame against a direct render (issue 6): mean
-#: absolute 8-bit difference after the common tone map, and share of pixels
-#: where the mesh is but no point was drawn.
-EXPORT_MEAN_ABS_TOL_8BIT: float = 2.0
-EXPORT_HOLE_FRACTION_TOL: float = 0.005
-
-#: What the point renderer reaches today against the ID-buffer reference on the
-#: townscape's acquisition frames (measured 2.65 at 200x120; 2.1 on a real
-#: 400x240 database): above EXPORT_MEAN_ABS_TOL_8BIT because surfels of near
-#: objects overhang their silhouettes. A regression bound, not the target.
-POINT_FRAME_MEAN_ABS_REGRESSION_8BIT: float = 3.0
-#: The same for frames drawing points acquired far back along the path at a
-#: low resolution (tests/test_export.py: the townscape's first 24 frames,
-#: every 4th, at 160x96; frames 3 and 5): 6.1 and 4.5. The street's points,
-#: acquired at grazing angles 100 m back, smeared the shadow edges across it
-#: while their surfels were many pixels long along the street (7.9-9.1 then);
-#: SURFEL_MAX_ELONGATION keeps them within 2:1. A regression bound, not the
-#: target.
-EXPORT_LATER_FRAME_REGRESSION_8BIT: float = 7.5
-
-# --- point database (issue 5) ----------------------------------------------
-
-#: zlib level for point columns: level 1 is ~3x faster than 6 and within ~10 %
-#: of its size on shuffled float columns (measured on the boxes sample).
-DB_COMPRESS_LEVEL: int = 1
-
-#: A column is stored compressed only if that saves at least this fraction:
-#: below it, decompression time buys too little disk.
-DB_COMPRESS_MIN_SAVING: float = 0.05
-
-#: Coverage rule (paper §4.1, "already in the database"): a stored point is a
-#: surfel (the ellipse through its acquisition pixel's corners, coverage.py)
-#: and covers a pixel whose ray meets it within z * COVER_DEPTH_REL of the
-#: mesh eye depth z there. 0.5 % is ~4x the 24-bit depth buffer's error at
-#: 5 km with a 0.5 m near plane (z/near * 2^-24 = 6e-4).
-COVER_DEPTH_REL: float = 0.005
-
-#: A stored point also covers only if it faces the camera: cos(normal, to-eye)
-#: >= this. Slightly negative so octahedral rounding (~1e-4) of a grazing
-#: normal does not uncover it; a point on the far side of a wall has ~ -cos.
-COVER_MIN_FACING_COS: float = -0.02
-
-#: Pixels whose view ray meets its triangle at |cos| below this are grazing:
-#: their footprint d^2 * omega / |cos| is clamped here (1/0.01 = 100 pixels
-#: stretched along the surface is already far past any splat size).
-FOOTPRINT_MIN_COS: float = 0.01
-
-#: A point's surfel is the ellipse through its acquisition pixel's corners,
-#: 1/cos longer along the acquisition ray's trace on the surface; its long
-#: semi-axis is kept within this many times its short one. A grazing street's
-#: point would otherwise stretch over many pixels of the view that comes
-#: nearer and smear its one colour (a shadow's edge) along the street; capped,
-#: the acquisition (the same rule: shaders/coverage.glsl, db/coverage.py)
-#: leaves the rest of that strip uncovered and takes new points there where
-#: a later frame sees it larger. `python bench/fidelity.py --max-splat-px 8`
-#: (townscape, 72 frames at 400x240; mean 8-bit difference from direct
-#: renders over frames 0-70): uncapped (100 = 1 / FOOTPRINT_MIN_COS) 683k
-#: points, 2.67/255; 4: 563k, 1.98; 2: 606k, 1.75; 1.5: 702k, 1.85; 1 (discs):
-#: 942k, 1.82. With --max-splat-px 2: uncapped 1.02M, 1.87; 2: 1.07M, 1.53.
-#: (Measured before point LOD counted a point's area as its surfel's; after
-#: it, 2 gives 1.77 and, with --max-splat-px 2, 1.55.)
-#: Recorded in the database (meta surfel_max_elongation); one made before
-#: it was: SURFEL_LEGACY_ELONGATION.
-SURFEL_MAX_ELONGATION: float = 2.0
-SURFEL_LEGACY_ELONGATION: float = 1.0 / FOOTPRINT_MIN_COS
-
-#: Points coloured per call of the illuminance engine (the issue's 256k): keeps
-#: memory bounded (~0.5 KB per point with 471 elements of LOD scratch) and lets
-#: one shadow-map set serve many small per-frame chunks.
-COLOUR_BATCH_POINTS: int = 262_144
-
-#: Nearest-distance search (nearest.py): consecutive path segments per
-#: bounding-sphere group (32 segments of a 300-frame street path are ~60 m;
-#: measured with the numpy search it replaced, on a 600 m path with points up
-#: to ~150 m off it: 8 -> 250 ms, 16 -> 165, 32 -> 135 per 100k points, all
-#: segments 270).
-NEAREST_GROUP_SEGMENTS: int = 32
-
-# --- illuminance at points (issue 4) ----------------------------------------
-
-#: Ray origins move this far (m) along the normal before a visibility ray is
-#: cast: ~8 float32 ulps at 2 km from the origin (ulp 1.2e-4 m), so Embree
-#: never re-hits the point's own surface, yet far under any wall thickness
-#: or gap in the city models (vertices on a 1 mm grid, walls >= 0.1 m apart).
-RAY_ORIGIN_OFFSET_M: float = 1e-3
-
-#: Jittered directions tabulated per sky element (a 4 x 4 stratified grid in
-#: cos Z and azimuth); each (point, element) pair takes one by a per-point
-#: hash, so visibility is sampled over the element's area, not only its
-#: centre (one direction gives +-20 % in narrow openings at ~500 elements).
-ELEMENT_STRATA: int = 16
-
-#: Points per internal chunk of the engine: 32768 points x 471 elements of
-#: float32 scratch is ~62 MB per array (<= 15M rays a chunk). Larger chunks
-#: mean fewer compiled-loop launches and numpy passes per point: the boxes
-#: colouring of `python bench/preprocess.py` took 13.9 s with 8192 and 9.9 s
-#: with 32768. Larger still would double the scratch (and the open3d
-#: fallback's ray buffer, 24 B a ray) for little more.
-ENGINE_CHUNK_POINTS: int = 32768
-
-#: Default pixel solid angle (sr) behind alpha = 1/Omega_pixel of the LOD rule:
-#: the paper's 512 px high view at a 60 deg vertical field of view,
-#: (2 tan(30 deg) / 512)^2.
-LOD_PIXEL_SOLID_ANGLE_SR: float = (2.0 * 0.5773502691896258 / 512.0) ** 2
-
-#: Default mu as a fraction of the exposure white (the lux of an unshadowed
-#: white horizontal surface, sky + sun, which tonemap maps to 0.8): a
-#: residual of white/204 lux over one pixel is one 8-bit step of linear
-#: display value (0.8 / 204 = 1/255). Measured on the boxes sample (street
-#: points, 1-pixel footprints): white/204 gives 1.5 % mean sky error (the
-#: dropped near-horizon elements are mostly hidden in streets, which the
-#: scaled ambient only partly captures), white/408 0.9 %, white/816 0.6 %;
-#: so a quarter of an 8-bit step, well under 1/255 in the image.
-LOD_MU_WHITE_FRACTION: float = 1.0 / 816.0
-
-#: Shadow-map tile size (texels) per sky element and per region, and for the
-#: sun (sharper: the sun's shadow edge is the one a viewer sees).
-SHADOW_TILE_TEXELS: int = 256
-SUN_TILE_TEXELS: int = 2048
-
-#: Depth atlas side (texels): 16 x 16 tiles of 256^2 per pass (4096^2 float
-#: depth is 64 MB, within any GL 4.3 driver's texture limit of >= 16384).
-SHADOW_ATLAS_TEXELS: int = 4096
-
-#: Spatial grid regions (paper §3.2) split until a region holds at most this
-#: many points or is this small (m): with 256 texels a 24 m region gives
-#: ~10 cm texels on the ground for high elements (more for grazing light).
-REGION_MAX_POINTS: int = 65_536
-REGION_MIN_SIZE_M: float = 24.0
-
-#: Shadow-map bias in texels: the receiver moves NORMAL_OFFSET * sin(incidence)
-#: texels along its normal and the depth test allows SLOPE texels *
-#: tan(incidence) more. Measured on a 10 m canyon with 0.3 m texels: offset 0
-#: leaves 0.1 % acne on flat ground, 0.25 none, and each further 0.25 texel
-#: lifts floor points into ~0.7 % more sky; so 0.25. A receiver more than ~2
-#: texels behind a thin wall stays shadowed.
-SHADOW_NORMAL_OFFSET_TEXELS: float = 0.25
-SHADOW_SLOPE_BIAS_TEXELS: float = 1.0
-SHADOW_CONSTANT_BIAS_M: float = 2e-3
-
-#: Triangle buckets for per-map culling: the scene's triangles sorted into a
-#: grid of about this many cells in plan, each cell one contiguous index range.
-SHADOW_BUCKETS: int = 1024
-
-#: Tolerances of the illuminance tests, from physics: the analytic canyon
-#: view factor is exact for an infinite canyon, the finite one is made long
-#: enough that its own error is < 0.1 %, so 1 % is the sampling budget.
-ILLUMINANCE_ANALYTIC_REL_TOL: float = 0.01
-
-#: The aureole round the sun where the adaptive sky split uses a threshold
-#: SKY_CIRCUMSOLAR_TIGHTENING times smaller than epsilon. The CIE indicatrix
-#: exp(d*chi), d = -3, drops by half every 13 deg and has a cusp at the sun: the
-#: paper (§3.1) samples finely there "because the luminance changes rapidly",
-#: which an energy threshold alone does not do when the horizon is as bright.
-SKY_CIRCUMSOLAR_DEG: float = 10.0
-SKY_CIRCUMSOLAR_TIGHTENING: float = 4.0
-
-#: Largest splat half-size (pixels) the coverage test draws for one stored
-#: point; a surfel projecting larger (the camera came within a few pixel
-#: footprints of it) covers only this much and new points fill the rest.
-COVER_MAX_SPLAT_PX: int = 8
-
-#: Fewest elements LOD keeps at a point (the brightest): the ambient residual
-#: is scaled by the visible fraction of the kept elements, which needs some;
-#: with none kept a far point in a shaded street got its whole unshadowed sky
-#: (2 % mean error on the boxes sample), with 16 the error is under 1 %.
-LOD_MIN_ELEMENTS: int = 16
-
-#: Grid regions are also split while wider than REGION_MAX_SIZE_M unless they
-#: hold fewer than REGION_MIN_POINTS: 64 m over 256 texels is 25 cm texels
-#: for high elements, while sparse far points share one coarse map.
-REGION_MAX_SIZE_M: float = 64.0
-REGION_MIN_POINTS: int = 2048
-
-#: Default mu with the sampled residual (the raycast default), as a fraction
-#: of the exposure white (see LOD_MU_WHITE_FRACTION). The sampled residual is
-#: unbiased, so mu bounds the light that is sampled rather than the error.
-#: Measured, LOD on vs off, mean |dE|/E of sky lux: the sparse 1700-point
-#: boxes test set 0.26 % at white/16, 0.40 % at white/4, 0.57 % at white/2,
-#: 0.89 % at white; dense bench points (boxes, 300k triangles, 40k points)
-#: 0.38 % at white/8 (1.23x fewer rays), 0.79 % at white/2 (1.53x). For scale:
-#: LOD off itself, one jittered ray per element, is 1.6 % from a converged
-#: 16-ray reference. white/4 keeps the test set at 0.4 %.
-LOD_MU_SAMPLED_WHITE_FRACTION: float = 1.0 / 4.0
+from skypoint.constants import D65_CCT_K, PAPER_ELEMENTS
 
 
-#: The pooled LOD residual (skypoint/light/pooled.py): the dropped elements are
-#: sampled LOD_POOL_SPARSITY times more sparsely than the sampled residual's
-#: (each sampled ray carrying that many times the threshold), and a point's
-#: residual visible fraction is pooled over LOD_POOL_WINDOW points of its
-#: plane orientation, in Morton order, within LOD_POOL_REACH_M.
-#: `python bench/illuminance.py` (boxes, 619k points, every point keeping its
-#: 16 brightest elements), mean |dE|/E of sky lux from a converged 16-ray
-#: reference, where LOD off is 1.57 %: a 129-point window within 0.5 m gave
-#: 0.97 / 1.14 / 1.29 % at sparsity 1 / 2 / 3 (2.3x / 3.3x / 3.8x faster than
-#: LOD off); 257 points within 1 m, 1.05 % at sparsity 2 in the same time;
-#: 513 points, 1.01 % but 10 % slower; reach 2 m, 1.22 % (the shadows change).
-#: With the starts spread along the window (pooled.window_starts) and the
-#: biweight (mean |dE|/E from a 16-ray reference; boxes: bench/illuminance.py's
-#: 619k points, 40k scored; townscape: its 683k database points, 100k
-#: scored; LOD off 1.57 / 3.61 %;
-#: the boxes times of one scratch run, LOD off ~13 s there): sparsity 2,
-#: 257 points within 1 m 0.80 / 2.92 % (hash starts 0.91 / 3.08 %);
-#: 2, 513 within 1.5 m 0.75 / 2.86 %; 3, 513 within 1.5 m 0.83 / 3.01 % in
-#: ~15 % less time; 4, 513 within 1.5 m 0.90 / 3.09 %; 3, 385 within
-#: 1.25 m 0.85 / 3.07 %. Sparsity 3 with 513 points within 1.5 m: both more
-#: accurate and faster than the hash starts at 2.
-LOD_POOL_SPARSITY: float = 3.0
-LOD_POOL_WINDOW: int = 513
-LOD_POOL_REACH_M: float = 1.5
-#: Default mu of the pooled residual, a fraction of the exposure white so
-#: large that every point keeps only its LOD_POOL_MIN_ELEMENTS brightest
-#: elements (with more kept, bench/lod_estimators.py found the pooled estimate
-#: no better).
-LOD_MU_POOLED_WHITE_FRACTION: float = 1e6
-#: The pooled residual's LOD_MIN_ELEMENTS: a kept element's one jittered ray
-#: is noisier than the pooled estimate, so keeping fewer is both faster and
-#: nearer the reference (boxes, sparsity 2, 257 points within 1 m: 16 kept,
-#: 1.05 % from the converged reference; 8, 0.97 %; 4, 0.89 % and ~25 %
-#: faster; farther from LOD off, 1.49 -> 1.70 %, whose noise it no longer
-#: shares for the kept ones). With the biweight window and the dark points
-#: sampled at the point (all database points, 16-ray reference on every
-#: point, scratch runs): 4 kept, boxes 0.72 % in 3.64 s, townscape 3.31 % in
-#: 3.21 s; 2 kept, 0.71 % in 3.25 s and 3.19 % in 3.06 s; 1 kept, 0.75 % in
-#: 3.09 s and 3.23 % in 2.96 s (LOD off 11.5 s and 9.4 s there). The
-#: threshold is the last kept element's E_i, so fewer kept also samples the
-#: rest more sparsely. At least 1: the threshold sets the sampling rate.
-LOD_POOL_MIN_ELEMENTS: int = 2
-#: A point whose window's weight (the biweight, pooled.window_sums) is under this many
-#: points at its own position (itself included) is cast again with the
-#: sampled residual (LOD_MIN_ELEMENTS kept, at its default mu): pooling a
-#: handful of points is noisier than sampling at the point (a sparse
-#: database, a lone sensor, a point in a shade its neighbours are not in;
-#: `python bench/lod_pooled.py` scores it).
-LOD_POOL_MIN_NEIGHBOURS: float = 4.0
-#: With LOD_POOL_KERNEL the pooled residual weighs a neighbour r m away by (1 - r^2 / R^2)^2,
-#: R = LOD_POOL_REACH_M (the biweight, half at 0.54 R): the dimmer sky's
-#: visibility changes over the distance to the occluders, and near a wall
-#: base or in a gap that is well under a metre. Chosen from scratch runs,
-#: with a Gaussian exp(-r^2 / (2 s^2)) cut at R, on the database points of both samples
-#: (20k-point 16-ray reference, mean |dE|/E; unweighted with 8 neighbours:
-#: boxes 0.77 %, townscape 4.90 %, 1.8 / 2.2 % of points cast again):
-#: s = 0.5 m 0.72 / 4.55 %, 0.35 m 0.73 / 4.21 % (2.9 / 3.2 % cast again),
-#: 0.25 m 0.77 / 3.97 % (4.8 / 5.8 %); LOD off there 1.41 / 3.58 %.
-#: On all points of each (a 16-ray reference for every point; the 20k
-#: subsets' means spread 4.1-6.9 % on the townscape, whose mean the
-#: 0.2 % of points with under 1 % of their open sky dominate), with the
-#: points whose own residual rays all missed the sky cast again (0.4 % of
-#: the townscape's): unweighted 0.76 / 3.30 %, s = 0.5 m 0.72 / 3.27 %
-#: (1.6 / 1.9 % cast again), s = 0.35 m 0.73 / 3.30 % (2.9 / 3.2 %); the
-#: biweight over R = 1 m (as s = 0.5 m, without the exp that had doubled
-#: the pooling's time) 0.72 / 3.31 % (2.1 / 2.3 % cast again).
-LOD_POOL_KERNEL: bool = True
-#: The pooled residual pools a point only with neighbours whose kept
-#: elements' visible fraction is within this of its own: a point under an
-#: overhang or in a gap, beside open ground of the same orientation, would
-#: otherwise take the open ground's sky.
-LOD_POOL_GUIDE_TOLERANCE: float = 0.25
+@dataclass(frozen=True)
+class SceneDefaults:
+    """Loading a scene (skypoint.scene)."""
+
+    #: Albedo of a triangle whose material gives none: a mid grey, near the
+    #: 0.2-0.3 of weathered concrete and asphalt in daylighting studies.
+    albedo: tuple[float, float, float] = (0.35, 0.35, 0.35)
+    #: Triangles smaller than this (m^2) are dropped on load: far under the 1 mm
+    #: vertex grid of the city models (1e-6 m^2).
+    degenerate_area_m2: float = 1e-10
+    #: Vertices this far from the origin (m) are warned of: float32 positions
+    #: step 1/128 m there (docs/architecture.md#coordinates).
+    far_from_origin_m: float = 65536.0
+
+
+@dataclass(frozen=True)
+class SkyDefaults:
+    """Splitting the sky into elements and its colour (skypoint.sky; docs/sky.md)."""
+
+    #: Sky elements when neither the sky file nor the caller says: the paper's.
+    elements: int = PAPER_ELEMENTS
+    #: Gauss-Legendre nodes per axis (cos Z, azimuth) inside one sky cell: the
+    #: CIE luminance is smooth there but at the sun's cusp.
+    cell_gauss_nodes: int = 6
+    #: Gauss-Legendre nodes per axis of the whole-hemisphere integral (four
+    #: blocks meeting at the sun, so its cusp sits on block corners).
+    hemisphere_gauss_nodes: int = 96
+    #: Most elements an epsilon may ask for: far past any shadow-map budget, so
+    #: a smaller epsilon is almost surely a typo.
+    max_elements: int = 200_000
+    #: Radius (deg) of the aureole where the split's threshold is
+    #: circumsolar_tightening times smaller: the paper's §3.1 fine sampling
+    #: round the sun, where the CIE indicatrix halves every 13 deg.
+    circumsolar_deg: float = 10.0
+    circumsolar_tightening: float = 4.0
+    #: Sky CCT (K, CIE daylight locus) by CIE type group: overcast near D65,
+    #: clear blue skies 10 000-25 000 K (Henderson, "Daylight and its spectrum").
+    cct_overcast_k: float = 7000.0
+    cct_intermediate_k: float = 9000.0
+    cct_clear_k: float = 12000.0
+    #: The uniform sky is neutral: D65.
+    cct_uniform_k: float = D65_CCT_K
+
+
+@dataclass(frozen=True)
+class SunDefaults:
+    """The sun's colour (skypoint.sky.colour; docs/sky.md)."""
+
+    #: Direct-beam CCT (K, Planckian locus) at the horizon and high in the sky,
+    #: and the altitude scale (deg) between them: the shape of measured beam CCTs.
+    cct_horizon_k: float = 2000.0
+    cct_high_k: float = 5800.0
+    cct_altitude_scale_deg: float = 12.0
+
+
+@dataclass(frozen=True)
+class PointRendererDefaults:
+    """Drawing a point database (skypoint.render.points; docs/playback.md)."""
+
+    #: The renderer's methods; auto picks cpu on software GL and compute on a GPU.
+    methods: tuple[str, ...] = ("auto", "compute", "cpu", "points")
+    #: Points within this fraction of a pixel's nearest depth are averaged into
+    #: it (Schuetz et al. 2021 use ~1 %): one surface blends, a wall 1 % behind does not.
+    depth_tolerance: float = 0.01
+    #: Splat side of a point without normals: round(splat_scale * sqrt(footprint)
+    #: * focal_px / depth), so 1 px on the frame that acquired it.
+    splat_scale: float = 1.0
+    #: Largest reach (px) of a splat from its centre: the raster loops grow with
+    #: its square and are built and tested up to it; nearer surfels are cut.
+    max_splat_px: int = 8
+    #: An empty pixel with at least this many of its 8 neighbours covered is a
+    #: crack: a straight silhouette gives at most 3 (5 at a concave corner).
+    hole_fill_neighbours: int = 5
+    #: Points per culling chunk (consecutive in Morton order; docs/playback.md#culling).
+    chunk_points: int = 1024
+    #: Float mantissa bits of the view depth kept in the two-pass key: buckets
+    #: 2^-7 = 0.4-0.8 % of the depth wide, one surface per bucket.
+    depth_key_mantissa_bits: int = 7
+    #: A surfel whose bounding sphere projects under this radius (px) is drawn
+    #: as the one pixel its centre is in (the fast path).
+    fast_splat_px: float = 0.5
+    #: Splats reaching at most this far (px) take the hot pass over a box of at
+    #: most 4x4 pixels (shaders/points_fast.glsl): the most a 4-pixel row holds.
+    medium_splat_px: float = 1.5
+    #: The single-pass key (shaders/points_key.glsl) lengthens a depth by up to
+    #: this fraction with the distance from the pixel centre: the buckets' width.
+    key_dist_bias: float = 0.008
+    #: Width (px) of the lat-long sky map behind the points: 0.35 deg texels, over
+    #: which the CIE clear sky changes < 4 %.
+    sky_map_width_px: int = 1024
+    #: Point LOD: a far chunk draws this many points per pixel its surface can
+    #: cover, enough for the crack fill to close the gaps (docs/playback.md#lod).
+    lod_points_per_pixel: float = 2.5
+    #: Workgroup size and points per thread of the compute passes.
+    workgroup_size: int = 128
+    points_per_thread: int = 8
+    #: Points per block of make_cloud's and pack_points' float64 work, which
+    #: bounds their temporaries to a few tens of MB.
+    build_block_points: int = 1 << 18
+
+
+@dataclass(frozen=True)
+class AcquireDefaults:
+    """Acquiring points along the path (skypoint.db.acquire; docs/database.md#coverage)."""
+
+    #: A stored point covers a pixel whose ray meets its surfel within
+    #: z * cover_depth_rel of the mesh depth z (paper §4.1): ~4x a 24-bit depth
+    #: buffer's error at 5 km with a 0.5 m near plane.
+    cover_depth_rel: float = 0.005
+    #: ... and only if cos(normal, to-eye) >= this: slightly negative so the
+    #: octahedral normal's rounding (~1e-4) does not uncover a grazing point.
+    cover_min_facing_cos: float = -0.02
+    #: Below this |cos| a view ray is grazing and its footprint d^2 omega / |cos|
+    #: is clamped (100 pixels along the surface).
+    footprint_min_cos: float = 0.01
+    #: Cap on a surfel's long semi-axis over its short one, so a grazing street
+    #: point does not smear one colour along the street (docs/database.md#surfels).
+    surfel_max_elongation: float = 2.0
+    #: The largest reach (px) a new database's surfels cover with: what the
+    #: point renderer can draw, POINTS.max_splat_px.
+    cover_max_splat_px: int = PointRendererDefaults.max_splat_px
+
+
+@dataclass(frozen=True)
+class DatabaseDefaults:
+    """The point store (skypoint.db; docs/database.md)."""
+
+    #: zlib level of the point columns: level 1 is near level 6's size on
+    #: shuffled float columns, for much less time.
+    compress_level: int = 1
+    #: A column is stored compressed only if that saves at least this fraction.
+    compress_min_saving: float = 0.05
+    #: The surfel cap of a database made before meta max_splat_px was recorded:
+    #: acquisition covered with 8 px then.
+    legacy_max_splat_px: int = 8
+    #: The elongation of a database made before meta surfel_max_elongation was
+    #: recorded: uncapped, 1 / AcquireDefaults.footprint_min_cos.
+    legacy_elongation: float = 1.0 / AcquireDefaults.footprint_min_cos
+
+
+@dataclass(frozen=True)
+class PreprocessDefaults:
+    """The preprocess stages (skypoint.db.pipeline, nearest, colour)."""
+
+    #: Points coloured per call of the illuminance engine: bounds memory (~0.5 KB
+    #: a point of LOD scratch at 471 elements); one shadow-map set serves many.
+    colour_batch_points: int = 262_144
+    #: Consecutive path segments per bounding-sphere group of the
+    #: nearest-distance search (32 segments of a street path are ~60 m).
+    nearest_group_segments: int = 32
+
+
+@dataclass(frozen=True)
+class RaycastDefaults:
+    """CPU visibility rays (skypoint.light.raycast, embree, pooled; docs/visibility.md)."""
+
+    #: Ray origins move this far (m) along the normal: ~8 float32 ulps at 2 km
+    #: from the origin, far under any wall thickness (>= 0.1 m) of the models.
+    ray_origin_offset_m: float = 1e-3
+    #: Jittered directions per sky element (a 4 x 4 stratified grid in cos Z and
+    #: azimuth), so visibility is sampled over the element, not at its centre.
+    element_strata: int = 16
+    #: Points per internal chunk of the engine: 32768 x 471 float32 scratch is
+    #: ~62 MB an array (docs/visibility.md#chunks).
+    engine_chunk_points: int = 32768
+    #: Points per spatial block inside which rays are grouped by stratum class:
+    #: consecutive rays start close together, so Embree's packets stay coherent.
+    stratum_block_points: int = 256
+    #: Points per task of the fused element loop (embree.py): (element, block)
+    #: tasks in a scrambled order, so every thread gets cheap and long elements.
+    element_task_points: int = 1024
+    #: Points per task of pooled_cast: a task loops over every element for its
+    #: points, so their sums stay private to it and in one order.
+    pooled_task_points: int = 4096
+    #: Pixels per task of the still LOD light's compiled loop, and per chunk
+    #: (each chunk has its own group tables: G x elements x 16 bytes).
+    still_task_pixels: int = 256
+    still_chunk_pixels: int = 16384
+
+
+@dataclass(frozen=True)
+class LodDefaults:
+    """Level of detail over sky elements (skypoint.light.lod, pooled; docs/lod.md)."""
+
+    #: Pixel solid angle (sr) behind alpha = 1 / Omega_pixel of the LOD rule:
+    #: the paper's 512 px high view over 60 deg, (2 tan(30 deg) / 512)^2.
+    pixel_solid_angle_sr: float = (2.0 * 0.5773502691896258 / 512.0) ** 2
+    #: Default mu of the scaled residual, a fraction of the exposure white:
+    #: a quarter of one 8-bit display step over one pixel (docs/lod.md#mu).
+    mu_white_fraction: float = 1.0 / 816.0
+    #: Default mu of the sampled residual (the raycast default): it is
+    #: unbiased, so mu bounds the light sampled rather than the error.
+    mu_sampled_white_fraction: float = 1.0 / 4.0
+    #: Default mu of the pooled residual: so large that every point keeps only
+    #: its pool_min_elements brightest elements (docs/lod.md#pooled).
+    mu_pooled_white_fraction: float = 1e6
+    #: Fewest elements LOD keeps at a point (the brightest): the ambient residual
+    #: is scaled by their visible fraction, which needs some.
+    min_elements: int = 16
+    #: The pooled residual's min_elements: a kept element's one ray is noisier
+    #: than the pooled estimate. At least 1: its E_i sets the sampling rate.
+    pool_min_elements: int = 2
+    #: The pooled residual samples the dropped elements this many times more
+    #: sparsely than the sampled residual (docs/lod.md#pooled).
+    pool_sparsity: float = 3.0
+    #: Points (in Morton order, of one plane orientation) a point's residual
+    #: visible fraction is pooled over, and their reach (m), the biweight's R.
+    pool_window: int = 513
+    pool_reach_m: float = 1.5
+    #: A point whose window weighs less than this many points at its own
+    #: position is cast again with the sampled residual (docs/lod.md#fallback).
+    pool_min_neighbours: float = 4.0
+    #: Neighbours pool only if their kept elements' visible fraction is within
+    #: this of the point's own (an overhang beside open ground stays dark).
+    pool_guide_tolerance: float = 0.25
+    #: Still renders (skypoint.render.still_lod): pixels pool only this far
+    #: apart (m), so a shadow edge on a far, metres-wide-pixel wall stays sharp.
+    pixel_pool_reach_m: float = 1.0
+    #: ... and only on one plane: equal normals, offsets n.x within
+    #: pixel_plane_tol_m + pixel_plane_tol_rel * distance (m).
+    pixel_plane_tol_m: float = 1e-3
+    pixel_plane_tol_rel: float = 1e-4
+    #: Linear bins of [0, max E_i] in the plan's histogram: only the bin where
+    #: the running sum crosses the allowance is sorted, ~m/64 values.
+    plan_bins: int = 64
+
+
+@dataclass(frozen=True)
+class ShadowMapDefaults:
+    """GPU visibility by shadow maps (skypoint.light.gpu, regions; docs/visibility.md#shadow-maps)."""
+
+    #: Tile size (texels) per sky element and region, and for the sun (sharper:
+    #: its shadow edge is the one a viewer sees).
+    tile_texels: int = 256
+    sun_tile_texels: int = 2048
+    #: Depth atlas side (texels): 16 x 16 tiles of 256^2, 64 MB of float depth,
+    #: within GL 4.3's texture limit (>= 16384).
+    atlas_texels: int = 4096
+    #: Grid regions (paper §3.2) split until they hold at most this many points
+    #: or are this small (m): ~10 cm ground texels for high elements.
+    region_max_points: int = 65_536
+    region_min_size_m: float = 24.0
+    #: ... and while wider than this (m) unless they hold fewer than
+    #: region_min_points: 25 cm texels, sparse far points share one coarse map.
+    region_max_size_m: float = 64.0
+    region_min_points: int = 2048
+    #: Bias: the receiver moves normal_offset * sin(incidence) texels along its
+    #: normal, the test allows slope * tan(incidence) texels and a constant (m).
+    normal_offset_texels: float = 0.25
+    slope_bias_texels: float = 1.0
+    constant_bias_m: float = 2e-3
+    #: Plan-grid cells of the per-map triangle culling (one index range a cell).
+    buckets: int = 1024
+
+
+@dataclass(frozen=True)
+class StillDefaults:
+    """Still renders (skypoint.render.still)."""
+
+    #: Shadow-map regions, near to far from the eye: the paper used 2.
+    regions: int = 2
+    #: Embree BVH quality: a still casts a few million rays, so a fast build
+    #: beats slightly faster rays (skypoint.light.embree.BUILD_QUALITIES).
+    bvh_quality: str = "medium"
+
+
+SCENE = SceneDefaults()
+SKY = SkyDefaults()
+SUN = SunDefaults()
+POINTS = PointRendererDefaults()
+ACQUIRE = AcquireDefaults()
+DATABASE = DatabaseDefaults()
+PREPROCESS = PreprocessDefaults()
+RAYCAST = RaycastDefaults()
+LOD = LodDefaults()
+SHADOW = ShadowMapDefaults()
+STILL = StillDefaults()
