@@ -48,7 +48,7 @@ def demo_database(max_splat_px: int | None = None) -> tuple[Path, Path]:
 
     # one per acquisition rule: the reach and the surfels' elongation cap
     db = d / (("townscape" if max_splat_px is None else f"townscape_splat{max_splat_px}")
-              + f"_e{defaults.SURFEL_MAX_ELONGATION:g}.db")
+              + f"_e{defaults.ACQUIRE.surfel_max_elongation:g}.db")
     if not db.exists():
         sp = [sys.executable, "-m", "skypoint"]
         if not (town / "scene.obj").exists():

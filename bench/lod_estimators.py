@@ -17,7 +17,7 @@ residual can be scored exactly against LOD off, without casting again:
     the k nearest points of the same plane orientation in Morton order (within
     0.5 m), a ratio estimator (the still's --lod-pool, in point space).
 
-Prints, per mu (a fraction of the exposure white; 1e6: the LOD_MIN_ELEMENTS
+Prints, per mu (a fraction of the exposure white; 1e6: the defaults.LOD.min_elements
 floor) and estimator, the fraction of LOD off's rays cast and the mean
 |dE|/E of sky lux and of sky + sun. A 3x colouring needs at most ~0.25 of the
 rays (the planning and sums cost ~0.2 of LOD off's time).

@@ -69,7 +69,7 @@ def workload(n_points: int = 0):
 
     # the points acquired depend on the surfels' shape (coverage by drawing)
     cache = Path(tempfile.gettempdir()) / (f"skypoint_bench_playback_{n_points}_{path.fingerprint()[:8]}"
-                                           f"_e{defaults.SURFEL_MAX_ELONGATION:g}_v{WORKLOAD_RULE}.npz")
+                                           f"_e{defaults.ACQUIRE.surfel_max_elongation:g}_v{WORKLOAD_RULE}.npz")
     if cache.exists():
         pts = dict(np.load(cache))
     else:

@@ -44,6 +44,6 @@ def light_options(command: Callable) -> Callable:
 
 #: The point renderer, for the commands that draw the database (play, export).
 POINT_METHOD_OPTION = click.option(
-    "--method", default="auto", show_default=True, type=click.Choice(defaults.POINT_METHODS),
+    "--method", default="auto", show_default=True, type=click.Choice(defaults.POINTS.methods),
     help="Point renderer: auto (cpu on software GL, else compute), the compute-shader rasteriser, its single "
          "pass and display resolve as compiled CPU loops, or plain GL_POINTS.")

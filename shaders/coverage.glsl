@@ -31,12 +31,12 @@ uniform uint first_visible;      // offset of this dispatch in `visible` (<= 655
 uniform ivec2 size;              // (w, h)
 uniform float near_plane;
 uniform float far_plane;
-uniform float depth_rel;         // COVER_DEPTH_REL
+uniform float depth_rel;         // defaults.ACQUIRE.cover_depth_rel
 uniform float pixel_angle;       // angular size of one pixel at the centre (rad)
-uniform float min_facing;        // COVER_MIN_FACING_COS
-uniform float min_cos;           // FOOTPRINT_MIN_COS
-uniform int max_radius;          // COVER_MAX_SPLAT_PX
-uniform float max_elongation;    // SURFEL_MAX_ELONGATION: ru <= max_elongation * rv
+uniform float min_facing;        // defaults.ACQUIRE.cover_min_facing_cos
+uniform float min_cos;           // defaults.ACQUIRE.footprint_min_cos
+uniform int max_radius;          // defaults.ACQUIRE.cover_max_splat_px
+uniform float max_elongation;    // defaults.ACQUIRE.surfel_max_elongation: ru <= max_elongation * rv
 
 vec3 decode_octahedral(uint bits) {
     vec2 f = unpackSnorm2x16(bits);           // (x, y) = first, second int16

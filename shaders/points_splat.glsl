@@ -14,13 +14,13 @@
 
 uniform mat4 view_proj;
 uniform ivec2 size;        // image width, height (px)
-uniform float splat_k;     // SPLAT_SCALE * focal length in px
+uniform float splat_k;     // defaults.POINTS.splat_scale * focal length in px
 uniform float focal;       // focal length in px (h / (2 tan(fov_y / 2)))
-uniform int max_half;      // MAX_SPLAT_PX: largest reach from the centre (px)
+uniform int max_half;      // defaults.POINTS.max_splat_px: largest reach from the centre (px)
 uniform vec3 eye;          // camera position (m)
 uniform mat3 ray_basis;    // rows: right*tan*aspect, up*tan, forward
 uniform int has_normal;    // 0: no normals stored, squares facing the viewer
-uniform float min_facing;  // COVER_MIN_FACING_COS
+uniform float min_facing;  // defaults.ACQUIRE.cover_min_facing_cos
 
 // Clip position, NDC and pixel position (top row 0) of point pos; false when
 // it is outside the depth range or off screen by more than a splat's reach

@@ -10,7 +10,7 @@ struct ShadowTile {
 };
 
 // 1.0 where the receiver at p (normal n, unit direction to the light d) sees
-// the light in `tile`, else 0.0. Bias (defaults.py SHADOW_*): the receiver is
+// the light in `tile`, else 0.0. Bias (defaults.SHADOW): the receiver is
 // moved `normal_offset` texels times sin(incidence) along its normal (the
 // depth error across a texel grows with sin; a receiver facing the light needs
 // none, so ground under a high sky element is not lifted into more sky), and

@@ -14,7 +14,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from skypoint.defaults import DEFAULT_ALBEDO, DEGENERATE_AREA_M2, FAR_FROM_ORIGIN_M
+from skypoint import defaults
 from skypoint.errors import InputError
 
 
@@ -127,21 +127,21 @@ def load_scene(paths: str | Path | Sequence[str | Path]) -> Scene:
 
 def clean_scene(scene: Scene, path: Path) -> Scene:
     """Reject NaN/inf vertices and empty scenes; drop degenerate triangles;
-    warn of vertices far from the origin (FAR_FROM_ORIGIN_M)."""
+    warn of vertices far from the origin (defaults.SCENE.far_from_origin_m)."""
     if scene.n_triangles == 0:
         raise InputError("the scene has no triangles", path)
     if not np.all(np.isfinite(scene.vertices)):
         bad = int(np.count_nonzero(~np.all(np.isfinite(scene.vertices), axis=1)))
         raise InputError(f"{bad} vertices are NaN or infinite", path)
     reach = float(np.abs(scene.vertices).max())
-    if reach >= FAR_FROM_ORIGIN_M:
+    if reach >= defaults.SCENE.far_from_origin_m:
         step = float(np.spacing(np.float32(reach)))
         warnings.warn(f"{path}: vertices lie up to {reach:.0f} m from the origin, where float32 positions (the GL "
                       f"passes' and the database's) step {100 * step:.1f} cm; move the model and its camera path "
                       f"near the origin (subtract the model's centre) for exact points", stacklevel=2)
     t = scene.triangles
     repeated = (t[:, 0] == t[:, 1]) | (t[:, 1] == t[:, 2]) | (t[:, 0] == t[:, 2])
-    keep = ~repeated & (scene.areas > DEGENERATE_AREA_M2)
+    keep = ~repeated & (scene.areas > defaults.SCENE.degenerate_area_m2)
     dropped = int(np.count_nonzero(~keep))
     if dropped:
         warnings.warn(f"{path}: dropped {dropped} degenerate triangles (zero area or repeated vertices)", stacklevel=2)
@@ -188,7 +188,7 @@ def make_scene(vertices: np.ndarray, triangles: np.ndarray, albedo: np.ndarray |
     triangles = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
     t = triangles.shape[0]
     if albedo is None:
-        albedo = np.tile(np.asarray(DEFAULT_ALBEDO, np.float32), (t, 1))
+        albedo = np.tile(np.asarray(defaults.SCENE.albedo, np.float32), (t, 1))
     albedo = np.broadcast_to(np.asarray(albedo, np.float32), (t, 3)).copy()
     if material is None:
         material = np.zeros(t, np.int32)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from skypoint.defaults import DEFAULT_ALBEDO
+from skypoint import defaults
 from skypoint.errors import InputError
 from skypoint.scene import Scene, register_reader
 
@@ -28,7 +28,7 @@ def read_mtl(path: Path) -> dict[str, tuple[float, float, float]]:
             continue
         if parts[0] == "newmtl":
             current = " ".join(parts[1:])
-            kd.setdefault(current, DEFAULT_ALBEDO)
+            kd.setdefault(current, defaults.SCENE.albedo)
         elif parts[0] == "Kd" and current is not None:
             try:
                 rgb = tuple(float(x) for x in parts[1:4])
@@ -118,7 +118,7 @@ def read_obj(path: Path) -> Scene:
     tris, tri_face = _triangulate(faces)
     mats = np.asarray(face_mat, np.int32)[tri_face]
     grps = np.asarray(face_grp, np.int32)[tri_face]
-    lut = np.array([materials.get(n, DEFAULT_ALBEDO) for n in mat_names], np.float32)
+    lut = np.array([materials.get(n, defaults.SCENE.albedo) for n in mat_names], np.float32)
     return Scene(vertices, tris, lut[mats], mats, grps, tuple(mat_names), tuple(grp_names), (str(path),))
 
 
@@ -153,7 +153,7 @@ def write_obj(scene: Scene, path: Path) -> None:
     with open(mtl, "w") as f:
         for m, name in enumerate(scene.material_names):
             sel = scene.material == m
-            kd = scene.albedo[sel][0] if np.any(sel) else np.asarray(DEFAULT_ALBEDO)
+            kd = scene.albedo[sel][0] if np.any(sel) else np.asarray(defaults.SCENE.albedo)
             f.write(f"newmtl {name}\nKd {kd[0]:.4f} {kd[1]:.4f} {kd[2]:.4f}\n\n")
     with open(path, "w") as f:
         f.write(f"# skypoint scene: {scene.n_triangles} triangles\nmtllib {mtl.name}\n")

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from skypoint.defaults import DEFAULT_ALBEDO
+from skypoint import defaults
 from skypoint.errors import InputError
 from skypoint.scene import Scene, register_reader
 
@@ -32,7 +32,7 @@ def read_ply(path: Path) -> Scene:
     if mesh.has_vertex_colors():
         albedo = srgb_to_linear(np.asarray(mesh.vertex_colors)[t].mean(axis=1)).astype(np.float32)
     else:
-        albedo = np.tile(np.asarray(DEFAULT_ALBEDO, np.float32), (len(t), 1))
+        albedo = np.tile(np.asarray(defaults.SCENE.albedo, np.float32), (len(t), 1))
     zeros = np.zeros(len(t), np.int32)
     return Scene(v, t, albedo, zeros, zeros.copy(), ("default",), (path.stem,), (str(path),))
 
@@ -52,7 +52,7 @@ def read_gltf(path: Path) -> Scene:
         v = np.asarray(info.mesh.vertices, np.float64)
         t = np.asarray(info.mesh.triangles, np.int64)
         mi = info.material_idx if 0 <= info.material_idx < len(model.materials) else -1
-        base = np.asarray(model.materials[mi].base_color[:3], np.float32) if mi >= 0 else np.asarray(DEFAULT_ALBEDO, np.float32)
+        base = np.asarray(model.materials[mi].base_color[:3], np.float32) if mi >= 0 else np.asarray(defaults.SCENE.albedo, np.float32)
         verts.append(v)
         tris.append(t + offset)
         offset += len(v)

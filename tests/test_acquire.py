@@ -207,7 +207,7 @@ def test_point_pages_and_blocks_do_not_change_coverage(small_boxes, gl_ctx, monk
 def test_surfel_elongation_is_capped(rng):
     """A surfel is the ellipse through its acquisition pixel's corners: semi-
     axes sqrt(1/2) a / cos and sqrt(1/2) a, a = sqrt(footprint cos), on the
-    tangent plane. Its long one stays within SURFEL_MAX_ELONGATION times the
+    tangent plane. Its long one stays within defaults.ACQUIRE.surfel_max_elongation times the
     short one; surfels seen nearer face-on than that are unchanged."""
     from skypoint import defaults
     from skypoint.db.coverage import surfel_axes
@@ -219,16 +219,16 @@ def test_surfel_elongation_is_capped(rng):
     eye = pos + rng.normal(size=(n, 3)) * 10
     fp = rng.uniform(1e-4, 1e-2, n)
     ray = (pos - eye) / np.linalg.norm(pos - eye, axis=1, keepdims=True)
-    cos = np.maximum(np.abs(np.einsum("ij,ij->i", ray, normal)), defaults.FOOTPRINT_MIN_COS)
+    cos = np.maximum(np.abs(np.einsum("ij,ij->i", ray, normal)), defaults.ACQUIRE.footprint_min_cos)
     a = np.sqrt(fp * cos)
-    for k in (defaults.SURFEL_MAX_ELONGATION, 4.0, defaults.SURFEL_LEGACY_ELONGATION):
+    for k in (defaults.ACQUIRE.surfel_max_elongation, 4.0, defaults.DATABASE.legacy_elongation):
         u, v, ru, rv = surfel_axes(pos, normal, fp, eye, k)
         np.testing.assert_allclose(rv, np.sqrt(0.5) * a)
         np.testing.assert_allclose(ru, np.sqrt(0.5) * a * np.minimum(1 / cos, k))
         assert (ru <= k * rv * (1 + 1e-12)).all()
         np.testing.assert_allclose(np.einsum("ij,ij->i", u, normal), 0.0, atol=1e-12)   # on the tangent plane
         np.testing.assert_allclose(np.einsum("ij,ij->i", v, normal), 0.0, atol=1e-12)
-    assert (1 / cos > defaults.SURFEL_MAX_ELONGATION).mean() > 0.2    # the cap was exercised
+    assert (1 / cos > defaults.ACQUIRE.surfel_max_elongation).mean() > 0.2    # the cap was exercised
     # the legacy value leaves every surfel as it was
-    _, _, ru, rv = surfel_axes(pos, normal, fp, eye, defaults.SURFEL_LEGACY_ELONGATION)
+    _, _, ru, rv = surfel_axes(pos, normal, fp, eye, defaults.DATABASE.legacy_elongation)
     np.testing.assert_allclose(ru / rv, 1 / cos)

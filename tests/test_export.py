@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from skypoint import defaults
+from tolerances import EXPORT_HOLE_FRACTION_TOL, EXPORT_LATER_FRAME_REGRESSION_8BIT, EXPORT_MEAN_ABS_TOL_8BIT
 
 FRAMES = 6
 
@@ -99,14 +99,14 @@ def test_png_frames_match_the_still_render_and_have_no_holes(tiny_db, tmp_path):
     renderer.release()
     with open_database(tiny_db) as db:
         assert db.frames_done == FRAMES
-    assert max(holes) <= defaults.EXPORT_HOLE_FRACTION_TOL, holes
+    assert max(holes) <= EXPORT_HOLE_FRACTION_TOL, holes
     # frame 0 draws only the points it acquired: the issue's target holds
     # (measured 0.8-1.0)
-    assert diffs[0] <= defaults.EXPORT_MEAN_ABS_TOL_8BIT, diffs
+    assert diffs[0] <= EXPORT_MEAN_ABS_TOL_8BIT, diffs
     # later frames also draw points acquired up to 100 m back at 160x96,
     # whose one colour each now spans a pixel or more of the nearer view
     # (EXPORT_LATER_FRAME_REGRESSION_8BIT)
-    assert max(diffs[1:]) <= defaults.EXPORT_LATER_FRAME_REGRESSION_8BIT, diffs
+    assert max(diffs[1:]) <= EXPORT_LATER_FRAME_REGRESSION_8BIT, diffs
 
 
 @pytest.mark.gl
@@ -164,7 +164,7 @@ def test_unknown_format_is_one_line_and_writes_nothing(tiny_db, tmp_path):
 
 @pytest.mark.parametrize("command", ["export", "play"])
 def test_an_unknown_point_method_is_click_s_usage_line_and_writes_nothing(tiny_db, tmp_path, command):
-    """A --method outside defaults.POINT_METHODS: click's usage error (its
+    """A --method outside defaults.POINTS.methods: click's usage error (its
     one Error line naming the option and the choices), exit 2, no output."""
     args = ["--out", str(tmp_path / "x.mp4")] if command == "export" else ["--benchmark"]
     r = skypoint(command, str(tiny_db), *args, "--method", "splats")
@@ -256,7 +256,7 @@ def test_a_tighter_splat_reach_brings_later_frames_nearer_the_still(tiny_db, tmp
             still = render_frame(scene, src.sky, src.path, f, elements=32)
             errors[name].append(np.abs(renderer.render_srgb(view, k).astype(float) - to_8bit(still.linear, k)).mean())
             holes = (np.isfinite(still.lux) & (renderer.render(view, k).coverage == 0)).mean()
-            assert holes <= defaults.EXPORT_HOLE_FRACTION_TOL, (name, f, holes)
+            assert holes <= EXPORT_HOLE_FRACTION_TOL, (name, f, holes)
         renderer.release()
         errors[name + " points"] = src.cloud.n_points
     assert errors["tight points"] > errors["default points"]

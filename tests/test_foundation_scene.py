@@ -163,7 +163,7 @@ def test_real_city_models_load(cities, name, extra, triangles):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # slivers in the source data are dropped with a warning
         s = load_scene([cities / name / f"{name}.obj"] + [cities / name / e for e in extra])
-    # slivers under DEGENERATE_AREA_M2 may be dropped, nothing else
+    # slivers under defaults.SCENE.degenerate_area_m2 may be dropped, nothing else
     assert triangles - 50 <= s.n_triangles <= triangles
     assert {"roof", "wall", "ground"} <= set(s.material_names)
     ext = s.bounds[1] - s.bounds[0]

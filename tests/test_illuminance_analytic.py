@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from skypoint.defaults import ILLUMINANCE_ANALYTIC_REL_TOL as TOL
 from skypoint.light.illuminance import IlluminanceEngine, compute_illuminance
 from skypoint.sky import make_sky, make_sun, split_sky
+from tolerances import ILLUMINANCE_ANALYTIC_REL_TOL as TOL
 from test_light_helpers import (box, canyon, canyon_end_error, corner_view_factor, far_triangle, ground, merge,
                                 roof_with_opening)
 

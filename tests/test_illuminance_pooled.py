@@ -14,7 +14,6 @@ import tomllib
 import numpy as np
 import pytest
 
-from skypoint.defaults import ILLUMINANCE_ANALYTIC_REL_TOL as TOL
 from skypoint.errors import InputError
 from skypoint.light.illuminance import IlluminanceEngine
 from skypoint.light.lod import unique_rows
@@ -24,6 +23,7 @@ from skypoint.light.result import LodInputs
 from skypoint.light.viewpoints import points_from_path
 from skypoint.samples.boxes import boxes_sample
 from skypoint.sky import make_sky, sky_from_dict, split_sky
+from tolerances import ILLUMINANCE_ANALYTIC_REL_TOL as TOL
 from test_light_helpers import canyon, far_triangle
 
 L = 1000.0   # cd/m^2

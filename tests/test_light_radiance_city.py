@@ -18,11 +18,11 @@ import tomllib
 import numpy as np
 import pytest
 
-from skypoint.defaults import RADIANCE_SKY_REL_TOL
 from skypoint.light.illuminance import IlluminanceEngine
 from skypoint.light.raycast import offset_origins
 from skypoint.sky import sky_from_dict, split_sky
 from skypoint.sky.radiance import rtrace_illuminance, write_black_mesh
+from tolerances import RADIANCE_SKY_REL_TOL
 
 N_POINTS = 300
 

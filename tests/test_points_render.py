@@ -12,6 +12,7 @@ from skypoint.camera_path import make_path
 from skypoint.render.points_cloud import PointCloud, make_cloud, morton_order
 from skypoint.render.points_sky import sample_sky_map, sky_map
 from skypoint.render.points_view import View, visible_chunks
+from tolerances import EXPORT_HOLE_FRACTION_TOL, POINT_FRAME_MEAN_ABS_REGRESSION_8BIT
 
 #: RGB9E5 keeps 9 significant bits of a pixel's largest channel: <= 2^-9.
 RGB9E5_REL = 2.0**-9
@@ -223,7 +224,7 @@ def test_surfel_splat_grows_with_footprint_and_faces_by_normal(gl_ctx, method):
 def test_a_cloud_draws_no_splat_beyond_its_max_splat_px(gl_ctx, method):
     """A database made with --max-splat-px N (PointCloud.max_splat_px) draws
     every splat within N px of its centre: a surfel 7 px across is cut to the
-    5 x 5 box of reach 2, wherever the renderer's own MAX_SPLAT_PX is."""
+    5 x 5 box of reach 2, wherever the renderer's own defaults.POINTS.max_splat_px is."""
     view = _view((16, 16))
     p = _pixel_point(view, 8, 8, 10.0)
     pix = 2 * np.tan(np.radians(30)) / 16 * 10.0
@@ -237,7 +238,7 @@ def test_a_cloud_draws_no_splat_beyond_its_max_splat_px(gl_ctx, method):
 
 @pytest.mark.gl
 def test_the_renderer_s_reach_can_be_raised_past_its_cloud_s(gl_ctx):
-    """play's free flight draws a --max-splat-px 2 cloud with MAX_SPLAT_PX
+    """play's free flight draws a --max-splat-px 2 cloud with defaults.POINTS.max_splat_px
     (renderer.max_splat_px): the same surfel whole again."""
     from skypoint import defaults
     from skypoint.render.points import PointRenderer
@@ -249,7 +250,7 @@ def test_the_renderer_s_reach_can_be_raised_past_its_cloud_s(gl_ctx):
                        acquired_from=view.eye[None, :], max_splat_px=2)
     r = PointRenderer(gl_ctx, cloud, (16, 16), sky_map(FlatSky(), 64))
     cut = (r.render(view, 1e-2).coverage == 1).sum()
-    r.max_splat_px = defaults.MAX_SPLAT_PX
+    r.max_splat_px = defaults.POINTS.max_splat_px
     whole = (r.render(view, 1e-2).coverage == 1).sum()
     r.release()
     assert cut <= 25 and 30 <= whole <= 50
@@ -367,7 +368,7 @@ def test_point_lod_keeps_ground_seen_at_grazing_angles_closed(gl_ctx):
     assert r.points_drawn < 0.95 * cloud.n_points      # LOD leaves the far ground's surplus out
     assert holes[None] == 0.0
     # a tenth of the export's budget: what a sparse prefix's 1-px cracks may leave
-    assert holes[P.LOD_POINTS_PER_PIXEL] <= 0.1 * defaults.EXPORT_HOLE_FRACTION_TOL, holes
+    assert holes[P.LOD_POINTS_PER_PIXEL] <= 0.1 * EXPORT_HOLE_FRACTION_TOL, holes
 
 
 @pytest.fixture(scope="module")
@@ -408,9 +409,9 @@ def test_acquisition_frames_match_the_id_buffer_and_have_no_holes(gl_ctx, town_p
         holes.append(((g.triangle >= 0) & (frame.coverage == 0)).mean())
     r.release()
     ids.release()
-    assert max(holes) <= defaults.EXPORT_HOLE_FRACTION_TOL
+    assert max(holes) <= EXPORT_HOLE_FRACTION_TOL
     # the target is EXPORT_MEAN_ABS_TOL_8BIT (2/255); not reached yet, see the constant
-    assert np.mean(diffs) <= defaults.POINT_FRAME_MEAN_ABS_REGRESSION_8BIT, diffs
+    assert np.mean(diffs) <= POINT_FRAME_MEAN_ABS_REGRESSION_8BIT, diffs
 
 
 @pytest.mark.gl
@@ -726,7 +727,7 @@ def test_the_cpu_single_pass_keeps_its_precision_far_from_the_origin(gl_ctx, tow
     assert np.array_equal(far_packed[:, :3].view(np.float32) - offset.astype(np.float32),
                           packed[:, :3].view(np.float32))  # moved exactly
     r = P.PointRenderer(gl_ctx, cloud, path.resolution, sky_map(sky), "cpu")
-    args = (defaults.POINT_FAST_SPLAT_PX, P.MEDIUM_PX, defaults.POINT_KEY_DIST_BIAS)
+    args = (defaults.POINTS.fast_splat_px, P.MEDIUM_PX, defaults.POINTS.key_dist_bias)
     here = P.CpuRasteriser(packed, surf, True, path.resolution, r._cpu.cube)
     there = P.CpuRasteriser(far_packed, surf, True, path.resolution, r._cpu.cube)
     for f in (0, 8, 40):

@@ -252,28 +252,28 @@ def test_surfel_elongation_is_recorded_and_kept(small_boxes, tmp_path, capsys, m
     # half the frames with the default cap, the rest after the default changed
     db = open_database(tmp_path / "e.db", "w")
     db.initialise(scene.fingerprint(), path.fingerprint(), path.to_json(),
-                  {"surfel_max_elongation": repr(defaults.SURFEL_MAX_ELONGATION)})
+                  {"surfel_max_elongation": repr(defaults.ACQUIRE.surfel_max_elongation)})
     acquire_frames(db, scene, path, stop_after=path.n_frames // 2)
     db.close()
-    monkeypatch.setattr(defaults, "SURFEL_MAX_ELONGATION", 7.0)
+    monkeypatch.setattr(defaults, "ACQUIRE", dataclasses.replace(defaults.ACQUIRE, surfel_max_elongation=7.0))
     main(["preprocess", str(a / "scene.obj"), "--path", str(a / "path.json"), "--quiet", "--db", str(tmp_path / "e.db")])
     monkeypatch.undo()
     main(["preprocess", str(a / "scene.obj"), "--path", str(a / "path.json"), "--quiet", "--db", str(tmp_path / "f.db")])
     with open_database(tmp_path / "e.db") as e, open_database(tmp_path / "f.db") as f:
-        assert e.surfel_max_elongation == f.surfel_max_elongation == defaults.SURFEL_MAX_ELONGATION
+        assert e.surfel_max_elongation == f.surfel_max_elongation == defaults.ACQUIRE.surfel_max_elongation
         assert e.frames_done == path.n_frames
         for field in POINT_FIELDS:      # resumed with its own cap: the same points as in one go
             assert e.read([field])[field].tobytes() == f.read([field])[field].tobytes(), field
     capsys.readouterr()
     main(["info", str(tmp_path / "f.db")])
-    assert f"at most {defaults.SURFEL_MAX_ELONGATION:g}:1 long" in capsys.readouterr().out
+    assert f"at most {defaults.ACQUIRE.surfel_max_elongation:g}:1 long" in capsys.readouterr().out
     # without the record (a database made before the cap): read as uncapped, as those were acquired
     c = sqlite3.connect(tmp_path / "f.db")
     c.execute("DELETE FROM meta WHERE key = 'surfel_max_elongation'")
     c.commit()
     c.close()
     with open_database(tmp_path / "f.db") as f:
-        assert f.surfel_max_elongation == defaults.SURFEL_LEGACY_ELONGATION
+        assert f.surfel_max_elongation == defaults.DATABASE.legacy_elongation
         pts = f.read(["position", "normal", "footprint", "frame"])
     capsys.readouterr()
     main(["info", str(tmp_path / "f.db")])
@@ -283,15 +283,15 @@ def test_surfel_elongation_is_recorded_and_kept(small_boxes, tmp_path, capsys, m
     from skypoint.sky import load_sky
 
     sky = load_sky(a / "sky.toml")
-    for name, want in (("f.db", defaults.SURFEL_LEGACY_ELONGATION), ("e.db", defaults.SURFEL_MAX_ELONGATION)):
+    for name, want in (("f.db", defaults.DATABASE.legacy_elongation), ("e.db", defaults.ACQUIRE.surfel_max_elongation)):
         with open_database(tmp_path / name, "w") as d:
             colour_database(d, scene, sky, (a / "sky.toml").read_text(), elements=16, backend="raycast")
         with open_database(tmp_path / name) as d:
             cloud = cloud_from_database(d)
         ratio = cloud.radii[:, 0] / cloud.radii[:, 1]
         assert ratio.max() <= want * (1 + 1e-5)
-        if want > defaults.SURFEL_MAX_ELONGATION:
-            assert ratio.max() > 2 * defaults.SURFEL_MAX_ELONGATION   # grazing points stay long
+        if want > defaults.ACQUIRE.surfel_max_elongation:
+            assert ratio.max() > 2 * defaults.ACQUIRE.surfel_max_elongation   # grazing points stay long
     assert len(pts["position"]) == len(cloud.position)
 
 

@@ -9,12 +9,14 @@ import sys
 import numpy as np
 import pytest
 
-from skypoint.defaults import PAPER_ELEMENTS, SKY_CIRCUMSOLAR_TIGHTENING, SKY_ELEMENT_INTEGRAL_REL_TOL
+from skypoint import defaults
+from skypoint.constants import PAPER_ELEMENTS
 from skypoint.errors import InputError
 from skypoint.sky import make_sky, make_sun, split_sky
 from skypoint.sky.types import angles_from_direction
 
 from test_sky_cie import SUN_ALT, SUN_AZ, scipy_horizontal
+from tolerances import SKY_ELEMENT_INTEGRAL_REL_TOL
 
 
 def clear_sky(alt: float = 40.0, az: float = 150.0):
@@ -72,7 +74,8 @@ def test_aureole_elements_meet_the_tighter_threshold():
     e = split_sky(sky, elements=471)
     ang = np.degrees(np.arccos(np.clip(e.directions @ sky.sun.direction, -1, 1)))
     near = ang < 5.0
-    assert np.all(e.mean_luminance[near] * e.solid_angle[near] <= e.epsilon / SKY_CIRCUMSOLAR_TIGHTENING * (1 + 1e-9))
+    tightening = defaults.SKY.circumsolar_tightening
+    assert np.all(e.mean_luminance[near] * e.solid_angle[near] <= e.epsilon / tightening * (1 + 1e-9))
 
 
 @pytest.mark.parametrize("alt", [10.0, 25.0, 40.0, 55.0, 70.0, 85.0])

@@ -7,9 +7,9 @@ from datetime import datetime, timedelta, timezone
 import numpy as np
 import pytest
 
-from skypoint.defaults import SOLAR_POSITION_TOL_DEG
 from skypoint.sky import sky_from_dict
 from skypoint.sky.sun_position import julian_day, solar_position
+from tolerances import SOLAR_POSITION_TOL_DEG
 
 
 def test_spa_paper_example():

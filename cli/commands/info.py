@@ -32,7 +32,7 @@ def command(db_file: str, as_json: bool) -> None:
     lines.append(f"  scene:       {info['scene_fingerprint']} {' '.join(info['scene_sources'])}".rstrip())
     lines.append(f"  path:        {info['path_fingerprint']}")
     elong = info["surfel_max_elongation"]
-    shape = "uncapped elongation" if elong >= defaults.SURFEL_LEGACY_ELONGATION else f"at most {elong:g}:1 long"
+    shape = "uncapped elongation" if elong >= defaults.DATABASE.legacy_elongation else f"at most {elong:g}:1 long"
     lines.append(f"  splats:      at most {info['max_splat_px']} px from a point's centre, {shape}")
     if not info["colourings"]:
         lines.append("  colourings:  none")

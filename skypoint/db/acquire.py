@@ -37,7 +37,7 @@ class Acquirer:
     def __init__(self, scene: Scene, path: CameraPath, ctx=None, max_splat_px: int | None = None,
                  max_elongation: float | None = None):
         """max_splat_px: the largest reach (px) a stored point's surfel covers
-        (defaults.COVER_MAX_SPLAT_PX when None); the database's playback draws
+        (defaults.ACQUIRE.cover_max_splat_px when None); the database's playback draws
         no larger, so smaller costs points and buys tighter silhouettes;
         max_elongation: the surfels' (coverage.surfel_axes; the database's)."""
         import moderngl
@@ -47,8 +47,9 @@ class Acquirer:
 
         self.ctx = ctx or shared_context()
         self.scene, self.path = scene, path
-        self.max_splat_px = int(defaults.COVER_MAX_SPLAT_PX if max_splat_px is None else max_splat_px)
-        self.max_elongation = float(defaults.SURFEL_MAX_ELONGATION if max_elongation is None else max_elongation)
+        self.max_splat_px = int(defaults.ACQUIRE.cover_max_splat_px if max_splat_px is None else max_splat_px)
+        self.max_elongation = float(defaults.ACQUIRE.surfel_max_elongation if max_elongation is None
+                                    else max_elongation)
         self._normals = scene.face_normals
         self._corners = scene.vertices[scene.triangles]          # (T, 3, 3) float64, once
         self._trajectory = PolylineDistance(path.polyline)
@@ -200,10 +201,10 @@ class Acquirer:
         cs["size"].value = (w, h)
         cs["near_plane"].value = path.near
         cs["far_plane"].value = path.far
-        cs["depth_rel"].value = defaults.COVER_DEPTH_REL
+        cs["depth_rel"].value = defaults.ACQUIRE.cover_depth_rel
         cs["pixel_angle"].value = pixel_angle(path)
-        cs["min_facing"].value = defaults.COVER_MIN_FACING_COS
-        cs["min_cos"].value = defaults.FOOTPRINT_MIN_COS
+        cs["min_facing"].value = defaults.ACQUIRE.cover_min_facing_cos
+        cs["min_cos"].value = defaults.ACQUIRE.footprint_min_cos
         cs["max_elongation"].value = self.max_elongation
         cs["max_radius"].value = self.max_splat_px
         self.depth_tex.use(location=1)

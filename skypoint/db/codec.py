@@ -12,7 +12,7 @@ import zlib
 
 import numpy as np
 
-from skypoint.defaults import DB_COMPRESS_LEVEL, DB_COMPRESS_MIN_SAVING
+from skypoint import defaults
 from skypoint.errors import DatabaseError
 
 CODECS = ("raw", "shuffle-zlib")
@@ -26,8 +26,8 @@ def encode_column(values: np.ndarray) -> tuple[str, bytes]:
     if a.size == 0:
         return "raw", raw
     shuffled = np.frombuffer(raw, np.uint8).reshape(-1, size).T.tobytes() if size > 1 else raw
-    packed = zlib.compress(shuffled, DB_COMPRESS_LEVEL)
-    if len(packed) <= (1.0 - DB_COMPRESS_MIN_SAVING) * len(raw):
+    packed = zlib.compress(shuffled, defaults.DATABASE.compress_level)
+    if len(packed) <= (1.0 - defaults.DATABASE.compress_min_saving) * len(raw):
         return "shuffle-zlib", packed
     return "raw", raw
 

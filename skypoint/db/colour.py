@@ -4,7 +4,7 @@ camera trajectory, and store sky_lux, sun_lux, linear rgb and elements_used.
 
 A colouring is keyed by the sky's fingerprint and the LOD settings; the same
 key again is a no-op, another key recolours the same points. Work goes in
-batches of whole point chunks (about COLOUR_BATCH_POINTS points), each batch
+batches of whole point chunks (about defaults.PREPROCESS.colour_batch_points points), each batch
 committed in one transaction, so an interrupted colouring resumes where it
 stopped. The illuminance function is a parameter so that tests (and a farm of
 workers) can supply their own.
@@ -69,7 +69,7 @@ def batches(chunks: list[tuple[int, int, int, int]], limit: int) -> list[list[tu
 def colour_database(db: PointDatabase, scene: Scene, sky, sky_toml: str, *, lod: bool = True,
                     mu: float | None = None, elements: int | None = None, epsilon: float | None = None,
                     backend: str = "auto", residual: str = "auto", illuminate: Illuminate | None = None,
-                    batch_points: int = defaults.COLOUR_BATCH_POINTS,
+                    batch_points: int = defaults.PREPROCESS.colour_batch_points,
                     progress: Callable[[int, int], None] | None = None) -> ColourReport:
     """Colour every point of `db` under `sky` (a skypoint.sky.Sky whose file
     text is `sky_toml`); progress(done, total) counts points. illuminate:

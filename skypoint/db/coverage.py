@@ -3,7 +3,7 @@
 The twin of shaders/coverage.glsl (read its header for the rule): each point
 is a surfel, the ellipse through the corners of the pixel it was acquired
 from, on its tangent plane; a pixel is covered when its centre ray meets a
-surfel within COVER_DEPTH_REL of the mesh depth there. Used by tests as an
+surfel within defaults.ACQUIRE.cover_depth_rel of the mesh depth there. Used by tests as an
 independent check of the GPU acquisition, and by anyone who wants to know how
 densely a database covers a view. float64 throughout.
 """
@@ -19,13 +19,13 @@ def surfel_axes(position: np.ndarray, normal: np.ndarray, footprint: np.ndarray,
                 max_elongation: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(u (N,3), v (N,3), ru (N,), rv (N,)): the surfel ellipse's unit axes and
     semi-axes (m) from the footprint and the eye (N, 3) that acquired each
-    point; ru <= max_elongation * rv (defaults.SURFEL_MAX_ELONGATION when None)."""
-    k = defaults.SURFEL_MAX_ELONGATION if max_elongation is None else float(max_elongation)
+    point; ru <= max_elongation * rv (defaults.ACQUIRE.surfel_max_elongation when None)."""
+    k = defaults.ACQUIRE.surfel_max_elongation if max_elongation is None else float(max_elongation)
     p, n = np.asarray(position, np.float64), np.asarray(normal, np.float64)
     ray0 = p - acquired_from
     ray0 /= np.linalg.norm(ray0, axis=1, keepdims=True)
     dn = np.einsum("ij,ij->i", ray0, n)
-    cos0 = np.maximum(np.abs(dn), defaults.FOOTPRINT_MIN_COS)
+    cos0 = np.maximum(np.abs(dn), defaults.ACQUIRE.footprint_min_cos)
     a = np.sqrt(np.asarray(footprint, np.float64) * cos0)
     u = ray0 - dn[:, None] * n
     ulen = np.linalg.norm(u, axis=1)
@@ -43,10 +43,10 @@ def covered_pixels(path: CameraPath, k: int, mesh_depth: np.ndarray, position: n
     mesh_depth: (h, w) eye depth (m, along the view axis) of the mesh in each
     pixel, inf where there is none. position, normal (N, 3); footprint (N,) m^2;
     frame (N,) the frame that acquired each point; max_splat_px: the largest
-    reach (px) of a surfel (defaults.COVER_MAX_SPLAT_PX when None);
+    reach (px) of a surfel (defaults.ACQUIRE.cover_max_splat_px when None);
     max_elongation: surfel_axes'.
     """
-    cap = defaults.COVER_MAX_SPLAT_PX if max_splat_px is None else int(max_splat_px)
+    cap = defaults.ACQUIRE.cover_max_splat_px if max_splat_px is None else int(max_splat_px)
     w, h = path.resolution
     eye = path.eyes[k]
     right, up, fwd = path.basis(k)
@@ -59,7 +59,7 @@ def covered_pixels(path: CameraPath, k: int, mesh_depth: np.ndarray, position: n
     # in front, facing the eye, and projecting within a splat of the image
     margin = 1.0 + 2.0 * (cap + 1) / min(w, h)
     zs = np.maximum(z, path.near)
-    keep = (np.einsum("ij,ij->i", n, to_eye) >= defaults.COVER_MIN_FACING_COS * dist) & (z > path.near) & \
+    keep = (np.einsum("ij,ij->i", n, to_eye) >= defaults.ACQUIRE.cover_min_facing_cos * dist) & (z > path.near) & \
         (np.abs((p - eye) @ right) <= margin * zs * tan * path.aspect) & (np.abs((p - eye) @ up) <= margin * zs * tan)
     p, n, dist, z = p[keep], n[keep], dist[keep], z[keep]
     u, v, ru, rv = surfel_axes(p, n, np.asarray(footprint)[keep], path.eyes[np.asarray(frame)[keep]],
@@ -92,6 +92,6 @@ def covered_pixels(path: CameraPath, k: int, mesh_depth: np.ndarray, position: n
             cv = np.einsum("ij,ij->i", off, v[sel]) / rv[sel]
             zm = depth_gl[y, x]
             hit = ok & (s > path.near) & (cu * cu + cv * cv <= 1.0) & np.isfinite(zm) & \
-                (np.abs(s - zm) <= defaults.COVER_DEPTH_REL * zm)
+                (np.abs(s - zm) <= defaults.ACQUIRE.cover_depth_rel * zm)
             covered[y[hit], x[hit]] = True
     return covered[::-1]

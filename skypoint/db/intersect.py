@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from skypoint.defaults import FOOTPRINT_MIN_COS
+from skypoint import defaults
 from skypoint.jit import numba
 
 
@@ -93,8 +93,8 @@ def pixel_solid_angle(path, k: int, directions: np.ndarray) -> np.ndarray:
 
 def footprint(distance: np.ndarray, solid_angle: np.ndarray, cos: np.ndarray) -> np.ndarray:
     """(N,) m^2 surface a pixel covers: d^2 * omega / |cos theta| (cos clamped
-    at FOOTPRINT_MIN_COS for grazing views)."""
-    return distance**2 * solid_angle / np.maximum(cos, FOOTPRINT_MIN_COS)
+    at defaults.ACQUIRE.footprint_min_cos for grazing views)."""
+    return distance**2 * solid_angle / np.maximum(cos, defaults.ACQUIRE.footprint_min_cos)
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,7 @@ the most accuracy. The trajectory is the polyline through the frames' eyes, so
 points between two frame samples are measured to the segment, not the samples.
 
 Exact, without testing every segment for every point: the segments are cut
-into groups of NEAREST_GROUP_SEGMENTS consecutive ones, each inside a sphere
+into groups of defaults.PREPROCESS.nearest_group_segments consecutive ones, each inside a sphere
 (c, r). A point q is at least |q - c| - r from a group and at most |q - c| + r
 from the polyline, so a group whose lower bound exceeds the best distance so
 far cannot hold the nearest segment and is skipped. The loop over points is
@@ -15,16 +15,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from skypoint import defaults
 from skypoint.jit import numba
-
-from skypoint.defaults import NEAREST_GROUP_SEGMENTS
 
 
 class PolylineDistance:
     """Nearest-approach queries against one polyline (F, 3) float64 m: build
     once per camera path, query per frame."""
 
-    def __init__(self, polyline: np.ndarray, group: int = NEAREST_GROUP_SEGMENTS):
+    def __init__(self, polyline: np.ndarray, group: int = defaults.PREPROCESS.nearest_group_segments):
         line = np.asarray(polyline, np.float64).reshape(-1, 3)
         if line.shape[0] == 1:
             line = np.concatenate([line, line])

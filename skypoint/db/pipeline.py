@@ -42,8 +42,8 @@ class PreprocessReport:
 
 
 #: The range --max-splat-px accepts: the point renderer's raster loops grow
-#: with its square, and its passes are built and tested up to MAX_SPLAT_PX.
-SPLAT_PX_RANGE = (1, defaults.MAX_SPLAT_PX)
+#: with its square, and its passes are built and tested up to defaults.POINTS.max_splat_px.
+SPLAT_PX_RANGE = (1, defaults.POINTS.max_splat_px)
 
 
 def check_splat_px(value: int | None) -> None:
@@ -99,7 +99,7 @@ def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None,
     """Build or resume the point database `db_path` for `scene` seen along
     `path`, and colour it under `sky` (a Sky, with its file text `sky_toml`)
     if given. max_splat_px: the largest reach (px) of a point's surfel in
-    acquisition and playback (a new database; COVER_MAX_SPLAT_PX when None):
+    acquisition and playback (a new database; defaults.ACQUIRE.cover_max_splat_px when None):
     smaller acquires more points and overhangs silhouettes less.
     DatabaseError, before anything is written, for a database of another
     scene or path or of another max_splat_px."""
@@ -113,9 +113,9 @@ def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None,
             if max_splat_px is not None and int(max_splat_px) != have:
                 raise DatabaseError(f"made with --max-splat-px {have}, not {max_splat_px}; use another --db or "
                                     "delete this one", db_path)
-        splat_px = int(defaults.COVER_MAX_SPLAT_PX if max_splat_px is None else max_splat_px)
+        splat_px = int(defaults.ACQUIRE.cover_max_splat_px if max_splat_px is None else max_splat_px)
         # a new database takes today's surfel cap; a resumed one keeps its own
-        elongation = defaults.SURFEL_MAX_ELONGATION if new else db.surfel_max_elongation
+        elongation = defaults.ACQUIRE.surfel_max_elongation if new else db.surfel_max_elongation
         db.initialise(scene.fingerprint(), path.fingerprint(), path.to_json(),
                       {"scene_sources": json.dumps(list(scene.sources)), "triangles": str(scene.n_triangles),
                        "max_splat_px": str(splat_px), "surfel_max_elongation": repr(float(elongation))})

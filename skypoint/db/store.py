@@ -213,10 +213,10 @@ class PointDatabase:
     def max_splat_px(self) -> int:
         """The largest reach (px) of a point's surfel: what the acquisition
         covered with, so what playback may draw (meta max_splat_px; databases
-        made before it was recorded: COVER_MAX_SPLAT_PX)."""
+        made before it was recorded: DATABASE.legacy_max_splat_px)."""
         from skypoint import defaults
 
-        value = self._meta_number("max_splat_px", defaults.COVER_MAX_SPLAT_PX)
+        value = self._meta_number("max_splat_px", defaults.DATABASE.legacy_max_splat_px)
         if value != int(value) or value < 1:
             raise DatabaseError(f"meta max_splat_px is {value:g}, not a whole number of pixels >= 1", self.path)
         return int(value)
@@ -226,10 +226,10 @@ class PointDatabase:
         """The cap on a surfel's long semi-axis over its short one that the
         acquisition covered with, so what playback draws (meta
         surfel_max_elongation; databases made before it was recorded:
-        SURFEL_LEGACY_ELONGATION, i.e. uncapped)."""
+        DATABASE.legacy_elongation, i.e. uncapped)."""
         from skypoint import defaults
 
-        value = self._meta_number("surfel_max_elongation", defaults.SURFEL_LEGACY_ELONGATION)
+        value = self._meta_number("surfel_max_elongation", defaults.DATABASE.legacy_elongation)
         if value < 1.0:
             raise DatabaseError(f"meta surfel_max_elongation is {value:g}, below 1 (a surfel's long axis over its "
                                 "short one)", self.path)

@@ -28,9 +28,10 @@ class GpuVisibility:
     """
 
     def __init__(self, scene, elements, sun, *, samples: int = 1, regions: str = "grid", viewer=None,
-                 n_regions: int = 2, tile: int = defaults.SHADOW_TILE_TEXELS,
-                 sun_tile: int = defaults.SUN_TILE_TEXELS, atlas: int = defaults.SHADOW_ATLAS_TEXELS,
-                 max_points: int = defaults.REGION_MAX_POINTS, min_size: float = defaults.REGION_MIN_SIZE_M):
+                 n_regions: int = 2, tile: int = defaults.SHADOW.tile_texels,
+                 sun_tile: int = defaults.SHADOW.sun_tile_texels, atlas: int = defaults.SHADOW.atlas_texels,
+                 max_points: int = defaults.SHADOW.region_max_points,
+                 min_size: float = defaults.SHADOW.region_min_size_m):
         from skypoint.gl.context import shared_context
         from skypoint.gl.programs import load_compute
 
@@ -42,9 +43,9 @@ class GpuVisibility:
         self.buckets = TriangleBuckets(scene)
         self.atlas = DepthAtlas(self.ctx, self.buckets, atlas)
         self.program = load_compute(self.ctx, "illuminance_lookup.glsl")
-        self.program["u_normal_offset"] = defaults.SHADOW_NORMAL_OFFSET_TEXELS
-        self.program["u_slope"] = defaults.SHADOW_SLOPE_BIAS_TEXELS
-        self.program["u_constant"] = defaults.SHADOW_CONSTANT_BIAS_M
+        self.program["u_normal_offset"] = defaults.SHADOW.normal_offset_texels
+        self.program["u_slope"] = defaults.SHADOW.slope_bias_texels
+        self.program["u_constant"] = defaults.SHADOW.constant_bias_m
         vectors = (elements.directions * elements.energy[:, None]).astype(np.float64)
         # light directions of every map: `samples` jittered copies per element
         if samples == 1:
@@ -110,7 +111,7 @@ class GpuVisibility:
         # margin: the receivers move up to SHADOW_NORMAL_OFFSET texels along their normals
         tiles = [fit_tile(corners, d, self.buckets.scene_corners, size) for d in dirs]
         tiles = [fit_tile(corners, d, self.buckets.scene_corners, size,
-                          margin=2 * defaults.SHADOW_NORMAL_OFFSET_TEXELS * t.texel) for d, t in zip(dirs, tiles)]
+                          margin=2 * defaults.SHADOW.normal_offset_texels * t.texel) for d, t in zip(dirs, tiles)]
         if kind == 0:
             self.texel_sizes.extend(t.texel for t in tiles)
         origins = self.atlas.render(tiles, dirs, size)

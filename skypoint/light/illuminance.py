@@ -107,11 +107,11 @@ class IlluminanceEngine:
         sampled ray costs what LOD saves elsewhere, and the sum stays unbiased),
         "pooled" (raycast only: the dropped elements sampled more sparsely and
         their visible fraction pooled over neighbouring points of one plane,
-        skypoint/light/pooled.py; its default mu keeps LOD_POOL_MIN_ELEMENTS),
+        skypoint/light/pooled.py; its default mu keeps defaults.LOD.pool_min_elements),
         "scaled" (the residual times the visible fraction of the evaluated
         elements) or "plain" (the unshadowed residual, as in the paper).
     pool_sparsity: how many times more sparsely than "sampled" the pooled
-        residual samples the dropped elements (>= 1; LOD_POOL_SPARSITY).
+        residual samples the dropped elements (>= 1; defaults.LOD.pool_sparsity).
     bvh_quality: raycast's BVH build, "high" (default: many rays, a colouring)
         or "medium" (builds 4x faster, traverses ~5 % slower: a still image).
     gpu_options: keyword arguments of GpuVisibility (regions="grid"|"view",
@@ -119,10 +119,10 @@ class IlluminanceEngine:
     """
 
     def __init__(self, scene: Scene, elements: SkyElements, sun: Sun | None, backend: str = "auto", *,
-                 mu: float | None = None, pixel_solid_angle: float = defaults.LOD_PIXEL_SOLID_ANGLE_SR,
-                 ambient: str = "auto", chunk: int = defaults.ENGINE_CHUNK_POINTS,
+                 mu: float | None = None, pixel_solid_angle: float = defaults.LOD.pixel_solid_angle_sr,
+                 ambient: str = "auto", chunk: int = defaults.RAYCAST.engine_chunk_points,
                  samples: int = 1, bvh_quality: str = "high",
-                 pool_sparsity: float = defaults.LOD_POOL_SPARSITY, **gpu_options):
+                 pool_sparsity: float = defaults.LOD.pool_sparsity, **gpu_options):
         if scene.n_triangles == 0:
             raise InputError("the scene has no triangles", scene.sources[0] if scene.sources else None)
         if ambient not in AMBIENTS:
@@ -137,7 +137,7 @@ class IlluminanceEngine:
         self.ambient, self.chunk = ambient, int(chunk)
         # the brightest elements every point keeps: fewer when the residual is
         # pooled, which is less noisy than their own one ray each
-        self.min_elements = defaults.LOD_POOL_MIN_ELEMENTS if ambient == "pooled" else defaults.LOD_MIN_ELEMENTS
+        self.min_elements = defaults.LOD.pool_min_elements if ambient == "pooled" else defaults.LOD.min_elements
         self.mu = default_mu(elements, self.sun, ambient) if mu is None else float(mu)
         # the pooled residual's sparse points take the sampled one, at its default mu
         self.mu_sampled = default_mu(elements, self.sun, "sampled")
@@ -226,7 +226,7 @@ class IlluminanceEngine:
             plan = plan_from_normals(self.vectors, nf, w, self.mu, self.min_elements)
             r = vb.pooled_chunk(p[sub], nf, plan.threshold, rank=sub)
         else:
-            mu, keep = (self.mu_sampled, defaults.LOD_MIN_ELEMENTS) if fallback else (self.mu, self.min_elements)
+            mu, keep = (self.mu_sampled, defaults.LOD.min_elements) if fallback else (self.mu, self.min_elements)
             et = self.vectors @ nf.T                                   # (n_el, M) E_i
             np.maximum(et, 0.0, out=et)
             plan = plan_lod(et, nf, w, mu, keep, columns=True)
@@ -262,7 +262,7 @@ class IlluminanceEngine:
 def compute_illuminance(scene: Scene, elements: SkyElements, sun: Sun | None, points: np.ndarray,
                         normals: np.ndarray, lod: LodInputs | None = None, *, backend: str = "auto",
                         mu: float | None = None, progress: Callable[[int], None] | None = None,
-                        batch: int = defaults.COLOUR_BATCH_POINTS, source: str | None = None,
+                        batch: int = defaults.PREPROCESS.colour_batch_points, source: str | None = None,
                         **options) -> Illuminance:
     """Illuminance (lux) at N points, in batches of `batch` so memory stays bounded for any N.
 

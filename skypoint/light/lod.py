@@ -50,7 +50,7 @@ def screen_weight(lod: LodInputs, alpha: float) -> np.ndarray:
 
 
 def plan_lod(unshadowed: np.ndarray, normals: np.ndarray | None, weight: np.ndarray | None,
-             mu: float, min_elements: int = defaults.LOD_MIN_ELEMENTS, *, columns: bool = False) -> LodPlan:
+             mu: float, min_elements: int = defaults.LOD.min_elements, *, columns: bool = False) -> LodPlan:
     """Choose j_p per point.
 
     unshadowed: (N, n) float32 E_i (lux), or (n, N) with columns=True (the
@@ -103,7 +103,7 @@ def _allowance(weight: np.ndarray, mu: float) -> np.ndarray:
 
 
 def plan_from_normals(vectors: np.ndarray, normals: np.ndarray, weight: np.ndarray, mu: float,
-                      min_elements: int = defaults.LOD_MIN_ELEMENTS) -> LodPlan:
+                      min_elements: int = defaults.LOD.min_elements) -> LodPlan:
     """plan_lod where E_i = max(0, n . v_i) (vectors (n, 3) float32 v_i) is not
     at hand: points of one facet share a row of E_i (one per distinct normal),
     so only those rows are formed; with more distinct normals than 1 in 8
@@ -157,13 +157,13 @@ def exposure_white(elements, sun) -> float:
 
 def default_mu(elements, sun, ambient: str = "scaled") -> float:
     """Default mu (lux x pixels): a fraction of exposure_white. The fraction depends
-    on how the residual is estimated: LOD_MU_SAMPLED_WHITE_FRACTION when it is
-    sampled ("sampled", unbiased), LOD_MU_POOLED_WHITE_FRACTION when it is
-    pooled, LOD_MU_WHITE_FRACTION for the ambient residuals."""
+    on how the residual is estimated: defaults.LOD.mu_sampled_white_fraction when it is
+    sampled ("sampled", unbiased), defaults.LOD.mu_pooled_white_fraction when it is
+    pooled, defaults.LOD.mu_white_fraction for the ambient residuals."""
     if ambient == "pooled":
-        frac = defaults.LOD_MU_POOLED_WHITE_FRACTION
+        frac = defaults.LOD.mu_pooled_white_fraction
     elif ambient == "sampled":
-        frac = defaults.LOD_MU_SAMPLED_WHITE_FRACTION
+        frac = defaults.LOD.mu_sampled_white_fraction
     else:
-        frac = defaults.LOD_MU_WHITE_FRACTION
+        frac = defaults.LOD.mu_white_fraction
     return frac * exposure_white(elements, sun)

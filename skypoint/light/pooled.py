@@ -13,17 +13,17 @@ residual is
 
     R_p * sum_q D_q / sum_q C_q,
 
-a ratio estimator over the points q of its window (LOD_POOL_WINDOW points
+a ratio estimator over the points q of its window (defaults.LOD.pool_window points
 around it in (plane orientation, Morton) order, of the same orientation,
-within LOD_POOL_REACH_M, and with a visible fraction of their kept elements
-within LOD_POOL_GUIDE_TOLERANCE of its own), each weighted by the biweight
-(1 - r^2 / LOD_POOL_REACH_M^2)^2 of its distance r: C_q is the light q's sampled rays would
+within defaults.LOD.pool_reach_m, and with a visible fraction of their kept elements
+within defaults.LOD.pool_guide_tolerance of its own), each weighted by the biweight
+(1 - r^2 / defaults.LOD.pool_reach_m^2)^2 of its distance r: C_q is the light q's sampled rays would
 bring unshadowed, D_q what the visible ones bring. A plane that sees the
 whole residual gets exactly R_p; a window that cast no residual ray gets the
 visible fraction of its kept elements. The points' sampling starts step
 by the golden ratio along the window's order (window_starts), so a window
 samples each dropped element by its share of its points. A point whose window weighs less
-than LOD_POOL_MIN_NEIGHBOURS points, or none of whose own residual rays saw
+than defaults.LOD.pool_min_neighbours points, or none of whose own residual rays saw
 the sky (a dark corner, where a neighbour's few per cent would be many times
 its own sky), is evaluated again with the sampled residual
 (skypoint/light/illuminance.py). The still renderer's
@@ -284,7 +284,7 @@ def pooled_fraction(points: np.ndarray, normals: np.ndarray, visible: np.ndarray
 
 
 def sample_at_point(weight: np.ndarray, visible: np.ndarray, cast: np.ndarray,
-                    min_weight: float = defaults.LOD_POOL_MIN_NEIGHBOURS) -> np.ndarray:
+                    min_weight: float = defaults.LOD.pool_min_neighbours) -> np.ndarray:
     """(N,) bool: the points the pooled estimate does not serve, to be cast
     again with the sampled residual: those whose window weighs less than
     min_weight points (weight (N,), pooled_fraction's), and those none of

@@ -106,7 +106,7 @@ class RaycastVisibility:
 
 
 def offset_origins(points: np.ndarray, normals: np.ndarray,
-                   offset: float = defaults.RAY_ORIGIN_OFFSET_M) -> np.ndarray:
+                   offset: float = defaults.RAYCAST.ray_origin_offset_m) -> np.ndarray:
     """(N, 3) float32 ray origins moved `offset` m along the normals."""
     return (np.asarray(points, np.float64) + offset * np.asarray(normals, np.float64)).astype(np.float32)
 
@@ -114,10 +114,10 @@ def offset_origins(points: np.ndarray, normals: np.ndarray,
 class RaycastBackend:
     """The engine's raycast backend: sky visibility sums and sun visibility."""
 
-    def __init__(self, scene: Scene, elements, sun, chunk: int = defaults.ENGINE_CHUNK_POINTS,
-                 strata: int = defaults.ELEMENT_STRATA, samples: int = 1, sampled: bool = False,
+    def __init__(self, scene: Scene, elements, sun, chunk: int = defaults.RAYCAST.engine_chunk_points,
+                 strata: int = defaults.RAYCAST.element_strata, samples: int = 1, sampled: bool = False,
                  quality: str = "high", pooled: bool = False,
-                 pool_sparsity: float = defaults.LOD_POOL_SPARSITY):
+                 pool_sparsity: float = defaults.LOD.pool_sparsity):
         from skypoint.light.illuminance import LUMA
         from skypoint.light.sampling import class_directions, element_offsets, strata_directions
 
@@ -265,7 +265,7 @@ class RaycastBackend:
         residual rays (luminance: dim_vis of the visible, dim_cast of all), or
         where the window cast none, by the kept elements' visible fraction;
         (N,) bool, the points to sample at the point instead: the window's
-        weight, in points near it, is under LOD_POOL_MIN_NEIGHBOURS, or none
+        weight, in points near it, is under defaults.LOD.pool_min_neighbours, or none
         of the point's own residual rays was visible)."""
         from skypoint.light.illuminance import LUMA
         from skypoint.light.pooled import pooled_fraction, sample_at_point
@@ -273,9 +273,9 @@ class RaycastBackend:
         residual = np.maximum(all_ - kept_all, 0.0)
         k_all, k_vis = kept_all @ LUMA, kept_vis @ LUMA
         kept_frac = np.where(k_all > 0, k_vis / np.where(k_all > 0, k_all, 1.0), 1.0)
-        frac, weight = pooled_fraction(points, normals, dim_vis, dim_cast, defaults.LOD_POOL_WINDOW,
-                                       defaults.LOD_POOL_REACH_M, rank, kept_frac, defaults.LOD_POOL_GUIDE_TOLERANCE,
-                                       defaults.LOD_POOL_KERNEL)
+        frac, weight = pooled_fraction(points, normals, dim_vis, dim_cast, defaults.LOD.pool_window,
+                                       defaults.LOD.pool_reach_m, rank, kept_frac, defaults.LOD.pool_guide_tolerance,
+                                       kernel=True)
         none = np.isnan(frac)
         frac[none] = kept_frac[none]
         return kept_vis + residual * frac[:, None], sample_at_point(weight, dim_vis, dim_cast)

@@ -14,9 +14,10 @@ import numpy as np
 from skypoint import defaults
 
 
-def grid_regions(points: np.ndarray, max_points: int = defaults.REGION_MAX_POINTS,
-                 min_size: float = defaults.REGION_MIN_SIZE_M, max_size: float = defaults.REGION_MAX_SIZE_M,
-                 min_points: int = defaults.REGION_MIN_POINTS) -> list[np.ndarray]:
+def grid_regions(points: np.ndarray, max_points: int = defaults.SHADOW.region_max_points,
+                 min_size: float = defaults.SHADOW.region_min_size_m,
+                 max_size: float = defaults.SHADOW.region_max_size_m,
+                 min_points: int = defaults.SHADOW.region_min_points) -> list[np.ndarray]:
     """Index arrays (into points (N, 3)) of the regions, each spatially compact:
     split while over max_points (down to min_size across), or while wider than
     max_size and holding at least min_points."""
@@ -47,8 +48,8 @@ def view_regions(points: np.ndarray, viewer: np.ndarray, n_regions: int = 2) -> 
 
 
 def make_regions(points: np.ndarray, regions: str = "grid", viewer=None, n_regions: int = 2,
-                 max_points: int = defaults.REGION_MAX_POINTS,
-                 min_size: float = defaults.REGION_MIN_SIZE_M) -> list[np.ndarray]:
+                 max_points: int = defaults.SHADOW.region_max_points,
+                 min_size: float = defaults.SHADOW.region_min_size_m) -> list[np.ndarray]:
     """Regions by strategy name ("grid" or "view"; "view" needs the viewer's eye)."""
     if regions == "grid":
         return grid_regions(points, max_points, min_size)

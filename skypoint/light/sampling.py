@@ -1,7 +1,7 @@
 """Directions inside sky elements and per-point hashes (paper §3.1: visibility
 sampled over each element's area, not only at its representative direction).
 
-Each element gets a table of ELEMENT_STRATA directions, one per cell of a
+Each element gets a table of defaults.RAYCAST.element_strata directions, one per cell of a
 4 x 4 stratified grid in (cos Z, azimuth), uniform in solid angle. A
 (point, element) pair picks one entry by a hash of the point's position, so
 neighbouring points see different strata and an area average emerges without
@@ -16,7 +16,7 @@ from skypoint import defaults
 from skypoint.sky.types import SkyElements
 
 
-def strata_directions(elements: SkyElements, strata: int = defaults.ELEMENT_STRATA,
+def strata_directions(elements: SkyElements, strata: int = defaults.RAYCAST.element_strata,
                       seed: int = 0) -> np.ndarray:
     """(n, strata, 3) float32 unit directions, one jittered sample per stratum."""
     side = int(round(np.sqrt(strata)))

@@ -81,7 +81,7 @@ class TriangleBuckets:
     first[b] .. first[b] + count[b] - 1 of `vertices` (T*3, 3) float32, which are
     relative to `origin` (float32 precision: 0.1 mm at 2 km)."""
 
-    def __init__(self, scene: Scene, buckets: int = defaults.SHADOW_BUCKETS):
+    def __init__(self, scene: Scene, buckets: int = defaults.SHADOW.buckets):
         corners = scene.corners
         self.origin = 0.5 * (scene.bounds[0] + scene.bounds[1])
         centre = corners.mean(axis=1)
@@ -122,7 +122,7 @@ class DepthAtlas:
     """One float depth texture holding many shadow-map tiles, and the program
     that renders bucket ranges of the scene into a tile."""
 
-    def __init__(self, ctx, buckets: TriangleBuckets, size: int = defaults.SHADOW_ATLAS_TEXELS):
+    def __init__(self, ctx, buckets: TriangleBuckets, size: int = defaults.SHADOW.atlas_texels):
         from skypoint.gl.programs import load_program
 
         self.ctx, self.size, self.buckets = ctx, int(size), buckets

@@ -136,7 +136,7 @@ class PlayWindow:
         self.ctx.screen.use()
         # off the path the full reach: fewer holes where the camera comes
         # nearer than the path did (on it, the database's own reach)
-        self.renderer.max_splat_px = defaults.MAX_SPLAT_PX if s.free else self.renderer.cloud.max_splat_px
+        self.renderer.max_splat_px = defaults.POINTS.max_splat_px if s.free else self.renderer.cloud.max_splat_px
         self.renderer.draw(s.view(), k_exp, display=True, framebuffer=self.ctx.screen)
         if self._want_shot:
             self._want_shot = False

@@ -5,7 +5,7 @@ Two methods, chosen by name:
 - "compute": a compute-shader rasteriser after Schuetz et al. (2021) in a
   32-bit single-pass form (llvmpipe has no 64-bit atomics): one pass over the
   drawn points keeps per pixel the smallest packed key (12-bit log depth,
-  lengthened <= POINT_KEY_DIST_BIAS by the distance to the pixel centre, over
+  lengthened <= defaults.POINTS.key_dist_bias by the distance to the pixel centre, over
   the point's 20-bit slot, its rank among the frame's drawn points:
   shaders/points_key.glsl, frame_blocks); small and medium surfels are
   splatted there (points_fast.glsl), the few large ones by an indirect
@@ -43,9 +43,9 @@ coverage of 0.013 % and the 8-bit value by 0.10. What LOD counts as a
 chunk's surface: PointCloud.chunk_area.
 
 Splats: a point is its surfel (the database's coverage ellipse). One whose
-bounding sphere projects under POINT_FAST_SPLAT_PX takes the fast path (the
+bounding sphere projects under defaults.POINTS.fast_splat_px takes the fast path (the
 pixel its centre is in, no ellipse test); larger ones are ray-tested over
-their screen box (at most MAX_SPLAT_PX from the centre), which keeps surfaces
+their screen box (at most defaults.POINTS.max_splat_px from the centre), which keeps surfaces
 closed near the viewer; the depth-aware crack fill catches the 1-px gaps
 that sub-pixel camera motion leaves between 1-px splats.
 
@@ -73,7 +73,7 @@ from skypoint.render.points_cpu import WIDE_MAX_SLOTS, CpuRasteriser, needs_comp
 from skypoint.render.points_view import View, lod_chunks
 
 #: The methods a renderer runs; "auto" (resolve_method) names one of the first two.
-METHODS = tuple(m for m in defaults.POINT_METHODS if m != "auto")
+METHODS = tuple(m for m in defaults.POINTS.methods if m != "auto")
 #: The single-pass key (shaders/points_key.glsl): 12 bits of log depth over a
 #: 20-bit slot, the point's rank among the points drawn this frame, which the
 #: frame hands out in blocks of BLOCK_POINTS (a block: a run of one chunk's
@@ -107,7 +107,7 @@ def resolve_method(ctx, method: str) -> str:
 
         return "cpu" if is_software(ctx) else "compute"
     if method not in METHODS:
-        raise InputError(f"unknown point method '{method}'; valid: {', '.join(defaults.POINT_METHODS)}")
+        raise InputError(f"unknown point method '{method}'; valid: {', '.join(defaults.POINTS.methods)}")
     return method
 
 
@@ -269,7 +269,7 @@ class PointRenderer:
         self.points_drawn = 0
         #: the largest reach (px) a splat is drawn with: the cloud's own (its
         #: database's --max-splat-px) on the path; play raises it to
-        #: MAX_SPLAT_PX in free flight, where the camera may come nearer than
+        #: defaults.POINTS.max_splat_px in free flight, where the camera may come nearer than
         #: any frame that acquired the points and a small reach leaves holes
         self.max_splat_px = int(cloud.max_splat_px)
         #: set True to have each compute draw wait for the GPU after every stage
@@ -325,12 +325,12 @@ class PointRenderer:
     def _defines(self, display: bool) -> dict[str, object]:
         d: dict[str, object] = {"LOCAL": LOCAL, "PER_THREAD": PER_THREAD,
                                 "GROUPS_PER_CHUNK": self._groups_per_chunk if self.method != "points" else 1,
-                                "DEPTH_TOL": f"{defaults.POINT_DEPTH_TOLERANCE:.6f}",
-                                "DEPTH_MANTISSA": defaults.POINT_DEPTH_KEY_MANTISSA_BITS,
-                                "FAST_PX": f"{defaults.POINT_FAST_SPLAT_PX:.6f}",
-                                "FILL_MIN": defaults.HOLE_FILL_NEIGHBOURS,
+                                "DEPTH_TOL": f"{defaults.POINTS.depth_tolerance:.6f}",
+                                "DEPTH_MANTISSA": defaults.POINTS.depth_key_mantissa_bits,
+                                "FAST_PX": f"{defaults.POINTS.fast_splat_px:.6f}",
+                                "FILL_MIN": defaults.POINTS.hole_fill_neighbours,
                                 "MEDIUM_PX": f"{MEDIUM_PX:.6f}",
-                                "DIST_BIAS": f"{defaults.POINT_KEY_DIST_BIAS:.6f}"}
+                                "DIST_BIAS": f"{defaults.POINTS.key_dist_bias:.6f}"}
         d["DISPLAY" if display else "LINEAR"] = 1
         return d
 
@@ -384,12 +384,12 @@ class PointRenderer:
             scale = (PACKED_DEPTH_STEPS - 1) / np.log2(view.far / view.near)
             self._uniform_values = {
                 "view_proj": tuple(vp.ravel()), "size": self.size,
-                "splat_k": float(defaults.SPLAT_SCALE * view.focal_px()), "focal": float(view.focal_px()),
+                "splat_k": float(defaults.POINTS.splat_scale * view.focal_px()), "focal": float(view.focal_px()),
                 "max_half": int(self.max_splat_px), "exposure": float(exposure),
                 # mat3 uniform is column-major: columns = our rows, so ray_basis[i] is row i
                 "ray_basis": tuple(view.ray_basis().astype(np.float32).ravel()), "sky_cube": 0,
                 "eye": tuple(np.asarray(view.eye, np.float32)), "has_normal": int(self.cloud.normal is not None),
-                "min_facing": float(defaults.COVER_MIN_FACING_COS), "depth_scale": float(scale),
+                "min_facing": float(defaults.ACQUIRE.cover_min_facing_cos), "depth_scale": float(scale),
                 "depth_offset": float(-np.log2(view.near) * scale),
                 # not uniforms: the cpu method's float64 projection and eye (far from
                 # the origin the float32 matrix's translation is centimetres off)
@@ -491,12 +491,13 @@ class PointRenderer:
         if self._cpu is not None:  # the cpu method: the single pass here
             t = self._lap("cull_clear", t)
             uniforms = self._uniform_dict(view, exposure)
-            cpu_keys = self._cpu.keys(blocks, uniforms, defaults.POINT_FAST_SPLAT_PX, MEDIUM_PX,
-                                      defaults.POINT_KEY_DIST_BIAS)
+            cpu_keys = self._cpu.keys(blocks, uniforms, defaults.POINTS.fast_splat_px, MEDIUM_PX,
+                                      defaults.POINTS.key_dist_bias)
             t = self._lap("cpu_splat", t)
             if display:  # and the resolve; the frame goes up as a texture when shown (display_target)
                 image = self._cpu.display(cpu_keys, blocks, exposure, view.ray_basis(), uniforms["depth_scale"],
-                                          defaults.HOLE_FILL_NEIGHBOURS, defaults.POINT_DEPTH_TOLERANCE, top_rgb)
+                                          defaults.POINTS.hole_fill_neighbours, defaults.POINTS.depth_tolerance,
+                                          top_rgb)
                 self._lap("cpu_resolve", t)
                 self._cpu_image, self._cpu_pending = image, True
                 return

@@ -23,8 +23,8 @@ from skypoint.jit import numba
 
 #: Database fields a PointCloud is read from.
 CLOUD_FIELDS = ("position", "normal", "rgb", "footprint", "lux", "frame")
-#: Points per culling chunk (defaults.POINT_CHUNK says why 1024).
-CHUNK_POINTS = defaults.POINT_CHUNK
+#: Points per culling chunk (defaults.POINTS.chunk_points says why 1024).
+CHUNK_POINTS = defaults.POINTS.chunk_points
 
 
 @dataclass(frozen=True)
@@ -54,8 +54,8 @@ class PointCloud:
     axis_u: np.ndarray | None = None
     radii: np.ndarray | None = None
     #: the largest reach (px) a splat is drawn with: the database's own
-    #: (the reach its acquisition covered with), else MAX_SPLAT_PX
-    max_splat_px: int = defaults.MAX_SPLAT_PX
+    #: (the reach its acquisition covered with), else defaults.POINTS.max_splat_px
+    max_splat_px: int = defaults.POINTS.max_splat_px
 
     @property
     def n_points(self) -> int:
@@ -207,7 +207,7 @@ def make_cloud(position: np.ndarray, rgb: np.ndarray, footprint: np.ndarray, lux
     (lod_order). Arrays as in PointCloud
     (any float dtype; copied to float32). acquired_from: (n, 3) eye of the
     frame that acquired each point (shapes its surfel); None: a facing disc.
-    max_splat_px: PointCloud's (MAX_SPLAT_PX when None); max_elongation: the
+    max_splat_px: PointCloud's (defaults.POINTS.max_splat_px when None); max_elongation: the
     surfels' cap (coverage.surfel_axes; its default when None). The surfels
     are worked out BUILD_BLOCK points at a time."""
     if not 1 <= chunk <= 0xFFFF:  # the renderer packs a chunk's count in 16 bits
@@ -243,7 +243,7 @@ def make_cloud(position: np.ndarray, rgb: np.ndarray, footprint: np.ndarray, lux
     else:
         bounds = np.zeros((0, 2, 3), np.float32)
     return PointCloud(position, rgb, footprint, lux, chunk_start, bounds, normal, axis_u, radii,
-                      int(defaults.MAX_SPLAT_PX if max_splat_px is None else max_splat_px))
+                      int(defaults.POINTS.max_splat_px if max_splat_px is None else max_splat_px))
 
 
 def cloud_from_database(db, colouring: str | None = None, frames=None) -> PointCloud:
@@ -253,5 +253,5 @@ def cloud_from_database(db, colouring: str | None = None, frames=None) -> PointC
     # the eye of each point's frame, float32 as the positions (12 bytes a point, not 24)
     eyes = db.camera_path().eyes.astype(np.float32)[np.asarray(data.pop("frame"), np.int64)]
     return make_cloud(data["position"], data["rgb"], data["footprint"], data["lux"], data["normal"], eyes,
-                      max_splat_px=min(db.max_splat_px, defaults.MAX_SPLAT_PX),
+                      max_splat_px=min(db.max_splat_px, defaults.POINTS.max_splat_px),
                       max_elongation=db.surfel_max_elongation)

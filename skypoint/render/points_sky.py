@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from skypoint.defaults import SKY_MAP_WIDTH
+from skypoint import defaults
 
 
 def sky_map_directions(width: int) -> np.ndarray:
@@ -20,7 +20,7 @@ def sky_map_directions(width: int) -> np.ndarray:
     return np.stack([s * np.sin(a), s * np.cos(a), np.cos(z)], axis=-1)
 
 
-def sky_map(sky, width: int = SKY_MAP_WIDTH) -> np.ndarray:
+def sky_map(sky, width: int = defaults.POINTS.sky_map_width_px) -> np.ndarray:
     """(width/2, width, 3) float32 linear RGB cd/m^2 of `sky` (Sky.luminance x
     Sky.colour); None gives a black map. Below the horizon the sky model's own
     value (0 for CIE skies)."""

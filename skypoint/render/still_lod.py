@@ -3,10 +3,10 @@
 
 The LOD rule is the paper's (§3.3) and the point database's: at pixel p the
 top j_p elements with R_sp(j) = alpha R_p(j) M_p / d_p^2 < mu (lux x
-pixels; at least LOD_MIN_ELEMENTS) each get one ray, as without LOD. What
+pixels; at least defaults.LOD.min_elements) each get one ray, as without LOD. What
 changes is the residual R_p, the light of the dropped elements: the paper
 draws it as ambient (unshadowed), the database samples it per point (each
-dropped element with probability E_i / E_thr, unbiased, but LOD_MIN_ELEMENTS
+dropped element with probability E_i / E_thr, unbiased, but defaults.LOD.min_elements
 plus R_p / E_thr rays: ~30 % of the full count on the boxes). In a still,
 neighbouring pixels of one plane are centimetres apart and their dim sky is
 shadowed alike, so here the residual's *visible fraction* is shared:
@@ -411,7 +411,7 @@ def pooled_light(backend, surf, shape, lod: LodInputs | None, mu: float, alpha: 
     vb = backend
     if vb.samples != 1:
         raise InputError("--lod-pool needs one visibility sample per element (--samples 1)")
-    min_elements = defaults.LOD_MIN_ELEMENTS if min_elements is None else int(min_elements)
+    min_elements = defaults.LOD.min_elements if min_elements is None else int(min_elements)
     if buffered is None:
         buffered = vb.rays.engine != "embree"
     n = len(surf.points)

@@ -72,21 +72,21 @@ def planckian_xy(cct: float) -> tuple[float, float]:
 def default_sky_colour(sky_type: int | str) -> np.ndarray:
     """(3,) sky colour by CIE type group: overcast 1-6, intermediate 7-10, clear 11-15."""
     if sky_type == "uniform":
-        cct = defaults.SKY_CCT_UNIFORM_K
+        cct = defaults.SKY.cct_uniform_k
     elif sky_type <= 6:
-        cct = defaults.SKY_CCT_OVERCAST_K
+        cct = defaults.SKY.cct_overcast_k
     elif sky_type <= 10:
-        cct = defaults.SKY_CCT_INTERMEDIATE_K
+        cct = defaults.SKY.cct_intermediate_k
     else:
-        cct = defaults.SKY_CCT_CLEAR_K
+        cct = defaults.SKY.cct_clear_k
     return xy_to_rgb(*daylight_xy(cct))
 
 
 def sun_cct(altitude_deg: float) -> float:
     """Correlated colour temperature (K) of direct sunlight at an altitude."""
     alt = max(float(altitude_deg), 0.0)
-    lo, hi = defaults.SUN_CCT_HORIZON_K, defaults.SUN_CCT_HIGH_K
-    return hi - (hi - lo) * float(np.exp(-alt / defaults.SUN_CCT_ALTITUDE_SCALE_DEG))
+    lo, hi = defaults.SUN.cct_horizon_k, defaults.SUN.cct_high_k
+    return hi - (hi - lo) * float(np.exp(-alt / defaults.SUN.cct_altitude_scale_deg))
 
 
 def default_sun_colour(altitude_deg: float) -> np.ndarray:

@@ -16,8 +16,8 @@ first and stopping when max energy <= epsilon builds exactly the tree of
 stops at the count nearest N (each cut adds 1 or 3) and reports epsilon = the
 largest remaining energy.
 
-Round the sun (cells reaching within SKY_CIRCUMSOLAR_DEG of it, sun-relative
-skies only) the threshold is SKY_CIRCUMSOLAR_TIGHTENING times smaller: the
+Round the sun (cells reaching within defaults.SKY.circumsolar_deg of it, sun-relative
+skies only) the threshold is defaults.SKY.circumsolar_tightening times smaller: the
 paper refines there because the luminance changes rapidly (the indicatrix's
 cusp), and energy alone does not when the horizon is nearly as bright as the
 aureole (a high sun). So every element's energy is <= epsilon, and <= epsilon
@@ -126,12 +126,12 @@ def sun_distance(bounds: np.ndarray, sun_direction: np.ndarray) -> np.ndarray:
 
 
 def circumsolar_weight(sun_direction: np.ndarray | None):
-    """Split-priority weight: SKY_CIRCUMSOLAR_TIGHTENING for cells reaching
-    within SKY_CIRCUMSOLAR_DEG of the sun, else 1 (None: no sun, all 1)."""
+    """Split-priority weight: defaults.SKY.circumsolar_tightening for cells reaching
+    within defaults.SKY.circumsolar_deg of the sun, else 1 (None: no sun, all 1)."""
     if sun_direction is None:
         return None
-    radius = np.radians(defaults.SKY_CIRCUMSOLAR_DEG)
-    factor = defaults.SKY_CIRCUMSOLAR_TIGHTENING
+    radius = np.radians(defaults.SKY.circumsolar_deg)
+    factor = defaults.SKY.circumsolar_tightening
 
     def weight(bounds: np.ndarray) -> np.ndarray:
         return np.where(sun_distance(bounds, sun_direction) < radius, factor, 1.0)
@@ -140,8 +140,8 @@ def circumsolar_weight(sun_direction: np.ndarray | None):
 
 def adaptive_cells(luminance, *, elements: int | None = None, epsilon: float | None = None,
                    sun_direction: np.ndarray | None = None,
-                   nodes: int = defaults.SKY_CELL_GAUSS_NODES,
-                   max_elements: int = defaults.MAX_SKY_ELEMENTS) -> tuple[np.ndarray, CellIntegrals, float]:
+                   nodes: int = defaults.SKY.cell_gauss_nodes,
+                   max_elements: int = defaults.SKY.max_elements) -> tuple[np.ndarray, CellIntegrals, float]:
     """Leaf bounds (n, 4), their integrals and the epsilon met (the largest
     remaining weighted energy when a count was asked). Exactly one of
     elements / epsilon. A sun_direction tightens the split around the sun."""

@@ -92,7 +92,7 @@ def relative_horizontal_integral(sky_type: int | str, sun_direction: np.ndarray 
     """Integral of (L/Lz) cos Z dw over the hemisphere (sr): Dv / Lz."""
     p = cie.parameters(sky_type)
     integral = hemisphere_integrals(lambda d: cie.relative_luminance(d, p, sun_direction),
-                                    sun_direction, defaults.SKY_HEMISPHERE_GAUSS_NODES)
+                                    sun_direction, defaults.SKY.hemisphere_gauss_nodes)
     return float(integral.vector[0, 2])
 
 

@@ -19,7 +19,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from skypoint import defaults
+from skypoint import constants
 from skypoint.sky import cie
 from skypoint.sky.model import Sky
 
@@ -47,7 +47,7 @@ skybright = if(cosz, A9*gradation*indicatrix, 0);
 
 def _sun_disk_angle_deg() -> float:
     """Full angle (deg) of a disk whose cap solid angle 2 pi (1 - cos r) is SUN_SOLID_ANGLE_SR."""
-    r = np.arccos(1.0 - defaults.SUN_SOLID_ANGLE_SR / (2 * np.pi))
+    r = np.arccos(1.0 - constants.SUN_SOLID_ANGLE_SR / (2 * np.pi))
     return float(np.degrees(2.0 * r))
 
 
@@ -61,7 +61,7 @@ def write_radiance_sky(sky: Sky, folder: str | Path) -> dict[str, Path]:
     norm = float(cie.gradation(np.array(1.0), p))
     if p.sun_relative:
         norm *= float(cie.indicatrix(np.array(sun_dir[2]), p))
-    scale = sky.zenith_luminance / (defaults.RADIANCE_EFFICACY * norm)
+    scale = sky.zenith_luminance / (constants.RADIANCE_EFFICACY * norm)
     cal = folder / "sky.cal"
     cal.write_text(SKY_CAL)
     args = [p.a, p.b, p.c, p.d, p.e, *sun_dir, scale] if p.sun_relative else \
@@ -73,7 +73,7 @@ def write_radiance_sky(sky: Sky, folder: str | Path) -> dict[str, Path]:
             "sky_glow source sky\n0\n0\n4 0 0 1 180"]
     sun = sky.sun
     if sun is not None and sun.direct_normal_illuminance > 0.0 and sun.direction[2] > 0.0:
-        radiance = sun.direct_normal_illuminance / (defaults.RADIANCE_EFFICACY * defaults.SUN_SOLID_ANGLE_SR)
+        radiance = sun.direct_normal_illuminance / (constants.RADIANCE_EFFICACY * constants.SUN_SOLID_ANGLE_SR)
         text.append(f"void light solar\n0\n0\n3 {radiance:.10g} {radiance:.10g} {radiance:.10g}")
         text.append("solar source sun\n0\n0\n4 " + " ".join(f"{v:.12g}" for v in sun.direction)
                     + f" {_sun_disk_angle_deg():.10g}")
@@ -132,4 +132,4 @@ def rtrace_illuminance(sky: Sky, points: np.ndarray, normals: np.ndarray,
         run = subprocess.run(["rtrace", *options, octree.name], cwd=tmp, env=env, input=rays.encode(),
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, check=True)
     rgb = np.loadtxt(run.stdout.decode().splitlines(), ndmin=2)[:, :3]
-    return defaults.RADIANCE_EFFICACY * (rgb @ RADIANCE_Y)
+    return constants.RADIANCE_EFFICACY * (rgb @ RADIANCE_Y)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from skypoint import defaults
+from skypoint import constants
 from skypoint.errors import InputError
 from skypoint.sky.cie import parameters
 from skypoint.sky.model import Sky, make_sky, make_sun
@@ -175,8 +175,8 @@ def _sun(w: _Where, sun: dict):
         lat = _number(w, "sun", sun, "latitude", low=-90, high=90, unit=" (degrees)")
         lon = _number(w, "sun", sun, "longitude", low=-180, high=180, unit=" (degrees east)")
         when = _time(w, sun)
-        site = {"elevation": 0.0, "pressure": defaults.DEFAULT_PRESSURE_MBAR,
-                "temperature": defaults.DEFAULT_TEMPERATURE_C, "delta_t": defaults.DEFAULT_DELTA_T_S}
+        site = {"elevation": 0.0, "pressure": constants.STANDARD_PRESSURE_MBAR,
+                "temperature": constants.STANDARD_TEMPERATURE_C, "delta_t": constants.DELTA_T_S}
         for key in site:
             if key in sun:
                 site[key] = _number(w, "sun", sun, key, positive=(key == "pressure"))

@@ -35,13 +35,13 @@ def split_sky(sky: Sky, elements: int | None = None, epsilon: float | None = Non
 
     if kind != "adaptive":
         bounds = tregenza_bounds(subdivision)
-        ints = cell_integrals(sky.luminance, bounds, defaults.SKY_CELL_GAUSS_NODES)
+        ints = cell_integrals(sky.luminance, bounds, defaults.SKY.cell_gauss_nodes)
         return elements_from_cells(bounds, ints, sky.colour, float("nan"), method)
 
     if elements is None and epsilon is None:
         elements, epsilon = sky.default_elements, sky.default_epsilon
         if elements is None and epsilon is None:
-            elements = defaults.PAPER_ELEMENTS
+            elements = defaults.SKY.elements
     try:
         bounds, ints, eps = adaptive_cells(sky.luminance, elements=None if epsilon is not None else int(elements),
                                            epsilon=epsilon, sun_direction=_split_sun(sky))

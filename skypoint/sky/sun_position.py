@@ -13,7 +13,7 @@ from datetime import datetime, timezone
 
 import numpy as np
 
-from skypoint import defaults
+from skypoint import constants
 from skypoint.sky.spa_terms import B_TERMS, L_TERMS, NUTATION, R_TERMS
 
 
@@ -78,9 +78,9 @@ def _refraction(e0: float, pressure: float, temperature: float) -> float:
 
 
 def solar_position(when: datetime, latitude: float, longitude: float, elevation: float = 0.0,
-                   pressure: float = defaults.DEFAULT_PRESSURE_MBAR,
-                   temperature: float = defaults.DEFAULT_TEMPERATURE_C,
-                   delta_t: float = defaults.DEFAULT_DELTA_T_S) -> SolarPosition:
+                   pressure: float = constants.STANDARD_PRESSURE_MBAR,
+                   temperature: float = constants.STANDARD_TEMPERATURE_C,
+                   delta_t: float = constants.DELTA_T_S) -> SolarPosition:
     """Sun position for an aware datetime at latitude/longitude (deg, east +),
     elevation (m), pressure (mbar), temperature (deg C), delta_t = TT - UT (s)."""
     jd = julian_day(when)
