@@ -29,23 +29,24 @@ from pathlib import Path
 
 import numpy as np
 
+from skypoint import defaults
 from skypoint.camera_path import CameraPath, make_path
 from skypoint.errors import InputError
 from skypoint.scene import Scene, make_scene
 
-CELL = 2.0            # plan grid (m)
-MIN_CLEARANCE = 3.0   # a walkable cell is this far from anything built (m): 6 m wide streets
-MAX_CLEARANCE = 25.0  # and no farther (m): open country around the town is no street
-STREET_WIDTH = 8.0    # cost weight of narrow passages (m)
-BUILT_HEIGHT = 2.0    # without a terrain: built where the top is this far above the ground (m)
-GROUND_WINDOW = 60.0  # without a terrain or floors: the ground is the lowest surface this near (m)
-EYE_HEIGHT = 1.7      # m above the ground
-LOOK_AHEAD = 20.0     # m along the route
-MAX_LENGTH = 900.0    # longest route used (m)
-EDGE_MARGIN = 15.0    # m kept from the model's plan edge
-MAX_PLAN = 2400.0     # a larger model is planned over its central square this wide (m):
-                      # 1.4M cells at most, and the route keeps only MAX_LENGTH of its middle anyway
-SMOOTHING_CELLS = 3.0  # Gaussian smoothing of the route (grid cells)
+# the generator's knobs, each explained in defaults.StreetPathDefaults
+CELL = defaults.STREET_PATH.cell_m
+MIN_CLEARANCE = defaults.STREET_PATH.min_clearance_m
+MAX_CLEARANCE = defaults.STREET_PATH.max_clearance_m
+STREET_WIDTH = defaults.STREET_PATH.street_width_m
+BUILT_HEIGHT = defaults.STREET_PATH.built_height_m
+GROUND_WINDOW = defaults.STREET_PATH.ground_window_m
+EYE_HEIGHT = defaults.STREET_PATH.eye_height_m
+LOOK_AHEAD = defaults.STREET_PATH.look_ahead_m
+MAX_LENGTH = defaults.STREET_PATH.max_length_m
+EDGE_MARGIN = defaults.STREET_PATH.edge_margin_m
+MAX_PLAN = defaults.STREET_PATH.max_plan_m
+SMOOTHING_CELLS = defaults.STREET_PATH.smoothing_cells
 
 
 @dataclass(frozen=True)

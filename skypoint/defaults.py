@@ -277,6 +277,57 @@ class StillDefaults:
     bvh_quality: str = "medium"
 
 
+@dataclass(frozen=True)
+class StreetPathDefaults:
+    """The street-level path generator (skypoint.camera_street, `skypoint path`)."""
+
+    #: Plan grid cell (m).
+    cell_m: float = 2.0
+    #: A walkable cell is at least this far from anything built (m; 6 m wide
+    #: streets) and at most max_clearance_m (open country is no street).
+    min_clearance_m: float = 3.0
+    max_clearance_m: float = 25.0
+    #: Cost weight of narrow passages (m): cost per metre 1 + street_width_m / clearance.
+    street_width_m: float = 8.0
+    #: Without a terrain: built where the top is this far above the ground (m).
+    built_height_m: float = 2.0
+    #: Without a terrain or floors: the ground is the lowest surface this near (m).
+    ground_window_m: float = 60.0
+    #: Eye height above the ground and look-ahead along the route (m).
+    eye_height_m: float = 1.7
+    look_ahead_m: float = 20.0
+    #: Longest route used (m), and the margin kept from the model's plan edge (m).
+    max_length_m: float = 900.0
+    edge_margin_m: float = 15.0
+    #: A larger model is planned over its central square this wide (m): at
+    #: most 1.4M cells, and the route keeps only max_length_m of its middle.
+    max_plan_m: float = 2400.0
+    #: Gaussian smoothing of the route (grid cells).
+    smoothing_cells: float = 3.0
+
+
+@dataclass(frozen=True)
+class PlayDefaults:
+    """The interactive player's controls (skypoint.render.play_camera)."""
+
+    #: Playback speeds [ and ] step through (x the path's fps).
+    speeds: tuple[float, ...] = (0.125, 0.25, 0.5, 1.0, 2.0, 4.0)
+    #: Exposure change per - / = press (stops).
+    exposure_step_stops: float = 0.5
+    #: Free-flight speed (m/s) and mouse sensitivity (deg per pixel dragged).
+    fly_speed_m_s: float = 10.0
+    mouse_deg_per_px: float = 0.25
+
+
+@dataclass(frozen=True)
+class ToneMapDefaults:
+    """The exposure rule shared by export, play and render (skypoint.render.tonemap)."""
+
+    #: Display value (before sRGB) of a white unshadowed horizontal surface:
+    #: below 1 so sunlit white walls keep some headroom.
+    white_point: float = 0.8
+
+
 SCENE = SceneDefaults()
 SKY = SkyDefaults()
 SUN = SunDefaults()
@@ -288,3 +339,6 @@ RAYCAST = RaycastDefaults()
 LOD = LodDefaults()
 SHADOW = ShadowMapDefaults()
 STILL = StillDefaults()
+STREET_PATH = StreetPathDefaults()
+PLAY = PlayDefaults()
+TONEMAP = ToneMapDefaults()

@@ -25,6 +25,7 @@ import os
 
 import numpy as np
 
+from skypoint import defaults
 from skypoint.jit import numba
 from skypoint.light.ray_kernels import element_direction
 
@@ -202,10 +203,8 @@ class EmbreeScene:
             pass
 
 
-#: Points per task of the fused element loop: tasks are (element, block of
-#: points) pairs, visited in a scrambled order so that both threads get high
-#: (cheap, mostly unoccluded) and low (long) elements alike.
-TASK_POINTS = 1024
+#: Points per task of the fused element loop (a compile-time global of the loop).
+TASK_POINTS = defaults.RAYCAST.element_task_points
 
 
 @numba.njit(parallel=True, cache=True)

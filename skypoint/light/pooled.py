@@ -46,14 +46,8 @@ from skypoint.jit import numba
 from skypoint.light.embree import PACKET, _new_packet, _trace_packet
 from skypoint.light.ray_kernels import element_direction
 
-#: Points per task of pooled_cast: a task loops over every element for its
-#: points, so the per-point sums and sampling states stay private to it.
-#: An element's rays of one task fill packets of 16 but the last: ~60 rays
-#: a point over ~470 elements are ~8 packets an element at 1024 points,
-#: one of them part-empty; 4096 points cast the boxes database's 705k in
-#: 3.09-3.11 s instead of 3.25 s (2048: 3.14, 8192: 3.11; the same values:
-#: each point's sums run over the elements in the same order).
-CAST_BLOCK = 4096
+#: Points per task of pooled_cast (a compile-time global of the loop).
+CAST_BLOCK = defaults.RAYCAST.pooled_task_points
 
 
 @numba.njit(cache=True)

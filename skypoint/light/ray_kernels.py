@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from skypoint import defaults
 from skypoint.jit import numba
 
 
@@ -110,10 +111,8 @@ def scale_pairs(et: np.ndarray, offsets: np.ndarray, factor: np.ndarray) -> None
 # case near the path) needs one pass, the others a histogram and a sort of
 # the one bin where the running sum crosses the allowance.
 
-#: Linear bins of [0, max E_i] of the plan's histogram: the running sum is
-#: walked bin by bin, and only the bin where it crosses the allowance (and the
-#: one holding the threshold) is sorted, ~m/64 values instead of m.
-PLAN_BINS = 64
+#: Linear bins of [0, max E_i] of the plan's histogram (a compile-time global).
+PLAN_BINS = defaults.LOD.plan_bins
 
 
 @numba.njit(cache=True)

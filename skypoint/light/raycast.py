@@ -24,11 +24,8 @@ from skypoint.light.ray_kernels import (count_pairs, element_rays, kept_and_samp
 from skypoint.scene import Scene
 
 
-#: Points per spatial block inside which rays are grouped by stratum class:
-#: small enough that consecutive rays start close together (Embree's packets
-#: stay coherent: 3x faster than random order), large enough that each
-#: (element, block, class) run holds ~16 rays of one direction.
-BLOCK = 256
+#: Points per spatial block inside which rays are grouped by stratum class.
+BLOCK = defaults.RAYCAST.stratum_block_points
 
 
 RAY_ENGINES = ("embree", "open3d")

@@ -6,16 +6,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from skypoint import defaults
 from skypoint.camera_path import CameraPath
 from skypoint.render.points_view import View
 
 #: Playback speeds [ and ] step through (x the path's fps).
-SPEEDS = (0.125, 0.25, 0.5, 1.0, 2.0, 4.0)
+SPEEDS = defaults.PLAY.speeds
 #: Exposure change per - / = press (stops).
-EXPOSURE_STEP = 0.5
+EXPOSURE_STEP = defaults.PLAY.exposure_step_stops
 #: Free-flight speed (m/s) and mouse sensitivity (degrees per pixel dragged).
-FLY_SPEED = 10.0
-MOUSE_DEG_PER_PX = 0.25
+FLY_SPEED = defaults.PLAY.fly_speed_m_s
+MOUSE_DEG_PER_PX = defaults.PLAY.mouse_deg_per_px
 
 
 @dataclass

@@ -82,19 +82,15 @@ METHODS = tuple(m for m in defaults.POINTS.methods if m != "auto")
 PACKED_DEPTH_STEPS = 4095
 BLOCK_POINTS = 64
 PACKED_MAX_SLOTS = 1 << 20
-#: Splats whose screen box reaches at most this far (px) from the centre are
-#: drawn in the hot pass over their box of at most 4x4 pixels (points_fast.glsl): 1.5 px is
-#: the most a 4-pixel-centre row can hold.
-MEDIUM_PX = 1.5
-#: Workgroup size and points per thread of the compute passes (issue 6: 128-256).
-LOCAL = 128
-PER_THREAD = 8
+#: Splats reaching at most this far (px) from the centre take the hot pass
+#: (points_fast.glsl); module globals so bench/playback_ab.py can vary them.
+MEDIUM_PX = defaults.POINTS.medium_splat_px
+#: Workgroup size and points per thread of the compute passes.
+LOCAL = defaults.POINTS.workgroup_size
+PER_THREAD = defaults.POINTS.points_per_thread
 #: Point LOD (points_view.lod_chunks): a far chunk draws this many points per
-#: pixel its surface can cover, its surfels grown by sqrt(count / drawn) so
-#: they stand for the points left out. Drawn points that small take the
-#: one-pixel path; at 2.5 per pixel (a lower bound: the area is taken face-on
-#: at the box's nearest depth) the crack fill closes what sampling leaves.
-LOD_POINTS_PER_PIXEL = 2.5
+#: pixel its surface can cover, its surfels grown by sqrt(count / drawn).
+LOD_POINTS_PER_PIXEL = defaults.POINTS.lod_points_per_pixel
 
 
 def resolve_method(ctx, method: str) -> str:

@@ -139,10 +139,8 @@ def _chunk_sums(start, footprint, radii, normal, surfels, area, axis):
         area[c], axis[c, 0], axis[c, 1], axis[c, 2] = s, sx, sy, sz
 
 
-#: Points per block of make_cloud's and pack_points' float64 work: their
-#: temporaries stay a few tens of MB however many points there are (a
-#: whole-array pass had peaked at ~400 bytes a point opening a database).
-BUILD_BLOCK = 1 << 18
+#: Points per block of make_cloud's and pack_points' float64 work.
+BUILD_BLOCK = defaults.POINTS.build_block_points
 
 
 def morton_order(position: np.ndarray, bits: int = 10) -> np.ndarray:

@@ -12,13 +12,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from skypoint import defaults
 from skypoint.camera_path import CameraPath
 from skypoint.render.points_view import View
 from skypoint.scene import Scene
 
 #: Depth agreement (relative) for a drawn point to cover a mesh pixel: the
 #: renderer's own depth tolerance, so averaging and coverage agree.
-COVER_REL = 0.01
+COVER_REL = defaults.POINTS.depth_tolerance
 
 
 @dataclass(frozen=True)

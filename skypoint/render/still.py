@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from skypoint import defaults
 from skypoint.camera_path import CameraPath
 from skypoint.db.intersect import PixelHits, pixel_hits
 from skypoint.errors import InputError
@@ -35,17 +36,14 @@ from skypoint.light.result import LodInputs
 from skypoint.scene import Scene
 from skypoint.sky.types import SkyElements
 
-#: Shadow-map regions for a still, near to far from the eye (the paper used 2).
-STILL_REGIONS = 2
+#: Shadow-map regions for a still, near to far from the eye.
+STILL_REGIONS = defaults.STILL.regions
 #: LOD granularities: "polygon" decides j per polygon (the paper's §3.3:
 #: M_p = area x cos, d_p to its centre); "pixel" treats every pixel's surface
 #: sample as a database point (M_p = its footprint x cos, so alpha M_p / d_p^2 = 1).
 LOD_GRANULARITIES = ("polygon", "pixel")
-#: A still casts a few million rays (its LOD image ~4M on the boxes frame),
-#: so the BVH is built at Embree's medium quality: 0.06 s instead of the
-#: colouring's 0.25 s for 300k triangles, for ~5 % slower rays
-#: (skypoint.light.embree.BUILD_QUALITIES).
-STILL_BVH_QUALITY = "medium"
+#: Embree BVH quality of a still's ray casts.
+STILL_BVH_QUALITY = defaults.STILL.bvh_quality
 
 
 @dataclass(frozen=True)

@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from skypoint import defaults
 from skypoint.errors import InputError
 from skypoint.jit import numba
 from skypoint.light.embree import PACKET, _new_packet, _trace_packet, coprime_stride
@@ -56,18 +57,14 @@ from skypoint.light.illuminance import LUMA
 from skypoint.light.ray_kernels import element_direction
 from skypoint.light.result import Illuminance, LodInputs
 
-#: Pixels per task of the compiled loop: tasks are blocks of pixels in
-#: Morton / stratum-class order (RaycastBackend.order), every element inside.
-TASK_PIXELS = 256
+#: Pixels per task of the compiled loop: blocks of pixels in Morton /
+#: stratum-class order (RaycastBackend.order), every element inside.
+TASK_PIXELS = defaults.RAYCAST.still_task_pixels
 #: Two pixels share a plane when their normals are equal and their plane
 #: offsets n.x differ by under PLANE_TOL_M + PLANE_TOL_REL * distance (m); they
-#: pool only within (radius + 1.5) footprints (d theta / cos) of each other and
-#: at most POOL_REACH_M apart: far pixels (metres wide) pool little, so a
-#: shadow edge on a far wall stays sharp (boxes, 5 x 5: 6 pixels over 10/255
-#: instead of 30 without the limit, mean 0.263 instead of 0.271, 5.4 % of the
-#: rays instead of 5.0 %).
-POOL_REACH_M = 1.0
-PLANE_TOL_M, PLANE_TOL_REL = 1e-3, 1e-4
+#: pool only within (radius + 1.5) footprints (d theta / cos) and POOL_REACH_M.
+POOL_REACH_M = defaults.LOD.pixel_pool_reach_m
+PLANE_TOL_M, PLANE_TOL_REL = defaults.LOD.pixel_plane_tol_m, defaults.LOD.pixel_plane_tol_rel
 
 
 def check_pool(pool: int) -> int:
@@ -388,7 +385,7 @@ def plan_groups(eg: np.ndarray, group: np.ndarray, weight: np.ndarray | None, mu
 
 
 #: Pixels per chunk (each with its own group tables: G x elements x 16 bytes).
-CHUNK_PIXELS = 16384
+CHUNK_PIXELS = defaults.RAYCAST.still_chunk_pixels
 
 
 def pooled_light(backend, surf, shape, lod: LodInputs | None, mu: float, alpha: float, pool: int,

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from skypoint import defaults
+
 #: Display value a white unshadowed horizontal surface reaches (before sRGB).
-#: Below 1 so that sunlit white walls keep some headroom.
-WHITE_POINT = 0.8
+WHITE_POINT = defaults.TONEMAP.white_point
 
 
 def auto_exposure(horizontal_sky_lux: float, sun_dni: float, sun_altitude_deg: float, stops: float = 0.0) -> float:
