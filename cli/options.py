@@ -32,7 +32,7 @@ LIGHT_OPTIONS = (
                  help="LOD bound in lux x screen pixels on the light not evaluated element by element "
                       "(default: exposure white / 4 for the sampled residual, white / 816 for the scaled one; "
                       "the pooled one keeps each point's 2 brightest elements)."),
-    click.option("--elements", type=click.IntRange(min=1, max=defaults.MAX_SKY_ELEMENTS), default=None,
+    click.option("--elements", type=click.IntRange(min=1, max=defaults.SKY.max_elements), default=None,
                  help="Sky elements (default: the sky file's [sampling], else 471)."),
 )
 
@@ -58,6 +58,6 @@ def light_options(command: Callable) -> Callable:
 
 #: The point renderer, for the commands that draw the database (play, export).
 POINT_METHOD_OPTION = click.option(
-    "--method", default="auto", show_default=True, type=click.Choice(defaults.POINT_METHODS),
+    "--method", default="auto", show_default=True, type=click.Choice(defaults.POINTS.methods),
     help="Point renderer: auto (cpu on software GL, else compute), the compute-shader rasteriser, its single "
          "pass and display resolve as compiled CPU loops, or plain GL_POINTS.")

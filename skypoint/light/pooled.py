@@ -4,7 +4,7 @@ elements LOD drops (paper §3.3 keeps each point's brightest elements).
 
 A point samples its dropped elements `sparsity` times more sparsely than the
 sampled residual and takes R_p * sum_q D_q / sum_q C_q over its window of
-LOD_POOL_WINDOW same-plane points (biweight within LOD_POOL_REACH_M): C_q the
+defaults.LOD.pool_window same-plane points (biweight within defaults.LOD.pool_reach_m): C_q the
 light q's sampled rays would bring unshadowed, D_q what the visible ones
 bring. Points with too little window, or whose own residual rays all missed
 the sky, are evaluated again with the sampled residual. With Embree one
@@ -255,7 +255,7 @@ def pooled_fraction(points: np.ndarray, normals: np.ndarray, visible: np.ndarray
 
 
 def sample_at_point(weight: np.ndarray, visible: np.ndarray, cast: np.ndarray,
-                    min_weight: float = defaults.LOD_POOL_MIN_NEIGHBOURS) -> np.ndarray:
+                    min_weight: float = defaults.LOD.pool_min_neighbours) -> np.ndarray:
     """(N,) bool: the points the pooled estimate does not serve, to be cast
     again with the sampled residual: those whose window weighs less than
     min_weight points (weight (N,), pooled_fraction's), and those none of

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from skypoint import defaults
 from skypoint.errors import InputError
 from skypoint.jit import numba
 from skypoint.light.embree import PACKET, _new_packet, _trace_packet, coprime_stride
@@ -20,9 +21,9 @@ from skypoint.light.illuminance import LUMA
 from skypoint.light.ray_kernels import element_direction
 from skypoint.light.result import Illuminance, LodInputs
 
-#: Pixels per task of the compiled loop: tasks are blocks of pixels in
-#: Morton / stratum-class order (RaycastBackend.order), every element inside.
-TASK_PIXELS = 256
+#: Pixels per task of the compiled loop: blocks of pixels in Morton /
+#: stratum-class order (RaycastBackend.order), every element inside.
+TASK_PIXELS = defaults.RAYCAST.still_task_pixels
 #: Two pixels share a plane when their normals are equal and their plane
 #: offsets n.x differ by under PLANE_TOL_M + PLANE_TOL_REL * distance (m); they
 #: pool only within (radius + 1.5) footprints (d theta / cos) of each other and
@@ -350,7 +351,7 @@ def plan_groups(eg: np.ndarray, group: np.ndarray, weight: np.ndarray | None, mu
 
 
 #: Pixels per chunk (each with its own group tables: G x elements x 16 bytes).
-CHUNK_PIXELS = 16384
+CHUNK_PIXELS = defaults.RAYCAST.still_chunk_pixels
 
 
 def pooled_light(backend, surf, shape, lod: LodInputs | None, mu: float, alpha: float, pool: int,
@@ -373,7 +374,7 @@ def pooled_light(backend, surf, shape, lod: LodInputs | None, mu: float, alpha: 
     vb = backend
     if vb.samples != 1:
         raise InputError("--lod-pool needs one visibility sample per element (--samples 1)")
-    min_elements = defaults.LOD_MIN_ELEMENTS if min_elements is None else int(min_elements)
+    min_elements = defaults.LOD.min_elements if min_elements is None else int(min_elements)
     if buffered is None:
         buffered = vb.rays.engine != "embree"
     n = len(surf.points)

@@ -3,7 +3,7 @@
 Adaptive: the cell of largest energy I = integral of L dw (cd/m^2 sr; L dw,
 not L cos Z dw, so the bright sky near the horizon that lights facades is
 not left coarse) is cut, 2 x 2 or 2 along a long side, until every element's
-energy is <= epsilon, or SKY_CIRCUMSOLAR_TIGHTENING times less in the
+energy is <= epsilon, or defaults.SKY.circumsolar_tightening times less in the
 aureole; a target count stops at the count nearest N. Each element stores,
 from Gauss quadrature over the cell, its solid angle, direction (the
 normalised illuminance vector v = integral of L w dw) and luminance |v| / dw,
@@ -105,12 +105,12 @@ def sun_distance(bounds: np.ndarray, sun_direction: np.ndarray) -> np.ndarray:
 
 
 def circumsolar_weight(sun_direction: np.ndarray | None):
-    """Split-priority weight: SKY_CIRCUMSOLAR_TIGHTENING for cells reaching
-    within SKY_CIRCUMSOLAR_DEG of the sun, else 1 (None: no sun, all 1)."""
+    """Split-priority weight: defaults.SKY.circumsolar_tightening for cells reaching
+    within defaults.SKY.circumsolar_deg of the sun, else 1 (None: no sun, all 1)."""
     if sun_direction is None:
         return None
-    radius = np.radians(defaults.SKY_CIRCUMSOLAR_DEG)
-    factor = defaults.SKY_CIRCUMSOLAR_TIGHTENING
+    radius = np.radians(defaults.SKY.circumsolar_deg)
+    factor = defaults.SKY.circumsolar_tightening
 
     def weight(bounds: np.ndarray) -> np.ndarray:
         return np.where(sun_distance(bounds, sun_direction) < radius, factor, 1.0)
@@ -119,8 +119,8 @@ def circumsolar_weight(sun_direction: np.ndarray | None):
 
 def adaptive_cells(luminance, *, elements: int | None = None, epsilon: float | None = None,
                    sun_direction: np.ndarray | None = None,
-                   nodes: int = defaults.SKY_CELL_GAUSS_NODES,
-                   max_elements: int = defaults.MAX_SKY_ELEMENTS) -> tuple[np.ndarray, CellIntegrals, float]:
+                   nodes: int = defaults.SKY.cell_gauss_nodes,
+                   max_elements: int = defaults.SKY.max_elements) -> tuple[np.ndarray, CellIntegrals, float]:
     """Leaf bounds (n, 4), their integrals and the epsilon met (the largest
     remaining weighted energy when a count was asked). Exactly one of
     elements / epsilon. A sun_direction tightens the split around the sun."""

@@ -30,21 +30,21 @@ def split_sky(sky: Sky, elements: int | None = None, epsilon: float | None = Non
         raise InputError("give either elements or epsilon, not both", sky.source)
     if elements is not None and (isinstance(elements, bool) or int(elements) != elements or elements < 1):
         raise InputError(f"the number of sky elements must be an integer >= 1, got {elements!r}", sky.source)
-    if elements is not None and elements > defaults.MAX_SKY_ELEMENTS:
-        raise InputError(f"the number of sky elements must be at most {defaults.MAX_SKY_ELEMENTS:,} (the cap an "
+    if elements is not None and elements > defaults.SKY.max_elements:
+        raise InputError(f"the number of sky elements must be at most {defaults.SKY.max_elements:,} (the cap an "
                          f"epsilon has), got {elements!r}", sky.source)
     if epsilon is not None and not (math.isfinite(epsilon) and epsilon > 0.0):
         raise InputError(f"epsilon must be a positive number (cd/m^2 sr), got {epsilon!r}", sky.source)
 
     if kind != "adaptive":
         bounds = tregenza_bounds(subdivision)
-        ints = cell_integrals(sky.luminance, bounds, defaults.SKY_CELL_GAUSS_NODES)
+        ints = cell_integrals(sky.luminance, bounds, defaults.SKY.cell_gauss_nodes)
         return elements_from_cells(bounds, ints, sky.colour, float("nan"), method)
 
     if elements is None and epsilon is None:
         elements, epsilon = sky.default_elements, sky.default_epsilon
         if elements is None and epsilon is None:
-            elements = defaults.PAPER_ELEMENTS
+            elements = defaults.SKY.elements
     try:
         bounds, ints, eps = adaptive_cells(sky.luminance, elements=None if epsilon is not None else int(elements),
                                            epsilon=epsilon, sun_direction=_split_sun(sky))
