@@ -1,5 +1,5 @@
 """The Den Haag street path of the benchmarks (bench/paper.py's real city,
-bench/preprocess.py --city): `skypoint path` (skypoint/camera_street.py) on
+bench/preprocess.py --city): `skypoint path` (skypoint/camera/street.py) on
 Den Haag's buildings and terrain, plus ID-buffer pictures of a few frames to
 check what it sees.
 
@@ -29,7 +29,7 @@ DENHAAG_FILES = (DENHAAG / "denhaag.obj", DENHAAG / "denhaag_terrain.obj")
 def denhaag_workload(frames: int = 300, resolution=(1280, 720)):
     """(scene, path, sky_toml): Den Haag buildings + terrain, the street path,
     the boxes sample's clear sky (471 elements)."""
-    from skypoint.camera_street import street_path
+    from skypoint.camera.street import street_path
     from skypoint.samples.boxes import SKY_TOML
     from skypoint.scene import load_scene
 
@@ -44,7 +44,7 @@ def check_frames(scene, path, out: Path, frames: tuple[int, ...] | None = None) 
     evenly spread over the path."""
     from PIL import Image
 
-    from skypoint.db.acquire import Acquirer
+    from skypoint.preprocess.acquire import Acquirer
 
     if frames is None:
         frames = tuple(int(k) for k in np.unique(np.linspace(0, path.n_frames - 1, 5).astype(int)))

@@ -89,11 +89,11 @@ def main() -> None:
     args = ap.parse_args()
     from skypoint.gl.context import shared_context
     from skypoint.render.export import open_source, path_exposure
-    from skypoint.render.points import PointRenderer
-    from skypoint.render.points_sky import sky_map
-    from skypoint.render.points_view import View
+    from skypoint.gl.points import PointRenderer
+    from skypoint.points.sky import sky_map
+    from skypoint.camera.view import View
     from skypoint.render.still import render_frame
-    from skypoint.render.tonemap import to_8bit
+    from skypoint.points.tonemap import to_8bit
     from skypoint.scene import load_scene
 
     if args.db is None:

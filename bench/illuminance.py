@@ -28,10 +28,10 @@ import tomllib
 
 import numpy as np
 
-from skypoint.light.illuminance import IlluminanceEngine
+from skypoint.backends import IlluminanceEngine
 from skypoint.light.lod import exposure_white
 from skypoint.light.viewpoints import points_from_path
-from skypoint.render.tonemap import auto_exposure, linear_to_srgb, tone_map
+from skypoint.points.tonemap import auto_exposure, linear_to_srgb, tone_map
 from skypoint.samples.boxes import boxes_sample
 from skypoint.sky import sky_from_dict, split_sky
 
@@ -237,7 +237,7 @@ def main() -> None:
               f" (default mu, {on_ambient} residual) {err(on.sky_lux[sub]):.2f} %, sampled residual"
               f" {err(sampled.sky_lux):.2f} %{pooled_part} mean |dE|/E of sky lux")
     if args.rss_points:
-        from skypoint.light.illuminance import compute_illuminance
+        from skypoint.backends import compute_illuminance
         reps = -(-args.rss_points // len(pts))
         big_p = np.tile(pts, (reps, 1))[:args.rss_points]
         big_n = np.tile(nrm, (reps, 1))[:args.rss_points]

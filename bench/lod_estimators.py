@@ -32,7 +32,8 @@ import tomllib
 
 import numpy as np
 
-from skypoint.light.illuminance import IlluminanceEngine, morton_order
+from skypoint.backends import IlluminanceEngine
+from skypoint.geometry.morton import morton_order
 from skypoint.light.lod import exposure_white, plan_lod, screen_weight
 from skypoint.light.raycast import offset_origins
 from skypoint.light.sampling import point_hash

@@ -28,8 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from skypoint.db import open_database, preprocess
-from skypoint.light.illuminance import IlluminanceEngine
+from skypoint.db import open_database
+from skypoint.preprocess import preprocess
+from skypoint.backends import IlluminanceEngine
 from skypoint.light.result import LodInputs
 from skypoint.sky import sky_from_dict, split_sky
 

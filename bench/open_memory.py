@@ -42,9 +42,9 @@ def measure(db: str, method: str) -> dict:
     """One method's figures, in this process (call it in a fresh one)."""
     from skypoint.gl.context import shared_context
     from skypoint.render.export import open_source, path_exposure
-    from skypoint.render.points import PointRenderer
-    from skypoint.render.points_sky import sky_map
-    from skypoint.render.points_view import View
+    from skypoint.gl.points import PointRenderer
+    from skypoint.points.sky import sky_map
+    from skypoint.camera.view import View
 
     ctx = shared_context()
     base = _rss_mb()

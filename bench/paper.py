@@ -73,7 +73,7 @@ def warm_up(scene, sky, n_elements: int) -> None:
     """Compile the colouring's loops (numba, cached on disk, recompiled after
     an edit or on a fresh install) outside the timings: each residual, on
     points at the first triangles' centres."""
-    from skypoint.light.illuminance import IlluminanceEngine
+    from skypoint.backends import IlluminanceEngine
     from skypoint.light.result import LodInputs
     from skypoint.sky import split_sky
 
@@ -91,7 +91,8 @@ def warm_up(scene, sky, n_elements: int) -> None:
 def database_experiment(scene, sky, sky_toml, path, n_elements: int, db_path: Path) -> dict:
     """preprocess (acquire + LOD colouring, the pooled residual), --no-lod and
     --lod-residual sampled recolourings, playback fps."""
-    from skypoint.db import open_database, preprocess
+    from skypoint.db import open_database
+    from skypoint.preprocess import preprocess
     from skypoint.render.export import open_source
     from skypoint.render.play import benchmark
 
@@ -154,7 +155,7 @@ def reference_errors(scene, sky, n_elements: int, db_path: Path, sky_lux: dict, 
     sample of the database's points: LOD off's own noise is what LOD errors
     are measured against, so this says how far each is from the light itself."""
     from skypoint.db import open_database
-    from skypoint.light.illuminance import IlluminanceEngine
+    from skypoint.backends import IlluminanceEngine
     from skypoint.sky import split_sky
 
     with open_database(db_path, "r") as db:
@@ -179,7 +180,7 @@ def mu_sweep(scene, sky, path, elements, db_path: Path, keys: dict, factors=(1 /
     One engine for every run: its BVH is built once, as in a colouring, so
     the times are the evaluation's alone."""
     from skypoint.db import open_database
-    from skypoint.light.illuminance import IlluminanceEngine
+    from skypoint.backends import IlluminanceEngine
     from skypoint.light.lod import default_mu
     from skypoint.light.result import LodInputs
 
@@ -362,7 +363,7 @@ def main(argv: list[str] | None = None) -> None:
     results_dir = out / "results"
     out.mkdir(parents=True, exist_ok=True)
 
-    from skypoint.camera_path import load_path
+    from skypoint.camera.path import load_path
     from skypoint.samples.boxes import boxes_sample
     from skypoint.scene import load_scene
     from skypoint.sky import sky_from_dict, split_sky
@@ -399,7 +400,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"  database: {res['points']:,} points, acquire {res['acquire_s']:.1f} s, colour {res['colour_s']:.1f} s "
               f"(no LOD {res['colour_nolod_s']:.1f} s), playback {res['playback_fps']:.1f} fps", flush=True)
         res["mu_sweep"] = mu_sweep(scene, sky, path, elements, db_path, res.pop("_db_keys"))
-        print(f"  mu sweep (error of sky + sun, of sky): " + ", ".join(
+        print("  mu sweep (error of sky + sun, of sky): " + ", ".join(
             f"×{s['mu_factor']:g}: {s['speedup']:.2f}x {s['mean_rel_err']:.2%} {s['mean_rel_err_sky']:.2%}"
                                           for s in res["mu_sweep"]), flush=True)
         sys.path.insert(0, str(HERE))  # bench/still.py: the same experiment on its own (also under -P)
@@ -419,9 +420,9 @@ def main(argv: list[str] | None = None) -> None:
         Image.fromarray(b).save(out / f"paper_{args.name}_still_lod.png")
         plot_sky(sky, elements, out / f"paper_{args.name}_sky.png")
         from skypoint.render.export import open_source
-        from skypoint.render.points import PointRenderer
-        from skypoint.render.points_sky import sky_map
-        from skypoint.render.points_view import View
+        from skypoint.gl.points import PointRenderer
+        from skypoint.points.sky import sky_map
+        from skypoint.camera.view import View
         from skypoint.render.export import path_exposure
         from skypoint.gl.context import shared_context
 

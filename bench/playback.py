@@ -9,7 +9,7 @@ the 30 frames to MP4, and the machine's load average.
     python bench/playback.py [--points 0] [--db DB] [--seconds 3] [--repeat 3]
 
 Without --db the points are acquired from the mesh the paper's way
-(skypoint.render.points_synthetic; cached under the system temp folder);
+(skypoint.testing.points_synthetic; cached under the system temp folder);
 with --db the same figures are printed for the synthetic workload and the
 database. fps are the best of --repeat runs, the methods alternating, so
 load from other processes hits them alike.
@@ -24,7 +24,7 @@ resolve and crack fill); the frame goes up into a texture only when a
 window shows it (PointRenderer.display_target), not here.
 
 The renderer draws fewer points than the cloud holds (point LOD,
-skypoint.render.points): points_per_frame is what it drew. On a
+skypoint.gl.points): points_per_frame is what it drew. On a
 shared machine fps follow the other processes' load; stages_ms are wall
 milliseconds with the GPU waited for after each stage, and cpu_frame the
 process's CPU ms per frame (all threads, which also counts their waiting:
@@ -57,8 +57,8 @@ def workload(n_points: int = 0):
     way, stopping at n_points (0: every frame's, 803k; the paper had ~720k)."""
     from skypoint.gl.context import shared_context
     from skypoint.render.export import PlaybackSource
-    from skypoint.render.points_cloud import make_cloud
-    from skypoint.render.points_synthetic import acquire_points
+    from skypoint.points.cloud import make_cloud
+    from skypoint.testing.points_synthetic import acquire_points
     from skypoint.samples.boxes import boxes_sample
     from skypoint.sky.model import make_sky, make_sun
 
@@ -88,9 +88,9 @@ def stage_breakdown(source, method: str = "compute") -> dict[str, float]:
     so compare it between runs rather than fps)."""
     from skypoint.gl.context import shared_context
     from skypoint.render.export import path_exposure
-    from skypoint.render.points import PointRenderer
-    from skypoint.render.points_sky import sky_map
-    from skypoint.render.points_view import View
+    from skypoint.gl.points import PointRenderer
+    from skypoint.points.sky import sky_map
+    from skypoint.camera.view import View
 
     path = source.path
     k = path_exposure(source.sky, source.cloud)
@@ -123,7 +123,7 @@ def measure_playback(source, seconds: float = 3.0, repeat: int = 3, export: bool
     from skypoint.gl.context import shared_context
     from skypoint.render.export import export_frames
     from skypoint.render.play import benchmark
-    from skypoint.render.points import resolve_method
+    from skypoint.gl.points import resolve_method
 
     load0 = os.getloadavg()[0]
     methods = ("compute", "cpu", "points")

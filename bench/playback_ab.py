@@ -7,7 +7,7 @@ every round), so the load hits both alike: A against A gave ratios of
 0.96-0.97 (two renderers in one process also run slower than one alone,
 ~40 against ~48 fps), so only a change beyond ~5 % shows. A variant is a
 JSON object of extra shader defines (for an #if in shaders/points_*.glsl),
-module constants of skypoint.render.points (LOCAL, PER_THREAD, MEDIUM_PX,
+module constants of skypoint.gl.points (LOCAL, PER_THREAD, MEDIUM_PX,
 LOD_POINTS_PER_PIXEL), the surface point LOD counts (bench/point_lod.py's
 --area: shipped, footprints, surfels) and the point method ("method":
 compute, the default here, for the shader defines; cpu; points):
@@ -44,13 +44,13 @@ def main() -> None:
     ap.add_argument("--db", type=Path, help="a database instead of bench/playback.py's workload")
     ap.add_argument("--rounds", type=int, default=6, help="passes of the path per variant")
     args = ap.parse_args()
-    import skypoint.render.points as P
+    import skypoint.gl.points as P
     from playback import workload
     from point_lod import surface_estimates
     from skypoint.gl.context import shared_context
     from skypoint.render.export import path_exposure
-    from skypoint.render.points_sky import sky_map
-    from skypoint.render.points_view import View
+    from skypoint.points.sky import sky_map
+    from skypoint.camera.view import View
 
     variants = {"A": json.loads(args.a), "B": json.loads(args.b)}
     for v in variants.values():

@@ -42,12 +42,13 @@ def main() -> None:
     ap.add_argument("--per-pixel", type=float, default=None, help="LOD's points per pixel (default: the renderer's)")
     args = ap.parse_args()
     from skypoint.gl.context import shared_context
-    from skypoint.render import points as P
+    from skypoint.gl import points as P
     from skypoint.render.export import open_source, path_exposure
-    from skypoint.render.points_sky import sky_map
-    from skypoint.render.points_synthetic import MeshIDRenderer
-    from skypoint.render.points_view import View, visible_chunks
-    from skypoint.render.tonemap import to_8bit
+    from skypoint.points.sky import sky_map
+    from skypoint.gl.mesh_ids import MeshIDRenderer
+    from skypoint.camera.view import View
+    from skypoint.geometry.frustum import visible_chunks
+    from skypoint.points.tonemap import to_8bit
     from skypoint.scene import load_scene
 
     if args.db is None:

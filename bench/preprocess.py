@@ -36,7 +36,7 @@ def run_preprocess_bench(scene, path, sky_toml: str | None, *, backend: str = "a
     unless db_path), coloured under the sky file text `sky_toml` (None:
     acquisition only). Returns points, seconds per stage and per frame,
     sizes (bytes per point) and peak memory (MiB)."""
-    from skypoint.db import preprocess
+    from skypoint.preprocess import preprocess
     from skypoint.sky import load_sky
 
     with tempfile.TemporaryDirectory() as tmp:

@@ -7,7 +7,7 @@ frame with LOD per pixel sample (each pixel a database-like point, alpha M_p /
 d_p^2 = 1) at the default mu, the residual sampled per pixel; then the same
 with the residual's shadowing pooled over K x K pixels of one plane
 (`skypoint render --lod-granularity pixel --lod-pool K`,
-skypoint/render/still_lod.py): the still LOD of issue 7's target (>= 3x at
+skypoint/light/still_pooled.py): the still LOD of issue 7's target (>= 3x at
 <= 2/255). Every LOD image is measured against the same full image, in the
 same run. --engine-full also times the full image through the illuminance
 engine's own loop (the same image; what the still path cost before its
@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from skypoint.render.still import render_frame
-from skypoint.render.tonemap import exposure_for_sky, to_8bit
+from skypoint.points.tonemap import exposure_for_sky, to_8bit
 from skypoint.samples.boxes import boxes_sample
 from skypoint.sky import sky_from_dict, split_sky
 
@@ -50,7 +50,7 @@ def compare(scene, sky, path, elements, frame: int, backend: str = "auto", mu: f
     the images in turn, and timed by its fastest render (the renders are
     deterministic: the same image each time), so a load that comes and goes
     on a shared machine weighs on every image alike. bench/paper.py calls this too."""
-    from skypoint.light.illuminance import choose_backend, default_ambient
+    from skypoint.backends import choose_backend, default_ambient
     from skypoint.light.lod import default_mu
 
     k = exposure_for_sky(sky)

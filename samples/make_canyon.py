@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from skypoint.samples.geometry import MeshBuilder, boxes, quad
-from skypoint.scene_obj import write_obj
+from skypoint.scene.obj import write_obj
 
 W, H, LENGTH = 10.0, 10.0, 400.0
 

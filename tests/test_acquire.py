@@ -7,10 +7,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from skypoint.camera_path import make_path
+from skypoint.camera.path import make_path
 from skypoint.db.codec import decode_octahedral
-from skypoint.db.coverage import covered_pixels
-from skypoint.db.intersect import intersect_rays
+from skypoint.testing.coverage import covered_pixels
+from skypoint.geometry.intersect import intersect_rays
 from skypoint.scene import make_scene
 
 pytestmark = pytest.mark.gl
@@ -31,7 +31,7 @@ def _tiny():
 
 
 def test_id_buffer_exact_bytes(gl_ctx):
-    from skypoint.db.acquire import Acquirer
+    from skypoint.preprocess.acquire import Acquirer
 
     scene, path = _tiny()
     acq = Acquirer(scene, path, gl_ctx)
@@ -45,7 +45,7 @@ def test_id_buffer_exact_bytes(gl_ctx):
 
 
 def test_intersections_lie_on_their_triangles(small_boxes, gl_ctx):
-    from skypoint.db.acquire import Acquirer
+    from skypoint.preprocess.acquire import Acquirer
 
     scene = small_boxes.scene
     path = dataclasses.replace(small_boxes.path, resolution=(96, 96))
@@ -75,7 +75,7 @@ def test_intersections_lie_on_their_triangles(small_boxes, gl_ctx):
 
 
 def test_second_pass_adds_nothing(small_boxes, gl_ctx):
-    from skypoint.db.acquire import Acquirer
+    from skypoint.preprocess.acquire import Acquirer
 
     path = dataclasses.replace(small_boxes.path, resolution=(128, 128))
     acq = Acquirer(small_boxes.scene, path, gl_ctx)
@@ -89,7 +89,7 @@ def test_second_pass_adds_nothing(small_boxes, gl_ctx):
 
 def test_camera_inside_geometry(gl_ctx):
     """Inside a closed box the camera sees its inner walls: points face the eye."""
-    from skypoint.db.acquire import Acquirer
+    from skypoint.preprocess.acquire import Acquirer
     from skypoint.samples.geometry import boxes
 
     v, t = boxes(np.array([[-1.0, -1.0, -1.0]]), np.array([[1.0, 1.0, 1.0]]))
@@ -132,7 +132,8 @@ def test_every_townscape_frame_is_covered(townscape, tmp_path, max_splat_px):
     pixels where GL and the ray caster disagree on the visible surface (edge
     pixels) may miss. The same with splats cut at 2 px (--max-splat-px 2),
     which takes more points."""
-    from skypoint.db import open_database, preprocess
+    from skypoint.db import open_database
+    from skypoint.preprocess import preprocess
 
     path = dataclasses.replace(townscape.path, resolution=(100, 60))
     preprocess(townscape.scene, path, tmp_path / "t.db", max_splat_px=max_splat_px)
@@ -160,7 +161,7 @@ def test_gpu_and_numpy_coverage_agree(townscape, gl_ctx, max_splat_px, elongatio
     differ only where a ray grazes a surfel's rim: under 0.5 % of pixels),
     with splats of the default reach and cut at 2 px, and with surfels capped
     at the default elongation and uncapped (databases made before the cap)."""
-    from skypoint.db.acquire import Acquirer
+    from skypoint.preprocess.acquire import Acquirer
 
     path = dataclasses.replace(townscape.path, resolution=(120, 72))
     acq = Acquirer(townscape.scene, path, gl_ctx, max_splat_px, elongation)
@@ -183,12 +184,13 @@ def test_gpu_and_numpy_coverage_agree(townscape, gl_ctx, max_splat_px, elongatio
 def test_point_pages_and_blocks_do_not_change_coverage(small_boxes, gl_ctx, monkeypatch):
     """Stored points split over many SSBO pages (777 points each, so blocks
     straddle page ends) cover exactly the pixels one page covers."""
-    import skypoint.db.acquire as acquire
+    import skypoint.gl.id_buffer as id_buffer
+    import skypoint.preprocess.acquire as acquire
 
     path = dataclasses.replace(small_boxes.path, resolution=(128, 128))
 
     def covered(page_points):
-        monkeypatch.setattr(acquire, "_PAGE_POINTS", page_points)
+        monkeypatch.setattr(id_buffer, "_PAGE_POINTS", page_points)
         acq = acquire.Acquirer(small_boxes.scene, path, gl_ctx)
         for k in (2, 5):
             cols = acq.acquire(k)
@@ -210,7 +212,7 @@ def test_surfel_elongation_is_capped(rng):
     tangent plane. Its long one stays within SURFEL_MAX_ELONGATION times the
     short one; surfels seen nearer face-on than that are unchanged."""
     from skypoint import defaults
-    from skypoint.db.coverage import surfel_axes
+    from skypoint.testing.coverage import surfel_axes
 
     n = 2000
     normal = rng.normal(size=(n, 3))

@@ -1,5 +1,5 @@
 """`skypoint path`: a street-level flythrough of a city model that came
-without one (skypoint/camera_street.py)."""
+without one (skypoint/camera/street.py)."""
 from __future__ import annotations
 
 import json
@@ -7,12 +7,12 @@ import json
 import numpy as np
 import pytest
 
-from skypoint import camera_street as cs
-from skypoint.camera_path import load_path
+from skypoint.camera import street as cs
+from skypoint.camera.path import load_path
 from skypoint.errors import InputError
 from skypoint.samples.geometry import boxes
 from skypoint.scene import load_scene, make_scene
-from skypoint.scene_obj import write_obj
+from skypoint.scene.obj import write_obj
 
 
 def _run(argv, capsys):

@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from skypoint.db.blocks import block_bounds, blocks_in_view, frustum_planes, morton_order
-from skypoint.db.nearest import PolylineDistance
+from skypoint.geometry.frustum import block_bounds, blocks_in_view, frustum_planes
+from skypoint.geometry.morton import morton_order
+from skypoint.preprocess.nearest import PolylineDistance
 
 
 def _every_segment(points, line):
@@ -42,7 +43,7 @@ def test_block_cull_keeps_every_point_in_view(rng):
     """A block is dropped only if none of its points passes the shader's own
     test (in front of the near plane, inside the frustum widened by a margin)."""
     points = rng.uniform(-200, 200, size=(50000, 3))
-    order = morton_order(points)
+    order = morton_order(points, quantise="scale")
     assert sorted(order) == list(range(len(points)))
     points = points[order]
     first, lo, hi = block_bounds(points, 256)

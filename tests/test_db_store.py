@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from skypoint.camera_path import make_path
+from skypoint.camera.path import make_path
 from skypoint.db import open_database
 from skypoint.db.codec import decode_column, decode_octahedral, encode_column, encode_octahedral
 from skypoint.errors import DatabaseError

@@ -75,11 +75,11 @@ def test_png_frames_match_the_still_render_and_have_no_holes(tiny_db, tmp_path):
 
     from skypoint.db import open_database
     from skypoint.render.export import open_source
-    from skypoint.render.points import PointRenderer
-    from skypoint.render.points_sky import sky_map
-    from skypoint.render.points_view import View
+    from skypoint.gl.points import PointRenderer
+    from skypoint.points.sky import sky_map
+    from skypoint.camera.view import View
     from skypoint.render.still import render_frame
-    from skypoint.render.tonemap import exposure_for_sky, to_8bit
+    from skypoint.points.tonemap import exposure_for_sky, to_8bit
     from skypoint.scene import load_scene
     from skypoint.gl.context import shared_context
 
@@ -113,10 +113,10 @@ def test_png_frames_match_the_still_render_and_have_no_holes(tiny_db, tmp_path):
 def test_exr_holds_linear_rgb_and_lux(tiny_db, tmp_path):
     from skypoint.render.export import open_source
     from skypoint.render.frames_io import read_exr
-    from skypoint.render.points import PointRenderer
-    from skypoint.render.points_sky import sky_map
-    from skypoint.render.points_view import View
-    from skypoint.render.tonemap import exposure_for_sky
+    from skypoint.gl.points import PointRenderer
+    from skypoint.points.sky import sky_map
+    from skypoint.camera.view import View
+    from skypoint.points.tonemap import exposure_for_sky
     from skypoint.gl.context import shared_context
 
     r = skypoint("export", str(tiny_db), "--out", str(tmp_path / "exr"), "--format", "exr", "--frames", "2:4", "--quiet")
@@ -200,7 +200,7 @@ def test_database_without_colours_is_one_line(tmp_path):
 
 @pytest.mark.gl
 def test_empty_database_is_one_line(tmp_path):
-    from skypoint.camera_path import make_path
+    from skypoint.camera.path import make_path
 
     up = make_path([[0, -500, 10], [0, -501, 10]], [[0, -500, 100], [0, -501, 100]], resolution=(32, 24))
     db = make_tiny_db(tmp_path / "empty", path_override=up)  # looks straight up: nothing acquired
@@ -235,11 +235,11 @@ def test_a_tighter_splat_reach_brings_later_frames_nearer_the_still(tiny_db, tmp
     6.1 / 4.5 -> 5.1 / 3.6 at 160x96, 45k -> 54k points; 6.0-9.1 -> 4.8-5.3
     before the surfels' elongation was capped), with no more holes."""
     from skypoint.render.export import open_source
-    from skypoint.render.points import PointRenderer
-    from skypoint.render.points_sky import sky_map
-    from skypoint.render.points_view import View
+    from skypoint.gl.points import PointRenderer
+    from skypoint.points.sky import sky_map
+    from skypoint.camera.view import View
     from skypoint.render.still import render_frame
-    from skypoint.render.tonemap import exposure_for_sky, to_8bit
+    from skypoint.points.tonemap import exposure_for_sky, to_8bit
     from skypoint.scene import load_scene
     from skypoint.gl.context import shared_context
 

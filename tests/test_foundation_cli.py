@@ -23,7 +23,7 @@ def test_help_lists_contract_subcommands():
 
 
 def test_sample_boxes_is_the_paper_workload(tmp_path):
-    from skypoint.camera_path import load_path
+    from skypoint.camera.path import load_path
     from skypoint.scene import load_scene
 
     res = run("sample", "boxes", "--out", str(tmp_path / "b"), check=True)

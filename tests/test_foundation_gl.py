@@ -48,12 +48,22 @@ def test_shader_compile_error_names_file_and_line(gl_ctx, monkeypatch):
     with pytest.raises(ShaderError) as exc:
         programs.load_program(gl_ctx, "broken.glsl")
     assert exc.value.path == "shaders/broken.glsl" and exc.value.line == 4
-    gl_ctx.error  # reading the error flag clears anything the failed compile left
+    _ = gl_ctx.error  # reading the error flag clears anything the failed compile left
 
 
 def test_core_tier_imports_no_gl():
-    code = ("import sys, skypoint.scene, skypoint.camera_path, skypoint.samples.boxes, skypoint.render.tonemap;"
-            "assert 'moderngl' not in sys.modules, 'core tier imported moderngl'")
+    """Every module of the core tier (all of skypoint but the GL tier and what
+    stands on it), imported together in a fresh interpreter, imports no GL."""
+    code = ("import importlib, pkgutil, sys, skypoint\n"
+            "upper = ('gl', 'render', 'preprocess', 'backends', 'testing', 'cli', 'samples', 'shaders', '__main__')\n"
+            "names = [m.name for m in pkgutil.walk_packages(skypoint.__path__, 'skypoint.')\n"
+            "         if m.name.split('.')[1] not in upper]\n"
+            "for name in names:\n"
+            "    importlib.import_module(name)\n"
+            "gl = sorted(m for m in ('moderngl', 'moderngl_window', 'glcontext', 'pyglet') if m in sys.modules)\n"
+            "assert not gl, f'the core tier imported {gl}'\n"
+            "print(len(names))\n")
     import subprocess
 
-    subprocess.run([sys.executable, "-c", code], check=True)
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+    assert int(out.stdout) >= 40, out.stdout  # the walk found the core (scene, camera, sky, light, db, ...)

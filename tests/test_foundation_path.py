@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from skypoint.camera_path import interpolate, load_path, make_path
+from skypoint.camera.path import interpolate, load_path, make_path
 from skypoint.errors import InputError
 
 BASE = {"resolution": [64, 48], "fov_y": 60.0, "near": 0.1, "far": 100.0, "fps": 24}

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from skypoint.defaults import ILLUMINANCE_ANALYTIC_REL_TOL as TOL
-from skypoint.light.illuminance import IlluminanceEngine, compute_illuminance
+from skypoint.backends import IlluminanceEngine, compute_illuminance
 from skypoint.sky import make_sky, make_sun, split_sky
 from test_light_helpers import (box, canyon, canyon_end_error, corner_view_factor, far_triangle, ground, merge,
                                 roof_with_opening)

@@ -8,7 +8,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from skypoint.light.illuminance import IlluminanceEngine
+from skypoint.backends import IlluminanceEngine
 from skypoint.light.viewpoints import points_from_path
 from skypoint.samples.boxes import boxes_sample
 from skypoint.sky import make_sky, make_sun, sky_from_dict, split_sky
@@ -96,7 +96,8 @@ def test_lod_on_off_agree_on_the_boxes_database(tmp_path):
     element it is itself ~1.4 % from that sum, noise the pooled residual
     does not share (it keeps 2 elements), so a comparison with it would
     measure LOD off's noise (~1.6 %)."""
-    from skypoint.db import open_database, preprocess
+    from skypoint.db import open_database
+    from skypoint.preprocess import preprocess
 
     s = boxes_sample()
     sky = sky_from_dict(tomllib.loads(s.sky_toml))

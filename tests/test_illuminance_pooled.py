@@ -16,9 +16,9 @@ import pytest
 
 from skypoint.defaults import ILLUMINANCE_ANALYTIC_REL_TOL as TOL
 from skypoint.errors import InputError
-from skypoint.light.illuminance import IlluminanceEngine
+from skypoint.backends import IlluminanceEngine
 from skypoint.light.lod import unique_rows
-from skypoint.light.illuminance import default_ambient
+from skypoint.backends import default_ambient
 from skypoint.light.pooled import plane_key, pooled_fraction, sample_at_point
 from skypoint.light.result import LodInputs
 from skypoint.light.viewpoints import points_from_path

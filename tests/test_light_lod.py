@@ -70,7 +70,7 @@ def test_lod_maths_and_raycast_need_no_gl():
     code = ("import sys, numpy as np; from skypoint.light.illuminance import IlluminanceEngine; "
             "from skypoint.sky import make_sky, split_sky; from skypoint.scene import make_scene; "
             "e = IlluminanceEngine(make_scene(np.eye(3), np.array([[0, 1, 2]])), "
-            "split_sky(make_sky('uniform', zenith_luminance=1.0), elements=20), None, backend='raycast'); "
+            "split_sky(make_sky('uniform', zenith_luminance=1.0), elements=20), None); "
             "e.evaluate(np.zeros((1, 3)) + 5, np.array([[0, 0, 1.0]])); print('moderngl' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 
 from skypoint.defaults import RADIANCE_SKY_REL_TOL
-from skypoint.light.illuminance import IlluminanceEngine
+from skypoint.backends import IlluminanceEngine
 from skypoint.light.raycast import offset_origins
 from skypoint.sky import sky_from_dict, split_sky
-from skypoint.sky.radiance import rtrace_illuminance, write_black_mesh
+from skypoint.testing.radiance import rtrace_illuminance, write_black_mesh
 
 N_POINTS = 300
 
@@ -31,7 +31,8 @@ N_POINTS = 300
 def town(tmp_path_factory):
     """(scene, sky, points, normals, database lux, Radiance lux) at N_POINTS
     random points of the townscape's database."""
-    from skypoint.db import open_database, preprocess
+    from skypoint.db import open_database
+    from skypoint.preprocess import preprocess
     from skypoint.samples.townscape import townscape_sample
 
     d = tmp_path_factory.mktemp("town")

@@ -90,9 +90,9 @@ def test_window_pause_step_speed_exposure_and_screenshot(tiny_db, xvfb, tmp_path
     from PIL import Image
 
     from skypoint.render.export import open_source, path_exposure
-    from skypoint.render.points import PointRenderer
-    from skypoint.render.points_sky import sky_map
-    from skypoint.render.points_view import View
+    from skypoint.gl.points import PointRenderer
+    from skypoint.points.sky import sky_map
+    from skypoint.camera.view import View
     from skypoint.gl.context import shared_context
 
     p = Player(tiny_db, xvfb, tmp_path)
@@ -158,7 +158,7 @@ def test_benchmark_prints_fps_and_points(tiny_db):
 
 
 def test_play_state_steps_and_loops():
-    from skypoint.camera_path import make_path
+    from skypoint.camera.path import make_path
     from skypoint.render.play_camera import PlayState
 
     path = make_path([[0, 0, 2], [1, 0, 2], [2, 0, 2]], [[0, 1, 2], [1, 1, 2], [2, 1, 2]], fps=10.0)

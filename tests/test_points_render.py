@@ -8,10 +8,12 @@ import numpy as np
 import pytest
 
 from skypoint import defaults
-from skypoint.camera_path import make_path
-from skypoint.render.points_cloud import PointCloud, make_cloud, morton_order
-from skypoint.render.points_sky import sample_sky_map, sky_map
-from skypoint.render.points_view import View, visible_chunks
+from skypoint.camera.path import make_path
+from skypoint.camera.view import View
+from skypoint.geometry.frustum import visible_chunks
+from skypoint.geometry.morton import morton_order
+from skypoint.points.cloud import PointCloud, make_cloud
+from skypoint.points.sky import sample_sky_map, sky_map
 
 #: RGB9E5 keeps 9 significant bits of a pixel's largest channel: <= 2^-9.
 RGB9E5_REL = 2.0**-9
@@ -50,7 +52,7 @@ def _acquired_cloud(pts: dict, path) -> PointCloud:
 
 
 def _render(gl_ctx, pts, rgb, fp, normal=None, res=(8, 8), exposure=1e-2, method="compute", max_splat_px=None):
-    from skypoint.render.points import PointRenderer
+    from skypoint.gl.points import PointRenderer
 
     view = _view(res)
     cloud = make_cloud(pts, rgb, fp, normal=normal, acquired_from=None if normal is None else
@@ -63,7 +65,7 @@ def _render(gl_ctx, pts, rgb, fp, normal=None, res=(8, 8), exposure=1e-2, method
 
 def test_morton_order_is_a_permutation_and_chunks_bound_their_points(rng):
     p = rng.uniform(-50, 50, (10_000, 3))
-    order = morton_order(p)
+    order = morton_order(p, quantise="divide")
     assert np.array_equal(np.sort(order), np.arange(len(p)))
     cloud = make_cloud(p, np.ones_like(p), np.ones(len(p)), chunk=1000)
     assert cloud.n_chunks == 10
@@ -80,7 +82,7 @@ def test_lod_order_sorts_each_run_by_level_and_morton_order_interleaves_the_axes
     """The orders as their definitions say, against the whole-array forms
     they replaced (which took ~100 bytes a point): lod_order sorts by (run,
     level, index in the run); morton_order by the 30-bit interleaved code."""
-    from skypoint.render.points_cloud import lod_order
+    from skypoint.points.cloud import lod_order
 
     for n, chunk in ((0, 8), (5, 8), (64, 8), (1000, 64), (4099, 1024), (7, 1)):
         i = np.arange(n)
@@ -92,7 +94,7 @@ def test_lod_order_sorts_each_run_by_level_and_morton_order_interleaves_the_axes
     p64 = p.astype(np.float64)
     q = ((p64 - p64.min(axis=0)) / (p64.max(axis=0) - p64.min(axis=0)) * 1023).astype(np.uint64)
     code = sum(((q[:, a] >> np.uint64(b)) & np.uint64(1)) << np.uint64(3 * b + a) for b in range(10) for a in range(3))
-    assert np.array_equal(morton_order(p), np.argsort(code, kind="stable"))
+    assert np.array_equal(morton_order(p, quantise="divide"), np.argsort(code, kind="stable"))
     with pytest.raises(ValueError, match="chunk must be 1..65535 points, got 65536"):
         make_cloud(p, np.ones_like(p), np.ones(len(p)), chunk=1 << 16)  # the renderer packs counts in 16 bits
 
@@ -107,7 +109,7 @@ def test_frame_blocks_cover_each_chunk_s_drawn_prefix_in_blocks_of_64():
     exactly one block, in order, a block <= BLOCK_POINTS points of one
     chunk, each word carrying its chunk's surfel growth; empty blocks pad
     it to whole workgroups."""
-    from skypoint.render import points as P
+    from skypoint.gl import points as P
 
     count = np.array([1000, 64, 1, 200, 5000])
     drawn = np.array([130, 64, 0, 200, 65])
@@ -149,8 +151,8 @@ def test_the_sky_behind_the_points_is_the_sky_model_towards_each_pixel(gl_ctx, m
     """The sky (a cube map resampled from the lat-long map) and the sRGB
     encoding (square roots, no pow) match the model through tonemap.to_8bit,
     across cube faces and their seams."""
-    from skypoint.render.points import PointRenderer
-    from skypoint.render.tonemap import exposure_for_sky, to_8bit
+    from skypoint.gl.points import PointRenderer
+    from skypoint.points.tonemap import exposure_for_sky, to_8bit
     from skypoint.sky.model import make_sky, make_sun
 
     sky = make_sky(12, horizontal_illuminance=16000, sun=make_sun(32, 225, 70000))
@@ -240,7 +242,7 @@ def test_the_renderer_s_reach_can_be_raised_past_its_cloud_s(gl_ctx):
     """play's free flight draws a --max-splat-px 2 cloud with MAX_SPLAT_PX
     (renderer.max_splat_px): the same surfel whole again."""
     from skypoint import defaults
-    from skypoint.render.points import PointRenderer
+    from skypoint.gl.points import PointRenderer
 
     view = _view((16, 16))
     p = _pixel_point(view, 8, 8, 10.0)
@@ -275,7 +277,7 @@ def test_a_gap_two_pixels_deep_closes_in_the_second_fill(gl_ctx):
     covered neighbours and fill first; its middles see 3 until then, 5
     after. A 2 x 5 gap's middle pixels see 4 even then and stay empty (sky):
     the fill closes cracks, it does not paint over holes."""
-    from skypoint.render.points import PointRenderer
+    from skypoint.gl.points import PointRenderer
 
     view = _view((16, 16))
     gap = {(r, c) for r in (4, 5) for c in (3, 4, 5)} | {(r, c) for r in (10, 11) for c in range(4, 9)}
@@ -297,7 +299,7 @@ def test_point_lod_draws_a_far_dense_wall_with_fewer_points_and_the_same_image(g
     """A wall 40 m away sampled at ~36 points per pixel: with LOD about
     LOD_POINTS_PER_PIXEL per pixel are drawn, the image keeps its coverage
     and (a smooth colour ramp) its colours."""
-    from skypoint.render import points as P
+    from skypoint.gl import points as P
 
     view = View(np.zeros(3), np.array([0.0, 40.0, 0.0]), 60.0, 0.1, 100.0, (64, 64))
     g = np.arange(-10.0, 10.0, 0.12)
@@ -343,8 +345,9 @@ def test_point_lod_keeps_ground_seen_at_grazing_angles_closed(gl_ctx):
     point's capped surfel covers a sliver of its footprint's strip. LOD
     must not count the surface by the surfels alone, which left 0.7 % of
     the ground empty; every point closes it."""
-    from skypoint.render import points as P
-    from skypoint.render.points_synthetic import MeshIDRenderer, acquire_points
+    from skypoint.gl import points as P
+    from skypoint.gl.mesh_ids import MeshIDRenderer
+    from skypoint.testing.points_synthetic import acquire_points
     from skypoint.scene import make_scene
 
     v = np.array([[-1000.0, -10.0, 0.0], [1000.0, -10.0, 0.0], [1000.0, 1000.0, 0.0], [-1000.0, 1000.0, 0.0]])
@@ -374,7 +377,7 @@ def test_point_lod_keeps_ground_seen_at_grazing_angles_closed(gl_ctx):
 def town_points(gl_ctx, townscape):
     """The townscape at 200x120 with points acquired the paper's way on every
     4th frame (synthetic colours: albedo x unshadowed light)."""
-    from skypoint.render.points_synthetic import acquire_points
+    from skypoint.testing.points_synthetic import acquire_points
     from skypoint.sky.model import make_sky, make_sun
 
     sky = make_sky(12, horizontal_illuminance=16000, sun=make_sun(32, 225, 70000))
@@ -387,9 +390,10 @@ def town_points(gl_ctx, townscape):
 def test_acquisition_frames_match_the_id_buffer_and_have_no_holes(gl_ctx, town_points):
     """On the frames that acquired the points the image is the ID-buffer
     reference up to the averaging at edges; no mesh pixel lacks a point."""
-    from skypoint.render.points import PointRenderer
-    from skypoint.render.points_synthetic import MeshIDRenderer, triangle_colours
-    from skypoint.render.tonemap import exposure_for_sky, to_8bit
+    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.mesh_ids import MeshIDRenderer
+    from skypoint.testing.points_synthetic import triangle_colours
+    from skypoint.points.tonemap import exposure_for_sky, to_8bit
 
     scene, path, sky, pts = town_points
     cloud = _acquired_cloud(pts, path)
@@ -415,8 +419,8 @@ def test_acquisition_frames_match_the_id_buffer_and_have_no_holes(gl_ctx, town_p
 
 @pytest.mark.gl
 def test_compute_and_gl_points_agree_on_a_townscape_frame(gl_ctx, town_points):
-    from skypoint.render.points import PointRenderer
-    from skypoint.render.tonemap import exposure_for_sky
+    from skypoint.gl.points import PointRenderer
+    from skypoint.points.tonemap import exposure_for_sky
 
     scene, path, sky, pts = town_points
     cloud = _acquired_cloud(pts, path)
@@ -436,8 +440,8 @@ def test_compute_and_gl_points_agree_on_a_townscape_frame(gl_ctx, town_points):
 def test_two_pass_fallback_matches_the_single_pass(gl_ctx, town_points, monkeypatch):
     """A frame drawing more slots than the packed key holds takes the two-pass
     form over whole chunks (no LOD); it shows the same image."""
-    from skypoint.render import points as P
-    from skypoint.render.tonemap import exposure_for_sky
+    from skypoint.gl import points as P
+    from skypoint.points.tonemap import exposure_for_sky
 
     scene, path, sky, pts = town_points
     cloud = _acquired_cloud(pts, path)
@@ -459,8 +463,8 @@ def test_the_cpu_single_pass_writes_the_compute_shader_s_keys(gl_ctx, town_point
     same winner wherever the two orders of float operations put a depth on
     the same side of a key step's edge (a step is ~0.2 % of the depth,
     rounding ~1e-7: a flip per ~1e4 contested pixels)."""
-    from skypoint.render.points import PointRenderer
-    from skypoint.render.tonemap import exposure_for_sky
+    from skypoint.gl.points import PointRenderer
+    from skypoint.points.tonemap import exposure_for_sky
 
     scene, path, sky, pts = town_points
     cloud = _acquired_cloud(pts, path)
@@ -489,8 +493,8 @@ def test_the_cpu_resolve_shows_the_gl_resolve_s_frame(gl_ctx, town_points):
     pixels whose winner the two single passes' float arithmetic tells apart
     (at most 0.1 %, as test_the_cpu_single_pass_writes_the_compute_shader_s_keys
     bounds them; the cpu's projection is float64, the shader's matrix float32)."""
-    from skypoint.render.points import PointRenderer
-    from skypoint.render.tonemap import exposure_for_sky
+    from skypoint.gl.points import PointRenderer
+    from skypoint.points.tonemap import exposure_for_sky
 
     scene, path, sky, pts = town_points
     cloud = _acquired_cloud(pts, path)
@@ -515,7 +519,7 @@ def test_the_cpu_resolve_closes_a_gap_two_pixels_deep(gl_ctx):
     """test_a_gap_two_pixels_deep_closes_in_the_second_fill on the cpu
     method's display frame: the 2 x 3 gap takes the wall's colour, the 2 x 5
     gap's middle the sky's, as in the GL resolve's frame."""
-    from skypoint.render.points import PointRenderer
+    from skypoint.gl.points import PointRenderer
 
     view = _view((16, 16))
     gap = {(r, c) for r in (4, 5) for c in (3, 4, 5)} | {(r, c) for r in (10, 11) for c in range(4, 9)}
@@ -539,7 +543,7 @@ def test_the_cpu_resolve_closes_a_gap_two_pixels_deep(gl_ctx):
 def test_auto_picks_the_cpu_single_pass_on_software_gl_and_rejects_unknown_methods(gl_ctx):
     from skypoint.errors import InputError
     from skypoint.gl.context import is_software
-    from skypoint.render.points import resolve_method
+    from skypoint.gl.points import resolve_method
 
     assert resolve_method(gl_ctx, "auto") == ("cpu" if is_software(gl_ctx) else "compute")
     assert resolve_method(gl_ctx, "points") == "points"
@@ -554,7 +558,7 @@ def test_the_cpu_method_draws_past_the_packed_key_s_million_slots(gl_ctx):
     all sit past slot 2^20 (last in Morton order: the highest z) hides a
     blue ground of 1.1M points; a slot cut to 20 bits would name a blue
     point. The compute method's two-pass fallback shows the same."""
-    from skypoint.render import points as P
+    from skypoint.gl import points as P
 
     g = np.linspace(-17.0, 17.0, 1050)  # the view at 50 m: +-18.2 m, so every chunk is drawn
     ground = np.stack([*np.meshgrid(g, g, indexing="ij"), np.zeros((1050, 1050))], axis=-1).reshape(-1, 3)
@@ -589,8 +593,8 @@ def test_the_two_pass_fallback_draws_the_lod_prefixes_with_grown_surfels(gl_ctx,
     with the limit lowered so every townscape frame falls back, LOD draws
     fewer points and the frame stays that of every point (as the single
     pass's LOD does, bench/point_lod.py)."""
-    from skypoint.render import points as P
-    from skypoint.render.tonemap import exposure_for_sky, to_8bit
+    from skypoint.gl import points as P
+    from skypoint.points.tonemap import exposure_for_sky, to_8bit
 
     scene, path, sky, pts = town_points
     cloud = _acquired_cloud(pts, path)
@@ -622,8 +626,8 @@ def test_the_cpu_method_says_when_its_first_frame_compiles(gl_ctx, tmp_path):
     import subprocess
     import sys
 
-    from skypoint.render.points import PointRenderer
-    from skypoint.render.points_cpu import needs_compiling
+    from skypoint.gl.points import PointRenderer
+    from skypoint.points.cpu import needs_compiling
 
     view = _view()
     cloud = make_cloud([_pixel_point(view, 3, 5, 10.0)], [[40.0, 20.0, 10.0]], [1e-4])
@@ -635,7 +639,7 @@ def test_the_cpu_method_says_when_its_first_frame_compiles(gl_ctx, tmp_path):
     assert not again.compiles_first_frame
     again.release()
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
-    ask = "from skypoint.render.points_cpu import needs_compiling; print(needs_compiling())"
+    ask = "from skypoint.points.cpu import needs_compiling; print(needs_compiling())"
     out = subprocess.run([sys.executable, "-c", ask], capture_output=True, text=True, env=env, check=True)
     assert out.stdout.strip() == "True"
 
@@ -646,7 +650,7 @@ def test_the_cpu_single_pass_draws_facing_squares_as_the_shader_does(gl_ctx, rng
     both single passes: the same keys (a square's depth is its centre's,
     so only a step or a box edge within rounding could differ: the centres
     are off the pixel centres, where an even square's edge would be a tie)."""
-    from skypoint.render.points import PointRenderer
+    from skypoint.gl.points import PointRenderer
 
     view = _view((48, 48))
     w, h = view.resolution
@@ -669,7 +673,7 @@ def test_the_cpu_single_pass_draws_facing_squares_as_the_shader_does(gl_ctx, rng
 
 def test_the_cpu_log2_is_libm_s_to_a_billionth():
     from skypoint.jit import numba
-    from skypoint.render.points_cpu import _log2
+    from skypoint.points.cpu import _log2
 
     @numba.njit
     def many(x):
@@ -686,7 +690,7 @@ def test_the_cpu_float32_log2_is_libm_s_to_the_float32_rounding_of_its_result():
     """The classify loop's depth step: log2 to 2e-7 plus half an ulp of the
     result (a key step is ~1/250 of an octave: < 1e-3 of a step)."""
     from skypoint.jit import numba
-    from skypoint.render.points_cpu import _log2_32
+    from skypoint.points.cpu import _log2_32
 
     @numba.njit
     def many(x):
@@ -713,7 +717,7 @@ def test_the_cpu_single_pass_keeps_its_precision_far_from_the_origin(gl_ctx, tow
     float64 projection; from the origin in float32 it is centimetres off
     there (a float32 of 4e5 m keeps 3 cm), a quarter pixel at 20 m."""
     from skypoint import defaults
-    from skypoint.render import points as P
+    from skypoint.gl import points as P
 
     scene, path, sky, pts = town_points
     snap = lambda a: np.round(np.asarray(a, np.float64) * 32.0) / 32.0  # noqa: E731

@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from skypoint.db import open_database, preprocess
+from skypoint.db import open_database
+from skypoint.preprocess import preprocess
 from skypoint.light.result import Illuminance
 from skypoint.samples.writer import write_sample
 
@@ -127,7 +128,7 @@ def test_recolour_keeps_points_and_changes_light(small_boxes, tmp_path):
 
 
 def test_colouring_resumes_per_batch(small_boxes, tmp_path):
-    from skypoint.db.colour import colour_database
+    from skypoint.preprocess.colour import colour_database
 
     path = dataclasses.replace(small_boxes.path, resolution=(96, 96))
     sky, text = _sky(tmp_path, "a.toml", 10000.0, 50000.0)
@@ -242,10 +243,10 @@ def test_surfel_elongation_is_recorded_and_kept(small_boxes, tmp_path, capsys, m
 
     from skypoint import defaults
     from skypoint.cli.main import main
-    from skypoint.db.pipeline import acquire_frames
-    from skypoint.render.points_cloud import cloud_from_database
+    from skypoint.preprocess.pipeline import acquire_frames
+    from skypoint.points.cloud import cloud_from_database
     from skypoint.scene import load_scene
-    from skypoint.camera_path import load_path
+    from skypoint.camera.path import load_path
 
     a = _sample_dir(small_boxes, tmp_path / "a", (48, 48))
     scene, path = load_scene([a / "scene.obj"]), load_path(a / "path.json")
@@ -279,7 +280,7 @@ def test_surfel_elongation_is_recorded_and_kept(small_boxes, tmp_path, capsys, m
     main(["info", str(tmp_path / "f.db")])
     assert "uncapped elongation" in capsys.readouterr().out
     # playback reads the cap from the database: colour it, then compare radii
-    from skypoint.db.colour import colour_database
+    from skypoint.preprocess.colour import colour_database
     from skypoint.sky import load_sky
 
     sky = load_sky(a / "sky.toml")
@@ -321,7 +322,7 @@ def test_camera_inside_geometry_cli(tmp_path, capsys):
     from skypoint.cli.main import main
     from skypoint.samples.geometry import boxes
     from skypoint.scene import make_scene
-    from skypoint.scene_obj import write_obj
+    from skypoint.scene.obj import write_obj
 
     v, t = boxes(np.array([[-1.0, -1.0, 0.0], [5.0, 5.0, 0.0]]), np.array([[1.0, 1.0, 2.0], [8.0, 8.0, 3.0]]))
     write_obj(make_scene(v, t), tmp_path / "box.obj")

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from skypoint.sky import make_sky, make_sun, sky_from_dict
-from skypoint.sky.colour import REC709_Y, daylight_xy, planckian_xy, xy_to_rgb
+from skypoint.constants import REC709_LUMA
+from skypoint.sky.colour import daylight_xy, planckian_xy, xy_to_rgb
 
 GOOD_SUN = {"altitude": 40.0, "azimuth": 150.0, "direct_normal_illuminance": 75000.0}
 
@@ -28,7 +29,7 @@ def test_default_sky_colour_has_luminance_one(t):
     sky = make_sky(t, zenith_luminance=1.0, sun=make_sun(30.0, 180.0, 0.0))
     rgb = sky.colour(np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]))
     assert rgb.shape == (2, 3)
-    np.testing.assert_allclose(rgb @ REC709_Y, 1.0, rtol=1e-12)
+    np.testing.assert_allclose(rgb @ REC709_LUMA, 1.0, rtol=1e-12)
 
 
 def test_clear_sky_is_blue_and_bluer_than_overcast():
@@ -41,13 +42,13 @@ def test_clear_sky_is_blue_and_bluer_than_overcast():
 def test_sun_is_warmer_when_low():
     low, high = make_sun(3.0, 90.0, 1.0).colour, make_sun(60.0, 90.0, 1.0).colour
     for c in (low, high):
-        assert c @ REC709_Y == pytest.approx(1.0, rel=1e-12)
+        assert c @ REC709_LUMA == pytest.approx(1.0, rel=1e-12)
     assert low[0] / low[2] > high[0] / high[2] > 1.0
 
 
 def test_colours_from_the_file_are_normalised_to_luminance_one():
     sky = sky_from_dict({"sky": {"type": 12, "zenith_luminance": 10.0, "colour": [0.5, 0.6, 1.0]},
                          "sun": {**GOOD_SUN, "colour": [2.0, 2.0, 1.5]}})
-    np.testing.assert_allclose(sky.sky_colour, np.array([0.5, 0.6, 1.0]) / (np.array([0.5, 0.6, 1.0]) @ REC709_Y))
-    assert sky.sun.colour @ REC709_Y == pytest.approx(1.0)
+    np.testing.assert_allclose(sky.sky_colour, np.array([0.5, 0.6, 1.0]) / (np.array([0.5, 0.6, 1.0]) @ REC709_LUMA))
+    assert sky.sun.colour @ REC709_LUMA == pytest.approx(1.0)
     assert sky.sun.colour[0] / sky.sun.colour[2] == pytest.approx(2.0 / 1.5)

@@ -167,7 +167,7 @@ def test_bad_arguments():
 def test_sky_module_imports_no_gl():
     code = ("import sys; import skypoint.sky as s; "
             "sky = s.make_sky(12, zenith_luminance=1.0, sun=s.make_sun(30, 100, 1.0)); s.split_sky(sky); "
-            "import skypoint.sky.radiance, skypoint.sky.report; "
+            "import skypoint.testing.radiance, skypoint.sky.report; "
             "print('moderngl' in sys.modules, 'open3d' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120)
     assert out.stdout.split() == ["False", "False"]

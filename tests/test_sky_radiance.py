@@ -9,7 +9,7 @@ import pytest
 
 from skypoint.defaults import RADIANCE_SKY_REL_TOL, RADIANCE_SUN_REL_TOL
 from skypoint.sky import make_sky, make_sun
-from skypoint.sky.radiance import rtrace_illuminance, write_black_mesh, write_radiance_sky
+from skypoint.testing.radiance import rtrace_illuminance, write_black_mesh, write_radiance_sky
 
 UP = np.array([[0.0, 0.0, 1.0]])
 ORIGIN = np.zeros((1, 3))

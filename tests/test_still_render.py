@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from skypoint.camera_path import make_path
+from skypoint.camera.path import make_path
 from skypoint.render.still import render_frame
 from skypoint.scene import make_scene
 from skypoint.sky import make_sky, make_sun, split_sky
@@ -89,7 +89,7 @@ def test_box_sun_shadow_falls_where_the_geometry_says(backend):
 
 def test_lod_on_vs_off_differ_by_at_most_2_of_255(small_boxes):
     """Issue 7: mean 8-bit difference of LOD vs every element <= 2/255 on the boxes sample."""
-    from skypoint.render.tonemap import exposure_for_sky, to_8bit
+    from skypoint.points.tonemap import exposure_for_sky, to_8bit
     import tomllib
     from skypoint.sky import sky_from_dict
 
@@ -111,7 +111,7 @@ def test_pixel_granularity_lod_drops_more_and_stays_within_2_of_255(small_boxes)
     import tomllib
 
     from skypoint.light.lod import default_mu
-    from skypoint.render.tonemap import exposure_for_sky, to_8bit
+    from skypoint.points.tonemap import exposure_for_sky, to_8bit
     from skypoint.sky import sky_from_dict
 
     sky = sky_from_dict(tomllib.loads(small_boxes.sky_toml))
@@ -236,11 +236,11 @@ def _boxes_frame(small_boxes, size=96):
 
 
 def test_compiled_still_loop_is_the_engines_full_image(small_boxes):
-    """Without LOD the still's compiled loop (still_lod.pooled_light) casts the engine's
+    """Without LOD the still's compiled loop (still_pooled.pooled_light) casts the engine's
     rays: the same light to float rounding, through Embree packets and through a ray buffer."""
-    from skypoint.light.illuminance import IlluminanceEngine
+    from skypoint.backends import IlluminanceEngine
     from skypoint.render.still import pixel_lod, surface_pixels
-    from skypoint.render.still_lod import pooled_light
+    from skypoint.light.still_pooled import pooled_light
 
     sky, path = _boxes_frame(small_boxes)
     elements = split_sky(sky, elements=120)
@@ -282,7 +282,7 @@ def test_pooled_residual_lod_within_2_of_255_with_a_fraction_of_the_rays(small_b
     shadowing pooled over 5 x 5 pixels of one plane (--lod-pool 5) against every
     element: mean 8-bit difference <= 2/255, and the sky mean (per plane orientation)
     unbiased within 1 %, at well under a quarter of the full image's rays."""
-    from skypoint.render.tonemap import exposure_for_sky, to_8bit
+    from skypoint.points.tonemap import exposure_for_sky, to_8bit
 
     sky, path = _boxes_frame(small_boxes, 128)
     elements = split_sky(sky, elements=120)

@@ -23,7 +23,7 @@ def command(scene_files: tuple[str, ...], sky_file: str, points_file: str, out_f
             no_lod: bool, elements: int | None, mu: float | None, samples: int, lod_residual: str) -> None:
     """Illuminance (lux) from the sky and the sun, with shadows, at the points in IN.npz (paper §3)."""
     from skypoint.light.io import read_points, write_result
-    from skypoint.light.illuminance import compute_illuminance
+    from skypoint.backends import compute_illuminance
     from skypoint.scene import load_scene
     from skypoint.sky import load_sky, split_sky
 

@@ -1,5 +1,5 @@
 """`skypoint path`: a street-level camera path through a city model, for a
-city that came without a flythrough (skypoint/camera_street.py)."""
+city that came without a flythrough (skypoint/camera/street.py)."""
 from __future__ import annotations
 
 import json
@@ -24,7 +24,7 @@ import click
               help="Frames per second of playback and export.")
 def command(scene, out, terrain, frames, resolution, fov_y, fps) -> None:
     """A street-level flythrough of SCENE (its buildings): the longest walk along open ground, 1.7 m above it."""
-    from skypoint.camera_street import flat_ground, ground_file_for, ground_obj, street_path
+    from skypoint.camera.street import flat_ground, ground_file_for, ground_obj, street_path
     from skypoint.errors import OutputError
     from skypoint.scene import load_scene
 

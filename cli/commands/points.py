@@ -12,7 +12,7 @@ import click
 def command(db_file: str, out: str, colouring: str | None) -> None:
     """Export the points of a database."""
     from skypoint.db import open_database
-    from skypoint.db.export_points import export_points
+    from skypoint.preprocess.export_points import export_points
 
     with open_database(db_file, "r") as db:
         n = export_points(db, out, colouring)

@@ -32,8 +32,8 @@ def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_fil
     """Preprocess a camera path into an on-disk point database."""
     from pathlib import Path
 
-    from skypoint.camera_path import load_path
-    from skypoint.db import preprocess
+    from skypoint.camera.path import load_path
+    from skypoint.preprocess import preprocess
     from skypoint.errors import InputError
     from skypoint.scene import load_scene
 

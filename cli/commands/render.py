@@ -21,7 +21,7 @@ EXTENSIONS = (".png", ".exr")
               help="polygon: the paper's per-polygon LOD; pixel: each pixel's sample as a database point.")
 @click.option("--lod-pool", "lod_pool", type=click.IntRange(min=1), default=1, show_default=True,
               help="raycast: the LOD residual's shadowing shared by the K x K pixels of one plane around each pixel "
-                   "(K odd; 1: each pixel samples its own; see skypoint/render/still_lod.py).")
+                   "(K odd; 1: each pixel samples its own; see skypoint/light/still_pooled.py).")
 @click.option("--regions", type=click.IntRange(min=1), default=2, show_default=True, help="Adaptive shadow-map regions, near to far (gpu).")
 @click.option("--samples", type=click.IntRange(1, 16), default=1, show_default=True,
               help="Visibility samples per (pixel, element); more give smoother skylight (false-colour studies).")
@@ -34,10 +34,10 @@ EXTENSIONS = (".png", ".exr")
 def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity, lod_pool, elements, backend, regions, samples,
             exposure, falsecolour, scale, log_decades, contour) -> None:
     """Render frame K of PATH lit by the sky and the sun with shadows (adaptive shadow maps, per-polygon LOD)."""
-    from skypoint.camera_path import load_path
+    from skypoint.camera.path import load_path
     from skypoint.errors import InputError, OutputError
     from skypoint.render.still import check_frame, render_frame
-    from skypoint.render.still_lod import check_pool
+    from skypoint.light.still_pooled import check_pool
     from skypoint.scene import load_scene
     from skypoint.sky import load_sky
 
@@ -70,7 +70,7 @@ def write_still(img, sky, out: Path, exposure: float, falsecolour: bool, scale, 
 
     from skypoint.render.falsecolour import FalseColourScale, falsecolour_image, nice_maximum
     from skypoint.render.frames_io import write_exr, write_png
-    from skypoint.render.tonemap import exposure_for_sky, to_8bit
+    from skypoint.points.tonemap import exposure_for_sky, to_8bit
 
     if out.suffix.lower() == ".exr":
         write_exr(out, img.linear, np.nan_to_num(img.lux, nan=0.0))

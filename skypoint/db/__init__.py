@@ -1,15 +1,13 @@
-"""The point database (paper §4): acquisition along a known camera path, the
-nearest approach of every point to it, colouring, and the on-disk store.
+"""The point database (paper §4): the on-disk store (store, schema, codec).
 
-    from skypoint.db import open_database, preprocess
+    from skypoint.db import open_database
+    from skypoint.preprocess import preprocess     # acquisition, nearest distance, colouring
     with open_database("city.db") as db:          # "r": read-only, works while preprocess writes
         for chunk in db.iter_chunks(["position", "rgb"]):
             ...
 
-Reading needs no GL; acquisition (skypoint.db.acquire) and the light engine
-are imported only when preprocess runs.
+Reading needs no GL; the stages that write a database are skypoint.preprocess.
 """
-from skypoint.db.pipeline import PreprocessReport, preprocess
 from skypoint.db.store import PointDatabase, open_database
 
-__all__ = ["PointDatabase", "PreprocessReport", "open_database", "preprocess"]
+__all__ = ["PointDatabase", "open_database"]

@@ -266,7 +266,7 @@ class PointDatabase:
 
     def camera_path(self):
         """The CameraPath the database was made for."""
-        from skypoint.camera_path import path_from_dict
+        from skypoint.camera.path import path_from_dict
 
         text = self.meta("path_json")
         if text is None:

@@ -80,7 +80,7 @@ def coprime_stride(n, primes):
 
 
 @numba.njit(cache=True)
-def _new_packet():
+def new_packet():
     """An RTCRay16 (12 rows of PACKET float32, viewed as uint32 where Embree
     wants integers) and its valid mask, both 64-byte aligned."""
     buf = np.empty(12 * PACKET + 16, np.float32)
@@ -91,7 +91,7 @@ def _new_packet():
 
 
 @numba.njit(cache=True)
-def _trace_packet(occluded16, scene, pk, valid, k):
+def trace_packet(occluded16, scene, pk, valid, k):
     """Trace a packet whose first k lanes hold origin and direction; the rest
     are masked off. Afterwards lane j is occluded iff pk[128 + j] < 0."""
     ints = pk.view(np.uint32)
@@ -116,7 +116,7 @@ def _occluded_packets(occluded16, rays, out, scene, per_task):
     on disk) over rays (M, 6), tasks of per_task consecutive rays in parallel."""
     n = len(rays)
     for task in numba.prange((n + per_task - 1) // per_task):
-        pk, valid = _new_packet()                 # one packet per task, reused
+        pk, valid = new_packet()                 # one packet per task, reused
         end = min(n, (task + 1) * per_task)
         for first in range(task * per_task, end, PACKET):
             k = min(PACKET, end - first)
@@ -124,7 +124,7 @@ def _occluded_packets(occluded16, rays, out, scene, per_task):
                 i = first + j
                 pk[j], pk[16 + j], pk[32 + j] = rays[i, 0], rays[i, 1], rays[i, 2]
                 pk[64 + j], pk[80 + j], pk[96 + j] = rays[i, 3], rays[i, 4], rays[i, 5]
-            _trace_packet(occluded16, scene, pk, valid, k)
+            trace_packet(occluded16, scene, pk, valid, k)
             for j in range(k):
                 out[first + j] = pk[128 + j] < np.float32(0.0)
 
@@ -164,7 +164,7 @@ class EmbreeScene:
             self.close()
             raise RuntimeError(f"Embree could not build the scene (RTCError {err})")
         u64 = ctypes.c_uint64
-        self._occluded16 = ctypes.CFUNCTYPE(None, u64, u64, u64, u64)(
+        self.occluded16 = ctypes.CFUNCTYPE(None, u64, u64, u64, u64)(
             ctypes.cast(lib.rtcOccluded16, ctypes.c_void_p).value)
 
     def occluded(self, rays: np.ndarray) -> np.ndarray:
@@ -172,7 +172,7 @@ class EmbreeScene:
         out = np.empty(len(rays), np.bool_)
         if len(rays):
             # tasks of 64 packets: consecutive rays (one direction) stay in one task
-            _occluded_packets(self._occluded16, np.ascontiguousarray(rays, np.float32), out, int(self.scene),
+            _occluded_packets(self.occluded16, np.ascontiguousarray(rays, np.float32), out, int(self.scene),
                               64 * PACKET)
         return out
 
@@ -182,7 +182,7 @@ class EmbreeScene:
         """Cast the ray of every nonzero et[r, p] (the rays ray_kernels.element_rays
         would write, without the buffer) and add 1 to count[r, p] (uint8) where
         it sees the sky."""
-        _element_visibility(self._occluded16, int(self.scene), et, origins, normals,
+        _element_visibility(self.occluded16, int(self.scene), et, origins, normals,
                             np.ascontiguousarray(table, np.float32), cls, straddle.astype(np.float32),
                             np.ascontiguousarray(representative, np.float32), count)
 
@@ -217,7 +217,7 @@ def _element_visibility(occluded16, scene, et, origins, normals, table, cls, str
     for t in numba.prange(tasks):
         task = (t * stride) % tasks
         r, blk = task // blocks, task % blocks
-        pk, valid = _new_packet()
+        pk, valid = new_packet()
         idx = np.empty(PACKET, np.int64)
         k = 0
         p = blk * TASK_POINTS
@@ -236,7 +236,7 @@ def _element_visibility(occluded16, scene, et, origins, normals, table, cls, str
                     continue
             if k == 0:
                 break
-            _trace_packet(occluded16, scene, pk, valid, k)
+            trace_packet(occluded16, scene, pk, valid, k)
             for j in range(k):
                 if pk[128 + j] >= np.float32(0.0):
                     count[r, idx[j]] += 1

@@ -1,6 +1,6 @@
 """Sky and sun illuminance at surface points with shadows (paper §3.1-3.3).
 
-    engine = IlluminanceEngine(scene, elements, sun, backend="auto")
+    engine = IlluminanceEngine(scene, elements, sun)   # skypoint.backends': backend="auto"
     result = engine.evaluate(points, normals, lod)     # Illuminance, lux
 
 E_sky(p) = sum_i H_i(p) E_i(p) over the elements LOD keeps, plus the residual
@@ -13,7 +13,8 @@ E_i = max(0, n . v_i) with v_i = L_i w_i d_i the element's illuminance vector
 inside the element (skypoint/light/sampling.py).
 E_sun(p) = DNI * max(0, n . s) * H_sun(p).
 
-Backends: "raycast" (open3d/Embree, exact, the reference) and "gpu" (one shadow
+Backends (a class handed in; by name through skypoint.backends, so this tier
+imports no GL): "raycast" (open3d/Embree, exact, the reference) and "gpu" (one shadow
 map per element and region in a depth atlas, moderngl). "auto" takes gpu on a
 hardware GL renderer and raycast on a software one (llvmpipe): on this 2-core
 llvmpipe machine raycast is the faster (bench/illuminance.py measures both).
@@ -25,78 +26,24 @@ from typing import Callable
 import numpy as np
 
 from skypoint import defaults
+from skypoint.constants import REC709_LUMA
 from skypoint.errors import InputError
-from skypoint.jit import numba
+from skypoint.geometry.morton import morton_order
 from skypoint.light.inputs import check_lod, check_points
 from skypoint.light.lod import default_mu, plan_from_normals, plan_lod, screen_weight
 from skypoint.light.result import Illuminance, LodInputs
 from skypoint.scene import Scene
 from skypoint.sky.types import SkyElements, Sun
 
-BACKENDS = ("auto", "gpu", "raycast")
 AMBIENTS = ("auto", "sampled", "pooled", "scaled", "plain")
-#: Rec.709 luminance weights: colours have luminance 1, so Y(rgb lux) = lux.
-LUMA = np.array([0.2126, 0.7152, 0.0722])
-
-
-def choose_backend(backend: str) -> str:
-    """Resolve "auto": gpu when a hardware OpenGL 4.3 context exists, else raycast."""
-    if backend not in BACKENDS:
-        raise InputError(f"unknown backend '{backend}'; valid: {', '.join(BACKENDS)}")
-    if backend != "auto":
-        return backend
-    try:
-        from skypoint.gl.context import is_software, shared_context
-
-        return "raycast" if is_software(shared_context()) else "gpu"
-    except Exception:  # no GL at all: the ray caster always works
-        return "raycast"
-
-
-def default_ambient(backend: str, samples: int = 1) -> str:
-    """The residual estimator "auto" means for a backend: on raycast (rays are
-    what LOD saves) "pooled" with one sample per element (a database's
-    colouring: 2-3x fewer rays than the sampled residual and nearer a
-    converged reference, bench/lod_pooled.py), "sampled" with several (its
-    sum converges without bias as samples grow, the pooled one to within its
-    window's spatial averaging); "scaled" on gpu (its maps are drawn anyway)."""
-    if choose_backend(backend) != "raycast":
-        return "scaled"
-    return "pooled" if int(samples) == 1 else "sampled"
-
-
-@numba.njit(parallel=True, cache=True)
-def _morton_codes(points, lo, scale, steps):
-    """30-bit Z-order codes of points quantised to 1024 steps per axis (lo,
-    scale (3,); steps 1023 in the points' float type, as numpy would round)."""
-    n = len(points)
-    code = np.zeros(n, np.uint64)
-    for i in numba.prange(n):
-        c = np.uint64(0)
-        for axis in range(3):
-            q = np.uint64((points[i, axis] - lo[axis]) / scale[axis] * steps)
-            for bit in range(10):
-                c |= ((q >> np.uint64(bit)) & np.uint64(1)) << np.uint64(3 * bit + axis)
-        code[i] = c
-    return code
-
-
-def morton_order(points: np.ndarray) -> np.ndarray:
-    """(N,) int64 permutation sorting points along a Z-order curve (coherent rays and regions)."""
-    p = np.ascontiguousarray(points)
-    if not np.issubdtype(p.dtype, np.floating):
-        p = p.astype(np.float64)
-    if len(p) == 0:
-        return np.zeros(0, np.int64)
-    lo, hi = p.min(axis=0), p.max(axis=0)
-    return np.argsort(_morton_codes(p, lo, np.maximum(hi - lo, 1e-9), p.dtype.type(1023)), kind="stable")
 
 
 class IlluminanceEngine:
     """Keeps the scene's BVH or shadow-map resources alive across evaluate() calls.
 
     scene, elements, sun: what to light with (sun None or DNI 0: no sun).
-    backend: "auto" | "gpu" | "raycast".
+    backend: the visibility backend's class (RaycastBackend when None; by
+        name, "auto" | "gpu" | "raycast": skypoint.backends.IlluminanceEngine).
     mu: LOD error bound in lux x pixels (default: lod.default_mu, a fraction of
         the exposure white that depends on the residual estimator); pixel_solid_angle: Omega_pixel (sr), alpha = 1/Omega.
     samples: visibility samples per (point, element) pair, 1..ELEMENT_STRATA
@@ -118,7 +65,7 @@ class IlluminanceEngine:
         viewer=eye, n_regions=2, tile=..., sun_tile=...).
     """
 
-    def __init__(self, scene: Scene, elements: SkyElements, sun: Sun | None, backend: str = "auto", *,
+    def __init__(self, scene: Scene, elements: SkyElements, sun: Sun | None, backend: type | None = None, *,
                  mu: float | None = None, pixel_solid_angle: float = defaults.LOD_PIXEL_SOLID_ANGLE_SR,
                  ambient: str = "auto", chunk: int = defaults.ENGINE_CHUNK_POINTS,
                  samples: int = 1, bvh_quality: str = "high",
@@ -129,9 +76,11 @@ class IlluminanceEngine:
             raise ValueError(f"ambient must be one of {', '.join(AMBIENTS)}, got {ambient!r}")
         self.scene, self.elements = scene, elements
         self.sun = sun if sun is not None and sun.direct_normal_illuminance > 0 else None
-        self.backend = choose_backend(backend)
+        if backend is None:
+            from skypoint.light.raycast import RaycastBackend as backend
+        self.backend = backend.name
         if ambient == "auto":
-            ambient = default_ambient(self.backend, samples)
+            ambient = backend.default_ambient(samples)
         if ambient in ("sampled", "pooled") and self.backend != "raycast":
             raise InputError(f"the {ambient} LOD residual needs the raycast backend, not {self.backend}")
         self.ambient, self.chunk = ambient, int(chunk)
@@ -145,15 +94,11 @@ class IlluminanceEngine:
         self.vectors = (elements.directions * elements.energy[:, None]).astype(np.float32)  # (n, 3) v_i
         self.colour = np.asarray(elements.colour, np.float64)
         if self.backend == "raycast":
-            from skypoint.light.raycast import RaycastBackend
-
-            self.visibility = RaycastBackend(scene, elements, self.sun, chunk=self.chunk, samples=samples,
-                                             sampled=ambient == "sampled", pooled=ambient == "pooled",
-                                             quality=bvh_quality, pool_sparsity=pool_sparsity)
+            self.visibility = backend(scene, elements, self.sun, chunk=self.chunk, samples=samples,
+                                      sampled=ambient == "sampled", pooled=ambient == "pooled",
+                                      quality=bvh_quality, pool_sparsity=pool_sparsity)
         else:
-            from skypoint.light.gpu import GpuVisibility
-
-            self.visibility = GpuVisibility(scene, elements, self.sun, samples=samples, **gpu_options)
+            self.visibility = backend(scene, elements, self.sun, samples=samples, **gpu_options)
 
     def unshadowed(self, normals: np.ndarray) -> np.ndarray:
         """(N, n) float32 E_i = max(0, n . v_i) in lux."""
@@ -181,7 +126,7 @@ class IlluminanceEngine:
         if self.sun is not None:
             cos = np.maximum(nn @ self.sun.direction, 0.0)
             sun_lux[order] = self.sun.direct_normal_illuminance * cos * sun_vis
-        return Illuminance(sky_rgb @ LUMA, sun_lux, sky_rgb, used_out)
+        return Illuminance(sky_rgb @ REC709_LUMA, sun_lux, sky_rgb, used_out)
 
     def _residual(self, vis: np.ndarray, ev: np.ndarray, all_: np.ndarray) -> np.ndarray:
         """(N, 3) sky RGB lux: evaluated sum vis plus the residual all_ - ev by self.ambient."""
@@ -189,7 +134,7 @@ class IlluminanceEngine:
             return vis
         residual = all_ - ev
         if self.ambient == "scaled":
-            e, v = ev @ LUMA, vis @ LUMA
+            e, v = ev @ REC709_LUMA, vis @ REC709_LUMA
             residual = residual * np.where(e > 0, v / np.where(e > 0, e, 1.0), 1.0)[:, None]
         return vis + residual
 
@@ -260,14 +205,15 @@ class IlluminanceEngine:
 
 
 def compute_illuminance(scene: Scene, elements: SkyElements, sun: Sun | None, points: np.ndarray,
-                        normals: np.ndarray, lod: LodInputs | None = None, *, backend: str = "auto",
+                        normals: np.ndarray, lod: LodInputs | None = None, *, backend: type | None = None,
                         mu: float | None = None, progress: Callable[[int], None] | None = None,
                         batch: int = defaults.COLOUR_BATCH_POINTS, source: str | None = None,
                         **options) -> Illuminance:
     """Illuminance (lux) at N points, in batches of `batch` so memory stays bounded for any N.
 
     points (N, 3) m, normals (N, 3) unit; lod None evaluates every element;
-    progress(k) is called with the number of points finished so far.
+    progress(k) is called with the number of points finished so far;
+    backend: IlluminanceEngine's (by name: skypoint.backends.compute_illuminance).
     """
     points, normals = check_points(points, normals, source)
     lod = check_lod(lod, len(points), source)

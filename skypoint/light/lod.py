@@ -76,7 +76,7 @@ def plan_lod(unshadowed: np.ndarray, normals: np.ndarray | None, weight: np.ndar
         # points of one flat facet share their normal, hence their E_i and its order
         uniq, first, inverse = unique_rows(np.asarray(normals, np.float32))
         if len(uniq) * 8 <= n_pts:
-            return _plan_shared(np.asarray(et[:, first], np.float32).T, inverse.ravel(), allowed, min_elements)
+            return plan_shared(np.asarray(et[:, first], np.float32).T, inverse.ravel(), allowed, min_elements)
     thr, used = plan_columns(np.asarray(et, np.float32), allowed, min_elements)
     return LodPlan(thr, used)
 
@@ -116,12 +116,12 @@ def plan_from_normals(vectors: np.ndarray, normals: np.ndarray, weight: np.ndarr
         return LodPlan(np.zeros(0, np.float32), np.zeros(0, np.int32))
     uniq, _, inverse = unique_rows(nf)
     if len(uniq) * 8 <= len(nf):
-        return _plan_shared(np.maximum(uniq @ vectors.T, 0.0), inverse.ravel(), allowed, min_elements)
+        return plan_shared(np.maximum(uniq @ vectors.T, 0.0), inverse.ravel(), allowed, min_elements)
     thr, used = plan_columns(np.maximum(vectors @ nf.T, 0.0), allowed, min_elements)
     return LodPlan(thr, used)
 
 
-def _plan_shared(e_groups: np.ndarray, group: np.ndarray, allowed: np.ndarray, min_elements: int) -> LodPlan:
+def plan_shared(e_groups: np.ndarray, group: np.ndarray, allowed: np.ndarray, min_elements: int) -> LodPlan:
     """plan_lod for points sharing a few E_i rows: e_groups (G, n), group (N,)
     the row of each point; one sort and running sum per row, a binary search per point."""
     n_el = e_groups.shape[1]

@@ -43,7 +43,7 @@ import numpy as np
 
 from skypoint import defaults
 from skypoint.jit import numba
-from skypoint.light.embree import PACKET, _new_packet, _trace_packet
+from skypoint.light.embree import PACKET, new_packet, trace_packet
 from skypoint.light.ray_kernels import element_direction
 
 #: Points per task of pooled_cast: a task loops over every element for its
@@ -59,7 +59,7 @@ CAST_BLOCK = 4096
 @numba.njit(cache=True)
 def _flush(occluded16, scene, pk, valid, k, lane, weight, kept_lane, y, vis, dim, c0, c1, c2):
     """Trace k lanes; add each visible one's weight to vis (kept, RGB) or dim (sampled, luminance)."""
-    _trace_packet(occluded16, scene, pk, valid, k)
+    trace_packet(occluded16, scene, pk, valid, k)
     for j in range(k):
         if pk[128 + j] >= np.float32(0.0):
             q = lane[j]
@@ -90,7 +90,7 @@ def _pooled_cast(occluded16, scene, vectors, colour, luma, origins, normals, tab
             acc[q] = start[p0 + q]
             t = thr[p0 + q]
             step[q] = np.float32(1.0) / (sparsity * t) if t > 0.0 else np.float32(0.0)
-        pk, valid = _new_packet()
+        pk, valid = new_packet()
         lane = np.empty(PACKET, np.int64)
         weight = np.empty(PACKET, np.float32)
         kept_lane = np.empty(PACKET, np.bool_)
@@ -165,7 +165,7 @@ def pooled_cast(embree_scene, vectors: np.ndarray, colour: np.ndarray, luma: np.
     v32, c32 = np.ascontiguousarray(vectors, np.float32), np.ascontiguousarray(colour, np.float32)
     n32 = np.ascontiguousarray(normals, np.float32)
     out = (np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n), np.zeros(n))
-    _pooled_cast(embree_scene._occluded16, int(embree_scene.scene), v32, c32,
+    _pooled_cast(embree_scene.occluded16, int(embree_scene.scene), v32, c32,
                  np.ascontiguousarray(luma, np.float32), origins, n32, np.ascontiguousarray(table, np.float32), cls,
                  np.asarray(straddle, np.float32), np.ascontiguousarray(representative, np.float32),
                  np.asarray(thr, np.float32), np.asarray(start, np.float32), np.float32(sparsity), *out)
@@ -248,7 +248,7 @@ def window_sums(points: np.ndarray, normals: np.ndarray, num: np.ndarray, den: n
     no exp in the inner loop), else 1 (the weight sum is then the number of
     points). rank: (N,) the points' order along a Morton curve (computed
     when None)."""
-    from skypoint.light.illuminance import morton_order
+    from skypoint.geometry.morton import morton_order
 
     n = len(points)
     if n == 0:

@@ -38,7 +38,7 @@ def element_direction(r, p, e, normals, table, cls, straddle, representative):
     element straddles p's plane (e < straddle[r]) and that direction lies
     behind it, the element's centre instead (a ray behind the plane would
     graze p's own surface). Every compiled ray loop casts these rays (here,
-    skypoint/light/embree.py, skypoint/render/still_lod.py)."""
+    skypoint/light/embree.py, skypoint/light/still_pooled.py)."""
     c = cls[p] % table.shape[1]
     dx, dy, dz = table[r, c, 0], table[r, c, 1], table[r, c, 2]
     if e < straddle[r] and dx * normals[p, 0] + dy * normals[p, 1] + dz * normals[p, 2] <= 0.0:

@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from skypoint import defaults
+from skypoint.constants import REC709_LUMA
 from skypoint.errors import InputError
 from skypoint.light.ray_kernels import (count_pairs, element_rays, kept_and_sampled, scale_pairs, thin_below, thin_pooled,
                                         weighted_sums)
@@ -114,11 +115,22 @@ def offset_origins(points: np.ndarray, normals: np.ndarray,
 class RaycastBackend:
     """The engine's raycast backend: sky visibility sums and sun visibility."""
 
+    #: The backend's name (skypoint.backends.VISIBILITY).
+    name = "raycast"
+
+    @staticmethod
+    def default_ambient(samples: int = 1) -> str:
+        """The residual estimator "auto" means here (rays are what LOD saves):
+        "pooled" with one sample per element (a database's colouring: 2-3x
+        fewer rays than the sampled residual and nearer a converged reference,
+        bench/lod_pooled.py), "sampled" with several (its sum converges without
+        bias as samples grow, the pooled one to within its window's spatial averaging)."""
+        return "pooled" if int(samples) == 1 else "sampled"
+
     def __init__(self, scene: Scene, elements, sun, chunk: int = defaults.ENGINE_CHUNK_POINTS,
                  strata: int = defaults.ELEMENT_STRATA, samples: int = 1, sampled: bool = False,
                  quality: str = "high", pooled: bool = False,
                  pool_sparsity: float = defaults.LOD_POOL_SPARSITY):
-        from skypoint.light.illuminance import LUMA
         from skypoint.light.sampling import class_directions, element_offsets, strata_directions
 
         self.rays = RaycastVisibility(scene, quality=quality)
@@ -129,7 +141,7 @@ class RaycastBackend:
             raise ValueError(f"samples per element must be 1..{strata}, got {samples}")
         self.vectors = (elements.directions * elements.energy[:, None]).astype(np.float32)
         self.colour = np.asarray(elements.colour, np.float32)
-        self.luma = self.colour @ LUMA.astype(np.float32)      # (n,) the colours' luminance (~1)
+        self.luma = self.colour @ REC709_LUMA.astype(np.float32)      # (n,) the colours' luminance (~1)
         self.table = strata_directions(elements, strata)
         self.representative = np.asarray(elements.directions, np.float32)
         # (samples, n, S, 3) -> per sample (n, S, 3): direction of element i for class c
@@ -267,11 +279,10 @@ class RaycastBackend:
         (N,) bool, the points to sample at the point instead: the window's
         weight, in points near it, is under LOD_POOL_MIN_NEIGHBOURS, or none
         of the point's own residual rays was visible)."""
-        from skypoint.light.illuminance import LUMA
         from skypoint.light.pooled import pooled_fraction, sample_at_point
 
         residual = np.maximum(all_ - kept_all, 0.0)
-        k_all, k_vis = kept_all @ LUMA, kept_vis @ LUMA
+        k_all, k_vis = kept_all @ REC709_LUMA, kept_vis @ REC709_LUMA
         kept_frac = np.where(k_all > 0, k_vis / np.where(k_all > 0, k_all, 1.0), 1.0)
         frac, weight = pooled_fraction(points, normals, dim_vis, dim_cast, defaults.LOD_POOL_WINDOW,
                                        defaults.LOD_POOL_REACH_M, rank, kept_frac, defaults.LOD_POOL_GUIDE_TOLERANCE,

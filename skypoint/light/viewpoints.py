@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from skypoint.camera_path import CameraPath
+from skypoint.camera.path import CameraPath
 from skypoint.light.result import LodInputs
 from skypoint.scene import Scene
 

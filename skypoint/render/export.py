@@ -14,9 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from skypoint.camera_path import CameraPath
+from skypoint.camera.path import CameraPath
+from skypoint.constants import REC709_LUMA
 from skypoint.errors import DatabaseError, InputError
-from skypoint.render.points_cloud import PointCloud
+from skypoint.points.cloud import PointCloud
 
 
 @dataclass(frozen=True)
@@ -43,7 +44,7 @@ def open_source(db_path: str | Path, colouring: str | None = None) -> PlaybackSo
     """Read a database's committed points, path and sky. DatabaseError when it
     has no points or no colours (the reader names the file)."""
     from skypoint.db import open_database
-    from skypoint.render.points_cloud import cloud_from_database
+    from skypoint.points.cloud import cloud_from_database
 
     with open_database(db_path, mode="r") as db:
         info = db.info()
@@ -82,11 +83,11 @@ def parse_frames(spec: str | None, n_frames: int, where: str = "--frames") -> ra
 def path_exposure(sky, cloud: PointCloud, stops: float = 0.0) -> float:
     """The one exposure of the whole path: tonemap.exposure_for_sky, or with no
     sky the rule's fallback on the points' 95th-percentile luminance."""
-    from skypoint.render.tonemap import WHITE_POINT, exposure_for_sky
+    from skypoint.points.tonemap import WHITE_POINT, exposure_for_sky
 
     if sky is not None:
         return exposure_for_sky(sky, stops)
-    lum = cloud.rgb @ np.array([0.2126, 0.7152, 0.0722], np.float32) if cloud.n_points else np.ones(1)
+    lum = cloud.rgb @ REC709_LUMA.astype(np.float32) if cloud.n_points else np.ones(1)
     return float(WHITE_POINT / max(float(np.percentile(lum, 95)), 1e-6) * 2.0**stops)
 
 
@@ -100,10 +101,10 @@ def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", fra
 
     from skypoint.gl.context import shared_context
     from skypoint.render.frames_io import MP4Writer, SequenceWriter, check_format, write_exr, write_png
-    from skypoint.render.points import PointRenderer
-    from skypoint.render.points_cpu import COMPILE_NOTICE
-    from skypoint.render.points_sky import sky_map
-    from skypoint.render.points_view import View
+    from skypoint.gl.points import PointRenderer
+    from skypoint.points.cpu import COMPILE_NOTICE
+    from skypoint.points.sky import sky_map
+    from skypoint.camera.view import View
 
     t0 = time.perf_counter()
     out = Path(out)

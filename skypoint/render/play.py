@@ -29,10 +29,10 @@ def benchmark(source: PlaybackSource, method: str = "auto", min_seconds: float =
     "frames", "method", "renderer", "resolution"}. log: told when the
     warm-up frame compiles the cpu method's loops."""
     from skypoint.gl.context import renderer_name, shared_context
-    from skypoint.render.points import PointRenderer
-    from skypoint.render.points_cpu import COMPILE_NOTICE
-    from skypoint.render.points_sky import sky_map
-    from skypoint.render.points_view import View
+    from skypoint.gl.points import PointRenderer
+    from skypoint.points.cpu import COMPILE_NOTICE
+    from skypoint.points.sky import sky_map
+    from skypoint.camera.view import View
 
     ctx = ctx or shared_context()
     path = source.path
@@ -72,12 +72,11 @@ class PlayWindow:
         except Exception as exc:  # NoSuchDisplayException, NoSuchConfigException
             raise GLUnavailableError(f"cannot open a window ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__}); "
                                      "set DISPLAY (or run under Xvfb), or use --benchmark offscreen") from None
-        import moderngl
+        from skypoint.gl.points import PointRenderer
+        from skypoint.gl.window import window_context
+        from skypoint.points.sky import sky_map
 
-        from skypoint.render.points import PointRenderer
-        from skypoint.render.points_sky import sky_map
-
-        self.ctx = moderngl.create_context(require=430)
+        self.ctx = window_context()
         self.renderer = PointRenderer(self.ctx, source.cloud, (w, h), sky_map(source.sky), method)
         self.base_exposure = path_exposure(source.sky, source.cloud)
         self.keys = pyglet.window.key.KeyStateHandler()
@@ -166,7 +165,7 @@ class PlayWindow:
     def run(self) -> None:
         self.pyglet.clock.schedule_interval(self.tick, 1.0 / 120.0)
         if self.renderer.compiles_first_frame:  # the first on_draw waits for it
-            from skypoint.render.points_cpu import COMPILE_NOTICE
+            from skypoint.points.cpu import COMPILE_NOTICE
 
             self.log(COMPILE_NOTICE)
         self.log(f"ready {self.source.cloud.n_points} points, {self.source.path.n_frames} frames, "

@@ -6,8 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from skypoint.camera_path import CameraPath
-from skypoint.render.points_view import View
+from skypoint.camera.path import CameraPath
+from skypoint.camera.view import View
 
 #: Playback speeds [ and ] step through (x the path's fps).
 SPEEDS = (0.125, 0.25, 0.5, 1.0, 2.0, 4.0)

@@ -12,12 +12,12 @@ as the engine's backend does (raycast: sampled; gpu: scaled ambient).
 Pixels without geometry show the sky's own luminance in that direction.
 
 On the raycast backend (one sample per element) the rays are cast by
-skypoint/render/still_lod.py's compiled loop: the engine's rays and
+skypoint/light/still_pooled.py's compiled loop: the engine's rays and
 estimator, built from the few plane normals of a frame's pixels instead of a
 dense (elements x pixels) array (the full image is the engine's to float
 rounding, ~1.2x faster on the boxes). With `pool` K > 1
 (`skypoint render --lod-pool K`) the LOD residual's shadowing is pooled over
-the K x K pixels of one plane around each pixel (within 1 m; still_lod's
+the K x K pixels of one plane around each pixel (within 1 m; light.still_pooled's
 docstring): with granularity "pixel" and K = 5 the boxes still casts ~5 %
 of the full image's sky rays (bench/still.py).
 """
@@ -28,8 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from skypoint.camera_path import CameraPath
-from skypoint.db.intersect import PixelHits, pixel_hits
+from skypoint.camera.path import CameraPath
+from skypoint.geometry.intersect import PixelHits, pixel_hits
 from skypoint.errors import InputError
 from skypoint.light.result import LodInputs
 from skypoint.scene import Scene
@@ -57,7 +57,7 @@ class StillImage:
     sky_lux, sun_lux: (h, w) float32 the two parts (NaN where no geometry).
     elements_used: (h, w) int32 sky elements evaluated (0 where no geometry).
     seconds: time per stage.
-    sky_rays: sky rays cast (the compiled still path, skypoint/render/still_lod.py), else None.
+    sky_rays: sky rays cast (the compiled still path, skypoint/light/still_pooled.py), else None.
     """
 
     linear: np.ndarray
@@ -77,15 +77,15 @@ def check_frame(path: CameraPath, k: int) -> None:
 
 def surface_pixels(scene: Scene, path: CameraPath, k: int, ctx=None) -> PixelHits:
     """ID-buffer render of frame k, then exact ray-triangle hits per pixel
-    (the acquisition's own, skypoint.db.intersect.pixel_hits)."""
-    from skypoint.db.acquire import Acquirer
+    (the acquisition's own, skypoint.geometry.intersect.pixel_hits)."""
+    from skypoint.gl.id_buffer import IdBuffer
 
-    acq = Acquirer(scene, path, ctx)
+    ids_gl = IdBuffer(scene, path, ctx)
     try:
-        ids = acq.render_ids(k, cover=False)
+        ids = ids_gl.render_ids(k, cover=False)
     finally:
-        acq.release()
-    return pixel_hits(scene, path, k, ids, acq._normals, acq._corners)   # built by the Acquirer already
+        ids_gl.release()
+    return pixel_hits(scene, path, k, ids)
 
 
 def polygon_lod(scene: Scene, triangles: np.ndarray, eye: np.ndarray) -> LodInputs:
@@ -123,15 +123,15 @@ def render_frame(scene: Scene, sky, path: CameraPath, k: int, *, lod: bool = Tru
     """Render frame k of `path`: the paper's still image, lit by `sky` (a skypoint.sky.Sky).
     granularity: "polygon" (the paper's per-polygon LOD) or "pixel" (see LOD_GRANULARITIES).
     pool: K (odd) > 1 pools the LOD residual's shadowing over K x K pixels of one
-    plane (skypoint/render/still_lod.py; raycast only); 1: each pixel samples its own
+    plane (skypoint/light/still_pooled.py; raycast only); 1: each pixel samples its own
     residual (the engine's estimator).
-    fused: light through still_lod's compiled loop (the same rays as the engine's
+    fused: light through light.still_pooled's compiled loop (the same rays as the engine's
     raycast backend, built from per-normal tables; without LOD the same image);
     None: on raycast with samples 1, else through IlluminanceEngine.evaluate."""
     if granularity not in LOD_GRANULARITIES:
         raise InputError(f"unknown LOD granularity '{granularity}'; valid: {', '.join(LOD_GRANULARITIES)}")
-    from skypoint.light.illuminance import IlluminanceEngine, choose_backend
-    from skypoint.render.still_lod import check_pool
+    from skypoint.backends import IlluminanceEngine, choose_backend
+    from skypoint.light.still_pooled import check_pool
     from skypoint.sky import split_sky
 
     pool = check_pool(pool)
@@ -166,7 +166,7 @@ def render_frame(scene: Scene, sky, path: CameraPath, k: int, *, lod: bool = Tru
     rays = None
     try:
         if fused:
-            from skypoint.render.still_lod import pooled_light
+            from skypoint.light.still_pooled import pooled_light
 
             light, counts = pooled_light(engine.visibility, surf, (h, w), lod_inputs, engine.mu, engine.alpha, pool)
             rays = counts["rays"]

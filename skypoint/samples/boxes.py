@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from skypoint.camera_path import make_path
+from skypoint.camera.path import make_path
 from skypoint.defaults import PAPER_ELEMENTS, PAPER_FRAMES, PAPER_RESOLUTION
 from skypoint.samples.geometry import BOX_TRIANGLES, MeshBuilder, boxes, quad
 from skypoint.samples.writer import Sample

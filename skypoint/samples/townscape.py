@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from skypoint.camera_path import interpolate, make_path
+from skypoint.camera.path import interpolate, make_path
 from skypoint.samples.geometry import MeshBuilder, boxes, gable_roofs, quad
 from skypoint.samples.writer import Sample
 

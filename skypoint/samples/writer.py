@@ -5,10 +5,10 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from skypoint.camera_path import CameraPath
+from skypoint.camera.path import CameraPath
 from skypoint.errors import OutputError
 from skypoint.scene import Scene
-from skypoint.scene_obj import write_obj
+from skypoint.scene.obj import write_obj
 
 
 @dataclass(frozen=True)

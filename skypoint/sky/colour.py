@@ -10,9 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from skypoint import defaults
-
-#: Rec.709 luminance weights of linear R, G, B.
-REC709_Y = np.array([0.2126, 0.7152, 0.0722])
+from skypoint.constants import REC709_LUMA
 
 #: CIE XYZ -> linear Rec.709 RGB (D65 white), IEC 61966-2-1.
 XYZ_TO_REC709 = np.array([
@@ -24,7 +22,7 @@ XYZ_TO_REC709 = np.array([
 
 def luminance_of(rgb: np.ndarray) -> np.ndarray:
     """Rec.709 Y of linear RGB (..., 3) -> (...)."""
-    return np.asarray(rgb, dtype=np.float64) @ REC709_Y
+    return np.asarray(rgb, dtype=np.float64) @ REC709_LUMA
 
 
 def normalise(rgb: np.ndarray) -> np.ndarray:

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from skypoint import defaults
+from skypoint.constants import REC709_LUMA
 from skypoint.errors import InputError
 from skypoint.sky.cie import parameters
 from skypoint.sky.model import Sky, make_sky, make_sun
@@ -112,7 +113,7 @@ def _colour(w: _Where, table: str, data: dict) -> np.ndarray | None:
           and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0
                   for v in value))
     rgb = np.array(value, dtype=np.float64) if ok else None
-    if rgb is None or float(rgb @ np.array([0.2126, 0.7152, 0.0722])) <= 0.0:
+    if rgb is None or float(rgb @ REC709_LUMA) <= 0.0:
         raise w.error(f"[{table}] colour must be [r, g, b], three numbers >= 0 with some luminance "
                       f"(linear Rec.709; scaled to luminance 1), got {value!r}", table, "colour")
     return rgb

@@ -76,7 +76,7 @@ def colour_database(db: PointDatabase, scene: Scene, sky, sky_toml: str, *, lod:
     a function like compute_illuminance (tests, farms); None keeps one
     IlluminanceEngine for all batches. residual: the engine's LOD residual
     estimator (IlluminanceEngine's ambient: "auto", "sampled", "pooled", ...)."""
-    from skypoint.light.illuminance import default_ambient
+    from skypoint.backends import default_ambient
     from skypoint.sky import split_sky
 
     sky_elements = split_sky(sky, elements=elements, epsilon=epsilon)
@@ -135,7 +135,7 @@ class _Lighter:
         self.illuminate = illuminate
         self.engine = None
         if illuminate is None:
-            from skypoint.light.illuminance import IlluminanceEngine
+            from skypoint.backends import IlluminanceEngine
 
             self.engine = IlluminanceEngine(scene, elements, sun, backend, mu=mu, pixel_solid_angle=omega,
                                             ambient=residual)

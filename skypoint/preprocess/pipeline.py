@@ -15,8 +15,8 @@ from pathlib import Path
 from typing import Callable
 
 from skypoint import defaults
-from skypoint.camera_path import CameraPath
-from skypoint.db.colour import ColourReport, Illuminate, colour_database
+from skypoint.camera.path import CameraPath
+from skypoint.preprocess.colour import ColourReport, Illuminate, colour_database
 from skypoint.db.store import PointDatabase, open_database
 from skypoint.errors import DatabaseError, InputError
 from skypoint.scene import Scene
@@ -60,7 +60,7 @@ def acquire_frames(db: PointDatabase, scene: Scene, path: CameraPath, progress: 
     split: filled with seconds per stage (Acquirer.timings plus "store").
     Surfels reach at most the database's max_splat_px and are capped at its
     surfel_max_elongation."""
-    from skypoint.db.acquire import Acquirer
+    from skypoint.preprocess.acquire import Acquirer
 
     start, n = db.frames_done, path.n_frames
     if progress is not None:

@@ -49,10 +49,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from skypoint.constants import REC709_LUMA
 from skypoint.errors import InputError
 from skypoint.jit import numba
-from skypoint.light.embree import PACKET, _new_packet, _trace_packet, coprime_stride
-from skypoint.light.illuminance import LUMA
+from skypoint.light.embree import PACKET, coprime_stride, new_packet, trace_packet
 from skypoint.light.ray_kernels import element_direction
 from skypoint.light.result import Illuminance, LodInputs
 
@@ -288,7 +288,7 @@ def _sky_packets(occluded16, scene, lg, jq, rank, tb, eg, cumd, ts, start, origi
         p0, p1 = b * TASK_PIXELS, min(n, (b + 1) * TASK_PIXELS)
         off, smp = _block_samples(p0, p1, tb, cumd, ts, start, n_el)
         code = np.empty(p1 - p0 + len(smp), np.int32)
-        pk, valid = _new_packet()
+        pk, valid = new_packet()
         lane_r = np.empty(PACKET, np.int64)
         lane_c = np.empty(PACKET, np.int64)
         k = 0
@@ -308,7 +308,7 @@ def _sky_packets(occluded16, scene, lg, jq, rank, tb, eg, cumd, ts, start, origi
                         continue
                 elif k == 0:
                     break
-                _trace_packet(occluded16, scene, pk, valid, k)
+                trace_packet(occluded16, scene, pk, valid, k)
                 for j in range(k):
                     _accumulate(lane_r[j], lane_c[j], pk[128 + j] >= np.float32(0.0), lg, eg, ts, colour, kept,
                                 sampled, cast)
@@ -374,7 +374,7 @@ def plan_groups(eg: np.ndarray, group: np.ndarray, weight: np.ndarray | None, mu
                 min_elements: int) -> tuple[np.ndarray, np.ndarray]:
     """(threshold (N,), used (N,)) by the LOD rule (skypoint.light.lod.plan_lod)
     from per-group E_i eg (G, n) and each pixel's group."""
-    from skypoint.light.lod import _plan_shared
+    from skypoint.light.lod import plan_shared
     from skypoint.light.ray_kernels import plan_columns
 
     n = len(group)
@@ -382,7 +382,7 @@ def plan_groups(eg: np.ndarray, group: np.ndarray, weight: np.ndarray | None, mu
         return np.zeros(n, np.float32), (eg > 0).sum(axis=1).astype(np.int32)[group]
     allowed = np.minimum(mu / np.maximum(np.asarray(weight, np.float64), 1e-30), 3e38).astype(np.float32)
     if len(eg) * 8 <= n:
-        plan = _plan_shared(eg, group, allowed, min_elements)
+        plan = plan_shared(eg, group, allowed, min_elements)
         return plan.threshold, plan.used
     return plan_columns(np.ascontiguousarray(eg[group].T), allowed, min_elements)
 
@@ -404,7 +404,7 @@ def pooled_light(backend, surf, shape, lod: LodInputs | None, mu: float, alpha: 
     Illuminance and counts {"rays": sky rays cast}.
     """
     from skypoint import defaults
-    from skypoint.light.illuminance import morton_order
+    from skypoint.geometry.morton import morton_order
     from skypoint.light.raycast import offset_origins
     from skypoint.light.sampling import point_hash
 
@@ -475,7 +475,7 @@ def pooled_light(backend, surf, shape, lod: LodInputs | None, mu: float, alpha: 
             rays += m_rays
         else:
             nrays = np.zeros(blocks, np.int64)
-            _sky_packets(vb.rays.scene._occluded16, int(vb.rays.scene.scene), lg, jq, rank, tb, eg, cumd, ts,
+            _sky_packets(vb.rays.scene.occluded16, int(vb.rays.scene.scene), lg, jq, rank, tb, eg, cumd, ts,
                          st[sl], *geo, colour, k_, s_, c_, nrays)
             rays += int(nrays.sum())
     inv = np.empty(n, np.int64)
@@ -493,4 +493,4 @@ def pooled_light(backend, surf, shape, lod: LodInputs | None, mu: float, alpha: 
         vis = vb.rays.sun(origins, vb.sun.direction, lit)
         cos = np.maximum(nn.astype(np.float64) @ vb.sun.direction, 0.0)
         sun_lux[order] = vb.sun.direct_normal_illuminance * cos * vis
-    return Illuminance(sky_rgb @ LUMA, sun_lux, sky_rgb, used), {"rays": rays}
+    return Illuminance(sky_rgb @ REC709_LUMA, sun_lux, sky_rgb, used), {"rays": rays}

@@ -18,6 +18,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from skypoint.camera.view import View
 from skypoint.errors import InputError
 from skypoint.validate import check_keys, load_json, number
 
@@ -63,20 +64,25 @@ class CameraPath:
         """(F, 3) eye positions in order: the trajectory for nearest-distance queries."""
         return self.eyes
 
+    def camera(self, k: int) -> View:
+        """Frame k's camera (skypoint.camera.view.View: the one home of the camera maths)."""
+        return View.from_path(self, k)
+
     def basis(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(right, up, forward) unit vectors of frame k's camera."""
-        return camera_basis(self.eyes[k], self.targets[k])
+        return self.camera(k).basis()
 
     def view_matrix(self, k: int) -> np.ndarray:
         """(4, 4) float64 world -> camera (OpenGL: camera looks down -z)."""
-        return look_at(self.eyes[k], self.targets[k])
+        return self.camera(k).view_matrix()
 
     def projection_matrix(self, k: int = 0) -> np.ndarray:
         """(4, 4) float64 camera -> clip, OpenGL convention (depth -1..1)."""
-        return perspective(self.fov_y, self.aspect, self.near, self.far)
+        return self.camera(k).projection_matrix()
 
     def view_projection(self, k: int) -> np.ndarray:
-        return self.projection_matrix(k) @ self.view_matrix(k)
+        """(4, 4) float64 world -> clip (a writeable copy of View.view_projection's)."""
+        return self.camera(k).view_projection().copy()
 
     def pixel_directions(self, k: int, rows: np.ndarray | None = None, cols: np.ndarray | None = None) -> np.ndarray:
         """Unit world directions through pixel centres; (h, w, 3) for the whole
@@ -104,36 +110,6 @@ class CameraPath:
         return {"resolution": list(self.resolution), "fov_y": self.fov_y, "near": self.near, "far": self.far,
                 "fps": self.fps, "cameras": [{"eye": e.tolist(), "target": t.tolist()}
                                              for e, t in zip(self.eyes, self.targets)]}
-
-
-def camera_basis(eye: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(right, up, forward) for a camera with +z up; looking straight up or down uses +y as up."""
-    fwd = np.asarray(target, np.float64) - np.asarray(eye, np.float64)
-    fwd = fwd / np.linalg.norm(fwd)
-    world_up = np.array([0.0, 0.0, 1.0]) if abs(fwd[2]) < 0.999 else np.array([0.0, 1.0, 0.0])
-    right = np.cross(fwd, world_up)
-    right /= np.linalg.norm(right)
-    return right, np.cross(right, fwd), fwd
-
-
-def look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """(4, 4) world -> camera matrix."""
-    r, u, f = camera_basis(eye, target)
-    m = np.eye(4)
-    m[0, :3], m[1, :3], m[2, :3] = r, u, -f
-    m[:3, 3] = -m[:3, :3] @ np.asarray(eye, np.float64)
-    return m
-
-
-def perspective(fov_y: float, aspect: float, near: float, far: float) -> np.ndarray:
-    """(4, 4) OpenGL perspective projection."""
-    f = 1.0 / np.tan(np.radians(fov_y) / 2)
-    m = np.zeros((4, 4))
-    m[0, 0], m[1, 1] = f / aspect, f
-    m[2, 2] = (far + near) / (near - far)
-    m[2, 3] = 2 * far * near / (near - far)
-    m[3, 2] = -1.0
-    return m
 
 
 def interpolate(keys: np.ndarray, frames: int, method: str) -> np.ndarray:

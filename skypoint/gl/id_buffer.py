@@ -1,22 +1,20 @@
-"""Point acquisition on the GPU (paper §4.1) — GL tier.
+"""The ID buffer of point acquisition on the GPU (paper §4.1) — GL tier.
 
 Per frame: draw every triangle with its ID (shaders/id_buffer.glsl), clear
-the pixels that stored points already cover (shaders/coverage.glsl), read the
-IDs back and turn each remaining pixel into a surface point by intersecting
-its view ray with its triangle exactly (intersect.py). The coverage state is
-the set of stored points, uploaded in their stored encoding, so a run resumed
-at frame k sees exactly what an uninterrupted run saw.
+the pixels that stored points already cover (shaders/coverage.glsl) and read
+the IDs back (skypoint.preprocess.acquire turns each remaining pixel into a
+surface point). The coverage state is the set of stored points, uploaded in
+their stored encoding, so a run resumed at frame k sees exactly what an
+uninterrupted run saw.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from skypoint import defaults
-from skypoint.camera_path import CameraPath
-from skypoint.db.blocks import BLOCK_POINTS, block_bounds, blocks_in_view, frustum_planes, morton_order
-from skypoint.db.codec import decode_octahedral, encode_octahedral
-from skypoint.db.intersect import footprint, pixel_hits, pixel_solid_angle
-from skypoint.db.nearest import PolylineDistance, view_cosine
+from skypoint.camera.path import CameraPath
+from skypoint.geometry.frustum import block_bounds, blocks_in_view, frustum_planes
+from skypoint.geometry.morton import morton_order
 from skypoint.scene import Scene
 
 #: Stored points live in SSBO pages of this many (24 B each, 96 MB a page):
@@ -31,15 +29,17 @@ _STRIDE = 24
 _MAX_GROUPS = 65535
 
 
-class Acquirer:
-    """Owns the GL objects of acquisition for one scene and camera path."""
+class IdBuffer:
+    """Owns the GL objects of acquisition for one scene and camera path: the
+    ID buffer and the coverage state (skypoint.preprocess.acquire.Acquirer
+    adds the points)."""
 
     def __init__(self, scene: Scene, path: CameraPath, ctx=None, max_splat_px: int | None = None,
                  max_elongation: float | None = None):
         """max_splat_px: the largest reach (px) a stored point's surfel covers
         (defaults.COVER_MAX_SPLAT_PX when None); the database's playback draws
         no larger, so smaller costs points and buys tighter silhouettes;
-        max_elongation: the surfels' (coverage.surfel_axes; the database's)."""
+        max_elongation: the surfels' (geometry.surfels.surfel_axes; the database's)."""
         import moderngl
 
         from skypoint.gl.context import shared_context
@@ -49,9 +49,6 @@ class Acquirer:
         self.scene, self.path = scene, path
         self.max_splat_px = int(defaults.COVER_MAX_SPLAT_PX if max_splat_px is None else max_splat_px)
         self.max_elongation = float(defaults.SURFEL_MAX_ELONGATION if max_elongation is None else max_elongation)
-        self._normals = scene.face_normals
-        self._corners = scene.vertices[scene.triangles]          # (T, 3, 3) float64, once
-        self._trajectory = PolylineDistance(path.polyline)
         w, h = path.resolution
         ctx = self.ctx
         self.id_program = load_program(ctx, "id_buffer.glsl")
@@ -68,7 +65,7 @@ class Acquirer:
         self._zeros = bytes(4 * w * h)
         self._pages: list = []             # SSBOs of _PAGE_POINTS points each
         self._page_used = 0                # points in the last page
-        # Blocks of the coverage pass (blocks.py): (first point in its page,
+        # Blocks of the coverage pass (geometry/frustum.py): (first point in its page,
         # count) per block on the GPU; page and bounds on the CPU; and the
         # visible list of this frame.
         self._blocks = ctx.buffer(reserve=8 * _INITIAL_BLOCKS)
@@ -88,12 +85,12 @@ class Acquirer:
     def add_points(self, position: np.ndarray, normal_oct: np.ndarray, area: np.ndarray, frame: int) -> None:
         """Append stored points of one frame: position (n, 3) float32 m,
         normal_oct (n, 2) int16, area (n,) float32 footprint m^2. They go to
-        the GPU in Morton order, in blocks of BLOCK_POINTS (blocks.py); the
+        the GPU in Morton order, in blocks of BLOCK_POINTS (geometry/frustum.py); the
         order does not change which pixels they cover."""
         n = int(position.shape[0])
         if n == 0:
             return
-        order = morton_order(position)
+        order = morton_order(position, quantise="scale")
         packed = np.empty((n, 6), np.float32)
         packed[:, :3] = np.asarray(position)[order]
         packed[:, 3] = np.ascontiguousarray(np.asarray(normal_oct)[order], "<i2").view("<f4").reshape(n)
@@ -145,10 +142,11 @@ class Acquirer:
     def render_ids(self, k: int, cover: bool = True) -> np.ndarray:
         """(h, w) uint32 triangle index + 1 seen at each pixel of frame k, top
         row first; with `cover`, 0 also where stored points cover the pixel."""
-        self._draw_ids(k)
-        return self._finish_ids(k, cover)
+        self.draw_ids(k)
+        return self.finish_ids(k, cover)
 
-    def _draw_ids(self, k: int) -> None:
+    def draw_ids(self, k: int) -> None:
+        """Draw frame k's triangle IDs (render_ids' first half; finish_ids reads them)."""
         import moderngl
 
         ctx = self.ctx
@@ -162,7 +160,8 @@ class Acquirer:
         self.id_program["first_id"].value = 0
         self._vao.render(moderngl.TRIANGLES)
 
-    def _finish_ids(self, k: int, cover: bool) -> np.ndarray:
+    def finish_ids(self, k: int, cover: bool) -> np.ndarray:
+        """render_ids' second half, after draw_ids(k)."""
         if cover and self.n_points:
             self._run_coverage(k)
         w, h = self.path.resolution
@@ -175,7 +174,7 @@ class Acquirer:
 
     def _run_coverage(self, k: int) -> None:
         """Clear the pixels of frame k that stored points cover: one work
-        group per block whose bounds can reach the image (blocks.py)."""
+        group per block whose bounds can reach the image (geometry/frustum.py)."""
         cs, path = self.coverage, self.path
         w, h = path.resolution
         right, up, fwd = path.basis(k)
@@ -220,25 +219,6 @@ class Acquirer:
                 cs.run(group_x=min(_MAX_GROUPS, int(stop) - first))
         self.ctx.memory_barrier()
 
-    def acquire(self, k: int) -> dict[str, np.ndarray]:
-        """The new points of frame k in their stored encoding (schema.POINT_COLUMNS),
-        in pixel order (top row first); does not add them to the coverage state.
-        Adds the seconds of its stages to `timings` (a finish() after the ID
-        draw so the coverage time is its own; read-back counts as coverage)."""
-        import time
-
-        t0 = time.perf_counter()
-        self._draw_ids(k)
-        self.ctx.finish()
-        t1 = time.perf_counter()
-        ids = self._finish_ids(k, cover=True)
-        t2 = time.perf_counter()
-        cols = points_from_ids(self.scene, self.path, k, ids, self._normals, self._trajectory, self._corners)
-        t3 = time.perf_counter()
-        for name, dt in (("id_draw", t1 - t0), ("coverage", t2 - t1), ("numpy", t3 - t2)):
-            self.timings[name] += dt
-        return cols
-
     def release(self) -> None:
         # Bind framebuffer 0 first: moderngl re-binds the "current" framebuffer
         # when it makes a new one, which must not be this released one.
@@ -252,21 +232,3 @@ class Acquirer:
 def pixel_angle(path: CameraPath) -> float:
     """Angular size (rad) of one pixel at the image centre."""
     return float(2 * np.tan(np.radians(path.fov_y) / 2) / path.resolution[1])
-
-
-def points_from_ids(scene: Scene, path: CameraPath, k: int, ids: np.ndarray,
-                    face_normals: np.ndarray | None = None, trajectory: PolylineDistance | None = None,
-                    corners: np.ndarray | None = None) -> dict[str, np.ndarray]:
-    """Stored columns of the points behind the non-zero pixels of `ids` (h, w).
-    face_normals (T, 3), trajectory (the path's polyline index) and corners
-    (T, 3, 3): the scene's and path's, passed in when already built."""
-    h = pixel_hits(scene, path, k, ids, face_normals, corners)
-    tri, position = h.triangle, h.points.astype(np.float32)
-    normal_oct = encode_octahedral(h.normals)
-    # LOD inputs from the stored (rounded) values, so a resumed run matches.
-    dist, near = (trajectory or PolylineDistance(path.polyline)).query(position)
-    cos_view = view_cosine(position, decode_octahedral(normal_oct), near)
-    fp = footprint(h.distance, pixel_solid_angle(path, k, h.directions), h.cos)
-    return {"position": position, "normal_oct": normal_oct, "albedo": scene.albedo[tri].astype(np.float32),
-            "triangle": tri.astype(np.int32), "footprint": fp.astype(np.float32),
-            "nearest_distance": dist.astype(np.float32), "cos_view": cos_view.astype(np.float16)}

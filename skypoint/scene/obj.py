@@ -15,7 +15,7 @@ import numpy as np
 
 from skypoint.defaults import DEFAULT_ALBEDO
 from skypoint.errors import InputError
-from skypoint.scene import Scene, register_reader
+from skypoint.scene.core import Scene
 
 
 def read_mtl(path: Path) -> dict[str, tuple[float, float, float]]:
@@ -42,7 +42,6 @@ def read_mtl(path: Path) -> dict[str, tuple[float, float, float]]:
     return kd
 
 
-@register_reader(".obj")
 def read_obj(path: Path) -> Scene:
     """Read an OBJ file (and the MTL files it names) into a Scene."""
     text = path.read_text(errors="replace")
@@ -164,3 +163,7 @@ def write_obj(scene: Scene, path: Path) -> None:
         for chunk, m in zip(np.split(tris, cuts), mats[np.concatenate([[0], cuts])] if len(mats) else []):
             f.write(f"usemtl {scene.material_names[m]}\n")
             np.savetxt(f, chunk, fmt="f %d %d %d")
+
+
+#: The extensions this module reads (skypoint.scene.load merges the tables).
+READERS = {".obj": read_obj}

@@ -8,62 +8,16 @@ reference image of a frame is the ID buffer mapped to those colours.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from skypoint.camera_path import CameraPath
-from skypoint.render.points_view import View
+from skypoint.camera.path import CameraPath
+from skypoint.camera.view import View
+from skypoint.gl.mesh_ids import GBuffer, MeshIDRenderer
 from skypoint.scene import Scene
 
 #: Depth agreement (relative) for a drawn point to cover a mesh pixel: the
 #: renderer's own depth tolerance, so averaging and coverage agree.
 COVER_REL = 0.01
-
-
-@dataclass(frozen=True)
-class GBuffer:
-    """One frame of the mesh: world (h, w, 3) float32 m, depth (h, w) float32
-    view depth m, triangle (h, w) int64 index or -1 where no geometry; top row first."""
-
-    world: np.ndarray
-    depth: np.ndarray
-    triangle: np.ndarray
-
-
-class MeshIDRenderer:
-    """Renders a Scene's triangle IDs and positions offscreen at one resolution."""
-
-    def __init__(self, ctx, scene: Scene, resolution: tuple[int, int]):
-        from skypoint.gl.programs import load_program
-
-        self.ctx, self.size = ctx, (int(resolution[0]), int(resolution[1]))
-        self.prog = load_program(ctx, "points_gbuffer.glsl")
-        corners = scene.corners.astype(np.float32).reshape(-1, 3)
-        self.vbo = ctx.buffer(corners.tobytes())
-        self.vao = ctx.vertex_array(self.prog, [(self.vbo, "3f", "in_pos")])
-        self.fbo = ctx.framebuffer([ctx.texture(self.size, 4, dtype="f4"), ctx.texture(self.size, 1, dtype="u4")],
-                                   ctx.depth_renderbuffer(self.size))
-
-    def render(self, view: View) -> GBuffer:
-        ctx, (w, h) = self.ctx, self.size
-        self.fbo.use()
-        self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-        ctx.enable(ctx.DEPTH_TEST)
-        ctx.disable(ctx.CULL_FACE)
-        self.prog["view_proj"].value = tuple(view.view_projection().T.astype(np.float32).ravel())
-        self.vao.render()
-        ctx.disable(ctx.DEPTH_TEST)
-        rgba = np.frombuffer(self.fbo.read(components=4, dtype="f4", attachment=0), np.float32).reshape(h, w, 4)
-        tri = np.frombuffer(self.fbo.read(components=1, dtype="u4", attachment=1), np.uint32).reshape(h, w)
-        return GBuffer(rgba[::-1, :, :3].copy(), rgba[::-1, :, 3].copy(), tri[::-1].astype(np.int64) - 1)
-
-    def release(self) -> None:
-        from skypoint.render.points import _park
-
-        _park(self.ctx)
-        for obj in list(self.fbo.color_attachments) + [self.fbo.depth_attachment, self.fbo, self.vao, self.vbo, self.prog]:
-            obj.release()
 
 
 def triangle_colours(scene: Scene, sky) -> tuple[np.ndarray, np.ndarray]:
@@ -116,8 +70,8 @@ def acquire_points(ctx, scene: Scene, path: CameraPath, sky, frames=None, dedupe
     pixels already covered by earlier points (drawn with PointRenderer at the
     mesh's depth; a crack its resolve filled is not covered) add nothing, as
     in the paper; `limit` stops at that many points."""
-    from skypoint.render.points import PointRenderer
-    from skypoint.render.points_cloud import make_cloud
+    from skypoint.gl.points import PointRenderer
+    from skypoint.points.cloud import make_cloud
 
     frames = range(path.n_frames) if frames is None else frames
     tri_rgb, tri_lux = triangle_colours(scene, sky)
@@ -139,7 +93,7 @@ def acquire_points(ctx, scene: Scene, path: CameraPath, sky, frames=None, dedupe
             drawn = r.render(view, 1.0)
             # covered: a point drawn at the mesh's depth there (one behind a wall covers
             # nothing); a crack the resolve filled from its neighbours (coverage 0.5) is
-            # a hole between the points, as in the database's acquisition (db/coverage.py)
+            # a hole between the points, as in the database's acquisition (testing/coverage.py)
             tol = g.depth * (COVER_REL + _pixel_angle(view) * _tan_incidence(view, g, normals))
             take &= ~((drawn.coverage == 1.0) & (np.abs(drawn.depth - g.depth) <= tol))
             r.release()

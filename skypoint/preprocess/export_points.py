@@ -10,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 
-from skypoint.db.schema import COLOUR_FIELDS
 from skypoint.db.store import PointDatabase
 from skypoint.errors import InputError, OutputError
 
@@ -54,7 +53,7 @@ def export_points(db: PointDatabase, out: str | Path, colouring: str | None = No
 def _write_ply(db: PointDatabase, data: dict, coloured: bool, colouring: str | None, tmp: str) -> None:
     import open3d as o3d
 
-    from skypoint.render.tonemap import exposure_for_sky, linear_to_srgb, tone_map
+    from skypoint.points.tonemap import exposure_for_sky, linear_to_srgb, tone_map
 
     if coloured:
         colours = linear_to_srgb(tone_map(data["rgb"], exposure_for_sky(db.sky(colouring))))

@@ -1,4 +1,8 @@
-"""Spatial blocks of stored points for the coverage pass (paper §4.1).
+"""Frustum culling of boxes, the one home of both tests: the coverage pass's
+camera-basis planes (blocks of stored points, below) and the point
+renderer's clip-space planes (cull_boxes, visible_chunks).
+
+Spatial blocks of stored points for the coverage pass (paper §4.1).
 
 Most stored points are out of view in any one frame (on the boxes path ~50k
 of 700k are in the frustum). The coverage shader therefore works on blocks:
@@ -13,34 +17,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from skypoint.jit import numba
+
 #: Points per block = invocations per work group of shaders/coverage.glsl.
 BLOCK_POINTS = 256
-
-#: Bits per axis of the Morton key: 2^10 cells across a frame's points.
-_MORTON_BITS = 10
-
-
-def _spread_bits(v: np.ndarray) -> np.ndarray:
-    """(N,) uint64 < 2^10 -> the bits moved to every third position."""
-    v = v & 0x3FF
-    v = (v | (v << 16)) & 0x030000FF
-    v = (v | (v << 8)) & 0x0300F00F
-    v = (v | (v << 4)) & 0x030C30C3
-    return (v | (v << 2)) & 0x09249249
-
-
-def morton_order(position: np.ndarray) -> np.ndarray:
-    """(N,) int64 permutation putting points (N, 3) m in Z-order over their own
-    bounding box, so consecutive points are near each other (stable on ties)."""
-    p = np.asarray(position, np.float64)
-    if p.shape[0] == 0:
-        return np.zeros(0, np.int64)
-    lo, hi = p.min(axis=0), p.max(axis=0)
-    scale = ((1 << _MORTON_BITS) - 1) / np.maximum(hi - lo, 1e-9)
-    q = ((p - lo) * scale).astype(np.uint64)
-    key = _spread_bits(q[:, 0]) | (_spread_bits(q[:, 1]) << 1) | (_spread_bits(q[:, 2]) << 2)
-    return np.argsort(key, kind="stable")
-
 
 def block_bounds(position: np.ndarray, block: int = BLOCK_POINTS) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(first (B,) int64 index, lo (B, 3), hi (B, 3) float64 m) of consecutive
@@ -79,3 +59,49 @@ def blocks_in_view(lo: np.ndarray, hi: np.ndarray, eye: np.ndarray, planes: tupl
     scale = (np.linalg.norm(c, axis=1) + np.linalg.norm(e, axis=1) + 1.0)[:, None] * \
         np.linalg.norm(normals, axis=1)[None, :]
     return np.nonzero(~np.any(g > slack * scale, axis=1))[0]
+
+
+def cull_boxes(bounds: np.ndarray, view_projection: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(indices (m,) int64 of the boxes (c, 2, 3) not wholly outside one clip plane,
+    their boxes' nearest view depth (m,) m: the least clip w over the box).
+    A box is outside plane a.p + b >= 0 when the plane's largest value over
+    it, a.centre + |a|.half + b, is negative: the same as all 8 corners
+    outside, without building them. In one compiled loop (numpy's calls on
+    a few thousand chunks had cost ~0.5 ms a frame)."""
+    b = np.ascontiguousarray(bounds, np.float64).reshape(-1, 2, 3)
+    vp = np.asarray(view_projection, np.float64)
+    w = vp[3]
+    planes = np.ascontiguousarray(np.stack([w - vp[0], w + vp[0], w - vp[1], w + vp[1], w - vp[2], w + vp[2]]))
+    keep = np.empty(b.shape[0], np.int64)
+    depth = np.empty(b.shape[0])
+    m = _cull_loop(b, planes, np.ascontiguousarray(w), keep, depth)
+    return keep[:m], depth[:m]
+
+
+@numba.njit(cache=True)
+def _cull_loop(bounds, planes, w, keep, depth):
+    """cull_boxes' loop: fills keep[:m], depth[:m] and returns m."""
+    m = 0
+    for c in range(bounds.shape[0]):
+        cx, cy, cz = (0.5 * (bounds[c, 1, 0] + bounds[c, 0, 0]), 0.5 * (bounds[c, 1, 1] + bounds[c, 0, 1]),
+                      0.5 * (bounds[c, 1, 2] + bounds[c, 0, 2]))
+        hx, hy, hz = (0.5 * (bounds[c, 1, 0] - bounds[c, 0, 0]), 0.5 * (bounds[c, 1, 1] - bounds[c, 0, 1]),
+                      0.5 * (bounds[c, 1, 2] - bounds[c, 0, 2]))
+        inside = True
+        for k in range(6):
+            top = (cx * planes[k, 0] + cy * planes[k, 1] + cz * planes[k, 2] + hx * abs(planes[k, 0])
+                   + hy * abs(planes[k, 1]) + hz * abs(planes[k, 2]) + planes[k, 3])
+            if top < 0.0:
+                inside = False
+                break
+        if inside:
+            keep[m] = c
+            depth[m] = cx * w[0] + cy * w[1] + cz * w[2] - (hx * abs(w[0]) + hy * abs(w[1]) + hz * abs(w[2])) + w[3]
+            m += 1
+    return m
+
+
+def visible_chunks(bounds: np.ndarray, view_projection: np.ndarray) -> np.ndarray:
+    """Indices (m,) int64 of chunks whose box (c, 2, 3) is not wholly outside
+    one clip plane of view_projection (4, 4): conservative frustum culling."""
+    return cull_boxes(bounds, view_projection)[0]

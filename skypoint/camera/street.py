@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from skypoint.camera_path import CameraPath, make_path
+from skypoint.camera.path import CameraPath, make_path
 from skypoint.errors import InputError
 from skypoint.scene import Scene, make_scene
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from skypoint.constants import SRGB_GAMMA, SRGB_LINEAR_LIMIT, SRGB_LINEAR_SLOPE, SRGB_OFFSET
+
 #: Display value a white unshadowed horizontal surface reaches (before sRGB).
 #: Below 1 so that sunlit white walls keep some headroom.
 WHITE_POINT = 0.8
@@ -41,7 +43,8 @@ def tone_map(linear: np.ndarray, k: float) -> np.ndarray:
 def linear_to_srgb(c: np.ndarray) -> np.ndarray:
     """IEC 61966-2-1 encoding of display-linear values in [0, 1]."""
     c = np.clip(np.asarray(c, np.float32), 0.0, 1.0)
-    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055)
+    return np.where(c <= SRGB_LINEAR_LIMIT, SRGB_LINEAR_SLOPE * c,
+                    (1 + SRGB_OFFSET) * np.power(c, 1 / SRGB_GAMMA) - SRGB_OFFSET)
 
 
 def to_8bit(linear: np.ndarray, k: float) -> np.ndarray:

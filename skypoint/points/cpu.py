@@ -1,7 +1,7 @@
 """The point rasteriser's "cpu" method (paper §4.3 playback): the single
 pass (the packed keys of shaders/points_fast.glsl and points_large.glsl)
 and, for display frames, the resolve with its double crack fill
-(points_resolve.glsl), as compiled loops; skypoint.render.points uploads the
+(points_resolve.glsl), as compiled loops; skypoint.gl.points uploads the
 frame when a window shows it, or for linear frames the keys for the GL
 resolve.
 
@@ -25,12 +25,12 @@ resolve's to one 8-bit level (tests/test_points_render.py).
 from __future__ import annotations
 
 import numpy as np
-from llvmlite import ir
 from numba.core import types
 from numba.extending import intrinsic
 
+from skypoint.constants import SRGB_LINEAR_LIMIT, SRGB_LINEAR_SLOPE
 from skypoint.jit import numba
-from skypoint.render.points_cloud import BUILD_BLOCK
+from skypoint.points.cloud import BUILD_BLOCK
 
 #: The frame's scalars, in the order _splat reads them from its array `f`.
 _SCALARS = ("w", "h", "focal", "splat_k", "min_facing", "fast_px", "medium_px", "dist_bias",
@@ -533,10 +533,11 @@ def _rgb9e5(c):
 @numba.njit(cache=True, inline="always")
 def _srgb8(c):
     """points_sky.glsl's fast_srgb of display-linear c, as GL stores it into
-    an 8-bit unorm target (rounded)."""
+    an 8-bit unorm target (rounded): the sRGB curve's linear segment
+    (skypoint.constants), its power segment fitted as the shader does."""
     c = min(max(c, 0.0), 1.0)
-    if c < 0.0031308:
-        v = 12.92 * c
+    if c < SRGB_LINEAR_LIMIT:
+        v = SRGB_LINEAR_SLOPE * c
     else:
         s1 = np.sqrt(c)
         s2 = np.sqrt(s1)
@@ -555,7 +556,7 @@ def _rgba(r, g, b):
 def _sky(cube, f, dx, dy, dz):
     """The cube map sky towards (dx, dy, dz), (r, g, b): GL's face selection
     (OpenGL 4.5 table 8.19) and bilinear filter within the face, clamped
-    at its edges. cube: skypoint.render.points.sky_cube's (6, f, f, 3)
+    at its edges. cube: skypoint.gl.points.sky_cube's (6, f, f, 3)
     faces, flattened (one index computation per texel, unsigned: numba
     wraps negative indices, which cost a select per index). Without a
     branch (the face by selects), so a row's sky pixels take SIMD lanes, the

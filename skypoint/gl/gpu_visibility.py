@@ -14,7 +14,7 @@ import numpy as np
 from skypoint import defaults
 from skypoint.light.regions import make_regions
 from skypoint.light.sampling import class_directions, element_offsets, strata_directions
-from skypoint.light.shadow_maps import DepthAtlas, TriangleBuckets, box_corners, fit_tile, pack_tiles
+from skypoint.gl.shadow_maps import DepthAtlas, TriangleBuckets, box_corners, fit_tile, pack_tiles
 
 LOCAL_SIZE = 64
 
@@ -26,6 +26,14 @@ class GpuVisibility:
     (1: the element's representative direction). regions: "grid" or "view"
     (with viewer=eye, n_regions). tile / sun_tile: texels per map side.
     """
+
+    #: The backend's name (skypoint.backends.VISIBILITY).
+    name = "gpu"
+
+    @staticmethod
+    def default_ambient(samples: int = 1) -> str:
+        """The residual estimator "auto" means here: "scaled" (its maps are drawn anyway)."""
+        return "scaled"
 
     def __init__(self, scene, elements, sun, *, samples: int = 1, regions: str = "grid", viewer=None,
                  n_regions: int = 2, tile: int = defaults.SHADOW_TILE_TEXELS,

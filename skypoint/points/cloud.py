@@ -6,7 +6,7 @@ Chunks are runs of CHUNK_POINTS points along a Morton curve, so each is a
 compact piece of surface. Inside a chunk the points are ordered coarse to
 fine (lod_order): a prefix is every k-th point along the curve, an even
 subset of the chunk's surface, so a far chunk can be drawn as a prefix
-(points_view.lod_chunks) with its surfels grown to stand for the points
+(points.view.lod_chunks) with its surfels grown to stand for the points
 left out.
 
 The renderer takes a PointCloud, not the database, so it can be tested on
@@ -19,6 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from skypoint import defaults
+from skypoint.geometry.morton import morton_order
+from skypoint.geometry.surfels import surfel_axes
 from skypoint.jit import numba
 
 #: Database fields a PointCloud is read from.
@@ -37,7 +39,7 @@ class PointCloud:
     normal: (n, 3) float32 unit normals, or None (splats then face the viewer).
     axis_u: (n, 3) float32 unit major axis of each point's surfel, radii:
     (n, 2) float32 its semi-axes (m): the ellipse through the corners of the
-    pixel that acquired it, on its tangent plane (skypoint.db.coverage, the
+    pixel that acquired it, on its tangent plane (skypoint.testing.coverage, the
     rule the database's acquisition used); None without normals.
     chunk_start: (c + 1,) int64 offsets of the culling chunks (consecutive runs;
     inside each the points are in lod_order, so any prefix is an even subset).
@@ -71,7 +73,7 @@ class PointCloud:
         return np.diff(self.chunk_start)
 
     def chunk_area(self) -> tuple[np.ndarray, np.ndarray]:
-        """The surface each chunk stands for, for point LOD (points_view.lod_chunks):
+        """The surface each chunk stands for, for point LOD (points.view.lod_chunks):
         (c,) float64 m^2, its area, and (c, 3) its area projected along x, y
         and z (the sum of area x |normal_x|, |normal_y|, |normal_z|).
 
@@ -79,7 +81,7 @@ class PointCloud:
         footprints' sum bounds the surface from above (each frame's
         footprints tile what it saw) but counts ground that successive
         frames saw many times over, once a frame (a grazing point's capped
-        surfel, coverage.surfel_axes, covers a sliver of its footprint's
+        surfel, geometry.surfels.surfel_axes, covers a sliver of its footprint's
         strip, and the next frame takes points between the slivers); their
         surfels' sum (2 ru rv each) counts the overlap once but is a
         fraction of ground seen from one frame only. One sheet of surface
@@ -145,25 +147,6 @@ def _chunk_sums(start, footprint, radii, normal, surfels, area, axis):
 BUILD_BLOCK = 1 << 18
 
 
-def morton_order(position: np.ndarray, bits: int = 10) -> np.ndarray:
-    """(n,) int64 permutation sorting points along a 3-D Morton (Z-order) curve,
-    so neighbours in memory are neighbours in space and on screen. One axis
-    at a time, in 32-bit codes where 3 bits fit (a few bytes a point beside
-    the result)."""
-    p = np.asarray(position)
-    if p.shape[0] == 0:
-        return np.zeros(0, np.int64)
-    lo, hi = p.min(axis=0).astype(np.float64), p.max(axis=0).astype(np.float64)
-    span = np.maximum(hi - lo, 1e-9)
-    word = np.uint32 if 3 * bits <= 32 else np.uint64
-    code = np.zeros(p.shape[0], word)
-    for axis in range(3):
-        q = ((p[:, axis].astype(np.float64) - lo[axis]) / span[axis] * ((1 << bits) - 1)).astype(word)
-        for b in range(bits):
-            code |= ((q >> word(b)) & word(1)) << word(3 * b + axis)
-    return np.argsort(code, kind="stable")
-
-
 def lod_order(n: int, chunk: int) -> np.ndarray:
     """(n,) int64 permutation of 0..n-1 that keeps runs of `chunk` in place and
     orders each run for LOD: index i of a run (bits = log2 of the run
@@ -208,13 +191,13 @@ def make_cloud(position: np.ndarray, rgb: np.ndarray, footprint: np.ndarray, lux
     (any float dtype; copied to float32). acquired_from: (n, 3) eye of the
     frame that acquired each point (shapes its surfel); None: a facing disc.
     max_splat_px: PointCloud's (MAX_SPLAT_PX when None); max_elongation: the
-    surfels' cap (coverage.surfel_axes; its default when None). The surfels
+    surfels' cap (geometry.surfels.surfel_axes; its default when None). The surfels
     are worked out BUILD_BLOCK points at a time."""
     if not 1 <= chunk <= 0xFFFF:  # the renderer packs a chunk's count in 16 bits
         raise ValueError(f"chunk must be 1..65535 points, got {chunk}")
     position = np.asarray(position, np.float32).reshape(-1, 3)
     n = position.shape[0]
-    order = morton_order(position)[lod_order(n, chunk)]
+    order = morton_order(position, quantise="divide")[lod_order(n, chunk)]
     position = position[order]
     rgb = np.asarray(rgb, np.float32).reshape(n, 3)[order]
     footprint = np.asarray(footprint, np.float32).reshape(n)[order]
@@ -222,8 +205,6 @@ def make_cloud(position: np.ndarray, rgb: np.ndarray, footprint: np.ndarray, lux
         lux = np.asarray(lux, np.float32).reshape(n)[order]
     axis_u = radii = None
     if normal is not None:
-        from skypoint.db.coverage import surfel_axes
-
         normal = np.asarray(normal, np.float32).reshape(n, 3)[order]
         eyes = None if acquired_from is None else np.asarray(acquired_from).reshape(n, 3)
         axis_u, radii = np.empty((n, 3), np.float32), np.empty((n, 2), np.float32)

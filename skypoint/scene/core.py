@@ -1,8 +1,7 @@
-"""The scene: triangles with albedo and labels, read from OBJ/PLY/glTF files.
+"""The scene: triangles with albedo and labels (read by skypoint.scene.load).
 
 Scene is plain numpy data (no GL). Several files combine into one scene (a city
-plus its terrain). Readers are registered by extension; an unknown extension is
-an error listing the known ones.
+plus its terrain).
 """
 from __future__ import annotations
 
@@ -10,7 +9,7 @@ import hashlib
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Sequence
 
 import numpy as np
 
@@ -75,54 +74,6 @@ class Scene:
         for a in (self.vertices.astype(np.float64), self.triangles.astype(np.int64), self.albedo.astype(np.float32)):
             h.update(np.ascontiguousarray(a).tobytes())
         return h.hexdigest()[:32]
-
-
-Reader = Callable[[Path], Scene]
-_READERS: dict[str, Reader] = {}
-
-
-def register_reader(*extensions: str) -> Callable[[Reader], Reader]:
-    """Register a scene reader for file extensions (lower case, with the dot)."""
-
-    def wrap(fn: Reader) -> Reader:
-        for ext in extensions:
-            _READERS[ext] = fn
-        return fn
-
-    return wrap
-
-
-def known_extensions() -> list[str]:
-    _ensure_readers()
-    return sorted(_READERS)
-
-
-def _ensure_readers() -> None:
-    # Importing the modules registers their readers.
-    from skypoint import scene_obj, scene_open3d  # noqa: F401
-
-
-def load_scene(paths: str | Path | Sequence[str | Path]) -> Scene:
-    """Read one or more scene files into one Scene (vertices in metres, z up).
-
-    Drops degenerate triangles with a warning giving their count; raises
-    InputError naming the file for a missing file, unknown extension,
-    malformed content, NaN/inf vertices or an empty scene.
-    """
-    _ensure_readers()
-    if isinstance(paths, (str, Path)):
-        paths = [paths]
-    if not paths:
-        raise InputError("no scene file given")
-    parts = []
-    for p in map(Path, paths):
-        if not p.is_file():
-            raise InputError("no such file" if not p.exists() else "not a file", p)
-        reader = _READERS.get(p.suffix.lower())
-        if reader is None:
-            raise InputError(f"unknown scene extension '{p.suffix}'; known: {', '.join(known_extensions())}", p)
-        parts.append(clean_scene(reader(p), p))
-    return combine_scenes(parts)
 
 
 def clean_scene(scene: Scene, path: Path) -> Scene:

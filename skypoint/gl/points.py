@@ -18,7 +18,7 @@ Two methods, chosen by name:
   distance by atomics, then the point holding the key writes its colour:
   points_depth.glsl, points_colour.glsl) over the same LOD prefixes.
 - "cpu": the single pass and, for display frames, the resolve and crack
-  fill as compiled CPU loops (skypoint.render.points_cpu: the same keys,
+  fill as compiled CPU loops (skypoint.points.cpu: the same keys,
   the same frames), the display frame uploaded as a texture when a window
   shows it (display_target); linear frames
   go through the GL resolve with the CPU's keys. Faster than "compute" on
@@ -31,9 +31,9 @@ Two methods, chosen by name:
   compute shaders are missing and the baseline of bench/playback.py.
 
 Point LOD (compute): a far chunk draws only a prefix of its points
-(points_cloud.lod_order makes every prefix an even subset), about
+(points.cloud.lod_order makes every prefix an even subset), about
 LOD_POINTS_PER_PIXEL per pixel its surface can cover
-(points_view.lod_chunks), with its surfels grown to stand for the rest:
+(points.view.lod_chunks), with its surfels grown to stand for the rest:
 points denser than pixels add nothing to the image. By bench/point_lod.py,
 on the boxes path (803k points) culling the 1024-point chunks keeps ~442k a
 frame and LOD draws ~404k, changing the coverage of 0.0001 % of the pixels
@@ -68,9 +68,10 @@ import numpy as np
 from skypoint import defaults
 from skypoint.errors import InputError
 from skypoint.jit import numba
-from skypoint.render.points_cloud import BUILD_BLOCK, PointCloud
-from skypoint.render.points_cpu import WIDE_MAX_SLOTS, CpuRasteriser, needs_compiling, wide_to_packed
-from skypoint.render.points_view import View, lod_chunks
+from skypoint.points.cloud import BUILD_BLOCK, PointCloud
+from skypoint.points.cpu import WIDE_MAX_SLOTS, CpuRasteriser, needs_compiling, wide_to_packed
+from skypoint.camera.view import View
+from skypoint.points.view import lod_chunks
 
 #: The methods a renderer runs; "auto" (resolve_method) names one of the first two.
 METHODS = tuple(m for m in defaults.POINT_METHODS if m != "auto")
@@ -89,7 +90,7 @@ MEDIUM_PX = 1.5
 #: Workgroup size and points per thread of the compute passes (issue 6: 128-256).
 LOCAL = 128
 PER_THREAD = 8
-#: Point LOD (points_view.lod_chunks): a far chunk draws this many points per
+#: Point LOD (points.view.lod_chunks): a far chunk draws this many points per
 #: pixel its surface can cover, its surfels grown by sqrt(count / drawn) so
 #: they stand for the points left out. Drawn points that small take the
 #: one-pixel path; at 2.5 per pixel (a lower bound: the area is taken face-on
@@ -136,10 +137,10 @@ _CUBE_FACES = (((1, 0, 0), (0, 0, -1), (0, -1, 0)), ((-1, 0, 0), (0, 0, 1), (0, 
 
 def sky_cube(table: np.ndarray) -> np.ndarray:
     """(6, f, f, 3) float32 cube map faces (GL order, row 0 at t = 0) of the
-    lat-long sky map `table` (hs, ws, 3) (points_sky.sky_map; the horizon
+    lat-long sky map `table` (hs, ws, 3) (points.sky.sky_map; the horizon
     between its rows hs/2 - 1 and hs/2), f = ws / 4 (>= 4), which keeps the
     map's texel angle (0.35 degrees for the 1024-wide default). Bilinear as
-    points_sky.sample_sky_map, but a texel above the horizon reads only rows
+    points.sky.sample_sky_map, but a texel above the horizon reads only rows
     above it and one below only rows below: resampling would otherwise blur
     the horizon's step (to the ground's black under CIE skies) over twice
     the map's texel, a visible band at 512 px."""
@@ -233,7 +234,7 @@ def _blocks_loop(first, drawn, grow, block, out):
 _PARKING: dict[int, object] = {}
 
 
-def _park(ctx) -> None:
+def park_framebuffer(ctx) -> None:
     """Bind a 1x1 framebuffer kept for the context's lifetime."""
     key = id(ctx)
     if key not in _PARKING:
@@ -257,7 +258,7 @@ class PointRenderer:
     or into the bound framebuffer (play's window).
 
     ctx: a moderngl context (skypoint.gl.context.shared_context() headless).
-    sky_table: (hs, ws, 3) float32 lat-long sky map (points_sky.sky_map).
+    sky_table: (hs, ws, 3) float32 lat-long sky map (points.sky.sky_map).
     method: "auto", "compute", "cpu" or "points" (resolve_method).
     """
 
@@ -295,12 +296,12 @@ class PointRenderer:
         self._uniform_values: dict[str, object] = {}
         self._targets: dict[bool, object] = {}
         #: points drawn per pixel a far chunk can cover (point LOD,
-        #: points_view.lod_chunks); None draws every point of the visible chunks
+        #: points.view.lod_chunks); None draws every point of the visible chunks
         self.lod: float | None = LOD_POINTS_PER_PIXEL
         self._chunk_counts = cloud.chunk_counts
         self._chunk_area, self._chunk_axis_area = cloud.chunk_area()
         self._cpu = CpuRasteriser(pts, surf, cloud.normal is not None, self.size, cube) if method == "cpu" else None
-        #: the first frame compiles the cpu method's loops (points_cpu.needs_compiling)
+        #: the first frame compiles the cpu method's loops (points.cpu.needs_compiling)
         self.compiles_first_frame = method == "cpu" and needs_compiling()
         if method != "points":
             w, h = self.size
@@ -405,7 +406,7 @@ class PointRenderer:
     # --- drawing ---------------------------------------------------------------
     def draw(self, view: View, exposure: float, display: bool = True, framebuffer=None) -> None:
         """Render into `framebuffer` (default: this renderer's offscreen target).
-        exposure: 1/(cd/m^2) from skypoint.render.tonemap.exposure_for_sky."""
+        exposure: 1/(cd/m^2) from skypoint.points.tonemap.exposure_for_sky."""
         self._draw(view, exposure, display, framebuffer, False)
 
     def _draw(self, view: View, exposure: float, display: bool, framebuffer, top_rgb: bool) -> None:
@@ -444,7 +445,7 @@ class PointRenderer:
         chunks, drawn = lod_chunks(self.cloud.chunk_bounds, self._chunk_counts, self._chunk_area,
                                    self._chunk_axis_area, view, self.lod, BLOCK_POINTS)
         blocks = frame_blocks(starts[chunks], self._chunk_counts[chunks], drawn)
-        # the cpu method's display frames keep 32-bit slots (points_cpu's wide keys)
+        # the cpu method's display frames keep 32-bit slots (points.cpu's wide keys)
         limit = WIDE_MAX_SLOTS if self._cpu is not None and display else PACKED_MAX_SLOTS
         if len(blocks) * BLOCK_POINTS <= limit:
             self.points_drawn = int(drawn.sum())
@@ -615,7 +616,7 @@ class PointRenderer:
 
     def release(self) -> None:
         """Free the GL objects (the context itself stays)."""
-        _park(self.ctx)  # never delete the bound framebuffer: moderngl would rebind its dead name
+        park_framebuffer(self.ctx)  # never delete the bound framebuffer: moderngl would rebind its dead name
         for fbo in self._targets.values():
             for tex in fbo.color_attachments:
                 tex.release()

@@ -9,18 +9,18 @@ from pathlib import Path
 
 import numpy as np
 
+from skypoint.constants import SRGB_DECODE_LIMIT, SRGB_GAMMA, SRGB_LINEAR_SLOPE, SRGB_OFFSET
 from skypoint.defaults import DEFAULT_ALBEDO
 from skypoint.errors import InputError
-from skypoint.scene import Scene, register_reader
+from skypoint.scene.core import Scene
 
 
 def srgb_to_linear(c: np.ndarray) -> np.ndarray:
     """IEC 61966-2-1 decoding of sRGB values in [0, 1]."""
     c = np.asarray(c, np.float64)
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    return np.where(c <= SRGB_DECODE_LIMIT, c / SRGB_LINEAR_SLOPE, ((c + SRGB_OFFSET) / (1 + SRGB_OFFSET)) ** SRGB_GAMMA)
 
 
-@register_reader(".ply")
 def read_ply(path: Path) -> Scene:
     import open3d as o3d
 
@@ -37,7 +37,6 @@ def read_ply(path: Path) -> Scene:
     return Scene(v, t, albedo, zeros, zeros.copy(), ("default",), (path.stem,), (str(path),))
 
 
-@register_reader(".gltf", ".glb")
 def read_gltf(path: Path) -> Scene:
     import open3d as o3d
 
@@ -62,3 +61,7 @@ def read_gltf(path: Path) -> Scene:
         grp_names.append(info.mesh_name or f"mesh{gi}")
     return Scene(np.concatenate(verts), np.concatenate(tris), np.concatenate(albedo), np.concatenate(mats),
                  np.concatenate(grps), tuple(mat_names), tuple(grp_names), (str(path),))
+
+
+#: The extensions this module reads (skypoint.scene.load merges the tables).
+READERS = {".ply": read_ply, ".gltf": read_gltf, ".glb": read_gltf}
