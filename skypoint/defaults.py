@@ -6,7 +6,7 @@ from __future__ import annotations
 #: 0.2-0.3 of weathered concrete and asphalt used in daylighting studies.
 DEFAULT_ALBEDO: tuple[float, float, float] = (0.35, 0.35, 0.35)
 
-#: The point renderer's methods (skypoint.gl.points): auto, the choice
+#: The point renderer's methods (skypoint.render.points): auto, the choice
 #: of play and export, picks cpu on software GL (llvmpipe, where the compiled
 #: loops beat the compute shader on the same cores) and compute on a GPU.
 POINT_METHODS: tuple[str, ...] = ("auto", "compute", "cpu", "points")
@@ -199,7 +199,7 @@ FOOTPRINT_MIN_COS: float = 0.01
 #: semi-axis is kept within this many times its short one. A grazing street's
 #: point would otherwise stretch over many pixels of the view that comes
 #: nearer and smear its one colour (a shadow's edge) along the street; capped,
-#: the acquisition (the same rule: shaders/coverage.glsl, testing/coverage.py)
+#: the acquisition (the same rule: shaders/coverage.glsl, db/coverage.py)
 #: leaves the rest of that strip uncovered and takes new points there where
 #: a later frame sees it larger. `python bench/fidelity.py --max-splat-px 8`
 #: (townscape, 72 frames at 400x240; mean 8-bit difference from direct
