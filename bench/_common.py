@@ -155,7 +155,7 @@ def denhaag_files() -> tuple[Path, Path]:
 def denhaag_workload(frames: int = 300, resolution=(1280, 720)):
     """(scene, path, sky_toml): Den Haag buildings + terrain, the street path,
     the boxes sample's clear sky (471 elements)."""
-    from skypoint.camera_street import street_path
+    from skypoint.camera.street import street_path
     from skypoint.samples.boxes import SKY_TOML
     from skypoint.scene import load_scene
 
@@ -177,8 +177,8 @@ def playback_workload(n_points: int = 0):
     from skypoint import defaults
     from skypoint.gl.context import shared_context
     from skypoint.render.export import PlaybackSource
-    from skypoint.render.points_cloud import make_cloud
-    from skypoint.render.points_synthetic import acquire_points
+    from skypoint.points.cloud import make_cloud
+    from skypoint.testing.points_synthetic import acquire_points
     from skypoint.samples.boxes import boxes_sample
     from skypoint.sky.model import make_sky, make_sun
 
@@ -210,7 +210,7 @@ POOL = 5
 
 
 def _diff(a: np.ndarray, img, k: float) -> np.ndarray:
-    from skypoint.render.tonemap import to_8bit
+    from skypoint.points.tonemap import to_8bit
 
     return np.abs(a.astype(int) - to_8bit(img.linear, k).astype(int))
 
@@ -228,7 +228,7 @@ def still_compare(scene, sky, path, elements, frame: int, backend: str = "auto",
     from skypoint.light.illuminance import choose_backend, default_ambient
     from skypoint.light.lod import default_mu
     from skypoint.render.still import render_frame
-    from skypoint.render.tonemap import exposure_for_sky, to_8bit
+    from skypoint.points.tonemap import exposure_for_sky, to_8bit
 
     k = exposure_for_sky(sky)
     raycast = choose_backend(backend) == "raycast"

@@ -1,5 +1,5 @@
 """The Den Haag street path of the benchmarks (bench/paper.py's real city,
-bench/preprocess.py --city): `skypoint path` (skypoint/camera_street.py) on
+bench/preprocess.py --city): `skypoint path` (skypoint/camera/street.py) on
 Den Haag's buildings and terrain, plus ID-buffer pictures of a few frames to
 check what it sees. Writes bench/results/city-path.json (frames, street
 length, what the checked frames show).
@@ -31,7 +31,7 @@ def check_frames(scene, path, out: Path, frames: tuple[int, ...] | None = None) 
     evenly spread over the path."""
     from PIL import Image
 
-    from skypoint.db.acquire import Acquirer
+    from skypoint.preprocess.acquire import Acquirer
 
     if frames is None:
         frames = tuple(int(k) for k in np.unique(np.linspace(0, path.n_frames - 1, 5).astype(int)))

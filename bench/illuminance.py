@@ -27,10 +27,10 @@ import tomllib
 import numpy as np
 
 from _common import best_time, machine, peak_rss_mb, write_result
-from skypoint.light.illuminance import IlluminanceEngine
+from skypoint.backends import IlluminanceEngine
 from skypoint.light.lod import exposure_white
 from skypoint.light.viewpoints import points_from_path
-from skypoint.render.tonemap import auto_exposure, linear_to_srgb, tone_map
+from skypoint.points.tonemap import auto_exposure, linear_to_srgb, tone_map
 from skypoint.samples.boxes import boxes_sample
 from skypoint.sky import sky_from_dict, split_sky
 
@@ -253,7 +253,7 @@ def main() -> None:
                                 "sampled": err(sampled.sky_lux) / 100,
                                 **{f"pooled_x{sp:g}": err(r.sky_lux[sub]) / 100 for sp, r in pooled.items()}}
     if args.rss_points:
-        from skypoint.light.illuminance import compute_illuminance
+        from skypoint.backends import compute_illuminance
         reps = -(-args.rss_points // len(pts))
         big_p = np.tile(pts, (reps, 1))[:args.rss_points]
         big_n = np.tile(nrm, (reps, 1))[:args.rss_points]

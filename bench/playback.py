@@ -1,6 +1,6 @@
 """Playback speed on the paper workload: the boxes sample's 30-frame path at
 512x512, its points acquired from the mesh the paper's way
-(skypoint.render.points_synthetic; cached under the system temp folder), and
+(skypoint.testing.points_synthetic; cached under the system temp folder), and
 with --db a database as well. Measures, from one run: fps of the point
 renderer play uses (method "auto": the cpu single pass and display resolve
 on software GL, the compute shader on a GPU), of the other point method and
@@ -20,7 +20,7 @@ resolve and crack fill); the frame goes up into a texture only when a
 window shows it (PointRenderer.display_target), not here.
 
 The renderer draws fewer points than the cloud holds (point LOD,
-skypoint.render.points): points_per_frame is what it drew. stages_ms are
+skypoint.gl.points): points_per_frame is what it drew. stages_ms are
 wall milliseconds with the GPU waited for after each stage, and cpu_frame
 the process's CPU ms per frame (all threads, which also counts their
 waiting: compare it between versions only under the same load).
@@ -44,9 +44,9 @@ def stage_breakdown(source, method: str = "compute") -> dict[str, float]:
     so compare it between runs rather than fps)."""
     from skypoint.gl.context import shared_context
     from skypoint.render.export import path_exposure
-    from skypoint.render.points import PointRenderer
-    from skypoint.render.points_sky import sky_map
-    from skypoint.render.points_view import View
+    from skypoint.gl.points import PointRenderer
+    from skypoint.points.sky import sky_map
+    from skypoint.camera.view import View
 
     path = source.path
     k = path_exposure(source.sky, source.cloud)
@@ -79,7 +79,7 @@ def measure_playback(source, seconds: float = 3.0, repeat: int = 3, export: bool
     from skypoint.gl.context import shared_context
     from skypoint.render.export import export_frames
     from skypoint.render.play import benchmark
-    from skypoint.render.points import resolve_method
+    from skypoint.gl.points import resolve_method
 
     load0 = os.getloadavg()[0]
     methods = ("compute", "cpu", "points")

@@ -6,7 +6,7 @@ turns (the order swapped every round), so the load hits both alike; run A
 against A first to see the noise floor (two renderers in one process also
 run slower than one alone). A variant is a JSON object of extra shader
 defines (for an #if in shaders/points_*.glsl), module constants of
-skypoint.render.points (LOCAL, PER_THREAD, MEDIUM_PX, LOD_POINTS_PER_PIXEL),
+skypoint.gl.points (LOCAL, PER_THREAD, MEDIUM_PX, LOD_POINTS_PER_PIXEL),
 the surface point LOD counts (bench/point_lod.py's --area: shipped,
 footprints, surfels) and the point method ("method": compute, the default
 here, for the shader defines; cpu; points):
@@ -45,11 +45,11 @@ def main() -> None:
     ap.add_argument("--db", type=Path, help="a database instead of the boxes playback workload")
     ap.add_argument("--rounds", type=int, default=6, help="passes of the path per variant")
     args = ap.parse_args()
-    import skypoint.render.points as P
+    import skypoint.gl.points as P
     from skypoint.gl.context import shared_context
     from skypoint.render.export import path_exposure
-    from skypoint.render.points_sky import sky_map
-    from skypoint.render.points_view import View
+    from skypoint.points.sky import sky_map
+    from skypoint.camera.view import View
 
     variants = {"A": json.loads(args.a), "B": json.loads(args.b)}
     for v in variants.values():

@@ -8,8 +8,8 @@
 // camera approaches. A pixel is covered (its ID cleared to 0) when its view
 // ray meets the surfel at the depth of the mesh seen there: a point hidden
 // behind a wall never blocks the wall's new surface.
-// The numpy twin of this rule is skypoint/db/coverage.py.
-// Work: one work group per block of <= 256 stored points (skypoint/db/blocks.py,
+// The numpy twin of this rule is skypoint/testing/coverage.py.
+// Work: one work group per block of <= 256 stored points (skypoint/geometry/frustum.py,
 // BLOCK_POINTS) whose bounds the CPU found able to reach the image; the
 // dispatch lists only those, so out-of-view points cost nothing.
 #if defined COMPUTE_SHADER

@@ -2,7 +2,7 @@
 // own ID, triangle index + 1, into an R32UI colour target with depth, so that
 // after read-back each pixel names the triangle it sees (0 = nothing). The
 // exact surface point is then found on the CPU by intersecting the pixel's
-// view ray with that triangle (skypoint/db/intersect.py).
+// view ray with that triangle (skypoint/geometry/intersect.py).
 #if defined VERTEX_SHADER
 in vec3 in_pos;          // world position relative to `origin` (float32)
 uniform mat4 mvp;        // projection * view * translate(origin)

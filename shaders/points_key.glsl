@@ -8,7 +8,7 @@
 //                far / near = 1000: finer than DEPTH_TOL);
 //   bits 19..0   the point's slot: its rank among the points drawn this
 //                frame, handed out in blocks of 64 (block slot >> 6 holds
-//                the first point; skypoint.render.points.frame_blocks).
+//                the first point; skypoint.gl.points.frame_blocks).
 //
 // The smallest key per pixel wins (kept complemented with atomicMax so a zero-
 // cleared buffer is empty; q <= 4094 keeps ~key != 0). Before quantising, the

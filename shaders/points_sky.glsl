@@ -1,7 +1,7 @@
 // Sky behind the points (DESIGN.md: pixels without geometry show the sky's own
 // luminance towards them). Included by the resolve and the GL_POINTS programs.
 // The sky is a cube map resampled once from the lat-long sky map
-// (skypoint.render.points.sky_cube): a pixel's ray direction needs neither
+// (skypoint.gl.points.sky_cube): a pixel's ray direction needs neither
 // normalising nor atan/acos, both slow on llvmpipe; linear filter.
 uniform samplerCube sky_cube;  // linear RGB cd/m^2, world directions (z up)
 uniform mat3 ray_basis;        // rows: right*tan*aspect, up*tan, forward

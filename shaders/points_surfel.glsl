@@ -1,5 +1,5 @@
 // A stored point's surfel as the point renderer packs it (paper §4.3
-// playback; skypoint.render.points.pack_points): its semi-axis vectors (m)
+// playback; skypoint.gl.points.pack_points): its semi-axis vectors (m)
 // U = ru u (major) and V = rv v (v = n x u, so n = U x V / |U x V|) as six
 // half floats in words 0..2 (U.xy | U.z V.x | V.yz). Vectors rather than an
 // octahedral normal, an axis and two radii: the hot pass then needs no

@@ -3,6 +3,8 @@
 source; the tunable defaults are in skypoint.defaults."""
 from __future__ import annotations
 
+import numpy as np
+
 # --- the paper's experiments (section 5) ---------------------------------------
 
 #: Number of sky elements of the paper's experiments.
@@ -28,3 +30,17 @@ DELTA_T_S: float = 69.2
 STANDARD_PRESSURE_MBAR: float = 1013.25
 #: Yearly mean air temperature (deg C) for refraction: pvlib's spa_python default.
 STANDARD_TEMPERATURE_C: float = 12.0
+
+# --- colour (one home each) -------------------------------------------------
+
+#: Rec. 709 luminance weights of linear R, G, B (float64).
+REC709_LUMA = np.array([0.2126, 0.7152, 0.0722])
+
+#: IEC 61966-2-1: the linear segment's end (linear value) and slope.
+SRGB_LINEAR_LIMIT = 0.0031308
+SRGB_LINEAR_SLOPE = 12.92
+#: IEC 61966-2-1: the power segment's offset a and exponent.
+SRGB_OFFSET = 0.055
+SRGB_GAMMA = 2.4
+#: IEC 61966-2-1: the linear segment's end in encoded values.
+SRGB_DECODE_LIMIT = 0.04045

@@ -68,7 +68,7 @@ class SunDefaults:
 
 @dataclass(frozen=True)
 class PointRendererDefaults:
-    """Drawing a point database (skypoint.render.points; docs/playback.md)."""
+    """Drawing a point database (skypoint.gl.points; docs/playback.md)."""
 
     #: The renderer's methods; auto picks cpu on software GL and compute on a GPU.
     methods: tuple[str, ...] = ("auto", "compute", "cpu", "points")
@@ -114,7 +114,7 @@ class PointRendererDefaults:
 
 @dataclass(frozen=True)
 class AcquireDefaults:
-    """Acquiring points along the path (skypoint.db.acquire; docs/database.md#coverage)."""
+    """Acquiring points along the path (skypoint.preprocess.acquire; docs/database.md#coverage)."""
 
     #: A stored point covers a pixel whose ray meets its surfel within
     #: z * cover_depth_rel of the mesh depth z (paper §4.1): ~4x a 24-bit depth
@@ -153,7 +153,7 @@ class DatabaseDefaults:
 
 @dataclass(frozen=True)
 class PreprocessDefaults:
-    """The preprocess stages (skypoint.db.pipeline, nearest, colour)."""
+    """The preprocess stages (skypoint.preprocess.pipeline, nearest, colour)."""
 
     #: Points coloured per call of the illuminance engine: bounds memory (~0.5 KB
     #: a point of LOD scratch at 471 elements); one shadow-map set serves many.
@@ -226,7 +226,7 @@ class LodDefaults:
     #: Neighbours pool only if their kept elements' visible fraction is within
     #: this of the point's own (an overhang beside open ground stays dark).
     pool_guide_tolerance: float = 0.25
-    #: Still renders (skypoint.render.still_lod): pixels pool only this far
+    #: Still renders (skypoint.light.still_pooled): pixels pool only this far
     #: apart (m), so a shadow edge on a far, metres-wide-pixel wall stays sharp.
     pixel_pool_reach_m: float = 1.0
     #: ... and only on one plane: equal normals, offsets n.x within
@@ -240,7 +240,7 @@ class LodDefaults:
 
 @dataclass(frozen=True)
 class ShadowMapDefaults:
-    """GPU visibility by shadow maps (skypoint.light.gpu, regions; docs/visibility.md#shadow-maps)."""
+    """GPU visibility by shadow maps (skypoint.gl.gpu_visibility, regions; docs/visibility.md#shadow-maps)."""
 
     #: Tile size (texels) per sky element and region, and for the sun (sharper:
     #: its shadow edge is the one a viewer sees).
@@ -279,7 +279,7 @@ class StillDefaults:
 
 @dataclass(frozen=True)
 class StreetPathDefaults:
-    """The street-level path generator (skypoint.camera_street, `skypoint path`)."""
+    """The street-level path generator (skypoint.camera.street, `skypoint path`)."""
 
     #: Plan grid cell (m).
     cell_m: float = 2.0
@@ -321,7 +321,7 @@ class PlayDefaults:
 
 @dataclass(frozen=True)
 class ToneMapDefaults:
-    """The exposure rule shared by export, play and render (skypoint.render.tonemap)."""
+    """The exposure rule shared by export, play and render (skypoint.points.tonemap)."""
 
     #: Display value (before sRGB) of a white unshadowed horizontal surface:
     #: below 1 so sunlit white walls keep some headroom.

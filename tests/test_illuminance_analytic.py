@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from skypoint.light.illuminance import IlluminanceEngine, compute_illuminance
+from skypoint.backends import IlluminanceEngine, compute_illuminance
 from skypoint.sky import make_sky, make_sun, split_sky
 from tolerances import ILLUMINANCE_ANALYTIC_REL_TOL as TOL
 from test_light_helpers import (box, canyon, canyon_end_error, corner_view_factor, far_triangle, ground, merge,

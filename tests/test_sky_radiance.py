@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from skypoint.sky import make_sky, make_sun
-from skypoint.sky.radiance import rtrace_illuminance, write_black_mesh, write_radiance_sky
+from skypoint.testing.radiance import rtrace_illuminance, write_black_mesh, write_radiance_sky
 from tolerances import RADIANCE_SKY_REL_TOL, RADIANCE_SUN_REL_TOL
 
 UP = np.array([[0.0, 0.0, 1.0]])

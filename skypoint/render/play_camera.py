@@ -7,8 +7,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from skypoint import defaults
-from skypoint.camera_path import CameraPath
-from skypoint.render.points_view import View
+from skypoint.camera.path import CameraPath
+from skypoint.camera.view import View
 
 #: Playback speeds [ and ] step through (x the path's fps).
 SPEEDS = defaults.PLAY.speeds

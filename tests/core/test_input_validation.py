@@ -84,7 +84,7 @@ BASE_PATH = {"resolution": [64, 48], "fov_y": 60.0, "near": 0.1, "far": 100.0, "
 def test_camera_path_past_depth_buffer_and_float32_is_refused_with_file_and_key(tmp_path, change, message):
     import json
 
-    from skypoint.camera_path import load_path
+    from skypoint.camera.path import load_path
 
     (tmp_path / "path.json").write_text(json.dumps({**BASE_PATH, **change}))
     with pytest.raises(InputError, match=rf"path\.json: {message}"):
@@ -94,7 +94,7 @@ def test_camera_path_past_depth_buffer_and_float32_is_refused_with_file_and_key(
 def test_camera_path_at_the_bounds_is_accepted(tmp_path):
     import json
 
-    from skypoint.camera_path import load_path
+    from skypoint.camera.path import load_path
 
     edge = {**BASE_PATH, "near": 0.01, "far": 800.0, "fov_y": 150,
             "cameras": [{"eye": [1e7, -1e7, 2], "target": [1e7 - 10, -1e7, 2]}]}
@@ -120,8 +120,8 @@ def test_frame_size_is_checked_against_every_gl_limit():
 
 @pytest.mark.gl
 def test_resolution_past_gl_limit_fails_before_the_database_is_made(tmp_path, gl_ctx):
-    from skypoint.camera_path import make_path
-    from skypoint.db.pipeline import preprocess
+    from skypoint.camera.path import make_path
+    from skypoint.preprocess.pipeline import preprocess
     from skypoint.scene import make_scene
 
     side = int(gl_ctx.info["GL_MAX_TEXTURE_SIZE"]) + 1

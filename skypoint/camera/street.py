@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from skypoint import defaults
-from skypoint.camera_path import MAX_FAR_OVER_NEAR, CameraPath, make_path
+from skypoint.camera.path import MAX_FAR_OVER_NEAR, CameraPath, make_path
 from skypoint.errors import InputError
 from skypoint.scene import Scene, make_scene
 

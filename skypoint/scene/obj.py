@@ -14,7 +14,7 @@ import numpy as np
 
 from skypoint import defaults
 from skypoint.errors import InputError
-from skypoint.scene import Scene, register_reader
+from skypoint.scene.core import Scene
 
 #: Kd is a reflectance: a surface cannot reflect more light than reaches it, nor less than none.
 KD_RANGE = (0.0, 1.0)
@@ -47,7 +47,6 @@ def read_mtl(path: Path) -> dict[str, tuple[float, float, float]]:
     return kd
 
 
-@register_reader(".obj")
 def read_obj(path: Path) -> Scene:
     """Read an OBJ file (and the MTL files it names) into a Scene."""
     text = path.read_text(errors="replace")
@@ -191,3 +190,7 @@ def write_obj(scene: Scene, path: Path) -> None:
         for chunk, m in zip(np.split(tris, cuts), mats[np.concatenate([[0], cuts])] if len(mats) else []):
             f.write(f"usemtl {scene.material_names[m]}\n")
             np.savetxt(f, chunk, fmt="f %d %d %d")
+
+
+#: The extensions this module reads (skypoint.scene.load merges the tables).
+READERS = {".obj": read_obj}
