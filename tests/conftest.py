@@ -9,33 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-REPO = Path(__file__).resolve().parent.parent
+from helpers import CITIES
+
 # Subprocesses (`python -m skypoint ...`) must not put the source tree first
 # on sys.path: the tests exercise the installed package.
 os.environ["PYTHONSAFEPATH"] = "1"
-
-
-def _city_models() -> Path:
-    """SKYPOINT_CITIES, else shared/data/cities beside this checkout, else
-    beside the checkout it was cloned from (a scratch clone of a working tree
-    has no shared/ of its own)."""
-    if "SKYPOINT_CITIES" in os.environ:
-        return Path(os.environ["SKYPOINT_CITIES"])
-    here = REPO.parent / "shared" / "data" / "cities"
-    if here.is_dir():
-        return here
-    import subprocess
-
-    origin = subprocess.run(["git", "-C", str(REPO), "config", "--get", "remote.origin.url"],
-                            capture_output=True, text=True).stdout.strip()
-    if origin and Path(origin).is_dir():
-        beside = Path(origin).resolve().parent / "shared" / "data" / "cities"
-        if beside.is_dir():
-            return beside
-    return here
-
-
-CITIES = _city_models()
 
 
 @pytest.fixture(scope="session")

@@ -14,7 +14,7 @@ from skypoint.errors import InputError
 from skypoint.sky import make_sky, make_sun, split_sky
 from skypoint.sky.types import angles_from_direction
 
-from test_sky_cie import SUN_ALT, SUN_AZ, scipy_horizontal
+from helpers import SUN_ALT, SUN_AZ, scipy_horizontal
 
 
 def clear_sky(alt: float = 40.0, az: float = 150.0):

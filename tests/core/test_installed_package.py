@@ -8,7 +8,7 @@ from pathlib import Path
 
 import skypoint
 
-REPO = Path(__file__).resolve().parent.parent
+from helpers import REPO
 
 
 def test_every_shader_file_is_package_data():

@@ -12,6 +12,8 @@ from skypoint.cli.main import main
 from skypoint.errors import InputError
 from skypoint.sky import load_sky, sky_from_dict
 
+from helpers import REPO
+
 GOOD = """\
 [sky]
 type = 12
@@ -130,9 +132,7 @@ def test_sky_from_dict_errors_name_the_path():
 
 
 def test_samples_folder_sky_files_load():
-    from pathlib import Path
-
-    folder = Path(__file__).resolve().parent.parent / "samples" / "skies"
+    folder = REPO / "samples" / "skies"
     files = sorted(folder.glob("*.toml"))
     assert len(files) >= 4
     kinds = {load_sky(f).type for f in files}

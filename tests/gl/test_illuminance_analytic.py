@@ -13,8 +13,8 @@ import pytest
 from skypoint.defaults import ILLUMINANCE_ANALYTIC_REL_TOL as TOL
 from skypoint.light.illuminance import IlluminanceEngine, compute_illuminance
 from skypoint.sky import make_sky, make_sun, split_sky
-from test_light_helpers import (box, canyon, canyon_end_error, corner_view_factor, far_triangle, ground, merge,
-                                roof_with_opening)
+from helpers import (box, canyon, canyon_end_error, corner_view_factor, far_triangle, ground, merge,
+                     roof_with_opening)
 
 BACKENDS = ["raycast", pytest.param("gpu", marks=pytest.mark.gl)]
 L = 1000.0   # cd/m^2

@@ -2,14 +2,15 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from skypoint.cli.main import main
 
-SAMPLES = Path(__file__).resolve().parent.parent / "samples" / "skies"
+from helpers import REPO
+
+SAMPLES = REPO / "samples" / "skies"
 
 
 def run_ok(capsys, *args: str) -> str:

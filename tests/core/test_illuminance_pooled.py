@@ -24,7 +24,7 @@ from skypoint.light.result import LodInputs
 from skypoint.light.viewpoints import points_from_path
 from skypoint.samples.boxes import boxes_sample
 from skypoint.sky import make_sky, sky_from_dict, split_sky
-from test_light_helpers import canyon, far_triangle
+from helpers import canyon, far_triangle
 
 L = 1000.0   # cd/m^2
 

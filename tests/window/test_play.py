@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from test_export import make_tiny_db, skypoint
+from helpers import make_tiny_db, skypoint
 
 
 @pytest.fixture(scope="module")

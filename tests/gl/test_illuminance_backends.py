@@ -12,8 +12,7 @@ from skypoint.light.illuminance import IlluminanceEngine
 from skypoint.light.viewpoints import points_from_path
 from skypoint.samples.boxes import boxes_sample
 from skypoint.sky import make_sky, make_sun, sky_from_dict, split_sky
-from test_light_helpers import ground, merge
-from conftest import CITIES
+from helpers import CITIES, ground, merge
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,6 @@ from __future__ import annotations
 import dataclasses
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +12,8 @@ from skypoint.camera_path import make_path
 from skypoint.render.still import render_frame
 from skypoint.scene import make_scene
 from skypoint.sky import make_sky, make_sun, split_sky
+
+from helpers import REPO
 
 pytestmark = pytest.mark.gl
 
@@ -214,7 +215,7 @@ def test_more_samples_smooth_the_skylight():
     noise: 8 jittered samples per element cut it by about sqrt(8); ask for at least 2x."""
     from skypoint.scene import load_scene
 
-    scene = load_scene(Path(__file__).resolve().parent.parent / "samples" / "canyon" / "scene.obj")
+    scene = load_scene(REPO / "samples" / "canyon" / "scene.obj")
     sky = make_sky("uniform", zenith_luminance=1000.0)
     elements = split_sky(sky, elements=145)
     path = make_path([[0, -30, 6]], [[0, 10, 0]], resolution=(64, 48), fov_y=40, near=0.1, far=500)
