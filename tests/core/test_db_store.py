@@ -187,5 +187,6 @@ def test_bad_meta_value_one_line(tmp_path, rng, capsys, key, value, why):
 def test_points_bad_extension(tmp_path, rng, capsys):
     _fake_db(tmp_path / "e.db", rng).close()
     code, err = _run(["points", str(tmp_path / "e.db"), "--out", str(tmp_path / "o.xyz")], capsys)
-    assert code == 2 and "unknown points format '.xyz'" in err and err.count("\n") == 1
-    assert list(tmp_path.iterdir()) == [tmp_path / "e.db"] or not (tmp_path / "o.xyz").exists()
+    assert code == 2
+    assert err == f"skypoint: error: {tmp_path / 'o.xyz'}: unknown points format '.xyz'; use one of .npz, .ply\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["e.db"]

@@ -6,6 +6,8 @@ import os
 from importlib import resources
 from pathlib import Path
 
+import pytest
+
 import skypoint
 
 from helpers import REPO
@@ -19,14 +21,19 @@ def test_every_shader_file_is_package_data():
 
 
 def test_cli_is_inside_the_package():
+    """Installed: skypoint/cli/ in the wheel; from the source tree (editable): the folder cli/."""
     import skypoint.cli.main
 
-    assert Path(skypoint.cli.main.__file__).parent.parent == Path(skypoint.__file__).parent or \
-        Path(skypoint.cli.main.__file__).parent == REPO / "cli"
+    cli = Path(skypoint.cli.main.__file__).resolve().parent
+    if os.environ.get("SKYPOINT_TEST_INSTALLED"):
+        assert cli == Path(skypoint.__file__).resolve().parent / "cli", cli
+    else:
+        assert cli == REPO / "cli", cli
 
 
 def test_running_from_the_installed_wheel():
-    if os.environ.get("SKYPOINT_TEST_INSTALLED"):
-        here = Path(skypoint.__file__).resolve()
-        assert here.parent != REPO / "skypoint", f"tests imported the source tree ({here}), not the installed wheel"
-        assert "site-packages" in here.parts, here
+    if not os.environ.get("SKYPOINT_TEST_INSTALLED"):
+        pytest.skip("SKYPOINT_TEST_INSTALLED is unset: run scripts/test.sh to test the installed wheel")
+    here = Path(skypoint.__file__).resolve()
+    assert here.parent != REPO / "skypoint", f"tests imported the source tree ({here}), not the installed wheel"
+    assert "site-packages" in here.parts, here

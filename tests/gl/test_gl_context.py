@@ -56,4 +56,5 @@ def test_core_tier_imports_no_gl():
             "assert 'moderngl' not in sys.modules, 'core tier imported moderngl'")
     import subprocess
 
-    subprocess.run([sys.executable, "-c", code], check=True)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
