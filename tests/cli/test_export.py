@@ -13,6 +13,7 @@ import pytest
 from skypoint import defaults
 
 from helpers import make_tiny_db, skypoint
+from tolerances import F32_REL, VIDEO_RATE_REL
 
 FRAMES = 6
 
@@ -39,7 +40,7 @@ def test_mp4_decodes_with_the_paths_frames_size_and_fps(tiny_db, tmp_path):
         stream = c.streams.video[0]
         frames = list(c.decode(video=0))
         assert (stream.width, stream.height) == (160, 96)
-        assert float(stream.average_rate) == pytest.approx(24.0, rel=1e-3)
+        assert float(stream.average_rate) == pytest.approx(24.0, rel=VIDEO_RATE_REL)
     assert len(frames) == FRAMES
     assert [p.name for p in tmp_path.iterdir()] == ["fly.mp4"]  # no temporary left
 
@@ -104,7 +105,7 @@ def test_exr_holds_linear_rgb_and_lux(tiny_db, tmp_path):
     src = open_source(tiny_db)
     frame = PointRenderer(shared_context(), src.cloud, src.path.resolution, sky_map(src.sky)).render(
         View.from_path(src.path, 2), exposure_for_sky(src.sky))
-    np.testing.assert_allclose(np.stack([ch["R"], ch["G"], ch["B"]], -1), frame.linear, rtol=1e-6)
+    np.testing.assert_allclose(np.stack([ch["R"], ch["G"], ch["B"]], -1), frame.linear, rtol=F32_REL)
     # lux: where a point is drawn, the averaged stored lux (sun + sky), > 0 in daylight
     covered = frame.coverage > 0
     assert np.all(ch["lux"][~covered] == 0) and np.median(ch["lux"][covered]) > 1000.0

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from helpers import REPO
+from tolerances import CANYON_SAMPLE_REL
 
 SAMPLES = REPO / "samples"
 
@@ -41,7 +42,7 @@ def test_canyon_floor_centre_sees_its_view_factor(tmp_path):
     lux = np.load(tmp_path / "lux.npz")["sky_lux"]
     pts = np.load(SAMPLES / "canyon" / "sensors.npz")["points"]
     centre = int(np.argmin(np.abs(pts[:, 0]) + np.abs(pts[:, 2] - 0.01)))
-    np.testing.assert_allclose(lux[centre], np.pi * 1000.0 * 10 / np.sqrt(10**2 + 4 * 10**2), rtol=0.02)
+    np.testing.assert_allclose(lux[centre], np.pi * 1000.0 * 10 / np.sqrt(10**2 + 4 * 10**2), rtol=CANYON_SAMPLE_REL)
     # the floor is brightest at its centre; the wall is brightest at its top
     assert lux[centre] >= lux[:11].max() * 0.97
     assert lux[20] > lux[11]

@@ -9,6 +9,7 @@ import pytest
 from skypoint.cli.main import main
 
 from helpers import REPO
+from tolerances import ELEMENT_SUM_REL, F64_ABS, F64_REL, F64_SUM_REL
 
 SAMPLES = REPO / "samples" / "skies"
 
@@ -30,10 +31,10 @@ def test_json_contract(tmp_path, capsys):
     d = np.array([x["direction"] for x in doc["elements"]])
     w = np.array([x["solid_angle"] for x in doc["elements"]])
     lum = np.array([x["luminance"] for x in doc["elements"]])
-    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0, atol=1e-12)
-    assert w.sum() == pytest.approx(2 * np.pi, rel=1e-9)
-    assert doc["horizontal_illuminance"] == pytest.approx(np.sum(lum * w * d[:, 2]), rel=1e-12)
-    assert doc["horizontal_illuminance"] == pytest.approx(15000.0, rel=1e-3)
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0, atol=F64_ABS)
+    assert w.sum() == pytest.approx(2 * np.pi, rel=F64_SUM_REL)
+    assert doc["horizontal_illuminance"] == pytest.approx(np.sum(lum * w * d[:, 2]), rel=F64_REL)
+    assert doc["horizontal_illuminance"] == pytest.approx(15000.0, rel=ELEMENT_SUM_REL)
     assert doc["sun"]["direct_normal_illuminance"] == 75000.0
     sun = np.array(doc["sun"]["direction"])
     assert np.degrees(np.arcsin(sun[2])) == pytest.approx(40.0)

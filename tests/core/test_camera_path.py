@@ -9,6 +9,8 @@ import pytest
 from skypoint.camera_path import interpolate, load_path, make_path
 from skypoint.errors import InputError
 
+from tolerances import F64_ABS, F64_REL, F64_TRANSFORM_ABS
+
 BASE = {"resolution": [64, 48], "fov_y": 60.0, "near": 0.1, "far": 100.0, "fps": 24}
 
 
@@ -23,7 +25,7 @@ def test_keyframes_catmull_rom_passes_through_keys(tmp_path):
             {"eye": [20, 5, 3], "target": [20, 15, 3]}]
     p = load_path(write(tmp_path, {**BASE, "keyframes": keys, "frames": 5}))
     assert p.n_frames == 5
-    np.testing.assert_allclose(p.eyes[[0, 2, 4]], [k["eye"] for k in keys], atol=1e-12)
+    np.testing.assert_allclose(p.eyes[[0, 2, 4]], [k["eye"] for k in keys], atol=F64_ABS)
     lin = load_path(write(tmp_path, {**BASE, "keyframes": keys, "frames": 5, "interpolation": "linear"}))
     np.testing.assert_allclose(lin.eyes[1], [5, 0, 2])
 
@@ -40,10 +42,10 @@ def test_catmull_rom_is_smooth():
 def test_matrices_and_pixel_rays():
     p = make_path([[1, 2, 3]], [[1, 12, 3]], resolution=(64, 48), fov_y=60.0)
     view = p.view_matrix(0)
-    np.testing.assert_allclose(view @ [1, 2, 3, 1], [0, 0, 0, 1], atol=1e-12)
-    np.testing.assert_allclose(view @ [1, 12, 3, 1], [0, 0, -10, 1], atol=1e-12)  # ahead is -z
+    np.testing.assert_allclose(view @ [1, 2, 3, 1], [0, 0, 0, 1], atol=F64_ABS)
+    np.testing.assert_allclose(view @ [1, 12, 3, 1], [0, 0, -10, 1], atol=F64_ABS)  # ahead is -z
     clip = p.view_projection(0) @ [1, 12, 3, 1]
-    np.testing.assert_allclose(clip[:2] / clip[3], [0, 0], atol=1e-12)
+    np.testing.assert_allclose(clip[:2] / clip[3], [0, 0], atol=F64_ABS)
     d = p.pixel_directions(0)
     assert d.shape == (48, 64, 3)
     # a pixel ray projects back onto that pixel's centre
@@ -51,7 +53,7 @@ def test_matrices_and_pixel_rays():
     x = p.eyes[0] + 7.0 * d[r, c]
     ndc = p.view_projection(0) @ np.append(x, 1.0)
     ndc = ndc[:3] / ndc[3]
-    np.testing.assert_allclose([(ndc[0] + 1) / 2 * 64 - 0.5, (1 - ndc[1]) / 2 * 48 - 0.5], [c, r], atol=1e-9)
+    np.testing.assert_allclose([(ndc[0] + 1) / 2 * 64 - 0.5, (1 - ndc[1]) / 2 * 48 - 0.5], [c, r], atol=F64_TRANSFORM_ABS)
     # top row looks up (z grows), left column looks west (-x) when facing north
     assert d[0, 32, 2] > 0 and d[24, 0, 0] < 0
 
@@ -89,4 +91,4 @@ def test_malformed_json_names_line(tmp_path):
 def test_centre_pixel_solid_angle():
     """A 60-degree, 512-pixel-high square view: (2 tan 30 / 512)^2 sr (the paper's pixel)."""
     p = make_path([[0, 0, 0]], [[0, 1, 0]], resolution=(512, 512), fov_y=60.0)
-    np.testing.assert_allclose(p.centre_pixel_solid_angle, (2 * np.tan(np.radians(30)) / 512) ** 2, rtol=1e-12)
+    np.testing.assert_allclose(p.centre_pixel_solid_angle, (2 * np.tan(np.radians(30)) / 512) ** 2, rtol=F64_REL)

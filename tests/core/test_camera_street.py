@@ -14,6 +14,8 @@ from skypoint.samples.geometry import boxes
 from skypoint.scene import load_scene, make_scene
 from skypoint.scene_obj import write_obj
 
+from tolerances import F32_RAYCAST_HEIGHT_ABS, F32_UNIT_ABS, LOOK_AHEAD_CHORD_REL, TERRAIN_HEIGHT_ABS
+
 
 def _run(argv, capsys):
     """The real entry point: (exit code, stdout, stderr)."""
@@ -73,14 +75,14 @@ def test_townscape_path_keeps_to_its_streets(townscape):
     assert p.n_frames == 40 and tuple(p.resolution) == (160, 96) and p.fps == 24.0
     assert not street.ground_missing
     under = _below(townscape.scene, p.eyes)
-    np.testing.assert_allclose(p.eyes[:, 2] - under, cs.EYE_HEIGHT, atol=1e-5)
+    np.testing.assert_allclose(p.eyes[:, 2] - under, cs.EYE_HEIGHT, atol=F32_RAYCAST_HEIGHT_ABS)
     assert under.min() >= -1e-6 and under.max() <= 0.15 + 1e-5
     assert _clearance(townscape.scene, p.eyes).min() >= 1.0
     step = np.linalg.norm(np.diff(p.eyes, axis=0), axis=1)
     assert step.min() > 0 and step.max() < 3 * step.mean()   # an even walk, no jumps
     assert street.length == pytest.approx(step.sum())
     # it looks along the street: the target is LOOK_AHEAD ahead, level
-    np.testing.assert_allclose(np.linalg.norm(p.targets - p.eyes, axis=1), cs.LOOK_AHEAD, rtol=0.1)
+    np.testing.assert_allclose(np.linalg.norm(p.targets - p.eyes, axis=1), cs.LOOK_AHEAD, rtol=LOOK_AHEAD_CHORD_REL)
 
 
 def test_cli_writes_a_path_preprocess_reads(townscape, tmp_path, capsys):
@@ -114,7 +116,7 @@ def test_shells_without_ground_get_flat_ground(tmp_path, capsys):
     s_lo, s_hi = scene.bounds
     assert (g_lo[:2] <= s_lo[:2]).all() and (g_hi[:2] >= s_hi[:2]).all()
     p = load_path(out)
-    np.testing.assert_allclose(p.eyes[:, 2], 3.0 + cs.EYE_HEIGHT, atol=1e-6)
+    np.testing.assert_allclose(p.eyes[:, 2], 3.0 + cs.EYE_HEIGHT, atol=F32_UNIT_ABS)
     # down the street between the rows (x in -8..8), not round the outside
     assert np.abs(p.eyes[:, 0]).max() <= 8.0 - 1.0
     assert np.ptp(p.eyes[:, 1]) > 100.0
@@ -127,7 +129,7 @@ def test_terrain_is_walked_on(tmp_path):
     slope = make_scene(v, [[0, 1, 2], [0, 2, 3]])
     street = cs.street_path(shells, slope, frames=20, resolution=(64, 64))
     ground = (street.path.eyes[:, 1] + 30.0) / 20.0
-    np.testing.assert_allclose(street.path.eyes[:, 2], ground + cs.EYE_HEIGHT, atol=1e-3)
+    np.testing.assert_allclose(street.path.eyes[:, 2], ground + cs.EYE_HEIGHT, atol=TERRAIN_HEIGHT_ABS)
 
 
 def test_den_haag_with_its_terrain(cities):

@@ -25,6 +25,7 @@ from skypoint.light.viewpoints import points_from_path
 from skypoint.samples.boxes import boxes_sample
 from skypoint.sky import make_sky, sky_from_dict, split_sky
 from helpers import canyon, far_triangle
+from tolerances import F32_REL, RAY_ENGINE_LOD_ERROR_REL
 
 L = 1000.0   # cd/m^2
 
@@ -53,7 +54,7 @@ def test_pooled_open_plane_is_exact(uniform):
     pts, nrm, lod = axis_points()
     r = IlluminanceEngine(far_triangle(), uniform, None, backend="raycast", ambient="pooled").evaluate(pts, nrm, lod)
     # every residual ray sees the sky: the pooled fraction is 1, the sum pi L
-    np.testing.assert_allclose(r.sky_lux, np.pi * L, rtol=1e-6)
+    np.testing.assert_allclose(r.sky_lux, np.pi * L, rtol=F32_REL)
     assert np.all((r.elements_used >= 2) & (r.elements_used <= 8))   # the 2 brightest, ties kept
 
 
@@ -127,7 +128,7 @@ def test_lod_with_several_samples_per_element(dense_boxes, ambient, monkeypatch)
     # measured: sampled 1.77 -> 0.83 %, pooled 1.68 -> 0.98 % (before the fix, 4 samples gave 3.3 %)
     for one, four in (packets, buffered):
         assert four < 0.75 * one
-    assert buffered == pytest.approx(packets, rel=0.02)
+    assert buffered == pytest.approx(packets, rel=RAY_ENGINE_LOD_ERROR_REL)
 
 
 def test_pooled_fraction_pools_one_plane_within_reach():

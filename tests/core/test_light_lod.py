@@ -11,6 +11,8 @@ from skypoint.light.result import LodInputs
 from skypoint.light.sampling import point_hash, strata_directions
 from skypoint.sky import make_sky, split_sky
 
+from tolerances import F64_REL
+
 
 def test_plan_lod_keeps_the_smallest_j_meeting_mu():
     # one point, contributions 50, 30, 15, 5 lux (sum 100), weight 1 pixel
@@ -32,7 +34,7 @@ def test_plan_lod_keeps_the_smallest_j_meeting_mu():
 def test_screen_weight_is_pixels_covered():
     # 1 m^2 facing the viewer at 100 m subtends 1e-4 sr; at 1e-6 sr per pixel: 100 pixels
     w = screen_weight(LodInputs(np.array([100.0]), np.array([1.0]), np.array([1.0])), alpha=1e6)
-    assert np.isclose(w[0], 100.0, rtol=1e-12)
+    assert np.isclose(w[0], 100.0, rtol=F64_REL)
 
 
 def test_strata_directions_lie_inside_their_elements():

@@ -10,6 +10,8 @@ import pytest
 from skypoint.errors import InputError
 from skypoint.scene import load_scene
 
+from tolerances import F32_REL, F32_UNIT_ABS, SRGB_8BIT_ABS
+
 
 def write(tmp_path, name, text):
     p = tmp_path / name
@@ -37,8 +39,8 @@ def test_obj_labels_albedo_and_ngon(tmp_path):
     write(tmp_path, "m.mtl", MTL)
     s = load_scene(write(tmp_path, "a.obj", QUAD_OBJ))
     assert s.n_triangles == 3  # quad fan-triangulated into 2, plus one triangle
-    np.testing.assert_allclose(s.albedo[0], [0.8, 0.1, 0.1], rtol=1e-6)
-    np.testing.assert_allclose(s.albedo[2], [0.1, 0.2, 0.9], rtol=1e-6)
+    np.testing.assert_allclose(s.albedo[0], [0.8, 0.1, 0.1], rtol=F32_REL)
+    np.testing.assert_allclose(s.albedo[2], [0.1, 0.2, 0.9], rtol=F32_REL)
     assert [s.material_names[m] for m in s.material] == ["red", "red", "blue"]
     assert [s.group_names[g] for g in s.group] == ["floor", "floor", "wall"]
     np.testing.assert_allclose(s.areas.sum(), 1.0 + 0.5)
@@ -120,9 +122,9 @@ def test_ply_roundtrip_through_open3d(tmp_path):
     o3d.io.write_triangle_mesh(str(tmp_path / "box.ply"), mesh)
     s = load_scene(tmp_path / "box.ply")
     assert s.n_triangles == 12
-    np.testing.assert_allclose(s.areas.sum(), 2 * (2 * 3 + 3 * 4 + 2 * 4), rtol=1e-6)
+    np.testing.assert_allclose(s.areas.sum(), 2 * (2 * 3 + 3 * 4 + 2 * 4), rtol=F32_REL)
     # sRGB 0.5 decodes to linear 0.214
-    np.testing.assert_allclose(s.albedo[0], [1.0, 0.2140, 0.0], atol=2e-3)
+    np.testing.assert_allclose(s.albedo[0], [1.0, 0.2140, 0.0], atol=SRGB_8BIT_ABS)
 
 
 def test_gltf_base_colour(tmp_path):
@@ -149,8 +151,8 @@ def test_gltf_base_colour(tmp_path):
     p.write_text(json.dumps(doc))
     s = load_scene(p)
     assert s.n_triangles == 1
-    np.testing.assert_allclose(s.areas, [0.5], rtol=1e-6)
-    np.testing.assert_allclose(s.albedo[0], [0.2, 0.4, 0.6], atol=1e-6)
+    np.testing.assert_allclose(s.areas, [0.5], rtol=F32_REL)
+    np.testing.assert_allclose(s.albedo[0], [0.2, 0.4, 0.6], atol=F32_UNIT_ABS)
 
 
 @pytest.mark.parametrize("name, extra, triangles", [

@@ -11,6 +11,7 @@ from skypoint.sky import make_sky, make_sun
 from skypoint.sky.types import direction_from_angles
 
 from helpers import SUN_ALT, SUN_AZ, scalar_relative, scipy_horizontal
+from tolerances import F64_REL, QUOTED_THREE_FIGURES_ABS, SCIPY_QUADRATURE_REL
 
 
 def sun():
@@ -26,15 +27,15 @@ def test_luminance_matches_the_formula_and_the_zenith(t):
     got = sky.luminance(direction_from_angles(z, a))
     zs, az_s = math.radians(90 - SUN_ALT), math.radians(SUN_AZ)
     want = [1000.0 * scalar_relative(t, zi, ai, zs, az_s) for zi, ai in zip(z, a)]
-    np.testing.assert_allclose(got, want, rtol=1e-12)
-    assert sky.luminance(np.array([[0.0, 0.0, 1.0]]))[0] == pytest.approx(1000.0, rel=1e-12)
+    np.testing.assert_allclose(got, want, rtol=F64_REL)
+    assert sky.luminance(np.array([[0.0, 0.0, 1.0]]))[0] == pytest.approx(1000.0, rel=F64_REL)
 
 
 @pytest.mark.parametrize("t", range(1, 16))
 def test_horizontal_illuminance_matches_scipy(t):
     sky = make_sky(t, zenith_luminance=1.0, sun=sun())
     ref = scipy_horizontal(t, math.radians(90 - SUN_ALT), math.radians(SUN_AZ))
-    assert sky.horizontal_illuminance == pytest.approx(ref, rel=1e-8)
+    assert sky.horizontal_illuminance == pytest.approx(ref, rel=SCIPY_QUADRATURE_REL)
 
 
 def test_below_horizon_is_dark_and_horizon_gradation_is_one():
@@ -42,12 +43,12 @@ def test_below_horizon_is_dark_and_horizon_gradation_is_one():
     below = direction_from_angles(np.radians([91.0, 120.0, 180.0]), np.zeros(3))
     assert np.all(sky.luminance(below) == 0.0)
     horizon = sky.luminance(np.array([[1.0, 0.0, 0.0]]))[0]
-    assert horizon == pytest.approx(3000.0 / (1 + 4 * math.exp(-0.7)), rel=1e-12)
+    assert horizon == pytest.approx(3000.0 / (1 + 4 * math.exp(-0.7)), rel=F64_REL)
 
 
 def test_uniform_sky_gives_pi_l():
     sky = make_sky("uniform", zenith_luminance=1234.0)
-    assert sky.horizontal_illuminance == pytest.approx(math.pi * 1234.0, rel=1e-12)
+    assert sky.horizontal_illuminance == pytest.approx(math.pi * 1234.0, rel=F64_REL)
     d = direction_from_angles(np.array([0.1, 1.0, 1.5]), np.array([0.0, 2.0, 4.0]))
     np.testing.assert_array_equal(sky.luminance(d), 1234.0)
 
@@ -58,7 +59,7 @@ def test_type_1_is_close_to_the_traditional_overcast_seven_ninths():
     signs and nearly cancel in the integral: the exact CIE value is 0.249 %
     above 7/9 * pi. 0.5 % is twice that, far under the 20 % pointwise bound."""
     exact = scipy_horizontal(1, 0.5, 0.0)
-    assert exact / (7 / 9 * math.pi) - 1 == pytest.approx(0.00249, abs=5e-5)
+    assert exact / (7 / 9 * math.pi) - 1 == pytest.approx(0.00249, abs=QUOTED_THREE_FIGURES_ABS)
     sky = make_sky(1, zenith_luminance=1.0)
     assert abs(sky.horizontal_illuminance / (7 / 9 * math.pi) - 1) < 0.005
 
@@ -66,7 +67,7 @@ def test_type_1_is_close_to_the_traditional_overcast_seven_ninths():
 def test_scaling_by_horizontal_illuminance_inverts_zenith_scaling():
     a = make_sky(12, zenith_luminance=2000.0, sun=sun())
     b = make_sky(12, horizontal_illuminance=a.horizontal_illuminance, sun=sun())
-    assert b.zenith_luminance == pytest.approx(2000.0, rel=1e-12)
+    assert b.zenith_luminance == pytest.approx(2000.0, rel=F64_REL)
 
 
 def test_sun_independent_types_ignore_the_sun():

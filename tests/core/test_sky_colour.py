@@ -7,20 +7,22 @@ import pytest
 from skypoint.sky import make_sky, make_sun, sky_from_dict
 from skypoint.sky.colour import REC709_Y, daylight_xy, planckian_xy, xy_to_rgb
 
+from tolerances import DAYLIGHT_LOCUS_XY_ABS, F64_REL, PLANCKIAN_SPLINE_XY_ABS, XY_4_DECIMALS_RGB_ABS
+
 GOOD_SUN = {"altitude": 40.0, "azimuth": 150.0, "direct_normal_illuminance": 75000.0}
 
 
 def test_d65_is_white():
     """The daylight locus at 6504 K is D65 (0.3127, 0.3290), Rec.709's white."""
     x, y = daylight_xy(6504.0)
-    assert (x, y) == pytest.approx((0.3127, 0.3290), abs=3e-4)
-    np.testing.assert_allclose(xy_to_rgb(0.3127, 0.3290), 1.0, atol=5e-4)  # xy to 4 decimals
+    assert (x, y) == pytest.approx((0.3127, 0.3290), abs=DAYLIGHT_LOCUS_XY_ABS)
+    np.testing.assert_allclose(xy_to_rgb(0.3127, 0.3290), 1.0, atol=XY_4_DECIMALS_RGB_ABS)  # xy to 4 decimals
 
 
 def test_planckian_locus_reference_points():
     """CIE 15: Illuminant A (2856 K) x, y = 0.4476, 0.4074; Kim et al.'s cubic
     spline is a fit good to ~1e-3 in x and y."""
-    assert planckian_xy(2856.0) == pytest.approx((0.4476, 0.4074), abs=1e-3)
+    assert planckian_xy(2856.0) == pytest.approx((0.4476, 0.4074), abs=PLANCKIAN_SPLINE_XY_ABS)
 
 
 @pytest.mark.parametrize("t", [1, 7, 12, 15, "uniform"])
@@ -28,7 +30,7 @@ def test_default_sky_colour_has_luminance_one(t):
     sky = make_sky(t, zenith_luminance=1.0, sun=make_sun(30.0, 180.0, 0.0))
     rgb = sky.colour(np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]))
     assert rgb.shape == (2, 3)
-    np.testing.assert_allclose(rgb @ REC709_Y, 1.0, rtol=1e-12)
+    np.testing.assert_allclose(rgb @ REC709_Y, 1.0, rtol=F64_REL)
 
 
 def test_clear_sky_is_blue_and_bluer_than_overcast():
@@ -41,7 +43,7 @@ def test_clear_sky_is_blue_and_bluer_than_overcast():
 def test_sun_is_warmer_when_low():
     low, high = make_sun(3.0, 90.0, 1.0).colour, make_sun(60.0, 90.0, 1.0).colour
     for c in (low, high):
-        assert c @ REC709_Y == pytest.approx(1.0, rel=1e-12)
+        assert c @ REC709_Y == pytest.approx(1.0, rel=F64_REL)
     assert low[0] / low[2] > high[0] / high[2] > 1.0
 
 

@@ -15,6 +15,7 @@ from skypoint.sky import make_sky, make_sun, split_sky
 from skypoint.sky.types import angles_from_direction
 
 from helpers import SUN_ALT, SUN_AZ, scipy_horizontal
+from tolerances import F64_ABS, F64_REL, F64_SUM_REL, ZENITH_BRANCH_QUADRATURE_REL
 
 
 def clear_sky(alt: float = 40.0, az: float = 150.0):
@@ -28,7 +29,7 @@ def horizontal_sum(e) -> float:
 @pytest.mark.parametrize("method", ["adaptive", "tregenza", "reinhart:2", "reinhart:4"])
 def test_solid_angles_sum_to_two_pi(method):
     e = split_sky(clear_sky(), method=method)
-    assert e.solid_angle.sum() == pytest.approx(2 * np.pi, rel=1e-9)
+    assert e.solid_angle.sum() == pytest.approx(2 * np.pi, rel=F64_SUM_REL)
     assert np.all(e.solid_angle > 0)
 
 
@@ -45,7 +46,7 @@ def test_horizontal_sum_matches_quadrature_for_every_type(t):
 def test_uniform_sky_elements_give_pi_l():
     sky = make_sky("uniform", zenith_luminance=800.0)
     for method in ("adaptive", "tregenza", "reinhart:3"):
-        assert horizontal_sum(split_sky(sky, method=method)) == pytest.approx(math.pi * 800.0, rel=1e-9)
+        assert horizontal_sum(split_sky(sky, method=method)) == pytest.approx(math.pi * 800.0, rel=F64_SUM_REL)
 
 
 @pytest.mark.parametrize("n", [1, 10, 100, 471, 1000, 5000])
@@ -97,7 +98,7 @@ def test_overcast_is_coarser_at_the_dim_horizon():
 def test_directions_are_luminance_weighted_and_inside_their_cells():
     sky = clear_sky()
     e = split_sky(sky, elements=300)
-    np.testing.assert_allclose(np.linalg.norm(e.directions, axis=1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(e.directions, axis=1), 1.0, atol=F64_ABS)
     z, a = angles_from_direction(e.directions)
     z0, z1, a0, a1 = e.bounds.T
     a = np.where(a < a0 - 1e-12, a + 2 * np.pi, a)
@@ -118,7 +119,7 @@ def test_unshadowed_lux_is_exact_for_planes_that_see_whole_elements():
     point at the zenith, so the cells touching it converge slower (~1e-6)."""
     e = split_sky(make_sky("uniform", zenith_luminance=100.0), elements=471)
     lux = e.unshadowed_lux(np.array([[0.0, -1.0, 0.0]])).sum()
-    assert lux == pytest.approx(math.pi * 100.0 / 2, rel=1e-5)  # cells never straddle the E-W line
+    assert lux == pytest.approx(math.pi * 100.0 / 2, rel=ZENITH_BRANCH_QUADRATURE_REL)  # cells never straddle the E-W line
 
 
 def test_fixed_split_counts_and_tregenza_layout():
@@ -128,7 +129,7 @@ def test_fixed_split_counts_and_tregenza_layout():
     assert np.degrees(t.bounds[-1, 1]) == pytest.approx(6.0)          # the polar cap
     assert np.degrees(t.bounds[0, 3] - t.bounds[0, 2]) == pytest.approx(12.0)  # 30 in the first band
     centre = 0.5 * (t.bounds[0, 2] + t.bounds[0, 3]) % (2 * np.pi)
-    assert centre == pytest.approx(0.0, abs=1e-12)                    # first patch centred on north
+    assert centre == pytest.approx(0.0, abs=F64_ABS)                    # first patch centred on north
     for n in (2, 3):
         assert len(split_sky(sky, method=f"reinhart:{n}")) == 144 * n * n + 1
 
@@ -145,7 +146,7 @@ def test_sampling_defaults_come_from_the_file_then_the_paper():
 def test_colour_and_sampling_inside_elements():
     sky = clear_sky()
     e = split_sky(sky, elements=100)
-    np.testing.assert_allclose(e.colour @ [0.2126, 0.7152, 0.0722], 1.0, rtol=1e-12)
+    np.testing.assert_allclose(e.colour @ [0.2126, 0.7152, 0.0722], 1.0, rtol=F64_REL)
     u = np.random.default_rng(0).uniform(size=(16, 1))
     d = e.sample_directions(u, u[::-1])
     assert d.shape == (16, len(e), 3)

@@ -13,6 +13,7 @@ from skypoint.errors import InputError
 from skypoint.sky import load_sky, sky_from_dict
 
 from helpers import REPO
+from tolerances import F64_REL
 
 GOOD = """\
 [sky]
@@ -116,7 +117,7 @@ def test_exit_status_from_a_real_process(tmp_path):
 def test_good_files_and_their_sampling(tmp_path):
     sky = load_sky(write(tmp_path, GOOD + "\n[sampling]\nelements = 200\n"))
     assert (sky.type, sky.default_elements, sky.default_epsilon) == (12, 200, None)
-    assert sky.horizontal_illuminance == pytest.approx(15000.0, rel=1e-12)
+    assert sky.horizontal_illuminance == pytest.approx(15000.0, rel=F64_REL)
     assert sky.source == str(tmp_path / "sky.toml")
     same = sky_from_dict({"sky": {"type": 12, "horizontal_illuminance": 15000.0},
                           "sun": {"altitude": 40.0, "azimuth": 150.0, "direct_normal_illuminance": 75000.0}})

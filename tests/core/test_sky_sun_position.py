@@ -11,6 +11,8 @@ from skypoint.defaults import SOLAR_POSITION_TOL_DEG
 from skypoint.sky import sky_from_dict
 from skypoint.sky.sun_position import julian_day, solar_position
 
+from tolerances import F64_ABS, JULIAN_DAY_ABS
+
 
 def test_spa_paper_example():
     """Reda & Andreas (2004) table A5.1: topocentric zenith (with refraction)
@@ -26,7 +28,7 @@ def test_julian_day_of_published_epochs():
     """Meeus, Astronomical Algorithms ch. 7: J2000.0 and 1957 Oct 4.81 (Sputnik)."""
     assert julian_day(datetime(2000, 1, 1, 12, tzinfo=timezone.utc)) == 2451545.0
     sputnik = datetime(1957, 10, 4, tzinfo=timezone.utc) + timedelta(days=0.81)
-    assert julian_day(sputnik) == pytest.approx(2436116.31, abs=1e-6)
+    assert julian_day(sputnik) == pytest.approx(2436116.31, abs=JULIAN_DAY_ABS)
 
 
 def test_same_instant_in_two_offsets_is_the_same_sun():
@@ -56,7 +58,7 @@ def test_sky_file_location_and_time_gives_the_spa_sun():
     z = np.radians(90 - sky.sun.altitude_deg)
     a = np.radians(sky.sun.azimuth_deg)
     np.testing.assert_allclose(sky.sun.direction, [np.sin(z) * np.sin(a), np.sin(z) * np.cos(a), np.cos(z)],
-                               atol=1e-12)
+                               atol=F64_ABS)
     assert sky.sun.direct_normal_illuminance == 80000.0
 
 

@@ -13,6 +13,8 @@ from skypoint.db.coverage import covered_pixels
 from skypoint.db.intersect import intersect_rays
 from skypoint.scene import make_scene
 
+from tolerances import F64_ABS
+
 pytestmark = pytest.mark.gl
 
 
@@ -226,8 +228,8 @@ def test_surfel_elongation_is_capped(rng):
         np.testing.assert_allclose(rv, np.sqrt(0.5) * a)
         np.testing.assert_allclose(ru, np.sqrt(0.5) * a * np.minimum(1 / cos, k))
         assert (ru <= k * rv * (1 + 1e-12)).all()
-        np.testing.assert_allclose(np.einsum("ij,ij->i", u, normal), 0.0, atol=1e-12)   # on the tangent plane
-        np.testing.assert_allclose(np.einsum("ij,ij->i", v, normal), 0.0, atol=1e-12)
+        np.testing.assert_allclose(np.einsum("ij,ij->i", u, normal), 0.0, atol=F64_ABS)   # on the tangent plane
+        np.testing.assert_allclose(np.einsum("ij,ij->i", v, normal), 0.0, atol=F64_ABS)
     assert (1 / cos > defaults.SURFEL_MAX_ELONGATION).mean() > 0.2    # the cap was exercised
     # the legacy value leaves every surfel as it was
     _, _, ru, rv = surfel_axes(pos, normal, fp, eye, defaults.SURFEL_LEGACY_ELONGATION)

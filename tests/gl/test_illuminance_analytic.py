@@ -15,6 +15,7 @@ from skypoint.light.illuminance import IlluminanceEngine, compute_illuminance
 from skypoint.sky import make_sky, make_sun, split_sky
 from helpers import (box, canyon, canyon_end_error, corner_view_factor, far_triangle, ground, merge,
                      roof_with_opening)
+from tolerances import F32_REL, F64_REL, F64_SUM_REL, ROOF_OPENING_REL, VIEW_FACTOR_LIMIT_ABS
 
 BACKENDS = ["raycast", pytest.param("gpu", marks=pytest.mark.gl)]
 L = 1000.0   # cd/m^2
@@ -34,7 +35,7 @@ def test_unobstructed_horizontal_and_vertical(backend, uniform):
     np.testing.assert_allclose(r.sky_lux, [np.pi * L, np.pi * L, np.pi * L / 2], rtol=TOL)
     assert np.all(r.sun_lux == 0) and np.all(r.elements_used > 0)
     # sky_rgb carries the same lux (colours have luminance 1)
-    np.testing.assert_allclose(r.sky_rgb @ [0.2126, 0.7152, 0.0722], r.sky_lux, rtol=1e-9)
+    np.testing.assert_allclose(r.sky_rgb @ [0.2126, 0.7152, 0.0722], r.sky_lux, rtol=F64_SUM_REL)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -70,14 +71,14 @@ def test_sky_component_through_a_roof_opening(backend, opening):
     opening's edges cut elements, so 2000 elements and several rays each keep
     the sampling error near 0.5 % (measured <= 0.2 % raycast, 0.7 % gpu)."""
     a, b, h = opening
-    assert corner_view_factor(1e7, 1e7, 1.0) == pytest.approx(0.25, abs=1e-6)   # a quarter of the sky
+    assert corner_view_factor(1e7, 1e7, 1.0) == pytest.approx(0.25, abs=VIEW_FACTOR_LIMIT_ABS)   # a quarter of the sky
     scene = roof_with_opening(a / 2, b / 2, h, 100 * h)      # 300-400 m roof: < 1e-4 of the sky past it
     el = split_sky(make_sky("uniform", zenith_luminance=L), elements=2000)
     pts = np.array([[0.0, 0.0, 0.0], [a / 2, b / 2, 0.0]])   # under the centre, under a corner
     want = np.pi * L * np.array([4 * corner_view_factor(a / 2, b / 2, h), corner_view_factor(a, b, h)])
     r = compute_illuminance(scene, el, None, pts, np.array([[0, 0, 1.0]] * 2), backend=backend,
                             samples=16 if backend == "raycast" else 4)
-    np.testing.assert_allclose(r.sky_lux, want, rtol=0.02)
+    np.testing.assert_allclose(r.sky_lux, want, rtol=ROOF_OPENING_REL)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -90,7 +91,7 @@ def test_sun_on_plane_and_in_the_shadow_of_a_box(backend, uniform):
     pts = np.array([[60.0, 60.0, 0.0], *(behind * s + [0, 0, 0] for s in (8.0, 15.0))])
     r = compute_illuminance(scene, uniform, sun, pts, np.tile([0, 0, 1.0], (3, 1)), backend=backend)
     # open ground: DNI sin(alt); ground 8-15 m behind a 20 m box: shadow (reaches 28 m)
-    assert r.sun_lux[0] == pytest.approx(80000.0 * np.sin(np.radians(35.0)), rel=1e-6)
+    assert r.sun_lux[0] == pytest.approx(80000.0 * np.sin(np.radians(35.0)), rel=F32_REL)
     assert np.all(r.sun_lux[1:] == 0.0)
 
 
@@ -107,7 +108,7 @@ def test_engine_is_reusable_and_independent_of_chunking(backend, uniform):
     joined = np.concatenate([p.sky_lux for p in parts])
     if backend == "raycast":
         # the raycast samples depend on the point alone: equal up to float summation order
-        np.testing.assert_allclose(joined, whole.sky_lux, rtol=1e-12)
+        np.testing.assert_allclose(joined, whole.sky_lux, rtol=F64_REL)
     else:
         # shadow maps are fitted per region: an element whose direction grazes a
         # wall top flips with the texel grid (~0.3 m texels over this 100 m

@@ -13,6 +13,7 @@ from skypoint.light.viewpoints import points_from_path
 from skypoint.samples.boxes import boxes_sample
 from skypoint.sky import make_sky, make_sun, sky_from_dict, split_sky
 from helpers import CITIES, ground, merge
+from tolerances import F32_CHAIN_REL, F32_LUX_ABS, F32_REL
 
 
 @pytest.fixture(scope="module")
@@ -117,7 +118,7 @@ def test_lod_on_off_agree_on_the_boxes_database(tmp_path):
     assert err(on) < err(off.sky_lux)
     assert rep.points > 600_000 and c["elements_used"].mean() < 0.1 * off.elements_used.mean()
     # the sun is cast exactly either way (float32 storage)
-    np.testing.assert_allclose(c["sun_lux"][sub], off.sun_lux, rtol=1e-6, atol=1e-3)
+    np.testing.assert_allclose(c["sun_lux"][sub], off.sun_lux, rtol=F32_REL, atol=F32_LUX_ABS)
 
 
 @pytest.mark.gl
@@ -136,7 +137,7 @@ def test_thin_wall_does_not_leak_and_ground_does_not_self_shadow():
     r = eng.evaluate(np.vstack([shade, open_]), np.tile([0, 0, 1.0], (len(shade) + len(open_), 1)))
     assert np.all(r.sun_lux[:len(shade)] == 0.0)
     # open ground: exactly DNI sin(alt) and the wall's small view factor only
-    np.testing.assert_allclose(r.sun_lux[len(shade):], 50000.0 * 0.5, rtol=1e-5)
+    np.testing.assert_allclose(r.sun_lux[len(shade):], 50000.0 * 0.5, rtol=F32_CHAIN_REL)
     assert np.all(r.sky_lux[-1:] >= 0.999 * np.pi * 1000.0)
 
 

@@ -24,6 +24,8 @@ from skypoint.light.raycast import offset_origins
 from skypoint.sky import sky_from_dict, split_sky
 from skypoint.sky.radiance import rtrace_illuminance, write_black_mesh
 
+from tolerances import TOWN_TOTAL_LIGHT_VS_RADIANCE_REL
+
 N_POINTS = 300
 
 
@@ -75,4 +77,4 @@ def test_the_database_light_matches_radiance_in_the_townscape(town):
     # measured: median 1.2-1.4 % (one ray per element, 257 elements); the
     # sum over the points within 0.1 %
     assert np.median(np.abs(rel)) <= RADIANCE_SKY_REL_TOL
-    assert db_lux.sum() == pytest.approx(rad.sum(), rel=0.01)
+    assert db_lux.sum() == pytest.approx(rad.sum(), rel=TOWN_TOTAL_LIGHT_VS_RADIANCE_REL)

@@ -13,8 +13,7 @@ from skypoint.render.points_cloud import PointCloud, make_cloud, morton_order
 from skypoint.render.points_sky import sample_sky_map, sky_map
 from skypoint.render.points_view import View, visible_chunks
 
-#: RGB9E5 keeps 9 significant bits of a pixel's largest channel: <= 2^-9.
-RGB9E5_REL = 2.0**-9
+from tolerances import CPU_LOG2_ABS, F32_CHAIN_REL, HALF_FLOAT_REL, RGB9E5_REL, SKY_CUBE_REL
 
 
 class FlatSky:
@@ -124,7 +123,7 @@ def test_frame_blocks_cover_each_chunk_s_drawn_prefix_in_blocks_of_64():
     chunk = np.searchsorted(first, used[:, 0], side="right") - 1
     assert np.all(used[:, 0] + (used[:, 1] & 0xFFFF) <= first[chunk] + drawn[chunk])  # within its chunk
     grow = (used[:, 1] >> 16).astype(np.uint16).view(np.float16).astype(float)
-    assert np.allclose(grow, np.sqrt(count[chunk] / drawn[chunk]), rtol=1e-3)  # half-float growth
+    assert np.allclose(grow, np.sqrt(count[chunk] / drawn[chunk]), rtol=HALF_FLOAT_REL)  # half-float growth
     assert len(P.frame_blocks(first, count, np.zeros(5, np.int64))) == 0
 
 
@@ -181,8 +180,8 @@ def test_one_point_lights_its_pixel_and_the_rest_is_sky(gl_ctx, method):
     others = np.ones((8, 8), bool)
     others[3, 5] = False
     assert np.all(f.coverage[others] == 0.0)
-    np.testing.assert_allclose(f.linear[others], 100.0, rtol=1e-3)  # the uniform sky map
-    assert f.depth[3, 5] == pytest.approx(10.0, rel=1e-5)
+    np.testing.assert_allclose(f.linear[others], 100.0, rtol=SKY_CUBE_REL)  # the uniform sky map
+    assert f.depth[3, 5] == pytest.approx(10.0, rel=F32_CHAIN_REL)
 
 
 @pytest.mark.gl
@@ -198,7 +197,7 @@ def test_nearest_surface_wins_and_on_it_the_point_centred_nearest_the_pixel(gl_c
     np.testing.assert_allclose(f.linear[4, 4], 10.0, rtol=RGB9E5_REL)
     f = _render(gl_ctx, [centred + off, behind], [[30, 30, 30], [1000, 1000, 1000]], [1e-4] * 2, method=method)
     np.testing.assert_allclose(f.linear[4, 4], 30.0, rtol=RGB9E5_REL)  # nearer wins though off-centre
-    assert f.depth[4, 4] == pytest.approx(10.0, rel=1e-5)
+    assert f.depth[4, 4] == pytest.approx(10.0, rel=F32_CHAIN_REL)
 
 
 @pytest.mark.gl
@@ -332,7 +331,7 @@ def test_chunk_area_counts_ground_seen_twice_at_grazing_angles_once():
     area, axis_area = cloud.chunk_area()
     surfels = (2.0 * cloud.radii[:, 0] * cloud.radii[:, 1]).sum()
     assert surfels < 0.5 * 3.15**2 < 2 * 3.15**2 < cloud.footprint.sum()
-    assert area[0] == pytest.approx(3.15**2, rel=1e-5) and axis_area[0, 2] == pytest.approx(3.15**2, rel=1e-5)
+    assert area[0] == pytest.approx(3.15**2, rel=F32_CHAIN_REL) and axis_area[0, 2] == pytest.approx(3.15**2, rel=F32_CHAIN_REL)
     assert axis_area[0, 0] == axis_area[0, 1] == 0.0     # no wall: nothing seen along x or y
 
 
@@ -679,7 +678,7 @@ def test_the_cpu_log2_is_libm_s_to_a_billionth():
         return out
 
     x = np.concatenate([np.exp2(np.linspace(-30, 30, 20001)), [1.0, 2.0, np.sqrt(2.0), 0.1, 1e5]])
-    np.testing.assert_allclose(many(x), np.log2(x), rtol=0, atol=2e-9)
+    np.testing.assert_allclose(many(x), np.log2(x), rtol=0, atol=CPU_LOG2_ABS)
 
 
 def test_the_cpu_float32_log2_is_libm_s_to_the_float32_rounding_of_its_result():

@@ -19,6 +19,8 @@ from skypoint.db import open_database, preprocess
 from skypoint.light.result import Illuminance
 from skypoint.samples.writer import write_sample
 
+from tolerances import F32_CHAIN_REL, F32_LUX_ABS, F32_REL
+
 pytestmark = pytest.mark.gl
 
 POINT_FIELDS = ["position", "normal", "albedo", "triangle", "frame", "nearest_distance", "footprint"]
@@ -118,12 +120,12 @@ def test_recolour_keeps_points_and_changes_light(small_boxes, tmp_path):
         assert a[f].tobytes() == b[f].tobytes()
     # the same CIE type scaled 2x: luminance, hence unshadowed sky lux, doubles
     # exactly (float32 storage: 1e-6)
-    np.testing.assert_allclose(b["sky_lux"], 2 * a["sky_lux"], rtol=1e-6, atol=1e-3)
+    np.testing.assert_allclose(b["sky_lux"], 2 * a["sky_lux"], rtol=F32_REL, atol=F32_LUX_ABS)
     assert np.all(b["sun_lux"] == 0) and a["sun_lux"].max() > 10000
     np.testing.assert_array_equal(a_again["sky_lux"], a["sky_lux"])
     np.testing.assert_allclose(b["lux"], b["sky_lux"] + b["sun_lux"])
     # rgb = albedo * (sky_rgb + sun) / pi with grey sky_rgb = sky_lux
-    np.testing.assert_allclose(b["rgb"], b["albedo"] * b["sky_lux"][:, None] / np.pi, rtol=1e-5)
+    np.testing.assert_allclose(b["rgb"], b["albedo"] * b["sky_lux"][:, None] / np.pi, rtol=F32_CHAIN_REL)
 
 
 def test_colouring_resumes_per_batch(small_boxes, tmp_path):

@@ -14,6 +14,7 @@ from skypoint.scene import make_scene
 from skypoint.sky import make_sky, make_sun, split_sky
 
 from helpers import REPO
+from tolerances import (F32_CHAIN_REL, F32_REL, F32_UNIT_ABS, OPEN_PLANE_STILL_REL, SKY_PIXEL_RGB_MEAN_REL, SUN_ON_LIT_GROUND_REL)
 
 pytestmark = pytest.mark.gl
 
@@ -47,10 +48,10 @@ def test_open_plane_under_uniform_sky_is_L_times_albedo(backend):
     img = render_frame(scene, sky, path, 0, lod=False, elements=split_sky(sky, elements=145), backend=backend)
     ground = np.isfinite(img.lux)
     assert ground.sum() > 0.4 * ground.size
-    np.testing.assert_allclose(img.lux[ground], np.pi * L, rtol=5e-3)
-    np.testing.assert_allclose(img.linear[ground], ALBEDO * L, rtol=5e-3)
+    np.testing.assert_allclose(img.lux[ground], np.pi * L, rtol=OPEN_PLANE_STILL_REL)
+    np.testing.assert_allclose(img.linear[ground], ALBEDO * L, rtol=OPEN_PLANE_STILL_REL)
     # the rest is sky: its own luminance
-    np.testing.assert_allclose(img.linear[~ground].sum(axis=-1) / 3, L, rtol=0.2)
+    np.testing.assert_allclose(img.linear[~ground].sum(axis=-1) / 3, L, rtol=SKY_PIXEL_RGB_MEAN_REL)
 
 
 def box_shadow_truth(points: np.ndarray, sun_dir: np.ndarray, lo, hi) -> np.ndarray:
@@ -85,7 +86,7 @@ def test_box_sun_shadow_falls_where_the_geometry_says(backend):
     shadowed = img.sun_lux < 1.0
     assert np.mean(shadowed[sel] == truth[sel]) >= 0.995
     lit = sel & ~truth
-    np.testing.assert_allclose(img.sun_lux[lit], 80000.0 * np.sin(np.radians(40.0)), rtol=1e-3)
+    np.testing.assert_allclose(img.sun_lux[lit], 80000.0 * np.sin(np.radians(40.0)), rtol=SUN_ON_LIT_GROUND_REL)
 
 
 def test_lod_on_vs_off_differ_by_at_most_2_of_255(small_boxes):
@@ -248,7 +249,7 @@ def test_compiled_still_loop_is_the_engines_full_image(small_boxes):
     eng = render_frame(small_boxes.scene, sky, path, 10, lod=False, elements=elements, backend="raycast", fused=False)
     fast = render_frame(small_boxes.scene, sky, path, 10, lod=False, elements=elements, backend="raycast")
     ground = np.isfinite(eng.lux)
-    np.testing.assert_allclose(fast.lux[ground], eng.lux[ground], rtol=1e-5)
+    np.testing.assert_allclose(fast.lux[ground], eng.lux[ground], rtol=F32_CHAIN_REL)
     np.testing.assert_array_equal(fast.elements_used, eng.elements_used)
     assert fast.sky_rays == int(eng.elements_used.sum())
     # LOD with the pooled residual: the buffered path casts the same rays as the packets
@@ -260,7 +261,7 @@ def test_compiled_still_loop_is_the_engines_full_image(small_boxes):
     b, cb = pooled_light(engine.visibility, surf, (96, 96), lod, engine.mu, 1 / path.centre_pixel_solid_angle, 5,
                          buffered=True)
     assert ca == cb and ca["rays"] < 0.5 * fast.sky_rays
-    np.testing.assert_allclose(a.sky_rgb, b.sky_rgb, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(a.sky_rgb, b.sky_rgb, rtol=F32_REL, atol=F32_UNIT_ABS)
 
 
 def test_pooled_residual_open_plane_is_exact():
@@ -275,7 +276,7 @@ def test_pooled_residual_open_plane_is_exact():
                        granularity="pixel", pool=5)
     ground = np.isfinite(img.lux)
     assert img.elements_used[ground].max() < 145
-    np.testing.assert_allclose(img.lux[ground], np.pi * L, rtol=5e-3)
+    np.testing.assert_allclose(img.lux[ground], np.pi * L, rtol=OPEN_PLANE_STILL_REL)
 
 
 def test_pooled_residual_lod_within_2_of_255_with_a_fraction_of_the_rays(small_boxes):

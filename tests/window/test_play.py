@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from helpers import make_tiny_db, skypoint
+from tolerances import F64_TRANSFORM_ABS
 
 
 @pytest.fixture(scope="module")
@@ -170,6 +171,6 @@ def test_play_state_steps_and_loops():
     s.step(-1)
     assert s.k == 2 and not s.playing
     s.fly(1.0, 0.0, 0.0, 0.5)  # leaves the path at frame 2 looking north (+y), 5 m forward
-    np.testing.assert_allclose(s.view().eye, [2.0, 5.0, 2.0], atol=1e-9)
+    np.testing.assert_allclose(s.view().eye, [2.0, 5.0, 2.0], atol=F64_TRANSFORM_ABS)
     s.back_to_path()
     np.testing.assert_allclose(s.view().eye, path.eyes[2])

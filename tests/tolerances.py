@@ -1,0 +1,121 @@
+"""The tests' numeric bounds, each named once with where it comes from.
+
+A name says what is compared; its comment says why the bound is what it is
+(round-off of the arithmetic, a quadrature's accuracy, a storage format's step,
+a published value's digits, sampling noise). Bounds the library itself owns
+(the Radiance, element-integral and analytic-illuminance budgets) live in
+skypoint.defaults and are imported from there.
+"""
+from __future__ import annotations
+
+# --- float64 round-off -----------------------------------------------------------
+
+#: One formula evaluated along two float64 paths (vectorised vs scalar, scaled
+#: vs unscaled, a few hundred operations): ulp 2.2e-16, 1e-12 leaves ~1e4 ulps.
+F64_REL = 1e-12
+#: A float64 quantity of order 1 that is exactly 0 or 1 in real arithmetic
+#: (unit-vector norms, dot products with a normal, exact camera positions).
+F64_ABS = 1e-12
+#: float64 sums over hundreds to thousands of sky elements in another order,
+#: or of solid angles formed as differences of cosines (cancellation).
+F64_SUM_REL = 1e-9
+#: float64 through a 4x4 view-projection and a divide, or a walk of trig
+#: steps, on values up to ~100 (pixels, metres): ~1e-14 relative, 1e-9 slack.
+F64_TRANSFORM_ABS = 1e-9
+#: The sky's own horizontal integral against scipy's nquad at epsrel 1e-10
+#: per axis with breakpoints at the sun: both converged, 1e-8 between them.
+SCIPY_QUADRATURE_REL = 1e-8
+#: A Julian day near 2.4e6 in float64: ulp 4.7e-10 d; 1e-6 d is 0.09 s.
+JULIAN_DAY_ABS = 1e-6
+#: The corner view factor of a 1e7 x 1e7 rectangle 1 above against its
+#: infinite limit 1/4: the arctan's tail is 1/x = 1e-7.
+VIEW_FACTOR_LIMIT_ABS = 1e-6
+
+# --- float32 and float16 storage -------------------------------------------------
+
+#: float32 storage or GPU arithmetic of one value (ulp 2^-23 = 1.2e-7
+#: relative, ~8 ulps): EXR channels, stored lux, parsed albedo, areas.
+F32_REL = 1e-6
+#: A float32 value below 8 (ulp <= 4.8e-7) where it is near 0 or stored
+#: absolutely: albedo, heights of a few metres, colours near black.
+F32_UNIT_ABS = 1e-6
+#: Absolute floor, in lux, beside F32_REL for stored lux near zero (shadowed
+#: points), where a relative bound means nothing.
+F32_LUX_ABS = 1e-3
+#: A float32 result of a chain of a few dozen operations (dot products,
+#: sums over elements or pixels, a depth read back): ~100 ulps.
+F32_CHAIN_REL = 1e-5
+#: Heights found by float32 ray casts at coordinates of ~100 m (ulp 7.6e-6 m).
+F32_RAYCAST_HEIGHT_ABS = 1e-5
+#: Eye heights over a 1:20 float32 slope 270 m long, found by ray casts:
+#: float32 at 270 m rounds at 3e-5 m; 1 mm is slack.
+TERRAIN_HEIGHT_ABS = 1e-3
+#: RGB9E5 keeps 9 significant bits of a pixel's largest channel: <= 2^-9.
+RGB9E5_REL = 2.0**-9
+#: float16 (10 stored mantissa bits): rounding 2^-11 = 4.9e-4 relative.
+HALF_FLOAT_REL = 1e-3
+#: A uniform sky through the renderer's f4 sky cube into the frame: float32
+#: rounding only; 1e-3 is far under the 1/255 an 8-bit frame resolves.
+SKY_CUBE_REL = 1e-3
+#: The CPU renderer's own log2 against libm's: the polynomial's error, to a
+#: couple of billionths over 2^-30 .. 2^30.
+CPU_LOG2_ABS = 2e-9
+
+# --- quadrature of the sky elements ----------------------------------------------
+
+#: A vertical plane's unshadowed light from the elements against pi L / 2:
+#: sin Z = sqrt(1 - mu^2) has a branch point at the zenith, so the cells
+#: touching it converge slower (~1e-6).
+ZENITH_BRANCH_QUADRATURE_REL = 1e-5
+#: 300 elements' sum of L w cos Z against the sky's integral: the split's
+#: quadrature error (under 0.1 %, tests/core/test_sky_elements.py).
+ELEMENT_SUM_REL = 1e-3
+
+# --- colour ----------------------------------------------------------------------
+
+#: 8-bit sRGB 128/255 = 0.502 decodes to 0.2158, against 0.2140 for exact 0.5:
+#: one 8-bit step of the file's colour.
+SRGB_8BIT_ABS = 2e-3
+#: CIE daylight locus at 6504 K against D65's xy as published (4 decimals).
+DAYLIGHT_LOCUS_XY_ABS = 3e-4
+#: Rec. 709 RGB of D65's xy, the xy given to 4 decimals: RGB within 5e-4 of 1.
+XY_4_DECIMALS_RGB_ABS = 5e-4
+#: Kim et al.'s cubic spline of the Planckian locus: a fit good to ~1e-3 in x, y.
+PLANCKIAN_SPLINE_XY_ABS = 1e-3
+#: 0.00249 (the CIE overcast sky's excess over 7/9 pi) quoted to three
+#: figures: the last figure's rounding.
+QUOTED_THREE_FIGURES_ABS = 5e-5
+#: Sky pixels' mean of R, G, B against the sky's luminance L: a colour of
+#: luminance 1 has an RGB mean of 1 only if grey (luma weights 0.21/0.72/0.07).
+SKY_PIXEL_RGB_MEAN_REL = 0.2
+
+# --- light: sampling and shading -------------------------------------------------
+
+#: An open plane under the uniform sky in a still: the elements' sum is exact
+#: to quadrature, so what remains is float32 accumulation and self-shadowing
+#: (which must be none): 0.5 %.
+OPEN_PLANE_STILL_REL = 5e-3
+#: Direct sun on lit ground pixels of a still against DNI sin(alt): float32
+#: normals, directions and surface points per pixel.
+SUN_ON_LIT_GROUND_REL = 1e-3
+#: CIE 171:2006's roof-opening cases: the issue's 2 %; the opening's edges cut
+#: elements, sampling keeps the error near 0.5 %.
+ROOF_OPENING_REL = 0.02
+#: The committed canyon sample's floor centre against W / sqrt(W^2 + 4 H^2):
+#: 16 jittered samples keep Monte-Carlo noise under 1 %; the rest is the 400 m
+#: length (< 0.1 %) and the sensor's 1 cm height.
+CANYON_SAMPLE_REL = 0.02
+#: LOD's error on the two ray engines (packets vs buffer): the same rays, but
+#: ties at the threshold may round either way; 2 % of the error itself.
+RAY_ENGINE_LOD_ERROR_REL = 0.02
+#: The townscape's total light (sum over 300 points) against Radiance: one
+#: jittered ray per element, noise that averages out over the points.
+TOWN_TOTAL_LIGHT_VS_RADIANCE_REL = 0.01
+#: The street path's targets LOOK_AHEAD ahead along the smoothed route: the
+#: chord is shorter at bends.
+LOOK_AHEAD_CHORD_REL = 0.1
+
+# --- video -----------------------------------------------------------------------
+
+#: An MP4's average frame rate: a rational of the container's time base.
+VIDEO_RATE_REL = 1e-3
