@@ -1,6 +1,6 @@
 """Every test can fail: each test function holds an assert, a pytest.raises or
 pytest.warns, an assert_* call (numpy.testing), or a call of a function of its
-module or of tests/helpers.py that asserts; no assert is an `or` with a
+module or of tests/helpers/ that asserts; no assert is an `or` with a
 constant operand (it would always pass)."""
 from __future__ import annotations
 
@@ -41,7 +41,8 @@ def _checks(fn: ast.FunctionDef, asserting: set[str]) -> bool:
 
 
 def test_every_test_function_asserts():
-    helpers = _asserting_functions(ast.parse((TESTS / "helpers.py").read_text()))
+    helpers = set().union(*(_asserting_functions(ast.parse(f.read_text())) for f in (TESTS / "helpers").glob("*.py")))
+    assert "make_tiny_db" in helpers, helpers
     files = sorted(TESTS.rglob("test_*.py"))
     assert len(files) > 30, files
     unchecked = []

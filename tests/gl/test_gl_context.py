@@ -31,6 +31,7 @@ def test_selftest_shader_draws_exact_bytes(gl_ctx):
     vao = gl_ctx.vertex_array(prog, [(vbo, "2f", "in_pos")])
     fbo = gl_ctx.simple_framebuffer((4, 4), components=4)
     fbo.use()
+    fbo.clear()  # a new depth attachment is undefined until cleared (DEPTH_TEST may be on)
     vao.render()
     px = np.frombuffer(fbo.read(components=4), np.uint8).reshape(4, 4, 4)
     assert np.all(px[..., :3] == 188) and np.all(px[..., 3] == 255)
