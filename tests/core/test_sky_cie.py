@@ -6,35 +6,12 @@ import math
 
 import numpy as np
 import pytest
-from scipy import integrate
 
 from skypoint.sky import make_sky, make_sun
-from skypoint.sky.cie import CIE_TYPES
 from skypoint.sky.types import direction_from_angles
 
-SUN_ALT, SUN_AZ = 35.0, 160.0
-
-
-def scalar_relative(t: int, z: float, a: float, zs: float, az_s: float) -> float:
-    """L/Lz written out from ISO 15469 with math only: the reference."""
-    p = CIE_TYPES[t]
-    phi = 1.0 + p.a * math.exp(p.b / math.cos(z)) if z < math.pi / 2 else 1.0
-    phi0 = 1.0 + p.a * math.exp(p.b)
-    cos_chi = math.cos(zs) * math.cos(z) + math.sin(zs) * math.sin(z) * math.cos(a - az_s)
-    chi = math.acos(max(-1.0, min(1.0, cos_chi)))
-    f = 1 + p.c * (math.exp(p.d * chi) - math.exp(p.d * math.pi / 2)) + p.e * cos_chi**2
-    fz = 1 + p.c * (math.exp(p.d * zs) - math.exp(p.d * math.pi / 2)) + p.e * math.cos(zs) ** 2
-    return f * phi / (fz * phi0)
-
-
-def scipy_horizontal(t: int, zs: float, az_s: float) -> float:
-    """integral of (L/Lz) cos Z sin Z dZ dA, with breakpoints at the sun's cusp."""
-    def f(z, a):
-        return scalar_relative(t, z, a, zs, az_s) * math.cos(z) * math.sin(z)
-    value, _ = integrate.nquad(f, [[0.0, math.pi / 2], [0.0, 2 * math.pi]],
-                               opts=[{"points": [zs], "epsrel": 1e-10, "limit": 200},
-                                     {"points": [az_s], "epsrel": 1e-10, "limit": 200}])
-    return value
+from helpers import SUN_ALT, SUN_AZ, scalar_relative, scipy_horizontal
+from tolerances import F64_REL, QUOTED_THREE_FIGURES_ABS, SCIPY_QUADRATURE_REL
 
 
 def sun():
@@ -50,15 +27,15 @@ def test_luminance_matches_the_formula_and_the_zenith(t):
     got = sky.luminance(direction_from_angles(z, a))
     zs, az_s = math.radians(90 - SUN_ALT), math.radians(SUN_AZ)
     want = [1000.0 * scalar_relative(t, zi, ai, zs, az_s) for zi, ai in zip(z, a)]
-    np.testing.assert_allclose(got, want, rtol=1e-12)
-    assert sky.luminance(np.array([[0.0, 0.0, 1.0]]))[0] == pytest.approx(1000.0, rel=1e-12)
+    np.testing.assert_allclose(got, want, rtol=F64_REL)
+    assert sky.luminance(np.array([[0.0, 0.0, 1.0]]))[0] == pytest.approx(1000.0, rel=F64_REL)
 
 
 @pytest.mark.parametrize("t", range(1, 16))
 def test_horizontal_illuminance_matches_scipy(t):
     sky = make_sky(t, zenith_luminance=1.0, sun=sun())
     ref = scipy_horizontal(t, math.radians(90 - SUN_ALT), math.radians(SUN_AZ))
-    assert sky.horizontal_illuminance == pytest.approx(ref, rel=1e-8)
+    assert sky.horizontal_illuminance == pytest.approx(ref, rel=SCIPY_QUADRATURE_REL)
 
 
 def test_below_horizon_is_dark_and_horizon_gradation_is_one():
@@ -66,12 +43,12 @@ def test_below_horizon_is_dark_and_horizon_gradation_is_one():
     below = direction_from_angles(np.radians([91.0, 120.0, 180.0]), np.zeros(3))
     assert np.all(sky.luminance(below) == 0.0)
     horizon = sky.luminance(np.array([[1.0, 0.0, 0.0]]))[0]
-    assert horizon == pytest.approx(3000.0 / (1 + 4 * math.exp(-0.7)), rel=1e-12)
+    assert horizon == pytest.approx(3000.0 / (1 + 4 * math.exp(-0.7)), rel=F64_REL)
 
 
 def test_uniform_sky_gives_pi_l():
     sky = make_sky("uniform", zenith_luminance=1234.0)
-    assert sky.horizontal_illuminance == pytest.approx(math.pi * 1234.0, rel=1e-12)
+    assert sky.horizontal_illuminance == pytest.approx(math.pi * 1234.0, rel=F64_REL)
     d = direction_from_angles(np.array([0.1, 1.0, 1.5]), np.array([0.0, 2.0, 4.0]))
     np.testing.assert_array_equal(sky.luminance(d), 1234.0)
 
@@ -82,7 +59,7 @@ def test_type_1_is_close_to_the_traditional_overcast_seven_ninths():
     signs and nearly cancel in the integral: the exact CIE value is 0.249 %
     above 7/9 * pi. 0.5 % is twice that, far under the 20 % pointwise bound."""
     exact = scipy_horizontal(1, 0.5, 0.0)
-    assert exact / (7 / 9 * math.pi) - 1 == pytest.approx(0.00249, abs=5e-5)
+    assert exact / (7 / 9 * math.pi) - 1 == pytest.approx(0.00249, abs=QUOTED_THREE_FIGURES_ABS)
     sky = make_sky(1, zenith_luminance=1.0)
     assert abs(sky.horizontal_illuminance / (7 / 9 * math.pi) - 1) < 0.005
 
@@ -90,7 +67,7 @@ def test_type_1_is_close_to_the_traditional_overcast_seven_ninths():
 def test_scaling_by_horizontal_illuminance_inverts_zenith_scaling():
     a = make_sky(12, zenith_luminance=2000.0, sun=sun())
     b = make_sky(12, horizontal_illuminance=a.horizontal_illuminance, sun=sun())
-    assert b.zenith_luminance == pytest.approx(2000.0, rel=1e-12)
+    assert b.zenith_luminance == pytest.approx(2000.0, rel=F64_REL)
 
 
 def test_sun_independent_types_ignore_the_sun():

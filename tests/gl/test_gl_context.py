@@ -31,6 +31,7 @@ def test_selftest_shader_draws_exact_bytes(gl_ctx):
     vao = gl_ctx.vertex_array(prog, [(vbo, "2f", "in_pos")])
     fbo = gl_ctx.simple_framebuffer((4, 4), components=4)
     fbo.use()
+    fbo.clear()  # a new depth attachment is undefined until cleared (DEPTH_TEST may be on)
     vao.render()
     px = np.frombuffer(fbo.read(components=4), np.uint8).reshape(4, 4, 4)
     assert np.all(px[..., :3] == 188) and np.all(px[..., 3] == 255)
@@ -65,5 +66,6 @@ def test_core_tier_imports_no_gl():
             "print(len(names))\n")
     import subprocess
 
-    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
-    assert int(out.stdout) >= 40, out.stdout  # the walk found the core (scene, camera, sky, light, db, ...)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert int(r.stdout) >= 40, r.stdout  # the walk found the core (scene, camera, sky, light, db, ...)

@@ -2,11 +2,9 @@
 preprocess` of a tiny townscape, against the still renderer; writers and bad input."""
 from __future__ import annotations
 
-import dataclasses
 import shutil
 import sqlite3
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,30 +12,10 @@ import pytest
 
 from tolerances import EXPORT_HOLE_FRACTION_TOL, EXPORT_LATER_FRAME_REGRESSION_8BIT, EXPORT_MEAN_ABS_TOL_8BIT
 
+from helpers import make_tiny_db, skypoint
+from tolerances import F32_REL, VIDEO_RATE_REL
+
 FRAMES = 6
-
-
-def skypoint(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "skypoint", *args], capture_output=True, text=True, cwd=cwd)
-
-
-def make_tiny_db(folder: Path, sky: bool = True, path_override=None, extra: tuple[str, ...] = ()) -> Path:
-    """The townscape's first 24 frames (every 4th) at 160x96, preprocessed with 32 sky elements
-    (extra: more preprocess arguments)."""
-    from skypoint.samples.townscape import townscape_sample
-    from skypoint.samples.writer import write_sample
-
-    s = townscape_sample()
-    p = s.path
-    p2 = path_override or dataclasses.replace(p, eyes=p.eyes[:24:4], targets=p.targets[:24:4], resolution=(160, 96))
-    files = write_sample(dataclasses.replace(s, path=p2), folder)
-    db = folder / "t.db"
-    args = ["preprocess", str(files["scene"]), "--path", str(files["path"]), "--db", str(db), "--elements", "32", "--quiet"]
-    if sky:
-        args += ["--sky", str(files["sky"])]
-    r = skypoint(*args, *extra)
-    assert r.returncode == 0, r.stderr
-    return db
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +40,7 @@ def test_mp4_decodes_with_the_paths_frames_size_and_fps(tiny_db, tmp_path):
         stream = c.streams.video[0]
         frames = list(c.decode(video=0))
         assert (stream.width, stream.height) == (160, 96)
-        assert float(stream.average_rate) == pytest.approx(24.0, rel=1e-3)
+        assert float(stream.average_rate) == pytest.approx(24.0, rel=VIDEO_RATE_REL)
     assert len(frames) == FRAMES
     assert [p.name for p in tmp_path.iterdir()] == ["fly.mp4"]  # no temporary left
 
@@ -127,7 +105,7 @@ def test_exr_holds_linear_rgb_and_lux(tiny_db, tmp_path):
     src = open_source(tiny_db)
     frame = PointRenderer(shared_context(), src.cloud, src.path.resolution, sky_map(src.sky)).render(
         View.from_path(src.path, 2), exposure_for_sky(src.sky))
-    np.testing.assert_allclose(np.stack([ch["R"], ch["G"], ch["B"]], -1), frame.linear, rtol=1e-6)
+    np.testing.assert_allclose(np.stack([ch["R"], ch["G"], ch["B"]], -1), frame.linear, rtol=F32_REL)
     # lux: where a point is drawn, the averaged stored lux (sun + sky), > 0 in daylight
     covered = frame.coverage > 0
     assert np.all(ch["lux"][~covered] == 0) and np.median(ch["lux"][covered]) > 1000.0

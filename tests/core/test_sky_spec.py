@@ -12,6 +12,9 @@ from skypoint.cli.main import main
 from skypoint.errors import InputError
 from skypoint.sky import load_sky, sky_from_dict
 
+from helpers import REPO
+from tolerances import F64_REL
+
 GOOD = """\
 [sky]
 type = 12
@@ -114,7 +117,7 @@ def test_exit_status_from_a_real_process(tmp_path):
 def test_good_files_and_their_sampling(tmp_path):
     sky = load_sky(write(tmp_path, GOOD + "\n[sampling]\nelements = 200\n"))
     assert (sky.type, sky.default_elements, sky.default_epsilon) == (12, 200, None)
-    assert sky.horizontal_illuminance == pytest.approx(15000.0, rel=1e-12)
+    assert sky.horizontal_illuminance == pytest.approx(15000.0, rel=F64_REL)
     assert sky.source == str(tmp_path / "sky.toml")
     same = sky_from_dict({"sky": {"type": 12, "horizontal_illuminance": 15000.0},
                           "sun": {"altitude": 40.0, "azimuth": 150.0, "direct_normal_illuminance": 75000.0}})
@@ -130,9 +133,7 @@ def test_sky_from_dict_errors_name_the_path():
 
 
 def test_samples_folder_sky_files_load():
-    from pathlib import Path
-
-    folder = Path(__file__).resolve().parent.parent / "samples" / "skies"
+    folder = REPO / "samples" / "skies"
     files = sorted(folder.glob("*.toml"))
     assert len(files) >= 4
     kinds = {load_sky(f).type for f in files}
