@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import contextlib
 import datetime as dt
+import errno
 import json
 import math
 import os
 import sqlite3
 import struct
+import warnings
 from pathlib import Path
 from typing import Any, Iterator, Sequence
 from urllib.parse import quote
@@ -25,15 +27,28 @@ from skypoint.db.codec import decode_column, decode_octahedral, encode_column
 from skypoint.errors import DatabaseError, OutputError
 
 SQLITE_MAGIC = b"SQLite format 3\x00"
+#: The one-line refusal of a second writer (docs/reliability.md#one-writer).
+WRITER_BUSY = "another skypoint preprocess is writing this database; wait for it to finish or stop it"
+#: Seconds a lock another program holds on the file is waited for in silence,
+#: then (with a warning line) up to LOCK_WAIT_S in all.
+LOCK_NOTICE_S = 2.0
+LOCK_WAIT_S = 30.0
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: no writer lock beyond SQLite's own
+    fcntl = None
 
 
 def _now() -> str:
     return dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
 
 
-def check_header(path: Path) -> None:
-    """Refuse a file that is not SQLite or is shorter than its header says
-    (a truncated copy): SQLite itself would only notice on touching a lost page."""
+def check_header(path: Path) -> str | None:
+    """Refuse a file that is not SQLite; return why it looks truncated (shorter
+    than page 1 says), else None. A short file is not judged here: a
+    checkpoint interrupted (or still running) leaves the file short while the
+    -wal holds the rest (docs/reliability.md#checkpoints)."""
     try:
         size = path.stat().st_size
         with open(path, "rb") as f:
@@ -46,48 +61,92 @@ def check_header(path: Path) -> None:
     page_size = 65536 if page_size == 1 else page_size
     pages = struct.unpack(">I", head[28:32])[0]
     if page_size * pages > size:
-        raise DatabaseError(f"the database is truncated ({size} bytes, its header says {page_size * pages})", path)
+        return f"the database is truncated ({size} bytes, its header says {page_size * pages})"
+    return None
+
+
+def _has_wal(path: Path) -> bool:
+    wal = Path(f"{path}-wal")
+    return wal.is_file() and wal.stat().st_size > 0
 
 
 def open_database(path: str | os.PathLike, mode: str = "r") -> "PointDatabase":
     """Open a point database: "r" read-only (works while a writer commits),
-    "w" read-write, created empty if missing. DatabaseError naming the file for
-    a missing, foreign, corrupt, truncated or newer-schema file; OutputError if
-    it cannot be created."""
+    "w" read-write, created empty if missing, and the one writer: DatabaseError
+    (WRITER_BUSY) while another process has it open "w". DatabaseError naming
+    the file for a missing, foreign, corrupt, truncated, read-only, locked or
+    newer-schema file; OutputError if it cannot be created."""
     if mode not in ("r", "w"):
         raise ValueError(f"mode must be 'r' or 'w', got {mode!r}")
     p = Path(path)
-    if not p.exists():
-        if mode == "r":
-            raise DatabaseError("no such database", p)
-        _create(p)
-    elif not p.is_file():
-        raise DatabaseError("not a skypoint database (not a file)", p)
-    check_header(p)
+    fd = None
     try:
-        if mode == "r":
-            conn = sqlite3.connect(f"file:{quote(str(p.resolve()))}?mode=ro", uri=True, timeout=30.0,
-                                   isolation_level=None, check_same_thread=False)
-        else:
-            conn = sqlite3.connect(str(p), timeout=30.0, isolation_level=None, check_same_thread=False)
-    except sqlite3.Error as exc:
-        raise DatabaseError(f"cannot open the database ({exc})", p) from None
-    db = PointDatabase(conn, p, mode)
-    try:
-        db._check()
+        if not p.exists():
+            if mode == "r":
+                raise DatabaseError("no such database", p)
+            fd = _create(p)
+        elif not p.is_file():
+            raise DatabaseError("not a skypoint database (not a file)", p)
+        if fd is None:
+            fd = _lock(p, mode)
+        short = check_header(p)
+        if short is not None and not _has_wal(p):
+            short = check_header(p)     # a checkpoint may have just ended and removed the -wal
+            if short is not None and not _has_wal(p):
+                raise DatabaseError(short, p)
+        try:
+            if mode == "r":
+                conn = sqlite3.connect(f"file:{quote(str(p.resolve()))}?mode=ro", uri=True, timeout=LOCK_NOTICE_S,
+                                       isolation_level=None, check_same_thread=False)
+            else:
+                conn = sqlite3.connect(str(p), timeout=LOCK_NOTICE_S, isolation_level=None, check_same_thread=False)
+        except sqlite3.Error as exc:
+            raise DatabaseError(f"cannot open the database ({exc})", p) from None
     except BaseException:
-        conn.close()
+        if fd is not None:
+            os.close(fd)
+        raise
+    db = PointDatabase(conn, p, mode, fd)
+    try:
+        db._open_checks(short)
+    except BaseException:
+        db.close(checkpoint=False)
         raise
     return db
 
 
-def _create(path: Path) -> None:
-    """Write an empty database under a temporary name, then rename it into
-    place, so a failed creation leaves nothing behind."""
+def _lock(path: Path, mode: str) -> int | None:
+    """A descriptor of the database file, for "w" holding an exclusive flock:
+    the one-writer lock, which the OS drops when the process dies. flock and
+    SQLite's fcntl locks do not interact on Linux; the descriptor is closed
+    only after the connection (closing any descriptor of a file drops the
+    process's fcntl locks on it, SQLite's included)."""
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_CLOEXEC", 0))
+    except OSError as exc:
+        raise DatabaseError(f"cannot read the database ({exc.strerror})", path) from None
+    if mode == "w" and fcntl is not None:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise DatabaseError(WRITER_BUSY, path) from None
+        except OSError:     # a filesystem without flock: SQLite's own locks only
+            pass
+    return fd
+
+
+def _create(path: Path) -> int | None:
+    """Write an empty database under a temporary name, take the writer lock on
+    it and link it into place; None when another process created `path` first
+    (open it as any existing database). Never replaces a file: two creators
+    racing get one database. A failed creation leaves nothing behind."""
     if not path.parent.is_dir():
         raise OutputError("cannot create the database: its folder does not exist or is not a folder", path)
     tmp = path.with_name(f".{path.name}.creating-{os.getpid()}")
+    fd = None
     try:
+        tmp.unlink(missing_ok=True)     # left by a killed run of this pid: ours
         conn = sqlite3.connect(str(tmp), isolation_level=None)
         try:
             conn.execute(f"PRAGMA application_id = {schema.APPLICATION_ID}")
@@ -97,22 +156,97 @@ def _create(path: Path) -> None:
             conn.execute(f"PRAGMA user_version = {schema.SCHEMA_VERSION}")
         finally:
             conn.close()
-        os.replace(tmp, path)
+        fd = _lock(tmp, "w")
+        try:
+            os.link(tmp, path)
+        except FileExistsError:
+            os.close(fd)
+            return None
+        except OSError as exc:
+            if exc.errno not in (errno.EPERM, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EXDEV, errno.EMLINK):
+                raise
+            os.close(fd)
+            fd = _create_without_link(tmp, path)
+        return fd
     except (sqlite3.Error, OSError) as exc:
+        if fd is not None:
+            os.close(fd)
+        raise OutputError(f"cannot create the database ({exc})", path) from None
+    finally:
         with contextlib.suppress(OSError):
             tmp.unlink()
-        raise OutputError(f"cannot create the database ({exc})", path) from None
+
+
+def _create_without_link(tmp: Path, path: Path) -> int | None:
+    """_create on a filesystem without hard links: O_EXCL-create `path`, lock
+    it, copy the empty database in. None when another process created it."""
+    try:
+        out = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666)
+    except FileExistsError:
+        return None
+    try:
+        fd = _lock(path, "w")
+        os.write(out, tmp.read_bytes())
+        os.fsync(out)
+    except BaseException:
+        path.unlink(missing_ok=True)
+        raise
+    finally:
+        os.close(out)
+    return fd
+
+
+class _Locked(Exception):
+    """SQLite answered BUSY or LOCKED: another program holds a lock on the file."""
+
+
+def _is_locked(exc: sqlite3.Error) -> bool:
+    code = getattr(exc, "sqlite_errorcode", None)
+    if code is not None:
+        return code & 0xFF in (sqlite3.SQLITE_BUSY, sqlite3.SQLITE_LOCKED)
+    return "locked" in str(exc) or "busy" in str(exc)
+
+
+def _is_readonly(exc: sqlite3.Error) -> bool:
+    code = getattr(exc, "sqlite_errorcode", None)
+    if code is not None:
+        return code & 0xFF == sqlite3.SQLITE_READONLY
+    return "readonly" in str(exc)
 
 
 class PointDatabase:
     """A point database file; see the module docstring and schema.py."""
 
-    def __init__(self, conn: sqlite3.Connection, path: Path, mode: str):
+    def __init__(self, conn: sqlite3.Connection, path: Path, mode: str, lock_fd: int | None = None):
         self._conn = conn
         self.path = path
         self.mode = mode
+        self._lock_fd = lock_fd
 
     # --- opening ---------------------------------------------------------
+    def _open_checks(self, short: str | None) -> None:
+        """_check, saying so when another program's lock makes it wait past
+        LOCK_NOTICE_S; then, for a file shorter than its header (`short`), let
+        SQLite judge with the -wal: quick_check."""
+        try:
+            self._check()
+        except _Locked:
+            warnings.warn(f"{self.path}: locked by another program; waiting up to {LOCK_WAIT_S:g} s for it")
+            self._conn.execute(f"PRAGMA busy_timeout = {int((LOCK_WAIT_S - LOCK_NOTICE_S) * 1000)}")
+            try:
+                self._check()
+            except _Locked as exc:
+                raise DatabaseError(f"the database is locked by another program ({exc}); try again when it has "
+                                    "finished", self.path) from None
+        self._conn.execute(f"PRAGMA busy_timeout = {int(LOCK_WAIT_S * 1000)}")
+        if short is not None and self.mode == "r":     # the writer's _check ran quick_check
+            try:
+                ok = self._one("PRAGMA quick_check")
+            except sqlite3.Error as exc:
+                ok = str(exc)
+            if ok != "ok":
+                raise DatabaseError(f"{short}, and its -wal does not complete it ({ok})", self.path)
+
     def _check(self) -> None:
         try:
             app = self._one("PRAGMA application_id")
@@ -133,7 +267,26 @@ class PointDatabase:
                     raise DatabaseError(f"the database is corrupt ({ok})", self.path)
             self._meta = dict(self._conn.execute("SELECT key, value FROM meta").fetchall())
         except sqlite3.Error as exc:
+            if _is_locked(exc):
+                raise _Locked(str(exc)) from None
+            if _is_readonly(exc) or (self.mode == "w" and not os.access(self.path, os.W_OK)):
+                raise DatabaseError(f"the database is read-only ({exc}); preprocess needs to write it and to create "
+                                    f"{self.path.name}-wal beside it", self.path) from None
             raise DatabaseError(f"not a readable skypoint database ({exc})", self.path) from None
+
+    @property
+    def being_written(self) -> bool:
+        """True while another process has this database open "w" (a preprocess)."""
+        if self.mode == "w" or self._lock_fd is None or fcntl is None:
+            return False
+        try:
+            fcntl.flock(self._lock_fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return True
+        except OSError:
+            return False
+        fcntl.flock(self._lock_fd, fcntl.LOCK_UN)
+        return False
 
     def _one(self, sql: str, args: Sequence = ()) -> Any:
         row = self._conn.execute(sql, args).fetchone()
@@ -165,18 +318,21 @@ class PointDatabase:
         except sqlite3.Error as exc:
             raise DatabaseError(f"cannot write the database ({exc})", self.path) from None
 
-    def close(self) -> None:
+    def close(self, checkpoint: bool = True) -> None:
         """Close; the writer first checkpoints the WAL into the file and leaves
         WAL mode, so the file stands alone: read-only openers of a WAL file
         cannot remove the -wal and -shm files they create, which would be left
         beside the database after every `skypoint info`, play or export.
         (Skipped while a reader still has the file open: it stays in WAL mode
-        until the next writer closes.)"""
-        if self.mode == "w":
+        until the next writer closes.) Then the writer lock goes."""
+        if self.mode == "w" and checkpoint:
             with contextlib.suppress(sqlite3.Error):
                 self._conn.execute("PRAGMA busy_timeout = 0")
                 self._conn.execute("PRAGMA journal_mode = DELETE")
         self._conn.close()
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)
+            self._lock_fd = None
 
     def __enter__(self) -> "PointDatabase":
         return self

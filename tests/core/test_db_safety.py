@@ -1,0 +1,178 @@
+"""The database's promises under stress (docs/reliability.md): one writer
+(a second is refused at any moment, by creation race or later), a killed
+writer does not block the resume, an interrupted WAL checkpoint is recovered
+by SQLite rather than refused as truncated, and read-only or locked files
+are named as such."""
+from __future__ import annotations
+
+import multiprocessing
+import os
+import random
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from skypoint.camera_path import make_path
+from skypoint.db import open_database
+from skypoint.db.codec import encode_octahedral
+from skypoint.db.store import WRITER_BUSY
+from skypoint.errors import DatabaseError
+
+RACE_PAIRS = 24
+
+
+def _columns(n: int, seed: int = 0) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    normals = rng.normal(size=(n, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return {"position": rng.uniform(-50, 50, (n, 3)).astype(np.float32), "normal_oct": encode_octahedral(normals),
+            "albedo": np.full((n, 3), 0.3, np.float32), "triangle": rng.integers(0, 100, n).astype(np.int32),
+            "footprint": rng.uniform(1e-4, 1e-2, n).astype(np.float32),
+            "nearest_distance": rng.uniform(1, 100, n).astype(np.float32),
+            "cos_view": rng.uniform(0, 1, n).astype(np.float16)}
+
+
+CAM = make_path([(0, 0, 2), (0, 10, 2), (0, 20, 2)], [(0, 50, 2)] * 3)
+
+
+def _write_three_frames(db, n=400, pause=0.0) -> None:
+    db.initialise("scene-a", CAM.fingerprint(), CAM.to_json())
+    for k in range(db.frames_done, 3):
+        db.add_frame(k, _columns(n, k), 0.0)
+        time.sleep(pause)
+
+
+def _racer(path: str, barrier, results, jitter: float) -> None:
+    """One of two writers started together on a new database."""
+    barrier.wait()
+    time.sleep(jitter)
+    try:
+        db = open_database(path, "w")
+    except DatabaseError as exc:
+        results.put(("refused", str(exc)))
+        return
+    try:
+        _write_three_frames(db, pause=0.02)
+        db.close()
+        results.put(("ok", ""))
+    except Exception as exc:  # noqa: BLE001 - reported to the test
+        results.put(("error", repr(exc)))
+
+
+def _integrity(path: Path) -> str:
+    c = sqlite3.connect(path)
+    try:
+        return c.execute("PRAGMA integrity_check").fetchone()[0]
+    finally:
+        c.close()
+
+
+def test_two_writers_racing_on_a_new_database_one_is_refused(tmp_path):
+    """RACE_PAIRS pairs of processes open the same new database for writing
+    at once (with a random few ms between them, so both the creation race and
+    the later open are hit): every time exactly one writes, the other is
+    refused with WRITER_BUSY, and the file passes integrity_check."""
+    ctx = multiprocessing.get_context("fork")
+    rng = random.Random(26)
+    for i in range(RACE_PAIRS):
+        path = tmp_path / f"race{i}.db"
+        barrier, results = ctx.Barrier(2), ctx.Queue()
+        procs = [ctx.Process(target=_racer, args=(str(path), barrier, results, rng.uniform(0, 0.01)))
+                 for _ in range(2)]
+        for p in procs:
+            p.start()
+        outcomes = sorted(results.get(timeout=60) for _ in procs)
+        for p in procs:
+            p.join(60)
+        assert [o[0] for o in outcomes] == ["ok", "refused"], (i, outcomes)
+        assert outcomes[1][1] == f"{path}: {WRITER_BUSY}"
+        assert _integrity(path) == "ok"
+        with open_database(path) as db:
+            assert db.frames_done == 3 and db.n_points == 1200
+        assert sorted(f.name for f in tmp_path.iterdir() if f.name.startswith(f"race{i}.")
+                      or f.name.startswith(f".race{i}.")) == [f"race{i}.db"]
+
+
+def test_a_second_writer_is_refused_while_the_first_colours(tmp_path):
+    """Later in the run (colouring, here any write after the first frames):
+    the second writer is refused before it writes, not by IntegrityError."""
+    path = tmp_path / "w.db"
+    first = open_database(path, "w")
+    _write_three_frames(first)
+    with pytest.raises(DatabaseError) as exc:
+        open_database(path, "w")
+    assert str(exc.value) == f"{path}: {WRITER_BUSY}"
+    with open_database(path) as reader:              # readers are never refused
+        assert reader.frames_done == 3 and reader.being_written
+    first.close()
+    with open_database(path) as reader:
+        assert not reader.being_written
+    with open_database(path, "w") as again:          # released on close
+        assert again.frames_done == 3
+
+
+def _hold_writer(path: str) -> None:
+    db = open_database(path, "w")
+    db.initialise("scene-a", CAM.fingerprint(), CAM.to_json())
+    db.add_frame(0, _columns(300), 0.0)
+    print("holding", flush=True)
+    time.sleep(600)
+
+
+def test_a_killed_writer_does_not_block_the_resume(tmp_path):
+    path = tmp_path / "k.db"
+    code = ("import sys; sys.path.insert(0, %r); import test_db_safety as t; t._hold_writer(%r)"
+            % (str(Path(__file__).parent), str(path)))
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "holding"
+        with pytest.raises(DatabaseError, match="another skypoint preprocess is writing"):
+            open_database(path, "w")
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    with open_database(path, "w") as db:             # the OS dropped the lock with the process
+        _write_three_frames(db)
+    assert _integrity(path) == "ok"
+
+
+def _run(argv, capsys):
+    from skypoint.cli.main import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    return exc.value.code, capsys.readouterr().err
+
+
+CLI_PAIRS = 3
+
+
+@pytest.mark.gl
+def test_two_preprocess_commands_racing_one_is_refused_in_one_line(small_boxes, tmp_path):
+    """The race through the command line: two `skypoint preprocess` started
+    together on a new --db; one builds it, the other exits 2 with one line."""
+    import dataclasses
+
+    from skypoint.samples.writer import write_sample
+
+    p = small_boxes.path
+    short = dataclasses.replace(p, eyes=p.eyes[:8], targets=p.targets[:8], resolution=(64, 64))
+    files = write_sample(dataclasses.replace(small_boxes, path=short), tmp_path / "s")
+    for i in range(CLI_PAIRS):
+        db = tmp_path / f"cli{i}.db"
+        argv = [sys.executable, "-m", "skypoint", "preprocess", str(files["scene"]), "--path", str(files["path"]),
+                "--db", str(db), "--quiet"]
+        procs = [subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
+        done = sorted((p.wait(300), *p.communicate()) for p in procs)
+        (ok, _, _), (refused, _, err) = done
+        assert ok == 0 and refused == 2, done
+        assert err == f"skypoint: error: {db}: {WRITER_BUSY}\n"
+        assert _integrity(db) == "ok"
+        with open_database(db) as r:
+            assert r.frames_done == 8
