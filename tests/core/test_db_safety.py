@@ -5,6 +5,7 @@ by SQLite rather than refused as truncated, and read-only or locked files
 are named as such."""
 from __future__ import annotations
 
+import json
 import multiprocessing
 import os
 import random
@@ -176,3 +177,144 @@ def test_two_preprocess_commands_racing_one_is_refused_in_one_line(small_boxes, 
         assert _integrity(db) == "ok"
         with open_database(db) as r:
             assert r.frames_done == 8
+
+
+# --- interrupted checkpoints (docs/reliability.md#checkpoints) ---------------
+BIG_FRAMES, BIG_POINTS = 40, 25_000     # ~40 MB of pages in the -wal: a checkpoint long enough to kill inside
+
+
+def _checkpointer(path: str) -> None:
+    """A writer that puts every page in the -wal, then checkpoints it all."""
+    db = open_database(path, "w")
+    db._conn.execute("PRAGMA wal_autocheckpoint = 0")
+    cam = make_path([(0, 0, 2)] * BIG_FRAMES, [(0, 50, 2)] * BIG_FRAMES)
+    db.initialise("scene-big", cam.fingerprint(), cam.to_json())
+    for k in range(BIG_FRAMES):
+        db.add_frame(k, _columns(BIG_POINTS, k), 0.0)
+    print("checkpointing", flush=True)
+    db._conn.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+    print("checkpointed", flush=True)
+    time.sleep(600)
+
+
+def _header_short(path: Path) -> bool:
+    from skypoint.db.store import check_header
+
+    return check_header(path) is not None
+
+
+def _child(fn: str, path: Path) -> subprocess.Popen:
+    code = ("import sys; sys.path.insert(0, %r); import test_db_safety as t; t.%s(%r)"
+            % (str(Path(__file__).parent), fn, str(path)))
+    return subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+
+
+def test_a_writer_killed_inside_a_checkpoint_resumes_and_reads(tmp_path, capsys):
+    """SIGKILL a writer while `wal_checkpoint` copies pages into the file (page
+    1, with the new page count, goes first, so the file is shorter than its
+    header says while the -wal holds the rest): `info` and the resume work,
+    and the resumed file passes integrity_check."""
+    from skypoint.db.store import _has_wal
+
+    hit = None
+    for attempt in range(6):
+        path = tmp_path / f"ck{attempt}.db"
+        proc = _child("_checkpointer", path)
+        try:
+            assert proc.stdout.readline().strip() == "checkpointing"
+            deadline = time.monotonic() + 30
+            while time.monotonic() < deadline and not _header_short(path):
+                pass
+            proc.send_signal(signal.SIGKILL)
+        finally:
+            proc.kill()
+            proc.wait()
+        if _header_short(path) and _has_wal(path):
+            hit = path
+            break
+    assert hit is not None, "no kill landed inside the checkpoint"
+    print(f"killed inside the checkpoint at try {attempt + 1}")
+    from skypoint.cli.main import main
+
+    main(["info", str(hit), "--json"])
+    info = json.loads(capsys.readouterr().out)
+    assert info["frames_done"] == BIG_FRAMES and info["points"] == BIG_FRAMES * BIG_POINTS
+    with open_database(hit, "w") as db:       # the resume opens it for writing
+        assert db.frames_done == BIG_FRAMES
+    assert not _header_short(hit) and not _has_wal(hit) and _integrity(hit) == "ok"
+
+
+def _simulated_half_checkpoint(tmp_path: Path) -> Path:
+    """The same state built from files: the pages in the -wal, then the file
+    as a checkpoint leaves it part-way (the checkpointed file cut short)."""
+    path = tmp_path / "half.db"
+    db = open_database(path, "w")
+    db._conn.execute("PRAGMA wal_autocheckpoint = 0")
+    db.initialise("scene-a", CAM.fingerprint(), CAM.to_json())
+    for k in range(3):
+        db.add_frame(k, _columns(20_000, k), 0.0)
+    wal = Path(f"{path}-wal").read_bytes()
+    db._conn.execute("PRAGMA wal_checkpoint(PASSIVE)")
+    full = path.read_bytes()
+    db._lock_fd, fd = None, db._lock_fd
+    db._conn.close()          # no checkpoint-on-close: the -wal stays
+    os.close(fd)
+    Path(f"{path}-wal").write_bytes(wal)
+    Path(f"{path}-shm").unlink(missing_ok=True)
+    path.write_bytes(full[: len(full) // 2])
+    return path
+
+
+def test_a_half_checkpointed_file_is_recovered_not_refused(tmp_path, capsys):
+    path = _simulated_half_checkpoint(tmp_path)
+    assert _header_short(path)
+    from skypoint.cli.main import main
+
+    main(["info", str(path)])
+    out = capsys.readouterr()
+    assert "3 of 3 acquired" in out.out and out.err == ""
+    with open_database(path, "w") as db:
+        assert db.n_points == 60_000
+    assert not _header_short(path) and _integrity(path) == "ok"
+
+
+def test_a_truncated_file_without_its_wal_is_still_refused(tmp_path, capsys):
+    path = _simulated_half_checkpoint(tmp_path)
+    Path(f"{path}-wal").unlink()
+    for argv in (["info", str(path)], ["points", str(path), "--out", str(tmp_path / "o.npz")]):
+        code, err = _run(argv, capsys)
+        assert code == 2 and err.count("\n") == 1 and err.startswith(f"skypoint: error: {path}: the database is "
+                                                                      "truncated (")
+
+
+def _cycling_writer(path: str) -> None:
+    """A writer that checkpoints again and again (a big -wal each time)."""
+    db = open_database(path, "w")
+    db._conn.execute("PRAGMA wal_autocheckpoint = 0")
+    cam = make_path([(0, 0, 2)] * 400, [(0, 50, 2)] * 400)
+    db.initialise("scene-c", cam.fingerprint(), cam.to_json())
+    print("writing", flush=True)
+    for k in range(400):
+        db.add_frame(k, _columns(20_000, k % 7), 0.0)
+        if k % 4 == 3:
+            db._conn.execute("PRAGMA wal_checkpoint(PASSIVE)")
+    db.close()
+
+
+def test_readers_opening_during_checkpoints_are_never_refused(tmp_path):
+    path = tmp_path / "cyc.db"
+    proc = _child("_cycling_writer", path)
+    opened = short_seen = 0
+    try:
+        assert proc.stdout.readline().strip() == "writing"
+        deadline = time.monotonic() + 40
+        while proc.poll() is None and time.monotonic() < deadline:
+            short_seen += _header_short(path)
+            with open_database(path) as db:    # raises if refused
+                assert db.frames_done >= 0
+            opened += 1
+    finally:
+        proc.kill()
+        proc.wait()
+    assert opened > 50, opened
+    print(f"{opened} readers opened, {short_seen} saw the file shorter than its header")
