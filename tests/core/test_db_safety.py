@@ -233,15 +233,16 @@ def test_a_writer_killed_inside_a_checkpoint_resumes_and_reads(tmp_path, capsys)
             hit = path
             break
     assert hit is not None, "no kill landed inside the checkpoint"
-    print(f"killed inside the checkpoint at try {attempt + 1}")
     from skypoint.cli.main import main
 
+    capsys.readouterr()
     main(["info", str(hit), "--json"])
     info = json.loads(capsys.readouterr().out)
     assert info["frames_done"] == BIG_FRAMES and info["points"] == BIG_FRAMES * BIG_POINTS
     with open_database(hit, "w") as db:       # the resume opens it for writing
         assert db.frames_done == BIG_FRAMES
     assert not _header_short(hit) and not _has_wal(hit) and _integrity(hit) == "ok"
+    print(f"killed inside the checkpoint at try {attempt + 1}")
 
 
 def _simulated_half_checkpoint(tmp_path: Path) -> Path:
