@@ -14,6 +14,12 @@ def command(db_file: str, out: str, colouring: str | None) -> None:
     from skypoint.db import open_database
     from skypoint.db.export_points import export_points
 
+    import warnings
+
     with open_database(db_file, "r") as db:
         n = export_points(db, out, colouring)
+        done, frames, running = db.frames_done, db.n_frames, db.being_written
+    if running or done < frames:
+        why = "a preprocess is still writing it" if running else "its preprocess did not finish; rerun it to finish"
+        warnings.warn(f"{db_file}: {done} of {frames} frames committed ({why}); {out} holds those frames' points only")
     click.echo(f"wrote {out}: {n} points")

@@ -7,8 +7,6 @@ renamed, so a failed run leaves nothing half-written.
 """
 from __future__ import annotations
 
-import os
-import tempfile
 import zipfile
 from pathlib import Path
 
@@ -50,13 +48,9 @@ def write_result(path: str | Path, result: Illuminance) -> None:
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise OutputError("the output folder does not exist", path)
-    fd, tmp = tempfile.mkstemp(prefix=".skypoint-", suffix=".npz", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as fh:
+    from skypoint.atomic import PartialFile, verify_npz
+
+    with PartialFile(path, verify_npz(["sky_lux", "sun_lux", "elements_used", "sky_rgb"])) as tmp:
+        with open(tmp, "wb") as fh:
             np.savez(fh, sky_lux=result.sky_lux, sun_lux=result.sun_lux,
                      elements_used=result.elements_used.astype(np.int32), sky_rgb=result.sky_rgb)
-        os.replace(tmp, path)
-    except OSError as exc:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise OutputError(f"cannot write: {exc.strerror or exc}", path) from None

@@ -47,11 +47,21 @@ def open_source(db_path: str | Path, colouring: str | None = None) -> PlaybackSo
 
     with open_database(db_path, mode="r") as db:
         info = db.info()
+        running = db.being_written
         if db.n_points == 0:
+            if running:
+                raise DatabaseError("the database has no points yet: a preprocess is writing it; try again when "
+                                    "it has committed frames", db_path)
             raise DatabaseError("the database has no points yet (run skypoint preprocess)", db_path)
         path = db.camera_path()
-        sky = db.sky(colouring)
-        cloud = cloud_from_database(db, colouring)
+        try:
+            sky = db.sky(colouring)
+            cloud = cloud_from_database(db, colouring)
+        except DatabaseError as exc:
+            if running and colouring is None and not any(c["completed"] for c in info["colourings"]):
+                raise DatabaseError("the database has no colours yet: a preprocess is writing it; try again when "
+                                    "its colouring is complete", db_path) from None
+            raise exc
         done = int(info.get("frames_done", path.n_frames))
     if done < path.n_frames:
         warnings.warn(f"{db_path}: still being written ({done} of {path.n_frames} frames committed); "
@@ -124,7 +134,7 @@ def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", fra
             view = View.from_path(path, k)
             if fmt == "exr":
                 frame = renderer.render(view, k_exp)
-                write_exr(writer.name(k), frame.linear, frame.lux)
+                write_exr(writer.name(k), frame.linear, frame.lux, clean=False)
                 continue
             # the renderer's sRGB target is tonemap.to_8bit done on the GPU (clamp
             # of k*L, IEC sRGB, round to nearest): one 3-byte readback per frame
@@ -132,7 +142,7 @@ def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", fra
             if fmt == "mp4":
                 writer.write(image)
             else:
-                write_png(writer.name(k), image)
+                write_png(writer.name(k), image, clean=False)
         if fmt == "mp4":
             writer.close()
     except BaseException:

@@ -2,26 +2,28 @@
 linear HDR EXR sequences (OpenEXR: R, G, B in cd/m^2 plus a lux channel).
 
 Nothing half-written remains: an MP4 is encoded into a temporary file beside
-the target and renamed when complete; every PNG/EXR frame is written to a
-temporary name and renamed, so a folder only ever holds whole frames.
-Writers are chosen by name (FORMATS); an unknown one is an InputError.
+the target, read back and renamed when complete; every PNG/EXR frame is
+written to a temporary name, read back and renamed, so a folder only ever
+holds whole frames (skypoint.atomic: umask modes, full disks, stale
+temporaries of killed runs). Writers are chosen by name (FORMATS); an
+unknown one is an InputError.
 """
 from __future__ import annotations
 
 import os
-import tempfile
 import warnings
 from pathlib import Path
 
 import numpy as np
 
+from skypoint.atomic import PARTIAL, Incomplete, PartialFile, output_error, remove_stale
 from skypoint.errors import InputError, OutputError
 
 FORMATS = ("mp4", "png", "exr")
 
 
 def _fail(exc: OSError, path: Path) -> OutputError:
-    return OutputError(f"cannot write: {exc.strerror or exc}", path)
+    return output_error(exc, path)
 
 
 def even_pad(image: np.ndarray) -> np.ndarray:
@@ -44,38 +46,53 @@ class MP4Writer:
         if w % 2 or h % 2:
             warnings.warn(f"{self.path}: {w}x{h} is odd; H.264 yuv420p needs even sizes, "
                           f"padding to {w + w % 2}x{h + h % 2}")
+        self.frames = 0
+        self._partial = PartialFile(self.path, self._verify)
+        self._tmp = self._partial.tmp
         try:
-            fd, tmp = tempfile.mkstemp(suffix=".mp4", prefix=f".{self.path.stem}-", dir=self.path.parent or ".")
-            os.close(fd)
+            self._container = av.open(str(self._tmp), mode="w", format="mp4")
         except OSError as exc:
+            self._partial.discard()
             raise _fail(exc, self.path) from None
-        self._tmp = Path(tmp)
-        self._container = av.open(str(self._tmp), mode="w", format="mp4")
         rate = Fraction(fps).limit_denominator(1001)
         self._stream = self._container.add_stream("libx264", rate=rate)
         self._stream.width, self._stream.height = w + w % 2, h + h % 2
         self._stream.pix_fmt = "yuv420p"
         self._stream.options = {"crf": str(crf), "preset": "veryfast"}
-        self.frames = 0
 
     def write(self, srgb: np.ndarray) -> None:
         import av
 
         frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(even_pad(srgb)), format="rgb24")
-        for packet in self._stream.encode(frame):
-            self._container.mux(packet)
+        try:
+            for packet in self._stream.encode(frame):
+                self._container.mux(packet)
+        except OSError as exc:     # a full disk: av.error.OSError
+            self.abort()
+            raise _fail(exc, self.path) from None
         self.frames += 1
 
     def close(self) -> None:
-        """Flush, close and rename into place."""
-        for packet in self._stream.encode():
-            self._container.mux(packet)
-        self._container.close()
+        """Flush, close, read back and rename into place."""
         try:
-            os.replace(self._tmp, self.path)
+            for packet in self._stream.encode():
+                self._container.mux(packet)
+            self._container.close()
         except OSError as exc:
             self.abort()
             raise _fail(exc, self.path) from None
+        self._partial.commit()
+
+    def _verify(self, tmp: Path) -> None:
+        import av
+
+        try:
+            with av.open(str(tmp)) as c:
+                frames = c.streams.video[0].frames
+        except (OSError, IndexError, av.error.FFmpegError) as exc:
+            raise Incomplete(f"does not decode: {exc}") from None
+        if frames and frames != self.frames:
+            raise Incomplete(f"{frames} of {self.frames} frames")
 
     def abort(self) -> None:
         """Drop the partial file."""
@@ -83,27 +100,43 @@ class MP4Writer:
             self._container.close()
         except Exception:  # already closed or broken: the file goes anyway
             pass
-        self._tmp.unlink(missing_ok=True)
+        self._partial.discard()
 
 
-def _atomic_write(path: Path, write) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
+def _atomic_write(path: Path, write, verify=None, clean: bool = True) -> None:
+    with PartialFile(path, verify, clean) as tmp:
         write(tmp)
-        os.replace(tmp, path)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise _fail(exc, path) from None
 
 
-def write_png(path: str | Path, srgb: np.ndarray) -> None:
-    """One (h, w, 3) uint8 sRGB PNG, written whole or not at all."""
+def _verify_png(tmp: Path) -> None:
     from PIL import Image
 
-    _atomic_write(Path(path), lambda tmp: Image.fromarray(srgb).save(tmp, format="PNG"))
+    try:
+        with Image.open(tmp) as im:
+            im.verify()
+    except Exception as exc:  # PIL raises many kinds for a cut file
+        raise Incomplete(f"does not decode: {exc}") from None
 
 
-def write_exr(path: str | Path, linear: np.ndarray, lux: np.ndarray | None = None) -> None:
+def _verify_exr(tmp: Path) -> None:
+    import OpenEXR
+
+    try:
+        with OpenEXR.File(str(tmp), separate_channels=True) as f:
+            f.channels()
+    except Exception as exc:  # OpenEXR raises RuntimeError/ValueError for a cut file
+        raise Incomplete(f"does not decode: {exc}") from None
+
+
+def write_png(path: str | Path, srgb: np.ndarray, clean: bool = True) -> None:
+    """One (h, w, 3) uint8 sRGB PNG, written whole or not at all (clean:
+    first remove stale temporaries of this name; SequenceWriter did)."""
+    from PIL import Image
+
+    _atomic_write(Path(path), lambda tmp: Image.fromarray(srgb).save(tmp, format="PNG"), _verify_png, clean)
+
+
+def write_exr(path: str | Path, linear: np.ndarray, lux: np.ndarray | None = None, clean: bool = True) -> None:
     """One linear HDR EXR: R, G, B float32 cd/m^2 (h, w) and, if given, a
     `lux` channel (h, w) float32 illuminance (0 where the sky shows)."""
     import OpenEXR
@@ -117,7 +150,7 @@ def write_exr(path: str | Path, linear: np.ndarray, lux: np.ndarray | None = Non
         with OpenEXR.File(header, channels) as f:
             f.write(str(tmp))
 
-    _atomic_write(Path(path), write)
+    _atomic_write(Path(path), write, _verify_exr, clean)
 
 
 def read_exr(path: str | Path) -> dict[str, np.ndarray]:
@@ -139,6 +172,7 @@ class SequenceWriter:
             raise _fail(exc, self.folder) from None
         if not os.access(self.folder, os.W_OK):
             raise OutputError("cannot write: folder is not writable", self.folder)
+        remove_stale(self.folder, f".frame_*{PARTIAL}.{fmt}")     # of killed runs
         self.frames = 0
 
     def name(self, k: int) -> Path:

@@ -319,3 +319,75 @@ def test_readers_opening_during_checkpoints_are_never_refused(tmp_path):
         proc.wait()
     assert opened > 50, opened
     print(f"{opened} readers opened, {short_seen} saw the file shorter than its header")
+
+
+# --- read-only and locked files: named as such -------------------------------
+def _skypoint(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "skypoint", *args], capture_output=True, text=True)
+
+
+def test_a_read_only_database_is_named_read_only(tmp_path, capsys):
+    mnt = tmp_path / "ro"
+    mnt.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4m", "tmpfs", str(mnt)]).returncode != 0:
+        pytest.skip("cannot mount a tmpfs")
+    try:
+        path = mnt / "r.db"
+        with open_database(path, "w") as db:
+            _write_three_frames(db)
+        subprocess.run(["mount", "-o", "remount,ro", str(mnt)], check=True)
+        with open_database(path) as r:                # reading works
+            assert r.frames_done == 3
+        with pytest.raises(DatabaseError) as exc:
+            open_database(path, "w")
+        assert str(exc.value).startswith(f"{path}: the database is read-only (")
+    finally:
+        subprocess.run(["umount", "-l", str(mnt)], check=False)
+
+
+def _hold_exclusive(path: str) -> None:
+    """Another program (not skypoint) holding SQLite's exclusive lock."""
+    c = sqlite3.connect(path, isolation_level=None)
+    c.execute("BEGIN EXCLUSIVE")
+    print("locked", flush=True)
+    time.sleep(float(os.environ.get("HOLD_S", "600")))
+    c.execute("COMMIT")
+    c.close()
+
+
+def test_a_lock_another_program_holds_is_announced_then_waited_for(tmp_path):
+    path = tmp_path / "l.db"
+    with open_database(path, "w") as db:
+        _write_three_frames(db)
+    os.environ["HOLD_S"] = "5"
+    try:
+        proc = _child("_hold_exclusive", path)
+    finally:
+        del os.environ["HOLD_S"]
+    try:
+        assert proc.stdout.readline().strip() == "locked"
+        r = _skypoint("info", str(path))
+    finally:
+        proc.wait(30)
+    assert r.returncode == 0, r.stderr
+    assert r.stderr == f"skypoint: warning: {path}: locked by another program; waiting up to 30 s for it\n"
+
+
+def test_a_lock_held_past_the_wait_is_one_line(tmp_path, capsys, monkeypatch):
+    from skypoint.db import store
+
+    path = tmp_path / "l.db"
+    with open_database(path, "w") as db:
+        _write_three_frames(db)
+    monkeypatch.setattr(store, "LOCK_NOTICE_S", 0.2)
+    monkeypatch.setattr(store, "LOCK_WAIT_S", 0.5)
+    proc = _child("_hold_exclusive", path)
+    try:
+        assert proc.stdout.readline().strip() == "locked"
+        with pytest.warns(UserWarning, match="locked by another program; waiting up to 0.5 s"):
+            code, err = _run(["info", str(path)], capsys)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert code == 2 and err.count("\n") == 1
+    assert err.startswith(f"skypoint: error: {path}: the database is locked by another program (")
