@@ -11,6 +11,7 @@ nav:
   - Visibility: visibility.md
   - LOD: lod.md
   - Point database: database.md
+  - Reliability: reliability.md
   - Point playback: playback.md
   - Validation: validation.md
   - Benchmarks: benchmarks.md

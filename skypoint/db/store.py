@@ -269,7 +269,8 @@ class PointDatabase:
         except sqlite3.Error as exc:
             if _is_locked(exc):
                 raise _Locked(str(exc)) from None
-            if _is_readonly(exc) or (self.mode == "w" and not os.access(self.path, os.W_OK)):
+            if _is_readonly(exc) or (self.mode == "w" and not (os.access(self.path, os.W_OK)
+                                                                and os.access(self.path.parent, os.W_OK))):
                 raise DatabaseError(f"the database is read-only ({exc}); preprocess needs to write it and to create "
                                     f"{self.path.name}-wal beside it", self.path) from None
             raise DatabaseError(f"not a readable skypoint database ({exc})", self.path) from None
