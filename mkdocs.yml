@@ -31,3 +31,4 @@ markdown_extensions:
   - toc:
       permalink: false
   - tables
+  - attr_list      # explicit heading ids: the anchors the code's comments link

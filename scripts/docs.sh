@@ -39,7 +39,11 @@ def slug(heading: str) -> str:
 
 def anchors(md: Path) -> set[str]:
     body = re.sub(r"```.*?```", "", md.read_text(encoding="utf-8"), flags=re.S)
-    return {slug(m.group(1)) for m in re.finditer(r"^#{1,6}\s+(.*?)\s*#*\s*$", body, re.M)}
+    found = set()
+    for m in re.finditer(r"^#{1,6}\s+(.*?)\s*#*\s*$", body, re.M):
+        explicit = re.search(r"\{#([\w-]+)\}\s*$", m.group(1))      # attr_list's {#id}
+        found.add(explicit.group(1) if explicit else slug(m.group(1)))
+    return found
 
 
 readme = ROOT / "README.md"
@@ -56,6 +60,19 @@ for target in targets:
         problems.append(f"README.md: link to {target}: no such file")
     elif anchor and path.suffix == ".md" and anchor not in anchors(path):
         problems.append(f"README.md: link to {target}: no heading #{anchor} in {file_part or 'README.md'}")
+
+# the docs pages and anchors that code, shaders, bench and scripts point to ("see docs/lod.md#pooled")
+code_refs = 0
+for src in sorted(p for d in ("skypoint", "cli", "shaders", "bench", "scripts") for p in (ROOT / d).rglob("*")
+                  if p.suffix in (".py", ".glsl", ".sh")):
+    for line_no, line in enumerate(src.read_text(encoding="utf-8").splitlines(), start=1):
+        for page, anchor in re.findall(r"docs/([\w-]+\.md)(?:#([\w-]+))?", line):
+            code_refs += 1
+            md = ROOT / "docs" / page
+            if not md.exists():
+                problems.append(f"{src.relative_to(ROOT)}:{line_no}: docs/{page}: no such page")
+            elif anchor and anchor not in anchors(md):
+                problems.append(f"{src.relative_to(ROOT)}:{line_no}: docs/{page}#{anchor}: no such heading")
 
 for md in [readme, *sorted((ROOT / "docs").glob("*.md"))]:
     names = []
@@ -78,6 +95,7 @@ for p in problems:
     print(p, file=sys.stderr)
 if problems:
     sys.exit(f"docs check: {len(problems)} problem(s)")
-print(f"docs check: README.md links ok ({len(targets)}), generated blocks ok")
+print(f"docs check: README.md links ok ({len(targets)}), code references to docs ok ({code_refs}), "
+      "generated blocks ok")
 PYEOF
 echo "docs site built in $SITE"

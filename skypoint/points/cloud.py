@@ -3,7 +3,7 @@ CHUNK_POINTS along a Morton curve, with bounds for CPU frustum culling and
 point LOD. Inside a chunk the points run coarse to fine (lod_order), so any
 prefix is an even subset that a far chunk can draw (points.view.lod_chunks).
 The renderer takes a PointCloud, not the database, so it can be tested on
-synthetic points and fed from any source. See docs/lod.md#point-lod.
+synthetic points and fed from any source. See docs/playback.md#lod.
 """
 from __future__ import annotations
 
@@ -73,7 +73,7 @@ class PointCloud:
         Per axis min(footprints, max(surfels, the box's face)), the area
         min(footprints, max(surfels, the axes' sum)): an upper bound from the
         two estimates of chunk_area_sums. Without normals: the footprints.
-        Why both: docs/lod.md#chunk-area."""
+        Why both: docs/playback.md#lod."""
         sums = self.chunk_area_sums()
         foot_area, foot_axis = sums["footprints"]
         if "surfels" not in sums:

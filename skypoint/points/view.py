@@ -27,7 +27,7 @@ def lod_chunks(bounds: np.ndarray, counts: np.ndarray, area: np.ndarray, axis_ar
     P bounds the projection from above (the box's nearest depth, its largest
     angle off the view axis), so the density drawn on screen is at least
     points_per_pixel; a box reaching the near plane draws everything.
-    The bound: docs/lod.md#point-lod."""
+    The bound: docs/playback.md#lod."""
     vis, depth = cull_boxes(bounds, view.view_projection())
     n = np.asarray(counts, np.int64)[vis]
     if points_per_pixel is None or not len(vis):
