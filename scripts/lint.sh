@@ -5,7 +5,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ ! -x .venv/bin/ruff ] || [ ! -x .venv/bin/lint-imports ]; then
-    .venv/bin/pip install -q ruff import-linter
+    # the version specs have one home: pyproject's optional-dependencies "lint"
+    spec=$(.venv/bin/python -c "import tomllib; print(*tomllib.load(open('pyproject.toml', 'rb'))['project']['optional-dependencies']['lint'])")
+    .venv/bin/pip install -q $spec
 fi
 .venv/bin/ruff check skypoint cli bench tests samples scripts
 .venv/bin/lint-imports
