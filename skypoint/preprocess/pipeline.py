@@ -101,13 +101,20 @@ def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None,
                residual: str = "auto", illuminate: Illuminate | None = None, progress: Progress | None = None,
                max_splat_px: int | None = None) -> PreprocessReport:
     """Build or resume the point database `db_path` for `scene` seen along
-    `path`, and colour it under `sky` (a Sky, with its file text `sky_toml`)
-    if given. max_splat_px: the largest reach (px) of a point's surfel in
+    `path`, and colour it under `sky` if given: a sky file's path, or a Sky
+    with its file's text `sky_toml` (the database keeps it for playback). max_splat_px: the largest reach (px) of a point's surfel in
     acquisition and playback (a new database; defaults.ACQUIRE.cover_max_splat_px when None):
     smaller acquires more points and overhangs silhouettes less.
     DatabaseError, before anything is written, for a database of another
     scene or path or of another max_splat_px."""
     check_splat_px(max_splat_px)
+    if isinstance(sky, (str, Path)):
+        from skypoint.sky import load_sky
+
+        sky, sky_toml = load_sky(sky), Path(sky).read_text(encoding="utf-8")
+    elif sky is not None and sky_toml is None:
+        raise InputError("preprocess: give the sky as its file's path, or sky_toml= with the Sky "
+                         "(the database keeps the sky file for playback and export)")
     if not Path(db_path).exists():  # a frame past the GL limits fails before the database is made
         from skypoint.gl.context import check_frame_size, shared_context
 
@@ -136,7 +143,7 @@ def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None,
         if sky is not None:
             t0 = time.perf_counter()
             report.colour = colour_database(
-                db, scene, sky, sky_toml if sky_toml is not None else "", lod=lod, mu=mu, elements=elements,
+                db, scene, sky, sky_toml, lod=lod, mu=mu, elements=elements,
                 backend=backend, residual=residual, illuminate=illuminate,
                 progress=None if progress is None else (lambda d, t: progress("colour", d, t)))
             seconds["colour"] = time.perf_counter() - t0

@@ -368,3 +368,25 @@ def test_sampled_residual_is_its_own_colouring(small_boxes, tmp_path, capsys):
     assert "already coloured" in capsys.readouterr().out
     main(base + ["--lod-residual", "pooled"])
     assert "already coloured" in capsys.readouterr().out
+
+
+def test_python_api_takes_the_sky_file(small_boxes, tmp_path):
+    """preprocess(sky=PATH) colours with that file and keeps its text for
+    playback; a Sky without its file's text is refused before anything is
+    written (the database would hold no sky for export)."""
+    from skypoint.camera import load_path
+    from skypoint.errors import InputError
+    from skypoint.scene import load_scene
+    from skypoint.sky import load_sky
+
+    d = _sample_dir(small_boxes, tmp_path / "s", (48, 48))
+    sky = d / "sky.toml"
+    sky.write_text(sky.read_text().replace("elements = 471", "elements = 24"))
+    scene, path = load_scene(d / "scene.obj"), load_path(d / "path.json")
+    with pytest.raises(InputError, match="sky_toml="):
+        preprocess(scene, path, tmp_path / "refused.db", sky=load_sky(sky))
+    assert not (tmp_path / "refused.db").exists()
+    report = preprocess(scene, path, tmp_path / "api.db", sky=sky, backend="raycast")
+    assert report.points > 0
+    with open_database(tmp_path / "api.db") as db:
+        assert db.sky() is not None and db.sky().type == load_sky(sky).type   # the kept text reads back
