@@ -156,3 +156,16 @@ EXPORT_LATER_FRAME_REGRESSION_8BIT: float = 7.5
 #: infinite canyon and the finite one is long enough for < 0.1 % error, so
 #: 1 % is the sampling budget.
 ILLUMINANCE_ANALYTIC_REL_TOL: float = 0.01
+
+# --- the sun's place from a CRS --------------------------------------------------
+
+#: A datum's latitude/longitude against WGS 84's (Amersfoort's ~100 m, ETRS89's < 1 m): 0.002 deg is ~200 m,
+#: and a sun computed 200 m away moves by ~0.002 deg too.
+DATUM_DEG = 2e-3
+#: PROJ's meridian convergence against a 1e-5 deg (~1 m) forward-projected step due north: the step's own
+#: curvature error is ~1e-7 deg and float64 on 1e6 m coordinates ~1e-9 m, so 1e-6 deg is slack.
+FINITE_DIFFERENCE_DEG = 1e-6
+#: PROJ's convergence against the closed-form series (transverse Mercator to third order in the
+#: longitude difference; the spherical oblique stereographic for RD New): the neglected terms within ~3 deg
+#: of the centre are < 1e-3 deg; 0.01 deg is the bound the issue asks (a sun 0.01 deg off moves no shadow).
+CONVERGENCE_FORMULA_DEG = 1e-2

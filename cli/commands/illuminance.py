@@ -29,7 +29,11 @@ def command(scene_files: tuple[str, ...], sky_file: str, points_file: str, out_f
 
     points, normals, lod = read_points(points_file)
     scene = load_scene(list(scene_files))
-    sky = load_sky(sky_file)
+    from skypoint.sky.place import scene_place
+
+    sky = load_sky(sky_file, place=scene_place(scene))   # the scene's origin and CRS: the sun's place
+    if sky.place is not None:
+        click.echo(sky.place.describe())
     split = split_sky(sky, elements=elements)
     result = compute_illuminance(scene, split, sky.sun, points, normals, None if no_lod else lod,
                                  backend=backend, mu=mu, source=points_file, samples=samples,

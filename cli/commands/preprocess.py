@@ -44,9 +44,14 @@ def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_fil
     sky = sky_text = None
     if sky_file is not None:
         from skypoint.sky import load_sky
+        from skypoint.sky.place import resolved_toml, scene_place
 
-        sky = load_sky(sky_file)
+        sky = load_sky(sky_file, place=scene_place(scene_data))
         sky_text = Path(sky_file).read_text(encoding="utf-8")
+        if sky.place is not None:
+            click.echo(sky.place.describe())
+            if sky.place.crs is not None:   # the database's copy must read back to this sun without the scene
+                sky_text = resolved_toml(sky_text, sky.place)
     bars: dict = {}
 
     def progress(stage: str, done: int, total: int) -> None:

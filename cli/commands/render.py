@@ -54,8 +54,12 @@ def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity,
     check_pool(lod_pool)
     cam = load_path(path_file)
     check_frame(cam, frame)
-    sky = load_sky(sky_file)
+    from skypoint.sky.place import scene_place
+
     mesh = load_scene(list(scene))
+    sky = load_sky(sky_file, place=scene_place(mesh))   # the scene's origin and CRS: the sun's place
+    if sky.place is not None:
+        click.echo(sky.place.describe(), err=True)
     img = render_frame(mesh, sky, cam, frame, lod=not no_lod, elements=elements, mu=mu, backend=backend,
                        n_regions=regions, granularity=lod_granularity, samples=samples, pool=lod_pool)
     write_still(img, sky, out_path, exposure, falsecolour, scale, log_decades, contour)

@@ -10,6 +10,7 @@ import numpy as np
 
 from skypoint import defaults
 from skypoint.sky import cie
+from skypoint.sky.place import SunPlace
 from skypoint.sky.quadrature import hemisphere_integrals
 from skypoint.sky.types import Sun, direction_from_angles
 
@@ -27,6 +28,9 @@ class Sky:
     sky_colour: (3,) linear Rec.709 RGB with luminance 1.
     default_elements / default_epsilon: the file's [sampling], if any.
     source: the file it came from, if any.
+    place: the SunPlace a sun given by time was computed for (latitude,
+        longitude, grid convergence; skypoint.sky.place), else None. Not in the fingerprint
+        (the sun's direction is).
     """
 
     type: int | str
@@ -37,6 +41,7 @@ class Sky:
     default_elements: int | None = None
     default_epsilon: float | None = None
     source: str | None = None
+    place: SunPlace | None = None
 
     @property
     def _params(self) -> cie.CIEParameters:
@@ -99,7 +104,8 @@ def relative_horizontal_integral(sky_type: int | str, sun_direction: np.ndarray 
 def make_sky(sky_type: int | str, *, zenith_luminance: float | None = None,
              horizontal_illuminance: float | None = None, sun: Sun | None = None,
              colour: np.ndarray | None = None, default_elements: int | None = None,
-             default_epsilon: float | None = None, source: str | None = None) -> Sky:
+             default_epsilon: float | None = None, source: str | None = None,
+             place: SunPlace | None = None) -> Sky:
     """A Sky scaled by exactly one of zenith_luminance (cd/m^2) or
     horizontal_illuminance (lux). ValueError on inconsistent arguments
     (the file reader turns its own checks into InputError first)."""
@@ -118,4 +124,4 @@ def make_sky(sky_type: int | str, *, zenith_luminance: float | None = None,
     rgb = default_sky_colour(sky_type) if colour is None else normalise(colour)
     return Sky(type=sky_type, zenith_luminance=lz, horizontal_illuminance=dv, sun=sun,
                sky_colour=rgb, default_elements=default_elements,
-               default_epsilon=default_epsilon, source=source)
+               default_epsilon=default_epsilon, source=source, place=place)

@@ -3,7 +3,8 @@ InputError naming the file and, where it can be found, the line.
 
 [sky]      type (1-15 or "uniform"), zenith_luminance (cd/m^2) | horizontal_illuminance (lux), colour
 [sun]      altitude, azimuth (deg) | latitude, longitude, time (ISO 8601 with offset)
-           [, elevation (m), pressure (mbar), temperature (deg C), delta_t (s)],
+           [, elevation (m), pressure (mbar), temperature (deg C), delta_t (s), grid_convergence (deg)],
+           or time alone: the place is the scene origin's (its CRS; skypoint.sky.place),
            direct_normal_illuminance (lux, 0 for none), colour
 [sampling] elements | epsilon
 """
@@ -22,6 +23,7 @@ from skypoint.constants import REC709_LUMA
 from skypoint.errors import InputError
 from skypoint.sky.cie import parameters
 from skypoint.sky.model import Sky, make_sky, make_sun
+from skypoint.sky.place import PlaceMismatch, ScenePlace, SunPlace, resolve_sun_place
 from skypoint.sky.sun_position import solar_position
 
 #: Brightest zenith luminance (cd/m^2) or illuminance (lux) a sky file may give: ~7x the
@@ -31,7 +33,7 @@ MAX_LUMINOUS = 1e6
 TABLES = {
     "sky": ("type", "zenith_luminance", "horizontal_illuminance", "colour"),
     "sun": ("altitude", "azimuth", "latitude", "longitude", "time", "elevation", "pressure",
-            "temperature", "delta_t", "direct_normal_illuminance", "colour"),
+            "temperature", "delta_t", "grid_convergence", "direct_normal_illuminance", "colour"),
     "sampling": ("elements", "epsilon"),
 }
 
@@ -64,8 +66,10 @@ class _Where:
         return InputError(message, self.path, line)
 
 
-def load_sky(path: str | Path) -> Sky:
-    """Read and validate a sky file."""
+def load_sky(path: str | Path, place: ScenePlace | None = None) -> Sky:
+    """Read and validate a sky file. place: where it meets a scene (the scene's
+    origin and CRS), for a [sun] given by time without latitude/longitude and
+    for the grid convergence; None: no scene."""
     p = Path(path)
     if not p.is_file():
         raise InputError("sky file not found", p)
@@ -82,18 +86,18 @@ def load_sky(path: str | Path) -> Sky:
             raise InputError(f"malformed TOML: {msg[:m.start()].strip()} (column {m.group(2)})",
                              p, int(m.group(1))) from None
         raise InputError(f"malformed TOML: {msg}", p) from None
-    return _build(data, _Where(text, str(p)))
+    return _build(data, _Where(text, str(p)), place)
 
 
-def sky_from_dict(data: dict, path: str | Path | None = None) -> Sky:
-    """Validate a parsed sky file (the TOML as a dict) and build the Sky."""
+def sky_from_dict(data: dict, path: str | Path | None = None, place: ScenePlace | None = None) -> Sky:
+    """Validate a parsed sky file (the TOML as a dict) and build the Sky (place: as load_sky)."""
     where = _Where(None, None if path is None else str(path))
     if path is not None and Path(path).is_file():
         try:
             where = _Where(Path(path).read_text(encoding="utf-8"), str(path))
         except (OSError, UnicodeDecodeError):
             pass
-    return _build(data, where)
+    return _build(data, where, place)
 
 
 def _number(w: _Where, table: str, data: dict, key: str, *, low: float | None = None,
@@ -158,17 +162,18 @@ def _time(w: _Where, sun: dict) -> dt.datetime:
     return value
 
 
-def _sun(w: _Where, sun: dict):
+def _sun(w: _Where, sun: dict, place: ScenePlace | None):
     by_angles = "altitude" in sun or "azimuth" in sun
-    by_place = any(k in sun for k in ("latitude", "longitude", "time"))
+    by_place = any(k in sun for k in ("latitude", "longitude", "time", "grid_convergence"))
     if by_angles == by_place:
         raise w.error("[sun] needs either altitude and azimuth, or latitude, longitude and time "
                       "(not both)", "sun")
-    need = ("altitude", "azimuth") if by_angles else ("latitude", "longitude", "time")
+    need = ("altitude", "azimuth") if by_angles else ("time",)
     for key in need + ("direct_normal_illuminance",):
         if key not in sun:
             extra = " (lux, 0 for none)" if key == "direct_normal_illuminance" else ""
             raise w.error(f"[sun] needs {key}{extra}", "sun")
+    sun_place = None
     if by_angles:
         site_keys = [k for k in ("elevation", "pressure", "temperature", "delta_t") if k in sun]
         if site_keys:
@@ -177,18 +182,45 @@ def _sun(w: _Where, sun: dict):
         altitude = _number(w, "sun", sun, "altitude", low=-90, high=90, unit=" (degrees)")
         azimuth = _number(w, "sun", sun, "azimuth", unit=" (degrees)")
     else:
-        lat = _number(w, "sun", sun, "latitude", low=-90, high=90, unit=" (degrees)")
-        lon = _number(w, "sun", sun, "longitude", low=-180, high=180, unit=" (degrees east)")
+        for key, other in (("latitude", "longitude"), ("longitude", "latitude")):
+            if key in sun and other not in sun:
+                raise w.error(f"[sun] gives {key} without {other}: give both, or neither to take the place "
+                              "from the scene's CRS", "sun", key)
+        lat = lon = None
+        if "latitude" in sun:
+            lat = _number(w, "sun", sun, "latitude", low=-90, high=90, unit=" (degrees)")
+            lon = _number(w, "sun", sun, "longitude", low=-180, high=180, unit=" (degrees east)")
         when = _time(w, sun)
         site = {"elevation": 0.0, "pressure": constants.STANDARD_PRESSURE_MBAR,
                 "temperature": constants.STANDARD_TEMPERATURE_C, "delta_t": constants.DELTA_T_S}
         for key in site:
             if key in sun:
                 site[key] = _number(w, "sun", sun, key, positive=(key == "pressure"))
-        pos = solar_position(when, lat, lon, **site)
-        altitude, azimuth = pos.altitude, pos.azimuth
+        sun_place = _sun_place(w, sun, lat, lon, place)
+        pos = solar_position(when, sun_place.latitude, sun_place.longitude, **site)
+        # true azimuth -> the scene's grid azimuth (+y); convention in skypoint/sky/place.py
+        altitude, azimuth = pos.altitude, pos.azimuth - sun_place.convergence_deg
     dni = _number(w, "sun", sun, "direct_normal_illuminance", low=0, high=MAX_LUMINOUS, unit=" (lux)")
-    return make_sun(altitude, azimuth, dni, _colour(w, "sun", sun))
+    return make_sun(altitude, azimuth, dni, _colour(w, "sun", sun)), sun_place
+
+
+def _sun_place(w: _Where, sun: dict, lat: float | None, lon: float | None, place: ScenePlace | None) -> SunPlace:
+    """The place of a sun given by time: the file's, the scene's, or an error naming the file and key."""
+    try:
+        found = resolve_sun_place(lat, lon, place)
+    except PlaceMismatch as exc:
+        raise w.error(str(exc), "sun", "latitude") from None
+    except InputError as exc:
+        raise w.error(exc.message, "sun", "time") from None
+    if found is None:
+        why = "there is no scene to take it from" if place is None else "the scene has no CRS to take it from"
+        raise w.error(f"[sun] time has no latitude/longitude and {why}: add latitude and longitude to [sun]",
+                      "sun", "time")
+    if "grid_convergence" in sun:
+        # the file's word (a database's resolved copy, or a user's grid without a CRS)
+        gamma = _number(w, "sun", sun, "grid_convergence", low=-90, high=90, unit=" (degrees)")
+        found = SunPlace(found.latitude, found.longitude, gamma, found.source, found.crs)
+    return found
 
 
 def _sampling(w: _Where, data: dict) -> tuple[int | None, float | None]:
@@ -209,7 +241,7 @@ def _sampling(w: _Where, data: dict) -> tuple[int | None, float | None]:
     return elements, epsilon
 
 
-def _build(data: dict, w: _Where) -> Sky:
+def _build(data: dict, w: _Where, place: ScenePlace | None = None) -> Sky:
     _check_keys(w, None, data, TABLES)
     for table, allowed in TABLES.items():
         if table in data:
@@ -229,7 +261,7 @@ def _build(data: dict, w: _Where) -> Sky:
     if scale > MAX_LUMINOUS:
         raise w.error(f"[sky] {key} must be at most {MAX_LUMINOUS:g}{' (cd/m^2)' if has_lz else ' (lux)'}, "
                       f"past any daylight, got {sky[key]!r}", "sky", key)
-    sun = _sun(w, data["sun"]) if "sun" in data else None
+    sun, sun_place = _sun(w, data["sun"], place) if "sun" in data else (None, None)
     needs_sun = parameters(sky_type).sun_relative
     if needs_sun and sun is None:
         raise w.error(f"CIE sky type {sky_type} is relative to the sun: add [sun] with altitude and "
@@ -241,4 +273,4 @@ def _build(data: dict, w: _Where) -> Sky:
                       "time with the sun up", "sun")
     elements, epsilon = _sampling(w, data)
     return make_sky(sky_type, **{key: scale}, sun=sun, colour=_colour(w, "sky", sky),
-                    default_elements=elements, default_epsilon=epsilon, source=w.path)
+                    default_elements=elements, default_epsilon=epsilon, source=w.path, place=sun_place)
