@@ -10,4 +10,4 @@ export SKYPOINT_TEST_INSTALLED=1
 export PYTHONSAFEPATH=1  # `python -m` in subprocesses: no source tree on sys.path either
 # The pytest script (not `python -m pytest`) keeps the source tree off sys.path,
 # so `import skypoint` finds the installed wheel.
-exec .venv/bin/pytest -q -p no:cacheprovider "$@"
+exec .venv/bin/pytest -q -rs -p no:cacheprovider "$@"   # -rs: a skip shows its reason

@@ -29,7 +29,6 @@ def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_fil
             no_lod: bool, mu: float | None, elements: int | None, quiet: bool, lod_residual: str,
             max_splat_px: int | None) -> None:
     """Preprocess a camera path into an on-disk point database."""
-    from pathlib import Path
 
     from skypoint.camera.path import load_path
     from skypoint.preprocess import preprocess
@@ -43,15 +42,11 @@ def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_fil
     path = load_path(path_file)
     sky = sky_text = None
     if sky_file is not None:
-        from skypoint.sky import load_sky
-        from skypoint.sky.place import resolved_toml, scene_place
+        from skypoint.sky.place import sky_for_scene
 
-        sky = load_sky(sky_file, place=scene_place(scene_data))
-        sky_text = Path(sky_file).read_text(encoding="utf-8")
+        sky, sky_text = sky_for_scene(sky_file, scene_data)
         if sky.place is not None:
             click.echo(sky.place.describe())
-            if sky.place.crs is not None:   # the database's copy must read back to this sun without the scene
-                sky_text = resolved_toml(sky_text, sky.place)
     bars: dict = {}
 
     def progress(stage: str, done: int, total: int) -> None:

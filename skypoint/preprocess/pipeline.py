@@ -109,9 +109,9 @@ def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None,
     scene or path or of another max_splat_px."""
     check_splat_px(max_splat_px)
     if isinstance(sky, (str, Path)):
-        from skypoint.sky import load_sky
+        from skypoint.sky.place import sky_for_scene
 
-        sky, sky_toml = load_sky(sky), Path(sky).read_text(encoding="utf-8")
+        sky, sky_toml = sky_for_scene(sky, scene)
     elif sky is not None and sky_toml is None:
         raise InputError("preprocess: give the sky as its file's path, or sky_toml= with the Sky "
                          "(the database keeps the sky file for playback and export)")

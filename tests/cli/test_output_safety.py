@@ -296,7 +296,7 @@ def test_numpy_warnings_name_the_output(tmp_path, monkeypatch):
     """A numpy warning while the points are written (here from a tone map
     fed an overflow) is re-issued naming the output; open3d prints nothing."""
     from skypoint.preprocess.export_points import export_points
-    from skypoint.render import tonemap
+    from skypoint.points import tonemap
 
     real = tonemap.tone_map
 

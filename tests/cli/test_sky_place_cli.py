@@ -77,7 +77,6 @@ def test_commands_without_crs(tmp_path, command):
 
 def test_sky_scene_with_crs_prints_the_place(tmp_path, capsys, monkeypatch):
     """Any Scene with a crs (here an OBJ's, given Ingolstadt's origin and UTM 32N as a CityJSON reader would)."""
-    pytest.importorskip("pyproj")
     import skypoint.scene
     from skypoint.sky.place import origin_place
 

@@ -22,7 +22,7 @@ from skypoint.sky.sun_position import solar_position
 from helpers import CITIES
 from tolerances import CONVERGENCE_FORMULA_DEG, DATUM_DEG, F64_ABS, FINITE_DIFFERENCE_DEG
 
-pyproj = pytest.importorskip("pyproj")
+import pyproj  # a dependency: a missing one fails, never skips
 
 TIME = "2024-06-21T14:30:00+02:00"
 SKY = f"""# a clear afternoon; the place comes from the scene

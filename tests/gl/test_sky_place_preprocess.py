@@ -26,7 +26,6 @@ PATH = {"resolution": [16, 12], "fov_y": 60, "near": 0.1, "far": 100, "fps": 10,
 
 
 def test_preprocess_with_crs_stores_a_standalone_sky(tmp_path, capsys, monkeypatch):
-    pytest.importorskip("pyproj")
     import skypoint.scene
     from skypoint.sky import load_sky
     from skypoint.sky.place import ScenePlace
