@@ -324,8 +324,22 @@ def summary(results_dir: Path) -> str:
     return table(["", "figure", "results"], rows) + "\n" + source_line(*used, compact=True)
 
 
+def layers(results_dir: Path) -> str:
+    """docs/architecture.md's table of the package tiers, from the import-linter
+    layers contract in pyproject.toml (the contract CI checks), top first."""
+    import tomllib
+
+    config = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["importlinter"]
+    contract = next(c for c in config["contracts"] if c.get("type") == "layers")
+    rows = [["1 (top)", "`cli` (the folder `cli/`, checked by scripts/lint.sh)"]]
+    for i, layer in enumerate(contract["layers"], start=2):
+        names = [f"`{n.strip().removeprefix('skypoint.')}`" for n in layer.split("|")]
+        rows.append([f"{i}" + (" (bottom)" if i == len(contract["layers"]) + 1 else ""), " \\| ".join(names)])
+    return table(["layer", "packages"], rows) + "\nfrom pyproject.toml's `[tool.importlinter]` layers contract\n"
+
+
 #: NAME -> renderer(results_dir) -> markdown.
-RENDERERS = {"summary": summary,
+RENDERERS = {"summary": summary, "layers": layers,
              "paper-boxes": _doc_renderer("paper-boxes", paper_body),
              "paper-denhaag": _doc_renderer("paper-denhaag", paper_body),
              "illuminance": _doc_renderer("illuminance", illuminance_body),
