@@ -39,6 +39,8 @@ class Scene:
     material_names: tuple[str, ...]
     group_names: tuple[str, ...]
     sources: tuple[str, ...] = ()
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)   # float64 world coordinates of the local (0,0,0)
+    crs: str | None = None                                  # a normalised CRS id, "EPSG:<code>" (or WKT if no code)
 
     @property
     def n_triangles(self) -> int:

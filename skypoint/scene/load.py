@@ -7,13 +7,53 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from skypoint.errors import InputError
-from skypoint.scene import obj, ply_gltf
+from skypoint.scene import citygml, cityjson, obj, ply_gltf
+from skypoint.scene.city import read_bytes_stream
 from skypoint.scene.core import Scene, clean_scene, combine_scenes
 
 Reader = Callable[[Path], Scene]
+#: City readers also take lod= (the CityJSON/CityGML level of detail to read).
+CITY_READERS = {cityjson.read_cityjson, citygml.read_citygml}
+
+
+def _read_json(path: Path, lod: str | None = None) -> Scene:
+    return cityjson.read_cityjson(path, lod)
+
+
+def _read_gz(path: Path, lod: str | None = None) -> Scene:
+    """A .gz: the reader of the name without .gz; for a name that says nothing
+    (x.gz), the content's first byte ('{' CityJSON, '<' CityGML)."""
+    inner = Path(path.name[:-3]).suffix.lower()
+    reader = READERS.get(inner) if inner != ".gz" else None
+    if reader is None:
+        try:
+            with read_bytes_stream(path) as f:
+                head = f.read(256).lstrip()
+        except (EOFError, OSError) as exc:
+            raise InputError(f"cannot read the gzip stream ({exc})", path) from None
+        reader = {b"{"[0]: cityjson.read_cityjson, b"<"[0]: citygml.read_citygml}.get(head[0] if head else None)
+        if reader is None:
+            raise InputError(f"unknown compressed scene '{path.name}'; known: "
+                             f"{', '.join(e + '.gz' for e in sorted(set(READERS) - {'.gz'}))}", path)
+    return _call(reader, path, lod)
+
+
 #: Scene readers by file extension (lower case, with the dot): each reader
 #: module's own table, merged (an import for its side effects registers nothing).
-READERS: dict[str, Reader] = {**obj.READERS, **ply_gltf.READERS}
+#: ".json" and ".city.json" share Path.suffix ".json"; ".gz" picks by the name inside.
+READERS: dict[str, Reader] = {**obj.READERS, **ply_gltf.READERS, **cityjson.READERS, **citygml.READERS,
+                              ".json": _read_json, ".gz": _read_gz}
+CITY_READERS |= {_read_json, _read_gz}
+
+
+def _call(reader: Reader, path: Path, lod: str | None, materials=None) -> Scene:
+    """One file through its reader: lod to the city readers, then the materials' albedo per class."""
+    scene = reader(path, lod=lod) if reader in CITY_READERS else reader(path)
+    if materials:
+        from skypoint.scene.materials import apply_materials, load_materials
+
+        scene = apply_materials(scene, load_materials(materials) if isinstance(materials, (str, Path)) else materials)
+    return scene
 
 
 def register_reader(*extensions: str) -> Callable[[Reader], Reader]:
@@ -31,8 +71,12 @@ def known_extensions() -> list[str]:
     return sorted(READERS)
 
 
-def load_scene(paths: str | Path | Sequence[str | Path]) -> Scene:
+def load_scene(paths: str | Path | Sequence[str | Path], lod: str | None = None, materials=None) -> Scene:
     """Read one or more scene files into one Scene (vertices in metres, z up).
+
+    lod: the CityJSON/CityGML level of detail to read (default each object's
+    highest); materials: a materials TOML (or its {class: albedo}) giving the
+    albedo per class (skypoint/scene/materials.py).
 
     Drops degenerate triangles with a warning giving their count; raises
     InputError naming the file for a missing file, unknown extension,
@@ -49,5 +93,5 @@ def load_scene(paths: str | Path | Sequence[str | Path]) -> Scene:
         reader = READERS.get(p.suffix.lower())
         if reader is None:
             raise InputError(f"unknown scene extension '{p.suffix}'; known: {', '.join(known_extensions())}", p)
-        parts.append(clean_scene(reader(p), p))
+        parts.append(clean_scene(_call(reader, p, lod, materials), p))
     return combine_scenes(parts)
