@@ -1,5 +1,6 @@
 """Options shared by the commands that light points (illuminance, preprocess,
-render): one definition, so their names, checks and help stay the same."""
+render) and those that load a scene (path too): one definition, so their names,
+checks and help stay the same."""
 from __future__ import annotations
 
 import math
@@ -61,3 +62,21 @@ POINT_METHOD_OPTION = click.option(
     "--method", default="auto", show_default=True, type=click.Choice(defaults.POINTS.methods),
     help="Point renderer: auto (cpu on software GL, else compute), the compute-shader rasteriser, its single "
          "pass and display resolve as compiled CPU loops, or plain GL_POINTS.")
+
+
+#: How a city file (CityJSON, CityGML) is read, for every command that loads a scene
+#: (path, preprocess, render, illuminance): passed on as load_scene(..., lod=, materials=).
+SCENE_OPTIONS = [
+    click.option("--lod", "scene_lod", default=None, metavar="LOD",
+                 help="CityJSON/CityGML level of detail to read, e.g. 2 or 2.2 (default: each object's highest). "
+                      "Not the sky-element LOD of --no-lod."),
+    click.option("--materials", "materials", type=click.Path(dir_okay=False), default=None,
+                 help="Materials TOML: albedo per class ([classes] roof = [0.2, 0.2, 0.2]); docs/formats.md."),
+]
+
+
+def scene_options(command: Callable) -> Callable:
+    """Add --lod and --materials (scene_lod, materials) to a click command."""
+    for option in reversed(SCENE_OPTIONS):
+        command = option(command)
+    return command

@@ -156,3 +156,10 @@ EXPORT_LATER_FRAME_REGRESSION_8BIT: float = 7.5
 #: infinite canyon and the finite one is long enough for < 0.1 % error, so
 #: 1 % is the sampling budget.
 ILLUMINANCE_ANALYTIC_REL_TOL: float = 0.01
+
+#: A city read from its source file (CityJSON, CityGML) against the OBJ conversion
+#: beside it (issue 21): area per class within 0.1 % (the two triangulations
+#: differ only on the few bow-tie and sliver polygons the sidecars list), bounds
+#: within 1 mm (the OBJ's coordinates are written to 1 mm).
+CITY_AREA_REL_TOL: float = 1e-3
+CITY_BOUNDS_TOL_M: float = 1e-3

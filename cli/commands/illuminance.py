@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import click
 
-from skypoint.cli.options import RESIDUAL_OPTION, light_options
+from skypoint.cli.options import RESIDUAL_OPTION, light_options, scene_options
 
 
 @click.command(name="illuminance")
@@ -19,8 +19,10 @@ from skypoint.cli.options import RESIDUAL_OPTION, light_options
                    "in narrow openings); use 1-4 for millions of points. See docs/validation.md.")
 @light_options
 @RESIDUAL_OPTION
+@scene_options
 def command(scene_files: tuple[str, ...], sky_file: str, points_file: str, out_file: str, backend: str,
-            no_lod: bool, elements: int | None, mu: float | None, samples: int, lod_residual: str) -> None:
+            no_lod: bool, elements: int | None, mu: float | None, samples: int, lod_residual: str,
+            scene_lod: str | None = None, materials: str | None = None) -> None:
     """Illuminance (lux) from the sky and the sun, with shadows, at the points in IN.npz (paper §3)."""
     from skypoint.light.io import read_points, write_result
     from skypoint.backends import compute_illuminance
@@ -28,7 +30,7 @@ def command(scene_files: tuple[str, ...], sky_file: str, points_file: str, out_f
     from skypoint.sky import load_sky, split_sky
 
     points, normals, lod = read_points(points_file)
-    scene = load_scene(list(scene_files))
+    scene = load_scene(list(scene_files), lod=scene_lod, materials=materials)
     sky = load_sky(sky_file)
     split = split_sky(sky, elements=elements)
     result = compute_illuminance(scene, split, sky.sun, points, normals, None if no_lod else lod,

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import click
 
+from skypoint.cli.options import scene_options
+
 
 @click.command(name="path")
 @click.argument("scene", nargs=-1, required=True, type=click.Path(dir_okay=False))
@@ -22,7 +24,8 @@ import click
               help="Vertical field of view (degrees).")
 @click.option("--fps", type=click.FloatRange(min=0.0, min_open=True), default=30.0, show_default=True,
               help="Frames per second of playback and export.")
-def command(scene, out, terrain, frames, resolution, fov_y, fps) -> None:
+@scene_options
+def command(scene, out, terrain, frames, resolution, fov_y, fps, scene_lod, materials) -> None:
     """A street-level flythrough of SCENE (its buildings): the longest walk along open ground, 1.7 m above it."""
     from skypoint.camera.street import flat_ground, ground_file_for, ground_obj, street_path
     from skypoint.errors import OutputError
@@ -32,8 +35,8 @@ def command(scene, out, terrain, frames, resolution, fov_y, fps) -> None:
     parent = out_path.parent if str(out_path.parent) else Path(".")
     if not parent.is_dir() or not os.access(parent, os.W_OK):
         raise OutputError("cannot write: the folder does not exist or is not writable", out)
-    buildings = load_scene(list(scene))
-    ground = load_scene(list(terrain)) if terrain else None
+    buildings = load_scene(list(scene), lod=scene_lod, materials=materials)
+    ground = load_scene(list(terrain), lod=scene_lod, materials=materials) if terrain else None
     street = street_path(buildings, ground, frames, resolution, fov_y, fps)
     written = [out_path]
     ground_file = ground_file_for(out_path)

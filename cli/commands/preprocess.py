@@ -9,7 +9,7 @@ import time
 
 import click
 
-from skypoint.cli.options import RESIDUAL_OPTION, light_options
+from skypoint.cli.options import RESIDUAL_OPTION, light_options, scene_options
 
 
 @click.command(name="preprocess")
@@ -25,9 +25,10 @@ from skypoint.cli.options import RESIDUAL_OPTION, light_options
                    "default 8). Smaller acquires more points and draws silhouettes closer to the mesh.")
 @light_options
 @RESIDUAL_OPTION
+@scene_options
 def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_file: str, backend: str,
             no_lod: bool, mu: float | None, elements: int | None, quiet: bool, lod_residual: str,
-            max_splat_px: int | None) -> None:
+            max_splat_px: int | None, scene_lod: str | None = None, materials: str | None = None) -> None:
     """Preprocess a camera path into an on-disk point database."""
     from pathlib import Path
 
@@ -39,7 +40,7 @@ def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_fil
     if mu is not None and not (mu > 0 and mu < float("inf")):
         raise InputError(f"--mu must be a positive number, got {mu}")
     # Read every input before the database is touched: a bad file creates nothing.
-    scene_data = load_scene(list(scene))
+    scene_data = load_scene(list(scene), lod=scene_lod, materials=materials)
     path = load_path(path_file)
     sky = sky_text = None
     if sky_file is not None:

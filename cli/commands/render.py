@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from skypoint.cli.options import check_exposure, light_options
+from skypoint.cli.options import check_exposure, light_options, scene_options
 
 EXTENSIONS = (".png", ".exr")
 
@@ -32,8 +32,9 @@ EXTENSIONS = (".png", ".exr")
 @click.option("--log", "log_decades", type=click.FloatRange(min=0.0), default=0.0, help="False colour: log scale over this many decades.")
 @click.option("--contour", is_flag=True, help="False colour: contour lines at the legend steps.")
 @light_options
+@scene_options
 def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity, lod_pool, elements, backend, regions, samples,
-            exposure, falsecolour, scale, log_decades, contour) -> None:
+            exposure, falsecolour, scale, log_decades, contour, scene_lod=None, materials=None) -> None:
     """Render frame K of PATH lit by the sky and the sun with shadows (adaptive shadow maps, per-polygon LOD)."""
     from skypoint.camera.path import load_path
     from skypoint.errors import InputError, OutputError
@@ -55,7 +56,7 @@ def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity,
     cam = load_path(path_file)
     check_frame(cam, frame)
     sky = load_sky(sky_file)
-    mesh = load_scene(list(scene))
+    mesh = load_scene(list(scene), lod=scene_lod, materials=materials)
     img = render_frame(mesh, sky, cam, frame, lod=not no_lod, elements=elements, mu=mu, backend=backend,
                        n_regions=regions, granularity=lod_granularity, samples=samples, pool=lod_pool)
     write_still(img, sky, out_path, exposure, falsecolour, scale, log_decades, contour)
