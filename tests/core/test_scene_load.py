@@ -110,7 +110,7 @@ def test_bad_scenes(tmp_path, text, message):
 def test_missing_and_unknown_extension(tmp_path):
     with pytest.raises(InputError, match="no such file"):
         load_scene(tmp_path / "nope.obj")
-    with pytest.raises(InputError, match="unknown scene extension '.xyz'; known: .glb, .gltf, .obj, .ply"):
+    with pytest.raises(InputError, match="unknown scene extension '.xyz'; known: .glb, .gltf, .gml, .gz, .json, .jsonl, .obj, .ply, .xml"):
         load_scene(write(tmp_path, "a.xyz", "x"))
 
 

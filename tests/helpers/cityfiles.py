@@ -1,6 +1,7 @@
 """Tiny CityJSON and CityGML files for the city reader tests."""
 from __future__ import annotations
 
+import copy
 import json
 from pathlib import Path
 
@@ -19,7 +20,8 @@ def cityjson_doc(lods=("2",), hole: bool = False, crs: str = "https://www.opengi
         geoms = [{"type": "MultiSurface", "lod": "2", "boundaries": [[[0, 1, 5, 4], [8, 9, 10, 11]]],
                   "semantics": {"surfaces": [{"type": "WallSurface"}], "values": [0]}}]
     else:
-        geoms = [{"type": "Solid", "lod": lod, "boundaries": [BOX_SHELL], "semantics": BOX_SEMANTICS} for lod in lods]
+        geoms = [{"type": "Solid", "lod": lod, "boundaries": [copy.deepcopy(BOX_SHELL)],
+                  "semantics": copy.deepcopy(BOX_SEMANTICS)} for lod in lods]
     return {"type": "CityJSON", "version": "2.0",
             "transform": {"scale": [0.001, 0.001, 0.001], "translate": [1000.0, 2000.0, 0.0]},
             "metadata": {"referenceSystem": crs},
