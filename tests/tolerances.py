@@ -169,3 +169,10 @@ FINITE_DIFFERENCE_DEG = 1e-6
 #: longitude difference; the spherical oblique stereographic for RD New): the neglected terms within ~3 deg
 #: of the centre are < 1e-3 deg; 0.01 deg is the bound the issue asks (a sun 0.01 deg off moves no shadow).
 CONVERGENCE_FORMULA_DEG = 1e-2
+
+#: A city read from its source file (CityJSON, CityGML) against the OBJ conversion
+#: beside it: area per class within 0.1 % (the two triangulations
+#: differ only on the few bow-tie and sliver polygons the sidecars list), bounds
+#: within 1 mm (the OBJ's coordinates are written to 1 mm).
+CITY_AREA_REL_TOL: float = 1e-3
+CITY_BOUNDS_TOL_M: float = 1e-3

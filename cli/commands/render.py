@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from skypoint.cli.options import check_exposure, light_options
+from skypoint.cli.options import check_exposure, light_options, scene_options
 
 EXTENSIONS = (".png", ".exr")
 
@@ -32,8 +32,9 @@ EXTENSIONS = (".png", ".exr")
 @click.option("--log", "log_decades", type=click.FloatRange(min=0.0), default=0.0, help="False colour: log scale over this many decades.")
 @click.option("--contour", is_flag=True, help="False colour: contour lines at the legend steps.")
 @light_options
+@scene_options
 def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity, lod_pool, elements, backend, regions, samples,
-            exposure, falsecolour, scale, log_decades, contour) -> None:
+            exposure, falsecolour, scale, log_decades, contour, scene_lod=None, materials=None) -> None:
     """Render frame K of PATH lit by the sky and the sun with shadows (adaptive shadow maps, per-polygon LOD)."""
     from skypoint.camera.path import load_path
     from skypoint.errors import InputError, OutputError
@@ -56,7 +57,7 @@ def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity,
     check_frame(cam, frame)
     from skypoint.sky.place import scene_place
 
-    mesh = load_scene(list(scene))
+    mesh = load_scene(list(scene), lod=scene_lod, materials=materials)
     sky = load_sky(sky_file, place=scene_place(mesh))   # the scene's origin and CRS: the sun's place
     if sky.place is not None:
         click.echo(sky.place.describe(), err=True)
