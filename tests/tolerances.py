@@ -114,6 +114,23 @@ TOWN_TOTAL_LIGHT_VS_RADIANCE_REL = 0.01
 #: The street path's targets LOOK_AHEAD ahead along the smoothed route: the
 #: chord is shorter at bends.
 LOOK_AHEAD_CHORD_REL = 0.1
+#: The ground TIN through the footprint bases: it is built on them, so only
+#: the 1 cm merging of bases at one plan position (the lowest kept) and the
+#: OBJ's 0.1 mm writing stand between them; "a few cm" of the brief.
+TIN_BASE_ABS = 0.03
+#: A street canyon: share of a city path's frames with walls within
+#: street_canyon's reach both left and right (crossings and squares have none on one side).
+STREET_CANYON_SHARE = 0.8
+#: The view along the street: the heading is the route's chord over the next
+#: LOOK_AHEAD / 2, so it leads the tangent at bends by at most half their turn.
+STREET_VIEW_TANGENT_DEG = 40.0
+#: No frame faces a wall nearer than this (m): the route keeps MIN_CLEARANCE
+#: (3 m) from anything built and turns before it meets a wall.
+STREET_FORWARD_MIN_M = 3.0
+#: A --via route passes its waypoints within this (m): a waypoint on a cell
+#: too narrow moves to the nearest walkable cell (a cell's diagonal plus the
+#: clearance), the smoothing is pinned back onto it.
+STREET_VIA_ABS = 4.0
 
 # --- video -----------------------------------------------------------------------
 

@@ -14,7 +14,10 @@ import click
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="Camera path to write (JSON).")
 @click.option("--terrain", multiple=True, type=click.Path(dir_okay=False),
               help="Terrain mesh the streets lie on (repeatable). Without it the model's own ground is used, or "
-                   "flat ground at its lowest point, written beside the path as OUT_ground.obj.")
+                   "ground through the buildings' footprint bases, written beside the path as OUT_ground.obj.")
+@click.option("--via", multiple=True, metavar="X,Y",
+              help="A waypoint in the scene's (world) coordinates, m; repeat for more: the path walks from each to "
+                   "the next in order over the open ground (from a single one to the farthest street).")
 @click.option("--frames", type=click.IntRange(min=2), default=150, show_default=True, help="Frames of the path.")
 @click.option("--resolution", type=(click.IntRange(min=1), click.IntRange(min=1)), default=(640, 360),
               show_default=True, help="Image width and height (px).")
@@ -22,22 +25,30 @@ import click
               help="Vertical field of view (degrees).")
 @click.option("--fps", type=click.FloatRange(min=0.0, min_open=True), default=30.0, show_default=True,
               help="Frames per second of playback and export.")
-def command(scene, out, terrain, frames, resolution, fov_y, fps) -> None:
-    """A street-level flythrough of SCENE (its buildings): the longest walk along open ground, 1.7 m above it."""
-    from skypoint.camera.street import flat_ground, ground_file_for, ground_obj, street_path
-    from skypoint.errors import OutputError
+def command(scene, out, terrain, via, frames, resolution, fov_y, fps) -> None:
+    """A street-level flythrough of SCENE (its buildings): the longest walk along its street canyons (or through
+    --via waypoints), 1.7 m above the ground, looking along the street."""
+    from skypoint.camera.street import ground_file_for, ground_obj, street_path
+    from skypoint.errors import InputError, OutputError
     from skypoint.scene import load_scene
 
     out_path = Path(out)
     parent = out_path.parent if str(out_path.parent) else Path(".")
     if not parent.is_dir() or not os.access(parent, os.W_OK):
         raise OutputError("cannot write: the folder does not exist or is not writable", out)
+    points = []
+    for text in via:
+        try:
+            x, y = (float(c) for c in text.split(","))
+        except ValueError:
+            raise InputError(f"--via {text!r} is not a waypoint X,Y (metres)") from None
+        points.append((x, y))
     buildings = load_scene(list(scene))
     ground = load_scene(list(terrain)) if terrain else None
-    street = street_path(buildings, ground, frames, resolution, fov_y, fps)
+    street = street_path(buildings, ground, frames, resolution, fov_y, fps, via=points or None)
     written = [out_path]
     ground_file = ground_file_for(out_path)
-    flat = flat_ground(buildings) if street.ground_missing else None
+    flat = street.ground
     if flat is not None:
         written.append(ground_file)
     tmp = [p.with_name(f".{p.name}.writing-{os.getpid()}") for p in written]
@@ -54,6 +65,6 @@ def command(scene, out, terrain, frames, resolution, fov_y, fps) -> None:
     w, h = street.path.resolution
     click.echo(f"wrote {out_path}: {street.path.n_frames} frames at {w}x{h} along {street.length:.0f} m of street")
     if flat is not None:
-        z = float(flat.vertices[0, 2])
-        click.echo(f"wrote {ground_file}: the streets have no ground in the model; flat ground at z = {z:.2f} m "
-                   f"to add to the scene: skypoint preprocess {' '.join(scene)} {ground_file} --path {out_path} ...")
+        click.echo(f"wrote {ground_file}: the streets have no ground in the model; ground through the buildings' "
+                   f"bases ({flat.n_triangles} triangles) to add to the scene: "
+                   f"skypoint preprocess {' '.join(scene)} {ground_file} --path {out_path} ...")

@@ -14,7 +14,9 @@ from skypoint.samples.geometry import boxes
 from skypoint.scene import load_scene, make_scene
 from skypoint.scene.obj import write_obj
 
-from tolerances import F32_RAYCAST_HEIGHT_ABS, F32_UNIT_ABS, LOOK_AHEAD_CHORD_REL, TERRAIN_HEIGHT_ABS
+from tolerances import (F32_RAYCAST_HEIGHT_ABS, F32_UNIT_ABS, LOOK_AHEAD_CHORD_REL, STREET_CANYON_SHARE,
+                        STREET_FORWARD_MIN_M, STREET_VIA_ABS, STREET_VIEW_TANGENT_DEG, TERRAIN_HEIGHT_ABS,
+                        TIN_BASE_ABS)
 
 
 def _run(argv, capsys):
@@ -100,7 +102,7 @@ def test_cli_writes_a_path_preprocess_reads(townscape, tmp_path, capsys):
     assert sorted(f.name for f in tmp_path.iterdir()) == ["street.json", "town"]   # no ground needed
 
 
-def test_shells_without_ground_get_flat_ground(tmp_path, capsys):
+def test_shells_without_ground_get_ground_through_their_bases(tmp_path, capsys):
     shells = _street_of_shells(tmp_path)
     out = tmp_path / "p.json"
     code, stdout, err = _run(["path", str(shells), "--out", str(out), "--frames", "20"], capsys)
@@ -109,17 +111,36 @@ def test_shells_without_ground_get_flat_ground(tmp_path, capsys):
     assert f"wrote {ground_file}" in stdout and "add to the scene" in stdout
     ground = load_scene([ground_file])
     scene = load_scene([shells])
-    assert ground.n_triangles == 2
-    np.testing.assert_allclose(ground.vertices[:, 2], 3.0)           # the model's lowest point
+    np.testing.assert_allclose(ground.vertices[:, 2], 3.0)           # the boxes' bases, all at z = 3
     assert (ground.face_normals[:, 2] > 0.99).all()                  # facing up
     g_lo, g_hi = ground.bounds
     s_lo, s_hi = scene.bounds
-    assert (g_lo[:2] <= s_lo[:2]).all() and (g_hi[:2] >= s_hi[:2]).all()
+    reach = cs.GROUND_REACH * np.ptp(scene.vertices[:, :2], axis=0).max() * np.cos(np.pi / cs.GROUND_RING_POINTS)
+    centre = 0.5 * (s_lo[:2] + s_hi[:2])
+    assert (g_lo[:2] <= centre - reach + 1e-6).all() and (g_hi[:2] >= centre + reach - 1e-6).all()
     p = load_path(out)
     np.testing.assert_allclose(p.eyes[:, 2], 3.0 + cs.EYE_HEIGHT, atol=F32_UNIT_ABS)
     # down the street between the rows (x in -8..8), not round the outside
     assert np.abs(p.eyes[:, 0]).max() <= 8.0 - 1.0
     assert np.ptp(p.eyes[:, 1]) > 100.0
+
+
+def test_the_ground_follows_bases_on_a_slope():
+    """Houses on a 1:10 slope, no ground faces: the TIN passes through each
+    house's lowest vertices (no house floats or sinks), and the eyes stand
+    EYE_HEIGHT above it."""
+    x0 = np.arange(0.0, 200.0, 25.0)
+    lo = np.concatenate([np.column_stack([x0, np.full_like(x0, -30.0), x0 / 10]),
+                         np.column_stack([x0, np.full_like(x0, 8.0), x0 / 10])])
+    v, t = boxes(lo, lo + np.array([20.0, 22.0, 12.0]))
+    scene = make_scene(v, t)
+    ground = cs.ground_tin(scene)
+    base = v[v[:, 2] == np.repeat(lo[:, 2], 8)]
+    np.testing.assert_allclose(cs.tin_height(ground, base[:, :2]), base[:, 2], atol=TIN_BASE_ABS)
+    street = cs.street_path(scene, frames=20, resolution=(64, 64))
+    assert street.ground_missing and street.ground is not None
+    np.testing.assert_allclose(street.path.eyes[:, 2] - cs.tin_height(ground, street.path.eyes[:, :2]),
+                               cs.EYE_HEIGHT, atol=F32_UNIT_ABS)
 
 
 def test_terrain_is_walked_on(tmp_path):
@@ -196,3 +217,172 @@ def test_a_long_town_is_planned_over_its_middle(tmp_path):
     assert np.abs(y - 3000.0).max() <= cs.MAX_PLAN / 2
     assert np.ptp(y) <= cs.MAX_LENGTH and np.ptp(y) > 0.8 * (cs.MAX_LENGTH - cs.LOOK_AHEAD)
     assert np.abs(street.path.eyes[:, 0]).max() <= 7.0
+
+
+# -- the real cities (OBJ conversions without terrain): ground and streets --
+
+CITY_NAMES = ("ingolstadt", "denhaag", "rotterdam")
+CANYON_REACH_M = 25.0   # the brief's street canyon: walls within 25 m left and right
+_CITY_PATHS: dict = {}
+
+
+def _city(cities, name):
+    """(buildings, StreetPath) of a city, computed once per session."""
+    if name not in _CITY_PATHS:
+        buildings = load_scene([cities / name / f"{name}.obj"])
+        _CITY_PATHS[name] = buildings, cs.street_path(buildings, frames=60, resolution=(64, 48))
+    return _CITY_PATHS[name]
+
+
+def _cast(scene, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """(N,) hit distance (m) of each ray, inf where none."""
+    import open3d as o3d
+
+    rays = np.concatenate([origins, directions], axis=1).astype(np.float32)
+    return cs._raycaster(scene).cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy().astype(np.float64)
+
+
+def street_figures(buildings, street) -> dict:
+    """What a city's street path sees, from rays at the eyes: per frame the
+    nearest wall left and right of the view (level rays at 90 +- 20 degrees
+    off it), the forward hit distance, the angle between the view and the
+    path's tangent, and the eye's height over the ground TIN."""
+    p = street.path
+    eyes = p.eyes
+    view = p.targets - eyes
+    view[:, 2] = 0.0
+    view /= np.linalg.norm(view, axis=1, keepdims=True)
+    side = {}
+    for name, sign in (("left", 1.0), ("right", -1.0)):
+        best = np.full(len(eyes), np.inf)
+        for off in np.radians([-20.0, -10.0, 0.0, 10.0, 20.0]):
+            a = sign * (np.pi / 2 + off)
+            c, s = np.cos(a), np.sin(a)
+            d = np.column_stack([c * view[:, 0] - s * view[:, 1], s * view[:, 0] + c * view[:, 1], np.zeros(len(eyes))])
+            best = np.minimum(best, _cast(buildings, eyes, d))
+        side[name] = best
+    forward = _cast(buildings, eyes, view)
+    tangent = np.gradient(eyes[:, :2], axis=0)
+    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+    angle = np.degrees(np.arccos(np.clip((tangent * view[:, :2]).sum(axis=1), -1.0, 1.0)))
+    canyon = (side["left"] <= CANYON_REACH_M) & (side["right"] <= CANYON_REACH_M)
+    height = eyes[:, 2] - cs.tin_height(street.ground, eyes[:, :2]) if street.ground is not None else None
+    return {"canyon": canyon, "left": side["left"], "right": side["right"], "forward": forward,
+            "angle": angle, "height": height}
+
+
+def _hull(points_xy: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    from scipy.spatial import Delaunay
+
+    return Delaunay(points_xy).find_simplex(xy) >= 0
+
+
+@pytest.mark.parametrize("name", CITY_NAMES)
+def test_city_ground_meets_the_buildings(cities, name):
+    """The TIN passes through every building's footprint base, reaches
+    GROUND_REACH times the model's extent past it, and faces up."""
+    buildings, street = _city(cities, name)
+    assert street.ground_missing and street.ground is not None
+    ground = street.ground
+    gi = buildings.group_names.index("ground")
+    bases = cs.footprint_bases(buildings)
+    err = np.abs(cs.tin_height(ground, bases[:, :2]) - bases[:, 2])
+    assert err.max() <= TIN_BASE_ABS, err.max()
+    # every building ground face with nothing under it is a base on the TIN
+    on_ground = buildings.vertices[np.unique(buildings.triangles[buildings.group == gi])]
+    on_tin = np.abs(cs.tin_height(ground, on_ground[:, :2]) - on_ground[:, 2]) <= TIN_BASE_ABS
+    assert on_tin.mean() > 0.5
+    assert (ground.face_normals[:, 2] > 0).all()
+    lo, hi = buildings.bounds
+    centre, extent = 0.5 * (lo[:2] + hi[:2]), np.ptp(buildings.vertices[:, :2], axis=0).max()
+    reach = cs.GROUND_REACH * extent * np.cos(np.pi / cs.GROUND_RING_POINTS)
+    g_lo, g_hi = ground.bounds
+    assert (g_lo[:2] <= centre - reach).all() and (g_hi[:2] >= centre + reach).all()
+
+
+@pytest.mark.parametrize("name", CITY_NAMES)
+def test_city_horizon_is_ground_not_black(cities, name):
+    """From street level, every pixel below the horizon of a few frames hits
+    the buildings or the ground TIN within the path's far plane."""
+    from skypoint.scene.core import combine_scenes
+
+    buildings, street = _city(cities, name)
+    both = combine_scenes([buildings, street.ground])
+    p = street.path
+    for k in (0, p.n_frames // 2, p.n_frames - 1):
+        d = p.pixel_directions(k).reshape(-1, 3)
+        below = d[:, 2] < -1e-3
+        t = _cast(both, np.tile(p.eyes[k], (below.sum(), 1)), d[below])
+        assert np.isfinite(t).all() and (t <= p.far).all(), (k, np.isfinite(t).mean())
+
+
+@pytest.mark.parametrize("name", CITY_NAMES)
+def test_city_path_walks_the_streets(cities, name):
+    """Each eye is in the open inside the model's footprint hull, EYE_HEIGHT
+    over the ground; most frames are in a street canyon; the view is along
+    the street and never at a near wall."""
+    buildings, street = _city(cities, name)
+    p = street.path
+    f = street_figures(buildings, street)
+    assert _hull(buildings.vertices[:, :2], p.eyes[:, :2]).all()
+    assert _clearance(buildings, p.eyes).min() >= 1.0                 # not inside a building
+    up = _cast(buildings, p.eyes, np.tile([0.0, 0.0, 1.0], (p.n_frames, 1)))
+    down = _cast(buildings, p.eyes, np.tile([0.0, 0.0, -1.0], (p.n_frames, 1)))
+    assert (~(np.isfinite(up) & np.isfinite(down))).mean() > 0.9     # open sky or open ground over nearly all eyes
+    np.testing.assert_allclose(f["height"], cs.EYE_HEIGHT, atol=F32_UNIT_ABS)
+    assert f["canyon"].mean() >= STREET_CANYON_SHARE, f["canyon"].mean()
+    assert f["angle"].max() <= STREET_VIEW_TANGENT_DEG, f["angle"].max()
+    assert f["forward"].min() >= STREET_FORWARD_MIN_M, f["forward"].min()
+
+
+def _passes_in_order(poly: np.ndarray, points: np.ndarray, tol: float) -> list[float]:
+    """Each point's distance to the polyline from where it passed the
+    previous one (within tol) on: all <= tol when it passes them in order."""
+    a, b = poly[:-1], poly[1:]
+    ab = b - a
+    start, out = 0, []
+    for q in points:
+        t = np.clip(((q - a) * ab).sum(axis=1) / np.maximum((ab * ab).sum(axis=1), 1e-12), 0.0, 1.0)
+        d = np.linalg.norm(a + t[:, None] * ab - q, axis=1)[start:]
+        out.append(float(d.min()))
+        near = np.nonzero(d <= tol)[0]
+        start += int(near[0]) if len(near) else 0
+    return out
+
+
+@pytest.mark.parametrize("name", ("ingolstadt", "rotterdam"))
+def test_city_via_passes_the_waypoints_in_order(cities, name):
+    buildings, street = _city(cities, name)
+    e = street.path.eyes[:, :2]
+    origin = np.asarray(getattr(buildings, "origin", (0.0, 0.0, 0.0)))[:2]
+    via = e[[50, 10, 30]] + origin          # along the streets, out of the longest route's order
+    st = cs.street_path(buildings, frames=240, resolution=(32, 24), via=via)
+    seen = _passes_in_order(st.path.eyes[:, :2], via - origin, STREET_VIA_ABS)
+    assert max(seen) <= STREET_VIA_ABS, seen
+    f = street_figures(buildings, st)
+    assert f["forward"].min() >= STREET_FORWARD_MIN_M and _clearance(buildings, st.path.eyes).min() >= 1.0
+
+
+def test_city_bad_waypoints_are_one_line(cities, tmp_path, capsys):
+    from scipy import ndimage
+
+    obj = cities / "ingolstadt" / "ingolstadt.obj"
+    buildings, _ = _city(cities, "ingolstadt")
+    plan = cs._Plan(buildings, None)
+    inner = ndimage.distance_transform_edt(plan.built)
+    r, c = np.unravel_index(np.argmax(inner), inner.shape)
+    origin = np.asarray(getattr(buildings, "origin", (0.0, 0.0, 0.0)))[:2]
+    inside = np.array([plan.gx[r, c], plan.gy[r, c]]) + origin
+    outside = buildings.bounds[1, :2] + 200.0 + origin
+    out = tmp_path / "p.json"
+    for via, words in (([f"{outside[0]},{outside[1]}"], "waypoint 1 (" + f"{outside[0]:.1f},{outside[1]:.1f}) is outside"),
+                       (["0,0", f"{inside[0]},{inside[1]}"], "waypoint 2 ("), (["1;2"], "not a waypoint")):
+        argv = ["path", str(obj), "--out", str(out), "--frames", "8"]
+        for v in via:
+            argv += ["--via", v]
+        code, _, err = _run(argv, capsys)
+        assert code == 2 and len(err.strip().splitlines()) == 1, err
+        assert words in err, err
+    assert "inside a building" in _run(["path", str(obj), "--out", str(out), "--via",
+                                        f"{inside[0]},{inside[1]}"], capsys)[2]
+    assert sorted(f.name for f in tmp_path.iterdir()) == []
