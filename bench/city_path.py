@@ -1,10 +1,16 @@
 """The Den Haag street path of the benchmarks (bench/paper.py's real city,
 bench/preprocess.py --city): `skypoint path` (skypoint/camera/street.py) on
 Den Haag's buildings and terrain, plus ID-buffer pictures of a few frames to
-check what it sees. Writes bench/results/city-path.json (frames, street
-length, what the checked frames show).
+check what it sees; and the street figures of the three cities without
+terrain (Ingolstadt, Den Haag, Rotterdam: `skypoint path` with its ground
+TIN): share of frames in a street canyon (walls within CANYON_M left and
+right of the view), the nearest wall straight ahead, the eye's height over
+the ground, the view's angle off the path's tangent, seconds. Writes
+bench/results/city-path.json (frames, street length, what the checked
+frames show, "cities").
 
     python bench/city_path.py --out city_path.json [--frames 300] [--resolution 1280 720] [--check DIR]
+                              [--city-frames 120]
 
 writes the path JSON (for `skypoint render`, `skypoint preprocess`,
 `bench/paper.py --path`); --check writes a few frames' ID buffers as PNG.
@@ -55,12 +61,85 @@ def check_frames(scene, path, out: Path, frames: tuple[int, ...] | None = None) 
     return rows
 
 
+CITY_NAMES = ("ingolstadt", "denhaag", "rotterdam")
+#: A street canyon: walls within this (m) both left and right of the view (the issue's measure).
+CANYON_M = 25.0
+
+
+def _cast(scene, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    import open3d as o3d
+
+    from skypoint.camera.street import _raycaster
+
+    rays = np.concatenate([origins, directions], axis=1).astype(np.float32)
+    return _raycaster(scene).cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy().astype(np.float64)
+
+
+def street_figures(buildings, street) -> dict:
+    """What a street path sees, by rays from its eyes: the share of frames
+    with walls within CANYON_M left and right of the view (level rays at
+    90 +- 20 degrees off it), the nearest forward hit, the eye height over
+    the ground TIN and the view's angle off the path's tangent."""
+    from skypoint.camera.street import tin_height
+
+    p = street.path
+    eyes = p.eyes
+    view = p.targets - eyes
+    view[:, 2] = 0.0
+    view /= np.linalg.norm(view, axis=1, keepdims=True)
+    near_side = []
+    for sign in (1.0, -1.0):
+        best = np.full(len(eyes), np.inf)
+        for off in np.radians([-20.0, -10.0, 0.0, 10.0, 20.0]):
+            a = sign * (np.pi / 2 + off)
+            c, s = np.cos(a), np.sin(a)
+            d = np.column_stack([c * view[:, 0] - s * view[:, 1], s * view[:, 0] + c * view[:, 1], np.zeros(len(eyes))])
+            best = np.minimum(best, _cast(buildings, eyes, d))
+        near_side.append(best)
+    forward = _cast(buildings, eyes, view)
+    tangent = np.gradient(eyes[:, :2], axis=0)
+    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+    angle = np.degrees(np.arccos(np.clip((tangent * view[:, :2]).sum(axis=1), -1.0, 1.0)))
+    height = eyes[:, 2] - tin_height(street.ground, eyes[:, :2])
+    return {"canyon_share": float(((near_side[0] <= CANYON_M) & (near_side[1] <= CANYON_M)).mean()),
+            "forward_wall_min_m": float(forward.min()),
+            "forward_wall_median_m": float(np.median(np.where(np.isfinite(forward), forward, np.nan)[
+                np.isfinite(forward)])) if np.isfinite(forward).any() else None,
+            "eye_height_min_m": float(height.min()), "eye_height_max_m": float(height.max()),
+            "view_off_tangent_max_deg": float(angle.max())}
+
+
+def city_streets(frames: int, resolution=(64, 48)) -> dict:
+    """street_figures of each city's `skypoint path` (no terrain), with
+    frames, street length, ground TIN triangles and seconds."""
+    import time
+
+    from _common import cities_dir
+
+    from skypoint.camera.street import street_path
+    from skypoint.scene import load_scene
+
+    out = {}
+    for name in CITY_NAMES:
+        buildings = load_scene([cities_dir() / name / f"{name}.obj"])
+        t0 = time.perf_counter()
+        street = street_path(buildings, frames=frames, resolution=resolution)
+        seconds = time.perf_counter() - t0
+        row = {"frames": frames, "street_m": street.length, "seconds": seconds,
+               "ground_triangles": street.ground.n_triangles if street.ground is not None else 0}
+        row.update(street_figures(buildings, street))
+        out[name] = row
+        print(name, {k: round(v, 2) if isinstance(v, float) else v for k, v in row.items()})
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, required=True, help="path JSON to write")
     ap.add_argument("--frames", type=int, default=300)
     ap.add_argument("--resolution", type=int, nargs=2, default=(1280, 720))
     ap.add_argument("--check", type=Path, help="write ID buffers of a few frames here")
+    ap.add_argument("--city-frames", type=int, default=120, help="frames of each city's street path")
     args = ap.parse_args()
     info = machine()
     scene, path, _ = denhaag_workload(args.frames, tuple(args.resolution))
@@ -72,6 +151,7 @@ def main() -> None:
         figures["checked"] = check_frames(scene, path, args.check)
         for row in figures["checked"]:
             print(row)
+    figures["cities"] = city_streets(args.city_frames)
     write_result("city-path", figures, machine_info=info)
 
 
