@@ -225,7 +225,7 @@ def still_compare(scene, sky, path, elements, frame: int, backend: str = "auto",
     (raycast only): still_pool_* keys. Each image is rendered `repeat` times,
     the images in turn, and timed by its fastest render (the renders are
     deterministic), so a load that comes and goes weighs on every image alike."""
-    from skypoint.light.illuminance import choose_backend, default_ambient
+    from skypoint.backends import choose_backend, default_residual
     from skypoint.light.lod import default_mu
     from skypoint.render.still import render_frame
     from skypoint.points.tonemap import exposure_for_sky, to_8bit
@@ -233,7 +233,7 @@ def still_compare(scene, sky, path, elements, frame: int, backend: str = "auto",
     k = exposure_for_sky(sky)
     raycast = choose_backend(backend) == "raycast"
     if pixel_mu is None:
-        pixel_mu = default_mu(elements, sky.sun, "sampled" if raycast else default_ambient(backend))
+        pixel_mu = default_mu(elements, sky.sun, "sampled" if raycast else default_residual(backend))
     kinds = {"full": dict(lod=False), "lod": dict(lod=True, mu=mu, granularity=granularity),
              "pix": dict(lod=True, mu=pixel_mu, granularity="pixel")}
     if raycast and pool > 1:

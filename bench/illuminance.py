@@ -81,7 +81,7 @@ def pooled_rows(scene, el, sun, pts, nrm, lod, sparsities, reference, exposure: 
     t_off, off = reference
     out = {}
     for sp in sparsities:
-        eng = IlluminanceEngine(scene, el, sun, backend="raycast", ambient="pooled", pool_sparsity=sp)
+        eng = IlluminanceEngine(scene, el, sun, backend="raycast", residual="pooled", pool_sparsity=sp)
         warm = slice(0, 2000)
         eng.evaluate(pts[warm], nrm[warm], LodInputs(lod.distance[warm], lod.footprint[warm], lod.cos_view[warm]))
         t, r = best_time(lambda: eng.evaluate(pts, nrm, lod), repeat)
@@ -106,7 +106,7 @@ def ray_engines(scene, el, sun, points, normals, repeat: int) -> dict:
     chunk's, as the engine casts them) and whether they agree, ray for ray:
     {rays, points, embree_mrays_s, open3d_mrays_s, ratio, agree} ({} without embreex)."""
     from skypoint.light.embree import find_library
-    from skypoint.light.raycast import RaycastVisibility
+    from skypoint.light.rays import ray_caster
 
     if find_library() is None:
         print("ray engines: embreex is not installed, only open3d")
@@ -124,11 +124,10 @@ def ray_engines(scene, el, sun, points, normals, repeat: int) -> dict:
     cls = (point_hash(points[idx]) % np.uint32(vb.strata)).astype(np.int64)
     offsets = count_pairs(et)
     rays = np.empty((int(offsets[-1]), 6), np.float32)
-    element_rays(et, offsets, offset_origins(points[idx], nf), nf, vb.strata_dirs[0], cls, vb.straddle,
-                 vb.representative, rays)
+    element_rays(et, offsets, vb.geometries(offset_origins(points[idx], nf), nf, cls)[0], rays)
     hits, speed = {}, {}
     for name in ("embree", "open3d"):
-        rv = RaycastVisibility(scene, engine=name)
+        rv = ray_caster(scene, engine=name)
         rv.occluded(rays[:1000])                      # build the BVH, compile
         t, hits[name] = best_time(lambda: rv.occluded(rays), repeat)
         speed[name] = len(rays) / t / 1e6
@@ -192,12 +191,12 @@ def main() -> None:
               f" ({on.elements_used.mean():.0f} elements/point) | speed-up {t_off / t_on:.2f}x |"
               f" LOD error mean {rel.mean() * 100:.3f} % (max {rel.max() * 100:.1f} %),"
               f" 8-bit white-surface diff mean {d8.mean():.3f} (max {d8.max():.0f}) | mu {eng.mu:.0f} lux px"
-              f" ({eng.ambient} residual) | load {os.getloadavg()[0]:.1f}")
+              f" ({eng.residual} residual) | load {os.getloadavg()[0]:.1f}")
         row = {"setup_s": setup, "lod_off_s": t_off, "lod_on_s": t_on, "speedup": t_off / t_on,
                "mpoint_elements_per_s": pairs_off / t_off / 1e6, "elements_off": float(off.elements_used.mean()),
                "elements_on": float(on.elements_used.mean()), "rel_error_mean": float(rel.mean()),
                "rel_error_max": float(rel.max()), "d8_mean": float(d8.mean()), "d8_max": float(d8.max()),
-               "mu": float(eng.mu), "residual": eng.ambient}
+               "mu": float(eng.mu), "residual": eng.residual}
         if backend == "gpu":
             tex = np.asarray(eng.visibility.texel_sizes)
             print(f"[gpu] sky shadow-map texels: median {np.median(tex) * 100:.1f} cm,"
@@ -206,7 +205,7 @@ def main() -> None:
                         "shadow_maps": len(tex)})
         figures["backends"][backend] = row
         eng.close()
-        results[backend] = (t_off, off, on, eng.ambient)
+        results[backend] = (t_off, off, on, eng.residual)
         if backend == "raycast" and args.pooled:
             figures["pooled"] = []
             pooled = pooled_rows(s.scene, el, sky.sun, pts, nrm, lod, [float(v) for v in args.pooled.split(",")],
@@ -220,7 +219,7 @@ def main() -> None:
         sub = LodInputs(lod.distance[step], lod.footprint[step], lod.cos_view[step])
         # the sampled residual: the pooled one keeps 2 elements whatever mu, and
         # every k-th point is too sparse to pool
-        eng = IlluminanceEngine(s.scene, el, sky.sun, backend="raycast", ambient="sampled")
+        eng = IlluminanceEngine(s.scene, el, sky.sun, backend="raycast", residual="sampled")
         rows = lod_sweep(eng, pts[step], nrm[step], sub, [eval(f, {}) for f in args.sweep.split(",")],
                          white, k, args.repeat)
         print(f"mu sweep (raycast, sampled residual, every {args.sweep_step}th point, white {white:.0f} lux,"
@@ -238,18 +237,18 @@ def main() -> None:
         from skypoint.light.result import LodInputs
         sub_lod = LodInputs(lod.distance[sub], lod.footprint[sub], lod.cos_view[sub])
         ref = IlluminanceEngine(s.scene, el, sky.sun, backend="raycast", samples=16).evaluate(pts[sub], nrm[sub])
-        _, off, on, on_ambient = results["raycast"]
-        sampled = IlluminanceEngine(s.scene, el, sky.sun, backend="raycast", ambient="sampled").evaluate(
+        _, off, on, on_residual = results["raycast"]
+        sampled = IlluminanceEngine(s.scene, el, sky.sun, backend="raycast", residual="sampled").evaluate(
             pts[sub], nrm[sub], sub_lod)
         err = lambda lux: np.mean(np.abs(lux - ref.sky_lux) / np.maximum(ref.sky_lux, 1e-9)) * 100
         # the pooled residual (the default) needs its neighbours: those points
         # come from the whole run; the sampled one is per point
         pooled_part = "".join(f", pooled x{sp:g} {err(r.sky_lux[sub]):.2f} %" for sp, r in pooled.items())
         print(f"against 16 rays per element ({len(sub)} points): LOD off {err(off.sky_lux[sub]):.2f} %, LOD on"
-              f" (default mu, {on_ambient} residual) {err(on.sky_lux[sub]):.2f} %, sampled residual"
+              f" (default mu, {on_residual} residual) {err(on.sky_lux[sub]):.2f} %, sampled residual"
               f" {err(sampled.sky_lux):.2f} %{pooled_part} mean |dE|/E of sky lux")
         figures["reference"] = {"points": len(sub), "lod_off": err(off.sky_lux[sub]) / 100,
-                                "lod_on": err(on.sky_lux[sub]) / 100, "lod_on_residual": on_ambient,
+                                "lod_on": err(on.sky_lux[sub]) / 100, "lod_on_residual": on_residual,
                                 "sampled": err(sampled.sky_lux) / 100,
                                 **{f"pooled_x{sp:g}": err(r.sky_lux[sub]) / 100 for sp, r in pooled.items()}}
     if args.rss_points:

@@ -51,14 +51,7 @@ def visibility_matrix(engine: IlluminanceEngine, points: np.ndarray, normals: np
     h = point_hash(points)
     cls = (h % np.uint32(vb.strata)).astype(np.int64)
     origins = offset_origins(points, nf)
-    if vb.rays.engine == "embree":
-        count = np.zeros(e.shape, np.uint8)
-        vb.rays.scene.element_visibility(e.copy(), origins, nf, vb.strata_dirs[0], cls, vb.straddle,
-                                         vb.representative, count)
-        return e, count.astype(np.float32), h
-    et = e.copy()
-    vb._buffered_visibility(et, origins, nf, cls)
-    return e, (et > 0).astype(np.float32), h
+    return e, vb.rays.visible_fraction(e, vb.geometries(origins, nf, cls)[:1]), h
 
 
 def systematic(dropped: np.ndarray, T: np.ndarray, start: np.ndarray, order: np.ndarray) -> np.ndarray:

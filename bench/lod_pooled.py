@@ -61,9 +61,9 @@ def study(name: str, sample, n_ref: int, repeat: int) -> list[dict]:
     print(f"[{name}] {sample.scene.n_triangles} triangles, {len(p)} points, path at"
           f" {sample.path.resolution[0]}x{sample.path.resolution[1]} | load {os.getloadavg()[0]:.1f}")
     base, rows = None, []
-    for label, ambient, use_lod in (("LOD off", "auto", False), ("sampled", "sampled", True),
+    for label, residual, use_lod in (("LOD off", "auto", False), ("sampled", "sampled", True),
                                     ("pooled", "pooled", True)):
-        eng = IlluminanceEngine(sample.scene, el, sky.sun, backend="raycast", ambient=ambient,
+        eng = IlluminanceEngine(sample.scene, el, sky.sun, backend="raycast", residual=residual,
                                 pixel_solid_angle=omega)
         warm = slice(0, 3000)
         eng.evaluate(p[warm], n[warm], LodInputs(lod.distance[warm], lod.footprint[warm], lod.cos_view[warm]))

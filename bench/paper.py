@@ -62,8 +62,8 @@ def warm_up(scene, sky, n_elements: int) -> None:
     n = scene.face_normals[:k]
     lod = LodInputs(np.full(k, 10.0), np.full(k, 1e-4), np.ones(k))
     elements = split_sky(sky, elements=n_elements)
-    for ambient in ("pooled", "sampled"):
-        engine = IlluminanceEngine(scene, elements, sky.sun, backend="raycast", ambient=ambient)
+    for residual in ("pooled", "sampled"):
+        engine = IlluminanceEngine(scene, elements, sky.sun, backend="raycast", residual=residual)
         engine.evaluate(p, n, lod)
     engine.evaluate(p, n)                                   # no LOD (the same loops whatever the residual)
 
@@ -172,7 +172,7 @@ def mu_sweep(scene, sky, path, elements, db_path: Path, keys: dict, factors=(1 /
     lod = LodInputs(cols["nearest_distance"][idx].astype(np.float64), cols["footprint"][idx].astype(np.float64),
                     cols["cos_view"][idx].astype(np.float64))
     engine = IlluminanceEngine(scene, elements, sky.sun, pixel_solid_angle=path.centre_pixel_solid_angle,
-                               ambient="sampled")
+                               residual="sampled")
     engine.evaluate(p[:1000], n[:1000])                      # compile, warm up
     t = time.perf_counter()
     full = engine.evaluate(p, n)

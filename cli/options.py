@@ -37,7 +37,7 @@ LIGHT_OPTIONS = (
 )
 
 
-#: The LOD residual estimator (IlluminanceEngine's ambient), for the commands
+#: The LOD residual estimator (IlluminanceEngine's residual), for the commands
 #: that colour many points (illuminance, preprocess).
 RESIDUAL_OPTION = click.option(
     "--lod-residual", type=click.Choice(["auto", "sampled", "pooled", "scaled", "plain"]), default="auto",

@@ -14,7 +14,7 @@ from skypoint.light import illuminance as light
 from skypoint.light.raycast import RaycastBackend
 
 BACKENDS = ("auto", "gpu", "raycast")
-#: The visibility backend classes by name (each has .name and .default_ambient).
+#: The visibility backend classes by name (each has .name and .default_residual).
 VISIBILITY: dict[str, type] = {"raycast": RaycastBackend, "gpu": GpuVisibility}
 
 
@@ -37,11 +37,11 @@ def visibility_backend(backend: str) -> type:
     return VISIBILITY[choose_backend(backend)]
 
 
-def default_ambient(backend: str, samples: int = 1) -> str:
+def default_residual(backend: str, samples: int = 1) -> str:
     """The residual estimator "auto" means for a backend by name: pooled on
     raycast with one sample per element, sampled with several, scaled on gpu
-    (RaycastBackend.default_ambient, GpuVisibility.default_ambient)."""
-    return visibility_backend(backend).default_ambient(samples)
+    (RaycastBackend.default_residual, GpuVisibility.default_residual)."""
+    return visibility_backend(backend).default_residual(samples)
 
 
 class IlluminanceEngine(light.IlluminanceEngine):

@@ -33,7 +33,7 @@ def command(scene_files: tuple[str, ...], sky_file: str, points_file: str, out_f
     split = split_sky(sky, elements=elements)
     result = compute_illuminance(scene, split, sky.sun, points, normals, None if no_lod else lod,
                                  backend=backend, mu=mu, source=points_file, samples=samples,
-                                 ambient=lod_residual)
+                                 residual=lod_residual)
     write_result(out_file, result)
     lod_state = "off" if no_lod or lod is None else "on"
     click.echo(f"{len(result)} points, {len(split)} elements, LOD {lod_state}: "

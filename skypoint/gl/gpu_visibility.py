@@ -31,7 +31,7 @@ class GpuVisibility:
     name = "gpu"
 
     @staticmethod
-    def default_ambient(samples: int = 1) -> str:
+    def default_residual(samples: int = 1) -> str:
         """The residual estimator "auto" means here: "scaled" (its maps are drawn anyway)."""
         return "scaled"
 

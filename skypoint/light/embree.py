@@ -22,7 +22,7 @@ import numpy as np
 
 from skypoint import defaults
 from skypoint.jit import numba
-from skypoint.light.ray_kernels import element_direction
+from skypoint.light.ray_kernels import RayGeometry, element_direction
 
 RTC_GEOMETRY_TYPE_TRIANGLE = 0
 RTC_BUFFER_TYPE_INDEX, RTC_BUFFER_TYPE_VERTEX = 0, 1
@@ -34,6 +34,9 @@ RTC_FORMAT_UINT3, RTC_FORMAT_FLOAT3 = 0x5003, 0x9003
 RTC_BUILD_QUALITY_MEDIUM, RTC_BUILD_QUALITY_HIGH = 1, 2
 BUILD_QUALITIES = {"medium": RTC_BUILD_QUALITY_MEDIUM, "high": RTC_BUILD_QUALITY_HIGH}
 PACKET = 16
+#: The rows of an RTCRay16 (rtcore_ray.h), each PACKET lanes: field f of lane j
+#: is pk[f * PACKET + j] (the integer rows through pk.view(np.uint32)).
+ORG_X, ORG_Y, ORG_Z, TNEAR, DIR_X, DIR_Y, DIR_Z, TIME, TFAR, MASK, ID, FLAGS = range(12)
 
 
 def find_library() -> str | None:
@@ -86,23 +89,35 @@ def new_packet():
     return pk, valid
 
 
+@numba.njit(cache=True, inline="always")
+def set_ray(pk, j, ox, oy, oz, dx, dy, dz):
+    """Put a ray (origin, unit direction) in lane j of packet pk."""
+    pk[ORG_X * PACKET + j], pk[ORG_Y * PACKET + j], pk[ORG_Z * PACKET + j] = ox, oy, oz
+    pk[DIR_X * PACKET + j], pk[DIR_Y * PACKET + j], pk[DIR_Z * PACKET + j] = dx, dy, dz
+
+
+@numba.njit(cache=True, inline="always")
+def lane_visible(pk, j):
+    """After trace_packet: whether lane j's ray reached the sky (Embree sets an occluded ray's tfar to -inf)."""
+    return pk[TFAR * PACKET + j] >= np.float32(0.0)
+
+
 @numba.njit(cache=True)
 def trace_packet(occluded16, scene, pk, valid, k):
-    """Trace a packet whose first k lanes hold origin and direction; the rest
-    are masked off. Afterwards lane j is occluded iff pk[128 + j] < 0."""
+    """Trace a packet whose first k lanes hold origin and direction (set_ray);
+    the rest are masked off. Afterwards lane_visible(pk, j) tells each lane's answer."""
     ints = pk.view(np.uint32)
     for j in range(PACKET):
         valid[j] = -1 if j < k else 0
         if j >= k:                                # a harmless ray in an invalid lane
-            pk[j] = pk[16 + j] = pk[32 + j] = np.float32(0.0)
-            pk[64 + j] = pk[80 + j] = np.float32(0.0)
-            pk[96 + j] = np.float32(1.0)
-        pk[48 + j] = np.float32(0.0)              # tnear
-        pk[112 + j] = np.float32(0.0)             # time
-        pk[128 + j] = np.float32(np.inf)          # tfar
-        ints[144 + j] = np.uint32(0xFFFFFFFF)     # mask
-        ints[160 + j] = np.uint32(j)              # id
-        ints[176 + j] = np.uint32(0)              # flags
+            set_ray(pk, j, np.float32(0.0), np.float32(0.0), np.float32(0.0),
+                    np.float32(0.0), np.float32(0.0), np.float32(1.0))
+        pk[TNEAR * PACKET + j] = np.float32(0.0)
+        pk[TIME * PACKET + j] = np.float32(0.0)
+        pk[TFAR * PACKET + j] = np.float32(np.inf)
+        ints[MASK * PACKET + j] = np.uint32(0xFFFFFFFF)
+        ints[ID * PACKET + j] = np.uint32(j)
+        ints[FLAGS * PACKET + j] = np.uint32(0)
     occluded16(valid.ctypes.data, scene, pk.ctypes.data, 0)
 
 
@@ -118,11 +133,10 @@ def _occluded_packets(occluded16, rays, out, scene, per_task):
             k = min(PACKET, end - first)
             for j in range(k):
                 i = first + j
-                pk[j], pk[16 + j], pk[32 + j] = rays[i, 0], rays[i, 1], rays[i, 2]
-                pk[64 + j], pk[80 + j], pk[96 + j] = rays[i, 3], rays[i, 4], rays[i, 5]
+                set_ray(pk, j, rays[i, 0], rays[i, 1], rays[i, 2], rays[i, 3], rays[i, 4], rays[i, 5])
             trace_packet(occluded16, scene, pk, valid, k)
             for j in range(k):
-                out[first + j] = pk[128 + j] < np.float32(0.0)
+                out[first + j] = not lane_visible(pk, j)
 
 
 class EmbreeScene:
@@ -172,15 +186,11 @@ class EmbreeScene:
                               64 * PACKET)
         return out
 
-    def element_visibility(self, et: np.ndarray, origins: np.ndarray, normals: np.ndarray, table: np.ndarray,
-                           cls: np.ndarray, straddle: np.ndarray, representative: np.ndarray,
-                           count: np.ndarray) -> None:
+    def element_visibility(self, et: np.ndarray, geometry: RayGeometry, count: np.ndarray) -> None:
         """Cast the ray of every nonzero et[r, p] (the rays ray_kernels.element_rays
         would write, without the buffer) and add 1 to count[r, p] (uint8) where
         it sees the sky."""
-        _element_visibility(self.occluded16, int(self.scene), et, origins, normals,
-                            np.ascontiguousarray(table, np.float32), cls, straddle.astype(np.float32),
-                            np.ascontiguousarray(representative, np.float32), count)
+        _element_visibility(self.occluded16, int(self.scene), et, geometry, count)
 
     def close(self) -> None:
         """Release the scene and device (idempotent)."""
@@ -203,8 +213,9 @@ TASK_POINTS = defaults.RAYCAST.element_task_points
 
 
 @numba.njit(parallel=True, cache=True)
-def _element_visibility(occluded16, scene, et, origins, normals, table, cls, straddle, representative, count):
+def _element_visibility(occluded16, scene, et, geometry, count):
     rows, n = et.shape
+    origins = geometry.origins
     blocks = (n + TASK_POINTS - 1) // TASK_POINTS
     tasks = rows * blocks
     stride = coprime_stride(tasks, (7919, 6151, 4093, 3079, 1543, 769, 389, 193, 97, 53))
@@ -220,9 +231,8 @@ def _element_visibility(occluded16, scene, et, origins, normals, table, cls, str
             if p < end:
                 e = et[r, p]
                 if e != 0.0:
-                    dx, dy, dz = element_direction(r, p, e, normals, table, cls, straddle, representative)
-                    pk[k], pk[16 + k], pk[32 + k] = origins[p, 0], origins[p, 1], origins[p, 2]
-                    pk[64 + k], pk[80 + k], pk[96 + k] = dx, dy, dz
+                    dx, dy, dz = element_direction(r, p, e, geometry)
+                    set_ray(pk, k, origins[p, 0], origins[p, 1], origins[p, 2], dx, dy, dz)
                     idx[k] = p
                     k += 1
                 p += 1
@@ -232,6 +242,6 @@ def _element_visibility(occluded16, scene, et, origins, normals, table, cls, str
                 break
             trace_packet(occluded16, scene, pk, valid, k)
             for j in range(k):
-                if pk[128 + j] >= np.float32(0.0):
+                if lane_visible(pk, j):
                     count[r, idx[j]] += 1
             k = 0

@@ -4,7 +4,7 @@
     result = engine.evaluate(points, normals, lod)     # Illuminance, lux
 
 E_sky(p) = sum_i H_i(p) E_i(p) over the elements LOD keeps, plus a residual
-estimate for the rest (the `ambient` estimators); E_i = max(0, n . v_i), v_i
+estimate for the rest (the `residual` estimators, skypoint/light/residual.py); E_i = max(0, n . v_i), v_i
 the element's illuminance vector, H_i its visibility sampled inside the
 element (skypoint/light/sampling.py). E_sun(p) = DNI * max(0, n . s) * H_sun(p).
 Backends (a class handed in; by name through skypoint.backends, so this
@@ -23,12 +23,11 @@ from skypoint.constants import REC709_LUMA
 from skypoint.errors import InputError
 from skypoint.geometry.morton import morton_order
 from skypoint.light.inputs import check_lod, check_points
-from skypoint.light.lod import default_mu, plan_from_normals, plan_lod, screen_weight
+from skypoint.light.lod import default_mu, plan_lod, screen_weight
+from skypoint.light.residual import RESIDUAL_NAMES, RESIDUALS, ChunkLight, SampledResidual, residual_estimator
 from skypoint.light.result import Illuminance, LodInputs
 from skypoint.scene import Scene
 from skypoint.sky.types import SkyElements, Sun
-
-AMBIENTS = ("auto", "sampled", "pooled", "scaled", "plain")
 
 
 class IlluminanceEngine:
@@ -41,8 +40,8 @@ class IlluminanceEngine:
         the exposure white that depends on the residual estimator); pixel_solid_angle: Omega_pixel (sr), alpha = 1/Omega.
     samples: visibility samples per (point, element) pair, 1..defaults.RAYCAST.element_strata
         (raycast: jittered rays; gpu: shadow maps per element at jittered directions).
-    ambient: the residual estimator. "auto" (default_ambient); "sampled"
-        (raycast: each dropped element sampled with probability
+    residual: the residual estimator by name (skypoint.light.residual):
+        "auto" (the backend's default_residual); "sampled" (raycast: each dropped element sampled with probability
         E_i / threshold, unbiased); "pooled" (raycast: sampled more sparsely,
         the visible fraction pooled over one plane's neighbours,
         skypoint/light/pooled.py); "scaled" (the residual times the kept
@@ -57,27 +56,31 @@ class IlluminanceEngine:
 
     def __init__(self, scene: Scene, elements: SkyElements, sun: Sun | None, backend: type | None = None, *,
                  mu: float | None = None, pixel_solid_angle: float = defaults.LOD.pixel_solid_angle_sr,
-                 ambient: str = "auto", chunk: int = defaults.RAYCAST.engine_chunk_points,
+                 residual: str = "auto", chunk: int = defaults.RAYCAST.engine_chunk_points,
                  samples: int = 1, bvh_quality: str = "high",
                  pool_sparsity: float = defaults.LOD.pool_sparsity, **gpu_options):
         if scene.n_triangles == 0:
             raise InputError("the scene has no triangles", scene.sources[0] if scene.sources else None)
-        if ambient not in AMBIENTS:
-            raise ValueError(f"ambient must be one of {', '.join(AMBIENTS)}, got {ambient!r}")
+        if residual not in RESIDUAL_NAMES:
+            raise ValueError(f"residual must be one of {', '.join(RESIDUAL_NAMES)}, got {residual!r}")
         self.scene, self.elements = scene, elements
         self.sun = sun if sun is not None and sun.direct_normal_illuminance > 0 else None
         if backend is None:
             from skypoint.light.raycast import RaycastBackend as backend
         self.backend = backend.name
-        if ambient == "auto":
-            ambient = backend.default_ambient(samples)
-        if ambient in ("sampled", "pooled") and self.backend != "raycast":
-            raise InputError(f"the {ambient} LOD residual needs the raycast backend, not {self.backend}")
-        self.ambient, self.chunk = ambient, int(chunk)
+        if residual == "auto":
+            residual = backend.default_residual(samples)
+        if RESIDUALS[residual].raycast_only and self.backend != "raycast":
+            raise InputError(f"the {residual} LOD residual needs the raycast backend, not {self.backend}")
+        if self.backend == "raycast" and not pool_sparsity >= 1.0:
+            raise ValueError(f"pool_sparsity must be >= 1, got {pool_sparsity}")
+        self.residual, self.chunk = residual, int(chunk)
+        #: the estimator of that name (skypoint.light.residual.RESIDUALS)
+        self.estimator = residual_estimator(residual, pool_sparsity)
         # the brightest elements every point keeps: fewer when the residual is
         # pooled, which is less noisy than their own one ray each
-        self.min_elements = defaults.LOD.pool_min_elements if ambient == "pooled" else defaults.LOD.min_elements
-        self.mu = default_mu(elements, self.sun, ambient) if mu is None else float(mu)
+        self.min_elements = self.estimator.min_elements
+        self.mu = default_mu(elements, self.sun, residual) if mu is None else float(mu)
         # the pooled residual's sparse points take the sampled one, at its default mu
         self.mu_sampled = default_mu(elements, self.sun, "sampled")
         self.alpha = 1.0 / float(pixel_solid_angle)
@@ -85,8 +88,7 @@ class IlluminanceEngine:
         self.colour = np.asarray(elements.colour, np.float64)
         if self.backend == "raycast":
             self.visibility = backend(scene, elements, self.sun, chunk=self.chunk, samples=samples,
-                                      sampled=ambient == "sampled", pooled=ambient == "pooled",
-                                      quality=bvh_quality, pool_sparsity=pool_sparsity)
+                                      quality=bvh_quality)
         else:
             self.visibility = backend(scene, elements, self.sun, samples=samples, **gpu_options)
 
@@ -118,16 +120,6 @@ class IlluminanceEngine:
             sun_lux[order] = self.sun.direct_normal_illuminance * cos * sun_vis
         return Illuminance(sky_rgb @ REC709_LUMA, sun_lux, sky_rgb, used_out)
 
-    def _residual(self, vis: np.ndarray, ev: np.ndarray, all_: np.ndarray) -> np.ndarray:
-        """(N, 3) sky RGB lux: evaluated sum vis plus the residual all_ - ev by self.ambient."""
-        if self.ambient in ("sampled", "pooled"):   # the backend estimated the residual in vis
-            return vis
-        residual = all_ - ev
-        if self.ambient == "scaled":
-            e, v = ev @ REC709_LUMA, vis @ REC709_LUMA
-            residual = residual * np.where(e > 0, v / np.where(e > 0, e, 1.0), 1.0)[:, None]
-        return vis + residual
-
     def _raycast(self, p, nn, weight, progress):
         """Chunk by chunk: plan, cast, combine (points p (N, 3) in Morton order)."""
         n = len(p)
@@ -137,37 +129,28 @@ class IlluminanceEngine:
         vb = self.visibility
         for s in range(0, n, self.chunk):
             idx = s + vb.order(p[s:s + self.chunk])
-            rgb[idx], sun[idx], used[idx], sparse = self._raycast_part(p, nn, weight, idx)
-            if sparse is not None and np.any(sparse):
+            light = self._chunk_light(p, nn, weight, idx)
+            rgb[idx], sun[idx], used[idx] = light.sky_rgb, light.sun_visibility, light.elements_used
+            if light.resample is not None and np.any(light.resample):
                 # points whose window pooled too few points (a sparse database,
                 # a lone sensor, a point in a shade its neighbours are not in)
                 # again with the sampled residual, which needs no neighbours
-                sub = idx[sparse]
-                rgb[sub], sun[sub], used[sub], _ = self._raycast_part(p, nn, weight, sub, fallback=True)
+                sub = idx[light.resample]
+                again = self._chunk_light(p, nn, weight, sub, fallback=True)
+                rgb[sub], sun[sub], used[sub] = again.sky_rgb, again.sun_visibility, again.elements_used
             if progress is not None:
                 progress(min(s + self.chunk, n))
         return rgb, sun, used
 
-    def _raycast_part(self, p, nn, weight, sub, fallback: bool = False):
-        """(sky RGB (M, 3), sun visibility (M,), j_p (M,), the points the
-        pooled residual had too few neighbours for (M,) bool or None) of the
-        points sub of a chunk: plan, cast, combine, with the engine's residual
+    def _chunk_light(self, p, nn, weight, sub, fallback: bool = False) -> ChunkLight:
+        """The light of the points sub of a chunk with the engine's residual
         estimator and mu, or with fallback, the sampled one at its default mu."""
-        vb = self.visibility
         nf = nn[sub].astype(np.float32)
         w = None if weight is None else weight[sub]
-        pooled = w is not None and self.ambient == "pooled" and not fallback
-        if pooled and vb.fused:                                    # E_i formed inside the cast
-            plan = plan_from_normals(self.vectors, nf, w, self.mu, self.min_elements)
-            r = vb.pooled_chunk(p[sub], nf, plan.threshold, rank=sub)
-        else:
-            mu, keep = (self.mu_sampled, defaults.LOD.min_elements) if fallback else (self.mu, self.min_elements)
-            et = self.vectors @ nf.T                                   # (n_el, M) E_i
-            np.maximum(et, 0.0, out=et)
-            plan = plan_lod(et, nf, w, mu, keep, columns=True)
-            r = vb.chunk_visibility(p[sub], nf, et, plan.threshold, rank=sub, residual="sampled" if fallback else None)
-        return (self._residual(r["vis"], r["eval"], r["all"]), r["sun"], plan.used,
-                r.get("sparse") if pooled else None)
+        if fallback:
+            return SampledResidual().chunk_light(self.visibility, p[sub], nf, w, sub, self.mu_sampled,
+                                                 defaults.LOD.min_elements)
+        return self.estimator.chunk_light(self.visibility, p[sub], nf, w, sub, self.mu, self.min_elements)
 
     def _gpu(self, p, nn, weight, progress):
         """Plan every point, then one shadow-map pass set over all of them."""
@@ -185,7 +168,7 @@ class IlluminanceEngine:
             all_rgb[sl] = e @ self.colour
             eval_rgb[sl] = np.where(mask, e, 0.0) @ self.colour
         vis_rgb, sun_vis = self.visibility.evaluate(p, nn, threshold, progress=progress)
-        return self._residual(vis_rgb, eval_rgb, all_rgb), sun_vis, used
+        return self.estimator.combine(vis_rgb, eval_rgb, all_rgb), sun_vis, used
 
     def close(self) -> None:
         """Release GL resources (raycast: nothing)."""

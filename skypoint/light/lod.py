@@ -10,8 +10,8 @@ point's area projected towards the viewer at its nearest approach) and d_p
 that nearest distance (m): M_p / d_p^2 is the solid angle the point subtends,
 so alpha * M_p / d_p^2 is its size in screen pixels and R_sp is its lux error
 summed over the pixels it covers. The smallest j with R_sp(j) < mu is kept
-(j_p); the residual R_p(j_p) is estimated by the engine's `ambient`
-estimator (docs/lod.md#residual). Points of one flat facet share their E_i,
+(j_p); the residual R_p(j_p) is estimated by the engine's `residual`
+estimator (skypoint/light/residual.py, docs/lod.md#residual). Points of one flat facet share their E_i,
 so they share one sort; otherwise each point's positive E_i are planned in
 compiled code (ray_kernels).
 """
@@ -151,14 +151,14 @@ def exposure_white(elements, sun) -> float:
     return white
 
 
-def default_mu(elements, sun, ambient: str = "scaled") -> float:
+def default_mu(elements, sun, residual: str = "scaled") -> float:
     """Default mu (lux x pixels): a fraction of exposure_white. The fraction depends
     on how the residual is estimated: defaults.LOD.mu_sampled_white_fraction when it is
     sampled ("sampled", unbiased), defaults.LOD.mu_pooled_white_fraction when it is
-    pooled, defaults.LOD.mu_white_fraction for the ambient residuals."""
-    if ambient == "pooled":
+    pooled, defaults.LOD.mu_white_fraction for the others (plain, scaled)."""
+    if residual == "pooled":
         frac = defaults.LOD.mu_pooled_white_fraction
-    elif ambient == "sampled":
+    elif residual == "sampled":
         frac = defaults.LOD.mu_sampled_white_fraction
     else:
         frac = defaults.LOD.mu_white_fraction

@@ -17,8 +17,8 @@ import numpy as np
 
 from skypoint import defaults
 from skypoint.jit import numba
-from skypoint.light.embree import PACKET, new_packet, trace_packet
-from skypoint.light.ray_kernels import element_direction
+from skypoint.light.embree import PACKET, lane_visible, new_packet, set_ray, trace_packet
+from skypoint.light.ray_kernels import RayGeometry, element_direction
 
 #: Points per task of pooled_cast: a task loops over every element for its
 #: points, so the per-point sums and sampling states stay private to it.
@@ -33,7 +33,7 @@ def _flush(occluded16, scene, pk, valid, k, lane, weight, kept_lane, y, vis, dim
     """Trace k lanes; add each visible one's weight to vis (kept, RGB) or dim (sampled, luminance)."""
     trace_packet(occluded16, scene, pk, valid, k)
     for j in range(k):
-        if pk[128 + j] >= np.float32(0.0):
+        if lane_visible(pk, j):
             q = lane[j]
             if kept_lane[j]:
                 vis[q, 0] += weight[j] * c0
@@ -44,8 +44,9 @@ def _flush(occluded16, scene, pk, valid, k, lane, weight, kept_lane, y, vis, dim
 
 
 @numba.njit(parallel=True, cache=True)
-def _pooled_cast(occluded16, scene, vectors, colour, luma, origins, normals, table, cls, straddle, representative,
-                 thr, start, sparsity, out_kept, out_vis, out_dim, out_cast):
+def _pooled_cast(occluded16, scene, vectors, colour, luma, geometry, thr, start, sparsity, out_kept, out_vis, out_dim,
+                 out_cast):
+    origins, normals = geometry.origins, geometry.normals
     n = len(origins)
     n_el = len(vectors)
     blocks = (n + CAST_BLOCK - 1) // CAST_BLOCK
@@ -89,9 +90,8 @@ def _pooled_cast(occluded16, scene, vectors, colour, luma, origins, normals, tab
                     acc[q] = x - np.float32(1.0)
                     weight[k], kept_lane[k] = sparsity * t, False
                     cast[q] += sparsity * t * y
-                dx, dy, dz = element_direction(r, p, e, normals, table, cls, straddle, representative)
-                pk[k], pk[16 + k], pk[32 + k] = origins[p, 0], origins[p, 1], origins[p, 2]
-                pk[64 + k], pk[80 + k], pk[96 + k] = dx, dy, dz
+                dx, dy, dz = element_direction(r, p, e, geometry)
+                set_ray(pk, k, origins[p, 0], origins[p, 1], origins[p, 2], dx, dy, dz)
                 lane[k] = q
                 k += 1
                 if k == PACKET:
@@ -118,14 +118,12 @@ def _unshadowed_sums(normals, vectors, colour, out):
             out[u, 2] += e * colour[r, 2]
 
 
-def pooled_cast(embree_scene, vectors: np.ndarray, colour: np.ndarray, luma: np.ndarray, origins: np.ndarray,
-                normals: np.ndarray, table: np.ndarray, cls: np.ndarray, straddle: np.ndarray,
-                representative: np.ndarray, thr: np.ndarray, start: np.ndarray, sparsity: float):
+def pooled_cast(embree_scene, vectors: np.ndarray, colour: np.ndarray, luma: np.ndarray, geometry: RayGeometry,
+                thr: np.ndarray, start: np.ndarray, sparsity: float):
     """One chunk's sky sums with the sampled residual, cast through Embree packets.
 
     vectors (n, 3) v_i, colour (n, 3), luma (n,) the colours' luminance;
-    origins, normals (N, 3) float32; table, cls, straddle, representative: the
-    ray directions (ray_kernels.element_direction); thr (N,) the kept
+    geometry: the chunk's rays (ray_kernels.ray_geometry); thr (N,) the kept
     threshold, start (N,) the sampling starts in [0, 1). Returns float64
     (all (N, 3) sum of E_i colour_i, kept (N, 3) the same over E_i >= thr,
     vis (N, 3) the visible kept, dim (N,) the visible sampled luminance, each
@@ -133,17 +131,14 @@ def pooled_cast(embree_scene, vectors: np.ndarray, colour: np.ndarray, luma: np.
     """
     from skypoint.light.lod import unique_rows
 
-    n = len(origins)
+    n = len(geometry.origins)
     v32, c32 = np.ascontiguousarray(vectors, np.float32), np.ascontiguousarray(colour, np.float32)
-    n32 = np.ascontiguousarray(normals, np.float32)
     out = (np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n), np.zeros(n))
-    _pooled_cast(embree_scene.occluded16, int(embree_scene.scene), v32, c32,
-                 np.ascontiguousarray(luma, np.float32), origins, n32, np.ascontiguousarray(table, np.float32), cls,
-                 np.asarray(straddle, np.float32), np.ascontiguousarray(representative, np.float32),
-                 np.asarray(thr, np.float32), np.asarray(start, np.float32), np.float32(sparsity), *out)
+    _pooled_cast(embree_scene.occluded16, int(embree_scene.scene), v32, c32, np.ascontiguousarray(luma, np.float32),
+                 geometry, np.asarray(thr, np.float32), np.asarray(start, np.float32), np.float32(sparsity), *out)
     # the unshadowed sum depends on the normal alone: once per plane
     # orientation, not per point
-    uniq, _, inverse = unique_rows(n32)
+    uniq, _, inverse = unique_rows(geometry.normals)
     all_u = np.zeros((len(uniq), 3))
     _unshadowed_sums(np.ascontiguousarray(uniq, np.float32), v32, c32, all_u)
     return (all_u[inverse],) + out

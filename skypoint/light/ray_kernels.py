@@ -11,6 +11,8 @@ index into a row-major (rows, n_pts) energy array.
 """
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 
 from skypoint import defaults
@@ -30,31 +32,54 @@ def _row_counts(et):
     return np.cumsum(out)
 
 
+#: The geometry of a chunk's sky rays, as every compiled ray loop takes it
+#: (a namedtuple, so numba passes it as one argument; build it with ray_geometry).
+RayGeometry = namedtuple("RayGeometry", ["origins", "normals", "table", "cls", "straddle", "representative"])
+RayGeometry.__doc__ = """The rays of N points towards n elements.
+
+origins (N, 3) float32 ray origins; normals (N, 3) float32 unit; table
+(n, S, 3) float32: element r's direction for points of stratum class c is
+table[r, c % S]; cls (N,) int64 each point's class; straddle (n,) float32:
+a pair with E_i under straddle[r] whose direction lies behind the point's
+plane takes representative[r] (n, 3) float32 instead (element_direction)."""
+
+
+def ray_geometry(origins: np.ndarray, normals: np.ndarray, table: np.ndarray, cls: np.ndarray,
+                 straddle: np.ndarray, representative: np.ndarray) -> RayGeometry:
+    """A RayGeometry with each array in the dtype and layout the compiled loops take."""
+    return RayGeometry(np.ascontiguousarray(origins, np.float32), np.ascontiguousarray(normals, np.float32),
+                       np.ascontiguousarray(table, np.float32), np.ascontiguousarray(cls, np.int64),
+                       np.ascontiguousarray(straddle, np.float32),
+                       np.ascontiguousarray(representative, np.float32))
+
+
 @numba.njit(cache=True, inline="always")
-def element_direction(r, p, e, normals, table, cls, straddle, representative):
-    """Direction of point p's ray towards element r (its unshadowed E_i e): the
-    element's direction for p's stratum class, table[r, cls[p] % S]; where the
-    element straddles p's plane (e < straddle[r]) and that direction lies
-    behind it, the element's centre instead (a ray behind the plane would
-    graze p's own surface). Every compiled ray loop casts these rays (here,
-    skypoint/light/embree.py, skypoint/light/still_pooled.py)."""
-    c = cls[p] % table.shape[1]
+def element_direction(r, p, e, geometry):
+    """Direction of point p's ray towards element r (its unshadowed E_i e;
+    geometry a RayGeometry): the element's direction for p's stratum class;
+    where the element straddles p's plane (e < straddle[r]) and that
+    direction lies behind it, the element's centre instead (a ray behind the
+    plane would graze p's own surface). Every compiled ray loop casts these rays."""
+    table, normals = geometry.table, geometry.normals
+    c = geometry.cls[p] % table.shape[1]
     dx, dy, dz = table[r, c, 0], table[r, c, 1], table[r, c, 2]
-    if e < straddle[r] and dx * normals[p, 0] + dy * normals[p, 1] + dz * normals[p, 2] <= 0.0:
+    if e < geometry.straddle[r] and dx * normals[p, 0] + dy * normals[p, 1] + dz * normals[p, 2] <= 0.0:
+        representative = geometry.representative
         dx, dy, dz = representative[r, 0], representative[r, 1], representative[r, 2]
     return dx, dy, dz
 
 
 @numba.njit(parallel=True, cache=True)
-def _fill_element_rays(et, offsets, origins, normals, table, cls, straddle, representative, rays):
+def _fill_element_rays(et, offsets, geometry, rays):
     rows, n = et.shape
+    origins = geometry.origins
     for r in numba.prange(rows):
         k = offsets[r]
         for p in range(n):
             e = et[r, p]
             if e == 0.0:
                 continue
-            dx, dy, dz = element_direction(r, p, e, normals, table, cls, straddle, representative)
+            dx, dy, dz = element_direction(r, p, e, geometry)
             rays[k, 0] = origins[p, 0]
             rays[k, 1] = origins[p, 1]
             rays[k, 2] = origins[p, 2]
@@ -69,20 +94,11 @@ def count_pairs(et: np.ndarray) -> np.ndarray:
     return _row_counts(np.ascontiguousarray(et, np.float32))
 
 
-def element_rays(et: np.ndarray, offsets: np.ndarray, origins: np.ndarray, normals: np.ndarray,
-                 table: np.ndarray, cls: np.ndarray, straddle: np.ndarray, representative: np.ndarray,
-                 rays: np.ndarray) -> None:
-    """Fill rays (offsets[-1], 6) for every nonzero et (rows, N), row by row.
-
-    origins (N, 3) float32, normals (N, 3) float32 unit; table (rows, S, 3)
-    float32: the direction of row r for points of class c is table[r, c % S];
-    cls (N,) int64; a pair with et < straddle[r] whose direction lies behind
-    the point's plane takes representative[r] instead (in front of the plane).
-    Ray k is the k-th nonzero of et in row-major order (see scale_pairs).
-    """
-    _fill_element_rays(np.ascontiguousarray(et, np.float32), offsets, origins, normals,
-                       np.ascontiguousarray(table, np.float32), cls, straddle.astype(np.float32),
-                       np.ascontiguousarray(representative, np.float32), rays)
+def element_rays(et: np.ndarray, offsets: np.ndarray, geometry: RayGeometry, rays: np.ndarray) -> None:
+    """Fill rays (offsets[-1], 6) for every nonzero et (rows, N), row by row:
+    origin and element_direction of each pair (geometry: ray_geometry's).
+    Ray k is the k-th nonzero of et in row-major order (see scale_pairs)."""
+    _fill_element_rays(np.ascontiguousarray(et, np.float32), offsets, geometry, rays)
 
 
 @numba.njit(parallel=True, cache=True)
@@ -336,7 +352,7 @@ def thin_pooled(et: np.ndarray, thr: np.ndarray, offset: np.ndarray, sparsity: f
 
 
 @numba.njit(parallel=True, cache=True)
-def _kept_and_sampled(et, vis, relative, vscale, thr, colour, luma, sparsity, kept, dim, cast):
+def _kept_and_sampled(et, fraction, thr, colour, luma, sparsity, kept, dim, cast):
     n_el, n = et.shape
     block = 64
     for b in numba.prange((n + block - 1) // block):
@@ -349,12 +365,12 @@ def _kept_and_sampled(et, vis, relative, vscale, thr, colour, luma, sparsity, ke
         for r in range(n_el):
             c0, c1, c2, y = colour[r, 0], colour[r, 1], colour[r, 2], luma[r]
             row = et[r, p0:p1]
-            seen = vis[r, p0:p1]
+            seen = fraction[r, p0:p1]
             for q in range(m):
                 e = row[q]
                 if e == 0.0:
                     continue
-                f = np.float32(seen[q]) / e if relative else np.float32(seen[q]) * vscale
+                f = seen[q]
                 if e >= t[q]:
                     k0[q] += e * f * c0
                     k1[q] += e * f * c1
@@ -368,19 +384,17 @@ def _kept_and_sampled(et, vis, relative, vscale, thr, colour, luma, sparsity, ke
             cast[p0 + q] = u[q]
 
 
-def kept_and_sampled(et: np.ndarray, vis: np.ndarray, thr: np.ndarray, colour: np.ndarray, luma: np.ndarray,
-                     sparsity: float, samples: int = 1,
-                     relative: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def kept_and_sampled(et: np.ndarray, fraction: np.ndarray, thr: np.ndarray, colour: np.ndarray, luma: np.ndarray,
+                     sparsity: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """After the cast, the pooled residual's sums over et (n, N), the E_i as
-    planned (kept >= thr[p], sampled below): ((N, 3) float64 the kept E_i
-    times their visible fraction times colour (n, 3), (N,) float64 the sampled
-    ones' visible fraction times sparsity * thr[p] times luma (n,), the
-    colours' luminance, (N,) float64 the same unshadowed). The visible fraction of a pair is vis / samples (vis:
-    uint8 hits of `samples` rays, the packet cast's count), or with relative,
-    vis / et (vis: et already scaled by visibility, the buffered cast)."""
+    planned (kept >= thr[p], sampled below), and fraction (n, N) float32 each
+    pair's visible fraction (the ray engine's visible_fraction): ((N, 3)
+    float64 the kept E_i times their visible fraction times colour (n, 3),
+    (N,) float64 the sampled ones' visible fraction times sparsity * thr[p]
+    times luma (n,), the colours' luminance, (N,) float64 the same unshadowed)."""
     n = et.shape[1]
     kept, dim, cast = np.zeros((n, 3)), np.zeros(n), np.zeros(n)
-    _kept_and_sampled(et, vis, bool(relative), np.float32(1.0 / samples), np.asarray(thr, np.float32),
+    _kept_and_sampled(et, np.ascontiguousarray(fraction, np.float32), np.asarray(thr, np.float32),
                       np.ascontiguousarray(colour, np.float32), np.ascontiguousarray(luma, np.float32),
                       np.float32(sparsity), kept, dim, cast)
     return kept, dim, cast

@@ -75,13 +75,13 @@ def colour_database(db: PointDatabase, scene: Scene, sky, sky_toml: str, *, lod:
     text is `sky_toml`); progress(done, total) counts points. illuminate:
     a function like compute_illuminance (tests, farms); None keeps one
     IlluminanceEngine for all batches. residual: the engine's LOD residual
-    estimator (IlluminanceEngine's ambient: "auto", "sampled", "pooled", ...)."""
-    from skypoint.backends import default_ambient
+    estimator (IlluminanceEngine's residual: "auto", "sampled", "pooled", ...)."""
+    from skypoint.backends import default_residual
     from skypoint.sky import split_sky
 
     sky_elements = split_sky(sky, elements=elements, epsilon=epsilon)
     sun = sky.sun if sky.sun is not None and sky.sun.direct_normal_illuminance > 0 else None
-    default = default_ambient(backend)
+    default = default_residual(backend)
     if residual == default:
         residual = "auto"           # the same colouring (and key) as the default's
     if lod and mu is None:
@@ -138,13 +138,13 @@ class _Lighter:
             from skypoint.backends import IlluminanceEngine
 
             self.engine = IlluminanceEngine(scene, elements, sun, backend, mu=mu, pixel_solid_angle=omega,
-                                            ambient=residual)
+                                            residual=residual)
 
     def __call__(self, points: np.ndarray, normals: np.ndarray, lod: LodInputs | None) -> Illuminance:
         if self.engine is not None:
             return self.engine.evaluate(points, normals, lod)
         return self.illuminate(self.scene, self.elements, self.sun, points, normals, lod, backend=self.backend,
-                               mu=self.mu, pixel_solid_angle=self.omega, ambient=self.residual)
+                               mu=self.mu, pixel_solid_angle=self.omega, residual=self.residual)
 
     def close(self) -> None:
         if self.engine is not None:

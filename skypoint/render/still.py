@@ -144,7 +144,7 @@ def render_frame(scene: Scene, sky, path: CameraPath, k: int, *, lod: bool = Tru
     # raycast: the sampled residual (pixels are no database: --lod-pool pools them by pixel)
     engine = IlluminanceEngine(scene, elements, sky.sun, backend, mu=mu, pixel_solid_angle=omega,
                                samples=samples, regions="view", viewer=eye, n_regions=n_regions,
-                               bvh_quality=STILL_BVH_QUALITY, ambient="sampled" if raycast else "auto")
+                               bvh_quality=STILL_BVH_QUALITY, residual="sampled" if raycast else "auto")
     if not lod:
         lod_inputs = None
     elif granularity == "pixel":

@@ -17,7 +17,7 @@ import pytest
 from skypoint.errors import InputError
 from skypoint.backends import IlluminanceEngine
 from skypoint.light.lod import unique_rows
-from skypoint.backends import default_ambient
+from skypoint.backends import default_residual
 from skypoint.light.pooled import plane_key, pooled_fraction, sample_at_point
 from skypoint.light.result import LodInputs
 from skypoint.light.viewpoints import points_from_path
@@ -52,7 +52,7 @@ def dense_boxes():
 
 def test_pooled_open_plane_is_exact(uniform):
     pts, nrm, lod = axis_points()
-    r = IlluminanceEngine(far_triangle(), uniform, None, backend="raycast", ambient="pooled").evaluate(pts, nrm, lod)
+    r = IlluminanceEngine(far_triangle(), uniform, None, backend="raycast", residual="pooled").evaluate(pts, nrm, lod)
     # every residual ray sees the sky: the pooled fraction is 1, the sum pi L
     np.testing.assert_allclose(r.sky_lux, np.pi * L, rtol=F32_REL)
     assert np.all((r.elements_used >= 2) & (r.elements_used <= 8))   # the 2 brightest, ties kept
@@ -62,7 +62,7 @@ def test_pooled_canyon_floor_is_unbiased_and_less_noisy_than_lod_off(uniform):
     height = width = 10.0
     expected = np.pi * L * width / np.sqrt(width**2 + 4 * height**2)
     pts, nrm, lod = axis_points()
-    eng = IlluminanceEngine(canyon(width, height, 400.0), uniform, None, backend="raycast", ambient="pooled")
+    eng = IlluminanceEngine(canyon(width, height, 400.0), uniform, None, backend="raycast", residual="pooled")
     off, on = eng.evaluate(pts, nrm), eng.evaluate(pts, nrm, lod)
     # every point on the axis has the same view factor: the mean is the view
     # factor within the sampling budget, and pooling the residual over the
@@ -76,7 +76,7 @@ def test_pooled_is_no_farther_from_a_converged_reference_than_lod_off(dense_boxe
     scene, el, sun, vp = dense_boxes
     sub = np.sort(np.random.default_rng(0).choice(len(vp.points), 3000, replace=False))
     ref = IlluminanceEngine(scene, el, sun, backend="raycast", samples=16).evaluate(vp.points[sub], vp.normals[sub])
-    eng = IlluminanceEngine(scene, el, sun, backend="raycast", ambient="pooled")
+    eng = IlluminanceEngine(scene, el, sun, backend="raycast", residual="pooled")
     off, on = eng.evaluate(vp.points, vp.normals), eng.evaluate(vp.points, vp.normals, vp.lod)
 
     def err(r) -> float:
@@ -92,11 +92,11 @@ def test_pooled_is_no_farther_from_a_converged_reference_than_lod_off(dense_boxe
 
 def test_pooled_packet_loop_matches_the_buffered_path(dense_boxes, monkeypatch):
     scene, el, sun, vp = dense_boxes
-    fused = IlluminanceEngine(scene, el, sun, backend="raycast", ambient="pooled")
+    fused = IlluminanceEngine(scene, el, sun, backend="raycast", residual="pooled")
     assert fused.visibility.fused
     a = fused.evaluate(vp.points, vp.normals, vp.lod)
     monkeypatch.setenv("SKYPOINT_RAY_ENGINE", "open3d")
-    buffered = IlluminanceEngine(scene, el, sun, backend="raycast", ambient="pooled")
+    buffered = IlluminanceEngine(scene, el, sun, backend="raycast", residual="pooled")
     assert not buffered.visibility.fused
     b = buffered.evaluate(vp.points, vp.normals, vp.lod)
     # the same rays and samples; E_i formed in the loop may round a tie at the
@@ -106,8 +106,8 @@ def test_pooled_packet_loop_matches_the_buffered_path(dense_boxes, monkeypatch):
     assert np.median(rel) < 1e-6 and np.mean(rel) < 1e-5 and rel.max() < 0.01
 
 
-@pytest.mark.parametrize("ambient", ["sampled", "pooled"])
-def test_lod_with_several_samples_per_element(dense_boxes, ambient, monkeypatch):
+@pytest.mark.parametrize("residual", ["sampled", "pooled"])
+def test_lod_with_several_samples_per_element(dense_boxes, residual, monkeypatch):
     """More samples per element bring LOD nearer the converged reference, on
     both ray engines: a sampled element's weight (the threshold) applies to
     its visible fraction, not to 'any sample visible'."""
@@ -118,7 +118,7 @@ def test_lod_with_several_samples_per_element(dense_boxes, ambient, monkeypatch)
     ref = IlluminanceEngine(scene, el, sun, backend="raycast", samples=16).evaluate(pts, nrm)
 
     def err(samples: int) -> float:
-        r = IlluminanceEngine(scene, el, sun, backend="raycast", ambient=ambient, samples=samples).evaluate(pts, nrm,
+        r = IlluminanceEngine(scene, el, sun, backend="raycast", residual=residual, samples=samples).evaluate(pts, nrm,
                                                                                                           lod)
         return float(np.mean(np.abs(r.sky_lux - ref.sky_lux) / ref.sky_lux))
 
@@ -171,9 +171,9 @@ def test_points_the_pool_does_not_serve_are_sampled_at_the_point():
 
 
 def test_auto_residual_pools_with_one_sample_and_samples_with_several():
-    assert default_ambient("raycast") == default_ambient("raycast", 1) == "pooled"
-    assert default_ambient("raycast", 16) == "sampled"
-    assert default_ambient("gpu", 1) == "scaled"
+    assert default_residual("raycast") == default_residual("raycast", 1) == "pooled"
+    assert default_residual("raycast", 16) == "sampled"
+    assert default_residual("gpu", 1) == "scaled"
 
 
 def test_unique_rows_matches_numpy():
@@ -189,4 +189,4 @@ def test_unique_rows_matches_numpy():
 @pytest.mark.gl
 def test_pooled_needs_the_raycast_backend(uniform):
     with pytest.raises(InputError, match="pooled LOD residual needs the raycast backend"):
-        IlluminanceEngine(far_triangle(), uniform, None, backend="gpu", ambient="pooled")
+        IlluminanceEngine(far_triangle(), uniform, None, backend="gpu", residual="pooled")

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from skypoint.light.ray_kernels import count_pairs, element_rays, scale_pairs, thin_below, weighted_sums
+from skypoint.light.ray_kernels import count_pairs, element_rays, ray_geometry, scale_pairs, thin_below, weighted_sums
 
 
 def _case(seed: int = 0, rows: int = 7, n: int = 50, strata: int = 4):
@@ -27,7 +27,7 @@ def test_element_rays_are_the_nonzero_pairs_in_row_major_order():
     straddle = np.full(len(et), 5.0, np.float32)
     offsets = count_pairs(et)
     rays = np.empty((offsets[-1], 6), np.float32)
-    element_rays(et, offsets, origins, normals, table, cls, straddle, rep, rays)
+    element_rays(et, offsets, ray_geometry(origins, normals, table, cls, straddle, rep), rays)
     row, pt = np.nonzero(et)                       # row-major, like the kernel
     assert offsets[-1] == len(row)
     assert np.array_equal(rays[:, :3], origins[pt])
@@ -73,7 +73,7 @@ def test_thinning_keeps_the_bright_and_samples_the_dim_without_bias():
 def test_embree_packets_agree_with_open3d_ray_by_ray():
     # the two ray engines are two bindings of Embree: same BVH answers, ray for ray,
     # for coherent runs (one direction, neighbouring origins) and for scattered rays
-    from skypoint.light.raycast import RaycastVisibility
+    from skypoint.light.rays import ray_caster
     from skypoint.samples.boxes import boxes_sample
 
     scene = boxes_sample(3000, seed=1).scene
@@ -85,13 +85,13 @@ def test_embree_packets_agree_with_open3d_ray_by_ray():
     d[:, 2] = np.abs(d[:, 2])
     d[:10000] = d[0]                                   # a coherent run
     rays = np.hstack([origins, (d / np.linalg.norm(d, axis=1, keepdims=True)).astype(np.float32)])
-    embree = RaycastVisibility(scene, engine="embree").occluded(rays)
-    open3d = RaycastVisibility(scene, engine="open3d").occluded(rays)
+    embree = ray_caster(scene, engine="embree").occluded(rays)
+    open3d = ray_caster(scene, engine="open3d").occluded(rays)
     assert 0.05 < embree.mean() < 0.95                 # the rays meet geometry often, and not always
     assert np.array_equal(embree, open3d)
     # the stills' faster BVH build is another tree over the same triangles: the same answers
-    medium = RaycastVisibility(scene, engine="embree", quality="medium").occluded(rays)
+    medium = ray_caster(scene, engine="embree", quality="medium").occluded(rays)
     assert np.array_equal(embree, medium)
     with pytest.raises(ValueError, match="BVH quality"):
-        RaycastVisibility(scene, engine="embree", quality="best")
-    assert len(RaycastVisibility(scene, engine="embree").occluded(rays[:5])) == 5   # a partial packet
+        ray_caster(scene, engine="embree", quality="best")
+    assert len(ray_caster(scene, engine="embree").occluded(rays[:5])) == 5   # a partial packet

@@ -27,9 +27,10 @@ def boxes():
 def sun_edge_free(scene, sun, points, normals, texel):
     """Points whose raycast sun visibility is the same for sun directions
     tilted by one shadow texel at 50 m (texel/50 rad) four ways: away from edges."""
-    from skypoint.light.raycast import RaycastVisibility, offset_origins
+    from skypoint.light.raycast import offset_origins
+    from skypoint.light.rays import ray_caster
 
-    rv = RaycastVisibility(scene)
+    rv = ray_caster(scene)
     o = offset_origins(points, normals)
     lit = normals @ sun.direction > 0
     basis = np.linalg.svd(sun.direction[None])[2][1:]
@@ -150,23 +151,23 @@ def test_sampled_residual_beats_scaled_ambient_at_equal_mu(boxes):
     scene, el, sun, vp = boxes
     off = IlluminanceEngine(scene, el, sun, backend="raycast").evaluate(vp.points, vp.normals)
     errors = {}
-    for ambient in ("sampled", "scaled"):
-        eng = IlluminanceEngine(scene, el, sun, backend="raycast", ambient=ambient)
-        eng.mu = IlluminanceEngine(scene, el, sun, backend="raycast", ambient="sampled").mu
+    for residual in ("sampled", "scaled"):
+        eng = IlluminanceEngine(scene, el, sun, backend="raycast", residual=residual)
+        eng.mu = IlluminanceEngine(scene, el, sun, backend="raycast", residual="sampled").mu
         on = eng.evaluate(vp.points, vp.normals, vp.lod)
-        errors[ambient] = np.mean(np.abs(on.sky_lux - off.sky_lux) / off.sky_lux)
+        errors[residual] = np.mean(np.abs(on.sky_lux - off.sky_lux) / off.sky_lux)
         assert on.elements_used.mean() < 0.7 * off.elements_used.mean()
     assert errors["sampled"] < 0.25 * errors["scaled"]
     assert errors["sampled"] < 0.01
 
 
-@pytest.mark.parametrize("ambient", ["sampled", "pooled"])
-def test_mu_sets_how_many_elements_lod_keeps(boxes, ambient):
+@pytest.mark.parametrize("residual", ["sampled", "pooled"])
+def test_mu_sets_how_many_elements_lod_keeps(boxes, residual):
     """A larger mu keeps fewer elements (the engine's mu, not a default, on every residual estimator)."""
     from skypoint.light.lod import exposure_white
 
     scene, el, sun, vp = boxes
-    eng = IlluminanceEngine(scene, el, sun, backend="raycast", ambient=ambient)
+    eng = IlluminanceEngine(scene, el, sun, backend="raycast", residual=residual)
     white = exposure_white(el, sun)
     used = []
     for frac in (1 / 64, 1 / 4, 4.0):
