@@ -47,7 +47,7 @@ skybright = if(cosz, A9*gradation*indicatrix, 0);
 
 def _sun_disk_angle_deg() -> float:
     """Full angle (deg) of a disk whose cap solid angle 2 pi (1 - cos r) is constants.SUN_SOLID_ANGLE_SR."""
-    r = np.arccos(1.0 - constants.constants.SUN_SOLID_ANGLE_SR / (2 * np.pi))
+    r = np.arccos(1.0 - constants.SUN_SOLID_ANGLE_SR / (2 * np.pi))
     return float(np.degrees(2.0 * r))
 
 
@@ -73,7 +73,7 @@ def write_radiance_sky(sky: Sky, folder: str | Path) -> dict[str, Path]:
             "sky_glow source sky\n0\n0\n4 0 0 1 180"]
     sun = sky.sun
     if sun is not None and sun.direct_normal_illuminance > 0.0 and sun.direction[2] > 0.0:
-        radiance = sun.direct_normal_illuminance / (constants.RADIANCE_EFFICACY * constants.constants.SUN_SOLID_ANGLE_SR)
+        radiance = sun.direct_normal_illuminance / (constants.RADIANCE_EFFICACY * constants.SUN_SOLID_ANGLE_SR)
         text.append(f"void light solar\n0\n0\n3 {radiance:.10g} {radiance:.10g} {radiance:.10g}")
         text.append("solar source sun\n0\n0\n4 " + " ".join(f"{v:.12g}" for v in sun.direction)
                     + f" {_sun_disk_angle_deg():.10g}")
