@@ -93,7 +93,7 @@ def main() -> None:
     info = machine()
     from skypoint.gl.context import shared_context
     from skypoint.render.export import open_source, path_exposure
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.points.sky import sky_map
     from skypoint.camera.view import View
     from skypoint.render.still import render_frame
@@ -109,7 +109,7 @@ def main() -> None:
     scene = load_scene(scenes)
     k = path_exposure(src.sky, src.cloud)
     frames = [f for f in (int(v) for v in args.frames.split(",")) if f < src.path.n_frames]
-    renderer = PointRenderer(shared_context(), src.cloud, src.path.resolution, sky_map(src.sky))
+    renderer = make_point_renderer(shared_context(), src.cloud, src.path.resolution, sky_map(src.sky))
     w, h = src.path.resolution
     print(f"{db}: {src.cloud.n_points} points, {src.path.n_frames} frames at {w}x{h}")
     rows = []

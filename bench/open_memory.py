@@ -40,7 +40,7 @@ def measure(db: str, method: str) -> dict:
     """One method's figures, in this process (call it in a fresh one)."""
     from skypoint.gl.context import shared_context
     from skypoint.render.export import open_source, path_exposure
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.points.sky import sky_map
     from skypoint.camera.view import View
 
@@ -49,7 +49,7 @@ def measure(db: str, method: str) -> dict:
     t0 = time.perf_counter()
     source = open_source(db)
     t1 = time.perf_counter()
-    r = PointRenderer(ctx, source.cloud, source.path.resolution, sky_map(source.sky), method)
+    r = make_point_renderer(ctx, source.cloud, source.path.resolution, sky_map(source.sky), method)
     t2 = time.perf_counter()
     compiles = r.compiles_first_frame
     r.render_srgb(View.from_path(source.path, 0), path_exposure(source.sky, source.cloud))

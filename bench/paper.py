@@ -407,14 +407,14 @@ def main(argv: list[str] | None = None) -> None:
         Image.fromarray(b).save(out / f"paper_{args.name}_still_lod.png")
         plot_sky(sky, elements, out / f"paper_{args.name}_sky.png")
         from skypoint.render.export import open_source
-        from skypoint.gl.points import PointRenderer
+        from skypoint.gl.point_renderers import make_point_renderer
         from skypoint.points.sky import sky_map
         from skypoint.camera.view import View
         from skypoint.render.export import path_exposure
         from skypoint.gl.context import shared_context
 
         src = open_source(db_path)
-        r = PointRenderer(shared_context(), src.cloud, path.resolution, sky_map(src.sky), "compute")
+        r = make_point_renderer(shared_context(), src.cloud, path.resolution, sky_map(src.sky), "compute")
         Image.fromarray(r.render_srgb(View.from_path(path, frame), path_exposure(src.sky, src.cloud))).save(
             out / f"paper_{args.name}_playback.png")
         r.release()

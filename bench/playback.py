@@ -20,7 +20,7 @@ resolve and crack fill); the frame goes up into a texture only when a
 window shows it (PointRenderer.display_target), not here.
 
 The renderer draws fewer points than the cloud holds (point LOD,
-skypoint.gl.points): points_per_frame is what it drew. stages_ms are
+skypoint.gl.point_renderers): points_per_frame is what it drew. stages_ms are
 wall milliseconds with the GPU waited for after each stage, and cpu_frame
 the process's CPU ms per frame (all threads, which also counts their
 waiting: compare it between versions only under the same load).
@@ -44,13 +44,13 @@ def stage_breakdown(source, method: str = "compute") -> dict[str, float]:
     so compare it between runs rather than fps)."""
     from skypoint.gl.context import shared_context
     from skypoint.render.export import path_exposure
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.points.sky import sky_map
     from skypoint.camera.view import View
 
     path = source.path
     k = path_exposure(source.sky, source.cloud)
-    r = PointRenderer(shared_context(), source.cloud, path.resolution, sky_map(source.sky), method)
+    r = make_point_renderer(shared_context(), source.cloud, path.resolution, sky_map(source.sky), method)
     views = [View.from_path(path, f) for f in range(path.n_frames)]
     r.render_srgb(views[0], k)
     cpu = []
@@ -79,7 +79,7 @@ def measure_playback(source, seconds: float = 3.0, repeat: int = 3, export: bool
     from skypoint.gl.context import shared_context
     from skypoint.render.export import export_frames
     from skypoint.render.play import benchmark
-    from skypoint.gl.points import resolve_method
+    from skypoint.gl.point_renderers import resolve_method
 
     load0 = os.getloadavg()[0]
     methods = ("compute", "cpu", "points")

@@ -6,7 +6,7 @@ turns (the order swapped every round), so the load hits both alike; run A
 against A first to see the noise floor (two renderers in one process also
 run slower than one alone). A variant is a JSON object of extra shader
 defines (for an #if in shaders/points_*.glsl), module constants of
-skypoint.gl.points (LOCAL, PER_THREAD, MEDIUM_PX, LOD_POINTS_PER_PIXEL),
+skypoint.gl.point_renderers.base (LOCAL, PER_THREAD, MEDIUM_PX, LOD_POINTS_PER_PIXEL),
 the surface point LOD counts (bench/point_lod.py's --area: shipped,
 footprints, surfels) and the point method ("method": compute, the default
 here, for the shader defines; cpu; points):
@@ -45,7 +45,8 @@ def main() -> None:
     ap.add_argument("--db", type=Path, help="a database instead of the boxes playback workload")
     ap.add_argument("--rounds", type=int, default=6, help="passes of the path per variant")
     args = ap.parse_args()
-    import skypoint.gl.points as P
+    import skypoint.gl.point_renderers.base as P
+    from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.gl.context import shared_context
     from skypoint.render.export import path_exposure
     from skypoint.points.sky import sky_map
@@ -75,8 +76,8 @@ def main() -> None:
     renderers = {}
     for name, v in variants.items():
         use(name)
-        r = P.PointRenderer(shared_context(), source.cloud, path.resolution, sky_map(source.sky),
-                            v.get("method", "compute"))
+        r = make_point_renderer(shared_context(), source.cloud, path.resolution, sky_map(source.sky),
+                                v.get("method", "compute"))
         base, extra = r._defines, v.get("defines", {})
         r._defines = lambda display, base=base, extra=extra: {**base(display), **extra}
         if "area" in v:

@@ -36,7 +36,8 @@ def main() -> None:
     ap.add_argument("--per-pixel", type=float, default=None, help="LOD's points per pixel (default: the renderer's)")
     args = ap.parse_args()
     from skypoint.gl.context import shared_context
-    from skypoint.gl import points as P
+    from skypoint.gl.point_renderers import base, make_point_renderer
+    from skypoint.points.pack import PACKED_MAX_SLOTS
     from skypoint.render.export import open_source, path_exposure
     from skypoint.points.sky import sky_map
     from skypoint.gl.mesh_ids import MeshIDRenderer
@@ -58,10 +59,10 @@ def main() -> None:
     estimates = surface_estimates(cloud)
     if args.area not in estimates:
         sys.exit(f"--area {args.area}: the points have no surfels (no normals)")
-    per_pixel = P.LOD_POINTS_PER_PIXEL if args.per_pixel is None else args.per_pixel
+    per_pixel = base.LOD_POINTS_PER_PIXEL if args.per_pixel is None else args.per_pixel
     ctx = shared_context()
     k = path_exposure(source.sky, cloud)
-    r = P.PointRenderer(ctx, cloud, path.resolution, sky_map(source.sky))
+    r = make_point_renderer(ctx, cloud, path.resolution, sky_map(source.sky))
     r._chunk_area, r._chunk_axis_area = estimates[args.area]
     ids = MeshIDRenderer(ctx, scene, path.resolution)
     print(f"{name}: {cloud.n_points} points in {cloud.n_chunks} chunks, {path.n_frames} frames at "
@@ -84,7 +85,7 @@ def main() -> None:
             changed = float(((full.coverage > 0) != (lod.coverage > 0)).mean())
             delta = float(np.abs(full_img - lod_img).mean())
             holes = [float((mesh & (x.coverage == 0)).sum() / max(mesh.sum(), 1)) for x in (full, lod)]
-            fallback = " (two-pass)" if kept > P.PACKED_MAX_SLOTS else ""
+            fallback = " (two-pass)" if kept > PACKED_MAX_SLOTS else ""
             rows.append((kept, drawn, changed, delta, *holes))
             print(f"  frame {f:3d}: kept {kept:8d}, LOD draws {drawn:8d} ({drawn / max(kept, 1):.2f}); coverage "
                   f"changed on {changed * 100:.4f} % of pixels, mean 8-bit change {delta:.4f}; holes "

@@ -68,7 +68,7 @@ class SunDefaults:
 
 @dataclass(frozen=True)
 class PointRendererDefaults:
-    """Drawing a point database (skypoint.gl.points; docs/playback.md)."""
+    """Drawing a point database (skypoint.gl.point_renderers; docs/playback.md)."""
 
     #: The renderer's methods; auto picks cpu on software GL and compute on a GPU.
     methods: tuple[str, ...] = ("auto", "compute", "cpu", "points")

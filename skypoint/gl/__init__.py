@@ -1,4 +1,4 @@
 """The GL tier: every moderngl import of skypoint. Contexts (context, window),
 shader programs (programs), the acquisition's ID buffer (id_buffer), shadow
 maps and the gpu visibility backend (shadow_maps, gpu_visibility), the point
-renderers (points) and the test mesh's ID buffer (mesh_ids)."""
+renderers (point_renderers) and the test mesh's ID buffer (mesh_ids)."""

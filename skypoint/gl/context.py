@@ -44,6 +44,17 @@ def shared_context():
     return create_context()
 
 
+_PARKING: dict[int, object] = {}
+
+
+def park_framebuffer(ctx) -> None:
+    """Bind a 1x1 framebuffer kept for the context's lifetime."""
+    key = id(ctx)
+    if key not in _PARKING:
+        _PARKING[key] = ctx.framebuffer([ctx.renderbuffer((1, 1))])
+    _PARKING[key].use()
+
+
 def renderer_name(ctx) -> str:
     """The GL renderer string, e.g. 'llvmpipe (LLVM 15.0.6, 256 bits)'."""
     return str(ctx.info.get("GL_RENDERER", "unknown"))

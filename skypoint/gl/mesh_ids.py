@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from skypoint.camera.view import View
-from skypoint.gl.points import park_framebuffer
+from skypoint.gl.context import park_framebuffer
 from skypoint.gl.programs import load_program
 from skypoint.scene import Scene
 

@@ -111,7 +111,7 @@ def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", fra
 
     from skypoint.gl.context import shared_context
     from skypoint.render.frames_io import MP4Writer, SequenceWriter, check_format, write_exr, write_png
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.points.cpu import COMPILE_NOTICE
     from skypoint.points.sky import sky_map
     from skypoint.camera.view import View
@@ -123,7 +123,7 @@ def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", fra
     frames = range(path.n_frames) if frames is None else frames
     k_exp = path_exposure(source.sky, source.cloud, stops)
     ctx = ctx or shared_context()
-    renderer = PointRenderer(ctx, source.cloud, path.resolution, sky_map(source.sky), method)
+    renderer = make_point_renderer(ctx, source.cloud, path.resolution, sky_map(source.sky), method)
     writer = MP4Writer(out, path.fps, path.resolution) if fmt == "mp4" else SequenceWriter(out, fmt)
     bar = tqdm(frames, desc=f"export {out.name}", unit="frame", disable=not progress, leave=False)
     if renderer.compiles_first_frame:

@@ -29,7 +29,7 @@ def benchmark(source: PlaybackSource, method: str = "auto", min_seconds: float =
     "frames", "method", "renderer", "resolution"}. log: told when the
     warm-up frame compiles the cpu method's loops."""
     from skypoint.gl.context import renderer_name, shared_context
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.points.cpu import COMPILE_NOTICE
     from skypoint.points.sky import sky_map
     from skypoint.camera.view import View
@@ -37,7 +37,7 @@ def benchmark(source: PlaybackSource, method: str = "auto", min_seconds: float =
     ctx = ctx or shared_context()
     path = source.path
     k_exp = path_exposure(source.sky, source.cloud)
-    r = PointRenderer(ctx, source.cloud, path.resolution, sky_map(source.sky), method)
+    r = make_point_renderer(ctx, source.cloud, path.resolution, sky_map(source.sky), method)
     views = [View.from_path(path, k) for k in range(path.n_frames)]
     if r.compiles_first_frame and log is not None:
         log(COMPILE_NOTICE)
@@ -72,12 +72,12 @@ class PlayWindow:
         except Exception as exc:  # NoSuchDisplayException, NoSuchConfigException
             raise GLUnavailableError(f"cannot open a window ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__}); "
                                      "set DISPLAY (or run under Xvfb), or use --benchmark offscreen") from None
-        from skypoint.gl.points import PointRenderer
+        from skypoint.gl.point_renderers import make_point_renderer
         from skypoint.gl.window import window_context
         from skypoint.points.sky import sky_map
 
         self.ctx = window_context()
-        self.renderer = PointRenderer(self.ctx, source.cloud, (w, h), sky_map(source.sky), method)
+        self.renderer = make_point_renderer(self.ctx, source.cloud, (w, h), sky_map(source.sky), method)
         self.base_exposure = path_exposure(source.sky, source.cloud)
         self.keys = pyglet.window.key.KeyStateHandler()
         self.window.push_handlers(self.keys)

@@ -71,7 +71,7 @@ def acquire_points(ctx, scene: Scene, path: CameraPath, sky, frames=None, dedupe
     pixels already covered by earlier points (drawn with PointRenderer at the
     mesh's depth; a crack its resolve filled is not covered) add nothing, as
     in the paper; `limit` stops at that many points."""
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.points.cloud import make_cloud
 
     frames = range(path.n_frames) if frames is None else frames
@@ -89,7 +89,7 @@ def acquire_points(ctx, scene: Scene, path: CameraPath, sky, frames=None, dedupe
             cat = {f: np.concatenate([p[f] for p in parts]) for f in ("position", "rgb", "footprint", "normal", "frame")}
             cloud = make_cloud(cat["position"], cat["rgb"], cat["footprint"], normal=cat["normal"],
                                acquired_from=path.eyes[cat["frame"]])
-            r = PointRenderer(ctx, cloud, path.resolution, blank)
+            r = make_point_renderer(ctx, cloud, path.resolution, blank)
             r.lod = None  # coverage of every point, as the database's acquisition tests it
             drawn = r.render(view, 1.0)
             # covered: a point drawn at the mesh's depth there (one behind a wall covers

@@ -53,7 +53,7 @@ def test_png_frames_match_the_still_render_and_have_no_holes(tiny_db, tmp_path):
 
     from skypoint.db import open_database
     from skypoint.render.export import open_source
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.points.sky import sky_map
     from skypoint.camera.view import View
     from skypoint.render.still import render_frame
@@ -66,7 +66,7 @@ def test_png_frames_match_the_still_render_and_have_no_holes(tiny_db, tmp_path):
     src = open_source(tiny_db)
     scene = load_scene([tiny_db.parent / "scene.obj"])
     k = exposure_for_sky(src.sky)
-    renderer = PointRenderer(shared_context(), src.cloud, src.path.resolution, sky_map(src.sky))
+    renderer = make_point_renderer(shared_context(), src.cloud, src.path.resolution, sky_map(src.sky))
     diffs, holes = [], []
     for f in (0, 3, 5):
         png = np.asarray(Image.open(tmp_path / "png" / f"frame_{f:05d}.png")).astype(float)
@@ -91,7 +91,7 @@ def test_png_frames_match_the_still_render_and_have_no_holes(tiny_db, tmp_path):
 def test_exr_holds_linear_rgb_and_lux(tiny_db, tmp_path):
     from skypoint.render.export import open_source
     from skypoint.render.frames_io import read_exr
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.points.sky import sky_map
     from skypoint.camera.view import View
     from skypoint.points.tonemap import exposure_for_sky
@@ -103,7 +103,7 @@ def test_exr_holds_linear_rgb_and_lux(tiny_db, tmp_path):
     ch = read_exr(tmp_path / "exr" / "frame_00002.exr")
     assert set(ch) == {"R", "G", "B", "lux"}
     src = open_source(tiny_db)
-    frame = PointRenderer(shared_context(), src.cloud, src.path.resolution, sky_map(src.sky)).render(
+    frame = make_point_renderer(shared_context(), src.cloud, src.path.resolution, sky_map(src.sky)).render(
         View.from_path(src.path, 2), exposure_for_sky(src.sky))
     np.testing.assert_allclose(np.stack([ch["R"], ch["G"], ch["B"]], -1), frame.linear, rtol=F32_REL)
     # lux: where a point is drawn, the averaged stored lux (sun + sky), > 0 in daylight
@@ -213,7 +213,7 @@ def test_a_tighter_splat_reach_brings_later_frames_nearer_the_still(tiny_db, tmp
     6.1 / 4.5 -> 5.1 / 3.6 at 160x96, 45k -> 54k points; 6.0-9.1 -> 4.8-5.3
     before the surfels' elongation was capped), with no more holes."""
     from skypoint.render.export import open_source
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.points.sky import sky_map
     from skypoint.camera.view import View
     from skypoint.render.still import render_frame
@@ -227,7 +227,7 @@ def test_a_tighter_splat_reach_brings_later_frames_nearer_the_still(tiny_db, tmp
     for name, db in (("default", tiny_db), ("tight", tight)):
         src = open_source(db)
         k = exposure_for_sky(src.sky)
-        renderer = PointRenderer(shared_context(), src.cloud, src.path.resolution, sky_map(src.sky))
+        renderer = make_point_renderer(shared_context(), src.cloud, src.path.resolution, sky_map(src.sky))
         errors[name] = []
         for f in (3, 5):
             view = View.from_path(src.path, f)

@@ -51,12 +51,12 @@ def _acquired_cloud(pts: dict, path) -> PointCloud:
 
 
 def _render(gl_ctx, pts, rgb, fp, normal=None, res=(8, 8), exposure=1e-2, method="compute", max_splat_px=None):
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
 
     view = _view(res)
     cloud = make_cloud(pts, rgb, fp, normal=normal, acquired_from=None if normal is None else
                        np.broadcast_to(view.eye, np.asarray(pts).shape), max_splat_px=max_splat_px)
-    r = PointRenderer(gl_ctx, cloud, res, sky_map(FlatSky(), 64), method)
+    r = make_point_renderer(gl_ctx, cloud, res, sky_map(FlatSky(), 64), method)
     frame = r.render(view, exposure)
     r.release()
     return frame
@@ -108,17 +108,18 @@ def test_frame_blocks_cover_each_chunk_s_drawn_prefix_in_blocks_of_64():
     exactly one block, in order, a block <= BLOCK_POINTS points of one
     chunk, each word carrying its chunk's surfel growth; empty blocks pad
     it to whole workgroups."""
-    from skypoint.gl import points as P
+    from skypoint.gl.point_renderers import base
+    from skypoint.points import pack
 
     count = np.array([1000, 64, 1, 200, 5000])
     drawn = np.array([130, 64, 0, 200, 65])
     first = np.concatenate([[0], np.cumsum(count)[:-1]])
-    blocks = P.frame_blocks(first, count, drawn)
-    per_group = P.LOCAL * P.PER_THREAD // P.BLOCK_POINTS
+    blocks = pack.frame_blocks(first, count, drawn, base.group_slots())
+    per_group = base.group_slots() // pack.BLOCK_POINTS
     assert len(blocks) % per_group == 0
     n = blocks[:, 1] & 0xFFFF
     used = blocks[n > 0]
-    assert np.all(n <= P.BLOCK_POINTS) and not np.any(blocks[n == 0])
+    assert np.all(n <= pack.BLOCK_POINTS) and not np.any(blocks[n == 0])
     covered = np.concatenate([np.arange(b[0], b[0] + (b[1] & 0xFFFF)) for b in used])
     want = np.concatenate([np.arange(f, f + d) for f, d in zip(first, drawn)])
     assert np.array_equal(covered, want)  # each drawn point once, in order
@@ -126,7 +127,7 @@ def test_frame_blocks_cover_each_chunk_s_drawn_prefix_in_blocks_of_64():
     assert np.all(used[:, 0] + (used[:, 1] & 0xFFFF) <= first[chunk] + drawn[chunk])  # within its chunk
     grow = (used[:, 1] >> 16).astype(np.uint16).view(np.float16).astype(float)
     assert np.allclose(grow, np.sqrt(count[chunk] / drawn[chunk]), rtol=HALF_FLOAT_REL)  # half-float growth
-    assert len(P.frame_blocks(first, count, np.zeros(5, np.int64))) == 0
+    assert len(pack.frame_blocks(first, count, np.zeros(5, np.int64), base.group_slots())) == 0
 
 
 def test_sky_map_lookup_matches_the_sky_model():
@@ -150,14 +151,14 @@ def test_the_sky_behind_the_points_is_the_sky_model_towards_each_pixel(gl_ctx, m
     """The sky (a cube map resampled from the lat-long map) and the sRGB
     encoding (square roots, no pow) match the model through tonemap.to_8bit,
     across cube faces and their seams."""
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.points.tonemap import exposure_for_sky, to_8bit
     from skypoint.sky.model import make_sky, make_sun
 
     sky = make_sky(12, horizontal_illuminance=16000, sun=make_sun(32, 225, 70000))
     k = exposure_for_sky(sky, stops=2.0)  # brighter: fewer pixels clip to white
     cloud = make_cloud([[0.0, 0.0, -500.0]], [[1.0, 1.0, 1.0]], [1e-4])  # out of every view
-    r = PointRenderer(gl_ctx, cloud, (64, 48), sky_map(sky), method)
+    r = make_point_renderer(gl_ctx, cloud, (64, 48), sky_map(sky), method)
     for target in ([10.0, 0.0, 3.0], [-3.0, -7.0, 8.0], [0.01, 0.0, 10.0], [7.0, 7.0, 0.5]):
         view = View(np.zeros(3), np.array(target), 90.0, 0.1, 100.0, (64, 48))
         w, h = view.resolution
@@ -241,14 +242,14 @@ def test_the_renderer_s_reach_can_be_raised_past_its_cloud_s(gl_ctx):
     """play's free flight draws a --max-splat-px 2 cloud with defaults.POINTS.max_splat_px
     (renderer.max_splat_px): the same surfel whole again."""
     from skypoint import defaults
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
 
     view = _view((16, 16))
     p = _pixel_point(view, 8, 8, 10.0)
     pix = 2 * np.tan(np.radians(30)) / 16 * 10.0
     cloud = make_cloud([p], [[50, 50, 50]], [(5 * pix) ** 2], normal=np.array([[0.0, -1.0, 0.0]]),
                        acquired_from=view.eye[None, :], max_splat_px=2)
-    r = PointRenderer(gl_ctx, cloud, (16, 16), sky_map(FlatSky(), 64))
+    r = make_point_renderer(gl_ctx, cloud, (16, 16), sky_map(FlatSky(), 64))
     cut = (r.render(view, 1e-2).coverage == 1).sum()
     r.max_splat_px = defaults.POINTS.max_splat_px
     whole = (r.render(view, 1e-2).coverage == 1).sum()
@@ -276,14 +277,14 @@ def test_a_gap_two_pixels_deep_closes_in_the_second_fill(gl_ctx):
     covered neighbours and fill first; its middles see 3 until then, 5
     after. A 2 x 5 gap's middle pixels see 4 even then and stay empty (sky):
     the fill closes cracks, it does not paint over holes."""
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
 
     view = _view((16, 16))
     gap = {(r, c) for r in (4, 5) for c in (3, 4, 5)} | {(r, c) for r in (10, 11) for c in range(4, 9)}
     cells = [(r, c) for r in range(16) for c in range(16) if (r, c) not in gap]
     pts = [_pixel_point(view, r, c, 10.0) for r, c in cells]
     cloud = make_cloud(pts, [[40.0] * 3] * len(pts), [1e-4] * len(pts))
-    r = PointRenderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64))
+    r = make_point_renderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64))
     r.lod = None  # each point its one pixel
     f = r.render(view, 1e-2)
     r.release()
@@ -298,7 +299,7 @@ def test_point_lod_draws_a_far_dense_wall_with_fewer_points_and_the_same_image(g
     """A wall 40 m away sampled at ~36 points per pixel: with LOD about
     LOD_POINTS_PER_PIXEL per pixel are drawn, the image keeps its coverage
     and (a smooth colour ramp) its colours."""
-    from skypoint.gl import points as P
+    from skypoint.gl.point_renderers import base, make_point_renderer
 
     view = View(np.zeros(3), np.array([0.0, 40.0, 0.0]), 60.0, 0.1, 100.0, (64, 64))
     g = np.arange(-10.0, 10.0, 0.12)
@@ -306,11 +307,11 @@ def test_point_lod_draws_a_far_dense_wall_with_fewer_points_and_the_same_image(g
     pts = np.stack([x.ravel(), np.full(x.size, 40.0), z.ravel()], axis=1)
     rgb = np.repeat((50.0 + 2.0 * pts[:, :1]), 3, axis=1)
     cloud = make_cloud(pts, rgb, np.full(len(pts), 0.12**2), normal=np.tile([0.0, -1.0, 0.0], (len(pts), 1)))
-    r = P.PointRenderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64))
+    r = make_point_renderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64))
     r.lod = None
     full = r.render(view, 1e-2)
     all_drawn = r.points_drawn
-    r.lod = P.LOD_POINTS_PER_PIXEL
+    r.lod = base.LOD_POINTS_PER_PIXEL
     lod = r.render(view, 1e-2)
     r.release()
     assert r.points_drawn < 0.25 * all_drawn
@@ -344,7 +345,7 @@ def test_point_lod_keeps_ground_seen_at_grazing_angles_closed(gl_ctx):
     point's capped surfel covers a sliver of its footprint's strip. LOD
     must not count the surface by the surfels alone, which left 0.7 % of
     the ground empty; every point closes it."""
-    from skypoint.gl import points as P
+    from skypoint.gl.point_renderers import base, make_point_renderer
     from skypoint.gl.mesh_ids import MeshIDRenderer
     from skypoint.testing.points_synthetic import acquire_points
     from skypoint.scene import make_scene
@@ -360,16 +361,16 @@ def test_point_lod_keeps_ground_seen_at_grazing_angles_closed(gl_ctx):
     ids = MeshIDRenderer(gl_ctx, scene, path.resolution)
     ground = ids.render(view).triangle >= 0
     ids.release()
-    r = P.PointRenderer(gl_ctx, cloud, path.resolution, sky_map(FlatSky(), 64))
+    r = make_point_renderer(gl_ctx, cloud, path.resolution, sky_map(FlatSky(), 64))
     holes = {}
-    for lod in (None, P.LOD_POINTS_PER_PIXEL):
+    for lod in (None, base.LOD_POINTS_PER_PIXEL):
         r.lod = lod
         holes[lod] = (ground & (r.render(view, 1e-2).coverage == 0)).sum() / ground.sum()
     r.release()
     assert r.points_drawn < 0.95 * cloud.n_points      # LOD leaves the far ground's surplus out
     assert holes[None] == 0.0
     # a tenth of the export's budget: what a sparse prefix's 1-px cracks may leave
-    assert holes[P.LOD_POINTS_PER_PIXEL] <= 0.1 * EXPORT_HOLE_FRACTION_TOL, holes
+    assert holes[base.LOD_POINTS_PER_PIXEL] <= 0.1 * EXPORT_HOLE_FRACTION_TOL, holes
 
 
 @pytest.fixture(scope="module")
@@ -389,7 +390,7 @@ def town_points(gl_ctx, townscape):
 def test_acquisition_frames_match_the_id_buffer_and_have_no_holes(gl_ctx, town_points):
     """On the frames that acquired the points the image is the ID-buffer
     reference up to the averaging at edges; no mesh pixel lacks a point."""
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.gl.mesh_ids import MeshIDRenderer
     from skypoint.testing.points_synthetic import triangle_colours
     from skypoint.points.tonemap import exposure_for_sky, to_8bit
@@ -397,7 +398,7 @@ def test_acquisition_frames_match_the_id_buffer_and_have_no_holes(gl_ctx, town_p
     scene, path, sky, pts = town_points
     cloud = _acquired_cloud(pts, path)
     k = exposure_for_sky(sky)
-    r = PointRenderer(gl_ctx, cloud, path.resolution, sky_map(sky))
+    r = make_point_renderer(gl_ctx, cloud, path.resolution, sky_map(sky))
     ids = MeshIDRenderer(gl_ctx, scene, path.resolution)
     tri_rgb, _ = triangle_colours(scene, sky)
     diffs, holes = [], []
@@ -418,7 +419,7 @@ def test_acquisition_frames_match_the_id_buffer_and_have_no_holes(gl_ctx, town_p
 
 @pytest.mark.gl
 def test_compute_and_gl_points_agree_on_a_townscape_frame(gl_ctx, town_points):
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.points.tonemap import exposure_for_sky
 
     scene, path, sky, pts = town_points
@@ -426,7 +427,7 @@ def test_compute_and_gl_points_agree_on_a_townscape_frame(gl_ctx, town_points):
     k = exposure_for_sky(sky)
     images = {}
     for method in ("compute", "points"):
-        r = PointRenderer(gl_ctx, cloud, path.resolution, sky_map(sky), method)
+        r = make_point_renderer(gl_ctx, cloud, path.resolution, sky_map(sky), method)
         images[method] = r.render_srgb(View.from_path(path, 8), k).astype(float)
         r.release()
     # GL_POINTS draws squares around each surfel's ellipse without averaging,
@@ -439,17 +440,18 @@ def test_compute_and_gl_points_agree_on_a_townscape_frame(gl_ctx, town_points):
 def test_two_pass_fallback_matches_the_single_pass(gl_ctx, town_points, monkeypatch):
     """A frame drawing more slots than the packed key holds takes the two-pass
     form over whole chunks (no LOD); it shows the same image."""
-    from skypoint.gl import points as P
+    from skypoint.gl.point_renderers import make_point_renderer
+    from skypoint.points import pack
     from skypoint.points.tonemap import exposure_for_sky
 
     scene, path, sky, pts = town_points
     cloud = _acquired_cloud(pts, path)
     k = exposure_for_sky(sky)
-    r = P.PointRenderer(gl_ctx, cloud, path.resolution, sky_map(sky))
+    r = make_point_renderer(gl_ctx, cloud, path.resolution, sky_map(sky))
     r.lod = None
     view = View.from_path(path, 8)
     single = r.render_srgb(view, k).astype(float)
-    monkeypatch.setattr(P, "PACKED_MAX_SLOTS", P.BLOCK_POINTS)
+    monkeypatch.setattr(pack, "PACKED_MAX_SLOTS", pack.BLOCK_POINTS)
     double = r.render_srgb(view, k).astype(float)
     r.release()
     assert np.abs(single - double).mean() < 0.5
@@ -462,13 +464,13 @@ def test_the_cpu_single_pass_writes_the_compute_shader_s_keys(gl_ctx, town_point
     same winner wherever the two orders of float operations put a depth on
     the same side of a key step's edge (a step is ~0.2 % of the depth,
     rounding ~1e-7: a flip per ~1e4 contested pixels)."""
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.points.tonemap import exposure_for_sky
 
     scene, path, sky, pts = town_points
     cloud = _acquired_cloud(pts, path)
     k = exposure_for_sky(sky)
-    rs = {m: PointRenderer(gl_ctx, cloud, path.resolution, sky_map(sky), m) for m in ("compute", "cpu")}
+    rs = {m: make_point_renderer(gl_ctx, cloud, path.resolution, sky_map(sky), m) for m in ("compute", "cpu")}
     for f in (0, 8, 40):
         view = View.from_path(path, f)
         keys = {}
@@ -492,13 +494,13 @@ def test_the_cpu_resolve_shows_the_gl_resolve_s_frame(gl_ctx, town_points):
     pixels whose winner the two single passes' float arithmetic tells apart
     (at most 0.1 %, as test_the_cpu_single_pass_writes_the_compute_shader_s_keys
     bounds them; the cpu's projection is float64, the shader's matrix float32)."""
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.points.tonemap import exposure_for_sky
 
     scene, path, sky, pts = town_points
     cloud = _acquired_cloud(pts, path)
     k = exposure_for_sky(sky)
-    rs = {m: PointRenderer(gl_ctx, cloud, path.resolution, sky_map(sky), m) for m in ("compute", "cpu")}
+    rs = {m: make_point_renderer(gl_ctx, cloud, path.resolution, sky_map(sky), m) for m in ("compute", "cpu")}
     for f in (0, 8, 40, path.n_frames - 1):
         view = View.from_path(path, f)
         a, b = (rs[m].render_srgb(view, k).astype(int) for m in ("compute", "cpu"))
@@ -518,7 +520,7 @@ def test_the_cpu_resolve_closes_a_gap_two_pixels_deep(gl_ctx):
     """test_a_gap_two_pixels_deep_closes_in_the_second_fill on the cpu
     method's display frame: the 2 x 3 gap takes the wall's colour, the 2 x 5
     gap's middle the sky's, as in the GL resolve's frame."""
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
 
     view = _view((16, 16))
     gap = {(r, c) for r in (4, 5) for c in (3, 4, 5)} | {(r, c) for r in (10, 11) for c in range(4, 9)}
@@ -527,7 +529,7 @@ def test_the_cpu_resolve_closes_a_gap_two_pixels_deep(gl_ctx):
     cloud = make_cloud(pts, [[40.0, 20.0, 10.0]] * len(pts), [1e-4] * len(pts))
     frames = {}
     for m in ("compute", "cpu"):
-        r = PointRenderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64), m)
+        r = make_point_renderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64), m)
         r.lod = None
         frames[m] = r.render_srgb(view, 1e-2).astype(int)
         r.release()
@@ -542,7 +544,7 @@ def test_the_cpu_resolve_closes_a_gap_two_pixels_deep(gl_ctx):
 def test_auto_picks_the_cpu_single_pass_on_software_gl_and_rejects_unknown_methods(gl_ctx):
     from skypoint.errors import InputError
     from skypoint.gl.context import is_software
-    from skypoint.gl.points import resolve_method
+    from skypoint.gl.point_renderers import resolve_method
 
     assert resolve_method(gl_ctx, "auto") == ("cpu" if is_software(gl_ctx) else "compute")
     assert resolve_method(gl_ctx, "points") == "points"
@@ -557,7 +559,8 @@ def test_the_cpu_method_draws_past_the_packed_key_s_million_slots(gl_ctx):
     all sit past slot 2^20 (last in Morton order: the highest z) hides a
     blue ground of 1.1M points; a slot cut to 20 bits would name a blue
     point. The compute method's two-pass fallback shows the same."""
-    from skypoint.gl import points as P
+    from skypoint.gl.point_renderers import make_point_renderer
+    from skypoint.points import pack
 
     g = np.linspace(-17.0, 17.0, 1050)  # the view at 50 m: +-18.2 m, so every chunk is drawn
     ground = np.stack([*np.meshgrid(g, g, indexing="ij"), np.zeros((1050, 1050))], axis=-1).reshape(-1, 3)
@@ -569,11 +572,11 @@ def test_the_cpu_method_draws_past_the_packed_key_s_million_slots(gl_ctx):
     normal = np.tile([[0.0, 0.0, 1.0]], (len(pos), 1))
     view = View(np.array([0.0, 0.0, 50.0]), np.array([0.0, 1.0, 0.0]), 40.0, 1.0, 200.0, (32, 32))
     cloud = make_cloud(pos, rgb, fp, normal=normal, acquired_from=np.broadcast_to(view.eye, pos.shape))
-    assert cloud.n_points > P.PACKED_MAX_SLOTS
-    assert np.all(np.flatnonzero(cloud.position[:, 2] > 1.0) >= P.PACKED_MAX_SLOTS)  # the roof's slots
+    assert cloud.n_points > pack.PACKED_MAX_SLOTS
+    assert np.all(np.flatnonzero(cloud.position[:, 2] > 1.0) >= pack.PACKED_MAX_SLOTS)  # the roof's slots
     frames = {}
     for m in ("cpu", "compute"):
-        rend = P.PointRenderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64), m)
+        rend = make_point_renderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64), m)
         rend.lod = None  # every point: 1.26M slots
         frames[m] = rend.render_srgb(view, 1e-2).astype(int)
         assert rend.points_drawn == cloud.n_points
@@ -592,21 +595,22 @@ def test_the_two_pass_fallback_draws_the_lod_prefixes_with_grown_surfels(gl_ctx,
     with the limit lowered so every townscape frame falls back, LOD draws
     fewer points and the frame stays that of every point (as the single
     pass's LOD does, bench/point_lod.py)."""
-    from skypoint.gl import points as P
+    from skypoint.gl.point_renderers import base, make_point_renderer
+    from skypoint.points import pack
     from skypoint.points.tonemap import exposure_for_sky, to_8bit
 
     scene, path, sky, pts = town_points
     cloud = _acquired_cloud(pts, path)
     k = exposure_for_sky(sky)
-    monkeypatch.setattr(P, "PACKED_MAX_SLOTS", 256)
-    r = P.PointRenderer(gl_ctx, cloud, path.resolution, sky_map(sky), "compute")
+    monkeypatch.setattr(pack, "PACKED_MAX_SLOTS", 256)
+    r = make_point_renderer(gl_ctx, cloud, path.resolution, sky_map(sky), "compute")
     fewer = 0
     for f in (0, path.n_frames // 2, path.n_frames - 1):
         view = View.from_path(path, f)
         r.lod = None
         full = r.render(view, k)
         every = r.points_drawn
-        r.lod = P.LOD_POINTS_PER_PIXEL
+        r.lod = base.LOD_POINTS_PER_PIXEL
         lod = r.render(view, k)
         fewer += every - r.points_drawn
         assert r.points_drawn <= every
@@ -625,16 +629,16 @@ def test_the_cpu_method_says_when_its_first_frame_compiles(gl_ctx, tmp_path):
     import subprocess
     import sys
 
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.points.cpu import needs_compiling
 
     view = _view()
     cloud = make_cloud([_pixel_point(view, 3, 5, 10.0)], [[40.0, 20.0, 10.0]], [1e-4])
-    r = PointRenderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64), "cpu")
+    r = make_point_renderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64), "cpu")
     r.render_srgb(view, 1e-2)
     r.release()
     assert not needs_compiling()
-    again = PointRenderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64), "cpu")
+    again = make_point_renderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64), "cpu")
     assert not again.compiles_first_frame
     again.release()
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
@@ -649,7 +653,7 @@ def test_the_cpu_single_pass_draws_facing_squares_as_the_shader_does(gl_ctx, rng
     both single passes: the same keys (a square's depth is its centre's,
     so only a step or a box edge within rounding could differ: the centres
     are off the pixel centres, where an even square's edge would be a tie)."""
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
 
     view = _view((48, 48))
     w, h = view.resolution
@@ -661,7 +665,7 @@ def test_the_cpu_single_pass_draws_facing_squares_as_the_shader_does(gl_ctx, rng
     cloud = make_cloud(pts, rng.uniform(1, 100, (300, 3)), fp)
     keys = {}
     for m in ("compute", "cpu"):
-        r = PointRenderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64), m)
+        r = make_point_renderer(gl_ctx, cloud, view.resolution, sky_map(FlatSky(), 64), m)
         r.lod = None
         r.render(view, 1e-2)
         keys[m] = np.frombuffer(r._pixels[0].read(), np.uint32).copy()
@@ -672,13 +676,13 @@ def test_the_cpu_single_pass_draws_facing_squares_as_the_shader_does(gl_ctx, rng
 
 def test_the_cpu_log2_is_libm_s_to_a_billionth():
     from skypoint.jit import numba
-    from skypoint.points.cpu import _log2
+    from skypoint.points.cpu_keys import fast_log2
 
     @numba.njit
     def many(x):
         out = np.empty_like(x)
         for i in range(len(x)):
-            out[i] = _log2(x[i])
+            out[i] = fast_log2(x[i])
         return out
 
     x = np.concatenate([np.exp2(np.linspace(-30, 30, 20001)), [1.0, 2.0, np.sqrt(2.0), 0.1, 1e5]])
@@ -689,13 +693,13 @@ def test_the_cpu_float32_log2_is_libm_s_to_the_float32_rounding_of_its_result():
     """The classify loop's depth step: log2 to 2e-7 plus half an ulp of the
     result (a key step is ~1/250 of an octave: < 1e-3 of a step)."""
     from skypoint.jit import numba
-    from skypoint.points.cpu import _log2_32
+    from skypoint.points.cpu_keys import fast_log2_f32
 
     @numba.njit
     def many(x):
         out = np.empty(len(x), np.float32)
         for i in range(len(x)):
-            out[i] = _log2_32(x[i])
+            out[i] = fast_log2_f32(x[i])
         return out
 
     x = np.concatenate([np.exp2(np.linspace(-30, 30, 20001)), [1.0, 2.0, np.sqrt(2.0), 0.1, 1e5]]).astype(np.float32)
@@ -716,29 +720,32 @@ def test_the_cpu_single_pass_keeps_its_precision_far_from_the_origin(gl_ctx, tow
     float64 projection; from the origin in float32 it is centimetres off
     there (a float32 of 4e5 m keeps 3 cm), a quarter pixel at 20 m."""
     from skypoint import defaults
-    from skypoint.gl import points as P
+    from skypoint.gl.point_renderers import base, make_point_renderer
+    from skypoint.points.cpu import CpuRasteriser
+    from skypoint.points import pack
+    from skypoint.points.view import lod_chunks
 
     scene, path, sky, pts = town_points
     snap = lambda a: np.round(np.asarray(a, np.float64) * 32.0) / 32.0  # noqa: E731
     near = dict(pts, position=snap(pts["position"]))
     cloud = _acquired_cloud(near, path)
-    packed, surf, _ = P.pack_points(cloud)
+    packed, surf, _ = pack.pack_points(cloud)
     offset = np.array([400_000.0, 300_000.0, 0.0])
     far_packed = packed.copy()
     far_packed[:, :3] = (packed[:, :3].view(np.float32) + offset.astype(np.float32)).view(np.uint32)
     assert np.array_equal(far_packed[:, :3].view(np.float32) - offset.astype(np.float32),
                           packed[:, :3].view(np.float32))  # moved exactly
-    r = P.PointRenderer(gl_ctx, cloud, path.resolution, sky_map(sky), "cpu")
-    args = (defaults.POINTS.fast_splat_px, P.MEDIUM_PX, defaults.POINTS.key_dist_bias)
-    here = P.CpuRasteriser(packed, surf, True, path.resolution, r._cpu.cube)
-    there = P.CpuRasteriser(far_packed, surf, True, path.resolution, r._cpu.cube)
+    r = make_point_renderer(gl_ctx, cloud, path.resolution, sky_map(sky), "cpu")
+    args = (defaults.POINTS.fast_splat_px, base.MEDIUM_PX, defaults.POINTS.key_dist_bias)
+    here = CpuRasteriser(packed, surf, True, path.resolution, r._cpu.cube)
+    there = CpuRasteriser(far_packed, surf, True, path.resolution, r._cpu.cube)
     for f in (0, 8, 40):
         v = View.from_path(path, f)
         v = View(snap(v.eye), v.target, v.fov_y, v.near, v.far, v.resolution)
         moved = View(v.eye + offset, v.target + offset, v.fov_y, v.near, v.far, v.resolution)
-        chunks, drawn = P.lod_chunks(cloud.chunk_bounds, r._chunk_counts, r._chunk_area, r._chunk_axis_area, v,
-                                     r.lod, P.BLOCK_POINTS)
-        blocks = P.frame_blocks(cloud.chunk_start[chunks], r._chunk_counts[chunks], drawn)
+        chunks, drawn = lod_chunks(cloud.chunk_bounds, r._chunk_counts, r._chunk_area, r._chunk_axis_area, v,
+                                     r.lod, pack.BLOCK_POINTS)
+        blocks = pack.frame_blocks(cloud.chunk_start[chunks], r._chunk_counts[chunks], drawn, base.group_slots())
         a = here.keys(blocks, dict(r._uniform_dict(v, 1.0)), *args).copy()
         b = there.keys(blocks, dict(r._uniform_dict(moved, 1.0)), *args)
         assert (a != 0).mean() > 0.5

@@ -91,7 +91,7 @@ def test_window_pause_step_speed_exposure_and_screenshot(tiny_db, xvfb, tmp_path
     from PIL import Image
 
     from skypoint.render.export import open_source, path_exposure
-    from skypoint.gl.points import PointRenderer
+    from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.points.sky import sky_map
     from skypoint.camera.view import View
     from skypoint.gl.context import shared_context
@@ -116,7 +116,7 @@ def test_window_pause_step_speed_exposure_and_screenshot(tiny_db, xvfb, tmp_path
     finally:
         assert p.close() == 0
     src = open_source(tiny_db)
-    r = PointRenderer(shared_context(), src.cloud, src.path.resolution, sky_map(src.sky))
+    r = make_point_renderer(shared_context(), src.cloud, src.path.resolution, sky_map(src.sky))
     offscreen = r.render_srgb(View.from_path(src.path, frame), path_exposure(src.sky, src.cloud)).astype(float)
     r.release()
     window = np.asarray(Image.open(shot).convert("RGB")).astype(float)
