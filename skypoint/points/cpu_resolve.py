@@ -76,17 +76,16 @@ def _fill(keys, points, exposure, size, p, fill, out_rgb):
 
 
 @numba.njit(cache=True, inline="always")
-def _put(image, h, x, y, word):
-    """Pixel x, y (row 0 = top) of a DisplayImage, RGBA word `word`: into
-    its rgb bytes, top row first, where it has rows (a frame read back),
-    else into its words, bottom row first (a GL texture's)."""
-    rgb = image.rgb
+def _put(words, rgb, h, x, y, word):
+    """Pixel x, y (row 0 = top) of a DisplayImage (words, rgb), RGBA word
+    `word`: into its rgb bytes, top row first, where it has rows (a frame
+    read back), else into its words, bottom row first (a GL texture's)."""
     if rgb.shape[0]:
         rgb[y, x, 0] = np.uint8(word & np.uint32(0xFF))
         rgb[y, x, 1] = np.uint8((word >> np.uint32(8)) & np.uint32(0xFF))
         rgb[y, x, 2] = np.uint8((word >> np.uint32(16)) & np.uint32(0xFF))
     else:
-        image.words[h - 1 - y, x] = word
+        words[h - 1 - y, x] = word
 
 
 @numba.njit(cache=True, inline="always")
@@ -108,6 +107,9 @@ def _resolve_rows(keys, points, exposure, sky, image, cracks, n_threads):
     blocks, srgb = points.blocks, points.srgb
     flat, faces, lut, rb = sky.cube, sky.faces, sky.srgb_lut, sky.ray_basis
     row_cracks, row_count = cracks.columns, cracks.count
+    # the image's arrays on their own: a parallel loop's writes through a
+    # tuple of arrays are lost (numba's parfors)
+    words, rgb = image.words, image.rgb
     for t in numba.prange(n_threads):
         sky_x = np.empty(w, np.int64)  # the row's sky pixels, and their words
         sky_word = np.empty(w, np.uint32)
@@ -118,7 +120,7 @@ def _resolve_rows(keys, points, exposure, sky, image, cracks, n_threads):
                 p = y * w + x
                 k = keys[p]
                 if k != 0:
-                    _put(image, h, x, y, srgb[winner(k, blocks)])
+                    _put(words, rgb, h, x, y, srgb[winner(k, blocks)])
                     continue
                 sky_x[m] = x
                 m += 1
@@ -133,7 +135,7 @@ def _resolve_rows(keys, points, exposure, sky, image, cracks, n_threads):
                                        ndx * rb[0, 2] + ndy * rb[1, 2] + rb[2, 2])
                 sky_word[j] = srgb_lut_word(lut, r * exposure, g * exposure, b * exposure)
             for j in range(m):
-                _put(image, h, sky_x[j], y, sky_word[j])
+                _put(words, rgb, h, sky_x[j], y, sky_word[j])
 
 
 @numba.njit(cache=True)
@@ -159,7 +161,8 @@ def _fill_cracks(keys, points, exposure, image, cracks, fill):
                 continue  # filled by the first
             filled, key = _fill(keys, points, exposure, (w, h), p, fill, mean)
             if filled:
-                _put(image, h, p % w, p // w, rgba_word(srgb8(mean[0]), srgb8(mean[1]), srgb8(mean[2])))
+                word = rgba_word(srgb8(mean[0]), srgb8(mean[1]), srgb8(mean[2]))
+                _put(image.words, image.rgb, h, p % w, p // w, word)
                 taken[j] = key
         if stage == 0:
             for j in range(len(pixels)):
