@@ -2,13 +2,10 @@
 (the packed keys of shaders/points_fast.glsl and points_large.glsl;
 cpu_splat, cpu_draw, cpu_keys) and, for display frames, the resolve with
 its double crack fill (points_resolve.glsl; cpu_resolve, cpu_colour), as
-compiled loops. skypoint.gl's cpu renderer uploads the display frame when a
-window shows it, or the keys for the GL resolve of linear frames.
-
-The keys equal shaders/points_key.glsl's where the float arithmetic agrees;
-display frames equal the GL resolve's to one 8-bit level
-(tests/gl/test_points_render.py). Why compiled loops beat llvmpipe's compute
-shader: docs/playback.md#cpu-rasteriser.
+compiled loops (skypoint.gl.point_renderers.cpu draws with them). The keys
+equal shaders/points_key.glsl's where the float arithmetic agrees; display
+frames equal the GL resolve's to one 8-bit level (tests/gl/test_points_render.py).
+Why compiled loops beat llvmpipe's compute shader: docs/playback.md#cpu-rasteriser.
 """
 from __future__ import annotations
 
