@@ -43,7 +43,7 @@ def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_fil
     path = load_path(path_file)
     sky = sky_text = None
     if sky_file is not None:
-        from skypoint.sky.place import sky_for_scene
+        from skypoint.sky.spec import sky_for_scene
 
         sky, sky_text = sky_for_scene(sky_file, scene_data)
         if sky.place is not None:

@@ -109,7 +109,7 @@ def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None,
     scene or path or of another max_splat_px."""
     check_splat_px(max_splat_px)
     if isinstance(sky, (str, Path)):
-        from skypoint.sky.place import sky_for_scene
+        from skypoint.sky.spec import sky_for_scene
 
         sky, sky_toml = sky_for_scene(sky, scene)
     elif sky is not None and sky_toml is None:

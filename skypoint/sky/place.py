@@ -183,19 +183,3 @@ def _toml_value(value) -> str:
     if isinstance(value, list):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     raise TypeError(f"cannot write {value!r} as TOML")
-
-
-def sky_for_scene(path, scene) -> tuple:
-    """(Sky, text) of the sky file at `path` read for `scene`: its sun's place
-    from the scene where the file gives only a time, and the text made
-    standalone (resolved_toml) when the scene supplied the place, so the
-    database's copy reads back to the same sun without the scene."""
-    from pathlib import Path
-
-    from skypoint.sky.spec import load_sky
-
-    sky = load_sky(path, place=scene_place(scene))
-    text = Path(path).read_text(encoding="utf-8")
-    if sky.place is not None and sky.place.crs is not None:
-        text = resolved_toml(text, sky.place)
-    return sky, text

@@ -23,7 +23,7 @@ from skypoint.constants import REC709_LUMA
 from skypoint.errors import InputError
 from skypoint.sky.cie import parameters
 from skypoint.sky.model import Sky, make_sky, make_sun
-from skypoint.sky.place import PlaceMismatch, ScenePlace, SunPlace, resolve_sun_place
+from skypoint.sky.place import PlaceMismatch, ScenePlace, SunPlace, resolve_sun_place, resolved_toml, scene_place
 from skypoint.sky.sun_position import solar_position
 
 #: Brightest zenith luminance (cd/m^2) or illuminance (lux) a sky file may give: ~7x the
@@ -274,3 +274,16 @@ def _build(data: dict, w: _Where, place: ScenePlace | None = None) -> Sky:
     elements, epsilon = _sampling(w, data)
     return make_sky(sky_type, **{key: scale}, sun=sun, colour=_colour(w, "sky", sky),
                     default_elements=elements, default_epsilon=epsilon, source=w.path, place=sun_place)
+
+
+def sky_for_scene(path, scene) -> tuple:
+    """(Sky, text) of the sky file at `path` read for `scene`: its sun's place
+    from the scene where the file gives only a time, and the text made
+    standalone (resolved_toml) when the scene supplied the place, so the
+    database's copy reads back to the same sun without the scene."""
+
+    sky = load_sky(path, place=scene_place(scene))
+    text = Path(path).read_text(encoding="utf-8")
+    if sky.place is not None and sky.place.crs is not None:
+        text = resolved_toml(text, sky.place)
+    return sky, text
