@@ -281,7 +281,6 @@ def sky_for_scene(path, scene) -> tuple:
     from the scene where the file gives only a time, and the text made
     standalone (resolved_toml) when the scene supplied the place, so the
     database's copy reads back to the same sun without the scene."""
-
     sky = load_sky(path, place=scene_place(scene))
     text = Path(path).read_text(encoding="utf-8")
     if sky.place is not None and sky.place.crs is not None:
