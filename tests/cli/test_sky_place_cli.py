@@ -84,7 +84,7 @@ def test_sky_scene_with_crs_prints_the_place(tmp_path, capsys, monkeypatch):
     real = skypoint.scene.load_scene
     origin = (678111.0, 5403701.0, 412.0)
     monkeypatch.setattr(skypoint.scene, "load_scene",
-                        lambda paths: dataclasses.replace(real(paths), origin=origin, crs="EPSG:25832"))
+                        lambda paths, **kw: dataclasses.replace(real(paths, **kw), origin=origin, crs="EPSG:25832"))
     main(["sky", f["sky"], "--scene", f["scene"]])
     out = capsys.readouterr().out
     lat, lon, gamma = origin_place(origin, "EPSG:25832")

@@ -36,7 +36,7 @@ def test_preprocess_with_crs_stores_a_standalone_sky(tmp_path, capsys, monkeypat
     origin = (78682.0, 457939.0, 2.0)
     real = skypoint.scene.load_scene
     monkeypatch.setattr(skypoint.scene, "load_scene",
-                        lambda paths: dataclasses.replace(real(paths), origin=origin, crs="EPSG:7415"))
+                        lambda paths, **kw: dataclasses.replace(real(paths, **kw), origin=origin, crs="EPSG:7415"))
     main(["preprocess", str(tmp_path / "s.obj"), "--path", str(tmp_path / "path.json"), "--sky",
           str(tmp_path / "sky.toml"), "--db", str(tmp_path / "t.db"), "--elements", "8", "--quiet"])
     out = capsys.readouterr().out
