@@ -22,6 +22,8 @@ from skypoint.cli.options import RESIDUAL_OPTION, light_options
 def command(scene_files: tuple[str, ...], sky_file: str, points_file: str, out_file: str, backend: str,
             no_lod: bool, elements: int | None, mu: float | None, samples: int, lod_residual: str) -> None:
     """Illuminance (lux) from the sky and the sun, with shadows, at the points in IN.npz (paper §3)."""
+    import numpy as np
+
     from skypoint.light.io import read_points, write_result
     from skypoint.backends import compute_illuminance
     from skypoint.scene import load_scene
@@ -29,6 +31,7 @@ def command(scene_files: tuple[str, ...], sky_file: str, points_file: str, out_f
 
     points, normals, lod = read_points(points_file)
     scene = load_scene(list(scene_files))
+    points = points - np.asarray(scene.origin, np.float64)     # IN.npz is in world coordinates
     sky = load_sky(sky_file)
     split = split_sky(sky, elements=elements)
     result = compute_illuminance(scene, split, sky.sun, points, normals, None if no_lod else lod,

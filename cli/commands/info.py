@@ -8,7 +8,7 @@ import click
 
 @click.command(name="info")
 @click.argument("db_file", type=click.Path(dir_okay=False))
-@click.option("--json", "as_json", is_flag=True, help="Print JSON (points, frames, frames_done, resolution, ...).")
+@click.option("--json", "as_json", is_flag=True, help="Print JSON (points, frames, frames_done, resolution, bounds, origin, crs, ...).")
 def command(db_file: str, as_json: bool) -> None:
     """Summary of a point database."""
     from skypoint import defaults
@@ -29,6 +29,9 @@ def command(db_file: str, as_json: bool) -> None:
     if info["bounds"]:
         lo, hi = info["bounds"]
         lines.append("  bounds:      " + " .. ".join("(" + ", ".join(f"{x:.1f}" for x in b) + ")" for b in (lo, hi)))
+    lines.append("  origin:      (" + ", ".join(f"{x:.3f}" for x in info["origin"]) + ")"
+                 + ("" if any(info["origin"]) else " (the scene lies near the origin)"))
+    lines.append(f"  crs:         {info['crs'] or 'unknown (the scene files do not say)'}")
     lines.append(f"  scene:       {info['scene_fingerprint']} {' '.join(info['scene_sources'])}".rstrip())
     lines.append(f"  path:        {info['path_fingerprint']}")
     elong = info["surfel_max_elongation"]

@@ -24,25 +24,32 @@ import click
               help="Frames per second of playback and export.")
 def command(scene, out, terrain, frames, resolution, fov_y, fps) -> None:
     """A street-level flythrough of SCENE (its buildings): the longest walk along open ground, 1.7 m above it."""
+    from dataclasses import replace
+
     from skypoint.camera.street import flat_ground, ground_file_for, ground_obj, street_path
     from skypoint.errors import OutputError
-    from skypoint.scene import load_scene
+    from skypoint.scene import common_crs, load_scene, with_origin
 
     out_path = Path(out)
     parent = out_path.parent if str(out_path.parent) else Path(".")
     if not parent.is_dir() or not os.access(parent, os.W_OK):
         raise OutputError("cannot write: the folder does not exist or is not writable", out)
     buildings = load_scene(list(scene))
-    ground = load_scene(list(terrain)) if terrain else None
+    # the street generator works in the buildings' local coordinates; the files it writes are in world ones
+    ground = load_scene(list(terrain), origin=buildings.origin) if terrain else None
+    if ground is not None:
+        common_crs([buildings, ground])
     street = street_path(buildings, ground, frames, resolution, fov_y, fps)
+    world_path = street.path.to_world(buildings.origin)
     written = [out_path]
     ground_file = ground_file_for(out_path)
     flat = flat_ground(buildings) if street.ground_missing else None
     if flat is not None:
+        flat = with_origin(replace(flat, origin=buildings.origin), (0.0, 0.0, 0.0))     # world coordinates
         written.append(ground_file)
     tmp = [p.with_name(f".{p.name}.writing-{os.getpid()}") for p in written]
     try:   # both files or neither
-        tmp[0].write_text(json.dumps(street.path.to_json(), indent=1) + "\n")
+        tmp[0].write_text(json.dumps(world_path.to_json(), indent=1) + "\n")
         if flat is not None:
             tmp[1].write_text(ground_obj(flat))
         for t, p in zip(tmp, written):

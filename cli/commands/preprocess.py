@@ -40,7 +40,7 @@ def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_fil
         raise InputError(f"--mu must be a positive number, got {mu}")
     # Read every input before the database is touched: a bad file creates nothing.
     scene_data = load_scene(list(scene))
-    path = load_path(path_file)
+    path = load_path(path_file).relative_to(scene_data.origin)     # the path file is in world coordinates
     sky = sky_text = None
     if sky_file is not None:
         from skypoint.sky import load_sky

@@ -56,6 +56,7 @@ def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity,
     check_frame(cam, frame)
     sky = load_sky(sky_file)
     mesh = load_scene(list(scene))
+    cam = cam.relative_to(mesh.origin)      # the path file is in world coordinates
     img = render_frame(mesh, sky, cam, frame, lod=not no_lod, elements=elements, mu=mu, backend=backend,
                        n_regions=regions, granularity=lod_granularity, samples=samples, pool=lod_pool)
     write_still(img, sky, out_path, exposure, falsecolour, scale, log_decades, contour)

@@ -3,7 +3,10 @@
 Path files are JSON (schema in DESIGN.md): `resolution` [w, h], `fov_y`
 (degrees, vertical), `near`, `far`, `fps`, and either `cameras` (one
 `{eye, target}` per frame) or `keyframes` (>= 2) with `frames` and
-`interpolation` (`catmull-rom` or `linear`). Up is +z.
+`interpolation` (`catmull-rom` or `linear`). Up is +z. Path files are in the
+scene's world coordinates (as authored in a GIS); a CameraPath in use is local
+to the scene's origin: load_path(...).relative_to(scene.origin), and
+to_world(origin) before writing one out.
 
 Images are stored top row first; pixel (row r, column c) has its centre at
 NDC x = (c + 0.5) / w * 2 - 1, y = 1 - (r + 0.5) / h * 2.
@@ -12,7 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -108,6 +111,21 @@ class CameraPath:
         d = fwd + (x * t * self.aspect)[..., None] * right + (y * t)[..., None] * up
         return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
+    def relative_to(self, origin) -> "CameraPath":
+        """This path with eyes and targets relative to `origin` (world -> a
+        scene's local coordinates); itself for origin zero (bit for bit)."""
+        o = np.asarray(origin, np.float64).reshape(3)
+        if not o.any():
+            return self
+        return replace(self, eyes=self.eyes - o, targets=self.targets - o)
+
+    def to_world(self, origin) -> "CameraPath":
+        """The inverse of relative_to: local -> world coordinates."""
+        o = np.asarray(origin, np.float64).reshape(3)
+        if not o.any():
+            return self
+        return replace(self, eyes=self.eyes + o, targets=self.targets + o)
+
     def fingerprint(self) -> str:
         """Stable hash of everything that decides which points are acquired."""
         h = hashlib.sha256()
@@ -145,7 +163,7 @@ def _vec3(value: Any, name: str, path: Path) -> np.ndarray:
     v = np.array([number(x, name, path) for x in value])
     if np.abs(v).max() > MAX_COORDINATE_M:
         raise InputError(f"'{name}' lies {np.abs(v).max():.3g} m from the origin, past {MAX_COORDINATE_M:.0e} m "
-                         "(float32 positions step 1 m there); move the model and its path near the origin", path)
+                         "(farther than any projected CRS reaches); is the path in another unit?", path)
     return v
 
 

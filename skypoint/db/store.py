@@ -392,6 +392,29 @@ class PointDatabase:
                                 "short one)", self.path)
         return value
 
+    @property
+    def origin(self) -> tuple[float, float, float]:
+        """Float64 world coordinates of the local (0, 0, 0) its positions and
+        camera path are relative to (meta origin, JSON [x, y, z]; databases
+        made before it was recorded, or of a scene near the origin: zero)."""
+        text = self.meta("origin")
+        if text is None:
+            return (0.0, 0.0, 0.0)
+        try:
+            value = json.loads(text)
+            ok = (isinstance(value, list) and len(value) == 3
+                  and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in value))
+        except ValueError:
+            ok = False
+        if not ok:
+            raise DatabaseError(f"meta origin is {text!r}, not [x, y, z] in metres", self.path)
+        return (float(value[0]), float(value[1]), float(value[2]))
+
+    @property
+    def crs(self) -> str | None:
+        """The scene's CRS (meta crs; None where the scene files did not say)."""
+        return self.meta("crs") or None
+
     def _meta_number(self, key: str, default: float) -> float:
         """A numeric meta value (default when missing); DatabaseError naming
         the file and the key when it is no finite number (a hand-edited or
@@ -433,6 +456,7 @@ class PointDatabase:
     def info(self) -> dict[str, Any]:
         """Summary for `skypoint info` (see the reader API in the package docstring)."""
         path = json.loads(self.meta("path_json") or "null")
+        origin = self.origin
         b = self._q("SELECT MIN(min_x), MIN(min_y), MIN(min_z), MAX(max_x), MAX(max_y), MAX(max_z) FROM chunk_bounds")[0]
         size = sum(f.stat().st_size for f in (self.path, Path(str(self.path) + "-wal")) if f.exists())
         return {"path": str(self.path),
@@ -441,7 +465,10 @@ class PointDatabase:
                 "frames_done": self.frames_done,
                 "resolution": None if path is None else list(path["resolution"]),
                 "schema_version": int(self._one("PRAGMA user_version")),
-                "bounds": None if b[0] is None else [list(b[:3]), list(b[3:])],
+                "bounds": None if b[0] is None else [[lo + o for lo, o in zip(b[:3], origin)],
+                                                     [hi + o for hi, o in zip(b[3:], origin)]],
+                "origin": list(origin),
+                "crs": self.crs,
                 "colourings": self.colourings(),
                 "scene_fingerprint": self.meta("scene_fingerprint"),
                 "path_fingerprint": self.meta("path_fingerprint"),

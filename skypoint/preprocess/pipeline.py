@@ -102,7 +102,8 @@ def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None,
                max_splat_px: int | None = None) -> PreprocessReport:
     """Build or resume the point database `db_path` for `scene` seen along
     `path`, and colour it under `sky` (a Sky, with its file text `sky_toml`)
-    if given. max_splat_px: the largest reach (px) of a point's surfel in
+    if given. `path` is local to scene.origin (CameraPath.relative_to); the
+    database keeps both local, with the origin and the CRS in its meta. max_splat_px: the largest reach (px) of a point's surfel in
     acquisition and playback (a new database; defaults.ACQUIRE.cover_max_splat_px when None):
     smaller acquires more points and overhangs silhouettes less.
     DatabaseError, before anything is written, for a database of another
@@ -124,9 +125,12 @@ def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None,
         splat_px = int(defaults.ACQUIRE.cover_max_splat_px if max_splat_px is None else max_splat_px)
         # a new database takes the current default surfel cap; a resumed one keeps its own
         elongation = defaults.ACQUIRE.surfel_max_elongation if new else db.surfel_max_elongation
+        place = {"origin": json.dumps([float(x) for x in scene.origin])}
+        if scene.crs is not None:
+            place["crs"] = scene.crs
         db.initialise(scene.fingerprint(), path.fingerprint(), path.to_json(),
                       {"scene_sources": json.dumps(list(scene.sources)), "triangles": str(scene.n_triangles),
-                       "max_splat_px": str(splat_px), "surfel_max_elongation": repr(float(elongation))})
+                       "max_splat_px": str(splat_px), "surfel_max_elongation": repr(float(elongation)), **place})
         t0 = time.perf_counter()
         split: dict[str, float] = {}
         acquired = acquire_frames(db, scene, path, progress, split=split)

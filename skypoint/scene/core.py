@@ -2,12 +2,19 @@
 
 Scene is plain numpy data (no GL). Several files combine into one scene (a city
 plus its terrain).
+
+World coordinates: Scene.vertices are local, relative to Scene.origin (float64
+world coordinates of the local (0, 0, 0)), so everything float32 downstream
+(the GL passes, the CPU rasteriser, the database's positions) stays exact for a
+model published in RD New, UTM or Gauss-Krueger metres. A model near (0, 0, 0)
+keeps origin zero and its vertices bit for bit (pick_origin).
 """
 from __future__ import annotations
 
 import hashlib
+import math
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Sequence
 
@@ -22,13 +29,17 @@ from skypoint.validate import MAX_COORDINATE_M
 class Scene:
     """A triangle soup with per-triangle material data.
 
-    vertices: (V, 3) float64 metres, z up.
+    vertices: (V, 3) float64 metres, z up, local: world = vertices + origin.
     triangles: (T, 3) int64 indices into vertices, counter-clockwise seen from
         the front, so (v1 - v0) x (v2 - v0) is the front normal.
     albedo: (T, 3) float32 linear RGB reflectance of each triangle.
     material: (T,) int32 index into material_names.
     group: (T,) int32 index into group_names (OBJ `g`/`o`, or the file name).
     sources: the files it was read from.
+    origin: float64 world coordinates of the local (0, 0, 0) (zero for a model
+        near the origin).
+    crs: the world coordinates' CRS, a normalised id ("EPSG:<code>", or WKT
+        where there is no code); None when the file does not say (OBJ, PLY, glTF).
     """
 
     vertices: np.ndarray
@@ -39,6 +50,8 @@ class Scene:
     material_names: tuple[str, ...]
     group_names: tuple[str, ...]
     sources: tuple[str, ...] = ()
+    origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    crs: str | None = None
 
     @property
     def n_triangles(self) -> int:
@@ -68,33 +81,35 @@ class Scene:
         used = self.vertices[np.unique(self.triangles)]
         return np.stack([used.min(axis=0), used.max(axis=0)])
 
+    @property
+    def world_bounds(self) -> np.ndarray:
+        """(2, 3) float64 bounds in world coordinates (bounds + origin)."""
+        return self.bounds + np.asarray(self.origin, np.float64)
+
     def fingerprint(self) -> str:
         """A stable hash of the geometry and albedo: a database remembers the
         scene it was made from and refuses another."""
         h = hashlib.sha256()
         for a in (self.vertices.astype(np.float64), self.triangles.astype(np.int64), self.albedo.astype(np.float32)):
             h.update(np.ascontiguousarray(a).tobytes())
+        if any(self.origin):    # a scene near the origin keeps the fingerprint it always had
+            h.update(np.asarray(self.origin, np.float64).tobytes())
         return h.hexdigest()[:32]
 
 
 def clean_scene(scene: Scene, path: Path) -> Scene:
     """Reject NaN/inf vertices, vertices past MAX_COORDINATE_M and empty scenes;
-    drop degenerate triangles; warn of vertices far from the origin (defaults.SCENE.far_from_origin_m)."""
+    drop degenerate triangles. Far-from-origin models are fine: load_scene
+    gives them an origin (pick_origin)."""
     if scene.n_triangles == 0:
         raise InputError("the scene has no triangles", path)
     if not np.all(np.isfinite(scene.vertices)):
         bad = int(np.count_nonzero(~np.all(np.isfinite(scene.vertices), axis=1)))
         raise InputError(f"{bad} vertices are NaN or infinite", path)
-    reach = float(np.abs(scene.vertices).max())
+    reach = float(np.abs(scene.vertices + np.asarray(scene.origin, np.float64)).max())
     if reach > MAX_COORDINATE_M:
-        raise InputError(f"vertices lie up to {reach:.3g} m from the origin, past {MAX_COORDINATE_M:.0e} m (float32 "
-                         "positions step 1 m there); is the model in another unit? Scale it to metres and move it "
-                         "near the origin", path)
-    if reach >= defaults.SCENE.far_from_origin_m:
-        step = float(np.spacing(np.float32(reach)))
-        warnings.warn(f"{path}: vertices lie up to {reach:.0f} m from the origin, where float32 positions (the GL "
-                      f"passes' and the database's) step {100 * step:.1f} cm; move the model and its camera path "
-                      f"near the origin (subtract the model's centre) for exact points", stacklevel=2)
+        raise InputError(f"vertices lie up to {reach:.3g} m from the origin, past {MAX_COORDINATE_M:.0e} m (farther "
+                         "than any projected CRS reaches); is the model in another unit? Scale it to metres", path)
     t = scene.triangles
     repeated = (t[:, 0] == t[:, 1]) | (t[:, 1] == t[:, 2]) | (t[:, 0] == t[:, 2])
     keep = ~repeated & (scene.areas > defaults.SCENE.degenerate_area_m2)
@@ -103,15 +118,60 @@ def clean_scene(scene: Scene, path: Path) -> Scene:
         warnings.warn(f"{path}: dropped {dropped} degenerate triangles (zero area or repeated vertices)", stacklevel=2)
         if dropped == scene.n_triangles:
             raise InputError("every triangle is degenerate (zero area)", path)
-        scene = Scene(scene.vertices, t[keep], scene.albedo[keep], scene.material[keep], scene.group[keep],
-                      scene.material_names, scene.group_names, scene.sources)
+        scene = replace(scene, triangles=t[keep], albedo=scene.albedo[keep], material=scene.material[keep],
+                        group=scene.group[keep])
     return scene
 
 
+def pick_origin(parts: Sequence[Scene]) -> tuple[float, float, float]:
+    """The one origin of scenes read together: (0, 0, 0) when every used vertex
+    lies within defaults.SCENE.far_from_origin_m of (0, 0, 0) (where float32
+    positions step at most 1/128 m), so a model near the origin is unchanged
+    bit for bit; else the bounding box's centre in whole metres in x and y,
+    and z the whole metre at or below its lowest point (the cities' sidecars)."""
+    lo = np.min([s.bounds[0] + np.asarray(s.origin, np.float64) for s in parts], axis=0)
+    hi = np.max([s.bounds[1] + np.asarray(s.origin, np.float64) for s in parts], axis=0)
+    if max(float(np.abs(lo).max()), float(np.abs(hi).max())) < defaults.SCENE.far_from_origin_m:
+        return (0.0, 0.0, 0.0)
+    centre = np.round((lo + hi) / 2)
+    return (float(centre[0]), float(centre[1]), float(math.floor(lo[2])))
+
+
+def with_origin(scene: Scene, origin: Sequence[float]) -> Scene:
+    """The same scene with its vertices relative to `origin` (world coordinates unchanged)."""
+    origin = tuple(float(x) for x in origin)
+    if origin == tuple(scene.origin):
+        return scene
+    shift = np.asarray(scene.origin, np.float64) - np.asarray(origin, np.float64)
+    return replace(scene, vertices=scene.vertices + shift, origin=origin)
+
+
+def common_crs(parts: Sequence[Scene]) -> str | None:
+    """The CRS scenes share (None where no file says). InputError naming both
+    files and both CRSs when two files give different ones."""
+    first: Scene | None = None
+    for s in parts:
+        if s.crs is None:
+            continue
+        if first is None:
+            first = s
+        elif s.crs != first.crs:
+            a = first.sources[0] if first.sources else "<memory>"
+            b = s.sources[0] if s.sources else "<memory>"
+            raise InputError(f"in {first.crs}, but {b} is in {s.crs}: the scene files must share one CRS "
+                             "(reproject one of them)", a)
+    return None if first is None else first.crs
+
+
 def combine_scenes(parts: Sequence[Scene]) -> Scene:
-    """Concatenate scenes, offsetting indices and merging label names."""
+    """Concatenate scenes, offsetting indices and merging label names; the
+    result keeps the first part's origin (the others are moved to it) and the
+    CRS they share (InputError naming both files for two different ones)."""
+    crs = common_crs(parts)
     if len(parts) == 1:
         return parts[0]
+    origin = parts[0].origin
+    parts = [with_origin(s, origin) for s in parts]
     verts, tris, alb, mats, grps = [], [], [], [], []
     mat_names: list[str] = []
     grp_names: list[str] = []
@@ -125,7 +185,7 @@ def combine_scenes(parts: Sequence[Scene]) -> Scene:
         grps.append(_remap(s.group, s.group_names, grp_names))
     return Scene(np.concatenate(verts), np.concatenate(tris), np.concatenate(alb), np.concatenate(mats),
                  np.concatenate(grps), tuple(mat_names), tuple(grp_names),
-                 tuple(src for s in parts for src in s.sources))
+                 tuple(src for s in parts for src in s.sources), origin, crs)
 
 
 def _remap(index: np.ndarray, names: Sequence[str], merged: list[str]) -> np.ndarray:

@@ -1,6 +1,6 @@
 """Outputs under stress (docs/reliability.md#outputs): a full disk is one line,
-a non-zero exit and nothing left behind (open3d's PLY writer reports success
-on a full disk: the read-back catches it); killed exports leave temporaries
+a non-zero exit and nothing left behind (a writer cut short that says nothing
+is caught by the read-back); killed exports leave temporaries
 the next run removes; outputs take the umask's mode; the partial set of a
 database still being written is named."""
 from __future__ import annotations
@@ -96,7 +96,7 @@ def _run(argv, capsys):
     return exc.value.code, capsys.readouterr().err
 
 
-@pytest.mark.parametrize("suffix", [".npz", ".ply"])
+@pytest.mark.parametrize("suffix", [".npz", ".ply", ".las"])
 def test_points_on_a_full_disk_is_one_line_and_leaves_nothing(tmp_path, full_disk, capsys, suffix):
     db = make_db(tmp_path / "p.db", n=20_000, frames=2)
     out = full_disk / f"pts{suffix}"
@@ -118,22 +118,22 @@ def _run_ok(argv, capsys):
     capsys.readouterr()
 
 
-def test_a_ply_writer_that_lies_about_a_full_disk_is_caught(tmp_path, capsys, monkeypatch):
-    """Where no tmpfs can be mounted: open3d's writer cut short yet saying
-    True (as it does on a full disk) is caught by the read-back."""
-    import open3d as o3d
+@pytest.mark.parametrize("suffix, writer", [(".ply", "write_ply"), (".las", "_write_las"), (".laz", "_write_las")])
+def test_a_points_writer_cut_short_is_caught(tmp_path, capsys, monkeypatch, suffix, writer):
+    """Where no tmpfs can be mounted: a writer cut short yet raising nothing
+    (as a buffered writer may on a full disk) is caught by the read-back."""
+    from skypoint.preprocess import export_points as ep
 
-    real = o3d.io.write_point_cloud
+    real = getattr(ep, writer)
 
-    def short_write(name, pc, **kw):
-        real(name, pc, **kw)
-        with open(name, "r+b") as f:
-            f.truncate(os.path.getsize(name) // 2)
-        return True
+    def short_write(tmp, *args, **kw):
+        real(tmp, *args, **kw)
+        with open(tmp, "r+b") as f:
+            f.truncate(os.path.getsize(tmp) * 2 // 3)
 
-    monkeypatch.setattr(o3d.io, "write_point_cloud", short_write)
+    monkeypatch.setattr(ep, writer, short_write)
     db = make_db(tmp_path / "p.db", n=3000, frames=1)
-    out = tmp_path / "o" / "pts.ply"
+    out = tmp_path / "o" / f"pts{suffix}"
     out.parent.mkdir()
     code, err = _run(["points", str(db), "--out", str(out)], capsys)
     line = _one_error_line(code, err)
@@ -296,7 +296,7 @@ def test_numpy_warnings_name_the_output(tmp_path, monkeypatch):
     """A numpy warning while the points are written (here from a tone map
     fed an overflow) is re-issued naming the output; open3d prints nothing."""
     from skypoint.preprocess.export_points import export_points
-    from skypoint.render import tonemap
+    from skypoint.points import tonemap
 
     real = tonemap.tone_map
 

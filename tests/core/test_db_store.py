@@ -188,5 +188,5 @@ def test_points_bad_extension(tmp_path, rng, capsys):
     _fake_db(tmp_path / "e.db", rng).close()
     code, err = _run(["points", str(tmp_path / "e.db"), "--out", str(tmp_path / "o.xyz")], capsys)
     assert code == 2
-    assert err == f"skypoint: error: {tmp_path / 'o.xyz'}: unknown points format '.xyz'; use one of .npz, .ply\n"
+    assert err == f"skypoint: error: {tmp_path / 'o.xyz'}: unknown points format '.xyz'; use one of .npz, .ply, .las, .laz\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["e.db"]

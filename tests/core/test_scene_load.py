@@ -63,20 +63,22 @@ def test_degenerate_triangles_dropped_with_count(tmp_path):
     assert s.n_triangles == 1
 
 
-def test_a_model_far_from_the_origin_is_warned_of_with_float32_s_step_there(tmp_path):
-    """Projected coordinates (4.5e5 m: RD New's northing) leave float32 3 cm
-    steps, a visible fraction of a pixel for near walls: said on load, with
-    what to do; a model near the origin loads silently."""
-    import warnings
-
-    far = write(tmp_path, "far.obj", "v 85000 450000 0\nv 85001 450000 0\nv 85000 450001 0\nf 1 2 3\n")
-    with pytest.warns(UserWarning, match=r"up to 450001 m from the origin, .* step 3\.1 cm; move the model") as rec:
-        load_scene(far)
-    assert str(far) in str(rec[0].message)
+def test_a_model_far_from_the_origin_loads_silently_local_to_an_origin(tmp_path):
+    """Projected coordinates (4.5e5 m: RD New's northing) load without a
+    warning: the vertices come local to a whole-metre origin, so float32
+    downstream is exact; a model near the origin keeps origin zero and its
+    vertices as written."""
+    far = write(tmp_path, "far.obj", "v 85000.25 450000 3.5\nv 85001 450000 3.5\nv 85000.5 450001 4\nf 1 2 3\n")
     near = write(tmp_path, "near.obj", "v 850 450 0\nv 851 450 0\nv 850 451 0\nf 1 2 3\n")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        load_scene(near)
+        s = load_scene(far)
+        n = load_scene(near)
+    assert s.origin == (85001.0, 450000.0, 3.0)
+    np.testing.assert_array_equal(s.vertices + s.origin, [[85000.25, 450000, 3.5], [85001, 450000, 3.5],
+                                                          [85000.5, 450001, 4]])
+    assert n.origin == (0.0, 0.0, 0.0)
+    np.testing.assert_array_equal(n.vertices, [[850, 450, 0], [851, 450, 0], [850, 451, 0]])
 
 
 @pytest.mark.parametrize("text, message, line", [
