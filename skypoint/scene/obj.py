@@ -172,7 +172,8 @@ def _is_float(token: str) -> bool:
 
 
 def write_obj(scene: Scene, path: Path) -> None:
-    """Write a Scene as OBJ + MTL (one usemtl per material, Kd = albedo)."""
+    """Write a Scene as OBJ + MTL (one usemtl per material, Kd = albedo), in
+    world coordinates (vertices + origin)."""
     path = Path(path)
     mtl = path.with_suffix(".mtl")
     order = np.argsort(scene.material, kind="stable")
@@ -183,7 +184,8 @@ def write_obj(scene: Scene, path: Path) -> None:
             f.write(f"newmtl {name}\nKd {kd[0]:.4f} {kd[1]:.4f} {kd[2]:.4f}\n\n")
     with open(path, "w") as f:
         f.write(f"# skypoint scene: {scene.n_triangles} triangles\nmtllib {mtl.name}\n")
-        np.savetxt(f, scene.vertices, fmt="v %.4f %.4f %.4f")
+        world = scene.vertices + np.asarray(scene.origin, np.float64) if any(scene.origin) else scene.vertices
+        np.savetxt(f, world, fmt="v %.4f %.4f %.4f")
         tris = scene.triangles[order] + 1
         mats = scene.material[order]
         cuts = np.flatnonzero(np.diff(mats)) + 1
