@@ -21,8 +21,8 @@ class SceneDefaults:
     #: Triangles smaller than this (m^2) are dropped on load: far under the 1 mm
     #: vertex grid of the city models (1e-6 m^2).
     degenerate_area_m2: float = 1e-10
-    #: Vertices this far from the origin (m) are warned of: float32 positions
-    #: step 1/128 m there (docs/architecture.md#coordinates).
+    #: A model reaching this far from (0, 0, 0) (m) gets a non-zero origin on
+    #: loading (skypoint.scene.core.pick_origin): float32 steps 1/128 m there.
     far_from_origin_m: float = 65536.0
 
 

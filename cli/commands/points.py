@@ -1,4 +1,4 @@
-"""`skypoint points DB --out OUT.npz|OUT.ply`: export a database's points."""
+"""`skypoint points DB --out OUT.npz|OUT.ply|OUT.las|OUT.laz`: export a database's points (world coordinates)."""
 from __future__ import annotations
 
 import click
@@ -7,7 +7,8 @@ import click
 @click.command(name="points")
 @click.argument("db_file", type=click.Path(dir_okay=False))
 @click.option("--out", required=True, type=click.Path(dir_okay=False),
-              help="OUT.npz (every field) or OUT.ply (positions, normals, sRGB colours).")
+              help="OUT.npz (every field), OUT.ply (double positions, normals, sRGB colours, per-point values) or "
+                   "OUT.las / OUT.laz (LAS 1.4 with the CRS), all in the scene's world coordinates.")
 @click.option("--colouring", default=None, help="Colouring key (default: the latest complete one).")
 def command(db_file: str, out: str, colouring: str | None) -> None:
     """Export the points of a database."""

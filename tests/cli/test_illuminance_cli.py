@@ -105,3 +105,30 @@ def test_lod_residual_option(sample, tmp_path, capsys):
     lines = cap.err.strip().splitlines()
     assert code == 2 and len(lines) == 1 and "pooled LOD residual needs the raycast backend" in lines[0]
     assert not (tmp_path / "g.npz").exists()
+
+
+def test_sensor_points_are_in_the_scene_s_world_coordinates(sample, tmp_path):
+    """The boxes moved to Den Haag's RD New coordinates, the sensor points
+    with them: the same lux as near the origin (every stratum sampled, so
+    the sampling pattern does not depend on where the points lie)."""
+    from dataclasses import replace
+
+    from skypoint.scene import load_scene
+    from skypoint.scene.obj import write_obj
+
+    move = np.array([78682.0, 457939.0, 2.0])
+    write_obj(replace(load_scene(sample / "scene.obj"), origin=tuple(move)), tmp_path / "world.obj")
+    pts = np.array([[0.0, 0.0, 0.0], [3.0, 2.0, 0.0], [-4.0, 7.0, 0.0]])
+    lux = {}
+    for name, scene, shift in (("local", sample / "scene.obj", 0.0), ("world", tmp_path / "world.obj", move)):
+        np.savez(tmp_path / f"{name}.npz", points=pts + shift, normals=np.tile([0, 0, 1.0], (3, 1)))
+        result = CliRunner().invoke(cli, ["illuminance", str(scene), "--sky", str(sample / "sky.toml"), "--points",
+                                          str(tmp_path / f"{name}.npz"), "--out", str(tmp_path / f"{name}_out.npz"),
+                                          "--backend", "raycast", "--elements", "40"],
+                                    standalone_mode=False, catch_exceptions=False)
+        assert result.exit_code == 0
+        lux[name] = np.load(tmp_path / f"{name}_out.npz")
+    # the boxes shade every point (an open one gets the sky's 15 000 lx): a point left 78 km away would not be
+    assert 0 < lux["local"]["sky_lux"].min() and lux["local"]["sky_lux"].max() < 0.95 * 15000.0
+    np.testing.assert_allclose(lux["world"]["sky_lux"], lux["local"]["sky_lux"], rtol=1e-3)
+    np.testing.assert_allclose(lux["world"]["sun_lux"], lux["local"]["sun_lux"], rtol=1e-3, atol=1e-3)
