@@ -64,7 +64,7 @@ def main() -> None:
     args = ap.parse_args()
     info = machine()
     scene, path, _ = denhaag_workload(args.frames, tuple(args.resolution))
-    args.out.write_text(json.dumps(path.to_json(), indent=1))
+    args.out.write_text(json.dumps(path.to_world(scene.origin).to_json(), indent=1))     # world coordinates
     length = float(np.linalg.norm(np.diff(path.eyes, axis=0), axis=1).sum())
     print(f"{args.out}: {path.n_frames} frames, {length:.0f} m of street")
     figures = {"frames": path.n_frames, "resolution": list(path.resolution), "street_m": length}

@@ -370,7 +370,8 @@ def main(argv: list[str] | None = None) -> None:
     if args.scene:
         if not args.path_file:
             sys.exit("--scene needs --path")
-        scene, path = load_scene(args.scene), load_path(args.path_file)
+        scene = load_scene(args.scene)
+        path = load_path(args.path_file).relative_to(scene.origin)     # path files are in world coordinates
     else:
         scene, path = sample.scene, sample.path
     sky_toml = Path(args.sky_file).read_text() if args.sky_file else sample.sky_toml

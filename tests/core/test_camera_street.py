@@ -196,3 +196,27 @@ def test_a_long_town_is_planned_over_its_middle(tmp_path):
     assert np.abs(y - 3000.0).max() <= cs.MAX_PLAN / 2
     assert np.ptp(y) <= cs.MAX_LENGTH and np.ptp(y) > 0.8 * (cs.MAX_LENGTH - cs.LOOK_AHEAD)
     assert np.abs(street.path.eyes[:, 0]).max() <= 7.0
+
+
+def test_a_model_in_world_coordinates_gets_a_world_path_and_ground(tmp_path, capsys):
+    """The street of shells moved to Den Haag's RD New coordinates (and a
+    fraction of a metre): `skypoint path` plans in local coordinates and
+    writes the path and the flat ground in world ones: the same walk as the
+    model's near the origin, moved."""
+    from dataclasses import replace
+
+    move = np.array([78682.37, 457939.61, 2.29])
+    near = _street_of_shells(tmp_path)
+    world = tmp_path / "world.obj"
+    write_obj(replace(load_scene([near]), origin=tuple(move)), world)
+    for name, scene in (("near", near), ("world", world)):
+        code, _, err = _run(["path", str(scene), "--out", str(tmp_path / f"{name}.json"), "--frames", "20"], capsys)
+        assert code == 0, err
+    a, b = load_path(tmp_path / "near.json"), load_path(tmp_path / "world.json")
+    np.testing.assert_allclose(b.eyes - move, a.eyes, rtol=0, atol=1e-3)
+    np.testing.assert_allclose(b.targets - move, a.targets, rtol=0, atol=1e-3)
+    ground = load_scene([tmp_path / "world_ground.obj"])
+    np.testing.assert_allclose(ground.vertices[:, 2] + ground.origin[2], 3.0 + move[2], atol=1e-4)
+    both = load_scene([world, tmp_path / "world_ground.obj"])
+    assert both.origin != (0.0, 0.0, 0.0)
+    assert np.abs(b.relative_to(both.origin).eyes[:, :2]).max() < 300      # near the scene's origin inside

@@ -255,3 +255,29 @@ def test_points_las_without_a_crs_has_none(tmp_path):
     las = laspy.read(out)
     assert las.header.parse_crs() is None and las.header.point_count == 1400
     assert "sky_lux" not in las.point_format.dimension_names
+
+
+def test_scene_files_in_two_crss_are_one_line_and_write_nothing(tmp_path, capsys, monkeypatch):
+    """Through the command line (readers that say their CRS, as the CityJSON
+    and CityGML ones do): one line naming both files and both CRSs, exit 2,
+    no database."""
+    from skypoint.cli.main import main
+    from skypoint.scene import load as scene_load
+
+    def reader(crs):
+        return lambda p: replace(make_scene(TRI + DEN_HAAG, [[0, 1, 2]], source=str(p)), crs=crs)
+
+    monkeypatch.setitem(scene_load.READERS, ".rdnew", reader("EPSG:7415"))
+    monkeypatch.setitem(scene_load.READERS, ".utm", reader("EPSG:25832"))
+    a, b = tmp_path / "a.rdnew", tmp_path / "b.utm"
+    a.write_text("x")
+    b.write_text("x")
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps(make_path([DEN_HAAG + [0, -20, 1.7]], [DEN_HAAG]).to_json()))
+    db = tmp_path / "x.db"
+    with pytest.raises(SystemExit) as exc:
+        main(["preprocess", str(a), str(b), "--path", str(path), "--db", str(db), "--quiet"])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and err == (f"skypoint: error: {a}: in EPSG:7415, but {b} is in EPSG:25832: the scene "
+                                           "files must share one CRS (reproject one of them)\n")
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["a.rdnew", "b.utm", "p.json"]
