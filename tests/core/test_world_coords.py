@@ -281,3 +281,21 @@ def test_scene_files_in_two_crss_are_one_line_and_write_nothing(tmp_path, capsys
     assert exc.value.code == 2 and err == (f"skypoint: error: {a}: in EPSG:7415, but {b} is in EPSG:25832: the scene "
                                            "files must share one CRS (reproject one of them)\n")
     assert sorted(f.name for f in tmp_path.iterdir()) == ["a.rdnew", "b.utm", "p.json"]
+
+
+def test_den_haag_in_its_own_coordinates_lies_where_its_sidecar_says(cities, tmp_path):
+    """Den Haag's OBJ conversion moved back by its sidecar's offset, as the
+    model is published (RD New): it loads local to a whole-metre origin and
+    its world bounds are the sidecar's within 1 mm."""
+    from skypoint.scene.obj import write_obj
+
+    side = json.loads((cities / "denhaag" / "denhaag.json").read_text())
+    offset = tuple(side["offset"]["world_minus_local"])
+    local = load_scene(cities / "denhaag" / "denhaag.obj")
+    assert local.origin == (0.0, 0.0, 0.0)
+    write_obj(replace(local, origin=offset), tmp_path / "denhaag_rd.obj")
+    world = load_scene(tmp_path / "denhaag_rd.obj")
+    assert world.origin[:2] == offset[:2] and world.origin[2] == float(np.floor(side["bbox_world"]["min"][2]))
+    np.testing.assert_allclose(world.world_bounds, [side["bbox_world"]["min"], side["bbox_world"]["max"]], atol=1e-3)
+    assert np.abs(world.vertices).max() < 400          # float32 steps under 0.1 mm here
+    assert world.n_triangles == local.n_triangles
