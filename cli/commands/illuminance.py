@@ -24,6 +24,8 @@ def command(scene_files: tuple[str, ...], sky_file: str, points_file: str, out_f
             no_lod: bool, elements: int | None, mu: float | None, samples: int, lod_residual: str,
             scene_lod: str | None = None, materials: str | None = None) -> None:
     """Illuminance (lux) from the sky and the sun, with shadows, at the points in IN.npz (paper §3)."""
+    import numpy as np
+
     from skypoint.light.io import read_points, write_result
     from skypoint.backends import compute_illuminance
     from skypoint.scene import load_scene
@@ -31,6 +33,7 @@ def command(scene_files: tuple[str, ...], sky_file: str, points_file: str, out_f
 
     points, normals, lod = read_points(points_file)
     scene = load_scene(list(scene_files), lod=scene_lod, materials=materials)
+    points = points - np.asarray(scene.origin, np.float64)     # IN.npz is in world coordinates
     from skypoint.sky.place import scene_place
 
     sky = load_sky(sky_file, place=scene_place(scene))   # the scene's origin and CRS: the sun's place

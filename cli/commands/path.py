@@ -31,9 +31,11 @@ from skypoint.cli.options import scene_options
 def command(scene, out, terrain, via, frames, resolution, fov_y, fps, scene_lod, materials) -> None:
     """A street-level flythrough of SCENE (its buildings): the longest walk along its street canyons (or through
     --via waypoints), 1.7 m above the ground, looking along the street."""
+    from dataclasses import replace
+
     from skypoint.camera.street import ground_file_for, ground_obj, street_path
     from skypoint.errors import InputError, OutputError
-    from skypoint.scene import load_scene
+    from skypoint.scene import common_crs, load_scene, with_origin
 
     out_path = Path(out)
     parent = out_path.parent if str(out_path.parent) else Path(".")
@@ -47,16 +49,22 @@ def command(scene, out, terrain, via, frames, resolution, fov_y, fps, scene_lod,
             raise InputError(f"--via {text!r} is not a waypoint X,Y (metres)") from None
         points.append((x, y))
     buildings = load_scene(list(scene), lod=scene_lod, materials=materials)
-    ground = load_scene(list(terrain), lod=scene_lod, materials=materials) if terrain else None
+    # the street generator works in the buildings' local coordinates; the files it writes are in world ones
+    ground = (load_scene(list(terrain), origin=buildings.origin, lod=scene_lod, materials=materials)
+              if terrain else None)
+    if ground is not None:
+        common_crs([buildings, ground])
     street = street_path(buildings, ground, frames, resolution, fov_y, fps, via=points or None)
+    world_path = street.path.to_world(buildings.origin)
     written = [out_path]
     ground_file = ground_file_for(out_path)
     flat = street.ground
     if flat is not None:
+        flat = with_origin(replace(flat, origin=buildings.origin), (0.0, 0.0, 0.0))     # world coordinates
         written.append(ground_file)
     tmp = [p.with_name(f".{p.name}.writing-{os.getpid()}") for p in written]
     try:   # both files or neither
-        tmp[0].write_text(json.dumps(street.path.to_json(), indent=1) + "\n")
+        tmp[0].write_text(json.dumps(world_path.to_json(), indent=1) + "\n")
         if flat is not None:
             tmp[1].write_text(ground_obj(flat))
         for t, p in zip(tmp, written):

@@ -58,6 +58,7 @@ def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity,
     from skypoint.sky.place import scene_place
 
     mesh = load_scene(list(scene), lod=scene_lod, materials=materials)
+    cam = cam.relative_to(mesh.origin)      # the path file is in world coordinates
     sky = load_sky(sky_file, place=scene_place(mesh))   # the scene's origin and CRS: the sun's place
     if sky.place is not None:
         click.echo(sky.place.describe(), err=True)
