@@ -146,16 +146,32 @@ def with_origin(scene: Scene, origin: Sequence[float]) -> Scene:
     return replace(scene, vertices=scene.vertices + shift, origin=origin)
 
 
+def same_horizontal_crs(a: str, b: str) -> bool:
+    """Whether two CRS ids share their horizontal CRS: RD New + NAP (EPSG:7415)
+    and RD New (EPSG:28992) place x and y alike, so a model in one and its
+    terrain in the other combine."""
+    import pyproj
+
+    def horizontal(crs: pyproj.CRS) -> pyproj.CRS:
+        return crs.sub_crs_list[0] if crs.is_compound else crs
+
+    try:
+        return horizontal(pyproj.CRS.from_user_input(a)) == horizontal(pyproj.CRS.from_user_input(b))
+    except pyproj.exceptions.CRSError:
+        return False
+
+
 def common_crs(parts: Sequence[Scene]) -> str | None:
-    """The CRS scenes share (None where no file says). InputError naming both
-    files and both CRSs when two files give different ones."""
+    """The CRS scenes share (None where no file says; the first file's where
+    they differ only in height, same_horizontal_crs). InputError naming both
+    files and both CRSs when two files give different horizontal ones."""
     first: Scene | None = None
     for s in parts:
         if s.crs is None:
             continue
         if first is None:
             first = s
-        elif s.crs != first.crs:
+        elif s.crs != first.crs and not same_horizontal_crs(s.crs, first.crs):
             a = first.sources[0] if first.sources else "<memory>"
             b = s.sources[0] if s.sources else "<memory>"
             raise InputError(f"in {first.crs}, but {b} is in {s.crs}: the scene files must share one CRS "

@@ -88,6 +88,8 @@ def test_files_in_two_crss_are_an_error_naming_both_files_and_both_crss():
     # None is "unknown": it agrees with anything, and the known one is kept
     assert combine_scenes([a, _with_crs(None, "c.obj")]).crs == "EPSG:7415"
     assert combine_scenes([_with_crs(None, "c.obj"), a, _with_crs("EPSG:7415", "d.gml")]).crs == "EPSG:7415"
+    # RD New + NAP and RD New alone share x and y (a model and its terrain): they combine, the first kept
+    assert combine_scenes([a, _with_crs("EPSG:28992", "t.obj")]).crs == "EPSG:7415"
 
 
 def test_combine_keeps_origin_and_world_coordinates():
