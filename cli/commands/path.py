@@ -35,7 +35,7 @@ def command(scene, out, terrain, via, frames, resolution, fov_y, fps, scene_lod,
 
     from skypoint.camera.street import ground_file_for, ground_obj, street_path
     from skypoint.errors import InputError, OutputError
-    from skypoint.scene import common_crs, load_scene, with_origin
+    from skypoint.scene import common_crs, load_scene, split_groups, with_origin
 
     out_path = Path(out)
     parent = out_path.parent if str(out_path.parent) else Path(".")
@@ -52,6 +52,10 @@ def command(scene, out, terrain, via, frames, resolution, fov_y, fps, scene_lod,
     # the street generator works in the buildings' local coordinates; the files it writes are in world ones
     ground = (load_scene(list(terrain), origin=buildings.origin, lod=scene_lod, materials=materials)
               if terrain else None)
+    if ground is None:   # a city file's own terrain (CityJSON TINRelief, CityGML relief) is the ground it walks on
+        built, own_terrain = split_groups(buildings, ["terrain"])
+        if built is not None and own_terrain is not None:
+            buildings, ground = built, own_terrain
     if ground is not None:
         common_crs([buildings, ground])
     street = street_path(buildings, ground, frames, resolution, fov_y, fps, via=points or None)

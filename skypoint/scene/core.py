@@ -123,6 +123,20 @@ def clean_scene(scene: Scene, path: Path) -> Scene:
     return scene
 
 
+def split_groups(scene: Scene, names: Sequence[str]) -> tuple[Scene | None, Scene | None]:
+    """(the triangles whose group is not in `names`, those whose group is), each
+    None when empty: e.g. a city file's buildings and its terrain ("terrain")."""
+    chosen = np.isin(scene.group, [i for i, g in enumerate(scene.group_names) if g in set(names)])
+
+    def part(mask: np.ndarray) -> Scene | None:
+        if not mask.any():
+            return None
+        return replace(scene, triangles=scene.triangles[mask], albedo=scene.albedo[mask],
+                       material=scene.material[mask], group=scene.group[mask])
+
+    return part(~chosen), part(chosen)
+
+
 def pick_origin(parts: Sequence[Scene]) -> tuple[float, float, float]:
     """The one origin of scenes read together: (0, 0, 0) when every used vertex
     lies within defaults.SCENE.far_from_origin_m of (0, 0, 0) (where float32
