@@ -410,3 +410,22 @@ def test_a_model_in_world_coordinates_gets_a_world_path_and_ground(tmp_path, cap
     both = load_scene([world, tmp_path / "world_ground.obj"])
     assert both.origin != (0.0, 0.0, 0.0)
     assert np.abs(b.relative_to(both.origin).eyes[:, :2]).max() < 300      # near the scene's origin inside
+
+
+def test_a_city_file_with_its_own_terrain_walks_on_it(tmp_path, capsys):
+    """A model whose file holds its terrain (a CityJSON TINRelief, an OBJ
+    group `terrain`) walks on that terrain: no OUT_ground.obj is written and
+    the eyes stand EYE_HEIGHT above it, not above ground of its own making."""
+    shells = load_scene([_street_of_shells(tmp_path)])
+    v = shells.vertices + shells.origin
+    lines = [f"v {x:.3f} {y:.3f} {z:.3f}" for x, y, z in v]
+    lines += ["g wall"] + [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in shells.triangles]
+    n = len(v)   # a terrain plane at z = 2, reaching past the street
+    lines += [f"v {x} {y} 2.0" for x, y in ((-80, -50), (80, -50), (80, 250), (-80, 250))]
+    lines += ["g terrain", f"f {n + 1} {n + 2} {n + 3}", f"f {n + 1} {n + 3} {n + 4}"]
+    obj = tmp_path / "with_terrain.obj"
+    obj.write_text("\n".join(lines) + "\n")
+    code, _, err = _run(["path", str(obj), "--out", str(tmp_path / "p.json"), "--frames", "20"], capsys)
+    assert code == 0, err
+    assert not (tmp_path / "p_ground.obj").exists()
+    np.testing.assert_allclose(load_path(tmp_path / "p.json").eyes[:, 2], 2.0 + cs.EYE_HEIGHT, atol=F32_RAYCAST_HEIGHT_ABS)
