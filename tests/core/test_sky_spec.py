@@ -136,5 +136,13 @@ def test_samples_folder_sky_files_load():
     folder = REPO / "samples" / "skies"
     files = sorted(folder.glob("*.toml"))
     assert len(files) >= 4
-    kinds = {load_sky(f).type for f in files}
+    import tomllib
+
+    from skypoint.sky.place import ScenePlace
+
+    def place(f):   # a sky giving only the sun's time takes the place from a scene in a CRS (here Den Haag's)
+        sun = tomllib.loads(f.read_text()).get("sun", {})
+        return ScenePlace((78682.0, 457939.0, 2.0), "EPSG:7415") if "time" in sun and "latitude" not in sun else None
+
+    kinds = {load_sky(f, place=place(f)).type for f in files}
     assert {1, 12, "uniform"} <= kinds
