@@ -51,9 +51,10 @@ class RaycastBackend:
 
     def __init__(self, scene: Scene, elements, sun, chunk: int = defaults.RAYCAST.engine_chunk_points,
                  strata: int = defaults.RAYCAST.element_strata, samples: int = 1, quality: str = "high"):
-        from skypoint.light.sampling import class_directions, element_offsets, strata_directions
+        from skypoint.light.sampling import class_directions, element_offsets, model_corner, strata_directions
 
         self.rays = ray_caster(scene, quality=quality)
+        self.corner = model_corner(scene)   # the sampling patterns' zero: the same wherever the model lies
         self.sun = sun
         self.chunk, self.samples = chunk, int(samples)
         self.strata = strata
@@ -85,7 +86,7 @@ class RaycastBackend:
         points, by stratum class inside a block, so a run of rays shares a direction."""
         from skypoint.light.sampling import point_hash
 
-        cls = (point_hash(points) % np.uint32(self.strata)).astype(np.int64)
+        cls = (point_hash(points, self.corner) % np.uint32(self.strata)).astype(np.int64)
         groups = (np.arange(len(points)) // BLOCK) * self.strata + cls
         return np.argsort(groups, kind="stable")
 
@@ -93,7 +94,7 @@ class RaycastBackend:
         """(point hash (N,) uint32, stratum class (N,) int64, ray origins (N, 3) float32) of a chunk."""
         from skypoint.light.sampling import point_hash
 
-        h = point_hash(points)
+        h = point_hash(points, self.corner)
         return h, (h % np.uint32(self.strata)).astype(np.int64), offset_origins(points, normals)
 
     def geometries(self, origins: np.ndarray, normals: np.ndarray, cls: np.ndarray) -> tuple[RayGeometry, ...]:

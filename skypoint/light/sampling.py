@@ -30,14 +30,29 @@ def strata_directions(elements: SkyElements, strata: int = defaults.RAYCAST.elem
     return np.ascontiguousarray(np.transpose(d, (1, 0, 2)), dtype=np.float32)
 
 
-def point_hash(points: np.ndarray) -> np.ndarray:
-    """(N,) uint32 hash of point positions (N, 3) at 0.1 mm resolution."""
-    q = np.round(np.asarray(points, np.float64) * 1e4).astype(np.int64).astype(np.uint64)
+#: point_hash's grid (steps per metre): 1 mm, coarser than the float32 rounding of
+#: a far-off model's local coordinates (so a moved model keeps its patterns),
+#: finer than any two points a frame acquires.
+HASH_STEPS_PER_M = 1e3
+
+
+def point_hash(points: np.ndarray, corner=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """(N,) uint32 hash of point positions (N, 3) at 1 mm resolution, taken
+    from `corner` (the scene's lowest bounding-box corner: model_corner), so a
+    point's sampling pattern is its place on the model's, wherever the model
+    lies and whatever origin its scene was given."""
+    q = np.round((np.asarray(points, np.float64) - np.asarray(corner, np.float64)) * HASH_STEPS_PER_M)
+    q = q.astype(np.int64).astype(np.uint64)
     h = q[:, 0] * np.uint64(73856093) ^ q[:, 1] * np.uint64(19349663) ^ q[:, 2] * np.uint64(83492791)
     h ^= h >> np.uint64(29)
     h *= np.uint64(0xBF58476D1CE4E5B9)
     h ^= h >> np.uint64(32)
     return (h & np.uint64(0xFFFFFFFF)).astype(np.uint32)
+
+
+def model_corner(scene) -> tuple[float, float, float]:
+    """The lowest corner (local coordinates) of a scene's bounding box: point_hash's zero."""
+    return tuple(float(v) for v in scene.bounds[0])
 
 
 def element_offsets(n: int, strata: int, seed: int = 1) -> np.ndarray:

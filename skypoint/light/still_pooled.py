@@ -64,7 +64,7 @@ def _pixels_in_order(backend, surf, group, group_normals, start, neighbours, wei
     order = morton_order(surf.points)
     order = order[backend.order(surf.points[order])]
     normals = group_normals[group[order]].astype(np.float32)
-    cls = (point_hash(surf.points)[order] % np.uint32(backend.strata)).astype(np.int64)
+    cls = (point_hash(surf.points, backend.corner)[order] % np.uint32(backend.strata)).astype(np.int64)
     return _Pixels(order, group[order], normals, offset_origins(surf.points[order], normals), cls, start[order],
                    neighbours[order], None if weight is None else weight[order])
 
@@ -153,7 +153,7 @@ def pooled_light(backend, surf, shape, lod: LodInputs | None, mu: float, alpha: 
         return Illuminance(np.zeros(0), np.zeros(0), np.zeros((0, 3)), np.zeros(0, np.int32)), {"rays": 0}
     group, group_normals = normal_groups(surf.triangle, surf.normals)
     weight = None if lod is None else screen_weight(lod, alpha)
-    jitter = (point_hash(surf.points) >> np.uint32(8)).astype(np.float64) / 2**24
+    jitter = (point_hash(surf.points, backend.corner) >> np.uint32(8)).astype(np.float64) / 2**24
     start = interleaved_start(surf.rows, surf.cols, pool, jitter)
     window, neighbours = None, np.ones(n)
     if lod is not None and pool > 1:

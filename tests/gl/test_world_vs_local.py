@@ -6,10 +6,13 @@ origin) and the same frames; the world one's LAS in place.
 Two moves: by Den Haag's sidecar offset (the loader picks that very origin, as
 for the cities' own OBJ conversions: the local coordinates come out as the
 model's own), and by a fraction of a metre more (another origin: float32
-rounds the local coordinates differently). Frames are compared for the first:
-for the second the colouring's per-point sampling pattern, keyed on the local
-position (skypoint.light.sampling.point_hash), is drawn anew, so its frames
-differ by the sampling noise, not by the coordinates."""
+rounds the local coordinates differently). The per-point sampling pattern is
+keyed on the position on the model (skypoint.light.sampling.point_hash, from
+the model's corner), so the first move gives the local run's very frames and
+the second the same visibility samples; its frames are compared colouring
+every element (--no-lod): LOD's pooled residual also draws on the points'
+neighbours, and a point more or less (float32 moves a coverage decision)
+shifts those windows, which is the residual's own sampling noise."""
 from __future__ import annotations
 
 import json
@@ -61,6 +64,14 @@ def runs(tmp_path_factory):
     for name in ("local", "world"):
         r = skypoint("export", str(dbs[name]), "--out", str(root / f"{name}_frames"), "--format", "png", "--quiet")
         assert r.returncode == 0, r.stderr
+    for name in ("local", "world_bit"):   # a second colouring of every element (the latest: what export shows)
+        files = root / name
+        r = skypoint("preprocess", str(files / "scene.obj"), "--path", str(files / "path.json"), "--sky",
+                     str(files / "sky.toml"), "--db", str(dbs[name]), "--elements", "32", "--no-lod", "--quiet")
+        assert r.returncode == 0, r.stderr
+        r = skypoint("export", str(dbs[name]), "--out", str(root / f"{name}_nolod_frames"), "--format", "png",
+                     "--quiet")
+        assert r.returncode == 0, r.stderr
     return root, dbs
 
 
@@ -106,8 +117,9 @@ def test_the_same_frames_in_world_and_local_coordinates(runs):
 
     root, _ = runs
     names = sorted(p.name for p in (root / "local_frames").iterdir())
-    assert len(names) == 4 and names == sorted(p.name for p in (root / "world_frames").iterdir())
-    for n in names:
-        a = np.asarray(Image.open(root / "local_frames" / n), np.float64)
-        b = np.asarray(Image.open(root / "world_frames" / n), np.float64)
-        assert np.abs(a - b).mean() <= FRAME_MEAN_ABS, (n, np.abs(a - b).mean())
+    for local, world in (("local", "world"), ("local_nolod", "world_bit_nolod")):
+        assert len(names) == 4 and names == sorted(p.name for p in (root / f"{world}_frames").iterdir())
+        for n in names:
+            a = np.asarray(Image.open(root / f"{local}_frames" / n), np.float64)
+            b = np.asarray(Image.open(root / f"{world}_frames" / n), np.float64)
+            assert np.abs(a - b).mean() <= FRAME_MEAN_ABS, (world, n, np.abs(a - b).mean())
