@@ -5,6 +5,7 @@ coordinates (origin zero); load_scene picks one origin for all the files
 """
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -102,7 +103,12 @@ def load_scene(paths: str | Path | Sequence[str | Path], lod: str | None = None,
         reader = READERS.get(p.suffix.lower())
         if reader is None:
             raise InputError(f"unknown scene extension '{p.suffix}'; known: {', '.join(known_extensions())}", p)
-        parts.append(clean_scene(_call(reader, p, lod, materials), p))
+        with warnings.catch_warnings(record=True) as seen:   # numpy's and the readers' warnings name the file
+            warnings.simplefilter("always")
+            parts.append(clean_scene(_call(reader, p, lod, materials), p))
+        for w in seen:
+            text = str(w.message)
+            warnings.warn(text if text.startswith(str(p)) else f"{p}: {text}", w.category, stacklevel=2)
     common_crs(parts)
     chosen = pick_origin(parts) if origin is None else tuple(float(x) for x in np.asarray(origin, np.float64))
     return combine_scenes([with_origin(s, chosen) for s in parts])

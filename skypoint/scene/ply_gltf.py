@@ -5,6 +5,9 @@ glTF: each mesh keeps its material's base colour (already linear in glTF).
 """
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,10 +24,30 @@ def srgb_to_linear(c: np.ndarray) -> np.ndarray:
     return np.where(c <= SRGB_DECODE_LIMIT, c / SRGB_LINEAR_SLOPE, ((c + SRGB_OFFSET) / (1 + SRGB_OFFSET)) ** SRGB_GAMMA)
 
 
+@contextlib.contextmanager
+def _native_output_silenced():
+    """open3d's C++ library (and RPly in it) prints its warnings on stdout (with
+    colour codes) and stderr; while it reads, its output goes nowhere and our
+    own one-line errors speak."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 1)
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        for fd, copy in zip((1, 2), saved):
+            os.dup2(copy, fd)
+            os.close(copy)
+
+
 def read_ply(path: Path) -> Scene:
     import open3d as o3d
 
-    mesh = o3d.io.read_triangle_mesh(str(path))
+    with _native_output_silenced():
+        mesh = o3d.io.read_triangle_mesh(str(path))
     v = np.asarray(mesh.vertices, np.float64)
     t = np.asarray(mesh.triangles, np.int64)
     if t.size == 0:
@@ -44,7 +67,8 @@ def read_ply(path: Path) -> Scene:
 def read_gltf(path: Path) -> Scene:
     import open3d as o3d
 
-    model = o3d.io.read_triangle_model(str(path))
+    with _native_output_silenced():
+        model = o3d.io.read_triangle_model(str(path))
     if not model.meshes:
         raise InputError("no meshes could be read", path)
     verts, tris, albedo, mats, grps = [], [], [], [], []

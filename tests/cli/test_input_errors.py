@@ -86,6 +86,17 @@ def test_ply_face_index_past_its_vertices(tmp_path):
     assert nothing_written(tmp_path)
 
 
+def test_a_ply_open3d_cannot_read_is_our_line_alone(tmp_path):
+    """open3d prints its own warnings on stdout (with colour codes): a PLY it
+    cannot read as a mesh (here a truncated one) gives our one line on stderr
+    and nothing at all on stdout."""
+    ply = ("ply\nformat binary_little_endian 1.0\nelement vertex 30\nproperty float x\nproperty float y\n"
+           "property float z\nelement face 10\nproperty list uchar int vertex_indices\nend_header\n")
+    res = preprocess(tmp_path, ply, scene_name="cut.ply")
+    assert "cut.ply:" in one_line(res) and res.stdout == ""
+    assert nothing_written(tmp_path)
+
+
 @pytest.mark.parametrize("lux, sampling, message", [
     ("1e300", "", "sky.toml:3: [sky] horizontal_illuminance must be at most 1e+06 (lux)"),
     ("20000.0", "[sampling]\nelements = 10000000\n", "sky.toml:5: [sampling] elements must be at most 200,000"),

@@ -172,3 +172,22 @@ def test_real_city_models_load(cities, name, extra, triangles):
     assert {"roof", "wall", "ground"} <= set(s.material_names)
     ext = s.bounds[1] - s.bounds[0]
     assert np.all(ext > 10) and ext[2] < 500, meta.get("name", name)
+
+
+def test_a_readers_warnings_name_the_file(tmp_path, monkeypatch):
+    """A warning raised while a file is read (numpy's, a reader's own) reaches
+    the user naming that file, once; one that names it already is not
+    prefixed again."""
+    from skypoint.scene import READERS, make_scene
+
+    def noisy(path):
+        warnings.warn("overflow encountered in multiply", UserWarning, stacklevel=1)
+        warnings.warn(f"{path}: already named", UserWarning, stacklevel=1)
+        return make_scene(np.eye(3), np.array([[0, 1, 2]]), source=str(path))
+
+    monkeypatch.setitem(READERS, ".noisy", noisy)
+    f = tmp_path / "a.noisy"
+    f.write_text("x")
+    with pytest.warns(UserWarning) as got:
+        load_scene(f)
+    assert [str(w.message) for w in got] == [f"{f}: overflow encountered in multiply", f"{f}: already named"]
