@@ -3,7 +3,7 @@ bench/preprocess.py --city): `skypoint path` (skypoint/camera/street.py) on
 Den Haag's buildings and terrain, plus ID-buffer pictures of a few frames to
 check what it sees; and the street figures of the three cities without
 terrain (Ingolstadt, Den Haag, Rotterdam: `skypoint path` with its ground
-TIN): share of frames in a street canyon (walls within CANYON_M left and
+TIN): share of frames in a street canyon (walls within 25 m left and
 right of the view), the nearest wall straight ahead, the eye's height over
 the ground, the view's angle off the path's tangent, seconds. Writes
 bench/results/city-path.json (frames, street length, what the checked
@@ -62,51 +62,21 @@ def check_frames(scene, path, out: Path, frames: tuple[int, ...] | None = None) 
 
 
 CITY_NAMES = ("ingolstadt", "denhaag", "rotterdam")
-#: A street canyon: walls within this (m) both left and right of the view (the issue's measure).
-CANYON_M = 25.0
-
-
-def _cast(scene, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
-    import open3d as o3d
-
-    from skypoint.camera.street import _raycaster
-
-    rays = np.concatenate([origins, directions], axis=1).astype(np.float32)
-    return _raycaster(scene).cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy().astype(np.float64)
 
 
 def street_figures(buildings, street) -> dict:
-    """What a street path sees, by rays from its eyes: the share of frames
-    with walls within CANYON_M left and right of the view (level rays at
-    90 +- 20 degrees off it), the nearest forward hit, the eye height over
-    the ground TIN and the view's angle off the path's tangent."""
-    from skypoint.camera.street import tin_height
+    """The share of frames in a street canyon, the nearest forward hit, the eye
+    height over the ground TIN and the view's angle off the path's tangent
+    (skypoint.testing.streets.street_figures, summarised)."""
+    from skypoint.testing import streets
 
-    p = street.path
-    eyes = p.eyes
-    view = p.targets - eyes
-    view[:, 2] = 0.0
-    view /= np.linalg.norm(view, axis=1, keepdims=True)
-    near_side = []
-    for sign in (1.0, -1.0):
-        best = np.full(len(eyes), np.inf)
-        for off in np.radians([-20.0, -10.0, 0.0, 10.0, 20.0]):
-            a = sign * (np.pi / 2 + off)
-            c, s = np.cos(a), np.sin(a)
-            d = np.column_stack([c * view[:, 0] - s * view[:, 1], s * view[:, 0] + c * view[:, 1], np.zeros(len(eyes))])
-            best = np.minimum(best, _cast(buildings, eyes, d))
-        near_side.append(best)
-    forward = _cast(buildings, eyes, view)
-    tangent = np.gradient(eyes[:, :2], axis=0)
-    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
-    angle = np.degrees(np.arccos(np.clip((tangent * view[:, :2]).sum(axis=1), -1.0, 1.0)))
-    height = eyes[:, 2] - tin_height(street.ground, eyes[:, :2])
-    return {"canyon_share": float(((near_side[0] <= CANYON_M) & (near_side[1] <= CANYON_M)).mean()),
-            "forward_wall_min_m": float(forward.min()),
-            "forward_wall_median_m": float(np.median(np.where(np.isfinite(forward), forward, np.nan)[
-                np.isfinite(forward)])) if np.isfinite(forward).any() else None,
+    f = streets.street_figures(buildings, street)
+    forward, height = f["forward"], f["height"]
+    finite = np.isfinite(forward)
+    return {"canyon_share": float(f["canyon"].mean()), "forward_wall_min_m": float(forward.min()),
+            "forward_wall_median_m": float(np.median(forward[finite])) if finite.any() else None,
             "eye_height_min_m": float(height.min()), "eye_height_max_m": float(height.max()),
-            "view_off_tangent_max_deg": float(angle.max())}
+            "view_off_tangent_max_deg": float(f["angle"].max())}
 
 
 def city_streets(frames: int, resolution=(64, 48)) -> dict:

@@ -73,7 +73,8 @@ class StreetPath:
     canyon: np.ndarray | None = None
 
 
-def _raycaster(scene: Scene):
+def plan_raycaster(scene: Scene):
+    """An open3d RaycastingScene of the scene's triangles (local coordinates): the plan's and the street checks' rays."""
     import open3d as o3d
 
     rc = o3d.t.geometry.RaycastingScene()
@@ -106,8 +107,8 @@ class _Plan:
         hi[:2] = np.minimum(hi[:2], centre + MAX_PLAN / 2)
         self.top = float(hi[2] if terrain is None else max(hi[2], terrain.bounds[1, 2])) + 10.0
         self.terrain = terrain
-        self._rc = _raycaster(buildings)
-        self._ground_rc = self._rc if terrain is None else _raycaster(terrain)
+        self._rc = plan_raycaster(buildings)
+        self._ground_rc = self._rc if terrain is None else plan_raycaster(terrain)
         if terrain is not None:   # a buildings-only mesh: its extent is the built area
             self._grid(lo[0], hi[0], lo[1], hi[1], EDGE_MARGIN)
             bx, by = hi[0] - lo[0], hi[1] - lo[1]
@@ -454,7 +455,7 @@ def footprint_bases(buildings: Scene) -> np.ndarray:
     ground = np.isin(buildings.group, groups)
     if ground.any():
         c = v[t[ground]].mean(axis=1)
-        rc = _raycaster(buildings)
+        rc = plan_raycaster(buildings)
 
         rays = np.zeros((len(c), 6), np.float32)
         rays[:, :3] = c - [0.0, 0.0, 0.05]

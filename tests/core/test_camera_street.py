@@ -13,6 +13,8 @@ from skypoint.errors import InputError
 from skypoint.samples.geometry import boxes
 from skypoint.scene import load_scene, make_scene
 from skypoint.scene.obj import write_obj
+from skypoint.testing.streets import street_figures
+from skypoint.testing.streets import cast as _cast
 
 from tolerances import (F32_RAYCAST_HEIGHT_ABS, F32_UNIT_ABS, LOOK_AHEAD_CHORD_REL, STREET_CANYON_SHARE,
                         STREET_FORWARD_MIN_M, STREET_VIA_ABS, STREET_VIEW_TANGENT_DEG, TERRAIN_HEIGHT_ABS,
@@ -37,7 +39,7 @@ def _clearance(scene, eyes: np.ndarray, directions: int = 32) -> np.ndarray:
     rays in `directions` directions."""
     import open3d as o3d
 
-    rc = cs._raycaster(scene)
+    rc = cs.plan_raycaster(scene)
     a = np.arange(directions) * 2 * np.pi / directions
     d = np.column_stack([np.cos(a), np.sin(a), np.zeros_like(a)])
     rays = np.concatenate([np.repeat(eyes, directions, axis=0), np.tile(d, (len(eyes), 1))], axis=1)
@@ -50,7 +52,7 @@ def _below(scene, eyes: np.ndarray) -> np.ndarray:
     import open3d as o3d
 
     rays = np.concatenate([eyes, np.tile([0.0, 0.0, -1.0], (len(eyes), 1))], axis=1)
-    t = cs._raycaster(scene).cast_rays(o3d.core.Tensor(rays.astype(np.float32)))["t_hit"].numpy()
+    t = cs.plan_raycaster(scene).cast_rays(o3d.core.Tensor(rays.astype(np.float32)))["t_hit"].numpy()
     return eyes[:, 2] - t
 
 
@@ -222,7 +224,6 @@ def test_a_long_town_is_planned_over_its_middle(tmp_path):
 # -- the real cities (OBJ conversions without terrain): ground and streets --
 
 CITY_NAMES = ("ingolstadt", "denhaag", "rotterdam")
-CANYON_REACH_M = 25.0   # the brief's street canyon: walls within 25 m left and right
 _CITY_PATHS: dict = {}
 
 
@@ -232,43 +233,6 @@ def _city(cities, name):
         buildings = load_scene([cities / name / f"{name}.obj"])
         _CITY_PATHS[name] = buildings, cs.street_path(buildings, frames=60, resolution=(64, 48))
     return _CITY_PATHS[name]
-
-
-def _cast(scene, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
-    """(N,) hit distance (m) of each ray, inf where none."""
-    import open3d as o3d
-
-    rays = np.concatenate([origins, directions], axis=1).astype(np.float32)
-    return cs._raycaster(scene).cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy().astype(np.float64)
-
-
-def street_figures(buildings, street) -> dict:
-    """What a city's street path sees, from rays at the eyes: per frame the
-    nearest wall left and right of the view (level rays at 90 +- 20 degrees
-    off it), the forward hit distance, the angle between the view and the
-    path's tangent, and the eye's height over the ground TIN."""
-    p = street.path
-    eyes = p.eyes
-    view = p.targets - eyes
-    view[:, 2] = 0.0
-    view /= np.linalg.norm(view, axis=1, keepdims=True)
-    side = {}
-    for name, sign in (("left", 1.0), ("right", -1.0)):
-        best = np.full(len(eyes), np.inf)
-        for off in np.radians([-20.0, -10.0, 0.0, 10.0, 20.0]):
-            a = sign * (np.pi / 2 + off)
-            c, s = np.cos(a), np.sin(a)
-            d = np.column_stack([c * view[:, 0] - s * view[:, 1], s * view[:, 0] + c * view[:, 1], np.zeros(len(eyes))])
-            best = np.minimum(best, _cast(buildings, eyes, d))
-        side[name] = best
-    forward = _cast(buildings, eyes, view)
-    tangent = np.gradient(eyes[:, :2], axis=0)
-    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
-    angle = np.degrees(np.arccos(np.clip((tangent * view[:, :2]).sum(axis=1), -1.0, 1.0)))
-    canyon = (side["left"] <= CANYON_REACH_M) & (side["right"] <= CANYON_REACH_M)
-    height = eyes[:, 2] - cs.tin_height(street.ground, eyes[:, :2]) if street.ground is not None else None
-    return {"canyon": canyon, "left": side["left"], "right": side["right"], "forward": forward,
-            "angle": angle, "height": height}
 
 
 def _hull(points_xy: np.ndarray, xy: np.ndarray) -> np.ndarray:
