@@ -20,12 +20,11 @@ def skypoint(*args: str) -> subprocess.CompletedProcess:
 @pytest.mark.parametrize("sky", sorted(p.name for p in (SAMPLES / "skies").glob("*.toml")))
 def test_sample_skies_load(sky, tmp_path):
     """Each sample sky loads; one that gives only the sun's time takes the place from a scene in a CRS."""
-    import tomllib
-
+    from helpers import sun_needs_a_place
     from helpers.cityfiles import write_cityjson
 
-    sun = tomllib.loads((SAMPLES / "skies" / sky).read_text()).get("sun", {})
-    scene = ["--scene", str(write_cityjson(tmp_path / "box.city.json"))] if "time" in sun and "latitude" not in sun else []
+    placed = sun_needs_a_place(SAMPLES / "skies" / sky)
+    scene = ["--scene", str(write_cityjson(tmp_path / "box.city.json"))] if placed else []
     res = skypoint("sky", str(SAMPLES / "skies" / sky), "--json", str(tmp_path / "s.json"), *scene)
     assert res.returncode == 0, res.stderr
     assert (tmp_path / "s.json").stat().st_size > 100

@@ -21,22 +21,16 @@ import pytest
 
 from skypoint.camera.path import make_path
 from skypoint.db import open_database
-from skypoint.db.codec import encode_octahedral
 from skypoint.db.store import WRITER_BUSY
 from skypoint.errors import DatabaseError
+
+from helpers import fake_columns
 
 RACE_PAIRS = 24
 
 
 def _columns(n: int, seed: int = 0) -> dict[str, np.ndarray]:
-    rng = np.random.default_rng(seed)
-    normals = rng.normal(size=(n, 3))
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    return {"position": rng.uniform(-50, 50, (n, 3)).astype(np.float32), "normal_oct": encode_octahedral(normals),
-            "albedo": np.full((n, 3), 0.3, np.float32), "triangle": rng.integers(0, 100, n).astype(np.int32),
-            "footprint": rng.uniform(1e-4, 1e-2, n).astype(np.float32),
-            "nearest_distance": rng.uniform(1, 100, n).astype(np.float32),
-            "cos_view": rng.uniform(0, 1, n).astype(np.float16)}
+    return fake_columns(np.random.default_rng(seed), n)
 
 
 CAM = make_path([(0, 0, 2), (0, 10, 2), (0, 20, 2)], [(0, 50, 2)] * 3)
@@ -128,8 +122,8 @@ def _hold_writer(path: str) -> None:
 
 def test_a_killed_writer_does_not_block_the_resume(tmp_path):
     path = tmp_path / "k.db"
-    code = ("import sys; sys.path.insert(0, %r); import test_db_safety as t; t._hold_writer(%r)"
-            % (str(Path(__file__).parent), str(path)))
+    code = ("import sys; sys.path[:0] = [%r, %r]; import test_db_safety as t; t._hold_writer(%r)"
+            % (str(Path(__file__).parent), str(Path(__file__).parents[1]), str(path)))
     proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     try:
         assert proc.stdout.readline().strip() == "holding"
@@ -204,8 +198,8 @@ def _header_short(path: Path) -> bool:
 
 
 def _child(fn: str, path: Path) -> subprocess.Popen:
-    code = ("import sys; sys.path.insert(0, %r); import test_db_safety as t; t.%s(%r)"
-            % (str(Path(__file__).parent), fn, str(path)))
+    code = ("import sys; sys.path[:0] = [%r, %r]; import test_db_safety as t; t.%s(%r)"
+            % (str(Path(__file__).parent), str(Path(__file__).parents[1]), fn, str(path)))
     return subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
 
 

@@ -14,15 +14,7 @@ from skypoint.db import open_database
 from skypoint.db.codec import decode_column, decode_octahedral, encode_column, encode_octahedral
 from skypoint.errors import DatabaseError
 
-
-def _fake_columns(rng, n: int) -> dict[str, np.ndarray]:
-    normals = rng.normal(size=(n, 3))
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    return {"position": rng.uniform(-50, 50, (n, 3)).astype(np.float32), "normal_oct": encode_octahedral(normals),
-            "albedo": np.full((n, 3), 0.3, np.float32), "triangle": rng.integers(0, 100, n).astype(np.int32),
-            "footprint": rng.uniform(1e-4, 1e-2, n).astype(np.float32),
-            "nearest_distance": rng.uniform(1, 100, n).astype(np.float32),
-            "cos_view": rng.uniform(0, 1, n).astype(np.float16)}
+from helpers import fake_columns
 
 
 def _fake_db(path: Path, rng, frames=(0, 1, 2), n=500):
@@ -30,7 +22,7 @@ def _fake_db(path: Path, rng, frames=(0, 1, 2), n=500):
     db = open_database(path, "w")
     db.initialise("scene-a", cam.fingerprint(), cam.to_json())
     for k in frames:
-        db.add_frame(k, _fake_columns(rng, n), 0.0)
+        db.add_frame(k, fake_columns(rng, n), 0.0)
     return db
 
 
@@ -65,7 +57,7 @@ def test_read_back_and_info(tmp_path, rng):
     with pytest.raises(DatabaseError, match="has no colours"):
         db.read(["rgb"])
     with pytest.raises(DatabaseError, match="already in the database"):
-        db.add_frame(1, _fake_columns(rng, 3), 0.0)
+        db.add_frame(1, fake_columns(rng, 3), 0.0)
     assert db.n_points == 1500          # the refused frame wrote nothing
     db.close()
 
@@ -76,7 +68,7 @@ def test_concurrent_reader(tmp_path, rng):
     writer = _fake_db(tmp_path / "c.db", rng, frames=(0,))
     reader = open_database(tmp_path / "c.db", "r")
     assert reader.n_points == 500
-    writer.add_frame(1, _fake_columns(rng, 200), 0.0)
+    writer.add_frame(1, fake_columns(rng, 200), 0.0)
     assert reader.n_points == 700 and reader.frames_done == 2
     with writer.transaction() as c:
         c.execute("INSERT INTO frames VALUES (2, 0, 0.0, 'now')")
@@ -99,7 +91,7 @@ def test_no_journal_files_left(tmp_path, rng):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["j.db"]
     reader = open_database(path, "r")
     writer = open_database(path, "w")
-    writer.add_frame(1, _fake_columns(rng, 200), 0.0)
+    writer.add_frame(1, fake_columns(rng, 200), 0.0)
     assert reader.n_points == 700 and reader.frames_done == 2
     writer.close()        # the reader is open: the file stays in WAL mode
     reader.close()

@@ -136,13 +136,12 @@ def test_samples_folder_sky_files_load():
     folder = REPO / "samples" / "skies"
     files = sorted(folder.glob("*.toml"))
     assert len(files) >= 4
-    import tomllib
-
     from skypoint.sky.place import ScenePlace
 
+    from helpers import sun_needs_a_place
+
     def place(f):   # a sky giving only the sun's time takes the place from a scene in a CRS (here Den Haag's)
-        sun = tomllib.loads(f.read_text()).get("sun", {})
-        return ScenePlace((78682.0, 457939.0, 2.0), "EPSG:7415") if "time" in sun and "latitude" not in sun else None
+        return ScenePlace((78682.0, 457939.0, 2.0), "EPSG:7415") if sun_needs_a_place(f) else None
 
     kinds = {load_sky(f, place=place(f)).type for f in files}
     assert {1, 12, "uniform"} <= kinds

@@ -31,3 +31,12 @@ def scipy_horizontal(t: int, zs: float, az_s: float) -> float:
                                opts=[{"points": [zs], "epsrel": 1e-10, "limit": 200},
                                      {"points": [az_s], "epsrel": 1e-10, "limit": 200}])
     return value
+
+
+def sun_needs_a_place(sky_file) -> bool:
+    """Whether a sky file gives the sun's time without latitude/longitude (the place comes from a scene's CRS)."""
+    import tomllib
+    from pathlib import Path
+
+    sun = tomllib.loads(Path(sky_file).read_text()).get("sun", {})
+    return "time" in sun and "latitude" not in sun
