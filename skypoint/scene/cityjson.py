@@ -226,4 +226,4 @@ def _read_seq(r: _Reader, f) -> None:
         raise InputError("empty CityJSONSeq file", r.path)
 
 
-READERS = {".jsonl": read_cityjson}
+READERS = {".json": read_cityjson, ".jsonl": read_cityjson}   # .city.json and .city.jsonl: Path.suffix

@@ -14,15 +14,11 @@ import numpy as np
 from skypoint.errors import InputError
 from skypoint.scene import citygml, cityjson, obj, ply_gltf
 from skypoint.scene.city import read_bytes_stream
-from skypoint.scene.core import Scene, clean_scene, combine_scenes, common_crs, pick_origin, with_origin
+from skypoint.scene.core import Scene, clean_scene, combine_scenes, pick_origin, with_origin
 
 Reader = Callable[[Path], Scene]
 #: City readers also take lod= (the CityJSON/CityGML level of detail to read).
 CITY_READERS = {cityjson.read_cityjson, citygml.read_citygml}
-
-
-def _read_json(path: Path, lod: str | None = None) -> Scene:
-    return cityjson.read_cityjson(path, lod)
 
 
 def _read_gz(path: Path, lod: str | None = None) -> Scene:
@@ -45,19 +41,19 @@ def _read_gz(path: Path, lod: str | None = None) -> Scene:
 
 #: Scene readers by file extension (lower case, with the dot): each reader
 #: module's own table, merged (an import for its side effects registers nothing).
-#: ".json" and ".city.json" share Path.suffix ".json"; ".gz" picks by the name inside.
+#: ".gz" picks by the name inside.
 READERS: dict[str, Reader] = {**obj.READERS, **ply_gltf.READERS, **cityjson.READERS, **citygml.READERS,
-                              ".json": _read_json, ".gz": _read_gz}
-CITY_READERS |= {_read_json, _read_gz}
+                              ".gz": _read_gz}
+CITY_READERS.add(_read_gz)
 
 
-def _call(reader: Reader, path: Path, lod: str | None, materials=None) -> Scene:
+def _call(reader: Reader, path: Path, lod: str | None, materials: dict | None = None) -> Scene:
     """One file through its reader: lod to the city readers, then the materials' albedo per class."""
     scene = reader(path, lod=lod) if reader in CITY_READERS else reader(path)
     if materials:
-        from skypoint.scene.materials import apply_materials, load_materials
+        from skypoint.scene.materials import apply_materials
 
-        scene = apply_materials(scene, load_materials(materials) if isinstance(materials, (str, Path)) else materials)
+        scene = apply_materials(scene, materials)
     return scene
 
 
@@ -96,6 +92,10 @@ def load_scene(paths: str | Path | Sequence[str | Path], lod: str | None = None,
         paths = [paths]
     if not paths:
         raise InputError("no scene file given")
+    if isinstance(materials, (str, Path)):   # the materials file read once for every scene file
+        from skypoint.scene.materials import load_materials
+
+        materials = load_materials(materials)
     parts = []
     for p in map(Path, paths):
         if not p.is_file():
@@ -109,6 +109,5 @@ def load_scene(paths: str | Path | Sequence[str | Path], lod: str | None = None,
         for w in seen:
             text = str(w.message)
             warnings.warn(text if text.startswith(str(p)) else f"{p}: {text}", w.category, stacklevel=2)
-    common_crs(parts)
     chosen = pick_origin(parts) if origin is None else tuple(float(x) for x in np.asarray(origin, np.float64))
     return combine_scenes([with_origin(s, chosen) for s in parts])
