@@ -328,6 +328,26 @@ class ToneMapDefaults:
     white_point: float = 0.8
 
 
+@dataclass(frozen=True)
+class RelightDefaults:
+    """The stored sky basis and relighting (skypoint.light.sky_basis, sky_visibility, relight; docs/relight.md)."""
+
+    #: Equal-solid-angle cells of the upper hemisphere: chosen by the relit-vs-direct
+    #: error sweep of bench/relight.py (docs/relight.md#cells).
+    cells: int = 576
+    #: Bits a cell's visible fraction is stored in (1, 2, 4 or 8): 2^bits - 1 jittered
+    #: rays per cell and point, so the fraction is exact in its storage.
+    bits: int = 2
+    #: Points per transaction of `skypoint visibility` (a batch: its rays are
+    #: cast in sub-blocks of ray_block_points, so memory stays bounded).
+    batch_points: int = 65_536
+    #: Points whose rays (cells x samples each) are built and cast together:
+    #: 2048 x 576 x 3 rays x 24 B is ~85 MB of ray buffer.
+    ray_block_points: int = 2048
+    #: Points per task of the relight kernel's parallel loop.
+    task_points: int = 4096
+
+
 SCENE = SceneDefaults()
 SKY = SkyDefaults()
 SUN = SunDefaults()
@@ -342,3 +362,4 @@ STILL = StillDefaults()
 STREET_PATH = StreetPathDefaults()
 PLAY = PlayDefaults()
 TONEMAP = ToneMapDefaults()
+RELIGHT = RelightDefaults()
