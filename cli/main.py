@@ -29,6 +29,8 @@ COMMANDS: dict[str, str] = {
     "render": "render",
     "view": "view",
     "path": "path",
+    "visibility": "visibility",
+    "relight": "relight",
 }
 
 

@@ -16,6 +16,7 @@ _API = {
     "load_path": "skypoint.camera",
     "load_sky": "skypoint.sky",
     "preprocess": "skypoint.preprocess",
+    "relight": "skypoint.preprocess",
     "open_database": "skypoint.db",
 }
 __all__ = ["__version__", *_API]

@@ -23,12 +23,14 @@ from skypoint.cli.options import RESIDUAL_OPTION, light_options, scene_options
 @click.option("--max-splat-px", type=int, default=None,
               help="Largest reach (px, 1-8) of a point's splat, in acquisition and playback (a new database; "
                    "default 8). Smaller acquires more points and draws silhouettes closer to the mesh.")
+@click.option("--relightable", is_flag=True,
+              help="Also store each point's sky visibility (as `skypoint visibility`), for `skypoint relight`.")
 @light_options
 @RESIDUAL_OPTION
 @scene_options
 def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_file: str, backend: str,
             no_lod: bool, mu: float | None, elements: int | None, quiet: bool, lod_residual: str,
-            max_splat_px: int | None, scene_lod: str | None = None, materials: str | None = None) -> None:
+            max_splat_px: int | None, relightable: bool = False, scene_lod: str | None = None, materials: str | None = None) -> None:
     """Preprocess a camera path into an on-disk point database."""
 
     from skypoint.camera.path import load_path
@@ -66,7 +68,7 @@ def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_fil
     try:
         report = preprocess(scene_data, path, db_file, sky=sky, sky_toml=sky_text, lod=not no_lod, mu=mu,
                             elements=elements, backend=backend, residual=lod_residual, progress=progress,
-                            max_splat_px=max_splat_px)
+                            max_splat_px=max_splat_px, relightable=relightable)
     finally:
         for bar in bars.values():
             bar.close()
@@ -80,6 +82,10 @@ def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_fil
                      f"{'LOD mu=%.4g' % c.mu if c.mu is not None else 'no LOD'})")
     else:
         parts.append("colour: none (no --sky)")
+    if report.visibility is not None:
+        v = report.visibility
+        parts.append(f"visibility: {v.status} in {report.seconds['visibility']:.1f} s ({v.cells} sky cells, "
+                     f"{v.bytes_per_point} B a point)")
     per = report.size_bytes / report.points if report.points else 0.0
     parts.append(f"database {report.db}: {report.size_bytes / 1e6:.1f} MB ({per:.1f} B/point); "
                  f"total {total:.1f} s")

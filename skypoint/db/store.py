@@ -521,6 +521,29 @@ class PointDatabase:
             out[name] = decode_column(codec, blob, dtype, n, width, str(self.path))
         return out
 
+    def chunks_with_column(self, name: str) -> set[int]:
+        """Ids of the chunks that hold an extra column `name` (e.g. sky_cells)."""
+        return {r[0] for r in self._q("SELECT chunk FROM chunk_columns WHERE name = ?", (name,))}
+
+    def write_chunk_column(self, name: str, dtype: str, width: int, columns: dict[int, np.ndarray],
+                           meta: dict[str, str] | None = None) -> None:
+        """Commit an extra per-chunk column (not a POINT_COLUMNS one) of several
+        chunks, and meta rows with it, in one transaction (a resumable stage's batch)."""
+        if name in schema.POINT_COLUMNS:
+            raise ValueError(f"'{name}' is a stored point column, written only by add_frame")
+        with self.transaction() as c:
+            for chunk, values in columns.items():
+                codec, blob = encode_column(np.asarray(values, dtype))
+                c.execute("INSERT OR REPLACE INTO chunk_columns VALUES (?, ?, ?, ?, ?, ?)",
+                          (chunk, name, dtype, int(width), codec, blob))
+            if meta:
+                c.executemany("INSERT OR REPLACE INTO meta VALUES (?, ?)", list(meta.items()))
+
+    def set_meta(self, rows: dict[str, str]) -> None:
+        """Insert or replace meta rows in one transaction."""
+        with self.transaction() as c:
+            c.executemany("INSERT OR REPLACE INTO meta VALUES (?, ?)", list(rows.items()))
+
     def chunks_in_box(self, lo: Sequence[float], hi: Sequence[float]) -> list[int]:
         """Ids of chunks whose bounds meet the box [lo, hi] (R*Tree query)."""
         rows = self._q("SELECT id FROM chunk_bounds WHERE max_x >= ? AND min_x <= ? AND max_y >= ? AND min_y <= ? "
@@ -601,6 +624,18 @@ class PointDatabase:
     def complete_colouring(self, colouring_id: int) -> None:
         with self.transaction() as c:
             c.execute("UPDATE colourings SET completed = ? WHERE id = ?", (_now(), colouring_id))
+
+    def make_latest(self, colouring_id: int) -> int:
+        """Renumber a complete colouring after every other, so it is the one
+        readers take by default; returns its new id (one transaction)."""
+        with self.transaction() as c:
+            top = int(c.execute("SELECT MAX(id) FROM colourings").fetchone()[0])
+            if top == colouring_id:
+                return colouring_id
+            new = top + 1
+            c.execute("UPDATE colourings SET id = ? WHERE id = ?", (new, colouring_id))
+            c.execute("UPDATE colour_columns SET colouring = ? WHERE colouring = ?", (new, colouring_id))
+        return new
 
     # --- reading points --------------------------------------------------
     def iter_chunks(self, fields: Sequence[str], colouring: str | None = None,

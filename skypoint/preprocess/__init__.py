@@ -2,8 +2,10 @@
 camera path (GL ID buffer), the nearest approach of every point to the path,
 colouring with the light engine, and the points export.
 
-    from skypoint.preprocess import preprocess
+    from skypoint.preprocess import preprocess, relight
 """
 from skypoint.preprocess.pipeline import PreprocessReport, preprocess
+from skypoint.preprocess.relight import RelightReport, relight
+from skypoint.preprocess.visibility import VisibilityReport, compute_visibility
 
-__all__ = ["PreprocessReport", "preprocess"]
+__all__ = ["PreprocessReport", "RelightReport", "VisibilityReport", "compute_visibility", "preprocess", "relight"]

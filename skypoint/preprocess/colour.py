@@ -38,15 +38,21 @@ class ColourReport:
 
 
 def colouring_key(sky_fingerprint: str, lod: bool, mu: float | None, elements: int, epsilon: float | None,
-                  residual: str = "auto") -> str:
+                  residual: str = "auto", method: str = "direct", basis: str | None = None) -> str:
     """Stable key of a colouring: the sky and every setting that changes the light
     (residual: the LOD residual estimator, in the key unless "auto", so keys
-    made before it existed still match)."""
+    made before it existed still match; method: "direct" (rays per colouring)
+    or "relight" (from stored sky visibility on the basis of fingerprint
+    `basis`), in the key unless "direct", so a relit colouring never takes
+    a direct one's key)."""
     eps = None if epsilon is None or not np.isfinite(epsilon) else float(f"{epsilon:.9g}")
     fields = {"sky": sky_fingerprint, "lod": bool(lod), "mu": None if not lod or mu is None else
               float(f"{mu:.9g}"), "elements": int(elements), "epsilon": eps}
     if lod and residual != "auto":
         fields["residual"] = residual
+    if method != "direct":
+        fields["method"] = method
+        fields["basis"] = basis
     text = json.dumps(fields, sort_keys=True)
     return f"{sky_fingerprint}-{hashlib.sha256(text.encode()).hexdigest()[:12]}"
 

@@ -21,7 +21,7 @@ from skypoint.db.store import PointDatabase, open_database
 from skypoint.errors import DatabaseError, InputError
 from skypoint.scene import Scene
 
-#: progress(stage, done, total): stage "frames" (frames) or "colour" (points).
+#: progress(stage, done, total): stage "frames" (frames), "colour" or "visibility" (points).
 Progress = Callable[[str, int, int], None]
 
 
@@ -39,6 +39,8 @@ class PreprocessReport:
     acquire_split: dict[str, float] = field(default_factory=dict)
     colour: ColourReport | None = None
     size_bytes: int = 0
+    #: the sky visibility stage's report (preprocess --relightable), else None
+    visibility: object = None
 
 
 #: The range --max-splat-px accepts: the point renderer's raster loops grow
@@ -99,7 +101,7 @@ def acquire_frames(db: PointDatabase, scene: Scene, path: CameraPath, progress: 
 def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None, sky_toml: str | None = None,
                lod: bool = True, mu: float | None = None, elements: int | None = None, backend: str = "auto",
                residual: str = "auto", illuminate: Illuminate | None = None, progress: Progress | None = None,
-               max_splat_px: int | None = None) -> PreprocessReport:
+               max_splat_px: int | None = None, relightable: bool = False) -> PreprocessReport:
     """Build or resume the point database `db_path` for `scene` seen along
     `path`, and colour it under `sky` if given: a sky file's path, or a Sky
     with its file's text `sky_toml` (the database keeps it for playback).
@@ -107,6 +109,8 @@ def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None,
     keeps both local, with the origin and the CRS in its meta. max_splat_px: the largest reach (px) of a point's surfel in
     acquisition and playback (a new database; defaults.ACQUIRE.cover_max_splat_px when None):
     smaller acquires more points and overhangs silhouettes less.
+    relightable: also store every point's sky visibility (visibility.py), so
+    `relight` colours it under any other sky without sky rays.
     DatabaseError, before anything is written, for a database of another
     scene or path or of another max_splat_px."""
     check_splat_px(max_splat_px)
@@ -152,6 +156,13 @@ def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None,
                 backend=backend, residual=residual, illuminate=illuminate,
                 progress=None if progress is None else (lambda d, t: progress("colour", d, t)))
             seconds["colour"] = time.perf_counter() - t0
+        if relightable:
+            from skypoint.preprocess.visibility import compute_visibility
+
+            t0 = time.perf_counter()
+            report.visibility = compute_visibility(
+                db, scene, progress=None if progress is None else (lambda d, t: progress("visibility", d, t)))
+            seconds["visibility"] = time.perf_counter() - t0
     finally:
         db.close()
     # after close: the WAL is checkpointed into the file

@@ -1,0 +1,72 @@
+"""`skypoint visibility DB [SCENE...]`: store each point's visibility of the
+fixed sky basis, so `skypoint relight` lights any sky without casting sky rays.
+The scene comes from the files the database records (or SCENE...); a rerun
+resumes a killed one."""
+from __future__ import annotations
+
+import sys
+
+import click
+
+from skypoint import defaults
+from skypoint.cli.options import scene_options
+
+
+def progress_bar(quiet: bool, desc: str):
+    """(progress(done, total), close()) drawing one tqdm bar on stderr (nothing when quiet)."""
+    bars: dict = {}
+
+    def progress(done: int, total: int) -> None:
+        if quiet:
+            return
+        from tqdm import tqdm
+
+        bar = bars.get("bar")
+        if bar is None:
+            bar = bars["bar"] = tqdm(total=total, initial=done, desc=desc, unit="pt", file=sys.stderr,
+                                     unit_scale=True, leave=True)
+        bar.update(done - bar.n)
+
+    def close() -> None:
+        for bar in bars.values():
+            bar.close()
+    return progress, close
+
+
+@click.command(name="visibility")
+@click.argument("db_file", type=click.Path(dir_okay=False))
+@click.argument("scene", nargs=-1, type=click.Path(dir_okay=False))
+@click.option("--cells", type=click.IntRange(min=3, max=2048), default=None,
+              help=f"Sky cells of equal solid angle (a new visibility; default {defaults.RELIGHT.cells}).")
+@click.option("--bits", type=click.Choice(["1", "2", "4", "8"]), default=None,
+              help=f"Bits per cell: 2^bits - 1 rays per cell and point (default {defaults.RELIGHT.bits}).")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+@scene_options
+def command(db_file: str, scene: tuple[str, ...], cells: int | None, bits: str | None, quiet: bool,
+            scene_lod: str | None = None, materials: str | None = None) -> None:
+    """Store the sky visibility of every point (what relight needs)."""
+    import time
+
+    from skypoint.db import open_database
+    from skypoint.errors import DatabaseError
+    from skypoint.preprocess.visibility import compute_visibility, database_scene
+    from skypoint.light.sky_basis import sky_basis
+
+    if cells is not None and bits is not None and sky_basis(cells, int(bits)).bytes_per_point > 256:
+        raise DatabaseError(f"--cells {cells} at --bits {bits} takes more than 256 bytes a point", db_file)
+    from pathlib import Path
+
+    if not Path(db_file).is_file():
+        raise DatabaseError("no such database", db_file)
+    db = open_database(db_file, "w")
+    progress, close = progress_bar(quiet, "visibility")
+    t0 = time.perf_counter()
+    try:
+        scene_data = database_scene(db, list(scene), scene_lod, materials)
+        report = compute_visibility(db, scene_data, cells=cells, bits=None if bits is None else int(bits),
+                                    progress=progress)
+    finally:
+        close()
+        db.close()
+    click.echo(f"visibility: {report.status} for {report.points} points ({report.cells} cells, {report.bits} bits, "
+               f"{report.bytes_per_point} B a point) in {time.perf_counter() - t0:.1f} s")
