@@ -193,3 +193,29 @@ CONVERGENCE_FORMULA_DEG = 1e-2
 #: within 1 mm (the OBJ's coordinates are written to 1 mm).
 CITY_AREA_REL_TOL: float = 1e-3
 CITY_BOUNDS_TOL_M: float = 1e-3
+
+# --- relighting from the stored sky basis ----------------------------------------
+
+#: Relit against a direct colouring (no LOD, 471 elements x 8 jittered rays) of
+#: the same sky, mean |dE| / mean E of the sky light: the relit light samples each
+#: of 576 cells (1/576 of the hemisphere) with 3 jittered rays, so a point whose
+#: horizon crosses k cells has a binomial error of ~sqrt(k) * E/576 * sqrt(2/9);
+#: with k ~ 50 that is ~0.3 % per point, the reference's own rays add ~0.2 %,
+#: and the issue's bound 1 % leaves 2x room over the two noises together.
+RELIT_VS_DIRECT_MEAN_REL: float = 0.01
+#: Its bias (mean dE / mean E): noise averages out over the points, what is left is
+#: the cells straddling a point's plane (cos ~ 0 there, ~delta^2/4 ~ 0.1 % of E) and the
+#: sun's cell (luminance varying within it against 3 rays): 0.5 %.
+RELIT_BIAS_REL: float = 0.005
+#: An unobstructed point relit against the sky's own horizontal (or plane)
+#: integral: every cell fully visible, each integrated with 8 x 8 Gauss nodes,
+#: summed in float32 over 144 table entries (~1e-6); 1e-4 is the quadrature near the sun.
+RELIT_OPEN_REL: float = 1e-4
+#: Mean sky view factor of points on a canyon floor, relit, against
+#: W / sqrt(W^2 + 4 H^2): the 80 m canyon's ends (canyon_end_error) plus the mean
+#: of binomial cell noise over 2000 points (~0.3 % / sqrt(2000)): 0.5 % on top of the ends.
+RELIT_SVF_REL: float = 0.005
+#: Points lit by the sun in a relit colouring and shadowed in a direct one (or the
+#: other way): the same one ray per point from the same origin, so none; the
+#: issue's bound 0.5 %.
+SUN_LIT_DISAGREEMENT: float = 0.005

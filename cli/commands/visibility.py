@@ -40,9 +40,12 @@ def progress_bar(quiet: bool, desc: str):
               help=f"Sky cells of equal solid angle (a new visibility; default {defaults.RELIGHT.cells}).")
 @click.option("--bits", type=click.Choice(["1", "2", "4", "8"]), default=None,
               help=f"Bits per cell: 2^bits - 1 rays per cell and point (default {defaults.RELIGHT.bits}).")
+@click.option("--batch-points", type=click.IntRange(min=1), default=defaults.RELIGHT.batch_points, show_default=True,
+              help="Points per committed batch (whole chunks): what a killed run loses at most.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @scene_options
-def command(db_file: str, scene: tuple[str, ...], cells: int | None, bits: str | None, quiet: bool,
+def command(db_file: str, scene: tuple[str, ...], cells: int | None, bits: str | None, batch_points: int,
+            quiet: bool,
             scene_lod: str | None = None, materials: str | None = None) -> None:
     """Store the sky visibility of every point (what relight needs)."""
     import time
@@ -64,7 +67,7 @@ def command(db_file: str, scene: tuple[str, ...], cells: int | None, bits: str |
     try:
         scene_data = database_scene(db, list(scene), scene_lod, materials)
         report = compute_visibility(db, scene_data, cells=cells, bits=None if bits is None else int(bits),
-                                    progress=progress)
+                                    batch_points=batch_points, progress=progress)
     finally:
         close()
         db.close()
