@@ -21,6 +21,7 @@ import argparse
 import json
 import math
 import re
+import statistics
 import sys
 from pathlib import Path
 
@@ -269,6 +270,41 @@ def preprocess_body(r: dict) -> str:
                     rows))
 
 
+def relight_body(r: dict) -> str:
+    """bench/relight.py: relit against direct light per sample and CIE type, recolouring, the kernel, the sweep."""
+    parts = [f"{r.get('frames', '?')} frames at {r.get('resolution', '?')} per sample; reference: "
+             f"{r.get('reference', '?')} on {r.get('reference_points', '?')} random points.\n"]
+    rows = []
+    for name, x in r.get("samples", {}).items():
+        by_type: dict = {}
+        for row in x.get("skies", []):
+            by_type.setdefault(row["type"], []).append(row)
+        for t, rs in by_type.items():
+            rows.append([name, str(t), fmt(max(q["mean_rel"] for q in rs), "rel_err"),
+                         fmt(max(q["p95_rel"] for q in rs), "rel_err"),
+                         fmt(max(abs(q["bias_rel"]) for q in rs), "rel_err"),
+                         fmt(max(q["lit_disagreement"] for q in rs), "rel_err"),
+                         fmt(float(statistics.median([q["relight_s_per_mpt"] for q in rs]))),
+                         fmt(float(statistics.median([q["kernel_s_per_mpt"] for q in rs])))])
+    parts.append(table(["sample", "CIE type", "mean \\|ΔE\\|/E (worst of 3 suns)", "p95 \\|ΔE\\|/E",
+                        "\\|bias\\|", "sun lit/shadow disagreement", "relight s / M points",
+                        "of which kernel"], rows))
+    rows = []
+    for name, x in r.get("samples", {}).items():
+        rc = x.get("recolour", {})
+        rows.append([name, f"{x.get('points', 0):,}", f"{x.get('cells')} × {x.get('bits')} bits",
+                     fmt(x.get("bytes_per_point")), fmt(x.get("stored_bytes_per_point")),
+                     fmt(x.get("visibility_us_per_point")), fmt(rc.get("s_per_mpt")),
+                     fmt(rc.get("mean_rel"), "rel_err"), fmt(rc.get("speedup")) + "×"])
+    parts.append(table(["sample", "points", "basis", "bytes / point", "on disk", "visibility µs / point",
+                        "recolour s / M points", "recolour mean \\|ΔE\\|/E", "relight speed-up"], rows))
+    if "kernel" in r:
+        parts.append(f"Relight kernel alone: {fmt(r['kernel']['s_per_mpt'])} s per million points.\n")
+    if r.get("sweep"):
+        parts.append("Cells and bits (townscape subset, sun 40°/160°):\n\n" + _records(r["sweep"]))
+    return "\n".join(parts)
+
+
 def summary(results_dir: Path) -> str:
     """The README's accuracy-and-speed table: the headline figures of whichever results files exist."""
     docs, rows = {}, []
@@ -346,7 +382,8 @@ RENDERERS = {"summary": summary, "layers": layers,
              "still": _doc_renderer("still", still_body),
              "playback": _doc_renderer("playback", playback_body),
              "preprocess": _doc_renderer("preprocess", preprocess_body),
-             "preprocess-city": _doc_renderer("preprocess-city", preprocess_body)}
+             "preprocess-city": _doc_renderer("preprocess-city", preprocess_body),
+             "relight": _doc_renderer("relight", relight_body)}
 for _name in ("scene-load", "sky", "lod-points", "fidelity", "point-lod", "lod-pooled", "lod-estimators",
               "open-memory", "city-path", "playback-ab"):
     RENDERERS[_name] = _doc_renderer(_name, generic)

@@ -332,20 +332,23 @@ class ToneMapDefaults:
 class RelightDefaults:
     """The stored sky basis and relighting (skypoint.light.sky_basis, sky_visibility, relight; docs/relight.md)."""
 
-    #: Equal-solid-angle cells of the upper hemisphere: chosen by the relit-vs-direct
-    #: error sweep of bench/relight.py (docs/relight.md#cells).
-    cells: int = 576
+    #: Equal-solid-angle cells of the upper hemisphere: the fewest whose relit light
+    #: meets the error budget against converged rays at <= 256 B a point, by the
+    #: sweep of bench/relight.py (docs/relight.md#cells).
+    cells: int = 1024
     #: Bits a cell's visible fraction is stored in (1, 2, 4 or 8): 2^bits - 1 jittered
-    #: rays per cell and point, so the fraction is exact in its storage.
+    #: rays per cell and point, so the count is exact in its storage (more rays,
+    #: dithered down, measured no better: the stratified count's noise is low).
     bits: int = 2
     #: Points per transaction of `skypoint visibility` (a batch: its rays are
     #: cast in sub-blocks of ray_block_points, so memory stays bounded).
     batch_points: int = 65_536
-    #: Points whose rays (cells x samples each) are built and cast together:
-    #: 2048 x 576 x 3 rays x 24 B is ~85 MB of ray buffer.
-    ray_block_points: int = 2048
-    #: Points per task of the relight kernel's parallel loop.
-    task_points: int = 4096
+    #: Points whose rays (cells x rays each) are built and cast together:
+    #: 1024 x 1024 x 3 rays (half face away on a wall) x 24 B is <= 75 MB of ray buffer.
+    ray_block_points: int = 1024
+    #: Points per task of the relight kernel: three float32 accumulators of this
+    #: many points (1.5 KB) stay in L1 beside one 4 KB table row.
+    task_points: int = 128
 
 
 SCENE = SceneDefaults()

@@ -48,7 +48,9 @@ def sky_light(sky, basis: SkyBasis) -> SkyLight:
                     sun_colour=np.zeros(3, np.float32) if sun is None else np.asarray(sun.colour, np.float32))
 
 
-#: Points per task of the parallel loop (a compile-time global).
+#: Points per task of the parallel loop (a compile-time global): a task sums
+#: one stored byte's table row (256 x 16 B, in L1) into all its points'
+#: accumulators before the next byte, so the table is read row by row.
 TASK_POINTS = defaults.RELIGHT.task_points
 
 
@@ -57,17 +59,21 @@ def _relight(vis, normals, albedo, table, sky_colour, sun_dir, sun_dni, sun_colo
     n, nb = vis.shape
     inv_pi = np.float32(1.0 / np.pi)
     for t in numba.prange((n + TASK_POINTS - 1) // TASK_POINTS):
-        for p in range(t * TASK_POINTS, min(n, (t + 1) * TASK_POINTS)):
-            x = np.float32(0.0)
-            y = np.float32(0.0)
-            z = np.float32(0.0)
-            for j in range(nb):
-                b = vis[p, j]
-                x += table[j, b, 0]
-                y += table[j, b, 1]
-                z += table[j, b, 2]
+        first = t * TASK_POINTS
+        m = min(n, first + TASK_POINTS) - first
+        ax = np.zeros(TASK_POINTS, np.float32)
+        ay = np.zeros(TASK_POINTS, np.float32)
+        az = np.zeros(TASK_POINTS, np.float32)
+        for j in range(nb):
+            for q in range(m):
+                b = vis[first + q, j]
+                ax[q] += table[j, b, 0]
+                ay[q] += table[j, b, 1]
+                az[q] += table[j, b, 2]
+        for q in range(m):
+            p = first + q
             nx, ny, nz = normals[p, 0], normals[p, 1], normals[p, 2]
-            e = max(np.float32(0.0), nx * x + ny * y + nz * z)
+            e = max(np.float32(0.0), nx * ax[q] + ny * ay[q] + nz * az[q])
             s = np.float32(0.0)
             if lit[p] != 0:
                 s = np.float32(sun_dni) * max(np.float32(0.0), nx * sun_dir[0] + ny * sun_dir[1] + nz * sun_dir[2])

@@ -35,19 +35,21 @@ GAUSS_NODES = 8
 class SkyBasis:
     """Equal-solid-angle cells of the upper hemisphere.
 
-    cells: how many; bits: bits a cell's stored fraction takes (samples = 2^bits - 1 rays).
+    cells: how many; bits: bits a cell's stored fraction takes (a level 0..samples = 2^bits - 1).
+    rays: jittered rays per cell and point (>= samples; more are dithered down to the levels).
     bounds: (cells, 4) float64 [zenith_min, zenith_max, azimuth_min, azimuth_max] radians.
     rings: (R,) int64 cells per ring, zenith first.
     """
 
     cells: int
     bits: int
+    rays: int
     bounds: np.ndarray
     rings: np.ndarray
 
     @property
     def samples(self) -> int:
-        """Jittered rays per cell and point: the stored count 0..samples is exact in `bits`."""
+        """The top stored level of a cell (fully visible): 2^bits - 1."""
         return (1 << self.bits) - 1
 
     @property
@@ -76,7 +78,7 @@ class SkyBasis:
     def meta(self) -> dict:
         """The database's description of the basis (meta sky_basis, JSON)."""
         return {"scheme": SCHEME, "version": VERSION, "cells": int(self.cells), "bits": int(self.bits),
-                "samples": int(self.samples), "bytes_per_point": int(self.bytes_per_point), "column": COLUMN}
+                "samples": int(self.samples), "rays": int(self.rays), "bytes_per_point": int(self.bytes_per_point), "column": COLUMN}
 
     def fingerprint(self) -> str:
         """12 hex digits of meta(): part of a relit colouring's key."""
@@ -87,10 +89,14 @@ class SkyBasis:
 COLUMN = "sky_cells"
 
 
-def sky_basis(cells: int, bits: int) -> SkyBasis:
+def sky_basis(cells: int, bits: int, rays: int | None = None) -> SkyBasis:
     """The equal-area zonal partition of the upper hemisphere into `cells`
-    cells (>= 3), each stored in `bits` bits. ValueError for other values."""
+    cells (>= 3), each stored in `bits` bits from `rays` rays per cell and
+    point (None: 2^bits - 1, the count exactly). ValueError for other values."""
     cells, bits = int(cells), int(bits)
+    rays = (1 << bits) - 1 if rays is None else int(rays)
+    if not (1 << bits) - 1 <= rays <= 255:
+        raise ValueError(f"rays per cell must be {(1 << bits) - 1} to 255 for {bits} bits, got {rays}")
     if cells < 3:
         raise ValueError(f"a sky basis needs at least 3 cells, got {cells}")
     if bits not in BITS:
@@ -112,7 +118,7 @@ def sky_basis(cells: int, bits: int) -> SkyBasis:
         z0, z1 = np.arccos(mu[k]), np.arccos(mu[k + 1])
         a = np.linspace(0.0, 2.0 * np.pi, int(m) + 1)
         bounds += [(z0, z1, a[j], a[j + 1]) for j in range(int(m))]
-    return SkyBasis(cells, bits, np.asarray(bounds, np.float64), counts.astype(np.int64))
+    return SkyBasis(cells, bits, rays, np.asarray(bounds, np.float64), counts.astype(np.int64))
 
 
 def basis_from_meta(meta: dict) -> SkyBasis:
@@ -120,7 +126,7 @@ def basis_from_meta(meta: dict) -> SkyBasis:
     if meta.get("scheme") != SCHEME or meta.get("version") != VERSION:
         raise ValueError(f"sky basis {meta.get('scheme')!r} version {meta.get('version')!r} is not "
                          f"{SCHEME!r} version {VERSION}")
-    return sky_basis(int(meta["cells"]), int(meta["bits"]))
+    return sky_basis(int(meta["cells"]), int(meta["bits"]), int(meta.get("rays", (1 << int(meta["bits"])) - 1)))
 
 
 def cell_vectors(sky, basis: SkyBasis) -> np.ndarray:

@@ -1,13 +1,15 @@
 """Per-point visibility of the fixed sky basis, and the sun's shadow at one
 position: what relighting needs besides a sky (docs/relight.md#visibility).
 
-For each point and cell, `samples` rays (2^bits - 1) at jittered directions
+For each point and cell, `rays` rays (at least 2^bits - 1) at jittered directions
 inside the cell (a Fibonacci lattice in (cos Z, azimuth) rotated by a hash
 of the point's position and the cell: stratified, and the same for a point
 whatever batch or order it comes in, so results are reproducible and a
 resumed run equals an uninterrupted one). A ray below the point's own plane
-counts as not visible and is not cast. The count of rays that reach the sky
-is packed, `bits` per cell, into bytes_per_point uint8. Rays are built in
+counts as not visible and is not cast. The fraction of rays that reach the
+sky is stored as a level 0..2^bits - 1 (the count itself with 2^bits - 1
+rays, dithered with more: quantisation noise of a dithered level is far
+below a ray's binomial noise), `bits` per cell, in bytes_per_point uint8. Rays are built in
 blocks of points by compiled loops and cast through the ray engine
 (skypoint/light/rays.py), cell-major, so a run of consecutive rays shares
 a cell and starts at neighbouring points: coherent packets for Embree.
@@ -86,18 +88,34 @@ def _fill_rays(hashes, origins, normals, cells, samples, offsets, rays, point_of
 
 
 @numba.njit(parallel=True, cache=True)
-def _pack(offsets, point_of, occluded, bits, out):
-    """out (n, B) uint8 |= each cell's count of visible rays, `bits` per cell."""
-    nc = len(offsets) - 1
+def _count_visible(offsets, point_of, occluded, counts):
+    """counts (n, C) uint8 += each cell's visible rays per point."""
+    for c in numba.prange(len(offsets) - 1):
+        for k in range(offsets[c], offsets[c + 1]):
+            if not occluded[k]:
+                counts[point_of[k], c] += 1
+
+
+@numba.njit(parallel=True, cache=True)
+def _quantise_pack(counts, hashes, rays, levels, bits, out):
+    """out (n, B) uint8: each cell's visible fraction count / rays as a
+    level 0..levels, `bits` per cell. With rays == levels the count itself;
+    with more rays rounded by a dither keyed on the point and cell, so the
+    stored level is an unbiased estimate of the fraction (x levels)."""
+    n, nc = counts.shape
     per = 8 // bits
-    # cells sharing a byte are handled by one task, so no two tasks write one byte
-    for b in numba.prange((nc + per - 1) // per):
-        for c in range(b * per, min(nc, (b + 1) * per)):
-            shift = (c - b * per) * bits
-            for k in range(offsets[c], offsets[c + 1]):
-                if not occluded[k]:
-                    p = point_of[k]
-                    out[p, b] += np.uint8(1 << shift)
+    for p in numba.prange(n):
+        for b in range(out.shape[1]):
+            v = 0
+            for c in range(b * per, min(nc, (b + 1) * per)):
+                if rays == levels:
+                    q = counts[p, c]
+                else:
+                    h = _mix(np.uint64(hashes[p]) ^ (np.uint64(c) * np.uint64(0x85EBCA77)) ^ np.uint64(0x27D4EB2F))
+                    q = int(np.floor(counts[p, c] * levels / rays + np.float64(h) * (1.0 / 4294967296.0)))
+                    q = min(q, levels)
+                v |= q << ((c - b * per) * bits)
+            out[p, b] = v
 
 
 def cell_visibility(rays, basis: SkyBasis, points: np.ndarray, normals: np.ndarray, hashes: np.ndarray,
@@ -117,13 +135,14 @@ def cell_visibility(rays, basis: SkyBasis, points: np.ndarray, normals: np.ndarr
     hashes = np.ascontiguousarray(hashes, np.uint32)
     for s in range(0, n, block):
         e = min(n, s + block)
-        offsets = _count_rays(hashes[s:e], normals[s:e], cells, basis.samples)
+        offsets = _count_rays(hashes[s:e], normals[s:e], cells, basis.rays)
         m = int(offsets[-1])
         buf = rays.buffer(m)
         point_of = np.empty(m, np.int32)
-        _fill_rays(hashes[s:e], origins[s:e], normals[s:e], cells, basis.samples, offsets, buf, point_of)
-        occluded = rays.occluded(buf)
-        _pack(offsets, point_of, occluded, basis.bits, out[s:e])
+        _fill_rays(hashes[s:e], origins[s:e], normals[s:e], cells, basis.rays, offsets, buf, point_of)
+        counts = np.zeros((e - s, basis.cells), np.uint8)
+        _count_visible(offsets, point_of, rays.occluded(buf), counts)
+        _quantise_pack(counts, hashes[s:e], basis.rays, basis.samples, basis.bits, out[s:e])
     return out
 
 

@@ -51,12 +51,13 @@ def sky_for_database(db: PointDatabase, sky_path: str | Path):
 def relight_database(db: PointDatabase, sky, sky_toml: str, scene: Scene | None = None,
                      scene_loader: Callable[[], Scene] | None = None,
                      batch_points: int = defaults.PREPROCESS.colour_batch_points,
-                     progress: Callable[[int, int], None] | None = None) -> RelightReport:
+                     progress: Callable[[int, int], None] | None = None, rays=None) -> RelightReport:
     """Colour every point of `db` (opened "w") under `sky` (its file text
     `sky_toml`, kept for playback) from the stored visibility. The scene is
     needed only for the sun's rays (a sky with a sun): `scene`, or
     scene_loader() called when first needed. DatabaseError (saying which
-    command adds it) without complete visibility."""
+    command adds it) without complete visibility. rays: a ray engine of the
+    scene to reuse for the sun (its BVH built once for many relights)."""
     import time
 
     from skypoint.db.codec import decode_octahedral
@@ -86,7 +87,6 @@ def relight_database(db: PointDatabase, sky, sky_toml: str, scene: Scene | None 
     done = sum(c[2] for c in chunks if c[0] in done_chunks)
     if progress is not None:
         progress(done, total)
-    rays = None
     for group in batches(chunks, batch_points):
         if all(c[0] in done_chunks for c in group):
             continue

@@ -37,6 +37,54 @@ def direct_light(scene, sky, points: np.ndarray, normals: np.ndarray, elements: 
     return Light(np.asarray(r.sky_lux, np.float64), np.asarray(r.sun_lux, np.float64))
 
 
+@dataclass(frozen=True)
+class ConvergedRays:
+    """The brute-force reference neither method's discretisation shares: per
+    point, zones x sectors jittered rays stratified in (cos Z, azimuth) over
+    the whole hemisphere (equal solid angle each); kept are those in front of
+    the point's plane that reach the sky. Sky-independent: sky_lux weighs
+    them by any sky.
+
+    directions (M, 3) float64, cos (M,) float64 (with the normal), point (M,) int64, n points, d_omega sr a ray.
+    """
+
+    directions: np.ndarray
+    cos: np.ndarray
+    point: np.ndarray
+    n: int
+    d_omega: float
+
+    def sky_lux(self, sky) -> np.ndarray:
+        """(n,) float64 sum over each point's seen rays of L(w) max(0, n . w) d_omega."""
+        return np.bincount(self.point, sky.luminance(self.directions) * self.cos, minlength=self.n) * self.d_omega
+
+
+def converged_rays(scene, points: np.ndarray, normals: np.ndarray, zones: int = 64, sectors: int = 256,
+                   seed: int = 0, rays=None) -> ConvergedRays:
+    """ConvergedRays of points (local positions (N, 3), unit normals (N, 3))."""
+    from skypoint.light.rays import ray_caster
+    from skypoint.light.raycast import offset_origins
+
+    rays = rays if rays is not None else ray_caster(scene)
+    rng = np.random.default_rng(seed)
+    points, normals = np.asarray(points, np.float64), np.asarray(normals, np.float64)
+    origins = offset_origins(points, normals)
+    dirs, coss, owner = [], [], []
+    for i in range(len(points)):
+        mu = ((np.arange(zones)[:, None] + rng.uniform(size=(zones, sectors))) / zones).ravel()
+        az = (2.0 * np.pi * (np.arange(sectors)[None, :] + rng.uniform(size=(zones, sectors))) / sectors).ravel()
+        sz = np.sqrt(1.0 - mu * mu)
+        w = np.stack([sz * np.sin(az), sz * np.cos(az), mu], axis=1)
+        cos = w @ normals[i]
+        keep = cos > 0
+        r = np.empty((int(keep.sum()), 6), np.float32)
+        r[:, :3], r[:, 3:] = origins[i], w[keep]
+        seen = ~rays.occluded(r)
+        dirs.append(w[keep][seen]), coss.append(cos[keep][seen]), owner.append(np.full(int(seen.sum()), i))
+    return ConvergedRays(np.concatenate(dirs), np.concatenate(coss), np.concatenate(owner).astype(np.int64),
+                         len(points), 2.0 * np.pi / (zones * sectors))
+
+
 def visibility_of(scene, basis: SkyBasis, points: np.ndarray, normals: np.ndarray, rays=None) -> np.ndarray:
     """The stored visibility bytes (N, bytes_per_point) of points, as `skypoint visibility` computes them."""
     from skypoint.light.rays import ray_caster
