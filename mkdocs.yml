@@ -11,6 +11,7 @@ nav:
   - Visibility: visibility.md
   - LOD: lod.md
   - Point database: database.md
+  - Relighting: relight.md
   - Reliability: reliability.md
   - Point playback: playback.md
   - Validation: validation.md

@@ -1,5 +1,5 @@
 """Relit against direct light at the same points: what the relight tests and
-bench/relight.py compare (docs/relight.md#accuracy).
+bench/relight.py compare (docs/relight.md#cells).
 
 The direct reference is the illuminance engine with every element (no LOD)
 and several jittered rays per element (raycast); the relit light is the
