@@ -270,6 +270,12 @@ def preprocess_body(r: dict) -> str:
                     rows))
 
 
+def _worst(rows: list[dict], key: str) -> str:
+    """The largest of rows' `key` as a percentage (a dash when none has it)."""
+    values = [q[key] for q in rows if isinstance(q.get(key), (int, float))]
+    return fmt(max(values), "rel_err") if values else "—"
+
+
 def relight_body(r: dict) -> str:
     """bench/relight.py: relit against direct light per sample and CIE type, recolouring, the kernel, the sweep."""
     parts = [f"{r.get('frames', '?')} frames at {r.get('resolution', '?')} per sample; reference: "
@@ -284,10 +290,12 @@ def relight_body(r: dict) -> str:
                          fmt(max(q["p95_rel"] for q in rs), "rel_err"),
                          fmt(max(abs(q["bias_rel"]) for q in rs), "rel_err"),
                          fmt(max(q["lit_disagreement"] for q in rs), "rel_err"),
+                         _worst(rs, "truth_mean_rel"), _worst(rs, "direct_truth_mean_rel"),
                          fmt(float(statistics.median([q["relight_s_per_mpt"] for q in rs]))),
                          fmt(float(statistics.median([q["kernel_s_per_mpt"] for q in rs])))])
     parts.append(table(["sample", "CIE type", "mean \\|ΔE\\|/E (worst of 3 suns)", "p95 \\|ΔE\\|/E",
-                        "\\|bias\\|", "sun lit/shadow disagreement", "relight s / M points",
+                        "\\|bias\\|", "sun lit/shadow disagreement", "relit vs converged rays",
+                        "direct vs converged rays", "relight s / M points",
                         "of which kernel"], rows))
     rows = []
     for name, x in r.get("samples", {}).items():
@@ -301,7 +309,8 @@ def relight_body(r: dict) -> str:
     if "kernel" in r:
         parts.append(f"Relight kernel alone: {fmt(r['kernel']['s_per_mpt'])} s per million points.\n")
     if r.get("sweep"):
-        parts.append("Cells and bits (townscape subset, sun 40°/160°):\n\n" + _records(r["sweep"]))
+        parts.append("Cells, bits and rays per cell: mean \\|ΔE\\|/E against converged rays on townscape points, "
+                     "type 1 under a 40° sun, types 12 and 15 under a 15° sun:\n\n" + _records(r["sweep"]))
     return "\n".join(parts)
 
 

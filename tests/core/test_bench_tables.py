@@ -76,3 +76,18 @@ def test_unknown_block_names_the_file_and_block(root, capsys):
     assert str(bad) in err and "'no-such-table'" in err
     with pytest.raises(tables.TablesError, match="no '<!-- END GENERATED: sky -->'"):
         tables.fill("<!-- BEGIN GENERATED: sky -->\n", root / "bench" / "results", "x.md")
+
+
+def test_relight_table_renders_every_sample_and_type(tmp_path):
+    row = {"type": 12, "sun_altitude": 40.0, "sun_azimuth": 160.0, "mean_rel": 0.004, "p95_rel": 0.02,
+           "bias_rel": -0.001, "lit_disagreement": 0.0, "relight_s_per_mpt": 1.5, "kernel_s_per_mpt": 0.2,
+           "truth_mean_rel": 0.002, "direct_truth_mean_rel": 0.003}
+    sample = {"points": 1000, "cells": 1024, "bits": 2, "bytes_per_point": 256, "stored_bytes_per_point": 60.0,
+              "visibility_us_per_point": 900.0, "skies": [row, {**row, "type": 1}],
+              "recolour": {"s_per_mpt": 40.0, "mean_rel": 0.01, "speedup": 26.7}}
+    _result(tmp_path, "relight", {"frames": 6, "resolution": [192, 128], "reference": "direct",
+                                  "reference_points": 4000, "samples": {"boxes": sample, "townscape": sample},
+                                  "kernel": {"s_per_mpt": 0.2}, "sweep": [{"cells": 1024, "bits": 2}]})
+    text = _tables().RENDERERS["relight"](tmp_path)
+    assert text.count("| boxes | 12 |") == 1 and text.count("| townscape | 1 |") == 1
+    assert "0.40%" in text and "26.7×" in text and "1024 × 2 bits" in text

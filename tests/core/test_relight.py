@@ -147,3 +147,20 @@ def test_relight_without_visibility_names_the_command(tmp_path):
         with pytest.raises(DatabaseError, match="skypoint visibility"):
             relight_database(db, sky, "")
         assert db.colourings() == []
+
+
+def test_python_api_relights_a_sky_file(tmp_path):
+    import skypoint
+    from skypoint.db import open_database
+    from skypoint.preprocess.visibility import compute_visibility, database_scene
+
+    db_path, _ = make_relight_db(tmp_path, frames=2, per_frame=100)
+    with open_database(db_path, "w") as db:
+        compute_visibility(db, database_scene(db))
+    sky = tmp_path / "sky.toml"
+    sky.write_text("[sky]\ntype = 12\nhorizontal_illuminance = 10000.0\n\n[sun]\naltitude = 40.0\nazimuth = 180.0\n"
+                   "direct_normal_illuminance = 60000.0\n")
+    report = skypoint.relight(db_path, sky)
+    assert report.status == "relit" and report.points == 200
+    with open_database(db_path) as db:
+        assert db.colourings()[-1]["key"] == report.key and db.sky().type == 12
