@@ -228,7 +228,7 @@ def main(argv: list[str] | None = None) -> None:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--points", type=int, default=4000, help="reference points per sample (direct rays are costly)")
-    ap.add_argument("--truth-points", type=int, default=200,
+    ap.add_argument("--truth-points", type=int, default=1000,
                     help="points of the converged reference (64 x 256 rays each)")
     ap.add_argument("--frames", type=int, default=6)
     ap.add_argument("--resolution", type=int, nargs=2, default=(192, 128))
