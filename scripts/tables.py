@@ -310,7 +310,13 @@ def relight_body(r: dict) -> str:
         parts.append(f"Relight kernel alone: {fmt(r['kernel']['s_per_mpt'])} s per million points.\n")
     if r.get("sweep"):
         parts.append("Cells, bits and rays per cell: mean \\|ΔE\\|/E against converged rays on townscape points, "
-                     "type 1 under a 40° sun, types 12 and 15 under a 15° sun:\n\n" + _records(r["sweep"]))
+                     "type 1 under a 40° sun, types 12 and 15 under a 15° sun:\n\n"
+                     + table(["cells", "bits", "rays a cell", "bytes / point", "type 1", "type 12", "type 15",
+                              "visibility µs / point"],
+                             [[fmt(w.get("cells")), fmt(w.get("bits")), fmt(w.get("rays")), fmt(w.get("bytes_per_point")),
+                               fmt(w.get("type1_mean_rel"), "rel_err"), fmt(w.get("type12_mean_rel"), "rel_err"),
+                               fmt(w.get("type15_mean_rel"), "rel_err"), fmt(w.get("visibility_us_per_point"))]
+                              for w in r["sweep"]]))
     return "\n".join(parts)
 
 
