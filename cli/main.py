@@ -29,6 +29,7 @@ COMMANDS: dict[str, str] = {
     "render": "render",
     "view": "view",
     "path": "path",
+    "sunhours": "sunhours",
 }
 
 

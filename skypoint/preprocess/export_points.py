@@ -37,9 +37,12 @@ PLY_NUMPY = {"float": "<f4", "double": "<f8", "int": "<i4", "uchar": "u1"}
 Chunks = Callable[[tuple[str, ...]], Iterator[dict[str, np.ndarray]]]
 
 
-def export_points(db: PointDatabase, out: str | Path, colouring: str | None = None) -> int:
+def export_points(db: PointDatabase, out: str | Path, colouring: str | None = None,
+                  extra: dict[str, np.ndarray] | None = None, npz_fields: tuple[str, ...] | None = None) -> int:
     """Write the points of `db` to `out` (.npz, .ply, .las or .laz) in world
-    coordinates; returns the count."""
+    coordinates; returns the count. extra: more per-point float values (n,)
+    in this order (skypoint sunhours' `hours`), written beside the stored
+    ones; npz_fields: the stored fields a .npz gets (default all)."""
     out = Path(out)
     suffix = out.suffix.lower()
     if suffix not in FORMATS:
@@ -55,26 +58,40 @@ def export_points(db: PointDatabase, out: str | Path, colouring: str | None = No
     frames = range(max((r[1] for r in rows), default=-1) + 1)
     n = sum(r[2] for r in rows)
     origin = np.asarray(db.origin, np.float64)
+    extra = {name: np.asarray(v, np.float32).reshape(-1) for name, v in (extra or {}).items()}
+    for name, v in extra.items():
+        if len(v) != n:
+            raise Incomplete(f"{len(v)} values of {name} for {n} points (the database changed while it was read)")
+    if npz_fields is not None:
+        fields = tuple(npz_fields)
 
     def chunks(names: tuple[str, ...]) -> Iterator[dict[str, np.ndarray]]:
-        for part in db.iter_chunks(names, colouring, frames):
+        stored = tuple(name for name in names if name not in extra) or ("frame",)
+        start = 0
+        for part in db.iter_chunks(stored, colouring, frames):
+            m = len(next(iter(part.values())))
             if "position" in part:
                 part["position"] = part["position"].astype(np.float64) + origin
+            for name in names:
+                if name in extra:
+                    part[name] = extra[name][start:start + m]
+            start += m
             yield part
 
     with _warnings_named(out):
         if suffix == ".npz":
+            fields = fields + tuple(extra)
             with PartialFile(out, verify_npz(list(fields))) as tmp:
                 _write_npz(tmp, n, fields, chunks)
         elif suffix == ".ply":
             colours = _colours(db, coloured, colouring)
-            values = PLY_VALUES + (PLY_COLOUR_VALUES if coloured else ())
+            values = PLY_VALUES + (PLY_COLOUR_VALUES if coloured else ()) + tuple((name, "float") for name in extra)
             with PartialFile(out, verify_ply(n)) as tmp:
                 write_ply(tmp, n, values, chunks, colours)
         else:
             colours = _colours(db, coloured, colouring)
             values = tuple(name for name, _ in PLY_VALUES if name != "triangle") + \
-                (tuple(name for name, _ in PLY_COLOUR_VALUES) if coloured else ())
+                (tuple(name for name, _ in PLY_COLOUR_VALUES) if coloured else ()) + tuple(extra)
             with PartialFile(out, verify_las(n)) as tmp:
                 _write_las(tmp, db, origin, values, chunks, colours, suffix == ".laz")
     return n
@@ -250,7 +267,8 @@ def las_header(origin: np.ndarray, crs: str | None, values: tuple[str, ...]):
 #: The extra bytes' descriptions (at most 32 characters each).
 LAS_ABOUT = {"nearest_distance": "nearest approach to path (m)", "footprint": "surfel footprint (m^2)",
              "frame": "frame that acquired it", "triangle": "scene triangle index",
-             "sky_lux": "illuminance from the sky (lx)", "sun_lux": "illuminance from the sun (lx)"}
+             "sky_lux": "illuminance from the sky (lx)", "sun_lux": "illuminance from the sun (lx)",
+             "hours": "hours of direct sun (h)"}
 
 
 def _write_las(tmp: Path, db: PointDatabase, origin: np.ndarray, values: tuple[str, ...], chunks: Chunks, colours,

@@ -102,11 +102,14 @@ def path_exposure(sky, cloud: PointCloud, stops: float = 0.0) -> float:
 
 
 def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", frames: range | None = None,
-                  stops: float = 0.0, method: str = "auto", progress: bool = True, ctx=None) -> ExportResult:
+                  stops: float = 0.0, method: str = "auto", progress: bool = True, ctx=None,
+                  exposure: float | None = None, overlay=None) -> ExportResult:
     """Render `frames` (default all) of the source's path and write them.
 
     mp4: one H.264 file at the path's fps; png: out/frame_K.png sRGB; exr:
-    out/frame_K.exr linear cd/m^2 + lux. Nothing half-written remains."""
+    out/frame_K.exr linear cd/m^2 + lux. Nothing half-written remains.
+    exposure: a fixed k instead of the path's (false colour: 1); overlay:
+    image (h, w, 3) uint8 -> image, drawn on each mp4/png frame (a legend)."""
     from tqdm import tqdm
 
     from skypoint.gl.context import shared_context
@@ -121,7 +124,7 @@ def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", fra
     fmt = check_format(fmt, out)
     path = source.path
     frames = range(path.n_frames) if frames is None else frames
-    k_exp = path_exposure(source.sky, source.cloud, stops)
+    k_exp = path_exposure(source.sky, source.cloud, stops) if exposure is None else exposure
     ctx = ctx or shared_context()
     renderer = make_point_renderer(ctx, source.cloud, path.resolution, sky_map(source.sky), method)
     writer = MP4Writer(out, path.fps, path.resolution) if fmt == "mp4" else SequenceWriter(out, fmt)
@@ -140,6 +143,8 @@ def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", fra
             # the renderer's sRGB target is tonemap.to_8bit done on the GPU (clamp
             # of k*L, IEC sRGB, round to nearest): one 3-byte readback per frame
             image = renderer.render_srgb(view, k_exp)
+            if overlay is not None:
+                image = overlay(image)
             if fmt == "mp4":
                 writer.write(image)
             else:

@@ -63,7 +63,7 @@ def palette(t: np.ndarray) -> np.ndarray:
 
 
 def falsecolour_image(lux: np.ndarray, scale: FalseColourScale | None = None, contours: bool = False,
-                      legend: bool = True) -> np.ndarray:
+                      legend: bool = True, unit: str = "lux") -> np.ndarray:
     """Lux image (h, w) -> uint8 RGB image (h, w [+ legend], 3)."""
     lux = np.asarray(lux, np.float64)
     scale = scale or FalseColourScale(nice_maximum(lux))
@@ -80,11 +80,11 @@ def falsecolour_image(lux: np.ndarray, scale: FalseColourScale | None = None, co
         rgb = palette(t)
     rgb[~np.isfinite(lux)] = 0.0
     img = np.round(rgb * 255).astype(np.uint8)
-    return np.concatenate([img, legend_strip(scale, lux.shape[0])], axis=1) if legend else img
+    return np.concatenate([img, legend_strip(scale, lux.shape[0], unit)], axis=1) if legend else img
 
 
-def legend_strip(scale: FalseColourScale, height: int) -> np.ndarray:
-    """A (height, LEGEND_WIDTH, 3) uint8 legend: colour blocks for each step and their lux values."""
+def legend_strip(scale: FalseColourScale, height: int, unit: str = "lux") -> np.ndarray:
+    """A (height, LEGEND_WIDTH, 3) uint8 legend: colour blocks for each step and their values, `unit` on top."""
     from PIL import Image, ImageDraw
 
     img = Image.new("RGB", (LEGEND_WIDTH, height), (0, 0, 0))
@@ -96,7 +96,7 @@ def legend_strip(scale: FalseColourScale, height: int) -> np.ndarray:
         colour = tuple(int(round(255 * c)) for c in palette((s + 0.5) / scale.steps))
         draw.rectangle([2, y0, 26, y0 + step_h], fill=colour)
         draw.text((30, y0), _fmt(scale.value_at((s + 1) / scale.steps)), fill=(255, 255, 255))
-    draw.text((2, 1), "lux", fill=(255, 255, 255))
+    draw.text((2, 1), unit, fill=(255, 255, 255))
     return np.asarray(img, np.uint8)
 
 
