@@ -193,3 +193,23 @@ CONVERGENCE_FORMULA_DEG = 1e-2
 #: within 1 mm (the OBJ's coordinates are written to 1 mm).
 CITY_AREA_REL_TOL: float = 1e-3
 CITY_BOUNDS_TOL_M: float = 1e-3
+
+# --- sunlight hours --------------------------------------------------------------
+
+#: Hours counted in 1-minute samples (the sun at each minute's middle) against a closed-form day length:
+#: each of the two edges (sunrise, sunset) lands within half a sample, so one sample (1/60 h) bounds both;
+#: the declination's drift over the day (~0.4 deg around an equinox, under 0.01 deg at a solstice) moves
+#: sunrise and sunset by up to ~1 min more at 52 deg, hence two samples.
+SUNHOURS_DAY_LENGTH_H = 2.0 / 60.0
+#: A south-facing wall at 52 N on the March equinox against 12 h: the sun crosses the east-west line
+#: 6 h either side of noon for a declination of 0, and the declination's ~0.4 deg drift over that day
+#: moves each crossing by a few minutes (dt ~ d(decl) / (15 deg/h * cos(lat))): 5 min.
+SUNHOURS_SOUTH_WALL_H = 5.0 / 60.0
+#: The sampled count (grid rays, bisected) against one plain ray every minute: the issue's bound on the
+#: median |difference|, in minutes. Bisection finds every edge its grid sees to one sample, so the median
+#: point, whose edges the grid sees, differs by 0.
+SUNHOURS_MEDIAN_VS_PLAIN_MIN = 1.0
+#: Its mean |difference| (minutes): a shadow or a facing window shorter than the grid step is missed
+#: whole (up to `coarse` minutes) on the few points that have one; docs/sunhours.md#accuracy measures
+#: the mean on the townscape well under this.
+SUNHOURS_MEAN_VS_PLAIN_MIN = 2.0
