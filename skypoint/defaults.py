@@ -334,9 +334,9 @@ class SunHoursDefaults:
 
     #: Sample step (min): EN 17037 counts sun in minutes, and the count's error from the step is below one step.
     step_minutes: float = 1.0
-    #: Samples between the shadow rays of a point's grid (bisected where two disagree): a shadow
-    #: shorter than this many steps can be missed; docs/sunhours.md#accuracy measures the trade.
-    coarse_samples: int = 32
+    #: Minutes between the shadow rays of a point's grid (bisected where two disagree): a shadow
+    #: shorter than this can be missed; docs/sunhours.md#accuracy measures the trade.
+    grid_minutes: float = 32.0
     #: Points per chunk: their rays (~30 a point, 24 bytes each) stay tens of MB.
     chunk_points: int = 65_536
     #: Altitude (deg) the sun must be above to count: the horizon (EN 17037 allows a higher one).

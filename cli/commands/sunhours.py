@@ -25,13 +25,14 @@ from skypoint.cli.options import scene_options
 @click.option("--tz", "tz", default=None,
               help="Time zone of --date/--from/--to: +HH:MM, Z or a name like Europe/Amsterdam "
                    "(default: the zone in force at the place).")
-@click.option("--coarse", type=click.IntRange(1, 240), default=defaults.SUNHOURS.coarse_samples, show_default=True,
-              help="Steps between a point's grid rays (bisected where two disagree); 1 casts a ray at every step.")
+@click.option("--shadow-grid", "grid", default=f"{defaults.SUNHOURS.grid_minutes:g}min", show_default=True,
+              help="Time between a point's shadow rays, bisected where two disagree (a shorter shadow can be "
+                   "missed); the --step casts a ray at every step.")
 @click.option("--out", "out", required=True, type=click.Path(dir_okay=False),
               help="OUT.npz (hours, position), or OUT.ply / OUT.las / OUT.laz (the points with hours beside).")
 @scene_options
 def command(db_file: str, scene_files: tuple[str, ...], date: str, start: str, end: str, step: str,
-            min_altitude: float, latitude: float | None, longitude: float | None, tz: str | None, coarse: int,
+            min_altitude: float, latitude: float | None, longitude: float | None, tz: str | None, grid: str,
             out: str, scene_lod: str | None = None, materials: str | None = None) -> None:
     """Hours of direct sun of every point of a database on one day (sun above
     --min-altitude, the point facing it, no shadow), in `skypoint points`
@@ -40,19 +41,22 @@ def command(db_file: str, scene_files: tuple[str, ...], date: str, start: str, e
 
     from skypoint.db import open_database
     from skypoint.errors import InputError
-    from skypoint.light.sunhours import sun_path
+    from skypoint.light.sunhours import grid_samples_for, sun_path
     from skypoint.preprocess.export_points import FORMATS
-    from skypoint.preprocess.sunhours_db import database_place, database_scene, describe_window, write_sunhours
+    from skypoint.preprocess.sunhours_db import (check_points, database_place, database_scene, describe_window,
+                                                 write_sunhours)
     from skypoint.sky import clock
 
     if Path(out).suffix.lower() not in FORMATS:
         raise InputError(f"unknown points format '{Path(out).suffix}'; use one of {', '.join(FORMATS)}", out)
     day = clock.parse_date(date)
     t_step = clock.parse_step(step)
+    coarse = grid_samples_for(t_step.total_seconds() / 60.0, clock.parse_step(grid, "--shadow-grid").total_seconds() / 60.0)
     t0, t1 = clock.parse_clock(start, "--from"), clock.parse_clock(end, "--to")
     if t1 <= t0:
         raise InputError(f"--to {end} is not after --from {start}", "--to")
     with open_database(db_file, "r") as db:
+        check_points(db)
         place = database_place(db, latitude, longitude)
         zone = clock.parse_zone(tz) if tz is not None else clock.zone_at(place.latitude, place.longitude)
         a, b = clock.local_window(day, zone, t0, t1)

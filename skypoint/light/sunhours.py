@@ -82,12 +82,14 @@ class SunHoursStats:
 
 
 def sunlight_hours(rays, positions: np.ndarray, normals: np.ndarray, path: SunPath,
-                   coarse: int = defaults.SUNHOURS.coarse_samples,
+                   coarse: int | None = None,
                    chunk_points: int = defaults.SUNHOURS.chunk_points,
                    progress: Callable[[int, int], None] | None = None) -> tuple[np.ndarray, SunHoursStats]:
     """(N,) float32 hours of direct sun of each point (positions (N, 3) and unit
     normals (N, 3) in the scene's local frame) over `path`, with shadows from
-    `rays` (skypoint.light.rays.ray_caster); and what it cost."""
+    `rays` (skypoint.light.rays.ray_caster); and what it cost. coarse: samples
+    between grid rays (default: defaults.SUNHOURS.grid_minutes of them, grid_samples_for)."""
+    coarse = grid_samples_for(path.step_hours * 60.0) if coarse is None else int(coarse)
     if coarse < 1:
         raise ValueError(f"coarse must be >= 1 sample, got {coarse}")
     positions = np.asarray(positions, np.float32).reshape(-1, 3)
@@ -106,6 +108,11 @@ def sunlight_hours(rays, positions: np.ndarray, normals: np.ndarray, path: SunPa
             if progress is not None:
                 progress(b, n)
     return hours, SunHoursStats(cast, n, int(np.count_nonzero(up)))
+
+
+def grid_samples_for(step_minutes: float, grid_minutes: float = defaults.SUNHOURS.grid_minutes) -> int:
+    """Samples between a point's grid rays: grid_minutes of steps, at least 1."""
+    return max(1, int(round(grid_minutes / step_minutes)))
 
 
 def grid_samples(up: np.ndarray, coarse: int) -> tuple[np.ndarray, np.ndarray]:

@@ -87,7 +87,15 @@ def database_place(db: PointDatabase, latitude: float | None, longitude: float |
     return place if latitude is None else dataclasses.replace(place, source="--latitude/--longitude")
 
 
-def points_hours(db: PointDatabase, scene, path: SunPath, coarse: int = defaults.SUNHOURS.coarse_samples,
+def check_points(db: PointDatabase) -> None:
+    """DatabaseError when the database holds no points (saying why)."""
+    if db.n_points == 0:
+        why = "a preprocess is writing it; try again when it has committed frames" if db.being_written else \
+            "run skypoint preprocess"
+        raise DatabaseError(f"the database has no points ({why})", db.path)
+
+
+def points_hours(db: PointDatabase, scene, path: SunPath, coarse: int | None = None,
                  progress: Callable[[int, int], None] | None = None) -> tuple[np.ndarray, SunHoursStats]:
     """(N,) float32 hours of every committed point in `skypoint points` order, and the rays it cost."""
     from skypoint.light.rays import ray_caster
@@ -95,10 +103,7 @@ def points_hours(db: PointDatabase, scene, path: SunPath, coarse: int = defaults
     rows = db.chunks()
     frames = range(max((r[1] for r in rows), default=-1) + 1)
     n = sum(r[2] for r in rows)
-    if n == 0:
-        why = "a preprocess is writing it; try again when it has committed frames" if db.being_written else \
-            "run skypoint preprocess"
-        raise DatabaseError(f"the database has no points ({why})", db.path)
+    check_points(db)
     rays = ray_caster(scene, quality="high")
     hours = np.empty(n, np.float32)
     batch = defaults.SUNHOURS.chunk_points
@@ -132,7 +137,7 @@ def points_hours(db: PointDatabase, scene, path: SunPath, coarse: int = defaults
 
 
 def write_sunhours(db: PointDatabase, scene, path: SunPath, out: str | Path,
-                   coarse: int = defaults.SUNHOURS.coarse_samples,
+                   coarse: int | None = None,
                    progress: Callable[[int, int], None] | None = None) -> SunHoursReport:
     """Hours of every point to `out`: .npz with `hours` (float32 h) and
     `position` (float64 world m), or .ply / .las / .laz with everything
