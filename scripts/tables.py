@@ -269,6 +269,28 @@ def preprocess_body(r: dict) -> str:
                     rows))
 
 
+def sunhours_body(r: dict) -> str:
+    """bench/sunhours.py: the sampled count's speed and error per workload and day, then the grid sweep."""
+    rows, sweep = [], []
+    for x in r.get("workloads", []):
+        rows.append([x["workload"], x["date"], fmt(x["sun_hours"]), fmt(x["sampled_s_per_mpt"]),
+                     fmt(x["sampled_cpu_s_per_mpt"]), fmt(x["rays_per_point"]), fmt(x["plain_s_per_mpt"]),
+                     fmt(x["speedup"]) + "×", fmt(x["median_abs_min"]), fmt(x["mean_abs_min"]),
+                     fmt(x["p95_abs_min"]), fmt(x["max_abs_min"]), fmt(x["share_over_5_min"], "share")])
+        for g in x.get("grid_sweep", []):
+            sweep.append([x["workload"], x["date"], fmt(g["grid_min"]) + " min", fmt(g["rays_per_point"]),
+                          fmt(g["s_per_mpt"]), fmt(g["mean_abs_min"]), fmt(g["p95_abs_min"]), fmt(g["max_abs_min"]),
+                          fmt(g["share_over_5_min"], "share")])
+    head = (f"{fmt(r.get('points'))} points a workload, {fmt(r.get('step_min'))} min steps, shadow grid "
+            f"{fmt(r.get('grid_min'))} min; the plain count (a ray every minute) and the errors on "
+            f"{fmt(r.get('subset'))} of them.\n\n")
+    return (head + table(["workload", "day", "sun (h)", "sampled s/Mpt", "CPU s/Mpt", "rays/point", "plain s/Mpt",
+                          "speed-up", "median |Δ| (min)", "mean |Δ|", "p95 |Δ|", "max |Δ|", "points > 5 min"], rows)
+            + "\nThe shadow grid's trade, on the subset:\n\n"
+            + table(["workload", "day", "grid", "rays/point", "s/Mpt", "mean |Δ| (min)", "p95 |Δ|", "max |Δ|",
+                     "points > 5 min"], sweep))
+
+
 def summary(results_dir: Path) -> str:
     """The README's accuracy-and-speed table: the headline figures of whichever results files exist."""
     docs, rows = {}, []
@@ -346,7 +368,8 @@ RENDERERS = {"summary": summary, "layers": layers,
              "still": _doc_renderer("still", still_body),
              "playback": _doc_renderer("playback", playback_body),
              "preprocess": _doc_renderer("preprocess", preprocess_body),
-             "preprocess-city": _doc_renderer("preprocess-city", preprocess_body)}
+             "preprocess-city": _doc_renderer("preprocess-city", preprocess_body),
+             "sunhours": _doc_renderer("sunhours", sunhours_body)}
 for _name in ("scene-load", "sky", "lod-points", "fidelity", "point-lod", "lod-pooled", "lod-estimators",
               "open-memory", "city-path", "playback-ab"):
     RENDERERS[_name] = _doc_renderer(_name, generic)
