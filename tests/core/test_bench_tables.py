@@ -76,3 +76,19 @@ def test_unknown_block_names_the_file_and_block(root, capsys):
     assert str(bad) in err and "'no-such-table'" in err
     with pytest.raises(tables.TablesError, match="no '<!-- END GENERATED: sky -->'"):
         tables.fill("<!-- BEGIN GENERATED: sky -->\n", root / "bench" / "results", "x.md")
+
+
+def test_the_sunhours_table_shows_speed_error_and_the_grid_sweep(tmp_path):
+    tables = _tables()
+    sweep = {"grid_min": 16, "s_per_mpt": 3.0, "rays_per_point": 47.0, "median_abs_min": 0.0, "mean_abs_min": 0.4,
+             "p95_abs_min": 4.0, "p99_abs_min": 9.0, "max_abs_min": 25.0, "share_over_5_min": 0.03}
+    row = {"workload": "townscape", "date": "2026-03-21", "sun_hours": 12.2, "sampled_s_per_mpt": 1.5,
+           "sampled_cpu_s_per_mpt": 2.5, "rays_per_point": 26.0, "plain_s_per_mpt": 300.0, "speedup": 200.0,
+           "median_abs_min": 0.0, "mean_abs_min": 0.8, "p95_abs_min": 7.0, "max_abs_min": 51.0,
+           "share_over_5_min": 0.06, "grid_sweep": [sweep]}
+    _result(tmp_path, "sunhours", {"points": 1000, "subset": 100, "step_min": 1.0, "grid_min": 32.0,
+                                   "workloads": [row]})
+    text = tables.RENDERERS["sunhours"](tmp_path)
+    assert "| townscape | 2026-03-21 | 12.2 | 1.50 | 2.50 | 26.0 | 300.0 | 200.0× |" in text
+    assert "| townscape | 2026-03-21 | 16 min | 47.0 |" in text and "3.00%" in text
+    assert "bench/results/sunhours.json" in text
