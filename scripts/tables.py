@@ -285,9 +285,9 @@ def sunhours_body(r: dict) -> str:
             f"{fmt(r.get('grid_min'))} min; the plain count (a ray every minute) and the errors on "
             f"{fmt(r.get('subset'))} of them.\n\n")
     return (head + table(["workload", "day", "sun (h)", "sampled s/Mpt", "CPU s/Mpt", "rays/point", "plain s/Mpt",
-                          "speed-up", "median |Δ| (min)", "mean |Δ|", "p95 |Δ|", "max |Δ|", "points > 5 min"], rows)
+                          "speed-up", "median \\|Δ\\| (min)", "mean \\|Δ\\|", "p95 \\|Δ\\|", "max \\|Δ\\|", "points > 5 min"], rows)
             + "\nThe shadow grid's trade, on the subset:\n\n"
-            + table(["workload", "day", "grid", "rays/point", "s/Mpt", "mean |Δ| (min)", "p95 |Δ|", "max |Δ|",
+            + table(["workload", "day", "grid", "rays/point", "s/Mpt", "mean \\|Δ\\| (min)", "p95 \\|Δ\\|", "max \\|Δ\\|",
                      "points > 5 min"], sweep))
 
 

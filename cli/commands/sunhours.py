@@ -60,8 +60,8 @@ def command(db_file: str, scene_files: tuple[str, ...], date: str, start: str, e
         place = database_place(db, latitude, longitude)
         zone = clock.parse_zone(tz) if tz is not None else clock.zone_at(place.latitude, place.longitude)
         a, b = clock.local_window(day, zone, t0, t1)
-        if t_step > b - a:
-            raise InputError(f"the step {step} is longer than the window {start} to {end}", "--step")
+        if (b - a) % t_step:
+            raise InputError(f"the window {start} to {end} is not a whole number of {step} steps", "--step")
         scene = database_scene(db, scene_files, scene_lod, materials)
         path = sun_path(a, b, t_step, place.latitude, place.longitude, place.convergence_deg, min_altitude)
         click.echo(place.describe())

@@ -57,9 +57,8 @@ class SunPath:
 
 def sun_path(start: dt.datetime, end: dt.datetime, step: dt.timedelta, latitude: float, longitude: float,
              convergence_deg: float = 0.0, min_altitude: float = 0.0) -> SunPath:
-    """The sun at the middle of each step from start to end (aware datetimes;
-    a last partial step counts for its share through step_hours only when
-    whole: the window is cut into floor((end - start) / step) steps)."""
+    """The sun at the middle of each step from start to end (aware datetimes):
+    floor((end - start) / step) steps (the command asks for a whole number)."""
     from skypoint.sky.clock import sun_directions
 
     n = int((end - start) / step)

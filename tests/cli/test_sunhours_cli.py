@@ -104,6 +104,7 @@ def test_a_shorter_window_and_a_higher_sun_give_fewer_hours(tiny_db, hours_npz, 
     (("--date", "2026-03-21", "--latitude", "52", "--longitude", "4", "--tz", "Atlantis/Capital"), "neither"),
     (("--date", "2026-03-21"), "no CRS"),
     (("--date", "21/03/2026", *PLACE), "not a date"),
+    (("--date", "2026-03-21", "--step", "7min", *PLACE), "not a whole number of 7min steps"),
 ])
 def test_bad_input_is_one_line_and_writes_nothing(tiny_db, tmp_path, args, expect):
     out = tmp_path / "x.npz"
