@@ -37,6 +37,8 @@ def command(db: str, out: str, fmt: str | None, frames: str | None, stops: float
 
         if hours_file is None:
             raise InputError("--by sunhours needs --hours HOURS.npz (written by skypoint sunhours)", "--hours")
+        if colouring is not None:
+            raise InputError("--colouring goes with --by colour (--by sunhours draws the hours)", "--colouring")
         source, scale = sunhours_source(db, hours_file, scale_max)
         extra = {"exposure": 1.0, "overlay": legend_overlay(scale)}
     else:

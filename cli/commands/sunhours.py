@@ -30,14 +30,18 @@ from skypoint.cli.options import scene_options
                    "missed); the --step casts a ray at every step.")
 @click.option("--out", "out", required=True, type=click.Path(dir_okay=False),
               help="OUT.npz (hours, position), or OUT.ply / OUT.las / OUT.laz (the points with hours beside).")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
 @scene_options
 def command(db_file: str, scene_files: tuple[str, ...], date: str, start: str, end: str, step: str,
             min_altitude: float, latitude: float | None, longitude: float | None, tz: str | None, grid: str,
-            out: str, scene_lod: str | None = None, materials: str | None = None) -> None:
+            out: str, quiet: bool, scene_lod: str | None = None, materials: str | None = None) -> None:
     """Hours of direct sun of every point of a database on one day (sun above
     --min-altitude, the point facing it, no shadow), in `skypoint points`
     order. The scene is SCENE... or the files the database was made from."""
+    import sys
     from pathlib import Path
+
+    from tqdm import tqdm
 
     from skypoint.db import open_database
     from skypoint.errors import InputError
@@ -66,6 +70,13 @@ def command(db_file: str, scene_files: tuple[str, ...], date: str, start: str, e
         path = sun_path(a, b, t_step, place.latitude, place.longitude, place.convergence_deg, min_altitude)
         click.echo(place.describe())
         click.echo(f"{describe_window(path, zone)}; time zone {clock.zone_name(zone, a)}")
-        report = write_sunhours(db, scene, path, out, coarse)
+        bar = None if quiet else tqdm(total=db.n_points, desc="sunhours", unit="pt", unit_scale=True,
+                                      file=sys.stderr, leave=False)
+        try:
+            report = write_sunhours(db, scene, path, out, coarse,
+                                    None if bar is None else (lambda done, total: bar.update(done - bar.n)))
+        finally:
+            if bar is not None:
+                bar.close()
     click.echo(f"wrote {out}: {report.points} points, mean {report.mean_hours:.2f} h, max {report.max_hours:.2f} h "
                f"of direct sun ({report.stats.rays_per_point:.1f} rays a point, {report.seconds:.1f} s)")
