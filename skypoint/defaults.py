@@ -337,7 +337,7 @@ class SunHoursDefaults:
     #: Minutes between the shadow rays of a point's grid (bisected where two disagree): a shadow
     #: shorter than this can be missed; docs/sunhours.md#accuracy measures the trade.
     grid_minutes: float = 32.0
-    #: Points per chunk: their rays (~30 a point, 24 bytes each) stay tens of MB.
+    #: Points per chunk: the open3d path's rays (~30 a point, 24 bytes each) stay tens of MB.
     chunk_points: int = 65_536
     #: Altitude (deg) the sun must be above to count: the horizon (EN 17037 allows a higher one).
     min_altitude_deg: float = 0.0

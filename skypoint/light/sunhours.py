@@ -15,8 +15,11 @@ starts and ends between two grid rays is missed: what `coarse` trades
 (docs/sunhours.md#accuracy). coarse=1 casts a ray at every facing sample:
 the plain count.
 
-Chunked over points (chunk_points at a time): the rays of one chunk are the
-largest arrays.
+Chunked over points (chunk_points at a time). With the embree engine one
+compiled loop does a chunk (_fused): tasks of TASK_POINTS points send their
+grid rays time by time in 16-ray packets and bisect in rounds, with no ray
+buffers; with open3d the rays go through buffers and numpy (_chunk_counts).
+Both cast the same rays and count the same.
 """
 from __future__ import annotations
 
@@ -28,6 +31,7 @@ import numpy as np
 
 from skypoint import defaults
 from skypoint.jit import numba
+from skypoint.light.embree import PACKET, lane_visible, new_packet, set_ray, trace_packet
 from skypoint.light.raycast import offset_origins
 
 
@@ -83,11 +87,15 @@ class SunHoursStats:
 def sunlight_hours(rays, positions: np.ndarray, normals: np.ndarray, path: SunPath,
                    coarse: int | None = None,
                    chunk_points: int = defaults.SUNHOURS.chunk_points,
-                   progress: Callable[[int, int], None] | None = None) -> tuple[np.ndarray, SunHoursStats]:
+                   progress: Callable[[int, int], None] | None = None,
+                   fused: bool = True) -> tuple[np.ndarray, SunHoursStats]:
     """(N,) float32 hours of direct sun of each point (positions (N, 3) and unit
     normals (N, 3) in the scene's local frame) over `path`, with shadows from
     `rays` (skypoint.light.rays.ray_caster); and what it cost. coarse: samples
-    between grid rays (default: defaults.SUNHOURS.grid_minutes of them, grid_samples_for)."""
+    between grid rays (default: defaults.SUNHOURS.grid_minutes of them, grid_samples_for).
+    fused: with the embree engine, the whole count in one compiled loop over
+    its packets (_fused); False, or the open3d engine: ray buffers and numpy
+    (_chunk_counts). Both cast the same rays and give the same counts."""
     coarse = grid_samples_for(path.step_hours * 60.0) if coarse is None else int(coarse)
     if coarse < 1:
         raise ValueError(f"coarse must be >= 1 sample, got {coarse}")
@@ -99,9 +107,14 @@ def sunlight_hours(rays, positions: np.ndarray, normals: np.ndarray, path: SunPa
     cast = 0
     if n and up.any():
         dirs = np.ascontiguousarray(path.direction, np.float64)
+        packets = getattr(rays, "packets", None) if fused else None
         for a in range(0, n, chunk_points):
             b = min(n, a + chunk_points)
-            count, c = _chunk_counts(rays, positions[a:b], normals[a:b], dirs, up, int(coarse))
+            if packets is not None:
+                count, c = _fused_counts(packets, offset_origins(positions[a:b], normals[a:b]), normals[a:b], dirs,
+                                         up, int(coarse))
+            else:
+                count, c = _chunk_counts(rays, positions[a:b], normals[a:b], dirs, up, int(coarse))
             hours[a:b] = count * np.float32(path.step_hours)
             cast += c
             if progress is not None:
@@ -214,3 +227,117 @@ def plain_sunlight_hours(rays, positions: np.ndarray, normals: np.ndarray, path:
         d = path.direction[k]
         count += rays.sun(origins, d, normals.astype(np.float64) @ d > 0.0)
     return count * np.float32(path.step_hours)
+
+
+# --- the fused Embree loop --------------------------------------------------------------------------------------
+
+#: Points per task of the fused loop: their grid rays go out time by time in packets of 16 (one
+#: direction, neighbouring points), and their bisections in rounds.
+TASK_POINTS = 64
+
+
+def _fused_counts(scene, origins: np.ndarray, normals: np.ndarray, dirs: np.ndarray, up: np.ndarray,
+                  coarse: int) -> tuple[np.ndarray, int]:
+    """_chunk_counts' answer in one compiled loop over Embree's packets (no ray buffers)."""
+    grid, last = grid_samples(up, coarse)
+    n = len(origins)
+    count = np.zeros(n, np.int64)
+    tasks = (n + TASK_POINTS - 1) // TASK_POINTS
+    cast = np.zeros(tasks, np.int64)
+    if len(grid):
+        _fused(scene.occluded16, int(scene.scene), origins, normals, dirs, grid, last, count, cast)
+    return count, int(cast.sum())
+
+
+@numba.njit(parallel=True, cache=True)
+def _fused(occluded16, scene, origins, normals, dirs, grid, last, count, cast):
+    n, e_n = len(origins), len(grid)
+    tasks = (n + TASK_POINTS - 1) // TASK_POINTS
+    for task in numba.prange(tasks):
+        a = task * TASK_POINTS
+        m = min(n, a + TASK_POINTS) - a
+        pk, valid = new_packet()
+        lane_i = np.empty(PACKET, np.int64)
+        lane_e = np.empty(PACKET, np.int64)
+        lit = np.zeros((m, e_n), np.int8)
+        rays = 0
+        k = 0
+        # 1. every point at every grid time it faces, time by time: a packet is one direction
+        for e in range(e_n):
+            t = grid[e]
+            dx, dy, dz = dirs[t, 0], dirs[t, 1], dirs[t, 2]
+            for q in range(m):
+                p = a + q
+                if normals[p, 0] * dx + normals[p, 1] * dy + normals[p, 2] * dz > 0.0:
+                    set_ray(pk, k, origins[p, 0], origins[p, 1], origins[p, 2], dx, dy, dz)
+                    lane_i[k], lane_e[k] = q, e
+                    k += 1
+                    if k == PACKET:
+                        trace_packet(occluded16, scene, pk, valid, k)
+                        for j in range(k):
+                            lit[lane_i[j], lane_e[j]] = 1 if lane_visible(pk, j) else 0
+                        rays += k
+                        k = 0
+        if k:
+            trace_packet(occluded16, scene, pk, valid, k)
+            for j in range(k):
+                lit[lane_i[j], lane_e[j]] = 1 if lane_visible(pk, j) else 0
+            rays += k
+            k = 0
+        # 2. agreeing neighbours count whole; disagreeing ones wait for bisection
+        cap = m * e_n
+        pq = np.empty(cap, np.int64)
+        ka = np.empty(cap, np.int64)
+        kb = np.empty(cap, np.int64)
+        ua = np.empty(cap, np.int8)
+        ub = np.empty(cap, np.int8)
+        um = np.empty(cap, np.int8)
+        pend = 0
+        for q in range(m):
+            c = 0
+            for e in range(e_n):
+                if last[e]:
+                    c += lit[q, e]
+                elif lit[q, e] == lit[q, e + 1]:
+                    c += lit[q, e] * (grid[e + 1] - grid[e])
+                elif grid[e + 1] - grid[e] == 1:
+                    c += lit[q, e]
+                else:
+                    pq[pend], ka[pend], kb[pend], ua[pend], ub[pend] = q, grid[e], grid[e + 1], lit[q, e], \
+                        lit[q, e + 1]
+                    pend += 1
+            count[a + q] += c
+        # 3. bisection rounds: the mid agrees with one end, so each interval leaves one half to go on with
+        while pend:
+            for i in range(pend):
+                km = (ka[i] + kb[i]) // 2
+                p = a + pq[i]
+                dx, dy, dz = dirs[km, 0], dirs[km, 1], dirs[km, 2]
+                um[i] = 0
+                if normals[p, 0] * dx + normals[p, 1] * dy + normals[p, 2] * dz > 0.0:
+                    set_ray(pk, k, origins[p, 0], origins[p, 1], origins[p, 2], dx, dy, dz)
+                    lane_i[k] = i
+                    k += 1
+                if k == PACKET or (i == pend - 1 and k):
+                    trace_packet(occluded16, scene, pk, valid, k)
+                    for j in range(k):
+                        um[lane_i[j]] = 1 if lane_visible(pk, j) else 0
+                    rays += k
+                    k = 0
+            keep = 0
+            for i in range(pend):
+                km = (ka[i] + kb[i]) // 2
+                q = pq[i]
+                if um[i] == ua[i]:          # [ka, km] all ua; go on with [km, kb]
+                    count[a + q] += ua[i] * (km - ka[i])
+                    ka[i], ua[i] = km, um[i]
+                else:                       # [km, kb] all ub; go on with [ka, km]
+                    count[a + q] += ub[i] * (kb[i] - km)
+                    kb[i], ub[i] = km, um[i]
+                if kb[i] - ka[i] == 1:      # one sample: its start decides
+                    count[a + q] += ua[i]
+                else:
+                    pq[keep], ka[keep], kb[keep], ua[keep], ub[keep] = q, ka[i], kb[i], ua[i], ub[i]
+                    keep += 1
+            pend = keep
+        cast[task] = rays

@@ -98,6 +98,10 @@ def test_the_sampled_count_matches_a_plain_ray_every_minute(townscape):
         # a ray at every sample (coarse 1) is the plain count exactly
         every, _ = sunlight_hours(rays, pos[:500], nrm[:500], path, coarse=1)
         np.testing.assert_array_equal(every, plain[:500])
+        # the fused Embree loop and the ray-buffer path cast the same rays and agree exactly
+        buffered, stats_b = sunlight_hours(rays, pos, nrm, path, coarse=32, chunk_points=2500, fused=False)
+        np.testing.assert_array_equal(buffered, sampled)
+        assert stats_b.rays == stats.rays
 
 
 def test_grid_samples_hold_each_runs_ends_and_every_coarse_sample():
