@@ -14,6 +14,7 @@ nav:
   - Relighting: relight.md
   - Reliability: reliability.md
   - Point playback: playback.md
+  - Sunlight hours: sunhours.md
   - Validation: validation.md
   - Benchmarks: benchmarks.md
   - Architecture: architecture.md

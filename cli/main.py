@@ -31,6 +31,7 @@ COMMANDS: dict[str, str] = {
     "path": "path",
     "visibility": "visibility",
     "relight": "relight",
+    "sunhours": "sunhours",
 }
 
 

@@ -349,6 +349,18 @@ class RelightDefaults:
     #: Points per task of the relight kernel: three float32 accumulators of this
     #: many points (1.5 KB) stay in L1 beside one 4 KB table row.
     task_points: int = 128
+class SunHoursDefaults:
+    """Sunlight hours (skypoint.light.sunhours, `skypoint sunhours`; docs/sunhours.md)."""
+
+    #: Sample step (min): EN 17037 counts sun in minutes, and the count's error from the step is below one step.
+    step_minutes: float = 1.0
+    #: Minutes between the shadow rays of a point's grid (bisected where two disagree): a shadow
+    #: shorter than this can be missed; docs/sunhours.md#accuracy measures the trade.
+    grid_minutes: float = 32.0
+    #: Points per chunk: the open3d path's rays (~30 a point, 24 bytes each) stay tens of MB.
+    chunk_points: int = 65_536
+    #: Altitude (deg) the sun must be above to count: the horizon (EN 17037 allows a higher one).
+    min_altitude_deg: float = 0.0
 
 
 SCENE = SceneDefaults()
@@ -366,3 +378,4 @@ STREET_PATH = StreetPathDefaults()
 PLAY = PlayDefaults()
 TONEMAP = ToneMapDefaults()
 RELIGHT = RelightDefaults()
+SUNHOURS = SunHoursDefaults()

@@ -91,3 +91,17 @@ def test_relight_table_renders_every_sample_and_type(tmp_path):
     text = _tables().RENDERERS["relight"](tmp_path)
     assert text.count("| boxes | 12 |") == 1 and text.count("| townscape | 1 |") == 1
     assert "0.40%" in text and "26.7×" in text and "1024 × 2 bits" in text
+def test_the_sunhours_table_shows_speed_error_and_the_grid_sweep(tmp_path):
+    tables = _tables()
+    sweep = {"grid_min": 16, "s_per_mpt": 3.0, "rays_per_point": 47.0, "median_abs_min": 0.0, "mean_abs_min": 0.4,
+             "p95_abs_min": 4.0, "p99_abs_min": 9.0, "max_abs_min": 25.0, "share_over_5_min": 0.03}
+    row = {"workload": "townscape", "date": "2026-03-21", "sun_hours": 12.2, "sampled_s_per_mpt": 1.5,
+           "sampled_cpu_s_per_mpt": 2.5, "rays_per_point": 26.0, "plain_s_per_mpt": 300.0, "speedup": 200.0,
+           "median_abs_min": 0.0, "mean_abs_min": 0.8, "p95_abs_min": 7.0, "max_abs_min": 51.0,
+           "share_over_5_min": 0.06, "grid_sweep": [sweep]}
+    _result(tmp_path, "sunhours", {"points": 1000, "subset": 100, "step_min": 1.0, "grid_min": 32.0,
+                                   "workloads": [row]})
+    text = tables.RENDERERS["sunhours"](tmp_path)
+    assert "| townscape | 2026-03-21 | 12.2 | 1.50 | 2.50 | 26.0 | 300.0 | 200.0× |" in text
+    assert "| townscape | 2026-03-21 | 16 min | 47.0 |" in text and "3.00%" in text
+    assert "bench/results/sunhours.json" in text
