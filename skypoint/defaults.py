@@ -349,6 +349,9 @@ class RelightDefaults:
     #: Points per task of the relight kernel: three float32 accumulators of this
     #: many points (1.5 KB) stay in L1 beside one 4 KB table row.
     task_points: int = 128
+
+
+@dataclass(frozen=True)
 class SunHoursDefaults:
     """Sunlight hours (skypoint.light.sunhours, `skypoint sunhours`; docs/sunhours.md)."""
 
@@ -361,6 +364,18 @@ class SunHoursDefaults:
     chunk_points: int = 65_536
     #: Altitude (deg) the sun must be above to count: the horizon (EN 17037 allows a higher one).
     min_altitude_deg: float = 0.0
+
+
+@dataclass(frozen=True)
+class StudyDefaults:
+    """The shadow study (`export --times`, skypoint.render.study; docs/relight.md#shadow-study)."""
+
+    #: Step between the study's instants when --step is not given: a shadow's edge moves ~4 deg in 15 min.
+    step: str = "15min"
+    #: Clock text height (px): PIL's default font, legible on a 160 px wide test frame and a 1080p film.
+    clock_font_px: int = 12
+    #: Gap (px) between the clock's box and the frame's corner, and inside the box around the text.
+    clock_margin_px: int = 4
 
 
 SCENE = SceneDefaults()
@@ -379,3 +394,4 @@ PLAY = PlayDefaults()
 TONEMAP = ToneMapDefaults()
 RELIGHT = RelightDefaults()
 SUNHOURS = SunHoursDefaults()
+STUDY = StudyDefaults()

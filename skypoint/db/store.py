@@ -593,6 +593,13 @@ class PointDatabase:
         _, _, text = self._colouring_row(colouring)
         return sky_from_dict(tomllib.loads(text))
 
+    def sky_toml(self, colouring: str | None = None) -> str | None:
+        """The sky file text a colouring was made with (default: the latest
+        complete one), or None if the database has no colours."""
+        if colouring is None and not self._q("SELECT 1 FROM colourings WHERE completed IS NOT NULL"):
+            return None
+        return self._colouring_row(colouring)[2]
+
     def find_colouring(self, key: str) -> dict[str, Any] | None:
         return next((c for c in self.colourings() if c["key"] == key), None)
 
