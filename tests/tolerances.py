@@ -238,3 +238,13 @@ SUNHOURS_MEDIAN_VS_PLAIN_MIN = 1.0
 #: whole (up to `coarse` minutes) on the few points that have one; docs/sunhours.md#accuracy measures
 #: the mean on the townscape well under this.
 SUNHOURS_MEAN_VS_PLAIN_MIN = 2.0
+#: A shadow-study frame against `export` of the database relit (`skypoint relight`) with the same
+#: instant's sky, same frame and exposure (8-bit levels): the same kernel, rays and renderer on the
+#: same float32 colours, so only the stored column's round trip could differ; 2 levels is the issue's bound.
+STUDY_VS_RELIT_EXPORT_MAX_8BIT = 2
+#: Levels (8-bit) a pixel must brighten or darken by to count as a moved shadow edge between
+#: 09:00 and 15:00: a sunlit wall against its shadow differs by the sun's share, tens of levels.
+STUDY_SHADOW_LEVELS = 20
+#: Share of the frame's pixels that must brighten AND (other pixels) darken by that much: walls that
+#: face east lose the sun by 15:00 and walls that face west gain it; a global dimming does only one.
+STUDY_SHADOW_SHARE = 0.005
