@@ -372,8 +372,10 @@ class StudyDefaults:
 
     #: Step between the study's instants when --step is not given: a shadow's edge moves ~4 deg in 15 min.
     step: str = "15min"
-    #: Clock text height (px): PIL's default font, legible on a 160 px wide test frame and a 1080p film.
-    clock_font_px: int = 12
+    #: Clock text height as a share of the frame's height: two lines take ~1/10 of it, out of the way.
+    clock_height_share: float = 1.0 / 30.0
+    #: Smallest clock text (px): PIL's default font is still legible at 8 px on a 160 x 96 test frame.
+    clock_min_px: int = 8
     #: Gap (px) between the clock's box and the frame's corner, and inside the box around the text.
     clock_margin_px: int = 4
 

@@ -133,21 +133,23 @@ def clock_time(when: dt.datetime) -> str:
 
 
 def clock_text(when: dt.datetime, sky) -> str:
-    """The corner text: the local time and the sun's altitude and grid azimuth."""
+    """The corner text: the local time, and below it the sun's altitude and grid azimuth."""
     sun = sky.sun
-    where = "" if sun is None else f"  sun {sun.altitude_deg:.1f} deg up, azimuth {sun.azimuth_deg:.1f} deg"
+    where = "" if sun is None else f"\nsun {sun.altitude_deg:.1f} deg up, azimuth {sun.azimuth_deg:.1f} deg"
     return clock_time(when) + where
 
 
 def draw_clock(image: np.ndarray, text: str) -> np.ndarray:
-    """image (h, w, 3) uint8 with `text` in white on a dark box at its top-left corner."""
+    """image (h, w, 3) uint8 with `text` in white on a dark box at its top-left
+    corner, the text's height a fixed share of the frame's."""
     from PIL import Image, ImageDraw, ImageFont
 
     pad = defaults.STUDY.clock_margin_px
+    size = max(defaults.STUDY.clock_min_px, round(image.shape[0] * defaults.STUDY.clock_height_share))
     img = Image.fromarray(np.ascontiguousarray(image))
     draw = ImageDraw.Draw(img)
     try:
-        font = ImageFont.load_default(size=defaults.STUDY.clock_font_px)
+        font = ImageFont.load_default(size=size)
     except TypeError:   # Pillow < 10.1: the fixed bitmap font
         font = ImageFont.load_default()
     x0, y0, x1, y1 = draw.textbbox((2 * pad, 2 * pad), text, font=font)

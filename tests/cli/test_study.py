@@ -102,10 +102,10 @@ def test_zipped_with_the_path_the_shorter_sets_the_length_and_the_clock_is_drawn
         assert len(list(c.decode(video=0))) == 4
     # the clock: the same instant at frame 2 with and without it differs only in the top-left corner
     png = tmp_path / "clock"
-    r = skypoint("export", str(study_db), "--times", "2026-03-21T09:00+01:00/09:00", "--frame", "2", "--sky",
+    r = skypoint("export", str(study_db), "--times", DAY, "--step", "3h", "--frame", "2", "--sky",
                  str(study_db.parent / "study.toml"), "--format", "png", "--out", str(png), "--quiet")
     assert r.returncode == 0, r.stderr
-    with_clock, without = _png(next(png.iterdir())), _png(sorted(study_pngs.iterdir())[0])
+    with_clock, without = _png(sorted(png.iterdir())[0]), _png(sorted(study_pngs.iterdir())[0])
     changed = np.argwhere(np.any(with_clock != without, axis=2))
     assert len(changed) > 50
     h, w = without.shape[:2]
@@ -121,7 +121,7 @@ def test_clock_text_is_local_time_with_zone_and_the_sun():
     times = study_instants("2026-03-21T09:00+01:00/10:00", "15min")
     assert len(times) == 5 and times[1] == dt.datetime(2026, 3, 21, 8, 15, tzinfo=dt.timezone.utc)
     sky = make_sky(1, horizontal_illuminance=10000.0, sun=make_sun(20.0, 135.0, 50000.0))
-    assert clock_text(times[1], sky) == "2026-03-21 09:15 +01:00  sun 20.0 deg up, azimuth 135.0 deg"
+    assert clock_text(times[1], sky) == "2026-03-21 09:15 +01:00\nsun 20.0 deg up, azimuth 135.0 deg"
 
 
 @pytest.mark.parametrize("args, words", [
