@@ -48,6 +48,7 @@ def command(db: str, out: str, fmt: str | None, frames: str | None, stops: float
         name = next(k for k, v in study.items() if v is not None)
         raise InputError(f"{name} goes with --times (the shadow study)", name)
     if times is not None:
+        from skypoint.preprocess.visibility import database_scene, require_visibility
         from skypoint.render.study import export_study
 
         if by != "colour":
@@ -55,7 +56,8 @@ def command(db: str, out: str, fmt: str | None, frames: str | None, stops: float
         if sky_file is not None and colouring is not None:
             raise InputError("give --sky or --colouring for the study's sky, not both", "--sky")
         result, plan = export_study(db, out, times, step, frame, frames, sky_file, colouring, fmt, stops, method,
-                                    clock=not no_clock, progress=not quiet)
+                                    clock=not no_clock, progress=not quiet, require_visibility=require_visibility,
+                                    database_scene=database_scene)
         if plan.note():
             click.echo(plan.note(), err=True)
         click.echo(f"wrote {result.frames} frames to {result.out} in {result.seconds:.1f} s", err=True)

@@ -21,6 +21,7 @@ import time
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -170,14 +171,14 @@ class StudyPoints:
     basis: object
 
 
-def read_study_points(db) -> StudyPoints:
-    """The points, normals, albedo and sky-cell visibility of every chunk;
-    DatabaseError (saying `skypoint visibility DB` adds it) without visibility."""
+def read_study_points(db, require_visibility) -> StudyPoints:
+    """The points, normals, albedo and sky-cell visibility of every chunk.
+    require_visibility(db) -> its SkyBasis, a DatabaseError (saying
+    `skypoint visibility DB` adds it) without visibility."""
     from skypoint.db.codec import decode_octahedral
     from skypoint.geometry.morton import morton_order
     from skypoint.light.sky_basis import COLUMN
     from skypoint.points.cloud import CHUNK_POINTS, lod_order, make_cloud
-    from skypoint.preprocess.visibility import require_visibility
 
     basis = require_visibility(db)
     names = ("position", "normal_oct", "albedo", "footprint", COLUMN)
@@ -234,10 +235,13 @@ def relit_cloud(points: StudyPoints, sky, rays, mask: np.ndarray | None = None):
 def export_study(db_path: str | Path, out: str | Path, times: str, step: str | None = None,
                  frame: int | None = None, frames: str | None = None, sky_file: str | None = None,
                  colouring: str | None = None, fmt: str = "mp4", stops: float = 0.0, method: str = "auto",
-                 clock: bool = True, progress: bool = True, ctx=None) -> tuple[ExportResult, StudyPlan]:
+                 clock: bool = True, progress: bool = True, ctx=None, *, require_visibility: Callable,
+                 database_scene: Callable) -> tuple[ExportResult, StudyPlan]:
     """Write the shadow study of the database at `db_path` to `out` (mp4, png
     frames or exr frames, as export_frames) and return what was written and
-    the frame/instant pairing."""
+    the frame/instant pairing. require_visibility(db) -> SkyBasis and
+    database_scene(db) -> Scene: skypoint.preprocess.visibility's (the
+    render tier may not import the preprocess one; the CLI passes them)."""
     from tqdm import tqdm
 
     from skypoint.camera.view import View
@@ -245,7 +249,6 @@ def export_study(db_path: str | Path, out: str | Path, times: str, step: str | N
     from skypoint.gl.context import shared_context
     from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.points.sky import sky_map
-    from skypoint.preprocess.visibility import database_scene
     from skypoint.render.export import parse_frames
     from skypoint.render.frames_io import MP4Writer, SequenceWriter, check_format, write_exr, write_png
 
@@ -266,7 +269,7 @@ def export_study(db_path: str | Path, out: str | Path, times: str, step: str | N
         template, source = _sky_template(db, sky_file, colouring)
         place = _scene_place(db)
         skies = study_skies(template, when[:len(plan.pairs)], place, source)
-        points = read_study_points(db)
+        points = read_study_points(db, require_visibility)
         engine = {}
 
         def rays():
