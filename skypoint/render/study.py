@@ -32,16 +32,18 @@ from skypoint.render.export import ExportResult
 
 @dataclass(frozen=True)
 class StudyPlan:
-    """Which path frame draws which instant: pairs (frame, instant index), and
-    the two counts the pairing started from (they differ when zipped)."""
+    """Which path frame draws which instant: pairs (frame, instant index), the
+    two counts the pairing started from, and whether they were zipped (else
+    every instant is drawn from one frame)."""
 
     pairs: tuple[tuple[int, int], ...]
     n_frames: int
     n_instants: int
+    zipped: bool = True
 
     def note(self) -> str | None:
         """One line when zipping left frames or instants out, else None."""
-        if self.n_frames == self.n_instants or len(self.pairs) == 0:
+        if not self.zipped or self.n_frames == self.n_instants or len(self.pairs) == 0:
             return None
         extra = "instants" if self.n_instants > self.n_frames else "path frames"
         return (f"{self.n_frames} path frames and {self.n_instants} instants: the study draws the first "
@@ -64,7 +66,7 @@ def plan_study(n_path_frames: int, n_instants: int, frame: int | None, frames: r
     if frame is not None:
         if not 0 <= frame < n_path_frames:
             raise InputError(f"--frame {frame} is outside the path's frames 0 to {n_path_frames - 1}", "--frame")
-        return StudyPlan(tuple((frame, i) for i in range(n_instants)), 1, n_instants)
+        return StudyPlan(tuple((frame, i) for i in range(n_instants)), 1, n_instants, zipped=False)
     frames = range(n_path_frames) if frames is None else frames
     return StudyPlan(tuple(zip(frames, range(n_instants))), len(frames), n_instants)
 

@@ -55,6 +55,7 @@ def study_pngs(study_db) -> Path:
     r = skypoint("export", str(study_db), "--times", DAY, "--step", "3h", "--frame", "2", "--sky",
                  str(study_db.parent / "study.toml"), "--format", "png", "--no-clock", "--out", str(out), "--quiet")
     assert r.returncode == 0, r.stderr
+    assert "wrote 3 frames" in r.stderr and "left" not in r.stderr  # one frame: nothing zipped, nothing left out
     return out
 
 
@@ -110,6 +111,16 @@ def test_zipped_with_the_path_the_shorter_sets_the_length_and_the_clock_is_drawn
     assert len(changed) > 50
     h, w = without.shape[:2]
     assert changed[:, 0].max() < h / 2 and changed[:, 1].min() < w / 4
+
+
+def test_plan_pairs_frames_and_instants():
+    from skypoint.render.study import plan_study
+
+    one = plan_study(6, 3, 2)
+    assert one.pairs == ((2, 0), (2, 1), (2, 2)) and one.note() is None
+    zipped = plan_study(6, 4, None)
+    assert zipped.pairs == ((0, 0), (1, 1), (2, 2), (3, 3)) and "leaves the other path frames out" in zipped.note()
+    assert plan_study(3, 5, None, range(1, 3)).pairs == ((1, 0), (2, 1))
 
 
 def test_clock_text_is_local_time_with_zone_and_the_sun():
