@@ -37,6 +37,11 @@ def command(db_file: str, as_json: bool) -> None:
     elong = info["surfel_max_elongation"]
     shape = "uncapped elongation" if elong >= defaults.DATABASE.legacy_elongation else f"at most {elong:g}:1 long"
     lines.append(f"  splats:      at most {info['max_splat_px']} px from a point's centre, {shape}")
+    vis = info.get("sky_visibility")
+    if vis is not None:
+        b = vis["basis"]
+        lines.append(f"  visibility:  {b.get('cells')} sky cells x {b.get('bits')} bits ({b.get('bytes_per_point')} B a "
+                     f"point), {vis['points']} of {info['points']} points")
     if not info["colourings"]:
         lines.append("  colourings:  none")
     for c in info["colourings"]:

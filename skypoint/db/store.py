@@ -476,7 +476,23 @@ class PointDatabase:
                 "max_splat_px": self.max_splat_px,
                 "surfel_max_elongation": self.surfel_max_elongation,
                 "created": self.meta("created"),
+                "sky_visibility": self._sky_visibility(),
                 "size_bytes": size}
+
+    def _sky_visibility(self) -> dict[str, Any] | None:
+        """meta sky_basis (the stored sky visibility's basis, JSON) with the
+        points that have it, or None when `skypoint visibility` never ran."""
+        text = self.meta("sky_basis")
+        if text is None:
+            return None
+        try:
+            basis = json.loads(text)
+        except ValueError:
+            raise DatabaseError(f"meta sky_basis is {text!r}, not JSON", self.path) from None
+        column = basis.get("column", "sky_cells") if isinstance(basis, dict) else "sky_cells"
+        done = self._q("SELECT COALESCE(SUM(c.n), 0) FROM chunks c WHERE c.id IN "
+                       "(SELECT chunk FROM chunk_columns WHERE name = ?)", (column,))[0][0]
+        return {"basis": basis, "points": int(done)}
 
     # --- chunks ----------------------------------------------------------
     def chunks(self, frames: range | None = None) -> list[tuple[int, int, int, int]]:

@@ -114,6 +114,9 @@ def test_relight_sky_far_from_the_scene_place(tmp_path):
     db_path, _ = make_relight_db(tmp_path, frames=2, per_frame=50,
                                  meta={"origin": json.dumps([81000.0, 455000.0, 0.0]), "crs": "EPSG:28992"})
     assert skypoint("visibility", str(db_path), "--quiet").returncode == 0
+    info = skypoint("info", str(db_path))
+    assert info.returncode == 0 and "visibility:  1024 sky cells x 2 bits (256 B a point), 100 of 100 points" in \
+        info.stdout, info.stdout + info.stderr
     sky = tmp_path / "sky.toml"
     sky.write_text("[sky]\ntype = 12\nhorizontal_illuminance = 10000.0\n\n[sun]\nlatitude = 48.76\n"
                    "longitude = 11.42\ntime = 2026-03-21T12:00:00+01:00\ndirect_normal_illuminance = 60000.0\n")

@@ -98,7 +98,7 @@ def test_visibility_resumes_to_the_same_bytes(tmp_path):
     with open_database(db_b, "w") as db:
         scene = database_scene(db)
         compute_visibility(db, scene, batch_points=400, stop_after=1)
-        assert len(db.chunks_with_column(COLUMN)) == 2
+        assert len(db.chunks_with_column(COLUMN)) == 2 and db.info()["sky_visibility"]["points"] == 400
         report = compute_visibility(db, scene, batch_points=400)
         assert report.status == "resumed"
     with open_database(db_a) as a, open_database(db_b) as b:
@@ -107,6 +107,7 @@ def test_visibility_resumes_to_the_same_bytes(tmp_path):
             vb = b.read_chunk_columns(cb, n, [COLUMN])[COLUMN]
             assert va.shape == (n, BASIS.bytes_per_point) and np.array_equal(va, vb)
         assert json.loads(a.meta("sky_basis"))["cells"] == BASIS.cells
+        assert a.info()["sky_visibility"]["points"] == a.n_points == 1000
 
 
 def test_relight_writes_a_latest_colouring_keyed_apart(tmp_path):
