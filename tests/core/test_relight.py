@@ -165,3 +165,34 @@ def test_python_api_relights_a_sky_file(tmp_path):
     assert report.status == "relit" and report.points == 200
     with open_database(db_path) as db:
         assert db.colourings()[-1]["key"] == report.key and db.sky().type == 12
+
+
+def test_relight_interrupted_leaves_the_previous_colouring_and_resumes(tmp_path):
+    from skypoint.db import open_database
+    from skypoint.preprocess.relight import relight_database
+    from skypoint.preprocess.visibility import compute_visibility, database_scene
+
+    db_path, _ = make_relight_db(tmp_path, frames=4, per_frame=100)
+    skies = [make_sky(t, horizontal_illuminance=9000.0, sun=make_sun(35.0, 170.0, 50000.0)) for t in (1, 12)]
+    texts = [f"[sky]\ntype = {t}\nhorizontal_illuminance = 9000.0\n\n[sun]\naltitude = 35.0\nazimuth = 170.0\n"
+             "direct_normal_illuminance = 50000.0\n" for t in (1, 12)]
+
+    def stop_after_a_batch(done: int, total: int) -> None:
+        if done >= 100:
+            raise KeyboardInterrupt
+
+    with open_database(db_path, "w") as db:
+        scene = database_scene(db)
+        compute_visibility(db, scene)
+        first = relight_database(db, skies[0], texts[0], scene=scene)
+        with pytest.raises(KeyboardInterrupt):
+            relight_database(db, skies[1], texts[1], scene=scene, batch_points=100,
+                             progress=stop_after_a_batch)
+        partial = db.colourings()[-1]
+        assert partial["completed"] is None and partial["points_coloured"] == 100
+        assert db.sky().type == 1                   # readers keep the complete one
+        whole = db.read(["sky_lux"], colouring=first.key)["sky_lux"]
+        assert len(whole) == 400
+        again = relight_database(db, skies[1], texts[1], scene=scene, batch_points=100)
+        assert again.status == "resumed" and db.colourings()[-1]["key"] == again.key and db.sky().type == 12
+        assert db.colourings()[-1]["points_coloured"] == 400
