@@ -12,6 +12,11 @@ from skypoint import defaults
 from skypoint.cli.options import scene_options
 
 
+#: The most bytes a point's stored visibility may take (the issue's bound: a
+#: city of millions of points keeps its visibility beside its colours).
+MAX_BYTES_PER_POINT = 256
+
+
 def progress_bar(quiet: bool, desc: str):
     """(progress(done, total), close()) drawing one tqdm bar on stderr (nothing when quiet)."""
     bars: dict = {}
@@ -51,12 +56,15 @@ def command(db_file: str, scene: tuple[str, ...], cells: int | None, bits: str |
     import time
 
     from skypoint.db import open_database
-    from skypoint.errors import DatabaseError
+    from skypoint.errors import DatabaseError, InputError
     from skypoint.preprocess.visibility import compute_visibility, database_scene
     from skypoint.light.sky_basis import sky_basis
 
-    if cells is not None and bits is not None and sky_basis(cells, int(bits)).bytes_per_point > 256:
-        raise DatabaseError(f"--cells {cells} at --bits {bits} takes more than 256 bytes a point", db_file)
+    if cells is not None or bits is not None:
+        want = sky_basis(cells or defaults.RELIGHT.cells, int(bits or defaults.RELIGHT.bits))
+        if want.bytes_per_point > MAX_BYTES_PER_POINT:
+            raise InputError(f"--cells {want.cells} at --bits {want.bits} takes {want.bytes_per_point} bytes a point, "
+                             f"more than {MAX_BYTES_PER_POINT}")
     from pathlib import Path
 
     if not Path(db_file).is_file():

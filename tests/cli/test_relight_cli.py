@@ -137,4 +137,6 @@ def test_relight_and_visibility_of_a_missing_database_create_nothing(tmp_path):
     for args in (("relight", str(tmp_path / "none.db"), "--sky", str(sky)), ("visibility", str(tmp_path / "none.db"))):
         msg = _one_error_line(skypoint(*args))
         assert "none.db: no such database" in msg
+    msg = _one_error_line(skypoint("visibility", str(tmp_path / "none.db"), "--cells", "2048"))
+    assert "--cells 2048 at --bits 2 takes 512 bytes a point, more than 256" in msg
     assert not (tmp_path / "none.db").exists()
