@@ -328,6 +328,21 @@ class ToneMapDefaults:
     white_point: float = 0.8
 
 
+@dataclass(frozen=True)
+class FarmDefaults:
+    """Colouring batches run as Dask tasks (skypoint.preprocess.farm; docs/farm.md)."""
+
+    #: Seconds to wait for a scheduler (--scheduler) to answer: a live one on a
+    #: LAN answers in milliseconds, and the command must fail within 10 s.
+    connect_timeout_s: float = 5.0
+    #: Tasks in flight per worker thread: one computing, one whose columns are
+    #: already on their way, so a worker never waits for the writer's read.
+    tasks_per_thread: int = 2
+    #: Times the scheduler retries a task whose worker died (distributed's own
+    #: allowed-failures handles it too): a batch is pure, so a rerun is safe.
+    task_retries: int = 3
+
+
 SCENE = SceneDefaults()
 SKY = SkyDefaults()
 SUN = SunDefaults()
@@ -342,3 +357,4 @@ STILL = StillDefaults()
 STREET_PATH = StreetPathDefaults()
 PLAY = PlayDefaults()
 TONEMAP = ToneMapDefaults()
+FARM = FarmDefaults()

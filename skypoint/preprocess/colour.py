@@ -14,14 +14,19 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass
-from typing import Callable
+from functools import partial
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
 from skypoint import defaults
 from skypoint.db.store import PointDatabase
 from skypoint.light.result import Illuminance, LodInputs
+from skypoint.preprocess.farm import FarmStats, run_batches
 from skypoint.scene import Scene
+
+if TYPE_CHECKING:
+    from skypoint.preprocess.dask_farm import DaskFarm
 
 Illuminate = Callable[..., Illuminance]
 
@@ -70,13 +75,16 @@ def colour_database(db: PointDatabase, scene: Scene, sky, sky_toml: str, *, lod:
                     mu: float | None = None, elements: int | None = None, epsilon: float | None = None,
                     backend: str = "auto", residual: str = "auto", illuminate: Illuminate | None = None,
                     batch_points: int = defaults.PREPROCESS.colour_batch_points,
-                    progress: Callable[[int, int], None] | None = None) -> ColourReport:
+                    progress: Callable[[int, int], None] | None = None, farm: DaskFarm | None = None,
+                    stats: FarmStats | None = None) -> ColourReport:
     """Colour every point of `db` under `sky` (a skypoint.sky.Sky whose file
     text is `sky_toml`); progress(done, total) counts points. illuminate:
     a function like compute_illuminance (tests, farms); None keeps one
     IlluminanceEngine for all batches. residual: the engine's LOD residual
-    estimator (IlluminanceEngine's residual: "auto", "sampled", "pooled", ...)."""
-    from skypoint.backends import default_residual
+    estimator (IlluminanceEngine's residual: "auto", "sampled", "pooled", ...).
+    farm: a skypoint.preprocess.farm.start_farm() whose workers light the
+    batches (None: this process); stats: filled with per-batch seconds."""
+    from skypoint.backends import choose_backend, default_residual
     from skypoint.sky import split_sky
 
     sky_elements = split_sky(sky, elements=elements, epsilon=epsilon)
@@ -105,20 +113,18 @@ def colour_database(db: PointDatabase, scene: Scene, sky, sky_toml: str, *, lod:
     path = db.camera_path()
     omega = path.centre_pixel_solid_angle
     sun_colour = np.zeros(3) if sun is None else np.asarray(sun.colour, np.float64)
-    engine = None
-    try:
-        for group in batches(chunks, batch_points):
-            if all(c[0] in done_chunks for c in group):
-                continue
-            if engine is None:
-                engine = _Lighter(scene, sky_elements, sun, backend, mu if lod else None, omega, illuminate,
-                                  residual)
-            done += _colour_batch(db, cid, group, engine, lod, sun_colour)
-            if progress is not None:
-                progress(done, total)
-    finally:
-        if engine is not None:
-            engine.close()
+    # "auto" resolved here: a worker with other GL would otherwise light this colouring's key with another backend
+    job = ColourJob(scene, sky_elements, sun, choose_backend(backend), mu if lod else None, omega, illuminate, residual, lod,
+                    sun_colour)
+    todo = [g for g in batches(chunks, batch_points) if not all(c[0] in done_chunks for c in g)]
+
+    def write(i: int, light: dict[str, np.ndarray]) -> None:
+        nonlocal done
+        done += write_batch(db, cid, todo[i], light)
+        if progress is not None:
+            progress(done, total)
+
+    run_batches(farm, job, [(i, partial(read_batch, db, g, lod)) for i, g in enumerate(todo)], write, stats)
     db.complete_colouring(cid)
     return ColourReport(key, "resumed" if done_chunks else "coloured", total, len(sky_elements), mu)
 
@@ -151,16 +157,51 @@ class _Lighter:
             self.engine.close()
 
 
-def _colour_batch(db: PointDatabase, cid: int, group: list[tuple[int, int, int, int]], light_of: _Lighter,
-                  lod: bool, sun_colour: np.ndarray) -> int:
-    """Light the points of the chunks `group` and commit their colours in
-    one transaction; returns the number of points."""
+@dataclass(frozen=True, eq=False)
+class ColourJob:
+    """The colouring as a skypoint.preprocess.farm.BatchJob: what a worker
+    needs to light any batch (it travels to each worker once)."""
+
+    scene: Scene
+    elements: object
+    sun: object
+    backend: str
+    mu: float | None
+    omega: float
+    illuminate: Illuminate | None
+    residual: str
+    lod: bool
+    sun_colour: np.ndarray
+
+    def open(self) -> _Lighter:
+        return _Lighter(self.scene, self.elements, self.sun, self.backend, self.mu, self.omega, self.illuminate,
+                        self.residual)
+
+    def run(self, light_of: _Lighter, cat: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        return light_batch(cat, light_of, self.lod, self.sun_colour)
+
+    def close(self, light_of: _Lighter) -> None:
+        light_of.close()
+
+
+#: The point columns the colouring reads.
+BATCH_COLUMNS = ("position", "normal_oct", "albedo", "footprint", "nearest_distance", "cos_view")
+
+
+def read_batch(db: PointDatabase, group: list[tuple[int, int, int, int]], lod: bool = True) -> dict[str, np.ndarray]:
+    """The columns of the chunks `group`, concatenated (the LOD's only with lod)."""
+    names = BATCH_COLUMNS if lod else BATCH_COLUMNS[:3]
+    cols = [db.read_chunk_columns(c[0], c[2], names) for c in group]
+    return {k: np.concatenate([c[k] for c in cols]) for k in cols[0]}
+
+
+def light_batch(cat: dict[str, np.ndarray], light_of: _Lighter, lod: bool,
+                sun_colour: np.ndarray) -> dict[str, np.ndarray]:
+    """The colour columns (schema.COLOUR_COLUMNS, in their stored dtypes) of
+    a batch's points from their columns: pure, so a worker can run it."""
+    from skypoint.db import schema
     from skypoint.db.codec import decode_octahedral
 
-    cols = [db.read_chunk_columns(c[0], c[2], ("position", "normal_oct", "albedo", "footprint",
-                                                "nearest_distance", "cos_view")) for c in group]
-    cat = {k: np.concatenate([c[k] for c in cols]) for k in cols[0]}
-    del cols
     normals = decode_octahedral(cat["normal_oct"]).astype(np.float64)
     # the LOD inputs of paper §4.2: nearest approach d_p, footprint and |cos|
     # there (M_p = footprint * cos_view); alpha = 1 / the path's pixel solid angle
@@ -169,11 +210,19 @@ def _colour_batch(db: PointDatabase, cid: int, group: list[tuple[int, int, int, 
     light = light_of(cat["position"].astype(np.float64), normals, lod_in)
     rgb = cat["albedo"].astype(np.float64) * (np.asarray(light.sky_rgb, np.float64)
                                               + np.asarray(light.sun_lux, np.float64)[:, None] * sun_colour) / np.pi
+    out = {"sky_lux": light.sky_lux, "sun_lux": light.sun_lux, "rgb": rgb, "elements_used": light.elements_used}
+    # the stored dtypes here, not in the writer: half the bytes back from a worker, the same values
+    return {k: np.asarray(v, schema.COLOUR_COLUMNS[k][0]) for k, v in out.items()}
+
+
+def write_batch(db: PointDatabase, cid: int, group: list[tuple[int, int, int, int]],
+                light: dict[str, np.ndarray]) -> int:
+    """Commit a batch's colour columns (light_batch's) per chunk in one
+    transaction; returns the number of points."""
     out, s = {}, 0
     for c in group:
         sl = slice(s, s + c[2])
-        out[c[0]] = {"sky_lux": light.sky_lux[sl], "sun_lux": light.sun_lux[sl], "rgb": rgb[sl],
-                     "elements_used": light.elements_used[sl]}
+        out[c[0]] = {k: v[sl] for k, v in light.items()}
         s += c[2]
     db.write_colours(cid, out)
     return s

@@ -99,7 +99,7 @@ def acquire_frames(db: PointDatabase, scene: Scene, path: CameraPath, progress: 
 def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None, sky_toml: str | None = None,
                lod: bool = True, mu: float | None = None, elements: int | None = None, backend: str = "auto",
                residual: str = "auto", illuminate: Illuminate | None = None, progress: Progress | None = None,
-               max_splat_px: int | None = None) -> PreprocessReport:
+               max_splat_px: int | None = None, farm=None) -> PreprocessReport:
     """Build or resume the point database `db_path` for `scene` seen along
     `path`, and colour it under `sky` if given: a sky file's path, or a Sky
     with its file's text `sky_toml` (the database keeps it for playback).
@@ -108,7 +108,9 @@ def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None,
     acquisition and playback (a new database; defaults.ACQUIRE.cover_max_splat_px when None):
     smaller acquires more points and overhangs silhouettes less.
     DatabaseError, before anything is written, for a database of another
-    scene or path or of another max_splat_px."""
+    scene or path or of another max_splat_px. farm: a
+    skypoint.preprocess.farm.start_farm() that colours on Dask workers
+    (None: in this process)."""
     check_splat_px(max_splat_px)
     if isinstance(sky, (str, Path)):
         from skypoint.sky.spec import sky_for_scene
@@ -149,7 +151,7 @@ def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None,
             t0 = time.perf_counter()
             report.colour = colour_database(
                 db, scene, sky, sky_toml, lod=lod, mu=mu, elements=elements,
-                backend=backend, residual=residual, illuminate=illuminate,
+                backend=backend, residual=residual, illuminate=illuminate, farm=farm,
                 progress=None if progress is None else (lambda d, t: progress("colour", d, t)))
             seconds["colour"] = time.perf_counter() - t0
     finally:

@@ -1,0 +1,153 @@
+"""The Dask side of skypoint.preprocess.farm: a client on a scheduler or an
+embedded LocalCluster, the job in a worker plugin (sent once to each worker,
+and by the scheduler to workers that join or restart later), and the task
+that runs one batch there. Imported only when a farm starts: a preprocess in
+one process never loads distributed."""
+from __future__ import annotations
+
+import logging
+import os
+import time
+import uuid
+from typing import Any, Hashable
+
+from distributed import Client, LocalCluster, WorkerPlugin, as_completed, get_worker
+
+from skypoint import defaults
+from skypoint.errors import SkypointError
+from skypoint.preprocess.farm import BatchJob, FarmError, FarmStats
+
+
+class DaskFarm:
+    """A Dask client on a running scheduler (address) or on an embedded
+    LocalCluster of `workers` processes with one thread each (start it
+    through skypoint.preprocess.farm.start_farm, which checks the options)."""
+
+    def __init__(self, client, cluster=None):
+        self.client, self.cluster = client, cluster
+
+    @classmethod
+    def start(cls, workers: int | None = None, scheduler: str | None = None) -> "DaskFarm":
+        """Connect to `scheduler` (FarmError within defaults.FARM.connect_timeout_s
+        if it does not answer), or start a LocalCluster of `workers` processes."""
+        if scheduler:
+            address = scheduler if "://" in scheduler else f"tcp://{scheduler}"
+            try:
+                client = Client(address, timeout=f"{defaults.FARM.connect_timeout_s}s",
+                                set_as_default=False)
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise FarmError(f"no Dask scheduler answers at {address} within "
+                                f"{defaults.FARM.connect_timeout_s:g} s ({type(exc).__name__}); start one with "
+                                f"`dask scheduler` or check the address") from None
+            return cls(client)
+        # each worker process's compiled loops get their share of the cores, not all of them
+        share = str(max(1, (os.cpu_count() or 1) // workers))
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR,
+                               env={"NUMBA_NUM_THREADS": share, "OMP_NUM_THREADS": share})
+        return cls(Client(cluster, set_as_default=False), cluster)
+
+    @property
+    def threads(self) -> int:
+        """Worker threads the scheduler knows now (at least 1)."""
+        return max(1, sum(self.client.nthreads().values()))
+
+    def run(self, job: BatchJob, items, write, stats: FarmStats) -> None:
+        """run_batches on this farm: the job in a worker plugin, at most
+        defaults.FARM.tasks_per_thread tasks per worker thread in flight."""
+        name = f"skypoint-{type(job).__name__}-{uuid.uuid4().hex[:10]}"
+        self.client.register_plugin(_JobPlugin(name, job), name=name)
+        pending = iter(items)
+        keys: dict[str, Hashable] = {}
+        started: dict[str, float] = {}
+        done = as_completed()
+
+        def submit() -> bool:
+            try:
+                key, load = next(pending)
+            except StopIteration:
+                return False
+            t0 = time.perf_counter()
+            payload = load()
+            t1 = time.perf_counter()
+            data = self.client.scatter(payload, hash=False)
+            t2 = time.perf_counter()
+            del payload
+            fut = self.client.submit(_run_task, name, data, pure=False, retries=defaults.FARM.task_retries,
+                                     key=f"{name}-{len(keys)}")
+            keys[fut.key] = key
+            started[fut.key] = (t1 - t0, t2 - t1)
+            done.add(fut)
+            return True
+
+        try:
+            for _ in range(self.threads * defaults.FARM.tasks_per_thread):
+                if not submit():
+                    break
+            for fut in done:
+                t0 = time.perf_counter()
+                try:
+                    result, timing = fut.result()
+                except Exception as exc:
+                    if isinstance(exc, SkypointError):
+                        raise
+                    raise FarmError(f"a colouring task failed on the cluster: {type(exc).__name__}: {exc}") from exc
+                t1 = time.perf_counter()
+                fut.release()
+                write(keys[fut.key], result)
+                read, scatter = started.pop(fut.key)
+                stats.read.append(read)
+                stats.scatter.append(scatter)
+                stats.gather.append(t1 - t0)
+                stats.write.append(time.perf_counter() - t1)
+                stats.open.append(timing["open"])
+                stats.compute.append(timing["compute"])
+                stats.workers.append(timing["worker"])
+                del result
+                submit()
+        finally:
+            done.clear()
+            try:
+                self.client.unregister_worker_plugin(name)
+            except Exception:  # the cluster is gone: nothing left to free there
+                pass
+
+    def close(self) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+    def __enter__(self) -> "DaskFarm":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class _JobPlugin(WorkerPlugin):
+    """Holds a job on a worker and its state, opened by the first task there."""
+
+    def __init__(self, name: str, job: BatchJob):
+        self.name, self.job, self.state = name, job, None
+
+    def setup(self, worker) -> None:
+        self.state = None
+
+    def teardown(self, worker) -> None:
+        if self.state is not None:
+            try:
+                self.job.close(self.state)
+            finally:
+                self.state = None
+
+
+def _run_task(name: str, payload: Any) -> tuple[Any, dict[str, Any]]:
+    """One batch on a worker: (job.run's result, seconds and worker address)."""
+    worker = get_worker()
+    plugin = worker.plugins[name]
+    t0 = time.perf_counter()
+    if plugin.state is None:
+        plugin.state = plugin.job.open()
+    t1 = time.perf_counter()
+    result = plugin.job.run(plugin.state, payload)
+    return result, {"open": t1 - t0, "compute": time.perf_counter() - t1, "worker": worker.address}
