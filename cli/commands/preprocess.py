@@ -23,21 +23,34 @@ from skypoint.cli.options import RESIDUAL_OPTION, light_options, scene_options
 @click.option("--max-splat-px", type=int, default=None,
               help="Largest reach (px, 1-8) of a point's splat, in acquisition and playback (a new database; "
                    "default 8). Smaller acquires more points and draws silhouettes closer to the mesh.")
+@click.option("--workers", type=int, default=None,
+              help="Colour on an embedded Dask cluster of N worker processes on this machine (1: in this process).")
+@click.option("--scheduler", default=None, envvar="SKYPOINT_SCHEDULER", show_envvar=True,
+              help="Colour on the workers of a running Dask scheduler, e.g. tcp://HOST:8786 (see docs/farm.md).")
 @light_options
 @RESIDUAL_OPTION
 @scene_options
 def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_file: str, backend: str,
             no_lod: bool, mu: float | None, elements: int | None, quiet: bool, lod_residual: str,
-            max_splat_px: int | None, scene_lod: str | None = None, materials: str | None = None) -> None:
+            max_splat_px: int | None, workers: int | None = None, scheduler: str | None = None,
+            scene_lod: str | None = None, materials: str | None = None) -> None:
     """Preprocess a camera path into an on-disk point database."""
 
     from skypoint.camera.path import load_path
     from skypoint.preprocess import preprocess
+    from skypoint.preprocess.farm import check_workers, start_farm
     from skypoint.errors import InputError
     from skypoint.scene import load_scene
 
     if mu is not None and not (mu > 0 and mu < float("inf")):
         raise InputError(f"--mu must be a positive number, got {mu}")
+    check_workers(workers)
+    if workers is not None and scheduler is not None:
+        source = click.get_current_context().get_parameter_source("scheduler")
+        if source == click.core.ParameterSource.ENVIRONMENT:
+            scheduler = None            # the command line's --workers over the environment's scheduler
+        else:
+            raise InputError("give --workers N or --scheduler ADDRESS, not both")
     # Read every input before the database is touched: a bad file creates nothing.
     scene_data = load_scene(list(scene), lod=scene_lod, materials=materials)
     path = load_path(path_file).relative_to(scene_data.origin)     # the path file is in world coordinates
@@ -63,13 +76,17 @@ def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_fil
         bar.update(done - bar.n)
 
     t0 = time.perf_counter()
+    # the cluster before the database: a scheduler that does not answer leaves nothing written
+    farm = start_farm(workers, scheduler) if sky is not None else None
     try:
         report = preprocess(scene_data, path, db_file, sky=sky, sky_toml=sky_text, lod=not no_lod, mu=mu,
                             elements=elements, backend=backend, residual=lod_residual, progress=progress,
-                            max_splat_px=max_splat_px)
+                            max_splat_px=max_splat_px, farm=farm)
     finally:
         for bar in bars.values():
             bar.close()
+        if farm is not None:
+            farm.close()
     total = time.perf_counter() - t0
     parts = [f"{report.points} points ({report.new_points} new, {report.frames_acquired} of {report.frames} "
              f"frames acquired in {report.seconds['acquire']:.1f} s)"]

@@ -60,7 +60,7 @@ class DaskFarm:
         pending = iter(items)
         keys: dict[str, Hashable] = {}
         started: dict[str, float] = {}
-        done = as_completed()
+        done = as_completed(loop=self.client.loop)
 
         def submit() -> bool:
             try:
