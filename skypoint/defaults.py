@@ -332,9 +332,10 @@ class ToneMapDefaults:
 class FarmDefaults:
     """Colouring batches run as Dask tasks (skypoint.preprocess.farm; docs/farm.md)."""
 
-    #: Seconds to wait for a scheduler (--scheduler) to answer: a live one on a
-    #: LAN answers in milliseconds, and the command must fail within 10 s.
-    connect_timeout_s: float = 5.0
+    #: Seconds to wait for a scheduler (--scheduler) to answer: a live one
+    #: answers in milliseconds, and the command (its start and the scene's
+    #: loading included) must fail within 10 s.
+    connect_timeout_s: float = 3.0
     #: Tasks in flight per worker thread: one computing, one whose columns are
     #: already on their way, so a worker never waits for the writer's read.
     tasks_per_thread: int = 2

@@ -54,12 +54,19 @@ class DaskFarm:
 
     def run(self, job: BatchJob, items, write, stats: FarmStats) -> None:
         """run_batches on this farm: the job in a worker plugin, at most
-        defaults.FARM.tasks_per_thread tasks per worker thread in flight."""
+        defaults.FARM.tasks_per_thread tasks per worker thread in flight.
+        Each task carries its payload (not a scattered copy on one worker,
+        which would die with it): the scheduler holds it until the task
+        is done and hands it to another worker if the first one dies."""
+        import dask
+
         name = f"skypoint-{type(job).__name__}-{uuid.uuid4().hex[:10]}"
+        t0 = time.perf_counter()
         self.client.register_plugin(_JobPlugin(name, job), name=name)
+        stats.setup = time.perf_counter() - t0
         pending = iter(items)
         keys: dict[str, Hashable] = {}
-        started: dict[str, float] = {}
+        started: dict[str, tuple[float, float]] = {}
         done = as_completed(loop=self.client.loop)
 
         def submit() -> bool:
@@ -70,41 +77,41 @@ class DaskFarm:
             t0 = time.perf_counter()
             payload = load()
             t1 = time.perf_counter()
-            data = self.client.scatter(payload, hash=False)
-            t2 = time.perf_counter()
-            del payload
-            fut = self.client.submit(_run_task, name, data, pure=False, retries=defaults.FARM.task_retries,
+            fut = self.client.submit(_run_task, name, payload, pure=False, retries=defaults.FARM.task_retries,
                                      key=f"{name}-{len(keys)}")
             keys[fut.key] = key
-            started[fut.key] = (t1 - t0, t2 - t1)
+            started[fut.key] = (t1 - t0, time.perf_counter() - t1)
             done.add(fut)
             return True
 
         try:
-            for _ in range(self.threads * defaults.FARM.tasks_per_thread):
-                if not submit():
-                    break
-            for fut in done:
-                t0 = time.perf_counter()
-                try:
-                    result, timing = fut.result()
-                except Exception as exc:
-                    if isinstance(exc, SkypointError):
+            # a batch's columns are the task's data by design: no warning about a large graph
+            with dask.config.set({"distributed.admin.large-graph-warning-threshold": "4GB"}):
+                for _ in range(self.threads * defaults.FARM.tasks_per_thread):
+                    if not submit():
+                        break
+                for fut in done:
+                    t0 = time.perf_counter()
+                    try:
+                        result, timing = fut.result()
+                    except SkypointError:
                         raise
-                    raise FarmError(f"a colouring task failed on the cluster: {type(exc).__name__}: {exc}") from exc
-                t1 = time.perf_counter()
-                fut.release()
-                write(keys[fut.key], result)
-                read, scatter = started.pop(fut.key)
-                stats.read.append(read)
-                stats.scatter.append(scatter)
-                stats.gather.append(t1 - t0)
-                stats.write.append(time.perf_counter() - t1)
-                stats.open.append(timing["open"])
-                stats.compute.append(timing["compute"])
-                stats.workers.append(timing["worker"])
-                del result
-                submit()
+                    except Exception as exc:
+                        raise FarmError(f"a {type(job).__name__} task failed on the cluster: "
+                                        f"{type(exc).__name__}: {exc}") from exc
+                    t1 = time.perf_counter()
+                    fut.release()
+                    write(keys[fut.key], result)
+                    read, sent = started.pop(fut.key)
+                    stats.read.append(read)
+                    stats.submit.append(sent)
+                    stats.gather.append(t1 - t0)
+                    stats.write.append(time.perf_counter() - t1)
+                    stats.open.append(timing["open"])
+                    stats.compute.append(timing["compute"])
+                    stats.workers.append(timing["worker"])
+                    del result
+                    submit()
         finally:
             done.clear()
             try:

@@ -51,17 +51,19 @@ class FarmStats:
     """Seconds per task of one run_batches call, in completion order.
 
     open: building the per-worker state (once per worker, else 0); compute:
-    run() on the worker; read: loading the payload here; scatter: sending it
-    to a worker; gather: fetching the result; write: the caller's write();
-    wall: the whole run."""
+    run() on the worker; read: loading the payload here; submit: sending the
+    task with it to the scheduler; gather: fetching the result; write: the
+    caller's write(); setup: sending the job to the workers (once); wall: the
+    whole run."""
 
     open: list[float] = field(default_factory=list)
     compute: list[float] = field(default_factory=list)
     read: list[float] = field(default_factory=list)
-    scatter: list[float] = field(default_factory=list)
+    submit: list[float] = field(default_factory=list)
     gather: list[float] = field(default_factory=list)
     write: list[float] = field(default_factory=list)
     workers: list[str] = field(default_factory=list)
+    setup: float = 0.0
     wall: float = 0.0
 
 
@@ -101,7 +103,7 @@ def _run_here(job: BatchJob, items, write, stats: FarmStats) -> None:
             stats.read.append(t1 - t0)
             stats.open.append(opened)
             stats.compute.append(t3 - t2)
-            stats.scatter.append(0.0)
+            stats.submit.append(0.0)
             stats.gather.append(0.0)
             stats.write.append(time.perf_counter() - t3)
             stats.workers.append("here")
