@@ -12,6 +12,7 @@ nav:
   - LOD: lod.md
   - Point database: database.md
   - Reliability: reliability.md
+  - Colouring on a cluster: farm.md
   - Point playback: playback.md
   - Validation: validation.md
   - Benchmarks: benchmarks.md

@@ -269,6 +269,25 @@ def preprocess_body(r: dict) -> str:
                     rows))
 
 
+def scale_workers_body(r: dict) -> str:
+    """bench/scale_workers.py: one row per colouring run, per-task seconds as mean / p95."""
+    rows = []
+    base = r.get("colour_s") or 0.0
+    for x in r.get("runs", []):
+        label = "1 process" if x.get("workers") is None else f"LocalCluster, {x['workers']} worker(s)"
+        per = [f"{fmt(x[k]['mean'])} / {fmt(x[k]['p95'])}" for k in ("compute", "read", "submit", "gather", "write")]
+        rows.append([label, fmt(x["wall_s"]), fmt(base / x["wall_s"]) + "×" if x["wall_s"] else "—", str(x["tasks"]),
+                     *per, fmt(x.get("cluster_start_s")) if x.get("workers") else "—",
+                     "—" if x.get("workers") is None else ("yes" if x.get("bitwise_equal") else "NO")])
+    head = (f"{r.get('workload', '?')}: {r.get('points', 0):,} points; acquisition {fmt(r.get('acquire_s'))} s, "
+            f"colouring in one process {fmt(base)} s: acquisition is {fmt(100 * r.get('acquire_share', 0))} % of "
+            f"the preprocess. Per task (s, mean / p95): compute on the worker; read, submit, gather and write in "
+            f"the writer, whose serial share ({fmt(r.get('writer_serial_s_per_task'))} s a task) keeps up with "
+            f"about {fmt(r.get('writer_bound_workers'))} workers.\n\n")
+    return head + table(["colouring", "wall (s)", "speed-up", "tasks", "compute", "read", "submit", "gather", "write",
+                         "cluster start (s)", "colours bitwise equal"], rows)
+
+
 def summary(results_dir: Path) -> str:
     """The README's accuracy-and-speed table: the headline figures of whichever results files exist."""
     docs, rows = {}, []
@@ -346,7 +365,8 @@ RENDERERS = {"summary": summary, "layers": layers,
              "still": _doc_renderer("still", still_body),
              "playback": _doc_renderer("playback", playback_body),
              "preprocess": _doc_renderer("preprocess", preprocess_body),
-             "preprocess-city": _doc_renderer("preprocess-city", preprocess_body)}
+             "preprocess-city": _doc_renderer("preprocess-city", preprocess_body),
+             "scale_workers": _doc_renderer("scale_workers", scale_workers_body)}
 for _name in ("scene-load", "sky", "lod-points", "fidelity", "point-lod", "lod-pooled", "lod-estimators",
               "open-memory", "city-path", "playback-ab"):
     RENDERERS[_name] = _doc_renderer(_name, generic)
