@@ -21,6 +21,7 @@ Writes bench/results/scale_workers.json.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import sys
@@ -105,6 +106,8 @@ def main() -> None:
     ap.add_argument("--workers", type=int, nargs="+", default=[os.cpu_count() or 2],
                     help="LocalCluster sizes besides 1 (default: the cores here)")
     ap.add_argument("--elements", type=int, default=None, help="sky elements (default: the sky file's)")
+    ap.add_argument("--keep", type=Path, default=None,
+                    help="folder that keeps the acquired database (and its seconds) for the next run")
     args = ap.parse_args()
     info = machine()
     from skypoint.preprocess import preprocess
@@ -117,10 +120,21 @@ def main() -> None:
         (tmp / "sky.toml").write_text(sky_toml)
         sky, _ = sky_for_scene(tmp / "sky.toml", scene)
         grey = tmp / "grey.db"
-        t0 = time.perf_counter()
-        rep = preprocess(scene, path, grey)
-        acquire_s = time.perf_counter() - t0
-        print(f"acquisition: {rep.points} points in {acquire_s:.1f} s ({rep.frames} frames, this process)")
+        kept = None if args.keep is None else args.keep / f"grey-{path.fingerprint()[:12]}.db"
+        if kept is not None and kept.exists():
+            shutil.copy(kept, grey)
+            acquired = json.loads(kept.with_suffix(".json").read_text())
+            acquire_s, points, frames = acquired["acquire_s"], acquired["points"], acquired["frames"]
+        else:
+            t0 = time.perf_counter()
+            rep = preprocess(scene, path, grey)
+            acquire_s, points, frames = time.perf_counter() - t0, rep.points, rep.frames
+            if kept is not None:
+                kept.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy(grey, kept)
+                kept.with_suffix(".json").write_text(json.dumps({"acquire_s": acquire_s, "points": points,
+                                                                 "frames": frames}))
+        print(f"acquisition: {points} points in {acquire_s:.1f} s ({frames} frames, this process)")
         runs = [colour_run(grey, tmp / "here.db", scene, sky, sky_toml, args.elements, None)]
         ref = colours(tmp / "here.db")
         for n in [1, *[w for w in args.workers if w != 1]]:
@@ -151,7 +165,7 @@ def main() -> None:
     bound = compute / serial if serial > 0 else float("inf")
     print(f"on paper: a task computes {compute:.3f} s (one process, all cores) and costs the writer {serial:.3f} s, "
           f"so the writer keeps up with about {bound:.0f} workers of this machine's speed")
-    write_result("scale_workers", {"workload": name, "points": rep.points, "frames": rep.frames,
+    write_result("scale_workers", {"workload": name, "points": points, "frames": frames,
                                    "acquire_s": acquire_s, "colour_s": colour_s, "acquire_share": share,
                                    "writer_serial_s_per_task": serial, "writer_bound_workers": bound,
                                    "runs": runs}, machine_info=info)

@@ -40,3 +40,7 @@ class DatabaseError(SkypointError, RuntimeError):
 
 class OutputError(SkypointError, OSError):
     """An output path cannot be written."""
+
+
+class FarmError(SkypointError, ConnectionError):
+    """A Dask scheduler does not answer, or a task failed on its cluster."""

@@ -9,13 +9,15 @@ import logging
 import os
 import time
 import uuid
-from typing import Any, Hashable
+from typing import TYPE_CHECKING, Any, Hashable
 
 from distributed import Client, LocalCluster, WorkerPlugin, as_completed, get_worker
 
 from skypoint import defaults
-from skypoint.errors import SkypointError
-from skypoint.preprocess.farm import BatchJob, FarmError, FarmStats
+from skypoint.errors import FarmError, SkypointError
+
+if TYPE_CHECKING:          # farm imports this module when a farm starts, not the other way round
+    from skypoint.preprocess.farm import BatchJob, FarmStats
 
 
 class DaskFarm:
@@ -52,7 +54,7 @@ class DaskFarm:
         """Worker threads the scheduler knows now (at least 1)."""
         return max(1, sum(self.client.nthreads().values()))
 
-    def run(self, job: BatchJob, items, write, stats: FarmStats) -> None:
+    def run(self, job: "BatchJob", items, write, stats: "FarmStats") -> None:
         """run_batches on this farm: the job in a worker plugin, at most
         defaults.FARM.tasks_per_thread tasks per worker thread in flight.
         Each task carries its payload (not a scattered copy on one worker,
@@ -134,7 +136,7 @@ class DaskFarm:
 class _JobPlugin(WorkerPlugin):
     """Holds a job on a worker and its state, opened by the first task there."""
 
-    def __init__(self, name: str, job: BatchJob):
+    def __init__(self, name: str, job: "BatchJob"):
         self.name, self.job, self.state = name, job, None
 
     def setup(self, worker) -> None:

@@ -23,17 +23,13 @@ import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Callable, Hashable, Iterable, Protocol
 
-from skypoint.errors import InputError, SkypointError
+from skypoint.errors import FarmError, InputError
 
 if TYPE_CHECKING:
     from skypoint.preprocess.dask_farm import DaskFarm
 
 #: The environment variable that names a running scheduler (as --scheduler).
 SCHEDULER_ENV = "SKYPOINT_SCHEDULER"
-
-
-class FarmError(SkypointError, ConnectionError):
-    """A scheduler does not answer, or the cluster cannot run the tasks."""
 
 
 class BatchJob(Protocol):
@@ -134,5 +130,8 @@ def start_farm(workers: int | None = None, scheduler: str | None = None) -> "Das
     from skypoint.preprocess.dask_farm import DaskFarm
 
     return DaskFarm.start(workers, scheduler)
+
+
+__all__ = ["BatchJob", "FarmError", "FarmStats", "check_workers", "run_batches", "start_farm", "SCHEDULER_ENV"]
 
 
