@@ -333,15 +333,19 @@ class FarmDefaults:
     """Colouring batches run as Dask tasks (skypoint.preprocess.farm; docs/farm.md)."""
 
     #: Seconds to wait for a scheduler (--scheduler) to answer: a live one
-    #: answers in milliseconds, and the command (its start and the scene's
-    #: loading included) must fail within 10 s.
+    #: answers in milliseconds, and a dead one must be an error within 10 s.
     connect_timeout_s: float = 3.0
     #: Tasks in flight per worker thread: one computing, one whose columns are
     #: already on their way, so a worker never waits for the writer's read.
     tasks_per_thread: int = 2
-    #: Times the scheduler retries a task whose worker died (distributed's own
-    #: allowed-failures handles it too): a batch is pure, so a rerun is safe.
-    task_retries: int = 3
+    #: Seconds to wait for the first worker of a scheduler that has none yet:
+    #: workers started beside it (or by a job queue's first slot) join in seconds.
+    worker_wait_s: float = 120.0
+    #: Reruns of a task that raised (a transient fault: memory, a lost GL
+    #: context; a bad input raises again, so once). A worker's death is not
+    #: counted here: the scheduler reruns those tasks (distributed's
+    #: allowed-failures, 3) and a batch is pure, so a rerun is safe.
+    task_retries: int = 1
 
 
 SCENE = SceneDefaults()

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any, Hashable
 
 from distributed import Client, LocalCluster, WorkerPlugin, as_completed, get_worker
 
-from skypoint import defaults
+from skypoint import __version__, defaults
 from skypoint.errors import FarmError, SkypointError
 
 if TYPE_CHECKING:          # farm imports this module when a farm starts, not the other way round
@@ -64,7 +64,18 @@ class DaskFarm:
 
         name = f"skypoint-{type(job).__name__}-{uuid.uuid4().hex[:10]}"
         t0 = time.perf_counter()
-        self.client.register_plugin(_JobPlugin(name, job), name=name)
+        if not self.client.nthreads():
+            try:
+                self.client.wait_for_workers(1, timeout=defaults.FARM.worker_wait_s)
+            except TimeoutError:
+                raise FarmError(f"the scheduler at {self.client.scheduler.address} has no workers after "
+                                f"{defaults.FARM.worker_wait_s:g} s; start some with `dask worker "
+                                f"{self.client.scheduler.address}`") from None
+        try:
+            self.client.register_plugin(_JobPlugin(name, job), name=name)
+        except Exception as exc:
+            raise FarmError(f"the workers cannot take the {type(job).__name__} ({type(exc).__name__}: {exc}); "
+                            f"is skypoint {__version__} installed there?") from exc
         stats.setup = time.perf_counter() - t0
         pending = iter(items)
         keys: dict[str, Hashable] = {}

@@ -174,3 +174,26 @@ def test_scheduler_wait_is_bounded():
         start_farm(scheduler=f"127.0.0.1:{closed_port()}")
     took = time.perf_counter() - t0
     assert defaults.FARM.connect_timeout_s <= 5.0 and took < 10.0, took
+
+
+def test_scheduler_without_workers_says_so(monkeypatch):
+    """A scheduler that has no workers: a FarmError naming `dask worker`, not a hang."""
+    import dataclasses
+    import types
+
+    from distributed import LocalCluster
+
+    from skypoint import defaults
+    from skypoint.errors import FarmError
+    from skypoint.preprocess import dask_farm
+    from skypoint.preprocess.farm import run_batches, start_farm
+
+    monkeypatch.setattr(dask_farm, "defaults", types.SimpleNamespace(
+        FARM=dataclasses.replace(defaults.FARM, worker_wait_s=0.5)))
+    with LocalCluster(n_workers=0, processes=False, dashboard_address=None) as empty:
+        farm = start_farm(scheduler=empty.scheduler_address)
+        try:
+            with pytest.raises(FarmError, match="no workers.*dask worker"):
+                run_batches(farm, object(), [(0, lambda: None)], lambda k, r: None)
+        finally:
+            farm.close()
