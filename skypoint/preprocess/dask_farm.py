@@ -44,7 +44,8 @@ class DaskFarm:
             return cls(client)
         # each worker process's compiled loops get their share of the cores, not all of them
         share = str(max(1, (os.cpu_count() or 1) // workers))
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+        # ":0": its HTTP server on a free port (8787 may be taken by another cluster: a warning)
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
                                silence_logs=logging.ERROR,
                                env={"NUMBA_NUM_THREADS": share, "OMP_NUM_THREADS": share})
         return cls(Client(cluster, set_as_default=False), cluster)

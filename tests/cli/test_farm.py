@@ -48,7 +48,7 @@ def cluster():
     """A LocalCluster of two worker processes, as a user's `dask scheduler` + workers."""
     from distributed import LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as c:
         yield c
 
 
@@ -81,7 +81,7 @@ def one_process(grey) -> Path:
 def test_workers_two_same_colours_as_one_process(grey, one_process):
     r, db = colour_cli(grey, "two.db", "--workers", "2")
     assert r.returncode == 0, r.stderr
-    assert "colour: coloured" in r.stdout
+    assert "colour: coloured" in r.stdout and "warning" not in r.stderr.lower(), r.stderr
     assert_same_colours(one_process, db)
 
 
@@ -190,7 +190,7 @@ def test_scheduler_without_workers_says_so(monkeypatch):
 
     monkeypatch.setattr(dask_farm, "defaults", types.SimpleNamespace(
         FARM=dataclasses.replace(defaults.FARM, worker_wait_s=0.5)))
-    with LocalCluster(n_workers=0, processes=False, dashboard_address=None) as empty:
+    with LocalCluster(n_workers=0, processes=False, dashboard_address=":0") as empty:
         farm = start_farm(scheduler=empty.scheduler_address)
         try:
             with pytest.raises(FarmError, match="no workers.*dask worker"):
