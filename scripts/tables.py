@@ -274,7 +274,8 @@ def scale_workers_body(r: dict) -> str:
     rows = []
     base = r.get("colour_s") or 0.0
     for x in r.get("runs", []):
-        label = "1 process" if x.get("workers") is None else f"LocalCluster, {x['workers']} worker(s)"
+        label = "1 process" if x.get("workers") is None else f"LocalCluster, {x['workers']} " + (
+            "worker" if x["workers"] == 1 else "workers")
         per = [f"{fmt(x[k]['mean'])} / {fmt(x[k]['p95'])}" for k in ("compute", "read", "submit", "gather", "write")]
         rows.append([label, fmt(x["wall_s"]), fmt(base / x["wall_s"]) + "×" if x["wall_s"] else "—", str(x["tasks"]),
                      *per, fmt(x.get("cluster_start_s")) if x.get("workers") else "—",
@@ -283,7 +284,7 @@ def scale_workers_body(r: dict) -> str:
             f"colouring in one process {fmt(base)} s: acquisition is {fmt(100 * r.get('acquire_share', 0))} % of "
             f"the preprocess. Per task (s, mean / p95): compute on the worker; read, submit, gather and write in "
             f"the writer, whose serial share ({fmt(r.get('writer_serial_s_per_task'))} s a task) keeps up with "
-            f"about {fmt(r.get('writer_bound_workers'))} workers.\n\n")
+            f"about {round(r.get('writer_bound_workers') or 0)} workers of that speed.\n\n")
     return head + table(["colouring", "wall (s)", "speed-up", "tasks", "compute", "read", "submit", "gather", "write",
                          "cluster start (s)", "colours bitwise equal"], rows)
 
