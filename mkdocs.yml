@@ -13,6 +13,7 @@ nav:
   - Point database: database.md
   - Relighting: relight.md
   - Reliability: reliability.md
+  - Colouring on a cluster: farm.md
   - Point playback: playback.md
   - Sunlight hours: sunhours.md
   - Validation: validation.md

@@ -338,6 +338,24 @@ def sunhours_body(r: dict) -> str:
             + "\nThe shadow grid's trade, on the subset:\n\n"
             + table(["workload", "day", "grid", "rays/point", "s/Mpt", "mean \\|Δ\\| (min)", "p95 \\|Δ\\|", "max \\|Δ\\|",
                      "points > 5 min"], sweep))
+def scale_workers_body(r: dict) -> str:
+    """bench/scale_workers.py: one row per colouring run, per-task seconds as mean / p95."""
+    rows = []
+    base = r.get("colour_s") or 0.0
+    for x in r.get("runs", []):
+        label = "1 process" if x.get("workers") is None else f"LocalCluster, {x['workers']} " + (
+            "worker" if x["workers"] == 1 else "workers")
+        per = [f"{fmt(x[k]['mean'])} / {fmt(x[k]['p95'])}" for k in ("compute", "read", "submit", "gather", "write")]
+        rows.append([label, fmt(x["wall_s"]), fmt(base / x["wall_s"]) + "×" if x["wall_s"] else "—", str(x["tasks"]),
+                     *per, fmt(x.get("cluster_start_s")) if x.get("workers") else "—",
+                     "—" if x.get("workers") is None else ("yes" if x.get("bitwise_equal") else "NO")])
+    head = (f"{r.get('workload', '?')}: {r.get('points', 0):,} points; acquisition {fmt(r.get('acquire_s'))} s, "
+            f"colouring in one process {fmt(base)} s: acquisition is {fmt(100 * r.get('acquire_share', 0))} % of "
+            f"the preprocess. Per task (s, mean / p95): compute on the worker; read, submit, gather and write in "
+            f"the writer, whose serial share ({fmt(r.get('writer_serial_s_per_task'))} s a task) keeps up with "
+            f"about {round(r.get('writer_bound_workers') or 0)} workers of that speed.\n\n")
+    return head + table(["colouring", "wall (s)", "speed-up", "tasks", "compute", "read", "submit", "gather", "write",
+                         "cluster start (s)", "colours bitwise equal"], rows)
 
 
 def summary(results_dir: Path) -> str:
@@ -419,7 +437,8 @@ RENDERERS = {"summary": summary, "layers": layers,
              "preprocess": _doc_renderer("preprocess", preprocess_body),
              "preprocess-city": _doc_renderer("preprocess-city", preprocess_body),
              "relight": _doc_renderer("relight", relight_body),
-             "sunhours": _doc_renderer("sunhours", sunhours_body)}
+             "sunhours": _doc_renderer("sunhours", sunhours_body),
+             "scale_workers": _doc_renderer("scale_workers", scale_workers_body)}
 for _name in ("scene-load", "sky", "lod-points", "fidelity", "point-lod", "lod-pooled", "lod-estimators",
               "open-memory", "city-path", "playback-ab"):
     RENDERERS[_name] = _doc_renderer(_name, generic)
