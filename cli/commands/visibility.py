@@ -47,10 +47,14 @@ def progress_bar(quiet: bool, desc: str):
               help=f"Bits per cell: 2^bits - 1 rays per cell and point (default {defaults.RELIGHT.bits}).")
 @click.option("--batch-points", type=click.IntRange(min=1), default=defaults.RELIGHT.batch_points, show_default=True,
               help="Points per committed batch (whole chunks): what a killed run loses at most.")
+@click.option("--workers", type=int, default=None,
+              help="Cast the rays on an embedded Dask cluster of N worker processes (1: in this process).")
+@click.option("--scheduler", default=None, envvar="SKYPOINT_SCHEDULER", show_envvar=True,
+              help="Cast the rays on the workers of a running Dask scheduler, e.g. tcp://HOST:8786 (docs/farm.md).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @scene_options
 def command(db_file: str, scene: tuple[str, ...], cells: int | None, bits: str | None, batch_points: int,
-            quiet: bool,
+            workers: int | None, scheduler: str | None, quiet: bool,
             scene_lod: str | None = None, materials: str | None = None) -> None:
     """Store the sky visibility of every point (what relight needs)."""
     import time
@@ -67,17 +71,28 @@ def command(db_file: str, scene: tuple[str, ...], cells: int | None, bits: str |
                              f"more than {MAX_BYTES_PER_POINT}")
     from pathlib import Path
 
+    from skypoint.preprocess.farm import check_workers, start_farm
+
+    check_workers(workers)
     if not Path(db_file).is_file():
         raise DatabaseError("no such database", db_file)
-    db = open_database(db_file, "w")
+    farm = start_farm(workers, scheduler)  # a scheduler that does not answer: before the database is opened
+    try:
+        db = open_database(db_file, "w")
+    except BaseException:
+        if farm is not None:
+            farm.close()
+        raise
     progress, close = progress_bar(quiet, "visibility")
     t0 = time.perf_counter()
     try:
         scene_data = database_scene(db, list(scene), scene_lod, materials)
         report = compute_visibility(db, scene_data, cells=cells, bits=None if bits is None else int(bits),
-                                    batch_points=batch_points, progress=progress)
+                                    batch_points=batch_points, progress=progress, farm=farm)
     finally:
         close()
         db.close()
+        if farm is not None:
+            farm.close()
     click.echo(f"visibility: {report.status} for {report.points} points ({report.cells} cells, {report.bits} bits, "
                f"{report.bytes_per_point} B a point) in {time.perf_counter() - t0:.1f} s")

@@ -163,7 +163,7 @@ def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None,
 
             t0 = time.perf_counter()
             report.visibility = compute_visibility(
-                db, scene, progress=None if progress is None else (lambda d, t: progress("visibility", d, t)))
+                db, scene, farm=farm, progress=None if progress is None else (lambda d, t: progress("visibility", d, t)))
             seconds["visibility"] = time.perf_counter() - t0
     finally:
         db.close()

@@ -116,16 +116,38 @@ def visibility_batch(scene: Scene, basis: SkyBasis, columns: dict[str, np.ndarra
     return cell_visibility(rays, basis, points, normals, point_hash(points, model_corner(scene)))
 
 
+@dataclass(frozen=True)
+class VisibilityJob:
+    """The visibility pass as a farm job (skypoint.preprocess.farm.BatchJob):
+    the ray engine built once per worker, visibility_batch per batch."""
+
+    scene: Scene
+    basis: SkyBasis
+
+    def open(self):
+        from skypoint.light.rays import ray_caster
+
+        return ray_caster(self.scene)
+
+    def run(self, rays, columns: dict[str, np.ndarray]) -> np.ndarray:
+        return visibility_batch(self.scene, self.basis, columns, rays)
+
+    def close(self, rays) -> None:
+        return None
+
+
 def compute_visibility(db: PointDatabase, scene: Scene, *, cells: int | None = None, bits: int | None = None,
                        batch_points: int = defaults.RELIGHT.batch_points,
                        progress: Callable[[int, int], None] | None = None,
-                       stop_after: int | None = None) -> VisibilityReport:
+                       stop_after: int | None = None, farm=None) -> VisibilityReport:
     """Store the sky-cell visibility of every point of `db` (opened "w"),
     resuming where a previous run stopped. cells, bits: the basis of a first
     run (defaults.RELIGHT); a database that has one keeps it, and another
-    asked for is a DatabaseError. stop_after: at most this many batches (tests)."""
-    from skypoint.light.rays import ray_caster
+    asked for is a DatabaseError. stop_after: at most this many batches (tests).
+    farm: a skypoint.preprocess.farm.start_farm() whose workers cast the rays
+    (None: in this process); the batches are written here either way."""
     from skypoint.preprocess.colour import batches
+    from skypoint.preprocess.farm import run_batches
 
     check_scene(db, scene)
     have = stored_basis(db)
@@ -151,25 +173,26 @@ def compute_visibility(db: PointDatabase, scene: Scene, *, cells: int | None = N
         progress(done, total)
     if have is None and not chunks:
         db.set_meta(meta)
-    rays = None
-    count = 0
-    for group in batches(chunks, batch_points):
-        if all(c[0] in done_ids for c in group):
-            continue
-        if stop_after is not None and count >= stop_after:
-            break
-        if rays is None:
-            rays = ray_caster(scene)
+    todo = [g for g in batches(chunks, batch_points) if not all(c[0] in done_ids for c in g)]
+    if stop_after is not None:
+        todo = todo[:stop_after]
+    state = {"done": done}
+
+    def load(group):
         cols = [db.read_chunk_columns(c[0], c[2], ("position", "normal_oct")) for c in group]
-        cat = {k: np.concatenate([c[k] for c in cols]) for k in cols[0]}
-        vis = visibility_batch(scene, basis, cat, rays)
+        return {k: np.concatenate([c[k] for c in cols]) for k in cols[0]}
+
+    def write(key, vis: np.ndarray) -> None:
+        group = groups[key]
         out, s = {}, 0
         for c in group:
             out[c[0]] = vis[s:s + c[2]]
             s += c[2]
         db.write_chunk_column(COLUMN, "|u1", basis.bytes_per_point, out, meta)
-        done += s
-        count += 1
+        state["done"] += s
         if progress is not None:
-            progress(done, total)
+            progress(state["done"], total)
+
+    groups = {i: g for i, g in enumerate(todo)}
+    run_batches(farm, VisibilityJob(scene, basis), [(i, (lambda g=g: load(g))) for i, g in groups.items()], write)
     return report
