@@ -328,6 +328,36 @@ class ToneMapDefaults:
     white_point: float = 0.8
 
 
+@dataclass(frozen=True)
+class BounceDefaults:
+    """Light reflected between surfaces (skypoint.light.bounce; docs/interreflection.md)."""
+
+    #: Bounces a command does when not told (0: direct light only, the paper's).
+    bounces: int = 0
+    #: Most bounces accepted: at the 0.2-0.35 albedo of city surfaces the 9th
+    #: bounce carries under 1e-4 of the direct light, so more is a typo.
+    max_bounces: int = 8
+    #: Cosine-weighted gather rays per point (a stratified 8 x 8 grid over the
+    #: hemisphere, its offset random per point).
+    gather_rays: int = 64
+    #: Gather rays per surface patch for the bounces between patches (6 x 6; a patch
+    #: value is one of many a point's rays average, so fewer rays do).
+    patch_rays: int = 36
+    #: Target patch size (m): a patch is a sub-triangle of a regular split of
+    #: its triangle, small enough to follow sun shadows across a facade.
+    patch_spacing_m: float = 1.0
+    #: Most patches per side of all triangles together: the spacing grows until
+    #: the scene fits, which bounds the cache's time and memory.
+    max_patches: int = 262_144
+    #: Most splits of a triangle edge (a ground triangle 300 m long gets 32 x 32 patches).
+    max_patch_level: int = 32
+    #: Sky elements of the patches' direct light: the indirect light averages
+    #: many patches, so a coarse sky's per-patch error averages out.
+    patch_elements: int = 96
+    #: Receivers per cast of gather rays (x gather_rays x 24 bytes of rays).
+    chunk_points: int = 32768
+
+
 SCENE = SceneDefaults()
 SKY = SkyDefaults()
 SUN = SunDefaults()
@@ -342,3 +372,4 @@ STILL = StillDefaults()
 STREET_PATH = StreetPathDefaults()
 PLAY = PlayDefaults()
 TONEMAP = ToneMapDefaults()
+BOUNCE = BounceDefaults()

@@ -95,6 +95,33 @@ def write_black_mesh(vertices: np.ndarray, triangles: np.ndarray, path: str | Pa
     return path
 
 
+def write_grey_mesh(vertices: np.ndarray, triangles: np.ndarray, albedo: np.ndarray, path: str | Path) -> Path:
+    """Write triangles (M, 3) of vertices (V, 3) as Radiance polygons of grey
+    Lambertian plastic whose reflectance is each triangle's albedo (M,) or
+    (M, 3) (Rec.709 luminance of an RGB albedo), to compare interreflection:
+    skypoint's bounces N is rtrace's -ab N + 1 (rtrace_options)."""
+    v = np.asarray(vertices, dtype=np.float64)
+    rho = np.asarray(albedo, dtype=np.float64)
+    if rho.ndim == 2:
+        rho = rho @ constants.REC709_LUMA
+    levels, which = np.unique(np.round(rho, 6), return_inverse=True)
+    lines = [f"void plastic grey{m}\n0\n0\n5 {r:.6g} {r:.6g} {r:.6g} 0 0\n" for m, r in enumerate(levels)]
+    for k, tri in enumerate(np.asarray(triangles)):
+        coords = " ".join(f"{c:.9g}" for c in v[tri].ravel())
+        lines.append(f"grey{which[k]} polygon t{k}\n0\n0\n9 {coords}\n")
+    path = Path(path)
+    path.write_text("".join(lines))
+    return path
+
+
+def rtrace_options(bounces: int, divisions: int = 2048) -> tuple[str, ...]:
+    """rtrace options for direct light plus `bounces` bounces on grey geometry
+    (write_grey_mesh): -ab bounces + 1 (Radiance's first ambient bounce
+    gathers the sky glow itself), no ambient cache (-aa 0) and a small -lw so
+    deeper levels keep their (weight-reduced) hemisphere samples."""
+    return ("-I", "-h", "-ab", str(int(bounces) + 1), "-aa", "0", "-ad", str(int(divisions)), "-lw", "1e-7")
+
+
 def radiance_env() -> dict[str, str]:
     """Environment with pyradiance's bin on PATH and lib on RAYPATH."""
     import pyradiance  # noqa: F401  (sets RAYPATH/PATH for its own calls)
