@@ -346,11 +346,12 @@ class BounceDefaults:
     #: Target patch size (m): a patch is a sub-triangle of a regular split of
     #: its triangle, small enough to follow sun shadows across a facade.
     patch_spacing_m: float = 1.0
-    #: Most patches per side of all triangles together: the spacing grows until
-    #: the scene fits, which bounds the cache's time and memory.
-    max_patches: int = 262_144
-    #: Most splits of a triangle edge (a ground triangle 300 m long gets 32 x 32 patches).
-    max_patch_level: int = 32
+    #: Most patch slots of all triangles together (2 L^2 a triangle; a few
+    #: float32 arrays of twice this): the spacing grows until the scene fits.
+    max_slots: int = 4_194_304
+    #: Most splits of a triangle edge: only patches a ray hits are lit, so a
+    #: ground triangle a kilometre long can be split finely.
+    max_patch_level: int = 4096
     #: Sky elements of the patches' direct light: the indirect light averages
     #: many patches, so a coarse sky's per-patch error averages out.
     patch_elements: int = 96

@@ -12,15 +12,16 @@ reach the sky: the sky's own light is the direct part).
 
 Where the reflected light comes from is an irradiance cache over the whole
 scene, not over the points: every triangle is split into patches of about
-defaults.BOUNCE.patch_spacing_m (skypoint/light/bounce_kernels.py), both sides
-of each lit by the existing IlluminanceEngine (raycast, a coarse sky of
-defaults.BOUNCE.patch_elements elements, the sun exact), so surfaces no frame
-saw reflect light too. Bounce b > 1 first gathers at the patches themselves
-(patch_rays each; the hit patches are kept, so each further bounce is one
-sparse sum, never a points x points matrix), then the points gather once
-from the patches' total light. The cost is the patches' direct light and
-gathers (bounded by max_patches) plus gather_rays rays per point, cast in
-chunks. See docs/interreflection.md.
+defaults.BOUNCE.patch_spacing_m (skypoint/light/bounce_kernels.py), and a
+patch side a gather ray hits is lit, once, by the existing IlluminanceEngine
+(raycast, a coarse sky of defaults.BOUNCE.patch_elements elements, the sun
+exact). So any surface a point sees reflects light, whether a frame saw it
+or not, and only the patches some ray hits cost anything (the ground of a
+city stays fine-grained where it meets the walls). Bounces b > 1 gather at
+the hit patches themselves (patch_rays each, kept: each patch's rays are
+cast once for all bounces), recursively; there is no points x points (or
+patches x patches) matrix, only per-patch lists of patch_rays hits. The
+points' rays are cast in chunks. See docs/interreflection.md.
 """
 from __future__ import annotations
 
@@ -51,60 +52,57 @@ class Patches:
     """A regular split of every triangle (bounce_kernels' layout).
 
     level: (T,) int64 splits per edge; offset: (T,) int64 first slot of each
-    triangle; centres: (S, 3) float64 m, each slot's centroid (valid slots);
-    valid: (S,) bool; triangle: (S,) int64 the slot's triangle; spacing: m.
+    triangle; n_slots: slots in all (2 level^2 a triangle); spacing: the
+    patch size it was made for (m).
     """
 
     level: np.ndarray
     offset: np.ndarray
-    centres: np.ndarray
-    valid: np.ndarray
-    triangle: np.ndarray
+    n_slots: int
     spacing: float
 
-    @property
-    def n_patches(self) -> int:
-        """Patches per side (valid slots)."""
-        return int(self.valid.sum())
+    def triangle_of(self, slots: np.ndarray) -> np.ndarray:
+        """(M,) int64 triangle of each slot."""
+        return np.searchsorted(self.offset, slots, side="right") - 1
 
 
 def surface_patches(scene: Scene, spacing: float = defaults.BOUNCE.patch_spacing_m,
-                    max_patches: int = defaults.BOUNCE.max_patches,
+                    max_slots: int = defaults.BOUNCE.max_slots,
                     max_level: int = defaults.BOUNCE.max_patch_level) -> Patches:
     """Split each triangle ceil(longest edge / spacing) times per edge (1..max_level),
-    the spacing grown until the patches are at most max_patches (or one a triangle)."""
+    the spacing grown until the slots are at most max_slots (or one patch a triangle)."""
     c = scene.corners
     edge = np.max(np.linalg.norm(c[:, [1, 2, 0]] - c, axis=2), axis=1)
     while True:
         level = np.clip(np.ceil(edge / spacing), 1, max_level).astype(np.int64)
-        if int(np.sum(level * level)) <= max_patches or np.all(level == 1):
+        if int(np.sum(2 * level * level)) <= max_slots or np.all(level == 1):
             break
         spacing *= 1.25
     slots = 2 * level * level
     offset = np.concatenate([[0], np.cumsum(slots)[:-1]]).astype(np.int64)
-    uv, valid = kernels.patch_centres(level, offset, int(slots.sum()))
-    tri = np.repeat(np.arange(len(level)), slots)
-    centres = c[tri, 0] + uv[:, :1] * (c[tri, 1] - c[tri, 0]) + uv[:, 1:] * (c[tri, 2] - c[tri, 0])
-    return Patches(level, offset, centres, valid, tri, float(spacing))
+    return Patches(level, offset, int(slots.sum()), float(spacing))
+
+
+#: Per-slot-side shifts of the patches' stratified gather grids: the R2
+#: sequence's irrational steps, so each patch's rays are fixed by its slot.
+_R2 = np.array([0.7548776662466927, 0.5698402909980532])
 
 
 class Interreflection:
-    """The patches' light for `bounces` bounces, then gathers at any points.
+    """The light of `bounces` bounces gathered at any points, from a patch cache filled as rays hit it.
 
     scene, sky: a skypoint.sky.Sky (its sun lights the patches too).
     bounces: 1..defaults.BOUNCE.max_bounces (check_bounces).
     gather_rays, patch_rays: rays per point and per patch (squares: a side x side grid).
     patch_elements: sky elements of the patches' direct light.
-    progress(stage): called with "patches", "direct", "bounce b" as the cache builds.
     """
 
     def __init__(self, scene: Scene, sky, bounces: int, *, gather_rays: int = defaults.BOUNCE.gather_rays,
                  patch_rays: int = defaults.BOUNCE.patch_rays,
                  spacing: float = defaults.BOUNCE.patch_spacing_m,
-                 max_patches: int = defaults.BOUNCE.max_patches,
+                 max_slots: int = defaults.BOUNCE.max_slots,
                  patch_elements: int = defaults.BOUNCE.patch_elements,
-                 chunk: int = defaults.BOUNCE.chunk_points, seed: int = 0,
-                 progress: Callable[[str], None] | None = None):
+                 chunk: int = defaults.BOUNCE.chunk_points, seed: int = 0):
         import open3d as o3d
 
         from skypoint.light.illuminance import IlluminanceEngine
@@ -122,52 +120,74 @@ class Interreflection:
         self._rays.add_triangles(o3d.core.Tensor(np.ascontiguousarray(scene.vertices, np.float32)),
                                  o3d.core.Tensor(np.ascontiguousarray(scene.triangles, np.uint32)))
         self.face_normals = scene.face_normals.astype(np.float32)
-        self.rho = (np.asarray(scene.albedo, np.float64) @ REC709_LUMA).astype(np.float32)
-        self.patches = p = surface_patches(scene, spacing, max_patches)
-        if progress is not None:
-            progress("patches")
-        idx = np.flatnonzero(p.valid)
-        fn = scene.face_normals[p.triangle[idx]]
-        # both sides of every patch: front (the face normal) and back
-        pts = np.concatenate([p.centres[idx], p.centres[idx]])
-        nrm = np.concatenate([fn, -fn])
+        self._corners = np.ascontiguousarray(scene.corners, np.float64)
+        rho = (np.asarray(scene.albedo, np.float64) @ REC709_LUMA).astype(np.float32)
+        self.patches = surface_patches(scene, spacing, max_slots)
+        n = 2 * self.patches.n_slots                       # slot-sides: 2 slot + side (1: the back)
+        self._rho = np.repeat(rho[self.patches.triangle_of(np.arange(self.patches.n_slots))], 2)
+        #: (2 S,) float32 E_direct of each patch side (lux), NaN until a ray hits it
+        self.direct = np.full(n, np.nan, np.float32)
+        #: value[d]: (2 S,) float32 rho x (E_direct + d bounces) of each patch side, NaN until needed
+        self.value = [np.full(n, np.nan, np.float32) for _ in range(self.bounces)]
+        self._hit_row = np.full(n, -1, np.int64)
+        self._hit_rows = np.empty((0, self.patch_side ** 2), np.int64)
         sun = sky.sun if sky.sun is not None and sky.sun.direct_normal_illuminance > 0 else None
-        engine = IlluminanceEngine(scene, split_sky(sky, elements=patch_elements), sun, samples=1)
-        try:
-            direct = engine.evaluate(pts, nrm)
-        finally:
-            engine.close()
-        e_direct = np.zeros(2 * len(p.valid), np.float32)      # slot-side order: 2 slot + side
-        e_direct[2 * idx] = direct.sky_lux[:len(idx)] + direct.sun_lux[:len(idx)]
-        e_direct[2 * idx + 1] = direct.sky_lux[len(idx):] + direct.sun_lux[len(idx):]
-        rho_slot = np.repeat(self.rho[p.triangle], 2)
-        #: (2 S,) float32 rho x E_direct of each patch side (lux)
-        self.direct_exitance = rho_slot * e_direct
-        if progress is not None:
-            progress("direct")
-        exitance = self.direct_exitance
-        if self.bounces > 1:
-            # the hit patch sides of each patch side's rays, kept for every further bounce
-            hits = np.concatenate([self._hits(pts[s:s + self.chunk], nrm[s:s + self.chunk], self.patch_side,
-                                              seed + 1 + s) for s in range(0, len(pts), self.chunk)])
-            k = self.patch_side ** 2
-            for b in range(1, self.bounces):
-                e_ind = np.zeros(len(pts))
-                kernels.gather_mean(hits, exitance, k, e_ind)
-                total = e_direct.copy()
-                total[2 * idx] += e_ind[:len(idx)]
-                total[2 * idx + 1] += e_ind[len(idx):]
-                exitance = (rho_slot * total).astype(np.float32)
-                if progress is not None:
-                    progress(f"bounce {b}")
-        #: (2 S,) float32 rho x (E_direct + the first bounces - 1 bounces) of each patch side: what points gather
-        self.exitance = exitance
+        self._engine = IlluminanceEngine(scene, split_sky(sky, elements=patch_elements), sun, samples=1)
 
-    def _hits(self, points: np.ndarray, normals: np.ndarray, side: int, seed: int) -> np.ndarray:
-        """(N side^2,) int64 patch side each gather ray hits (-1: the sky)."""
+    @property
+    def patches_lit(self) -> int:
+        """Patch sides whose direct light the cache holds."""
+        return int(np.count_nonzero(~np.isnan(self.direct)))
+
+    def _centres(self, ss: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Centroids (M, 3) and outward normals (M, 3) of slot-sides ss (M,)."""
+        slots = ss // 2
+        tri = self.patches.triangle_of(slots)
+        pts = np.empty((len(ss), 3))
+        kernels.slot_centres(slots, tri, self.patches.level, self.patches.offset, self._corners, pts)
+        nrm = self.scene.face_normals[tri] * np.where(ss % 2 == 1, -1.0, 1.0)[:, None]
+        return pts, nrm
+
+    def _ensure_direct(self, ss: np.ndarray) -> None:
+        todo = ss[np.isnan(self.direct[ss])]
+        if len(todo):
+            pts, nrm = self._centres(todo)
+            light = self._engine.evaluate(pts, nrm)
+            self.direct[todo] = light.sky_lux + light.sun_lux
+
+    def _ensure_hits(self, ss: np.ndarray) -> np.ndarray:
+        """(M, patch_rays) int64 the slot-sides each of ss's gather rays hit (cast once per patch side)."""
+        todo = ss[self._hit_row[ss] < 0]
+        if len(todo):
+            pts, nrm = self._centres(todo)
+            shifts = np.modf(todo[:, None] * _R2[None, :])[0]
+            rows = np.concatenate([self._cast(pts[s:s + self.chunk], nrm[s:s + self.chunk], self.patch_side,
+                                              shifts[s:s + self.chunk]).reshape(-1, self.patch_side ** 2)
+                                   for s in range(0, len(todo), self.chunk)])
+            self._hit_row[todo] = len(self._hit_rows) + np.arange(len(todo))
+            self._hit_rows = np.concatenate([self._hit_rows, rows])
+        return self._hit_rows[self._hit_row[ss]]
+
+    def _ensure(self, ss: np.ndarray, d: int) -> None:
+        """Fill value[d] at the unique slot-sides ss (recursively: bounce d needs d - 1 at the patches hit)."""
+        todo = ss[np.isnan(self.value[d][ss])]
+        if not len(todo):
+            return
+        self._ensure_direct(todo)
+        e = self.direct[todo].astype(np.float64)
+        if d > 0:
+            hits = self._ensure_hits(todo)
+            seen = np.unique(hits[hits >= 0])
+            self._ensure(seen, d - 1)
+            e_ind = np.zeros(len(todo))
+            kernels.gather_mean(hits.ravel(), self.value[d - 1], self.patch_side ** 2, e_ind)
+            e = e + e_ind
+        self.value[d][todo] = self._rho[todo] * e
+
+    def _cast(self, points: np.ndarray, normals: np.ndarray, side: int, shifts: np.ndarray) -> np.ndarray:
+        """(N side^2,) int64 the slot-side each gather ray hits (-1: it left the scene)."""
         n = len(points)
         rays = np.empty((n * side * side, 6), np.float32)
-        shifts = np.random.default_rng(seed).random((n, 2))
         kernels.gather_rays(offset_origins(points, normals), np.asarray(normals, np.float32), shifts, side, rays)
         ans = self._rays.cast_rays(self._o3d.core.Tensor.from_numpy(rays))
         prim = ans["primitive_ids"].numpy()
@@ -183,16 +203,23 @@ class Interreflection:
         out = np.zeros(len(points))
         k = self.side ** 2
         seed = self.seed if seed is None else int(seed)
+        top = self.value[self.bounces - 1]
         for s in range(0, len(points), self.chunk):
-            hits = self._hits(points[s:s + self.chunk], normals[s:s + self.chunk], self.side, seed + s)
+            sl = slice(s, s + self.chunk)
+            shifts = np.random.default_rng(seed + s).random((len(points[sl]), 2))
+            hits = self._cast(points[sl], normals[sl], self.side, shifts)
+            self._ensure(np.unique(hits[hits >= 0]), self.bounces - 1)
             part = np.zeros(len(hits) // k)
-            kernels.gather_mean(hits, self.exitance, k, part)
-            out[s:s + len(part)] = part
+            kernels.gather_mean(hits, top, k, part)
+            out[sl] = part
         return out
 
     def close(self) -> None:
-        """Drop the ray scene (idempotent)."""
+        """Release the ray scenes (idempotent)."""
         self._rays = None
+        if self._engine is not None:
+            self._engine.close()
+            self._engine = None
 
 
 def _grid_side(rays: int, name: str) -> int:

@@ -16,24 +16,22 @@ import numpy as np
 from skypoint.jit import numba
 
 
-@numba.njit(cache=True)
-def patch_centres(level, offset, n_slots):
-    """(n_slots, 2) float64 barycentric (u, v) of each slot's centroid and
-    (n_slots,) bool whether the slot is a patch; level (T,) int, offset (T,) int64."""
-    uv = np.zeros((n_slots, 2))
-    valid = np.zeros(n_slots, np.bool_)
-    for t in range(len(level)):
+@numba.njit(parallel=True, cache=True)
+def slot_centres(slots, triangle, level, offset, corners, out):
+    """out (M, 3): the centroid (m) of each patch slot (M,) of triangle[slot]
+    (triangle (M,) int64, corners (T, 3, 3))."""
+    for q in numba.prange(len(slots)):
+        t = triangle[q]
         lv = level[t]
-        inv = 1.0 / lv
-        for i in range(lv):
-            for j in range(lv - i):
-                s = offset[t] + 2 * (i * lv + j)
-                uv[s, 0], uv[s, 1] = (i + 1.0 / 3.0) * inv, (j + 1.0 / 3.0) * inv
-                valid[s] = True
-                if i + j <= lv - 2:
-                    uv[s + 1, 0], uv[s + 1, 1] = (i + 2.0 / 3.0) * inv, (j + 2.0 / 3.0) * inv
-                    valid[s + 1] = True
-    return uv, valid
+        local = slots[q] - offset[t]
+        flip = local % 2
+        i = (local // 2) // lv
+        j = (local // 2) % lv
+        u = (i + (2.0 if flip else 1.0) / 3.0) / lv
+        v = (j + (2.0 if flip else 1.0) / 3.0) / lv
+        for a in range(3):
+            out[q, a] = corners[t, 0, a] + u * (corners[t, 1, a] - corners[t, 0, a]) \
+                + v * (corners[t, 2, a] - corners[t, 0, a])
 
 
 @numba.njit(cache=True, inline="always")
