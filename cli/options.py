@@ -38,6 +38,21 @@ LIGHT_OPTIONS = (
 )
 
 
+def check_bounces_option(ctx: click.Context, param: click.Parameter, value: int) -> int:
+    """click callback: --bounces within 0..defaults.BOUNCE.max_bounces, else InputError."""
+    from skypoint.light.bounce import check_bounces
+
+    return check_bounces(value, "--bounces")
+
+
+#: Interreflection bounces (illuminance, preprocess, render): skypoint/light/bounce.py.
+BOUNCES_OPTION = click.option(
+    "--bounces", type=int, default=defaults.BOUNCE.bounces, show_default=True, callback=check_bounces_option,
+    help=f"Bounces of light between surfaces on top of the direct light (0: direct only, the paper's; at most "
+         f"{defaults.BOUNCE.max_bounces}): each gathers the light the surfaces a point sees reflect. "
+         "See docs/interreflection.md.")
+
+
 #: The LOD residual estimator (IlluminanceEngine's residual), for the commands
 #: that colour many points (illuminance, preprocess).
 RESIDUAL_OPTION = click.option(

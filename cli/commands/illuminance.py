@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import click
 
-from skypoint.cli.options import RESIDUAL_OPTION, light_options, scene_options
+from skypoint.cli.options import BOUNCES_OPTION, RESIDUAL_OPTION, light_options, scene_options
 
 
 @click.command(name="illuminance")
@@ -12,17 +12,18 @@ from skypoint.cli.options import RESIDUAL_OPTION, light_options, scene_options
 @click.option("--points", "points_file", required=True, type=click.Path(dir_okay=False),
               help="IN.npz with points (N,3) and normals (N,3); optional distance, footprint, cos_view for LOD.")
 @click.option("--out", "out_file", required=True, type=click.Path(dir_okay=False),
-              help="OUT.npz: sky_lux, sun_lux, elements_used, sky_rgb (written atomically).")
+              help="OUT.npz: sky_lux, sun_lux, indirect_lux, elements_used, sky_rgb (written atomically).")
 @click.option("--samples", type=click.IntRange(1, 16), default=16, show_default=True,
               help="Visibility samples per (point, element): jittered rays / shadow maps inside the element. "
                    "Sensor grids are small, so the default buys accuracy (one sample is noisy at single points "
                    "in narrow openings); use 1-4 for millions of points. See docs/validation.md.")
 @light_options
 @RESIDUAL_OPTION
+@BOUNCES_OPTION
 @scene_options
 def command(scene_files: tuple[str, ...], sky_file: str, points_file: str, out_file: str, backend: str,
             no_lod: bool, elements: int | None, mu: float | None, samples: int, lod_residual: str,
-            scene_lod: str | None = None, materials: str | None = None) -> None:
+            bounces: int = 0, scene_lod: str | None = None, materials: str | None = None) -> None:
     """Illuminance (lux) from the sky and the sun, with shadows, at the points in IN.npz (paper §3)."""
     import numpy as np
 
@@ -43,8 +44,19 @@ def command(scene_files: tuple[str, ...], sky_file: str, points_file: str, out_f
     result = compute_illuminance(scene, split, sky.sun, points, normals, None if no_lod else lod,
                                  backend=backend, mu=mu, source=points_file, samples=samples,
                                  residual=lod_residual)
-    write_result(out_file, result)
+    indirect = np.zeros(len(result))
+    if bounces:
+        from skypoint.light.bounce import Interreflection
+
+        bounce = Interreflection(scene, sky, bounces)
+        try:
+            indirect = bounce.indirect(points, normals)
+        finally:
+            bounce.close()
+    write_result(out_file, result, indirect)
     lod_state = "off" if no_lod or lod is None else "on"
     click.echo(f"{len(result)} points, {len(split)} elements, LOD {lod_state}: "
                f"mean sky {result.sky_lux.mean() if len(result) else 0:.6g} lx, "
-               f"mean sun {result.sun_lux.mean() if len(result) else 0:.6g} lx -> {out_file}")
+               f"mean sun {result.sun_lux.mean() if len(result) else 0:.6g} lx"
+               + (f", mean indirect {indirect.mean() if len(result) else 0:.6g} lx ({bounces} bounces)"
+                  if bounces else "") + f" -> {out_file}")

@@ -9,7 +9,7 @@ import time
 
 import click
 
-from skypoint.cli.options import RESIDUAL_OPTION, light_options, scene_options
+from skypoint.cli.options import BOUNCES_OPTION, RESIDUAL_OPTION, light_options, scene_options
 
 
 @click.command(name="preprocess")
@@ -25,10 +25,12 @@ from skypoint.cli.options import RESIDUAL_OPTION, light_options, scene_options
                    "default 8). Smaller acquires more points and draws silhouettes closer to the mesh.")
 @light_options
 @RESIDUAL_OPTION
+@BOUNCES_OPTION
 @scene_options
 def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_file: str, backend: str,
             no_lod: bool, mu: float | None, elements: int | None, quiet: bool, lod_residual: str,
-            max_splat_px: int | None, scene_lod: str | None = None, materials: str | None = None) -> None:
+            max_splat_px: int | None, bounces: int = 0, scene_lod: str | None = None,
+            materials: str | None = None) -> None:
     """Preprocess a camera path into an on-disk point database."""
 
     from skypoint.camera.path import load_path
@@ -66,7 +68,7 @@ def command(scene: tuple[str, ...], path_file: str, sky_file: str | None, db_fil
     try:
         report = preprocess(scene_data, path, db_file, sky=sky, sky_toml=sky_text, lod=not no_lod, mu=mu,
                             elements=elements, backend=backend, residual=lod_residual, progress=progress,
-                            max_splat_px=max_splat_px)
+                            max_splat_px=max_splat_px, bounces=bounces)
     finally:
         for bar in bars.values():
             bar.close()

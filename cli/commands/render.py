@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from skypoint.cli.options import check_exposure, light_options, scene_options
+from skypoint.cli.options import BOUNCES_OPTION, check_exposure, light_options, scene_options
 
 EXTENSIONS = (".png", ".exr")
 
@@ -32,9 +32,10 @@ EXTENSIONS = (".png", ".exr")
 @click.option("--log", "log_decades", type=click.FloatRange(min=0.0), default=0.0, help="False colour: log scale over this many decades.")
 @click.option("--contour", is_flag=True, help="False colour: contour lines at the legend steps.")
 @light_options
+@BOUNCES_OPTION
 @scene_options
 def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity, lod_pool, elements, backend, regions, samples,
-            exposure, falsecolour, scale, log_decades, contour, scene_lod=None, materials=None) -> None:
+            exposure, falsecolour, scale, log_decades, contour, bounces=0, scene_lod=None, materials=None) -> None:
     """Render frame K of PATH lit by the sky and the sun with shadows (adaptive shadow maps, per-polygon LOD)."""
     from skypoint.camera.path import load_path
     from skypoint.errors import InputError, OutputError
@@ -63,7 +64,8 @@ def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity,
     if sky.place is not None:
         click.echo(sky.place.describe(), err=True)
     img = render_frame(mesh, sky, cam, frame, lod=not no_lod, elements=elements, mu=mu, backend=backend,
-                       n_regions=regions, granularity=lod_granularity, samples=samples, pool=lod_pool)
+                       n_regions=regions, granularity=lod_granularity, samples=samples, pool=lod_pool,
+                       bounces=bounces)
     write_still(img, sky, out_path, exposure, falsecolour, scale, log_decades, contour)
     used = img.elements_used[img.elements_used > 0]
     click.echo(f"wrote {out}: frame {frame}, {img.seconds['total']:.2f} s, "

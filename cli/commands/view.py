@@ -7,7 +7,7 @@ import click
 @click.command(name="view")
 @click.argument("db", type=click.Path(dir_okay=False))
 @click.option("--by", default="sky_lux", show_default=True,
-              help="Field to colour by: sky_lux, sun_lux, lux, elements_used, frame, nearest_distance, footprint.")
+              help="Field to colour by: sky_lux, sun_lux, indirect_lux, lux, elements_used, frame, nearest_distance, footprint.")
 @click.option("--screenshot", default=None, type=click.Path(dir_okay=False),
               help="Render offscreen to this PNG instead of opening a window.")
 @click.option("--colouring", default=None, help="Which colouring of the database (default: the latest).")

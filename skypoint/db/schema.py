@@ -75,15 +75,20 @@ POINT_COLUMNS: dict[str, tuple[str, int]] = {
     "cos_view": ("<f2", 1),
 }
 
-#: Stored colour columns of one colouring.
+#: Stored colour columns of one colouring. indirect_lux (the light of
+#: interreflection, skypoint/light/bounce.py) came later: a colouring
+#: without it reads it as 0 (OPTIONAL_COLOUR_COLUMNS).
 COLOUR_COLUMNS: dict[str, tuple[str, int]] = {
     "sky_lux": ("<f4", 1),
     "sun_lux": ("<f4", 1),
     "rgb": ("<f4", 3),
     "elements_used": ("<i4", 1),
+    "indirect_lux": ("<f4", 1),
 }
+#: Colour columns a colouring may lack (read as zeros, written as zeros when not given).
+OPTIONAL_COLOUR_COLUMNS = ("indirect_lux",)
 
 #: Fields a reader may ask for (the reader API), and which need a colouring.
 POINT_FIELDS = ("position", "normal", "albedo", "triangle", "frame", "nearest_distance", "footprint", "cos_view")
-COLOUR_FIELDS = ("sky_lux", "sun_lux", "lux", "rgb", "elements_used")
+COLOUR_FIELDS = ("sky_lux", "sun_lux", "indirect_lux", "lux", "rgb", "elements_used")
 FIELDS = POINT_FIELDS + COLOUR_FIELDS

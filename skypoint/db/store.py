@@ -594,6 +594,8 @@ class PointDatabase:
         with self.transaction() as c:
             for chunk, cols in colours.items():
                 for name, (dtype, width) in schema.COLOUR_COLUMNS.items():
+                    if name not in cols and name in schema.OPTIONAL_COLOUR_COLUMNS:
+                        cols = {**cols, name: np.zeros(len(cols["sky_lux"]), dtype)}
                     codec, blob = encode_column(np.asarray(cols[name], dtype))
                     c.execute("INSERT INTO colour_columns VALUES (?, ?, ?, ?, ?, ?, ?)",
                               (colouring_id, chunk, name, dtype, width, codec, blob))
@@ -610,7 +612,8 @@ class PointDatabase:
         Fields: position (n,3) f32 m, normal (n,3) f32 unit, albedo (n,3) f32
         linear, triangle (n,) i32, frame (n,) i32, nearest_distance (n,) f32 m,
         footprint (n,) f32 m^2, cos_view (n,) f32, and with a colouring sky_lux,
-        sun_lux, lux (n,) f32 lux, rgb (n,3) f32 cd/m^2, elements_used (n,) i32.
+        sun_lux, indirect_lux (0 in a colouring made without it), lux = their
+        sum (n,) f32 lux, rgb (n,3) f32 cd/m^2, elements_used (n,) i32.
         """
         unknown = [f for f in fields if f not in schema.FIELDS]
         if unknown:
@@ -634,7 +637,7 @@ class PointDatabase:
                 elif f == "cos_view":
                     out[f] = cols[f].astype(np.float32)
                 elif f == "lux":
-                    out[f] = light["sky_lux"] + light["sun_lux"]
+                    out[f] = light["sky_lux"] + light["sun_lux"] + light["indirect_lux"]
                 elif f in schema.COLOUR_FIELDS:
                     out[f] = light[f]
                 else:
@@ -646,6 +649,9 @@ class PointDatabase:
                        (colouring_id, chunk))
         out = {name: decode_column(codec, blob, dtype, n, width, str(self.path))
                for name, dtype, width, codec, blob in rows}
+        for name in schema.OPTIONAL_COLOUR_COLUMNS:
+            if name not in out and "sky_lux" in out:
+                out[name] = np.zeros(n, schema.COLOUR_COLUMNS[name][0]).astype(np.float32)
         if set(out) != set(schema.COLOUR_COLUMNS):
             raise DatabaseError("a colour chunk is missing (corrupt database?)", self.path)
         return out

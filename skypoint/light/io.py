@@ -42,15 +42,17 @@ def read_points(path: str | Path) -> tuple[np.ndarray, np.ndarray, LodInputs | N
     return points, normals, check_lod(lod, len(points), str(path))
 
 
-def write_result(path: str | Path, result: Illuminance) -> None:
-    """Write OUT.npz atomically (temporary file + rename)."""
+def write_result(path: str | Path, result: Illuminance, indirect_lux: np.ndarray | None = None) -> None:
+    """Write OUT.npz atomically (temporary file + rename); indirect_lux (N,)
+    lux of interreflection (zeros when None: direct light only)."""
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise OutputError("the output folder does not exist", path)
     from skypoint.atomic import PartialFile, verify_npz
 
-    with PartialFile(path, verify_npz(["sky_lux", "sun_lux", "elements_used", "sky_rgb"])) as tmp:
+    indirect = np.zeros(len(result)) if indirect_lux is None else np.asarray(indirect_lux, np.float64)
+    with PartialFile(path, verify_npz(["sky_lux", "sun_lux", "indirect_lux", "elements_used", "sky_rgb"])) as tmp:
         with open(tmp, "wb") as fh:
-            np.savez(fh, sky_lux=result.sky_lux, sun_lux=result.sun_lux,
+            np.savez(fh, sky_lux=result.sky_lux, sun_lux=result.sun_lux, indirect_lux=indirect,
                      elements_used=result.elements_used.astype(np.int32), sky_rgb=result.sky_rgb)

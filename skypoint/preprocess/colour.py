@@ -1,6 +1,7 @@
 """Colouring a point database (paper §4.2): light every stored point with the
 sky and the sun, with the LOD decided at the point's nearest approach to the
-camera trajectory, and store sky_lux, sun_lux, linear rgb and elements_used.
+camera trajectory, and store sky_lux, sun_lux, linear rgb and elements_used,
+and with bounces > 0 the interreflected light indirect_lux (skypoint/light/bounce.py).
 
 A colouring is keyed by the sky's fingerprint and the LOD settings; the same
 key again is a no-op, another key recolours the same points. Work goes in
@@ -38,15 +39,17 @@ class ColourReport:
 
 
 def colouring_key(sky_fingerprint: str, lod: bool, mu: float | None, elements: int, epsilon: float | None,
-                  residual: str = "auto") -> str:
+                  residual: str = "auto", bounces: int = 0) -> str:
     """Stable key of a colouring: the sky and every setting that changes the light
-    (residual: the LOD residual estimator, in the key unless "auto", so keys
-    made before it existed still match)."""
+    (residual: the LOD residual estimator, in the key unless "auto", and
+    bounces, in it when > 0, so keys made before they existed still match)."""
     eps = None if epsilon is None or not np.isfinite(epsilon) else float(f"{epsilon:.9g}")
     fields = {"sky": sky_fingerprint, "lod": bool(lod), "mu": None if not lod or mu is None else
               float(f"{mu:.9g}"), "elements": int(elements), "epsilon": eps}
     if lod and residual != "auto":
         fields["residual"] = residual
+    if bounces > 0:
+        fields["bounces"] = int(bounces)
     text = json.dumps(fields, sort_keys=True)
     return f"{sky_fingerprint}-{hashlib.sha256(text.encode()).hexdigest()[:12]}"
 
@@ -70,15 +73,19 @@ def colour_database(db: PointDatabase, scene: Scene, sky, sky_toml: str, *, lod:
                     mu: float | None = None, elements: int | None = None, epsilon: float | None = None,
                     backend: str = "auto", residual: str = "auto", illuminate: Illuminate | None = None,
                     batch_points: int = defaults.PREPROCESS.colour_batch_points,
-                    progress: Callable[[int, int], None] | None = None) -> ColourReport:
+                    progress: Callable[[int, int], None] | None = None,
+                    bounces: int = defaults.BOUNCE.bounces) -> ColourReport:
     """Colour every point of `db` under `sky` (a skypoint.sky.Sky whose file
     text is `sky_toml`); progress(done, total) counts points. illuminate:
     a function like compute_illuminance (tests, farms); None keeps one
     IlluminanceEngine for all batches. residual: the engine's LOD residual
-    estimator (IlluminanceEngine's residual: "auto", "sampled", "pooled", ...)."""
+    estimator (IlluminanceEngine's residual: "auto", "sampled", "pooled", ...).
+    bounces: interreflection bounces on top of the direct light (0: none, the paper's)."""
+    from skypoint.light.bounce import check_bounces
     from skypoint.backends import default_residual
     from skypoint.sky import split_sky
 
+    bounces = check_bounces(bounces)
     sky_elements = split_sky(sky, elements=elements, epsilon=epsilon)
     sun = sky.sun if sky.sun is not None and sky.sun.direct_normal_illuminance > 0 else None
     default = default_residual(backend)
@@ -90,13 +97,14 @@ def colour_database(db: PointDatabase, scene: Scene, sky, sky_toml: str, *, lod:
         # the default mu depends on the residual estimator
         mu = default_mu(sky_elements, sun, default if residual == "auto" else residual)
     eps = float(sky_elements.epsilon) if np.isfinite(sky_elements.epsilon) else None
-    key = colouring_key(sky.fingerprint(), lod, mu, len(sky_elements), eps, residual)
+    key = colouring_key(sky.fingerprint(), lod, mu, len(sky_elements), eps, residual, bounces)
     have = db.find_colouring(key)
     total = db.n_points
     if have is not None and have["completed"] is not None:
         return ColourReport(key, "already coloured", total, len(sky_elements), mu)
     cid = db.begin_colouring(key, sky.fingerprint(), lod, mu if lod else None, len(sky_elements), eps,
-                             sky_toml, backend if residual == "auto" or not lod else f"{backend}, {residual} residual")
+                             sky_toml, (backend if residual == "auto" or not lod else f"{backend}, {residual} residual")
+                             + (f", {bounces} bounces" if bounces else ""))
     done_chunks = db.coloured_chunks(cid)
     chunks = db.chunks()
     done = sum(c[2] for c in chunks if c[0] in done_chunks)
@@ -112,7 +120,7 @@ def colour_database(db: PointDatabase, scene: Scene, sky, sky_toml: str, *, lod:
                 continue
             if engine is None:
                 engine = _Lighter(scene, sky_elements, sun, backend, mu if lod else None, omega, illuminate,
-                                  residual)
+                                  residual, sky if bounces else None, bounces)
             done += _colour_batch(db, cid, group, engine, lod, sun_colour)
             if progress is not None:
                 progress(done, total)
@@ -129,11 +137,16 @@ class _Lighter:
     caller's `illuminate` function."""
 
     def __init__(self, scene, elements, sun, backend: str, mu: float | None, omega: float,
-                 illuminate: Illuminate | None, residual: str = "auto"):
+                 illuminate: Illuminate | None, residual: str = "auto", sky=None, bounces: int = 0):
         self.scene, self.elements, self.sun, self.backend, self.mu, self.omega = scene, elements, sun, backend, mu, omega
         self.residual = residual
         self.illuminate = illuminate
         self.engine = None
+        self.bounce = None
+        if bounces > 0:
+            from skypoint.light.bounce import Interreflection
+
+            self.bounce = Interreflection(scene, sky, bounces)
         if illuminate is None:
             from skypoint.backends import IlluminanceEngine
 
@@ -146,9 +159,15 @@ class _Lighter:
         return self.illuminate(self.scene, self.elements, self.sun, points, normals, lod, backend=self.backend,
                                mu=self.mu, pixel_solid_angle=self.omega, residual=self.residual)
 
+    def indirect(self, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        """(N,) interreflected lux (zeros without bounces)."""
+        return np.zeros(len(points)) if self.bounce is None else self.bounce.indirect(points, normals)
+
     def close(self) -> None:
         if self.engine is not None:
             self.engine.close()
+        if self.bounce is not None:
+            self.bounce.close()
 
 
 def _colour_batch(db: PointDatabase, cid: int, group: list[tuple[int, int, int, int]], light_of: _Lighter,
@@ -167,13 +186,15 @@ def _colour_batch(db: PointDatabase, cid: int, group: list[tuple[int, int, int, 
     lod_in = LodInputs(cat["nearest_distance"].astype(np.float64), cat["footprint"].astype(np.float64),
                        cat["cos_view"].astype(np.float64)) if lod else None
     light = light_of(cat["position"].astype(np.float64), normals, lod_in)
+    indirect = light_of.indirect(cat["position"].astype(np.float64), normals)
     rgb = cat["albedo"].astype(np.float64) * (np.asarray(light.sky_rgb, np.float64)
-                                              + np.asarray(light.sun_lux, np.float64)[:, None] * sun_colour) / np.pi
+                                              + np.asarray(light.sun_lux, np.float64)[:, None] * sun_colour
+                                              + indirect[:, None]) / np.pi
     out, s = {}, 0
     for c in group:
         sl = slice(s, s + c[2])
         out[c[0]] = {"sky_lux": light.sky_lux[sl], "sun_lux": light.sun_lux[sl], "rgb": rgb[sl],
-                     "elements_used": light.elements_used[sl]}
+                     "elements_used": light.elements_used[sl], "indirect_lux": indirect[sl]}
         s += c[2]
     db.write_colours(cid, out)
     return s

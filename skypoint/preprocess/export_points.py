@@ -22,7 +22,7 @@ from skypoint.db.store import PointDatabase
 from skypoint.errors import InputError, OutputError
 
 POINT_EXPORT_FIELDS = ("position", "normal", "albedo", "triangle", "frame", "nearest_distance", "footprint")
-COLOUR_EXPORT_FIELDS = ("sky_lux", "sun_lux", "rgb", "elements_used")
+COLOUR_EXPORT_FIELDS = ("sky_lux", "sun_lux", "indirect_lux", "rgb", "elements_used")
 FORMATS = (".npz", ".ply", ".las", ".laz")
 #: LAS coordinate step (m): a millimetre, past the float32 points' own precision near the origin.
 LAS_SCALE_M = 0.001
@@ -31,7 +31,7 @@ LAS_POINT_FORMAT = 7
 #: Per-point values written beside positions and colours in .ply and .las/.laz
 #: (the colour ones only when the database is coloured).
 PLY_VALUES = (("nearest_distance", "float"), ("footprint", "float"), ("frame", "int"), ("triangle", "int"))
-PLY_COLOUR_VALUES = (("sky_lux", "float"), ("sun_lux", "float"))
+PLY_COLOUR_VALUES = (("sky_lux", "float"), ("sun_lux", "float"), ("indirect_lux", "float"))
 PLY_NUMPY = {"float": "<f4", "double": "<f8", "int": "<i4", "uchar": "u1"}
 
 Chunks = Callable[[tuple[str, ...]], Iterator[dict[str, np.ndarray]]]
@@ -250,7 +250,8 @@ def las_header(origin: np.ndarray, crs: str | None, values: tuple[str, ...]):
 #: The extra bytes' descriptions (at most 32 characters each).
 LAS_ABOUT = {"nearest_distance": "nearest approach to path (m)", "footprint": "surfel footprint (m^2)",
              "frame": "frame that acquired it", "triangle": "scene triangle index",
-             "sky_lux": "illuminance from the sky (lx)", "sun_lux": "illuminance from the sun (lx)"}
+             "sky_lux": "illuminance from the sky (lx)", "sun_lux": "illuminance from the sun (lx)",
+             "indirect_lux": "interreflected illuminance (lx)"}
 
 
 def _write_las(tmp: Path, db: PointDatabase, origin: np.ndarray, values: tuple[str, ...], chunks: Chunks, colours,

@@ -99,17 +99,21 @@ def acquire_frames(db: PointDatabase, scene: Scene, path: CameraPath, progress: 
 def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None, sky_toml: str | None = None,
                lod: bool = True, mu: float | None = None, elements: int | None = None, backend: str = "auto",
                residual: str = "auto", illuminate: Illuminate | None = None, progress: Progress | None = None,
-               max_splat_px: int | None = None) -> PreprocessReport:
+               max_splat_px: int | None = None, bounces: int = defaults.BOUNCE.bounces) -> PreprocessReport:
     """Build or resume the point database `db_path` for `scene` seen along
     `path`, and colour it under `sky` if given: a sky file's path, or a Sky
     with its file's text `sky_toml` (the database keeps it for playback).
     `path` is local to scene.origin (CameraPath.relative_to); the database
     keeps both local, with the origin and the CRS in its meta. max_splat_px: the largest reach (px) of a point's surfel in
     acquisition and playback (a new database; defaults.ACQUIRE.cover_max_splat_px when None):
-    smaller acquires more points and overhangs silhouettes less.
+    smaller acquires more points and overhangs silhouettes less. bounces: interreflection
+    bounces of the colouring (skypoint/light/bounce.py; 0: direct light only).
     DatabaseError, before anything is written, for a database of another
     scene or path or of another max_splat_px."""
     check_splat_px(max_splat_px)
+    from skypoint.light.bounce import check_bounces
+
+    bounces = check_bounces(bounces)
     if isinstance(sky, (str, Path)):
         from skypoint.sky.spec import sky_for_scene
 
@@ -149,7 +153,7 @@ def preprocess(scene: Scene, path: CameraPath, db_path: str | Path, *, sky=None,
             t0 = time.perf_counter()
             report.colour = colour_database(
                 db, scene, sky, sky_toml, lod=lod, mu=mu, elements=elements,
-                backend=backend, residual=residual, illuminate=illuminate,
+                backend=backend, residual=residual, illuminate=illuminate, bounces=bounces,
                 progress=None if progress is None else (lambda d, t: progress("colour", d, t)))
             seconds["colour"] = time.perf_counter() - t0
     finally:

@@ -41,11 +41,13 @@ class StillImage:
     """A rendered frame.
 
     linear: (h, w, 3) float32 cd/m^2 (albedo x light / pi; sky where empty).
-    lux: (h, w) float32 sky + sun illuminance at the surface; NaN where no geometry.
+    lux: (h, w) float32 sky + sun + indirect illuminance at the surface; NaN where no geometry.
     sky_lux, sun_lux: (h, w) float32 the two parts (NaN where no geometry).
     elements_used: (h, w) int32 sky elements evaluated (0 where no geometry).
     seconds: time per stage.
     sky_rays: sky rays cast (the compiled still path, skypoint/light/still_pooled.py), else None.
+    indirect_lux: (h, w) float32 interreflected illuminance (skypoint/light/bounce.py; 0 without
+        bounces, NaN where no geometry).
     """
 
     linear: np.ndarray
@@ -55,6 +57,7 @@ class StillImage:
     elements_used: np.ndarray
     seconds: dict[str, float]
     sky_rays: int | None = None
+    indirect_lux: np.ndarray | None = None
 
 
 def check_frame(path: CameraPath, k: int) -> None:
@@ -107,7 +110,8 @@ def sky_background(sky, path: CameraPath, k: int, covered: np.ndarray | None = N
 def render_frame(scene: Scene, sky, path: CameraPath, k: int, *, lod: bool = True,
                  elements: SkyElements | int | None = None, mu: float | None = None, backend: str = "auto",
                  n_regions: int = STILL_REGIONS, samples: int = 1, granularity: str = "polygon",
-                 pool: int = 1, fused: bool | None = None, ctx=None) -> StillImage:
+                 pool: int = 1, fused: bool | None = None, ctx=None,
+                 bounces: int = defaults.BOUNCE.bounces) -> StillImage:
     """Render frame k of `path`: the paper's still image, lit by `sky` (a skypoint.sky.Sky).
     granularity: "polygon" (the paper's per-polygon LOD) or "pixel" (see LOD_GRANULARITIES).
     pool: K (odd) > 1 pools the LOD residual's shadowing over K x K pixels of one
@@ -115,7 +119,11 @@ def render_frame(scene: Scene, sky, path: CameraPath, k: int, *, lod: bool = Tru
     residual (the engine's estimator).
     fused: light through light.still_pooled's compiled loop (the same rays as the engine's
     raycast backend, built from per-normal tables; without LOD the same image);
-    None: on raycast with samples 1, else through IlluminanceEngine.evaluate."""
+    None: on raycast with samples 1, else through IlluminanceEngine.evaluate.
+    bounces: interreflection on top of the direct light (skypoint/light/bounce.py; 0: none)."""
+    from skypoint.light.bounce import check_bounces
+
+    bounces = check_bounces(bounces)
     if granularity not in LOD_GRANULARITIES:
         raise InputError(f"unknown LOD granularity '{granularity}'; valid: {', '.join(LOD_GRANULARITIES)}")
     from skypoint.backends import IlluminanceEngine, choose_backend
@@ -162,16 +170,27 @@ def render_frame(scene: Scene, sky, path: CameraPath, k: int, *, lod: bool = Tru
             light = engine.evaluate(surf.points, surf.normals, lod_inputs)
     finally:
         engine.close()
+    indirect = np.zeros(len(surf.points))
+    if bounces:
+        from skypoint.light.bounce import Interreflection
+
+        bounce = Interreflection(scene, sky, bounces)
+        try:
+            indirect = bounce.indirect(surf.points, surf.normals)
+        finally:
+            bounce.close()
     t2 = time.perf_counter()
     covered = np.zeros((h, w), bool)
     covered[surf.rows, surf.cols] = True
     linear = sky_background(sky, path, k, covered)
     sun_rgb = 0.0 if engine.sun is None else light.sun_lux[:, None] * np.asarray(engine.sun.colour)[None, :]
-    linear[surf.rows, surf.cols] = scene.albedo[surf.triangle] * (light.sky_rgb + sun_rgb) / np.pi
+    linear[surf.rows, surf.cols] = scene.albedo[surf.triangle] * (light.sky_rgb + sun_rgb + indirect[:, None]) / np.pi
     sky_lux, sun_lux = np.full((h, w), np.nan, np.float32), np.full((h, w), np.nan, np.float32)
     used = np.zeros((h, w), np.int32)
+    ind = np.full((h, w), np.nan, np.float32)
+    ind[surf.rows, surf.cols] = indirect
     sky_lux[surf.rows, surf.cols] = light.sky_lux
     sun_lux[surf.rows, surf.cols] = light.sun_lux
     used[surf.rows, surf.cols] = light.elements_used
     seconds = {"surface": t1 - t0, "light": t2 - t1, "total": time.perf_counter() - t0}
-    return StillImage(linear, sky_lux + sun_lux, sky_lux, sun_lux, used, seconds, rays)
+    return StillImage(linear, sky_lux + sun_lux + ind, sky_lux, sun_lux, used, seconds, rays, ind)

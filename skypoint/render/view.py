@@ -14,7 +14,7 @@ import numpy as np
 from skypoint.errors import InputError
 
 #: Fields `view --by` accepts and whether they need a colouring.
-FIELDS = {"sky_lux": True, "sun_lux": True, "lux": True, "elements_used": True, "frame": False,
+FIELDS = {"sky_lux": True, "sun_lux": True, "indirect_lux": True, "lux": True, "elements_used": True, "frame": False,
           "nearest_distance": False, "footprint": False}
 
 

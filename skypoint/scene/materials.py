@@ -22,7 +22,8 @@ def load_materials(path: str | Path) -> dict[str, tuple[float, float, float]]:
     """The [classes] table of a materials TOML; InputError naming the file and key."""
     path = Path(path)
     try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
+        doc = tomllib.loads(text)
     except FileNotFoundError:
         raise InputError("no such file", path) from None
     except (OSError, UnicodeDecodeError) as exc:
@@ -38,10 +39,12 @@ def load_materials(path: str | Path) -> dict[str, tuple[float, float, float]]:
     out = {}
     for key, value in classes.items():
         ok = (isinstance(value, list) and len(value) == 3
-              and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and 0 <= x <= 1
+              and all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and 0 <= x < 1
                       for x in value))
         if not ok:
-            raise InputError(f"[classes] {key} = {value!r}: an albedo is three numbers in [0, 1] (linear RGB)", path)
+            raise InputError(f"[classes] {key} = {value!r}: an albedo is three numbers in [0, 1) (linear RGB; "
+                             "at 1 or more the light bouncing between surfaces would not converge)", path,
+                             _key_line(text, key))
         out[key.lower()] = (float(value[0]), float(value[1]), float(value[2]))
     return out
 
@@ -57,3 +60,15 @@ def apply_materials(scene: Scene, classes: Mapping[str, tuple[float, float, floa
     from dataclasses import replace
 
     return replace(scene, albedo=albedo)
+
+
+def _key_line(text: str, key: str) -> int | None:
+    """1-based line of `key = ...` in the TOML text (tomllib keeps no lines), or None."""
+    import re
+
+    pattern = re.compile(r"^\s*(?:" + re.escape(key) + r'|"' + re.escape(key) + r'"|\'' + re.escape(key)
+                         + r"\')\s*=")
+    for k, line in enumerate(text.splitlines(), 1):
+        if pattern.match(line):
+            return k
+    return None

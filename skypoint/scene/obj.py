@@ -16,7 +16,9 @@ from skypoint import defaults
 from skypoint.errors import InputError
 from skypoint.scene.core import Scene
 
-#: Kd is a reflectance: a surface cannot reflect more light than reaches it, nor less than none.
+#: Kd is a reflectance: a surface cannot reflect more light than reaches it, nor less than none;
+#: and below 1, since between surfaces reflecting all of it interreflection would never converge
+#: (the bounce series sums (rho F)^k, skypoint/light/bounce.py).
 KD_RANGE = (0.0, 1.0)
 
 
@@ -40,9 +42,10 @@ def read_mtl(path: Path) -> dict[str, tuple[float, float, float]]:
                 rgb = rgb * 3
             if len(rgb) != 3:
                 raise InputError(f"Kd needs 3 numbers, got '{line.strip()}'", path, lineno)
-            if not all(KD_RANGE[0] <= c <= KD_RANGE[1] for c in rgb):  # False for NaN too
-                raise InputError(f"Kd must be 3 finite reflectances in [{KD_RANGE[0]:g}, {KD_RANGE[1]:g}] "
-                                 f"(an error, not clamped), got '{line.strip()}'", path, lineno)
+            if not all(KD_RANGE[0] <= c < KD_RANGE[1] for c in rgb):  # False for NaN too
+                raise InputError(f"Kd must be 3 finite reflectances in [{KD_RANGE[0]:g}, {KD_RANGE[1]:g}) "
+                                 f"(an error, not clamped: at {KD_RANGE[1]:g} or more the light bouncing "
+                                 f"between surfaces would not converge), got '{line.strip()}'", path, lineno)
             kd[current] = rgb  # type: ignore[assignment]
     return kd
 

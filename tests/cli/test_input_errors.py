@@ -45,8 +45,8 @@ def nothing_written(tmp_path: Path) -> bool:
 @pytest.mark.parametrize("kd", ["nan 0.5 0.5", "-5 2 7"])
 def test_mtl_kd_outside_reflectance(tmp_path, kd):
     res = preprocess(tmp_path, "mtllib m.mtl\nusemtl w\n" + TRIANGLE, mtl=f"newmtl w\nKd {kd}\n")
-    assert f"m.mtl:2: Kd must be 3 finite reflectances in [0, 1] (an error, not clamped), got 'Kd {kd}'" \
-        in one_line(res)
+    assert (f"m.mtl:2: Kd must be 3 finite reflectances in [0, 1) (an error, not clamped: at 1 or more the light "
+            f"bouncing between surfaces would not converge), got 'Kd {kd}'") in one_line(res)
     assert nothing_written(tmp_path)
 
 

@@ -52,20 +52,22 @@ def test_obj_line_numbers_survive_continuations(tmp_path):
         load_scene(tmp_path / "s.obj")
 
 
-@pytest.mark.parametrize("kd", ["nan 0.5 0.5", "-5 2 7", "0.5 inf 0.5", "1.5", "0.2 0.2 -0.01"])
+@pytest.mark.parametrize("kd", ["nan 0.5 0.5", "-5 2 7", "0.5 inf 0.5", "1.5", "0.2 0.2 -0.01", "1 1 1",
+                                "0.5 1.0 0.5"])
 def test_mtl_kd_outside_reflectance_is_an_error_at_its_line(tmp_path, kd):
     (tmp_path / "m.mtl").write_text(f"newmtl wall\n# a comment\nKd {kd}\n")
     (tmp_path / "s.obj").write_text("mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl wall\nf 1 2 3\n")
-    with pytest.raises(InputError, match=r"m\.mtl:3: Kd must be 3 finite reflectances in \[0, 1\] "
-                                         r"\(an error, not clamped\)"):
+    with pytest.raises(InputError, match=r"m\.mtl:3: Kd must be 3 finite reflectances in \[0, 1\) "
+                                         r"\(an error, not clamped: at 1 or more the light bouncing between "
+                                         r"surfaces would not converge\)"):
         load_scene(tmp_path / "s.obj")
 
 
-def test_mtl_kd_of_one_and_zero_are_reflectances(tmp_path):
-    (tmp_path / "m.mtl").write_text("newmtl white\nKd 1 1 1\nnewmtl black\nKd 0 0 0\n")
+def test_mtl_kd_just_under_one_and_zero_are_reflectances(tmp_path):
+    (tmp_path / "m.mtl").write_text("newmtl white\nKd 0.99 0.99 0.99\nnewmtl black\nKd 0 0 0\n")
     (tmp_path / "s.obj").write_text("mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl white\nf 1 2 3\n"
                                     "usemtl black\nf 1 3 2\n")
-    np.testing.assert_array_equal(load_scene(tmp_path / "s.obj").albedo, [[1, 1, 1], [0, 0, 0]])
+    np.testing.assert_allclose(load_scene(tmp_path / "s.obj").albedo, [[0.99, 0.99, 0.99], [0, 0, 0]], rtol=1e-6)
 
 
 BASE_PATH = {"resolution": [64, 48], "fov_y": 60.0, "near": 0.1, "far": 100.0, "fps": 24,
