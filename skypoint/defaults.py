@@ -353,8 +353,10 @@ class BounceDefaults:
     #: ground triangle a kilometre long can be split finely.
     max_patch_level: int = 4096
     #: Sky elements of the patches' direct light: the indirect light averages
-    #: many patches, so a coarse sky's per-patch error averages out.
-    patch_elements: int = 96
+    #: many patches, so a coarser sky's noise averages out; its bias (light
+    #: through a hole in a sphere, tests/core/test_bounce.py) falls as
+    #: 1 / elements, about 1 % of the bounce at this count.
+    patch_elements: int = 256
     #: Receivers per cast of gather rays (x gather_rays x 24 bytes of rays).
     chunk_points: int = 32768
 

@@ -193,3 +193,17 @@ CONVERGENCE_FORMULA_DEG = 1e-2
 #: within 1 mm (the OBJ's coordinates are written to 1 mm).
 CITY_AREA_REL_TOL: float = 1e-3
 CITY_BOUNDS_TOL_M: float = 1e-3
+
+# --- interreflection (skypoint/light/bounce.py) ----------------------------------
+
+#: Mean over 200-300 points of a bounce against its analytic value: each
+#: point's 64 stratified gather rays leave ~3-5 % noise, 1/sqrt(300) of it
+#: on the mean, plus the faceted sphere (36 x 72 facets: ~0.3 % short of
+#: the sphere's area) and the patches' 96-element sky.
+BOUNCE_ENCLOSURE_MEAN_REL = 0.02
+#: The endless ground's mean: the same sampling noise on the mean, the 2 km
+#: ground's missing view near the horizon (1.5 m / 2 km) negligible.
+BOUNCE_GROUND_MEAN_REL = 0.02
+#: One point's indirect light from 64 stratified cosine-weighted rays: a
+#: lit/unlit edge (the hole's rim, the horizon) crosses ~8 of the 8 x 8 strata.
+BOUNCE_POINT_NOISE_REL = 0.15
