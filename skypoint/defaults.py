@@ -337,9 +337,10 @@ class BounceDefaults:
     #: Most bounces accepted: at the 0.2-0.35 albedo of city surfaces the 9th
     #: bounce carries under 1e-4 of the direct light, so more is a typo.
     max_bounces: int = 8
-    #: Cosine-weighted gather rays per point (a stratified 8 x 8 grid over the
-    #: hemisphere, its offset random per point).
-    gather_rays: int = 64
+    #: Cosine-weighted gather rays per point or patch (a stratified 16 x 16
+    #: grid over the hemisphere): 64 leave p95 |dE|/E ~17 % against Radiance
+    #: in the townscape, 256 under 10 % (bench/results/bounce.json).
+    gather_rays: int = 256
     #: Gather rays per surface patch for the bounces between patches (6 x 6; a patch
     #: value is one of many a point's rays average, so fewer rays do).
     patch_rays: int = 36

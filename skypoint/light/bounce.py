@@ -130,6 +130,8 @@ class Interreflection:
         #: value[d]: (2 S,) float32 rho x (E_direct + d bounces) of each patch side, NaN until needed
         self.value = [np.full(n, np.nan, np.float32) for _ in range(self.bounces)]
         self._hit_row = np.full(n, -1, np.int64)
+        #: (2 S,) float32 the lux gathered at each patch side's centre (the points' light), NaN until needed
+        self._final = np.full(n, np.nan, np.float32)
         self._hit_rows = np.empty((0, self.patch_side ** 2), np.int64)
         sun = sky.sun if sky.sun is not None and sky.sun.direct_normal_illuminance > 0 else None
         self._engine = IlluminanceEngine(scene, split_sky(sky, elements=patch_elements), sun, samples=1)
@@ -196,8 +198,17 @@ class Interreflection:
         kernels.hit_slots(rays, prim, uv, self.face_normals, self.patches.level, self.patches.offset, out)
         return out
 
-    def indirect(self, points: np.ndarray, normals: np.ndarray, seed: int | None = None) -> np.ndarray:
-        """(N,) float64 interreflected illuminance (lux) at points (N, 3) m with unit normals (N, 3)."""
+    def indirect(self, points: np.ndarray, normals: np.ndarray, triangles: np.ndarray | None = None,
+                 seed: int | None = None) -> np.ndarray:
+        """(N,) float64 interreflected illuminance (lux) at points (N, 3) m with unit normals (N, 3).
+
+        triangles (N,): the triangle each point lies on (a database's points, a
+        still's pixels): each takes the light gathered at its patch (the
+        irradiance cache: one gather per patch side, however many points
+        share it, and the same value for the database and a still); None
+        (sensor points anywhere): each point gathers its own rays."""
+        if triangles is not None:
+            return self._cached(points, normals, triangles)
         points = np.asarray(points, np.float64).reshape(-1, 3)
         normals = np.asarray(normals, np.float64).reshape(-1, 3)
         out = np.zeros(len(points))
@@ -213,6 +224,36 @@ class Interreflection:
             kernels.gather_mean(hits, top, k, part)
             out[sl] = part
         return out
+
+    def _cached(self, points: np.ndarray, normals: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+        """indirect of points on triangles: the light gathered (gather_rays) at
+        the centre of the patch side each lies in (its side: its normal's)."""
+        points = np.asarray(points, np.float64).reshape(-1, 3)
+        tri = np.asarray(triangles, np.int64)
+        c = self._corners[tri]
+        e1, e2, w = c[:, 1] - c[:, 0], c[:, 2] - c[:, 0], points - c[:, 0]
+        d11, d12, d22 = (e1 * e1).sum(1), (e1 * e2).sum(1), (e2 * e2).sum(1)
+        w1, w2 = (w * e1).sum(1), (w * e2).sum(1)
+        det = np.maximum(d11 * d22 - d12 * d12, 1e-30)
+        uv = np.column_stack([(d22 * w1 - d12 * w2) / det, (d11 * w2 - d12 * w1) / det]).astype(np.float32)
+        rays = np.zeros((len(points), 6), np.float32)
+        rays[:, 3:] = -np.asarray(normals, np.float32)        # a ray arriving at the point's side
+        ss = np.empty(len(points), np.int64)
+        kernels.hit_slots(rays, tri.astype(np.uint32), uv, self.face_normals, self.patches.level,
+                          self.patches.offset, ss)
+        need = np.unique(ss)
+        todo = need[np.isnan(self._final[need])]
+        k = self.side ** 2
+        top = self.value[self.bounces - 1]
+        for s in range(0, len(todo), self.chunk):
+            part_ss = todo[s:s + self.chunk]
+            pts, nrm = self._centres(part_ss)
+            hits = self._cast(pts, nrm, self.side, np.modf(part_ss[:, None] * _R2[None, :])[0])
+            self._ensure(np.unique(hits[hits >= 0]), self.bounces - 1)
+            part = np.zeros(len(part_ss))
+            kernels.gather_mean(hits, top, k, part)
+            self._final[part_ss] = part
+        return self._final[ss].astype(np.float64)
 
     def close(self) -> None:
         """Release the ray scenes (idempotent)."""

@@ -159,9 +159,9 @@ class _Lighter:
         return self.illuminate(self.scene, self.elements, self.sun, points, normals, lod, backend=self.backend,
                                mu=self.mu, pixel_solid_angle=self.omega, residual=self.residual)
 
-    def indirect(self, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
-        """(N,) interreflected lux (zeros without bounces)."""
-        return np.zeros(len(points)) if self.bounce is None else self.bounce.indirect(points, normals)
+    def indirect(self, points: np.ndarray, normals: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+        """(N,) interreflected lux of points on triangles (zeros without bounces)."""
+        return np.zeros(len(points)) if self.bounce is None else self.bounce.indirect(points, normals, triangles)
 
     def close(self) -> None:
         if self.engine is not None:
@@ -177,7 +177,7 @@ def _colour_batch(db: PointDatabase, cid: int, group: list[tuple[int, int, int, 
     from skypoint.db.codec import decode_octahedral
 
     cols = [db.read_chunk_columns(c[0], c[2], ("position", "normal_oct", "albedo", "footprint",
-                                                "nearest_distance", "cos_view")) for c in group]
+                                                "nearest_distance", "cos_view", "triangle")) for c in group]
     cat = {k: np.concatenate([c[k] for c in cols]) for k in cols[0]}
     del cols
     normals = decode_octahedral(cat["normal_oct"]).astype(np.float64)
@@ -186,7 +186,7 @@ def _colour_batch(db: PointDatabase, cid: int, group: list[tuple[int, int, int, 
     lod_in = LodInputs(cat["nearest_distance"].astype(np.float64), cat["footprint"].astype(np.float64),
                        cat["cos_view"].astype(np.float64)) if lod else None
     light = light_of(cat["position"].astype(np.float64), normals, lod_in)
-    indirect = light_of.indirect(cat["position"].astype(np.float64), normals)
+    indirect = light_of.indirect(cat["position"].astype(np.float64), normals, cat["triangle"])
     rgb = cat["albedo"].astype(np.float64) * (np.asarray(light.sky_rgb, np.float64)
                                               + np.asarray(light.sun_lux, np.float64)[:, None] * sun_colour
                                               + indirect[:, None]) / np.pi

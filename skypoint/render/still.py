@@ -176,7 +176,7 @@ def render_frame(scene: Scene, sky, path: CameraPath, k: int, *, lod: bool = Tru
 
         bounce = Interreflection(scene, sky, bounces)
         try:
-            indirect = bounce.indirect(surf.points, surf.normals)
+            indirect = bounce.indirect(surf.points, surf.normals, surf.triangle)
         finally:
             bounce.close()
     t2 = time.perf_counter()

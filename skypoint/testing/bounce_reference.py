@@ -21,25 +21,27 @@ from skypoint.scene import Scene
 MIN_LUX = 10.0
 
 
-def path_points(scene: Scene, path, n: int, seed: int = 0, stride: int = 8) -> tuple[np.ndarray, np.ndarray]:
-    """n random surface points (and normals facing the camera) that the camera path sees."""
+def path_points(scene: Scene, path, n: int, seed: int = 0, stride: int = 8) -> tuple[np.ndarray, ...]:
+    """n random surface points (N, 3), normals facing the camera (N, 3) and
+    their triangles (N,) that the camera path sees."""
     from skypoint.light.viewpoints import points_from_path
 
     v = points_from_path(scene, path, stride=stride)
     pick = np.random.default_rng(seed).choice(len(v.points), min(n, len(v.points)), replace=False)
-    return v.points[pick], v.normals[pick]
+    return v.points[pick], v.normals[pick], v.triangle[pick]
 
 
-def city_points(scene: Scene, n: int, seed: int = 0, half_width: float = 120.0) -> tuple[np.ndarray, np.ndarray]:
-    """n random outward surface points within half_width m of the scene's centre,
-    a third each on walls (|n_z| < 0.3), on the ground or roofs facing up, and anywhere (by area)."""
+def city_points(scene: Scene, n: int, seed: int = 0, half_width: float = 120.0) -> tuple[np.ndarray, ...]:
+    """n random surface points (N, 3) with their front normals (N, 3) and
+    triangles (N,) within half_width m of the scene's centre, a third each on
+    walls (|n_z| < 0.3), on the ground or roofs facing up, and anywhere (by area)."""
     rng = np.random.default_rng(seed)
     c = scene.corners
     centre = 0.5 * (scene.bounds[0] + scene.bounds[1])
     mid = c.mean(axis=1)
     near = np.all(np.abs(mid[:, :2] - centre[:2]) < half_width, axis=1)
     nz = scene.face_normals[:, 2]
-    out_p, out_n = [], []
+    out_p, out_n, out_t = [], [], []
     for mask in (near & (np.abs(nz) < 0.3), near & (nz > 0.7), near):
         w = scene.areas * mask
         t = rng.choice(len(w), n // 3 + (n % 3 if mask is near else 0), p=w / w.sum())
@@ -47,7 +49,8 @@ def city_points(scene: Scene, n: int, seed: int = 0, half_width: float = 120.0) 
         s = np.sqrt(r1)
         out_p.append(c[t, 0] * (1 - s)[:, None] + c[t, 1] * (s * (1 - r2))[:, None] + c[t, 2] * (s * r2)[:, None])
         out_n.append(scene.face_normals[t])
-    return np.concatenate(out_p), np.concatenate(out_n)
+        out_t.append(t)
+    return np.concatenate(out_p), np.concatenate(out_n), np.concatenate(out_t)
 
 
 def grey(scene: Scene, albedo: float | None = None) -> Scene:
@@ -59,8 +62,13 @@ def grey(scene: Scene, albedo: float | None = None) -> Scene:
 
 
 def compare_with_radiance(scene: Scene, sky, points: np.ndarray, normals: np.ndarray, bounces: int,
-                          workdir: str | Path, divisions: int = 2048, **bounce_options) -> dict:
+                          workdir: str | Path, divisions: int = 2048, triangles: np.ndarray | None = None,
+                          radiance: np.ndarray | None = None, **bounce_options) -> dict:
     """skypoint's total light with `bounces` bounces against Radiance's at points (N, 3).
+
+    triangles (N,): the points' triangles (Interreflection.indirect's patch
+    cache), None: per-point gathers. radiance: Radiance's lux at the points
+    from an earlier call (its "arrays"), to compare other settings without rerunning it.
 
     Returns median and p95 of |dE|/E, the mean signed dE/E, the same for the
     direct light alone (what bounces add), the points compared, the seconds
@@ -84,14 +92,16 @@ def compare_with_radiance(scene: Scene, sky, points: np.ndarray, normals: np.nda
     if bounces:
         bounce = Interreflection(scene, sky, bounces, **bounce_options)
         try:
-            indirect = bounce.indirect(p, n)
+            indirect = bounce.indirect(p, n, triangles)
         finally:
             bounce.close()
     t1 = time.perf_counter()
-    mesh = write_grey_mesh(scene.vertices, scene.triangles, scene.albedo, Path(workdir) / "grey.rad")
-    # rays from the points skypoint's rays start from (the normal offset)
-    origins = offset_origins(p, n.astype(np.float32)).astype(np.float64)
-    rad = rtrace_bounces(sky, origins, n, [mesh], bounces, divisions, workdir=workdir)
+    if radiance is None:
+        mesh = write_grey_mesh(scene.vertices, scene.triangles, scene.albedo, Path(workdir) / "grey.rad")
+        # rays from the points skypoint's rays start from (the normal offset)
+        origins = offset_origins(p, n.astype(np.float32)).astype(np.float64)
+        radiance = rtrace_bounces(sky, origins, n, [mesh], bounces, divisions, workdir=workdir)
+    rad = np.asarray(radiance, np.float64)
     t2 = time.perf_counter()
     ok = rad > MIN_LUX
     rel = (direct + indirect - rad)[ok] / rad[ok]
