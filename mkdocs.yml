@@ -10,6 +10,7 @@ nav:
   - Sky: sky.md
   - Visibility: visibility.md
   - LOD: lod.md
+  - Interreflection: interreflection.md
   - Point database: database.md
   - Reliability: reliability.md
   - Point playback: playback.md

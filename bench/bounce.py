@@ -122,7 +122,7 @@ def main() -> None:
         "patch_spacing_m": defaults.BOUNCE.patch_spacing_m, "patch_elements": defaults.BOUNCE.patch_elements}}
     if not args.skip_radiance:
         results["radiance"] = accuracy(args.points, [int(x) for x in args.rays.split(",")], 1)
-    print("wrote", write_result("bounce", results, machine_info=info))
+    write_result("bounce", results, machine_info=info)
 
 
 if __name__ == "__main__":

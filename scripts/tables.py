@@ -269,6 +269,27 @@ def preprocess_body(r: dict) -> str:
                     rows))
 
 
+def bounce_body(r: dict) -> str:
+    t = r.get("timing", {})
+    rows = [[str(x["bounces"]), fmt(x["seconds"]), fmt(x["s_per_mpoint"]), fmt(x["vs_direct"]) + "×"]
+            for x in t.get("rows", [])]
+    parts = [f"Colouring the townscape's {t.get('points', 0):,} database points (each bounce count its own "
+             "colouring, in one run):\n\n"
+             + table(["bounces", "seconds", "s per million points", "vs direct only"], rows)]
+    if "sensor_gather_s_per_mpoint" in t:
+        parts.append(f"Sensor points (`illuminance`: each gathers its own rays), 1 bounce: "
+                     f"{fmt(t['sensor_gather_s_per_mpoint'])} s per million points "
+                     f"({t.get('sensor_points', 0):,} points).\n")
+    acc = [[x["scene"], str(x["gather_rays"]), x["method"], fmt(x["median"], "rel_err"), fmt(x["p95"], "rel_err"),
+            fmt(x["mean"], "rel_err"), fmt(x["direct_median"], "rel_err"), fmt(x["direct_p95"], "rel_err"),
+            str(x["points"])] for x in r.get("radiance", [])]
+    if acc:
+        parts.append("Total light (sky + sun + 1 bounce) against Radiance with the same grey albedos:\n\n"
+                     + table(["scene", "gather rays", "gathered at", "median \\|ΔE\\|/E", "p95", "mean ΔE/E",
+                              "direct only: median", "direct only: p95", "points"], acc))
+    return "\n".join(parts)
+
+
 def summary(results_dir: Path) -> str:
     """The README's accuracy-and-speed table: the headline figures of whichever results files exist."""
     docs, rows = {}, []
@@ -346,7 +367,8 @@ RENDERERS = {"summary": summary, "layers": layers,
              "still": _doc_renderer("still", still_body),
              "playback": _doc_renderer("playback", playback_body),
              "preprocess": _doc_renderer("preprocess", preprocess_body),
-             "preprocess-city": _doc_renderer("preprocess-city", preprocess_body)}
+             "preprocess-city": _doc_renderer("preprocess-city", preprocess_body),
+             "bounce": _doc_renderer("bounce", bounce_body)}
 for _name in ("scene-load", "sky", "lod-points", "fidelity", "point-lod", "lod-pooled", "lod-estimators",
               "open-memory", "city-path", "playback-ab"):
     RENDERERS[_name] = _doc_renderer(_name, generic)

@@ -332,8 +332,11 @@ class ToneMapDefaults:
 class BounceDefaults:
     """Light reflected between surfaces (skypoint.light.bounce; docs/interreflection.md)."""
 
-    #: Bounces a command does when not told (0: direct light only, the paper's).
-    bounces: int = 0
+    #: Bounces a command does when not told (0: direct light only, the paper's):
+    #: one bounce takes the townscape from 14-24 % (median) under Radiance's
+    #: light to ~1.5 % for ~1.5x the direct colouring's time; a second adds
+    #: rho^2 ~ 6 % of it more for as much again (bench/results/bounce.json).
+    bounces: int = 1
     #: Most bounces accepted: at the 0.2-0.35 albedo of city surfaces the 9th
     #: bounce carries under 1e-4 of the direct light, so more is a typo.
     max_bounces: int = 8

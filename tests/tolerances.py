@@ -197,13 +197,20 @@ CITY_BOUNDS_TOL_M: float = 1e-3
 # --- interreflection (skypoint/light/bounce.py) ----------------------------------
 
 #: Mean over 200-300 points of a bounce against its analytic value: each
-#: point's 64 stratified gather rays leave ~3-5 % noise, 1/sqrt(300) of it
+#: point's 256 stratified gather rays leave ~2-3 % noise, 1/sqrt(300) of it
 #: on the mean, plus the faceted sphere (36 x 72 facets: ~0.3 % short of
-#: the sphere's area) and the patches' 96-element sky.
+#: the sphere's area) and the patches' 256-element sky (~1 % low).
 BOUNCE_ENCLOSURE_MEAN_REL = 0.02
 #: The endless ground's mean: the same sampling noise on the mean, the 2 km
 #: ground's missing view near the horizon (1.5 m / 2 km) negligible.
 BOUNCE_GROUND_MEAN_REL = 0.02
-#: One point's indirect light from 64 stratified cosine-weighted rays: a
-#: lit/unlit edge (the hole's rim, the horizon) crosses ~8 of the 8 x 8 strata.
+#: One point's indirect light from 256 stratified cosine-weighted rays: a
+#: lit/unlit edge (the hole's rim, the horizon) crosses ~16 of the 16 x 16 strata.
 BOUNCE_POINT_NOISE_REL = 0.15
+#: Total light with one bounce against Radiance (rtrace -ad 2048, -aa 0) at
+#: a few hundred points: the issue's bounds. Both sides sample hemispheres
+#: (256 rays a gather here; Radiance's 2048 at the first bounce, fewer below),
+#: so single points in deep shade, lit mostly by a few sunlit patches, carry
+#: ~5-10 % noise; the median is held by the bulk.
+BOUNCE_RADIANCE_MEDIAN_REL = 0.02
+BOUNCE_RADIANCE_P95_REL = 0.10

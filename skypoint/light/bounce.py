@@ -26,7 +26,6 @@ points' rays are cast in chunks. See docs/interreflection.md.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 

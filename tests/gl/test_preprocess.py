@@ -175,7 +175,7 @@ def test_real_engine_end_to_end(small_boxes, tmp_path, capsys):
     main(["points", str(db), "--out", str(tmp_path / "p.npz")])
     main(["points", str(db), "--out", str(tmp_path / "p.ply")])
     data = np.load(tmp_path / "p.npz")
-    assert set(data.files) == set(POINT_FIELDS + ["sky_lux", "sun_lux", "rgb", "elements_used"])
+    assert set(data.files) == set(POINT_FIELDS + ["sky_lux", "sun_lux", "indirect_lux", "rgb", "elements_used"])
     assert np.all(data["sky_lux"] >= 0) and np.all(data["sky_lux"] <= 15000.0 * 1.01)
     assert data["sky_lux"].mean() > 100 and data["sun_lux"].max() > 10000
     import open3d as o3d
