@@ -132,3 +132,46 @@ def test_sensor_points_are_in_the_scene_s_world_coordinates(sample, tmp_path):
     assert 0 < lux["local"]["sky_lux"].min() and lux["local"]["sky_lux"].max() < 0.95 * 15000.0
     np.testing.assert_allclose(lux["world"]["sky_lux"], lux["local"]["sky_lux"], rtol=1e-3)
     np.testing.assert_allclose(lux["world"]["sun_lux"], lux["local"]["sun_lux"], rtol=1e-3, atol=1e-3)
+
+
+def test_bounces_add_the_reflected_light_to_the_sensors(tmp_path):
+    """The canyon's sensors under the uniform sky: --bounces 0 writes zero
+    indirect_lux; one bounce adds light at every sensor (each sees lit walls
+    or floor), at most what the walls and floor could reflect (rho < 0.5 of
+    the sky's pi L that lights them at most)."""
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[2]
+    canyon = repo / "samples" / "canyon"
+    sky = repo / "samples" / "skies" / "uniform.toml"
+    out = {}
+    for b in (0, 1):
+        out[b] = tmp_path / f"out{b}.npz"
+        result = CliRunner().invoke(cli, ["illuminance", str(canyon / "scene.obj"), "--sky", str(sky),
+                                          "--points", str(canyon / "sensors.npz"), "--out", str(out[b]),
+                                          "--backend", "raycast", "--samples", "1", "--bounces", str(b)],
+                                    standalone_mode=False, catch_exceptions=False)
+        assert result.exit_code == 0
+    zero, one = np.load(out[0]), np.load(out[1])
+    assert np.all(zero["indirect_lux"] == 0)
+    np.testing.assert_array_equal(zero["sky_lux"], one["sky_lux"])      # the direct light is untouched
+    open_sky = np.pi * tomllib_luminance(sky)
+    assert np.all(one["indirect_lux"] > 0) and np.all(one["indirect_lux"] < 0.5 * open_sky)
+
+
+def tomllib_luminance(path) -> float:
+    import tomllib
+
+    return float(tomllib.loads(path.read_text())["sky"]["zenith_luminance"])
+
+
+@pytest.mark.parametrize("bounces", ["-1", "9"])
+def test_bounces_outside_zero_to_eight_are_one_line(sample, tmp_path, capsys, bounces):
+    np.savez(tmp_path / "in.npz", points=np.zeros((1, 3)), normals=np.array([[0, 0, 1.0]]))
+    code, cap = run(["illuminance", str(sample / "scene.obj"), "--sky", str(sample / "sky.toml"), "--points",
+                     str(tmp_path / "in.npz"), "--out", str(tmp_path / "out.npz"), "--bounces", bounces], capsys)
+    assert code == 2
+    assert cap.err.strip().splitlines() == [f"skypoint: error: --bounces: bounces must be a whole number from 0 (direct light "
+                                            f"only) to 8 (each bounce beyond carries under 1e-4 of the light at "
+                                            f"city albedos), got {bounces}"]
+    assert not (tmp_path / "out.npz").exists()

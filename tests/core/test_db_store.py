@@ -182,3 +182,32 @@ def test_points_bad_extension(tmp_path, rng, capsys):
     assert code == 2
     assert err == f"skypoint: error: {tmp_path / 'o.xyz'}: unknown points format '.xyz'; use one of .npz, .ply, .las, .laz\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["e.db"]
+
+
+def test_a_colouring_without_indirect_light_reads_it_as_zero(tmp_path, rng):
+    """Colourings made before interreflection have no indirect_lux column: it
+    reads as 0 and lux stays sky + sun; one with it adds it to lux."""
+    db = _fake_db(tmp_path / "c.db", rng, frames=(0,), n=50)
+    try:
+        chunk = db.chunks()[0][0]
+        light = {"sky_lux": rng.uniform(0, 1e4, 50).astype(np.float32),
+                 "sun_lux": rng.uniform(0, 1e4, 50).astype(np.float32),
+                 "rgb": np.zeros((50, 3), np.float32), "elements_used": np.ones(50, np.int32)}
+        old = db.begin_colouring("old", "sky", True, 1.0, 471, None, "", "raycast")
+        with db.transaction() as c:   # what a colouring written before indirect_lux holds
+            for name in ("sky_lux", "sun_lux", "rgb", "elements_used"):
+                codec, blob = encode_column(light[name])
+                dtype, width = {"rgb": ("<f4", 3), "elements_used": ("<i4", 1)}.get(name, ("<f4", 1))
+                c.execute("INSERT INTO colour_columns VALUES (?, ?, ?, ?, ?, ?, ?)",
+                          (old, chunk, name, dtype, width, codec, blob))
+        db.complete_colouring(old)
+        got = db.read(["indirect_lux", "lux"], colouring="old")
+        assert np.all(got["indirect_lux"] == 0)
+        np.testing.assert_array_equal(got["lux"], light["sky_lux"] + light["sun_lux"])
+        new = db.begin_colouring("new", "sky", True, 1.0, 471, None, "", "raycast")
+        db.write_colours(new, {chunk: {**light, "indirect_lux": np.full(50, 100.0, np.float32)}})
+        db.complete_colouring(new)
+        got = db.read(["indirect_lux", "lux"], colouring="new")
+        np.testing.assert_array_equal(got["lux"], light["sky_lux"] + light["sun_lux"] + np.float32(100.0))
+    finally:
+        db.close()

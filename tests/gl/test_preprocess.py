@@ -113,7 +113,7 @@ def test_recolour_keeps_points_and_changes_light(small_boxes, tmp_path):
     r3 = preprocess(small_boxes.scene, path, db, sky=sky_b, sky_toml=text_b, illuminate=_fake_illuminate)
     assert r3.colour.status == "already coloured"
     with open_database(db) as d:
-        b = d.read(POINT_FIELDS + ["sky_lux", "sun_lux", "rgb", "lux"])
+        b = d.read(POINT_FIELDS + ["sky_lux", "sun_lux", "indirect_lux", "rgb", "lux"])
         assert len(d.colourings()) == 2
         a_again = d.read(["sky_lux"], colouring=r1.colour.key)
         assert d.sky().horizontal_illuminance == pytest.approx(20000.0)
@@ -124,9 +124,12 @@ def test_recolour_keeps_points_and_changes_light(small_boxes, tmp_path):
     np.testing.assert_allclose(b["sky_lux"], 2 * a["sky_lux"], rtol=F32_REL, atol=F32_LUX_ABS)
     assert np.all(b["sun_lux"] == 0) and a["sun_lux"].max() > 10000
     np.testing.assert_array_equal(a_again["sky_lux"], a["sky_lux"])
-    np.testing.assert_allclose(b["lux"], b["sky_lux"] + b["sun_lux"])
-    # rgb = albedo * (sky_rgb + sun) / pi with grey sky_rgb = sky_lux
-    np.testing.assert_allclose(b["rgb"], b["albedo"] * b["sky_lux"][:, None] / np.pi, rtol=F32_CHAIN_REL)
+    # the default colouring adds one bounce: reflected light, on top of the direct
+    assert b["indirect_lux"].max() > 0
+    np.testing.assert_allclose(b["lux"], b["sky_lux"] + b["sun_lux"] + b["indirect_lux"], rtol=F32_REL)
+    # rgb = albedo * (sky_rgb + sun + indirect) / pi with grey sky_rgb = sky_lux
+    np.testing.assert_allclose(b["rgb"], b["albedo"] * (b["sky_lux"] + b["indirect_lux"])[:, None] / np.pi,
+                               rtol=F32_CHAIN_REL)
 
 
 def test_colouring_resumes_per_batch(small_boxes, tmp_path):
