@@ -104,7 +104,7 @@ def colour_database(db: PointDatabase, scene: Scene, sky, sky_toml: str, *, lod:
         return ColourReport(key, "already coloured", total, len(sky_elements), mu)
     cid = db.begin_colouring(key, sky.fingerprint(), lod, mu if lod else None, len(sky_elements), eps,
                              sky_toml, (backend if residual == "auto" or not lod else f"{backend}, {residual} residual")
-                             + (f", {bounces} bounces" if bounces else ""))
+                             + (f", {bounces} bounce{'s' if bounces > 1 else ''}" if bounces else ""))
     done_chunks = db.coloured_chunks(cid)
     chunks = db.chunks()
     done = sum(c[2] for c in chunks if c[0] in done_chunks)

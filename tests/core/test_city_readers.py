@@ -151,8 +151,15 @@ def test_materials_override_and_bad_value(tmp_path):
     assert load_materials(good) == {"roof": (0.1, 0.2, 0.3)}
     bad = tmp_path / "bad.toml"
     bad.write_text("[classes]\nwall = [0.1, 2.0, 0.3]\n")
-    with pytest.raises(InputError, match=r"bad\.toml: \[classes\] wall"):
+    with pytest.raises(InputError, match=r"bad\.toml:2: \[classes\] wall"):
         load_materials(bad)
+    # a white that reflects all its light: the bounces between surfaces would not converge
+    white = tmp_path / "white.toml"
+    white.write_text("# albedos\n[classes]\nroof = [0.2, 0.2, 0.2]\n  wall = [1.0, 1.0, 1.0]\n")
+    with pytest.raises(InputError, match=r"white\.toml:4: \[classes\] wall = \[1\.0, 1\.0, 1\.0\]: an albedo is "
+                                         r"three numbers in \[0, 1\) \(linear RGB; at 1 or more the light bouncing "
+                                         r"between surfaces would not converge\)"):
+        load_materials(white)
     from helpers.cityfiles import write_cityjson
 
     scene = _load(write_cityjson(tmp_path / "a.city.json"), materials=good)
