@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from skypoint import defaults
 from skypoint.errors import InputError
 from skypoint.light.bounce import Interreflection, check_bounces, surface_patches
 from skypoint.light.illuminance import IlluminanceEngine
@@ -104,7 +105,8 @@ def test_only_hit_patches_are_lit_and_a_long_ground_is_split_finely():
     bounce = Interreflection(scene, uniform_sky(), 1)
     try:
         bounce.indirect(np.array([[10.0, -100.0, 1.0]]), np.array([[0.0, 1.0, 0.0]]))
-        assert 0 < bounce.patches_lit <= 64
+        # one point's rays light at most one patch side each, of the triangle's millions of slots
+        assert 0 < bounce.patches_lit <= defaults.BOUNCE.gather_rays < patches.n_slots // 1000
     finally:
         bounce.close()
 

@@ -361,7 +361,7 @@ def test_sampled_residual_is_its_own_colouring(small_boxes, tmp_path, capsys):
         info = dbh.info()
         keys = [c["key"] for c in info["colourings"]]
         assert len(set(keys)) == 2 and all(c["completed"] for c in info["colourings"])
-        assert [c["backend"] for c in info["colourings"]] == ["raycast", "raycast, sampled residual"]
+        assert [c["backend"] for c in info["colourings"]] == ["raycast, 1 bounce", "raycast, sampled residual, 1 bounce"]
         pooled, sampled = (dbh.read(["sky_lux"], colouring=k)["sky_lux"] for k in keys)
     assert np.all(pooled >= 0) and np.all(pooled <= 15000.0 * 1.01)
     # the same light up to the estimators' sampling noise
