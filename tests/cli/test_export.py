@@ -77,6 +77,8 @@ def test_png_frames_match_the_still_render_and_have_no_holes(tiny_db, tmp_path):
     renderer.release()
     with open_database(tiny_db) as db:
         assert db.frames_done == FRAMES
+        # both sides hold the default bounce of reflected light (from the same patches)
+        assert db.read(["indirect_lux"])["indirect_lux"].max() > 0
     assert max(holes) <= EXPORT_HOLE_FRACTION_TOL, holes
     # frame 0 draws only the points it acquired: the target holds
     # (measured 0.8-1.0)

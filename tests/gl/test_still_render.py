@@ -222,7 +222,9 @@ def test_more_samples_smooth_the_skylight():
     path = make_path([[0, -30, 6]], [[0, 10, 0]], resolution=(64, 48), fov_y=40, near=0.1, far=500)
     noise = {}
     for samples in (1, 8):
-        lux = render_frame(scene, sky, path, 0, lod=False, elements=elements, backend="raycast", samples=samples).lux
+        # the direct light's sampling noise (bounces 0: the reflected light's patches are the same at both)
+        lux = render_frame(scene, sky, path, 0, lod=False, elements=elements, backend="raycast", samples=samples,
+                           bounces=0).lux
         floor = lux[30:, 20:44]
         noise[samples] = np.nanmean(np.abs(np.diff(floor, axis=1)))
     assert noise[8] < 0.5 * noise[1], noise
