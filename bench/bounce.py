@@ -1,11 +1,10 @@
 """Interreflection: the colouring's time per bounce count against direct-only
 in the same run, and the light against Radiance with the same albedos.
 
-    python bench/bounce.py [--bounces 0,1,2] [--points 300] [--rays 64,256] [--skip-radiance]
+    python bench/bounce.py [--bounces 0,1,2] [--points 300] [--rays 64,256] [--repeat 2] [--skip-radiance]
 
-Time: the townscape sample's database (acquired once, no sky), coloured
-once per bounce count (each its own colouring key, so each colours every
-point); seconds and seconds per million points, and the ratio to the
+Time: the townscape sample's database (acquired once, no sky), a copy
+coloured per bounce count, --repeat times interleaved (the best kept); seconds and seconds per million points, and the ratio to the
 direct colouring (bounces 0) of the same run; the patch sides the cache lit;
 the per-point gathers of sensor points (illuminance) per million points.
 Accuracy: sky_lux + sun_lux + indirect_lux (the direct part converged) against
@@ -30,7 +29,9 @@ from _common import REPO, machine, write_result
 from skypoint import defaults
 
 
-def colouring_times(bounce_counts: list[int], sensor_points: int) -> dict:
+def colouring_times(bounce_counts: list[int], sensor_points: int, repeat: int) -> dict:
+    import shutil
+
     from skypoint.db import open_database
     from skypoint.light.bounce import Interreflection
     from skypoint.preprocess import preprocess
@@ -44,15 +45,22 @@ def colouring_times(bounce_counts: list[int], sensor_points: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         db_path = Path(tmp) / "town.db"
         preprocess(s.scene, s.path, db_path)                       # acquisition only
-        with open_database(db_path, "w") as db:
-            n = db.n_points
+        best = {b: float("inf") for b in bounce_counts}
+        for _ in range(repeat):                 # the counts interleaved, so a busy spell hits them alike
             for b in bounce_counts:
-                t0 = time.perf_counter()
-                colour_database(db, s.scene, sky, s.sky_toml, bounces=b)
-                seconds = time.perf_counter() - t0
-                rows.append({"bounces": b, "seconds": seconds, "s_per_mpoint": seconds / n * 1e6})
-                print(f"colour, {b} bounces: {seconds:.1f} s ({seconds / n * 1e6:.1f} s per million points)",
-                      flush=True)
+                copy = Path(tmp) / f"copy{b}.db"
+                shutil.copy(db_path, copy)
+                with open_database(copy, "w") as db:
+                    n = db.n_points
+                    t0 = time.perf_counter()
+                    colour_database(db, s.scene, sky, s.sky_toml, bounces=b)
+                    best[b] = min(best[b], time.perf_counter() - t0)
+                copy.unlink()
+        for b in bounce_counts:
+            rows.append({"bounces": b, "seconds": best[b], "s_per_mpoint": best[b] / n * 1e6})
+            print(f"colour, {b} bounces: {best[b]:.1f} s ({best[b] / n * 1e6:.1f} s per million points; best of "
+                  f"{repeat})", flush=True)
+        with open_database(db_path) as db:
             pos = db.read(["position", "normal"])
     direct = next(r["seconds"] for r in rows if r["bounces"] == 0)
     for r in rows:
@@ -113,11 +121,12 @@ def main() -> None:
     ap.add_argument("--points", type=int, default=300, help="points per scene against Radiance")
     ap.add_argument("--rays", default=f"64,{defaults.BOUNCE.gather_rays}", help="gather-ray counts to compare")
     ap.add_argument("--sensor-points", type=int, default=100_000, help="sensor points for the per-point gathers")
+    ap.add_argument("--repeat", type=int, default=2, help="colourings per bounce count (the best is kept)")
     ap.add_argument("--skip-radiance", action="store_true")
     args = ap.parse_args()
     info = machine()
     counts = [int(x) for x in args.bounces.split(",")]
-    results = {"timing": colouring_times(counts, args.sensor_points), "defaults": {
+    results = {"timing": colouring_times(counts, args.sensor_points, args.repeat), "defaults": {
         "gather_rays": defaults.BOUNCE.gather_rays, "patch_rays": defaults.BOUNCE.patch_rays,
         "patch_spacing_m": defaults.BOUNCE.patch_spacing_m, "patch_elements": defaults.BOUNCE.patch_elements}}
     if not args.skip_radiance:

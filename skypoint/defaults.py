@@ -359,8 +359,9 @@ class BounceDefaults:
     #: Sky elements of the patches' direct light: the indirect light averages
     #: many patches, so a coarser sky's noise averages out; its bias (light
     #: through a hole in a sphere, tests/core/test_bounce.py) falls as
-    #: 1 / elements, about 1 % of the bounce at this count.
-    patch_elements: int = 256
+    #: 1 / elements: 1.4 % of the bounce here (0.8 % at 256, for twice the
+    #: patches' time, the largest part of a bounce's).
+    patch_elements: int = 128
     #: Receivers per cast of gather rays (x gather_rays x 24 bytes of rays).
     chunk_points: int = 32768
 

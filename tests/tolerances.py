@@ -199,7 +199,7 @@ CITY_BOUNDS_TOL_M: float = 1e-3
 #: Mean over 200-300 points of a bounce against its analytic value: each
 #: point's 256 stratified gather rays leave ~2-3 % noise, 1/sqrt(300) of it
 #: on the mean, plus the faceted sphere (36 x 72 facets: ~0.3 % short of
-#: the sphere's area) and the patches' 256-element sky (~1 % low).
+#: the sphere's area) and the patches' 128-element sky (~1.4 % low).
 BOUNCE_ENCLOSURE_MEAN_REL = 0.02
 #: The endless ground's mean: the same sampling noise on the mean, the 2 km
 #: ground's missing view near the horizon (1.5 m / 2 km) negligible.

@@ -128,7 +128,7 @@ class Interreflection:
         self.direct = np.full(n, np.nan, np.float32)
         #: value[d]: (2 S,) float32 rho x (E_direct + d bounces) of each patch side, NaN until needed
         self.value = [np.full(n, np.nan, np.float32) for _ in range(self.bounces)]
-        self._hit_row = np.full(n, -1, np.int64)
+        self._hit_row = np.full(n, -1, np.int32)
         #: (2 S,) float32 the lux gathered at each patch side's centre (the points' light), NaN until needed
         self._final = np.full(n, np.nan, np.float32)
         self._hit_rows = np.empty((0, self.patch_side ** 2), np.int64)

@@ -19,6 +19,11 @@ from skypoint.scene import Scene
 #: Radiance's relative differences are taken where it has at least this much
 #: light (lux): a point no light reaches has no relative error.
 MIN_LUX = 10.0
+#: ... and where the direct light is at least this share of the open sky's
+#: horizontal illuminance: below it a point sits in a closed gap (the
+#: coincident party walls of row houses in the city models: a few of the
+#: random points), which no camera sees and no database holds.
+MIN_OPEN_SKY_SHARE = 0.01
 
 
 def path_points(scene: Scene, path, n: int, seed: int = 0, stride: int = 8) -> tuple[np.ndarray, ...]:
@@ -70,7 +75,8 @@ def compare_with_radiance(scene: Scene, sky, points: np.ndarray, normals: np.nda
     cache), None: per-point gathers. radiance: Radiance's lux at the points
     from an earlier call (its "arrays"), to compare other settings without rerunning it.
 
-    Returns median and p95 of |dE|/E, the mean signed dE/E, the same for the
+    Returns median and p95 of |dE|/E (at the points MIN_LUX and
+    MIN_OPEN_SKY_SHARE keep), the mean signed dE/E, the same for the
     direct light alone (what bounces add), the points compared, the seconds
     of the bounce stage and of Radiance, and the arrays (lux) under "arrays"."""
     from skypoint.light.bounce import Interreflection
@@ -103,7 +109,7 @@ def compare_with_radiance(scene: Scene, sky, points: np.ndarray, normals: np.nda
         radiance = rtrace_bounces(sky, origins, n, [mesh], bounces, divisions, workdir=workdir)
     rad = np.asarray(radiance, np.float64)
     t2 = time.perf_counter()
-    ok = rad > MIN_LUX
+    ok = (rad > MIN_LUX) & (direct > MIN_OPEN_SKY_SHARE * sky.horizontal_illuminance)
     rel = (direct + indirect - rad)[ok] / rad[ok]
     rel0 = (direct - rad)[ok] / rad[ok]
     return {"points": int(ok.sum()), "bounces": int(bounces),
