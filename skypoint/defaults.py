@@ -333,19 +333,19 @@ class BounceDefaults:
     """Light reflected between surfaces (skypoint.light.bounce; docs/interreflection.md)."""
 
     #: Bounces a command does when not told (0: direct light only, the paper's):
-    #: one bounce takes the townscape from 14-24 % (median) under Radiance's
-    #: light to ~1.5 % for ~1.5x the direct colouring's time; a second adds
-    #: rho^2 ~ 6 % of it more for as much again (bench/results/bounce.json).
+    #: one bounce closes most of the direct light's shortfall against Radiance
+    #: in streets within the 2x-the-direct-colouring budget; a second adds only
+    #: rho^2 of the light (docs/interreflection.md#choice, bench/results/bounce.json).
     bounces: int = 1
     #: Most bounces accepted: at the 0.2-0.35 albedo of city surfaces the 9th
-    #: bounce carries under 1e-4 of the direct light, so more is a typo.
+    #: bounce carries under 1e-4 of the direct light (rho^8), so more is a typo.
     max_bounces: int = 8
     #: Cosine-weighted gather rays per point or patch (a stratified 16 x 16
-    #: grid over the hemisphere): 64 leave p95 |dE|/E ~17 % against Radiance
-    #: in the townscape, 256 under 10 % (bench/results/bounce.json).
+    #: grid over the hemisphere): the fewest whose p95 against Radiance meets
+    #: the 10 % bound in the townscape (docs/interreflection.md#choice).
     gather_rays: int = 256
-    #: Gather rays per surface patch for the bounces between patches (6 x 6; a patch
-    #: value is one of many a point's rays average, so fewer rays do).
+    #: Gather rays per surface patch for the bounces between patches (6 x 6; a
+    #: patch value is one of many a point's rays average, so fewer rays do).
     patch_rays: int = 36
     #: Target patch size (m): a patch is a sub-triangle of a regular split of
     #: its triangle, small enough to follow sun shadows across a facade.
@@ -359,8 +359,8 @@ class BounceDefaults:
     #: Sky elements of the patches' direct light: the indirect light averages
     #: many patches, so a coarser sky's noise averages out; its bias (light
     #: through a hole in a sphere, tests/core/test_bounce.py) falls as
-    #: 1 / elements: 1.4 % of the bounce here (0.8 % at 256, for twice the
-    #: patches' time, the largest part of a bounce's).
+    #: 1 / elements while the patches' time, the largest part of a bounce's,
+    #: grows with it (docs/interreflection.md#choice).
     patch_elements: int = 128
     #: Receivers per cast of gather rays (x gather_rays x 24 bytes of rays).
     chunk_points: int = 32768

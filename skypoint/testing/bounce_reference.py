@@ -2,8 +2,8 @@
 comparison the bounce tests and bench/bounce.py share.
 
 The direct part comes from a converged IlluminanceEngine (2000 elements, 16
-jittered rays each: within ~0.5 % of Radiance's direct light, the townscape
-test), so the difference measures the bounces: skypoint's sky_lux + sun_lux
+jittered rays each: as converged as the townscape's Radiance test holds it
+to), so the difference measures the bounces: skypoint's sky_lux + sun_lux
 + indirect_lux against radiance.rtrace_bounces with the same albedos.
 """
 from __future__ import annotations
