@@ -274,7 +274,7 @@ def bounce_body(r: dict) -> str:
     rows = [[str(x["bounces"]), fmt(x["seconds"]), fmt(x["s_per_mpoint"]), fmt(x["vs_direct"]) + "×"]
             for x in t.get("rows", [])]
     parts = [f"Colouring the townscape's {t.get('points', 0):,} database points (each bounce count its own "
-             "colouring, in one run):\n\n"
+             "colouring, interleaved in one run, the best of its repeats):\n\n"
              + table(["bounces", "seconds", "s per million points", "vs direct only"], rows)]
     if "sensor_gather_s_per_mpoint" in t:
         parts.append(f"Sensor points (`illuminance`: each gathers its own rays), 1 bounce: "
