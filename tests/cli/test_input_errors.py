@@ -148,3 +148,17 @@ def test_view_without_a_display(tmp_path):
     line = one_line(run("view", str(tmp_path / "none.db"), env=env))
     assert line == ("skypoint: error: no display to open a window on (DISPLAY is not set); use --screenshot "
                     "OUT.png to render offscreen")
+
+
+@pytest.mark.parametrize("command", ["preprocess", "render"])
+def test_bounces_past_the_limit_are_one_line_and_write_nothing(tmp_path, command):
+    (tmp_path / "scene.obj").write_text(TRIANGLE)
+    (tmp_path / "path.json").write_text(json.dumps(PATH))
+    (tmp_path / "sky.toml").write_text(SKY.format(lux=10000.0, sampling=""))
+    common = [str(tmp_path / "scene.obj"), "--path", str(tmp_path / "path.json"), "--sky", str(tmp_path / "sky.toml")]
+    out = ["--db", str(tmp_path / "out.db")] if command == "preprocess" else ["--frame", "0", "--out",
+                                                                            str(tmp_path / "out.png")]
+    res = run(command, *common, *out, "--bounces", "12")
+    assert one_line(res) == ("skypoint: error: --bounces: bounces must be a whole number from 0 (direct light only) "
+                             "to 8 (each bounce beyond carries under 1e-4 of the light at city albedos), got 12")
+    assert nothing_written(tmp_path)
