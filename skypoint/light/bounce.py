@@ -226,7 +226,10 @@ class Interreflection:
 
     def _cached(self, points: np.ndarray, normals: np.ndarray, triangles: np.ndarray) -> np.ndarray:
         """indirect of points on triangles: the light gathered (gather_rays) at
-        the centre of the patch side each lies in (its side: its normal's)."""
+        the patch side each lies in (its side: its normal's), from the mean of
+        the points in it the first time any is asked for: a point that was
+        seen, not the patch's centre, which a neighbouring building may cover
+        (row houses' party walls cut through patches)."""
         points = np.asarray(points, np.float64).reshape(-1, 3)
         tri = np.asarray(triangles, np.int64)
         c = self._corners[tri]
@@ -240,13 +243,18 @@ class Interreflection:
         ss = np.empty(len(points), np.int64)
         kernels.hit_slots(rays, tri.astype(np.uint32), uv, self.face_normals, self.patches.level,
                           self.patches.offset, ss)
-        need = np.unique(ss)
-        todo = need[np.isnan(self._final[need])]
+        need, which = np.unique(ss, return_inverse=True)
+        mean = np.zeros((len(need), 3))
+        np.add.at(mean, which, points)
+        mean /= np.bincount(which, minlength=len(need))[:, None]
+        fresh = np.isnan(self._final[need])
+        todo, origin = need[fresh], mean[fresh]
         k = self.side ** 2
         top = self.value[self.bounces - 1]
         for s in range(0, len(todo), self.chunk):
             part_ss = todo[s:s + self.chunk]
-            pts, nrm = self._centres(part_ss)
+            _, nrm = self._centres(part_ss)
+            pts = origin[s:s + self.chunk]
             hits = self._cast(pts, nrm, self.side, np.modf(part_ss[:, None] * _R2[None, :])[0])
             self._ensure(np.unique(hits[hits >= 0]), self.bounces - 1)
             part = np.zeros(len(part_ss))
