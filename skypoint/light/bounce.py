@@ -244,9 +244,8 @@ class Interreflection:
         kernels.hit_slots(rays, tri.astype(np.uint32), uv, self.face_normals, self.patches.level,
                           self.patches.offset, ss)
         need, which = np.unique(ss, return_inverse=True)
-        mean = np.zeros((len(need), 3))
-        np.add.at(mean, which, points)
-        mean /= np.bincount(which, minlength=len(need))[:, None]
+        count = np.bincount(which, minlength=len(need))
+        mean = np.column_stack([np.bincount(which, points[:, a], len(need)) for a in range(3)]) / count[:, None]
         fresh = np.isnan(self._final[need])
         todo, origin = need[fresh], mean[fresh]
         k = self.side ** 2
