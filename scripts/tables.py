@@ -318,6 +318,8 @@ def relight_body(r: dict) -> str:
                                fmt(w.get("type15_mean_rel"), "rel_err"), fmt(w.get("visibility_us_per_point"))]
                               for w in r["sweep"]]))
     return "\n".join(parts)
+
+
 def sunhours_body(r: dict) -> str:
     """bench/sunhours.py: the sampled count's speed and error per workload and day, then the grid sweep."""
     rows, sweep = [], []
@@ -338,6 +340,8 @@ def sunhours_body(r: dict) -> str:
             + "\nThe shadow grid's trade, on the subset:\n\n"
             + table(["workload", "day", "grid", "rays/point", "s/Mpt", "mean \\|Δ\\| (min)", "p95 \\|Δ\\|", "max \\|Δ\\|",
                      "points > 5 min"], sweep))
+
+
 def scale_workers_body(r: dict) -> str:
     """bench/scale_workers.py: one row per colouring run, per-task seconds as mean / p95."""
     rows = []
@@ -356,6 +360,27 @@ def scale_workers_body(r: dict) -> str:
             f"about {round(r.get('writer_bound_workers') or 0)} workers of that speed.\n\n")
     return head + table(["colouring", "wall (s)", "speed-up", "tasks", "compute", "read", "submit", "gather", "write",
                          "cluster start (s)", "colours bitwise equal"], rows)
+
+
+def bounce_body(r: dict) -> str:
+    t = r.get("timing", {})
+    rows = [[str(x["bounces"]), fmt(x["seconds"]), fmt(x["s_per_mpoint"]), fmt(x["vs_direct"]) + "×"]
+            for x in t.get("rows", [])]
+    parts = [f"Colouring the townscape's {t.get('points', 0):,} database points (each bounce count its own "
+             "colouring, interleaved in one run, the best of its repeats):\n\n"
+             + table(["bounces", "seconds", "s per million points", "vs direct only"], rows)]
+    if "sensor_gather_s_per_mpoint" in t:
+        parts.append(f"Sensor points (`illuminance`: each gathers its own rays), 1 bounce: "
+                     f"{fmt(t['sensor_gather_s_per_mpoint'])} s per million points "
+                     f"({t.get('sensor_points', 0):,} points).\n")
+    acc = [[x["scene"], str(x["gather_rays"]), x["method"], fmt(x["median"], "rel_err"), fmt(x["p95"], "rel_err"),
+            fmt(x["mean"], "rel_err"), fmt(x["direct_median"], "rel_err"), fmt(x["direct_p95"], "rel_err"),
+            str(x["points"])] for x in r.get("radiance", [])]
+    if acc:
+        parts.append("Total light (sky + sun + 1 bounce) against Radiance with the same grey albedos:\n\n"
+                     + table(["scene", "gather rays", "gathered at", "median \\|ΔE\\|/E", "p95", "mean ΔE/E",
+                              "direct only: median", "direct only: p95", "points"], acc))
+    return "\n".join(parts)
 
 
 def summary(results_dir: Path) -> str:
@@ -438,7 +463,8 @@ RENDERERS = {"summary": summary, "layers": layers,
              "preprocess-city": _doc_renderer("preprocess-city", preprocess_body),
              "relight": _doc_renderer("relight", relight_body),
              "sunhours": _doc_renderer("sunhours", sunhours_body),
-             "scale_workers": _doc_renderer("scale_workers", scale_workers_body)}
+             "scale_workers": _doc_renderer("scale_workers", scale_workers_body),
+             "bounce": _doc_renderer("bounce", bounce_body)}
 for _name in ("scene-load", "sky", "lod-points", "fidelity", "point-lod", "lod-pooled", "lod-estimators",
               "open-memory", "city-path", "playback-ab"):
     RENDERERS[_name] = _doc_renderer(_name, generic)

@@ -378,6 +378,9 @@ class StudyDefaults:
     clock_min_px: int = 8
     #: Gap (px) between the clock's box and the frame's corner, and inside the box around the text.
     clock_margin_px: int = 4
+
+
+@dataclass(frozen=True)
 class FarmDefaults:
     """Colouring batches run as Dask tasks (skypoint.preprocess.farm; docs/farm.md)."""
 
@@ -395,6 +398,44 @@ class FarmDefaults:
     #: counted here: the scheduler reruns those tasks (distributed's
     #: allowed-failures, 3) and a batch is pure, so a rerun is safe.
     task_retries: int = 1
+
+
+@dataclass(frozen=True)
+class BounceDefaults:
+    """Light reflected between surfaces (skypoint.light.bounce; docs/interreflection.md)."""
+
+    #: Bounces a command does when not told (0: direct light only, the paper's):
+    #: one bounce closes most of the direct light's shortfall against Radiance
+    #: in streets within the 2x-the-direct-colouring budget; a second adds only
+    #: rho^2 of the light (docs/interreflection.md#choice, bench/results/bounce.json).
+    bounces: int = 1
+    #: Most bounces accepted: at the 0.2-0.35 albedo of city surfaces the 9th
+    #: bounce carries under 1e-4 of the direct light (rho^8), so more is a typo.
+    max_bounces: int = 8
+    #: Cosine-weighted gather rays per point or patch (a stratified 16 x 16
+    #: grid over the hemisphere): the fewest whose p95 against Radiance meets
+    #: the 10 % bound in the townscape (docs/interreflection.md#choice).
+    gather_rays: int = 256
+    #: Gather rays per surface patch for the bounces between patches (6 x 6; a
+    #: patch value is one of many a point's rays average, so fewer rays do).
+    patch_rays: int = 36
+    #: Target patch size (m): a patch is a sub-triangle of a regular split of
+    #: its triangle, small enough to follow sun shadows across a facade.
+    patch_spacing_m: float = 1.0
+    #: Most patch slots of all triangles together (2 L^2 a triangle; a few
+    #: float32 arrays of twice this): the spacing grows until the scene fits.
+    max_slots: int = 4_194_304
+    #: Most splits of a triangle edge: only patches a ray hits are lit, so a
+    #: ground triangle a kilometre long can be split finely.
+    max_patch_level: int = 4096
+    #: Sky elements of the patches' direct light: the indirect light averages
+    #: many patches, so a coarser sky's noise averages out; its bias (light
+    #: through a hole in a sphere, tests/core/test_bounce.py) falls as
+    #: 1 / elements while the patches' time, the largest part of a bounce's,
+    #: grows with it (docs/interreflection.md#choice).
+    patch_elements: int = 128
+    #: Receivers per cast of gather rays (x gather_rays x 24 bytes of rays).
+    chunk_points: int = 32768
 
 
 SCENE = SceneDefaults()
@@ -415,3 +456,4 @@ RELIGHT = RelightDefaults()
 SUNHOURS = SunHoursDefaults()
 STUDY = StudyDefaults()
 FARM = FarmDefaults()
+BOUNCE = BounceDefaults()

@@ -45,8 +45,8 @@ def nothing_written(tmp_path: Path) -> bool:
 @pytest.mark.parametrize("kd", ["nan 0.5 0.5", "-5 2 7"])
 def test_mtl_kd_outside_reflectance(tmp_path, kd):
     res = preprocess(tmp_path, "mtllib m.mtl\nusemtl w\n" + TRIANGLE, mtl=f"newmtl w\nKd {kd}\n")
-    assert f"m.mtl:2: Kd must be 3 finite reflectances in [0, 1] (an error, not clamped), got 'Kd {kd}'" \
-        in one_line(res)
+    assert (f"m.mtl:2: Kd must be 3 finite reflectances in [0, 1) (an error, not clamped: at 1 or more the light "
+            f"bouncing between surfaces would not converge), got 'Kd {kd}'") in one_line(res)
     assert nothing_written(tmp_path)
 
 
@@ -148,3 +148,17 @@ def test_view_without_a_display(tmp_path):
     line = one_line(run("view", str(tmp_path / "none.db"), env=env))
     assert line == ("skypoint: error: no display to open a window on (DISPLAY is not set); use --screenshot "
                     "OUT.png to render offscreen")
+
+
+@pytest.mark.parametrize("command", ["preprocess", "render"])
+def test_bounces_past_the_limit_are_one_line_and_write_nothing(tmp_path, command):
+    (tmp_path / "scene.obj").write_text(TRIANGLE)
+    (tmp_path / "path.json").write_text(json.dumps(PATH))
+    (tmp_path / "sky.toml").write_text(SKY.format(lux=10000.0, sampling=""))
+    common = [str(tmp_path / "scene.obj"), "--path", str(tmp_path / "path.json"), "--sky", str(tmp_path / "sky.toml")]
+    out = ["--db", str(tmp_path / "out.db")] if command == "preprocess" else ["--frame", "0", "--out",
+                                                                            str(tmp_path / "out.png")]
+    res = run(command, *common, *out, "--bounces", "12")
+    assert one_line(res) == ("skypoint: error: --bounces: bounces must be a whole number from 0 (direct light only) "
+                             "to 8 (each bounce beyond carries under 1e-4 of the light at city albedos), got 12")
+    assert nothing_written(tmp_path)

@@ -91,6 +91,8 @@ def test_relight_table_renders_every_sample_and_type(tmp_path):
     text = _tables().RENDERERS["relight"](tmp_path)
     assert text.count("| boxes | 12 |") == 1 and text.count("| townscape | 1 |") == 1
     assert "0.40%" in text and "26.7×" in text and "1024 × 2 bits" in text
+
+
 def test_the_sunhours_table_shows_speed_error_and_the_grid_sweep(tmp_path):
     tables = _tables()
     sweep = {"grid_min": 16, "s_per_mpt": 3.0, "rays_per_point": 47.0, "median_abs_min": 0.0, "mean_abs_min": 0.4,
