@@ -129,8 +129,6 @@ class Interreflection:
         #: value[d]: (2 S,) float32 rho x (E_direct + d bounces) of each patch side, NaN until needed
         self.value = [np.full(n, np.nan, np.float32) for _ in range(self.bounces)]
         self._hit_row = np.full(n, -1, np.int32)
-        #: (2 S,) float32 the lux gathered at each patch side's centre (the points' light), NaN until needed
-        self._final = np.full(n, np.nan, np.float32)
         self._hit_rows = np.empty((0, self.patch_side ** 2), np.int64)
         sun = sky.sun if sky.sun is not None and sky.sun.direct_normal_illuminance > 0 else None
         self._engine = IlluminanceEngine(scene, split_sky(sky, elements=patch_elements), sun, samples=1)
@@ -227,9 +225,13 @@ class Interreflection:
     def _cached(self, points: np.ndarray, normals: np.ndarray, triangles: np.ndarray) -> np.ndarray:
         """indirect of points on triangles: the light gathered (gather_rays) at
         the patch side each lies in (its side: its normal's), from the mean of
-        the points in it the first time any is asked for: a point that was
-        seen, not the patch's centre, which a neighbouring building may cover
-        (row houses' party walls cut through patches)."""
+        this call's points in it: a point that was seen, not the patch's
+        centre, which a neighbouring building may cover (row houses' party
+        walls cut through patches). Gathered afresh in every call, so the
+        result is a function of the call's points alone (a colouring batch
+        gives the same light in this process, on any farm worker and after a
+        resume); the patches' own light and hits are cached (they depend on
+        the patch alone)."""
         points = np.asarray(points, np.float64).reshape(-1, 3)
         tri = np.asarray(triangles, np.int64)
         c = self._corners[tri]
@@ -246,10 +248,10 @@ class Interreflection:
         need, which = np.unique(ss, return_inverse=True)
         count = np.bincount(which, minlength=len(need))
         mean = np.column_stack([np.bincount(which, points[:, a], len(need)) for a in range(3)]) / count[:, None]
-        fresh = np.isnan(self._final[need])
-        todo, origin = need[fresh], mean[fresh]
+        todo, origin = need, mean
         k = self.side ** 2
         top = self.value[self.bounces - 1]
+        final = np.empty(len(todo), np.float32)
         for s in range(0, len(todo), self.chunk):
             part_ss = todo[s:s + self.chunk]
             _, nrm = self._centres(part_ss)
@@ -258,8 +260,8 @@ class Interreflection:
             self._ensure(np.unique(hits[hits >= 0]), self.bounces - 1)
             part = np.zeros(len(part_ss))
             kernels.gather_mean(hits, top, k, part)
-            self._final[part_ss] = part
-        return self._final[ss].astype(np.float64)
+            final[s:s + len(part_ss)] = part
+        return final[which].astype(np.float64)
 
     def close(self) -> None:
         """Release the ray scenes (idempotent)."""
