@@ -246,6 +246,9 @@ class ShadowMapDefaults:
     #: its shadow edge is the one a viewer sees).
     tile_texels: int = 256
     sun_tile_texels: int = 2048
+    #: Sky-map texel (m) a region's tiles are fitted to: tiles of fewer texels
+    #: (a power of two, >= 32) where the region is small enough to reach it.
+    texel_target_m: float = 0.05
     #: Depth atlas side (texels): 16 x 16 tiles of 256^2, 64 MB of float depth,
     #: within GL 4.3's texture limit (>= 16384).
     atlas_texels: int = 4096
@@ -267,6 +270,18 @@ class ShadowMapDefaults:
 
 
 @dataclass(frozen=True)
+class HeldOutDefaults:
+    """Cause labels of the held-out boxes check (skypoint.testing.heldout, docs/visibility.md#gpu-error)."""
+
+    #: Other geometry within this (m) counts as "near": a few sky-map texels,
+    #: where a depth map's texel can hold the other surface instead.
+    near_geometry_m: float = 0.5
+    #: A point is on a "shadow edge" when at least this share of its
+    #: unshadowed sky light comes through partly occluded elements.
+    edge_share: float = 0.25
+
+
+@dataclass(frozen=True)
 class StillDefaults:
     """Still renders (skypoint.render.still)."""
 
@@ -275,6 +290,12 @@ class StillDefaults:
     #: Embree BVH quality: a still casts a few million rays, so a fast build
     #: beats slightly faster rays (skypoint.light.embree.BUILD_QUALITIES).
     bvh_quality: str = "medium"
+    #: The LOD `skypoint render` uses unless told: per pixel with the residual
+    #: pooled over 5 x 5 pixels where it can pool (raycast, one sample per
+    #: element): faster than per polygon and within 0.5/255 of the full image
+    #: (bench/still.py); the paper's per-polygon LOD elsewhere.
+    lod_granularity: str = "pixel"
+    lod_pool: int = 5
 
 
 @dataclass(frozen=True)
@@ -337,6 +358,7 @@ DATABASE = DatabaseDefaults()
 PREPROCESS = PreprocessDefaults()
 RAYCAST = RaycastDefaults()
 LOD = LodDefaults()
+HELDOUT = HeldOutDefaults()
 SHADOW = ShadowMapDefaults()
 STILL = StillDefaults()
 STREET_PATH = StreetPathDefaults()

@@ -17,11 +17,13 @@ EXTENSIONS = (".png", ".exr")
 @click.option("--path", "path_file", required=True, type=click.Path(dir_okay=False), help="Camera path (JSON).")
 @click.option("--frame", required=True, type=int, help="Frame index of the path (0-based).")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="OUT.png (tone-mapped) or OUT.exr (linear + lux).")
-@click.option("--lod-granularity", type=click.Choice(["polygon", "pixel"]), default="polygon", show_default=True,
-              help="polygon: the paper's per-polygon LOD; pixel: each pixel's sample as a database point.")
-@click.option("--lod-pool", "lod_pool", type=click.IntRange(min=1), default=1, show_default=True,
+@click.option("--lod-granularity", type=click.Choice(["polygon", "pixel"]), default=None,
+              help="polygon: the paper's per-polygon LOD; pixel: each pixel's sample as a database point. "
+                   "[default: pixel where --lod-pool can pool (raycast, --samples 1), else polygon]")
+@click.option("--lod-pool", "lod_pool", type=click.IntRange(min=1), default=None,
               help="raycast: the LOD residual's shadowing shared by the K x K pixels of one plane around each pixel "
-                   "(K odd; 1: each pixel samples its own). See docs/lod.md#pooled.")
+                   "(K odd; 1: each pixel samples its own). [default: 5 with per-pixel LOD on raycast, else 1] "
+                   "See docs/lod.md#pooled.")
 @click.option("--regions", type=click.IntRange(min=1), default=2, show_default=True, help="Adaptive shadow-map regions, near to far (gpu).")
 @click.option("--samples", type=click.IntRange(1, 16), default=1, show_default=True,
               help="Visibility samples per (pixel, element); more give smoother skylight (false-colour studies).")
@@ -38,7 +40,7 @@ def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity,
     """Render frame K of PATH lit by the sky and the sun with shadows (adaptive shadow maps, per-polygon LOD)."""
     from skypoint.camera.path import load_path
     from skypoint.errors import InputError, OutputError
-    from skypoint.render.still import check_frame, render_frame
+    from skypoint.render.still import check_frame, describe_lod, render_frame, still_lod
     from skypoint.light.still_pooled import check_pool
     from skypoint.scene import load_scene
     from skypoint.sky import load_sky
@@ -52,7 +54,9 @@ def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity,
     parent = out_path.parent if str(out_path.parent) else Path(".")
     if not parent.is_dir() or not os.access(parent, os.W_OK):
         raise OutputError("cannot write: the folder does not exist or is not writable", out)
-    check_pool(lod_pool)
+    if lod_pool is not None:
+        check_pool(lod_pool)
+    lod_granularity, lod_pool = still_lod(backend, samples, lod_granularity, lod_pool)
     cam = load_path(path_file)
     check_frame(cam, frame)
     from skypoint.sky.place import scene_place
@@ -67,7 +71,8 @@ def command(scene, sky_file, path_file, frame, out, no_lod, mu, lod_granularity,
     write_still(img, sky, out_path, exposure, falsecolour, scale, log_decades, contour)
     used = img.elements_used[img.elements_used > 0]
     click.echo(f"wrote {out}: frame {frame}, {img.seconds['total']:.2f} s, "
-               f"mean {used.mean() if used.size else 0:.0f} sky elements per pixel", err=True)
+               f"mean {used.mean() if used.size else 0:.0f} sky elements per pixel, "
+               f"{describe_lod(not no_lod, lod_granularity, lod_pool)}", err=True)
 
 
 def write_still(img, sky, out: Path, exposure: float, falsecolour: bool, scale, log_decades: float,

@@ -14,9 +14,16 @@ import numpy as np
 from skypoint import defaults
 from skypoint.light.regions import make_regions
 from skypoint.light.sampling import class_directions, element_offsets, strata_directions
-from skypoint.gl.shadow_maps import DepthAtlas, TriangleBuckets, box_corners, fit_tile, pack_tiles
+from skypoint.gl.shadow_maps import DepthAtlas, TriangleBuckets, box_corners, fit_tiles, light_bases, pack_tiles
 
 LOCAL_SIZE = 64
+
+
+def fitted_size(extent: float, texel: float, most: int, least: int = 32) -> int:
+    """Tile texels (a power of two in [least, most]) for a region `extent` m
+    across to get texels of about `texel` m."""
+    want = 2 ** int(np.ceil(np.log2(max(extent / texel, 1.0))))
+    return int(min(most, max(least, want)))
 
 
 class GpuVisibility:
@@ -39,7 +46,10 @@ class GpuVisibility:
                  n_regions: int = 2, tile: int = defaults.SHADOW.tile_texels,
                  sun_tile: int = defaults.SHADOW.sun_tile_texels, atlas: int = defaults.SHADOW.atlas_texels,
                  max_points: int = defaults.SHADOW.region_max_points,
-                 min_size: float = defaults.SHADOW.region_min_size_m):
+                 min_size: float = defaults.SHADOW.region_min_size_m,
+                 max_size: float = defaults.SHADOW.region_max_size_m,
+                 min_points: int = defaults.SHADOW.region_min_points,
+                 texel_target: float = defaults.SHADOW.texel_target_m):
         from skypoint.gl.context import shared_context
         from skypoint.gl.programs import load_compute
 
@@ -47,7 +57,8 @@ class GpuVisibility:
         self.sun = sun
         self.tile, self.sun_tile = int(tile), int(min(sun_tile, atlas))
         self.region_options = dict(regions=regions, viewer=viewer, n_regions=n_regions,
-                                   max_points=max_points, min_size=min_size)
+                                   max_points=max_points, min_size=min_size,
+                                   max_size=max_size, min_points=min_points)
         self.buckets = TriangleBuckets(scene)
         self.atlas = DepthAtlas(self.ctx, self.buckets, atlas)
         self.program = load_compute(self.ctx, "illuminance_lookup.glsl")
@@ -66,6 +77,13 @@ class GpuVisibility:
         self.map_vectors = np.repeat(vectors, samples, axis=0)
         self.map_weights = np.full(len(self.map_dirs), 1.0 / samples)
         self.map_colours = np.repeat(np.asarray(elements.colour, np.float64), samples, axis=0)
+        self.map_bases = light_bases(self.map_dirs)
+        # every map's buckets in its light frame, once (the tiles of all regions cull with them)
+        self.map_lo, self.map_hi = self.buckets.light_boxes(self.map_bases)
+        if sun is not None:
+            self.sun_bases = light_bases(sun.direction[None, :])
+            self.sun_lo, self.sun_hi = self.buckets.light_boxes(self.sun_bases)
+        self.texel_target = float(texel_target)
         self.texel_sizes: list[float] = []      # of every sky tile rendered, for reports
 
     def evaluate(self, points: np.ndarray, normals: np.ndarray, threshold: np.ndarray,
@@ -98,11 +116,18 @@ class GpuVisibility:
             # which maps any point of the region needs (E_i > 0 for some normal, kept by LOD)
             e = nrm.astype(np.float32) @ self.map_vectors.T.astype(np.float32)
             need = np.flatnonzero(((e > 0) & (e >= recv[:, 3:4])).any(axis=0))
-            per_pass = (self.atlas.size // self.tile) ** 2
+            # tile texels fitted to the region's footprint: as many as give
+            # texel_target (a power of two, at most `tile`), so small regions
+            # get small tiles and share one atlas pass
+            extent = float(np.max(p.max(axis=0) - p.min(axis=0)))
+            size = fitted_size(extent, self.texel_target, self.tile)
+            per_pass = (self.atlas.size // size) ** 2
             for s in range(0, len(need), per_pass):
-                self._pass(need[s:s + per_pass], corners, self.tile, len(p), kind=0)
+                self._pass(need[s:s + per_pass], corners, size, len(p), kind=0)
             if self.sun is not None:
-                self._pass(np.array([-1]), corners, self.sun_tile, len(p), kind=1)
+                # the sun's texel as much finer as its tile is larger
+                sun_size = fitted_size(extent, self.texel_target * self.tile / self.sun_tile, self.sun_tile)
+                self._pass(np.array([-1]), corners, sun_size, len(p), kind=1)
             out = np.frombuffer(acc.read(), np.float32).reshape(-1, 4).astype(np.float64)
         finally:
             pts.release()
@@ -111,18 +136,17 @@ class GpuVisibility:
 
     def _pass(self, maps: np.ndarray, corners: np.ndarray, size: int, count: int, kind: int) -> None:
         if kind == 1:
-            dirs = self.sun.direction[None, :]
-            vectors, weights, colours = dirs, np.ones(1), np.ones((1, 3))
+            bases, lo, hi = self.sun_bases, self.sun_lo, self.sun_hi
+            vectors, weights, colours = self.sun.direction[None, :], np.ones(1), np.ones((1, 3))
         else:
-            dirs = self.map_dirs[maps]
+            bases, lo, hi = self.map_bases[maps], self.map_lo[maps], self.map_hi[maps]
             vectors, weights, colours = self.map_vectors[maps], self.map_weights[maps], self.map_colours[maps]
-        # margin: the receivers move up to SHADOW_NORMAL_OFFSET texels along their normals
-        tiles = [fit_tile(corners, d, self.buckets.scene_corners, size) for d in dirs]
-        tiles = [fit_tile(corners, d, self.buckets.scene_corners, size,
-                          margin=2 * defaults.SHADOW.normal_offset_texels * t.texel) for d, t in zip(dirs, tiles)]
+        # margin: the receivers move up to normal_offset texels along their normals
+        tiles = fit_tiles(corners, bases, self.buckets.scene_corners, size,
+                          margin_texels=2 * defaults.SHADOW.normal_offset_texels)
         if kind == 0:
-            self.texel_sizes.extend(t.texel for t in tiles)
-        origins = self.atlas.render(tiles, dirs, size)
+            self.texel_sizes.extend(tiles.texel.tolist())
+        origins = self.atlas.render(tiles, lo, hi, size)
         data = pack_tiles(tiles, vectors, weights, colours, origins, size, np.full(len(tiles), kind))
         buf = self.ctx.buffer(data)
         try:

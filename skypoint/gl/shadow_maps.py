@@ -11,6 +11,7 @@ buckets whose light-space box meets its own. The still renderer reuses this.
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,43 +32,58 @@ def light_basis(direction: np.ndarray) -> np.ndarray:
     return np.stack([right, np.cross(d, right), d])
 
 
+def light_bases(directions: np.ndarray) -> np.ndarray:
+    """(M, 3, 3) light_basis of each unit direction (M, 3)."""
+    return np.stack([light_basis(d) for d in np.asarray(directions, np.float64).reshape(-1, 3)])
+
+
 @dataclass(frozen=True)
-class Tile:
-    """One shadow map: light (4, 4) float64 scene -> clip; texel (m); depth_range (m)."""
+class Tiles:
+    """Shadow maps, one row each: light (T, 4, 4) float64 scene -> clip;
+    texel (T,) m; depth_range (T,) m; box (T, 2, 3) light-space [min, max]
+    (x, y, z) of the map; size (T,) texels a side."""
 
     light: np.ndarray
-    texel: float
-    depth_range: float
-    box: np.ndarray          # (2, 3) light-space [min, max] (x, y, z) of the map
+    texel: np.ndarray
+    depth_range: np.ndarray
+    box: np.ndarray
+    size: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.texel)
 
 
-def fit_tile(receivers: np.ndarray, direction: np.ndarray, scene_corners: np.ndarray, size: int,
-             margin: float = 0.0) -> Tile:
-    """Tile of `size` texels for receiver box corners (8, 3) and light direction (3,).
+def fit_tiles(receivers: np.ndarray, bases: np.ndarray, scene_corners: np.ndarray, size: int,
+              margin_texels: float = 0.0) -> Tiles:
+    """Tiles of `size` texels for receiver box corners (8, 3), one per light
+    frame of `bases` (M, 3, 3) (light_bases; row 2 the direction to the light).
 
     receivers and scene_corners are (8, 3) box corners relative to the scene
-    origin; margin (m) widens the x/y extent (room for the normal offset).
+    origin. The x/y extent is the receivers' in light space widened by
+    margin_texels of the tile's own texel on each side (room for the normal
+    offset): half' = half + margin_texels * 2 half' / size.
     """
-    basis = light_basis(direction)
-    r = receivers @ basis.T
-    s = scene_corners @ basis.T
-    lo, hi = r.min(axis=0) - margin, r.max(axis=0) + margin
-    half = 0.5 * max(hi[0] - lo[0], hi[1] - lo[1], 1e-3)
-    centre = 0.5 * (lo[:2] + hi[:2])
-    z_far = lo[2] - 1.0                      # 1 m beyond the farthest receiver
-    z_near = max(s[:, 2].max(), hi[2]) + 1.0  # the scene's top towards the light
+    r = np.einsum("kj,mij->mki", receivers, bases)           # (M, 8, 3) light-space corners
+    s = np.einsum("kj,mij->mki", scene_corners, bases)
+    lo, hi = r.min(axis=1), r.max(axis=1)
+    half = 0.5 * np.maximum(np.maximum(hi[:, 0] - lo[:, 0], hi[:, 1] - lo[:, 1]), 1e-3)
+    half = half / max(1.0 - 2.0 * margin_texels / size, 0.5)
+    centre = 0.5 * (lo[:, :2] + hi[:, :2])
+    z_far = lo[:, 2] - 1.0                                    # 1 m beyond the farthest receiver
+    z_near = np.maximum(s[:, :, 2].max(axis=1), hi[:, 2]) + 1.0   # the scene's top towards the light
     depth = z_near - z_far
-    m = np.zeros((4, 4))
-    m[0, :3] = basis[0] / half
-    m[0, 3] = -centre[0] / half
-    m[1, :3] = basis[1] / half
-    m[1, 3] = -centre[1] / half
+    m = np.zeros((len(bases), 4, 4))
+    m[:, 0, :3] = bases[:, 0] / half[:, None]
+    m[:, 0, 3] = -centre[:, 0] / half
+    m[:, 1, :3] = bases[:, 1] / half[:, None]
+    m[:, 1, 3] = -centre[:, 1] / half
     # NDC z = 2 (z_near - z) / depth - 1: nearer the light = smaller depth
-    m[2, :3] = -2.0 * basis[2] / depth
-    m[2, 3] = 2.0 * z_near / depth - 1.0
-    m[3, 3] = 1.0
-    box = np.array([[centre[0] - half, centre[1] - half, z_far], [centre[0] + half, centre[1] + half, z_near]])
-    return Tile(m, 2.0 * half / size, depth, box)
+    m[:, 2, :3] = -2.0 * bases[:, 2] / depth[:, None]
+    m[:, 2, 3] = 2.0 * z_near / depth - 1.0
+    m[:, 3, 3] = 1.0
+    box = np.stack([np.column_stack([centre - half[:, None], z_far]),
+                    np.column_stack([centre + half[:, None], z_near])], axis=1)
+    return Tiles(m, 2.0 * half / size, depth, box, np.full(len(bases), int(size)))
 
 
 def box_corners(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -102,20 +118,32 @@ class TriangleBuckets:
         self.corners = np.stack([box_corners(a, b) for a, b in zip(self.lo, self.hi)])   # (B, 8, 3)
         self.scene_corners = box_corners(lo - self.origin, hi - self.origin)
 
-    def ranges(self, tile: Tile, direction: np.ndarray) -> list[tuple[int, int]]:
-        """(first triangle, count) runs of the buckets whose light-space box meets the tile's."""
-        ls = self.corners @ light_basis(direction).T           # (B, 8, 3)
-        blo, bhi = ls.min(axis=1), ls.max(axis=1)
-        hit = np.all(bhi >= tile.box[0], axis=1) & np.all(blo <= tile.box[1], axis=1)
-        idx = np.flatnonzero(hit)
-        if len(idx) == 0:
-            return []
-        # merge buckets adjacent in the index order into one draw
-        starts, ends = self.first[idx], self.first[idx] + self.count[idx]
-        split = np.flatnonzero(starts[1:] != ends[:-1]) + 1
-        run_s = np.split(starts, split)
-        run_e = np.split(ends, split)
-        return [(int(s[0]), int(e[-1] - s[0])) for s, e in zip(run_s, run_e)]
+    def light_boxes(self, bases: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(M, B, 3) float32 light-space min and max of every bucket's box, per frame of bases (M, 3, 3)."""
+        c, b = self.corners.astype(np.float32), bases.astype(np.float32)
+        lo = np.empty((len(b), len(c), 3), np.float32)
+        hi = np.empty_like(lo)
+        for s in range(0, len(b), 64):              # (64, B, 8, 3) at a time
+            ls = np.einsum("bkj,mij->mbki", c, b[s:s + 64])
+            lo[s:s + 64], hi[s:s + 64] = ls.min(axis=2), ls.max(axis=2)
+        return lo, hi
+
+    def runs(self, boxes: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Draw runs of the buckets each tile needs: those whose light-space box
+        (lo, hi (T, B, 3), light_boxes of each tile's frame) meets the tile's
+        box (T, 2, 3). Returns (T + 1,) offsets into the runs' first triangle
+        and triangle count: tile k draws runs offsets[k] .. offsets[k + 1] - 1,
+        buckets adjacent in the index order merged into one draw."""
+        hit = np.all(hi >= boxes[:, None, 0], axis=2) & np.all(lo <= boxes[:, None, 1], axis=2)   # (T, B)
+        tile, bucket = np.nonzero(hit)
+        starts, ends = self.first[bucket], self.first[bucket] + self.count[bucket]
+        new = np.ones(len(tile), bool)
+        new[1:] = (tile[1:] != tile[:-1]) | (starts[1:] != ends[:-1])
+        head = np.flatnonzero(new)
+        last = np.append(head[1:], len(tile)) - 1
+        first, count = starts[head], ends[last] - starts[head]
+        offsets = np.searchsorted(tile[head], np.arange(len(boxes) + 1))
+        return offsets, first, count
 
 
 class DepthAtlas:
@@ -134,13 +162,15 @@ class DepthAtlas:
         self.vbo = ctx.buffer(buckets.vertices.tobytes())
         self.vao = ctx.vertex_array(self.program, [(self.vbo, "3f", "in_pos")])
 
+    @functools.lru_cache(maxsize=16)
     def layout(self, tile_size: int) -> list[tuple[int, int]]:
         """Atlas texel origins of the tiles of one pass (row-major)."""
         per = self.size // tile_size
         return [(x * tile_size, y * tile_size) for y in range(per) for x in range(per)]
 
-    def render(self, tiles: list[Tile], directions: np.ndarray, tile_size: int) -> list[tuple[int, int]]:
-        """Render each tile's map into its rectangle; returns their origins."""
+    def render(self, tiles: Tiles, lo: np.ndarray, hi: np.ndarray, tile_size: int) -> list[tuple[int, int]]:
+        """Render each tile's map into its rectangle; lo, hi (T, B, 3): the
+        buckets' light-space boxes in each tile's frame. Returns their origins."""
         ctx = self.ctx
         origins = self.layout(tile_size)[:len(tiles)]
         previous = ctx.fbo                       # restored below: other renderers share the context
@@ -148,13 +178,21 @@ class DepthAtlas:
         ctx.disable(ctx.CULL_FACE)
         ctx.enable(ctx.DEPTH_TEST)
         ctx.depth_func = "<"
-        self.fbo.clear(depth=1.0)
+        # clear only the rows of tiles this pass uses (small tiles fill a corner)
+        rows = -(-len(origins) // (self.size // tile_size)) * tile_size
+        self.fbo.clear(depth=1.0, viewport=(0, 0, self.size, min(rows, self.size)))
         u_light = self.program["u_light"]
-        for tile, d, (x, y) in zip(tiles, directions, origins):
+        light = np.ascontiguousarray(np.transpose(tiles.light, (0, 2, 1)), np.float32)
+        offsets, firsts, counts = self.buckets.runs(tiles.box, lo, hi)
+        firsts, counts = (3 * firsts).tolist(), (3 * counts).tolist()
+        render, triangles = self.vao.render, self.ctx.TRIANGLES
+        for k, (x, y) in enumerate(origins):
+            if offsets[k] == offsets[k + 1]:
+                continue
             self.fbo.viewport = (x, y, tile_size, tile_size)
-            u_light.write(tile.light.T.astype(np.float32).tobytes())
-            for first, count in self.buckets.ranges(tile, d):
-                self.vao.render(self.ctx.TRIANGLES, vertices=3 * count, first=3 * first)
+            u_light.write(light[k].tobytes())
+            for r in range(offsets[k], offsets[k + 1]):
+                render(triangles, vertices=counts[r], first=firsts[r])
         if isinstance(previous, type(self.fbo)):
             previous.use()
         else:                                    # a standalone context: the default framebuffer
@@ -166,15 +204,19 @@ class DepthAtlas:
             obj.release()
 
 
-def pack_tiles(tiles: list[Tile], vectors: np.ndarray, weights: np.ndarray, colours: np.ndarray,
-               origins: list[tuple[int, int]], tile_size: int, kinds: np.ndarray) -> bytes:
-    """std430 bytes of ShadowTile records (shaders/shadow_lookup.glsl)."""
-    out = np.zeros((len(tiles), TILE_FLOATS), np.float32)
+def pack_tiles(tiles: Tiles, vectors: np.ndarray, weights: np.ndarray, colours: np.ndarray,
+               origins: list[tuple[int, int]], tile_size: int, kinds: np.ndarray,
+               spread: np.ndarray | None = None) -> bytes:
+    """std430 bytes of ShadowTile records (shaders/shadow_lookup.glsl); spread
+    (T,): each map's angular radius (rad) for the lookup's filter (0: none)."""
+    t = len(tiles)
+    out = np.zeros((t, TILE_FLOATS), np.float32)
     ints = out.view(np.int32)
-    for k, t in enumerate(tiles):
-        out[k, :16] = t.light.T.ravel()                     # column-major mat4
-        out[k, 16:19], out[k, 19] = vectors[k], weights[k]
-        out[k, 20:23], out[k, 23] = colours[k], t.texel
-        ints[k, 24:28] = (origins[k][0], origins[k][1], tile_size, tile_size)
-        out[k, 28], out[k, 29] = t.depth_range, kinds[k]
+    out[:, :16] = np.transpose(tiles.light, (0, 2, 1)).reshape(t, 16)    # column-major mat4
+    out[:, 16:19], out[:, 19] = vectors, weights
+    out[:, 20:23], out[:, 23] = colours, tiles.texel
+    ints[:, 24:26] = np.asarray(origins, np.int32).reshape(t, 2)
+    ints[:, 26:28] = tile_size
+    out[:, 28], out[:, 29] = tiles.depth_range, kinds
+    out[:, 30] = 0.0 if spread is None else spread
     return out.tobytes()

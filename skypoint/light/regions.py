@@ -49,10 +49,12 @@ def view_regions(points: np.ndarray, viewer: np.ndarray, n_regions: int = 2) -> 
 
 def make_regions(points: np.ndarray, regions: str = "grid", viewer=None, n_regions: int = 2,
                  max_points: int = defaults.SHADOW.region_max_points,
-                 min_size: float = defaults.SHADOW.region_min_size_m) -> list[np.ndarray]:
+                 min_size: float = defaults.SHADOW.region_min_size_m,
+                 max_size: float = defaults.SHADOW.region_max_size_m,
+                 min_points: int = defaults.SHADOW.region_min_points) -> list[np.ndarray]:
     """Regions by strategy name ("grid" or "view"; "view" needs the viewer's eye)."""
     if regions == "grid":
-        return grid_regions(points, max_points, min_size)
+        return grid_regions(points, max_points, min_size, max_size, min_points)
     if regions == "view":
         if viewer is None:
             raise ValueError("regions='view' needs viewer=eye position")

@@ -57,6 +57,32 @@ class StillImage:
     sky_rays: int | None = None
 
 
+def still_lod(backend: str, samples: int = 1, granularity: str | None = None,
+              pool: int | None = None) -> tuple[str, int]:
+    """(granularity, pool) of a still's LOD; None takes the default.
+
+    The default is per pixel pooled over defaults.STILL.lod_pool pixels where
+    the pool can run (raycast, one sample per element), else the paper's
+    per-polygon LOD. A pool asked for keeps per-pixel LOD unless told otherwise."""
+    from skypoint.backends import choose_backend
+
+    can_pool = choose_backend(backend) == "raycast" and samples == 1
+    if granularity is None:
+        granularity = defaults.STILL.lod_granularity if can_pool or (pool or 1) > 1 else "polygon"
+    if pool is None:
+        pool = defaults.STILL.lod_pool if can_pool and granularity == "pixel" else 1
+    return granularity, int(pool)
+
+
+def describe_lod(lod: bool, granularity: str, pool: int) -> str:
+    """The LOD a still used, for its output line."""
+    if not lod:
+        return "LOD off"
+    if granularity == "polygon":
+        return "LOD per polygon"
+    return f"LOD per pixel, pooled {pool}x{pool}" if pool > 1 else "LOD per pixel"
+
+
 def check_frame(path: CameraPath, k: int) -> None:
     """Reject a frame index outside the path."""
     if not 0 <= k < path.n_frames:
