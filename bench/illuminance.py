@@ -16,6 +16,12 @@ per element: LOD off's own sampling noise is the floor any LOD error against
 LOD off sits on); the agreement of the raycast and gpu backends; the peak
 RSS of a scaled run (--rss-points). Ratios are measured in the same run; each
 time is the best of --repeat runs. Writes bench/results/illuminance.json.
+
+--heldout BOXES,POINTS (--heldout-only: nothing else) measures each backend
+against Radiance on a held-out scene of random boxes (bench/_heldout.py):
+median / p95 error of the sky by cause for an overcast and a clear sky, the
+sun's lit/shadow disagreement, and the time; it writes
+bench/results/illuminance-radiance.json.
 """
 from __future__ import annotations
 
@@ -138,6 +144,20 @@ def ray_engines(scene, el, sun, points, normals, repeat: int) -> dict:
             "ratio": speed["embree"] / speed["open3d"], "agree": float(np.mean(hits["embree"] == hits["open3d"]))}
 
 
+#: Backend configurations of the held-out check: the two backends as
+#: `auto` runs them, the ray caster converged, and the shadow maps with the
+#: regions of before the footprint fit (one coarse map for sparse points) and
+#: with one direction per element, each isolating one cause.
+HELDOUT_CONFIGS = {
+    "raycast": {"backend": "raycast"},
+    "raycast, 16 rays per element": {"backend": "raycast", "samples": 16},
+    "gpu": {"backend": "gpu"},
+    "gpu, one direction per element": {"backend": "gpu", "maps_per_element": 1},
+    "gpu, coarse regions, one direction (before)": {"backend": "gpu", "maps_per_element": 1, "max_size": 64.0,
+                                                    "min_points": 2048, "texel_target": 1e9},
+}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--triangles", type=int, default=300_000)
@@ -156,8 +176,20 @@ def main() -> None:
                     help="pool sparsities to time the pooled LOD residual at (raycast; '' to skip)")
     ap.add_argument("--rss-points", type=int, default=0,
                     help="also colour this many points (tiled copies) through compute_illuminance and print peak RSS")
+    ap.add_argument("--heldout", default="600,2000",
+                    help="BOXES,POINTS of the held-out Radiance check ('' to skip)")
+    ap.add_argument("--heldout-only", action="store_true", help="run only the held-out Radiance check")
+    ap.add_argument("--radiance-ad", type=int, default=8192, help="Radiance's hemisphere rays per point (-ad)")
     args = ap.parse_args()
     info = machine()
+    if args.heldout:
+        from _heldout import run_heldout
+
+        n_boxes, n_points = (int(v) for v in args.heldout.split(","))
+        write_result("illuminance-radiance", run_heldout(n_boxes, n_points, HELDOUT_CONFIGS, args.radiance_ad),
+                     machine_info=info)
+        if args.heldout_only:
+            return
 
     s = boxes_sample(args.triangles)
     sky = sky_from_dict(tomllib.loads(s.sky_toml))

@@ -94,7 +94,14 @@ def main() -> None:
         print(f"full image through the engine's loop: {r['still_engine_full_s']:.2f} s "
               f"({r['still_engine_full_s'] / r['still_full_s']:.2f}x the compiled still loop's), mean 8-bit "
               f"difference {r['still_engine_full_mean_diff_8bit']:.3f}")
+    from skypoint.render.still import describe_lod, still_lod
+
+    default = describe_lod(True, *still_lod(r["backend"]))
+    pooled_ok = "still_pool_speedup" in r and r["still_pool_speedup"] > 1.0 and r["still_pool_mean_diff_8bit"] <= 0.5
+    print(f"skypoint render's default LOD on this backend: {default}"
+          + (f" (faster than the full image and within 0.5/255 of it here: {pooled_ok})" if "pooled" in default else ""))
     print(f"load average {load0:.2f} before, {os.getloadavg()[0]:.2f} after")
+    r["render_default_lod"] = default
     r.update({"triangles": args.triangles, "granularity": args.granularity, "mu": args.mu,
               "load_average": [load0, os.getloadavg()[0]]})
     write_result("still", r, machine_info=info)

@@ -31,7 +31,8 @@ END = re.compile(r"<!-- END GENERATED: ([\w.-]+) -->")
 
 #: The command that makes each results file (the hint of a missing one).
 COMMANDS = {"paper-boxes": "python bench/paper.py",
-            "paper-denhaag": "python bench/paper.py --name denhaag --scene ... --path city_path.json"}
+            "paper-denhaag": "python bench/paper.py --name denhaag --scene ... --path city_path.json",
+            "illuminance-radiance": "python bench/illuminance.py --heldout-only"}
 
 
 class TablesError(Exception):
@@ -232,6 +233,38 @@ def illuminance_body(r: dict) -> str:
     return "\n".join(parts)
 
 
+def radiance_body(r: dict) -> str:
+    """bench/illuminance.py --heldout: error against Radiance by backend, sky and cause; the sun; time."""
+    w = r.get("workload", {})
+    labels = w.get("labels", {})
+    named = ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in labels.items())
+    parts = [f"{w.get('boxes', '?')} random boxes ({w.get('triangles', 0):,} triangles), {w.get('points', 0):,} points"
+             f" ({named}), "
+             f"{w.get('elements', '?')} sky elements; Radiance -ad {w.get('radiance_ad', '?')}. "
+             "\\|ΔE\\|/E of the sky, median / p95:\n"]
+    configs = r.get("configs", {})
+    causes = ["all"] + [c for c in ("ground", "wall", "roof", "shadow_edge", "near_geometry") if c in labels]
+    rows = []
+    for name, c in configs.items():
+        for sky in ("overcast", "clear"):
+            x = c.get(sky)
+            if not x:
+                continue
+            t = x["by_cause"]
+            rows.append([name, sky, fmt(x["seconds"])]
+                        + [f"{fmt(t[k]['median'], 'rel_err')} / {fmt(t[k]['p95'], 'rel_err')}" if k in t else "—"
+                           for k in causes])
+    parts.append(table(["backend", "sky", "seconds"] + [k.replace("_", " ") for k in causes], rows))
+    sun = [[name, fmt(c["sun_disagreement"]["all"], "agreement")]
+           + [fmt(c["sun_disagreement"].get(k), "agreement") for k in ("shadow_edge", "grazing", "near_geometry")]
+           for name, c in configs.items() if "sun_disagreement" in c]
+    if sun:
+        parts.append("Sun lit/shadow disagreement with exact rays (share of points; within 0.5° of a shadow edge, "
+                     "grazing: cos < 0.2, near geometry):\n\n"
+                     + table(["backend", "all", "shadow edge", "grazing", "near geometry"], sun))
+    return "\n".join(parts)
+
+
 def still_body(r: dict) -> str:
     rows = [["every element", fmt(r["still_full_s"]), "1.00×", "0", "0"],
             ["LOD per polygon (the paper's)", fmt(r["still_lod_s"]), fmt(r["still_speedup"]) + "×",
@@ -240,7 +273,8 @@ def still_body(r: dict) -> str:
              fmt(r["still_pixel_mean_diff_8bit"]), "—"]]
     if "still_pool_lod_s" in r:
         p = r["still_pool"]
-        rows.append([f"LOD per pixel, residual pooled {p}×{p}", fmt(r["still_pool_lod_s"]),
+        default = " (`render`'s default)" if "pooled" in str(r.get("render_default_lod", "")) else ""
+        rows.append([f"LOD per pixel, residual pooled {p}×{p}{default}", fmt(r["still_pool_lod_s"]),
                      fmt(r["still_pool_speedup"]) + "×", fmt(r["still_pool_mean_diff_8bit"]),
                      fmt(r["still_pool_max_diff_8bit"])])
     head = (f"{r.get('triangles', 0):,} triangles, {r.get('elements', '?')} sky elements, frame "
@@ -344,6 +378,7 @@ RENDERERS = {"summary": summary, "layers": layers,
              "paper-denhaag": _doc_renderer("paper-denhaag", paper_body),
              "illuminance": _doc_renderer("illuminance", illuminance_body),
              "still": _doc_renderer("still", still_body),
+             "illuminance-radiance": _doc_renderer("illuminance-radiance", radiance_body),
              "playback": _doc_renderer("playback", playback_body),
              "preprocess": _doc_renderer("preprocess", preprocess_body),
              "preprocess-city": _doc_renderer("preprocess-city", preprocess_body)}

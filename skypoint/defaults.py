@@ -249,6 +249,9 @@ class ShadowMapDefaults:
     #: Sky-map texel (m) a region's tiles are fitted to: tiles of fewer texels
     #: (a power of two, >= 32) where the region is small enough to reach it.
     texel_target_m: float = 0.05
+    #: Sky maps per element on average, shared by energy (at least --samples
+    #: each): one direction for a whole element misses the shadow edges inside it.
+    maps_per_element: float = 2.0
     #: Depth atlas side (texels): 16 x 16 tiles of 256^2, 64 MB of float depth,
     #: within GL 4.3's texture limit (>= 16384).
     atlas_texels: int = 4096
@@ -257,9 +260,10 @@ class ShadowMapDefaults:
     region_max_points: int = 65_536
     region_min_size_m: float = 24.0
     #: ... and while wider than this (m) unless they hold fewer than
-    #: region_min_points: 25 cm texels, sparse far points share one coarse map.
-    region_max_size_m: float = 64.0
-    region_min_points: int = 2048
+    #: region_min_points: tile_texels x texel_target_m, so even a few sparse
+    #: points get fine texels (one coarse map for them was the tail error).
+    region_max_size_m: float = 12.8
+    region_min_points: int = 1
     #: Bias: the receiver moves normal_offset * sin(incidence) texels along its
     #: normal, the test allows slope * tan(incidence) texels and a constant (m).
     normal_offset_texels: float = 0.25
@@ -271,7 +275,7 @@ class ShadowMapDefaults:
 
 @dataclass(frozen=True)
 class HeldOutDefaults:
-    """Cause labels of the held-out boxes check (skypoint.testing.heldout, docs/visibility.md#gpu-error)."""
+    """Cause labels of the held-out boxes check (skypoint.samples.heldout, docs/visibility.md#gpu-error)."""
 
     #: Other geometry within this (m) counts as "near": a few sky-map texels,
     #: where a depth map's texel can hold the other surface instead.

@@ -193,3 +193,14 @@ CONVERGENCE_FORMULA_DEG = 1e-2
 #: within 1 mm (the OBJ's coordinates are written to 1 mm).
 CITY_AREA_REL_TOL: float = 1e-3
 CITY_BOUNDS_TOL_M: float = 1e-3
+
+# --- the shadow-map backend against Radiance (issue 25) -------------------------
+
+#: Held-out random boxes: the issue's target (1 % median, 5 % p95 of |dE|/E)
+#: plus Radiance's own noise at -ad 8192 (~0.2 % median / 0.7 % p95 against
+#: the converged ray caster, a share of every point's difference).
+GPU_VS_RADIANCE_MEDIAN = 0.01 + 0.002
+GPU_VS_RADIANCE_P95 = 0.05 + 0.007
+#: The sun's lit/shadow state against the exact sun ray: the issue's 0.5 % of
+#: points (a point within a texel of a shadow edge may go either way).
+GPU_SUN_DISAGREEMENT = 0.005

@@ -13,10 +13,29 @@ import numpy as np
 
 from skypoint import defaults
 from skypoint.light.regions import make_regions
-from skypoint.light.sampling import class_directions, element_offsets, strata_directions
+from skypoint.light.sampling import strata_directions
 from skypoint.gl.shadow_maps import DepthAtlas, TriangleBuckets, box_corners, fit_tiles, light_bases, pack_tiles
 
 LOCAL_SIZE = 64
+
+
+def map_counts(energy: np.ndarray, samples: int, mean: float) -> np.ndarray:
+    """(n,) shadow maps per element: at least `samples`, and `mean` per element
+    on average shared in proportion to the elements' energy (the error of one
+    direction for a whole element grows with its light), at most 16 (the strata)."""
+    e = np.asarray(energy, np.float64)
+    share = np.ceil(mean * len(e) * e / max(e.sum(), 1e-300))
+    return np.clip(share, max(int(samples), 1), 16).astype(np.int64)
+
+
+def progressive_strata(strata: int) -> np.ndarray:
+    """Stratum indices of the 4 x 4 grid in Bayer order: any first k of them
+    spread over the element (k = 4: one per quadrant)."""
+    side = int(round(np.sqrt(strata)))
+    bayer = np.array([[0, 8, 2, 10], [12, 4, 14, 6], [3, 11, 1, 9], [15, 7, 13, 5]])
+    if side != 4:
+        return np.arange(strata)
+    return np.argsort(bayer.ravel(), kind="stable")
 
 
 def fitted_size(extent: float, texel: float, most: int, least: int = 32) -> int:
@@ -49,7 +68,8 @@ class GpuVisibility:
                  min_size: float = defaults.SHADOW.region_min_size_m,
                  max_size: float = defaults.SHADOW.region_max_size_m,
                  min_points: int = defaults.SHADOW.region_min_points,
-                 texel_target: float = defaults.SHADOW.texel_target_m):
+                 texel_target: float = defaults.SHADOW.texel_target_m,
+                 maps_per_element: float = defaults.SHADOW.maps_per_element):
         from skypoint.gl.context import shared_context
         from skypoint.gl.programs import load_compute
 
@@ -66,17 +86,20 @@ class GpuVisibility:
         self.program["u_slope"] = defaults.SHADOW.slope_bias_texels
         self.program["u_constant"] = defaults.SHADOW.constant_bias_m
         vectors = (elements.directions * elements.energy[:, None]).astype(np.float64)
-        # light directions of every map: `samples` jittered copies per element
-        if samples == 1:
-            dirs = elements.directions[:, None, :]
+        # light directions of every map: jittered copies per element, more
+        # where the element is bright (map_counts)
+        counts = map_counts(elements.energy, samples, maps_per_element)
+        table = strata_directions(elements)                       # (n, strata, 3)
+        if samples == 1 and maps_per_element <= 1:
+            counts[:] = 1
+            dirs = [elements.directions[i:i + 1] for i in range(len(elements))]
         else:
-            table = strata_directions(elements)
-            dirs = class_directions(table, element_offsets(len(elements), table.shape[1]), samples)[:, :, 0]
-            dirs = np.transpose(dirs, (1, 0, 2))
-        self.map_dirs = dirs.reshape(-1, 3).astype(np.float64)
-        self.map_vectors = np.repeat(vectors, samples, axis=0)
-        self.map_weights = np.full(len(self.map_dirs), 1.0 / samples)
-        self.map_colours = np.repeat(np.asarray(elements.colour, np.float64), samples, axis=0)
+            order = progressive_strata(table.shape[1])
+            dirs = [table[i, order[:k]] for i, k in enumerate(counts)]
+        self.map_dirs = np.concatenate(dirs).astype(np.float64)
+        self.map_vectors = np.repeat(vectors, counts, axis=0)
+        self.map_weights = np.repeat(1.0 / counts, counts)
+        self.map_colours = np.repeat(np.asarray(elements.colour, np.float64), counts, axis=0)
         self.map_bases = light_bases(self.map_dirs)
         # every map's buckets in its light frame, once (the tiles of all regions cull with them)
         self.map_lo, self.map_hi = self.buckets.light_boxes(self.map_bases)

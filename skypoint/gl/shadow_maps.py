@@ -11,7 +11,6 @@ buckets whose light-space box meets its own. The still renderer reuses this.
 """
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -134,7 +133,9 @@ class TriangleBuckets:
         box (T, 2, 3). Returns (T + 1,) offsets into the runs' first triangle
         and triangle count: tile k draws runs offsets[k] .. offsets[k + 1] - 1,
         buckets adjacent in the index order merged into one draw."""
-        hit = np.all(hi >= boxes[:, None, 0], axis=2) & np.all(lo <= boxes[:, None, 1], axis=2)   # (T, B)
+        b = boxes.astype(np.float32)[:, None, :, :]                  # (T, 1, 2, 3)
+        hit = ((hi[..., 0] >= b[..., 0, 0]) & (hi[..., 1] >= b[..., 0, 1]) & (hi[..., 2] >= b[..., 0, 2])
+               & (lo[..., 0] <= b[..., 1, 0]) & (lo[..., 1] <= b[..., 1, 1]) & (lo[..., 2] <= b[..., 1, 2]))  # (T, B)
         tile, bucket = np.nonzero(hit)
         starts, ends = self.first[bucket], self.first[bucket] + self.count[bucket]
         new = np.ones(len(tile), bool)
@@ -161,12 +162,14 @@ class DepthAtlas:
         self.program = load_program(ctx, "shadow_depth.glsl")
         self.vbo = ctx.buffer(buckets.vertices.tobytes())
         self.vao = ctx.vertex_array(self.program, [(self.vbo, "3f", "in_pos")])
+        self._layouts: dict[int, list[tuple[int, int]]] = {}
 
-    @functools.lru_cache(maxsize=16)
     def layout(self, tile_size: int) -> list[tuple[int, int]]:
-        """Atlas texel origins of the tiles of one pass (row-major)."""
-        per = self.size // tile_size
-        return [(x * tile_size, y * tile_size) for y in range(per) for x in range(per)]
+        """Atlas texel origins of the tiles of one pass (row-major), kept per tile size."""
+        if tile_size not in self._layouts:
+            per = self.size // tile_size
+            self._layouts[tile_size] = [(x * tile_size, y * tile_size) for y in range(per) for x in range(per)]
+        return self._layouts[tile_size]
 
     def render(self, tiles: Tiles, lo: np.ndarray, hi: np.ndarray, tile_size: int) -> list[tuple[int, int]]:
         """Render each tile's map into its rectangle; lo, hi (T, B, 3): the

@@ -25,6 +25,7 @@ from skypoint.testing.radiance import rtrace_illuminance, write_black_mesh
 from tolerances import RADIANCE_SKY_REL_TOL
 
 from tolerances import TOWN_TOTAL_LIGHT_VS_RADIANCE_REL
+from tolerances import GPU_SUN_DISAGREEMENT, GPU_VS_RADIANCE_MEDIAN, GPU_VS_RADIANCE_P95
 
 N_POINTS = 300
 
@@ -79,3 +80,47 @@ def test_the_database_light_matches_radiance_in_the_townscape(town):
     # sum over the points within 0.1 %
     assert np.median(np.abs(rel)) <= RADIANCE_SKY_REL_TOL
     assert db_lux.sum() == pytest.approx(rad.sum(), rel=TOWN_TOTAL_LIGHT_VS_RADIANCE_REL)
+
+
+@pytest.fixture(scope="module")
+def heldout_boxes():
+    """(held-out boxes, {sky name: (sky, sun)}, {sky name: Radiance lux}): a
+    small version of bench/illuminance.py --heldout (issue 25)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+    from _heldout import skies
+    from skypoint.samples.heldout import heldout
+
+    sk = skies()
+    h = heldout(HELDOUT_BOXES, HELDOUT_POINTS, seed=3)
+    mesh = write_black_mesh(h.scene.vertices, h.scene.triangles, Path(__import__("tempfile").mkdtemp()) / "b.rad")
+    origins = offset_origins(h.points, h.normals.astype(np.float32)).astype(np.float64)
+    rad = {k: rtrace_illuminance(sky, origins, h.normals, octree_extra_files=[mesh]) for k, (sky, _) in sk.items()}
+    return h, sk, rad
+
+
+HELDOUT_BOXES, HELDOUT_POINTS = 80, 300
+
+
+@pytest.mark.gl
+def test_shadow_maps_match_radiance_on_held_out_boxes(heldout_boxes):
+    """Issue 25: the gpu backend against Radiance on random boxes it was not
+    tuned on, for an overcast and a clear sky: median and p95 of |dE|/E within
+    the issue's 1 % and 5 % (plus Radiance's own noise), and the sun's lit or
+    shadowed state as the exact sun ray's at all but GPU_SUN_DISAGREEMENT."""
+    h, sk, rad = heldout_boxes
+    exact = None
+    for name, (sky, sun) in sk.items():
+        el = split_sky(sky, elements=471)
+        r = IlluminanceEngine(h.scene, el, sun, backend="gpu").evaluate(h.points, h.normals)
+        ok = rad[name] > 10.0
+        rel = np.abs(r.sky_lux - rad[name])[ok] / rad[name][ok]
+        assert np.median(rel) <= GPU_VS_RADIANCE_MEDIAN, name
+        assert np.percentile(rel, 95) <= GPU_VS_RADIANCE_P95, name
+        if sun is not None:
+            exact = IlluminanceEngine(h.scene, el, sun, backend="raycast").evaluate(h.points, h.normals)
+            wrong = (r.sun_lux > 0) != (exact.sun_lux > 0)
+            assert wrong.mean() <= GPU_SUN_DISAGREEMENT
+    assert exact is not None

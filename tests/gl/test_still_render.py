@@ -319,3 +319,20 @@ def test_render_cli_lod_pool(town_files, tmp_path):
         lines = res.stderr.strip().splitlines()
         assert len(lines) == 1 and message in lines[0], res.stderr
         assert not out.exists()
+
+
+def test_render_cli_default_lod_is_pooled_per_pixel_and_says_so(town_files, tmp_path):
+    """Issue 25: `render` without LOD options takes per-pixel LOD pooled 5 x 5
+    on the ray caster (faster than per polygon, within 0.5/255: bench/still.py),
+    the paper's per-polygon LOD where it cannot pool, and names it."""
+    base = [str(town_files / "scene.obj"), "--sky", str(town_files / "sky.toml"), "--path",
+            str(town_files / "path.json"), "--frame", "30", "--elements", "40"]
+    cases = ((["--backend", "raycast"], "LOD per pixel, pooled 5x5"),
+             (["--backend", "raycast", "--samples", "2"], "LOD per polygon"),
+             (["--backend", "raycast", "--lod-granularity", "polygon"], "LOD per polygon"),
+             (["--backend", "raycast", "--no-lod"], "LOD off"))
+    for k, (extra, said) in enumerate(cases):
+        res = run_cli("render", *base, *extra, "--out", str(tmp_path / f"d{k}.png"))
+        assert res.returncode == 0, res.stderr
+        line = [x for x in res.stderr.splitlines() if x.startswith("wrote")]
+        assert len(line) == 1 and line[0].endswith(said), res.stderr
