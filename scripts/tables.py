@@ -316,11 +316,19 @@ def summary(results_dir: Path) -> str:
         rows.append([label, value, f"`{name}`"])
 
     ill = get("illuminance")
+    held = get("illuminance-radiance")
+    gpu = held["results"]["configs"].get("gpu") if held else None
+    if gpu:
+        # the shadow maps against Radiance on the held-out boxes: what `auto` gives on a GPU
+        row("sky vs Radiance, held-out boxes, gpu: \\|ΔE\\|/E median / p95, overcast; clear",
+            "; ".join(f"{fmt(gpu[k]['by_cause']['all']['median'], 'rel_err')} / "
+                      f"{fmt(gpu[k]['by_cause']['all']['p95'], 'rel_err')}" for k in ("overcast", "clear")),
+            "illuminance-radiance")
+    elif ill and ill["results"].get("backend_agreement"):
+        a = ill["results"]["backend_agreement"]
+        row(f"sky illuminance, {' vs '.join(a['backends'])}: \\|Δ\\|/E median / p95",
+            f"{fmt(a['sky_rel_diff_median'], 'rel_diff')} / {fmt(a['sky_rel_diff_p95'], 'rel_diff')}", "illuminance")
     if ill:
-        a = ill["results"].get("backend_agreement")
-        if a:
-            row(f"sky illuminance, {' vs '.join(a['backends'])}: \\|Δ\\|/E median / p95",
-                f"{fmt(a['sky_rel_diff_median'], 'rel_diff')} / {fmt(a['sky_rel_diff_p95'], 'rel_diff')}", "illuminance")
         ref = ill["results"].get("reference")
         if ref:
             row("sky illuminance from a converged reference, LOD off / LOD on (mean \\|ΔE\\|/E)",

@@ -1,4 +1,4 @@
-"""A held-out scene of random boxes (not the boxes sample's seed) for checking the visibility backends
+"""A held-out scene of random boxes for checking the visibility backends
 against Radiance, and the per-point causes their errors are reported by.
 
 The scene is the boxes sample with another seed and size (the backends were

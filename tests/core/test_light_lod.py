@@ -103,3 +103,25 @@ def test_plan_lod_layouts_and_shared_normals_agree():
         residual = np.where(kept, 0.0, et).sum(axis=0)
         floor = rows.used == np.minimum(16, (et > 0).sum(axis=0))   # min_elements may keep more
         assert np.all((residual * weight <= mu * (1 + 1e-5)) | floor)
+
+
+def test_shadow_map_counts_tiles_and_sparse_regions():
+    """Issue 25's fixes, without GL: jittered maps shared by energy, Bayer-ordered
+    strata, tiles fitted to a region's footprint, sparse points split to max_size."""
+    from skypoint.gl.gpu_visibility import fitted_size, map_counts, progressive_strata
+
+    energy = np.array([1.0, 1.0, 2.0, 100.0])
+    k = map_counts(energy, samples=1, mean=2.0)
+    assert np.all(k >= 1) and np.all(k <= 16) and k[3] == k.max() and k[0] == 1
+    assert np.all(map_counts(energy, samples=3, mean=0.0) == 3)
+    order = progressive_strata(16)
+    assert sorted(order.tolist()) == list(range(16))
+    quadrant = {(int(i % 4) // 2, int(i // 4) // 2) for i in order[:4]}
+    assert len(quadrant) == 4                       # the first four: one per 2 x 2 quadrant
+    assert fitted_size(0.0, 0.05, 256) == 32 and fitted_size(12.8, 0.05, 256) == 256
+    assert fitted_size(3.0, 0.05, 256) == 64 and fitted_size(1000.0, 0.05, 256) == 256
+    rng = np.random.default_rng(1)
+    p = np.column_stack([rng.uniform(0, 400, 300), rng.uniform(0, 400, 300), np.zeros(300)])
+    regions = grid_regions(p, max_size=12.8, min_points=1)
+    assert sum(len(r) for r in regions) == 300
+    assert max(np.ptp(p[r, :2], axis=0).max() for r in regions) <= 12.8

@@ -140,7 +140,11 @@ def test_thin_wall_does_not_leak_and_ground_does_not_self_shadow():
     assert np.all(r.sun_lux[:len(shade)] == 0.0)
     # open ground: exactly DNI sin(alt) and the wall's small view factor only
     np.testing.assert_allclose(r.sun_lux[len(shade):], 50000.0 * 0.5, rtol=F32_CHAIN_REL)
-    assert np.all(r.sky_lux[-1:] >= 0.999 * np.pi * 1000.0)
+    # the far point: the whole sky but the wall's sliver on the horizon (0.07 %
+    # by 16 exact rays per element), which a horizon element's few jittered
+    # maps see as a share of the element: within 0.2 %
+    assert np.all(r.sky_lux[-1:] >= 0.998 * np.pi * 1000.0)
+    assert np.all(r.sky_lux[-1:] <= np.pi * 1000.0 * (1 + F32_CHAIN_REL))
 
 
 def test_sampled_residual_beats_scaled_ambient_at_equal_mu(boxes):
