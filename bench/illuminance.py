@@ -21,7 +21,7 @@ time is the best of --repeat runs. Writes bench/results/illuminance.json.
 against Radiance on a held-out scene of random boxes (bench/_heldout.py):
 median / p95 error of the sky by cause for an overcast and a clear sky, the
 sun's lit/shadow disagreement, and the time; it writes
-bench/results/illuminance-radiance.json.
+bench/results/heldout.json.
 """
 from __future__ import annotations
 
@@ -154,7 +154,7 @@ HELDOUT_CONFIGS = {
     "gpu": {"backend": "gpu"},
     "gpu, one direction per element": {"backend": "gpu", "maps_per_element": 1},
     "gpu, coarse regions, one direction (before)": {"backend": "gpu", "maps_per_element": 1, "max_size": 64.0,
-                                                    "min_points": 2048, "texel_target": 1e9},
+                                                    "min_points": 2048, "texel_target": 1e-9},
 }
 
 
@@ -186,7 +186,7 @@ def main() -> None:
         from _heldout import run_heldout
 
         n_boxes, n_points = (int(v) for v in args.heldout.split(","))
-        write_result("illuminance-radiance", run_heldout(n_boxes, n_points, HELDOUT_CONFIGS, args.radiance_ad),
+        write_result("heldout", run_heldout(n_boxes, n_points, HELDOUT_CONFIGS, args.radiance_ad),
                      machine_info=info)
         if args.heldout_only:
             return

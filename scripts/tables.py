@@ -32,7 +32,7 @@ END = re.compile(r"<!-- END GENERATED: ([\w.-]+) -->")
 #: The command that makes each results file (the hint of a missing one).
 COMMANDS = {"paper-boxes": "python bench/paper.py",
             "paper-denhaag": "python bench/paper.py --name denhaag --scene ... --path city_path.json",
-            "illuminance-radiance": "python bench/illuminance.py --heldout-only"}
+            "heldout": "python bench/illuminance.py --heldout-only"}
 
 
 class TablesError(Exception):
@@ -252,8 +252,7 @@ def radiance_body(r: dict) -> str:
                 continue
             t = x["by_cause"]
             rows.append([name, sky, fmt(x["seconds"])]
-                        + [f"{fmt(t[k]['median'], 'rel_err')} / {fmt(t[k]['p95'], 'rel_err')}" if k in t else "—"
-                           for k in causes])
+                        + [f"{t[k]['median']:.2%} / {t[k]['p95']:.1%}" if k in t else "—" for k in causes])
     parts.append(table(["backend", "sky", "seconds"] + [k.replace("_", " ") for k in causes], rows))
     sun = [[name, fmt(c["sun_disagreement"]["all"], "agreement")]
            + [fmt(c["sun_disagreement"].get(k), "agreement") for k in ("shadow_edge", "grazing", "near_geometry")]
@@ -316,14 +315,14 @@ def summary(results_dir: Path) -> str:
         rows.append([label, value, f"`{name}`"])
 
     ill = get("illuminance")
-    held = get("illuminance-radiance")
+    held = get("heldout")
     gpu = held["results"]["configs"].get("gpu") if held else None
     if gpu:
         # the shadow maps against Radiance on the held-out boxes: what `auto` gives on a GPU
-        row("sky vs Radiance, held-out boxes, gpu: \\|ΔE\\|/E median / p95, overcast; clear",
-            "; ".join(f"{fmt(gpu[k]['by_cause']['all']['median'], 'rel_err')} / "
-                      f"{fmt(gpu[k]['by_cause']['all']['p95'], 'rel_err')}" for k in ("overcast", "clear")),
-            "illuminance-radiance")
+        row("gpu vs Radiance (held-out boxes): median / p95, overcast; clear",
+            "; ".join(f"{gpu[k]['by_cause']['all']['median']:.1%} / {gpu[k]['by_cause']['all']['p95']:.1%}"
+                      for k in ("overcast", "clear")),
+            "heldout")
     elif ill and ill["results"].get("backend_agreement"):
         a = ill["results"]["backend_agreement"]
         row(f"sky illuminance, {' vs '.join(a['backends'])}: \\|Δ\\|/E median / p95",
@@ -386,7 +385,7 @@ RENDERERS = {"summary": summary, "layers": layers,
              "paper-denhaag": _doc_renderer("paper-denhaag", paper_body),
              "illuminance": _doc_renderer("illuminance", illuminance_body),
              "still": _doc_renderer("still", still_body),
-             "illuminance-radiance": _doc_renderer("illuminance-radiance", radiance_body),
+             "heldout": _doc_renderer("heldout", radiance_body),
              "playback": _doc_renderer("playback", playback_body),
              "preprocess": _doc_renderer("preprocess", preprocess_body),
              "preprocess-city": _doc_renderer("preprocess-city", preprocess_body)}

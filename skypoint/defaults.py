@@ -251,7 +251,7 @@ class ShadowMapDefaults:
     texel_target_m: float = 0.05
     #: Sky maps per element on average, shared by energy (at least --samples
     #: each): one direction for a whole element misses the shadow edges inside it.
-    maps_per_element: float = 2.0
+    maps_per_element: float = 4.0
     #: Depth atlas side (texels): 16 x 16 tiles of 256^2, 64 MB of float depth,
     #: within GL 4.3's texture limit (>= 16384).
     atlas_texels: int = 4096

@@ -3,7 +3,7 @@ looked up for the points by a compute shader (moderngl tier; import lazily).
 
 For each region of receivers (skypoint/light/regions.py) the elements are
 rendered in passes of atlas tiles (one tile per element and jittered copy,
-fitted to the region), then shaders/illuminance_lookup.glsl adds each kept
+fitted to the region's footprint: docs/visibility.md#shadow-maps), then shaders/illuminance_lookup.glsl adds each kept
 element's E_i times its visibility into a float accumulator per point. The
 sun gets its own larger tile per region.
 """
@@ -48,9 +48,12 @@ def fitted_size(extent: float, texel: float, most: int, least: int = 32) -> int:
 class GpuVisibility:
     """Shadow-map visibility; keeps the context, buckets and atlas across calls.
 
-    samples: shadow maps per element, at jittered directions inside it
-    (1: the element's representative direction). regions: "grid" or "view"
-    (with viewer=eye, n_regions). tile / sun_tile: texels per map side.
+    samples: at least this many shadow maps per element, at jittered
+    directions inside it; maps_per_element: the mean over the elements,
+    shared by energy (map_counts; samples 1 and maps_per_element 1: the
+    element's representative direction). regions: "grid" or "view" (with
+    viewer=eye, n_regions). tile / sun_tile: the most texels per map side;
+    texel_target: the texel (m) each region's tiles are fitted to.
     """
 
     #: The backend's name (skypoint.backends.VISIBILITY).

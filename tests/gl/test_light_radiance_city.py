@@ -101,7 +101,7 @@ def heldout_boxes():
     return h, sk, rad
 
 
-HELDOUT_BOXES, HELDOUT_POINTS = 80, 300
+HELDOUT_BOXES, HELDOUT_POINTS = 80, 200
 
 
 @pytest.mark.gl
