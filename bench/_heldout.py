@@ -17,20 +17,9 @@ import numpy as np
 
 from skypoint.backends import IlluminanceEngine
 from skypoint.light.raycast import offset_origins
-from skypoint.sky import make_sky, make_sun, split_sky
-from skypoint.samples.heldout import error_by_cause, heldout
+from skypoint.sky import split_sky
+from skypoint.samples.heldout import error_by_cause, heldout, skies
 from skypoint.testing.radiance import RTRACE_OPTIONS, rtrace_illuminance, write_black_mesh
-
-SUN = (40.0, 150.0, 75000.0)     # altitude, azimuth (deg), DNI (lux): the boxes sample's sun
-
-
-def skies() -> dict:
-    """{name: (sky without its sun's light, the sun)}: Radiance gets the sky only."""
-    alt, az, dni = SUN
-    return {"overcast": (make_sky(1, horizontal_illuminance=15000.0), None),
-            "clear": (make_sky(12, horizontal_illuminance=15000.0, sun=make_sun(alt, az, 0.0)),
-                      make_sun(alt, az, dni))}
-
 
 def sun_edge(scene, sun, points, normals, angle: float) -> np.ndarray:
     """(N,) bool: the exact sun visibility changes when the sun moves `angle`

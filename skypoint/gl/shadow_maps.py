@@ -208,10 +208,8 @@ class DepthAtlas:
 
 
 def pack_tiles(tiles: Tiles, vectors: np.ndarray, weights: np.ndarray, colours: np.ndarray,
-               origins: list[tuple[int, int]], tile_size: int, kinds: np.ndarray,
-               spread: np.ndarray | None = None) -> bytes:
-    """std430 bytes of ShadowTile records (shaders/shadow_lookup.glsl); spread
-    (T,): each map's angular radius (rad) for the lookup's filter (0: none)."""
+               origins: list[tuple[int, int]], tile_size: int, kinds: np.ndarray) -> bytes:
+    """std430 bytes of ShadowTile records (shaders/shadow_lookup.glsl)."""
     t = len(tiles)
     out = np.zeros((t, TILE_FLOATS), np.float32)
     ints = out.view(np.int32)
@@ -221,5 +219,4 @@ def pack_tiles(tiles: Tiles, vectors: np.ndarray, weights: np.ndarray, colours: 
     ints[:, 24:26] = np.asarray(origins, np.int32).reshape(t, 2)
     ints[:, 26:28] = tile_size
     out[:, 28], out[:, 29] = tiles.depth_range, kinds
-    out[:, 30] = 0.0 if spread is None else spread
     return out.tobytes()

@@ -20,9 +20,20 @@ from skypoint.light.sampling import strata_directions
 from skypoint.samples.boxes import boxes_sample
 from skypoint.samples.geometry import BOX_TRIANGLES
 from skypoint.scene import Scene
+from skypoint.sky import make_sky, make_sun
 
 #: Cause labels, in the order tables list them (a point may carry several).
 CAUSES = ("ground", "wall", "roof", "shadow_edge", "near_geometry", "grazing")
+
+SUN = (40.0, 150.0, 75000.0)     # altitude, azimuth (deg), DNI (lux): the boxes sample's sun
+
+
+def skies() -> dict:
+    """{name: (sky without its sun's light, the sun)}: Radiance gets the sky only."""
+    alt, az, dni = SUN
+    return {"overcast": (make_sky(1, horizontal_illuminance=15000.0), None),
+            "clear": (make_sky(12, horizontal_illuminance=15000.0, sun=make_sun(alt, az, 0.0)),
+                      make_sun(alt, az, dni))}
 
 
 @dataclass(frozen=True)

@@ -86,16 +86,14 @@ def test_the_database_light_matches_radiance_in_the_townscape(town):
 def heldout_boxes():
     """(held-out boxes, {sky name: (sky, sun)}, {sky name: Radiance lux}): a
     small version of bench/illuminance.py --heldout (issue 25)."""
-    import sys
     from pathlib import Path
+    from tempfile import mkdtemp
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
-    from _heldout import skies
-    from skypoint.samples.heldout import heldout
+    from skypoint.samples.heldout import heldout, skies
 
     sk = skies()
     h = heldout(HELDOUT_BOXES, HELDOUT_POINTS, seed=3)
-    mesh = write_black_mesh(h.scene.vertices, h.scene.triangles, Path(__import__("tempfile").mkdtemp()) / "b.rad")
+    mesh = write_black_mesh(h.scene.vertices, h.scene.triangles, Path(mkdtemp()) / "b.rad")
     origins = offset_origins(h.points, h.normals.astype(np.float32)).astype(np.float64)
     rad = {k: rtrace_illuminance(sky, origins, h.normals, octree_extra_files=[mesh]) for k, (sky, _) in sk.items()}
     return h, sk, rad
