@@ -23,7 +23,7 @@ from skypoint.scene import Scene
 from skypoint.sky import make_sky, make_sun
 
 #: Cause labels, in the order tables list them (a point may carry several).
-CAUSES = ("ground", "wall", "roof", "shadow_edge", "near_geometry", "grazing")
+CAUSES = ("ground", "wall", "roof", "shadow_edge", "near_geometry")
 
 SUN = (40.0, 150.0, 75000.0)     # altitude, azimuth (deg), DNI (lux): the boxes sample's sun
 
