@@ -32,7 +32,8 @@ END = re.compile(r"<!-- END GENERATED: ([\w.-]+) -->")
 
 #: The command that makes each results file (the hint of a missing one).
 COMMANDS = {"paper-boxes": "python bench/paper.py",
-            "paper-denhaag": "python bench/paper.py --name denhaag --scene ... --path city_path.json"}
+            "paper-denhaag": "python bench/paper.py --name denhaag --scene ... --path city_path.json",
+            "heldout": "python bench/illuminance.py --heldout-only"}
 
 
 class TablesError(Exception):
@@ -233,6 +234,37 @@ def illuminance_body(r: dict) -> str:
     return "\n".join(parts)
 
 
+def radiance_body(r: dict) -> str:
+    """bench/illuminance.py --heldout: error against Radiance by backend, sky and cause; the sun; time."""
+    w = r.get("workload", {})
+    labels = w.get("labels", {})
+    named = ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in labels.items())
+    parts = [f"{w.get('boxes', '?')} random boxes ({w.get('triangles', 0):,} triangles), {w.get('points', 0):,} points"
+             f" ({named}), "
+             f"{w.get('elements', '?')} sky elements; Radiance -ad {w.get('radiance_ad', '?')}. "
+             "\\|ΔE\\|/E of the sky, median / p95:\n"]
+    configs = r.get("configs", {})
+    causes = ["all"] + [c for c in ("ground", "wall", "roof", "shadow_edge", "near_geometry") if c in labels]
+    rows = []
+    for name, c in configs.items():
+        for sky in ("overcast", "clear"):
+            x = c.get(sky)
+            if not x:
+                continue
+            t = x["by_cause"]
+            rows.append([name, sky, fmt(x["seconds"])]
+                        + [f"{t[k]['median']:.2%} / {t[k]['p95']:.1%}" if k in t else "—" for k in causes])
+    parts.append(table(["backend", "sky", "seconds"] + [k.replace("_", " ") for k in causes], rows))
+    sun = [[name, fmt(c["sun_disagreement"]["all"], "agreement")]
+           + [fmt(c["sun_disagreement"].get(k), "agreement") for k in ("shadow_edge", "grazing", "near_geometry")]
+           for name, c in configs.items() if "sun_disagreement" in c]
+    if sun:
+        parts.append("Sun lit/shadow disagreement with exact rays (share of points; within 0.5° of a shadow edge, "
+                     "grazing: cos < 0.2, near geometry):\n\n"
+                     + table(["backend", "all", "shadow edge", "grazing", "near geometry"], sun))
+    return "\n".join(parts)
+
+
 def still_body(r: dict) -> str:
     rows = [["every element", fmt(r["still_full_s"]), "1.00×", "0", "0"],
             ["LOD per polygon (the paper's)", fmt(r["still_lod_s"]), fmt(r["still_speedup"]) + "×",
@@ -241,7 +273,8 @@ def still_body(r: dict) -> str:
              fmt(r["still_pixel_mean_diff_8bit"]), "—"]]
     if "still_pool_lod_s" in r:
         p = r["still_pool"]
-        rows.append([f"LOD per pixel, residual pooled {p}×{p}", fmt(r["still_pool_lod_s"]),
+        default = " (`render`'s default)" if "pooled" in str(r.get("render_default_lod", "")) else ""
+        rows.append([f"LOD per pixel, residual pooled {p}×{p}{default}", fmt(r["still_pool_lod_s"]),
                      fmt(r["still_pool_speedup"]) + "×", fmt(r["still_pool_mean_diff_8bit"]),
                      fmt(r["still_pool_max_diff_8bit"])])
     head = (f"{r.get('triangles', 0):,} triangles, {r.get('elements', '?')} sky elements, frame "
@@ -396,11 +429,19 @@ def summary(results_dir: Path) -> str:
         rows.append([label, value, f"`{name}`"])
 
     ill = get("illuminance")
+    held = get("heldout")
+    gpu = held["results"]["configs"].get("gpu") if held else None
+    if gpu:
+        # the shadow maps against Radiance on the held-out boxes: what `auto` gives on a GPU
+        row("gpu vs Radiance (held-out boxes): median / p95, overcast; clear",
+            "; ".join(f"{gpu[k]['by_cause']['all']['median']:.1%} / {gpu[k]['by_cause']['all']['p95']:.1%}"
+                      for k in ("overcast", "clear")),
+            "heldout")
+    elif ill and ill["results"].get("backend_agreement"):
+        a = ill["results"]["backend_agreement"]
+        row(f"sky illuminance, {' vs '.join(a['backends'])}: \\|Δ\\|/E median / p95",
+            f"{fmt(a['sky_rel_diff_median'], 'rel_diff')} / {fmt(a['sky_rel_diff_p95'], 'rel_diff')}", "illuminance")
     if ill:
-        a = ill["results"].get("backend_agreement")
-        if a:
-            row(f"sky illuminance, {' vs '.join(a['backends'])}: \\|Δ\\|/E median / p95",
-                f"{fmt(a['sky_rel_diff_median'], 'rel_diff')} / {fmt(a['sky_rel_diff_p95'], 'rel_diff')}", "illuminance")
         ref = ill["results"].get("reference")
         if ref:
             row("sky illuminance from a converged reference, LOD off / LOD on (mean \\|ΔE\\|/E)",
@@ -458,6 +499,7 @@ RENDERERS = {"summary": summary, "layers": layers,
              "paper-denhaag": _doc_renderer("paper-denhaag", paper_body),
              "illuminance": _doc_renderer("illuminance", illuminance_body),
              "still": _doc_renderer("still", still_body),
+             "heldout": _doc_renderer("heldout", radiance_body),
              "playback": _doc_renderer("playback", playback_body),
              "preprocess": _doc_renderer("preprocess", preprocess_body),
              "preprocess-city": _doc_renderer("preprocess-city", preprocess_body),

@@ -246,6 +246,12 @@ class ShadowMapDefaults:
     #: its shadow edge is the one a viewer sees).
     tile_texels: int = 256
     sun_tile_texels: int = 2048
+    #: Sky-map texel (m) a region's tiles are fitted to: tiles of fewer texels
+    #: (a power of two, >= 32) where the region is small enough to reach it.
+    texel_target_m: float = 0.05
+    #: Sky maps per element on average, shared by energy (at least --samples
+    #: each): one direction for a whole element misses the shadow edges inside it.
+    maps_per_element: float = 4.0
     #: Depth atlas side (texels): 16 x 16 tiles of 256^2, 64 MB of float depth,
     #: within GL 4.3's texture limit (>= 16384).
     atlas_texels: int = 4096
@@ -254,9 +260,10 @@ class ShadowMapDefaults:
     region_max_points: int = 65_536
     region_min_size_m: float = 24.0
     #: ... and while wider than this (m) unless they hold fewer than
-    #: region_min_points: 25 cm texels, sparse far points share one coarse map.
-    region_max_size_m: float = 64.0
-    region_min_points: int = 2048
+    #: region_min_points: tile_texels x texel_target_m, so even a few sparse
+    #: points get fine texels (one coarse map for them was the tail error).
+    region_max_size_m: float = 12.8
+    region_min_points: int = 1
     #: Bias: the receiver moves normal_offset * sin(incidence) texels along its
     #: normal, the test allows slope * tan(incidence) texels and a constant (m).
     normal_offset_texels: float = 0.25
@@ -264,6 +271,18 @@ class ShadowMapDefaults:
     constant_bias_m: float = 2e-3
     #: Plan-grid cells of the per-map triangle culling (one index range a cell).
     buckets: int = 1024
+
+
+@dataclass(frozen=True)
+class HeldOutDefaults:
+    """Cause labels of the held-out boxes check (skypoint.samples.heldout, docs/visibility.md#gpu-error)."""
+
+    #: Other geometry within this (m) counts as "near": a few sky-map texels,
+    #: where a depth map's texel can hold the other surface instead.
+    near_geometry_m: float = 0.5
+    #: A point is on a "shadow edge" when at least this share of its
+    #: unshadowed sky light comes through partly occluded elements.
+    edge_share: float = 0.25
 
 
 @dataclass(frozen=True)
@@ -275,6 +294,12 @@ class StillDefaults:
     #: Embree BVH quality: a still casts a few million rays, so a fast build
     #: beats slightly faster rays (skypoint.light.embree.BUILD_QUALITIES).
     bvh_quality: str = "medium"
+    #: The LOD `skypoint render` uses unless told: per pixel with the residual
+    #: pooled over 5 x 5 pixels where it can pool (raycast, one sample per
+    #: element): faster than per polygon and within 0.5/255 of the full image
+    #: (bench/still.py); the paper's per-polygon LOD elsewhere.
+    lod_granularity: str = "pixel"
+    lod_pool: int = 5
 
 
 @dataclass(frozen=True)
@@ -447,6 +472,7 @@ DATABASE = DatabaseDefaults()
 PREPROCESS = PreprocessDefaults()
 RAYCAST = RaycastDefaults()
 LOD = LodDefaults()
+HELDOUT = HeldOutDefaults()
 SHADOW = ShadowMapDefaults()
 STILL = StillDefaults()
 STREET_PATH = StreetPathDefaults()

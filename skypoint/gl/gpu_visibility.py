@@ -3,7 +3,7 @@ looked up for the points by a compute shader (moderngl tier; import lazily).
 
 For each region of receivers (skypoint/light/regions.py) the elements are
 rendered in passes of atlas tiles (one tile per element and jittered copy,
-fitted to the region), then shaders/illuminance_lookup.glsl adds each kept
+fitted to the region's footprint: docs/visibility.md#shadow-maps), then shaders/illuminance_lookup.glsl adds each kept
 element's E_i times its visibility into a float accumulator per point. The
 sun gets its own larger tile per region.
 """
@@ -13,18 +13,47 @@ import numpy as np
 
 from skypoint import defaults
 from skypoint.light.regions import make_regions
-from skypoint.light.sampling import class_directions, element_offsets, strata_directions
-from skypoint.gl.shadow_maps import DepthAtlas, TriangleBuckets, box_corners, fit_tile, pack_tiles
+from skypoint.light.sampling import strata_directions
+from skypoint.gl.shadow_maps import DepthAtlas, TriangleBuckets, box_corners, fit_tiles, light_bases, pack_tiles
 
 LOCAL_SIZE = 64
+
+
+def map_counts(energy: np.ndarray, samples: int, mean: float) -> np.ndarray:
+    """(n,) shadow maps per element: at least `samples`, and `mean` per element
+    on average shared in proportion to the elements' energy (the error of one
+    direction for a whole element grows with its light), at most 16 (the strata)."""
+    e = np.asarray(energy, np.float64)
+    share = np.ceil(mean * len(e) * e / max(e.sum(), 1e-300))
+    return np.clip(share, max(int(samples), 1), 16).astype(np.int64)
+
+
+def progressive_strata(strata: int) -> np.ndarray:
+    """Stratum indices of the 4 x 4 grid in Bayer order: any first k of them
+    spread over the element (k = 4: one per quadrant)."""
+    side = int(round(np.sqrt(strata)))
+    bayer = np.array([[0, 8, 2, 10], [12, 4, 14, 6], [3, 11, 1, 9], [15, 7, 13, 5]])
+    if side != 4:
+        return np.arange(strata)
+    return np.argsort(bayer.ravel(), kind="stable")
+
+
+def fitted_size(extent: float, texel: float, most: int, least: int = 32) -> int:
+    """Tile texels (a power of two in [least, most]) for a region `extent` m
+    across to get texels of about `texel` m."""
+    want = 2 ** int(np.ceil(np.log2(max(extent / texel, 1.0))))
+    return int(min(most, max(least, want)))
 
 
 class GpuVisibility:
     """Shadow-map visibility; keeps the context, buckets and atlas across calls.
 
-    samples: shadow maps per element, at jittered directions inside it
-    (1: the element's representative direction). regions: "grid" or "view"
-    (with viewer=eye, n_regions). tile / sun_tile: texels per map side.
+    samples: at least this many shadow maps per element, at jittered
+    directions inside it; maps_per_element: the mean over the elements,
+    shared by energy (map_counts; samples 1 and maps_per_element 1: the
+    element's representative direction). regions: "grid" or "view" (with
+    viewer=eye, n_regions). tile / sun_tile: the most texels per map side;
+    texel_target: the texel (m) each region's tiles are fitted to.
     """
 
     #: The backend's name (skypoint.backends.VISIBILITY).
@@ -39,7 +68,11 @@ class GpuVisibility:
                  n_regions: int = 2, tile: int = defaults.SHADOW.tile_texels,
                  sun_tile: int = defaults.SHADOW.sun_tile_texels, atlas: int = defaults.SHADOW.atlas_texels,
                  max_points: int = defaults.SHADOW.region_max_points,
-                 min_size: float = defaults.SHADOW.region_min_size_m):
+                 min_size: float = defaults.SHADOW.region_min_size_m,
+                 max_size: float = defaults.SHADOW.region_max_size_m,
+                 min_points: int = defaults.SHADOW.region_min_points,
+                 texel_target: float = defaults.SHADOW.texel_target_m,
+                 maps_per_element: float = defaults.SHADOW.maps_per_element):
         from skypoint.gl.context import shared_context
         from skypoint.gl.programs import load_compute
 
@@ -47,7 +80,8 @@ class GpuVisibility:
         self.sun = sun
         self.tile, self.sun_tile = int(tile), int(min(sun_tile, atlas))
         self.region_options = dict(regions=regions, viewer=viewer, n_regions=n_regions,
-                                   max_points=max_points, min_size=min_size)
+                                   max_points=max_points, min_size=min_size,
+                                   max_size=max_size, min_points=min_points)
         self.buckets = TriangleBuckets(scene)
         self.atlas = DepthAtlas(self.ctx, self.buckets, atlas)
         self.program = load_compute(self.ctx, "illuminance_lookup.glsl")
@@ -55,17 +89,27 @@ class GpuVisibility:
         self.program["u_slope"] = defaults.SHADOW.slope_bias_texels
         self.program["u_constant"] = defaults.SHADOW.constant_bias_m
         vectors = (elements.directions * elements.energy[:, None]).astype(np.float64)
-        # light directions of every map: `samples` jittered copies per element
-        if samples == 1:
-            dirs = elements.directions[:, None, :]
+        # light directions of every map: jittered copies per element, more
+        # where the element is bright (map_counts)
+        counts = map_counts(elements.energy, samples, maps_per_element)
+        table = strata_directions(elements)                       # (n, strata, 3)
+        if samples == 1 and maps_per_element <= 1:
+            counts[:] = 1
+            dirs = [elements.directions[i:i + 1] for i in range(len(elements))]
         else:
-            table = strata_directions(elements)
-            dirs = class_directions(table, element_offsets(len(elements), table.shape[1]), samples)[:, :, 0]
-            dirs = np.transpose(dirs, (1, 0, 2))
-        self.map_dirs = dirs.reshape(-1, 3).astype(np.float64)
-        self.map_vectors = np.repeat(vectors, samples, axis=0)
-        self.map_weights = np.full(len(self.map_dirs), 1.0 / samples)
-        self.map_colours = np.repeat(np.asarray(elements.colour, np.float64), samples, axis=0)
+            order = progressive_strata(table.shape[1])
+            dirs = [table[i, order[:k]] for i, k in enumerate(counts)]
+        self.map_dirs = np.concatenate(dirs).astype(np.float64)
+        self.map_vectors = np.repeat(vectors, counts, axis=0)
+        self.map_weights = np.repeat(1.0 / counts, counts)
+        self.map_colours = np.repeat(np.asarray(elements.colour, np.float64), counts, axis=0)
+        self.map_bases = light_bases(self.map_dirs)
+        # every map's buckets in its light frame, once (the tiles of all regions cull with them)
+        self.map_lo, self.map_hi = self.buckets.light_boxes(self.map_bases)
+        if sun is not None:
+            self.sun_bases = light_bases(sun.direction[None, :])
+            self.sun_lo, self.sun_hi = self.buckets.light_boxes(self.sun_bases)
+        self.texel_target = float(texel_target)
         self.texel_sizes: list[float] = []      # of every sky tile rendered, for reports
 
     def evaluate(self, points: np.ndarray, normals: np.ndarray, threshold: np.ndarray,
@@ -98,11 +142,18 @@ class GpuVisibility:
             # which maps any point of the region needs (E_i > 0 for some normal, kept by LOD)
             e = nrm.astype(np.float32) @ self.map_vectors.T.astype(np.float32)
             need = np.flatnonzero(((e > 0) & (e >= recv[:, 3:4])).any(axis=0))
-            per_pass = (self.atlas.size // self.tile) ** 2
+            # tile texels fitted to the region's footprint: as many as give
+            # texel_target (a power of two, at most `tile`), so small regions
+            # get small tiles and share one atlas pass
+            extent = float(np.max(p.max(axis=0) - p.min(axis=0)))
+            size = fitted_size(extent, self.texel_target, self.tile)
+            per_pass = (self.atlas.size // size) ** 2
             for s in range(0, len(need), per_pass):
-                self._pass(need[s:s + per_pass], corners, self.tile, len(p), kind=0)
+                self._pass(need[s:s + per_pass], corners, size, len(p), kind=0)
             if self.sun is not None:
-                self._pass(np.array([-1]), corners, self.sun_tile, len(p), kind=1)
+                # the sun's texel as much finer as its tile is larger
+                sun_size = fitted_size(extent, self.texel_target * self.tile / self.sun_tile, self.sun_tile)
+                self._pass(np.array([-1]), corners, sun_size, len(p), kind=1)
             out = np.frombuffer(acc.read(), np.float32).reshape(-1, 4).astype(np.float64)
         finally:
             pts.release()
@@ -111,18 +162,17 @@ class GpuVisibility:
 
     def _pass(self, maps: np.ndarray, corners: np.ndarray, size: int, count: int, kind: int) -> None:
         if kind == 1:
-            dirs = self.sun.direction[None, :]
-            vectors, weights, colours = dirs, np.ones(1), np.ones((1, 3))
+            bases, lo, hi = self.sun_bases, self.sun_lo, self.sun_hi
+            vectors, weights, colours = self.sun.direction[None, :], np.ones(1), np.ones((1, 3))
         else:
-            dirs = self.map_dirs[maps]
+            bases, lo, hi = self.map_bases[maps], self.map_lo[maps], self.map_hi[maps]
             vectors, weights, colours = self.map_vectors[maps], self.map_weights[maps], self.map_colours[maps]
-        # margin: the receivers move up to SHADOW_NORMAL_OFFSET texels along their normals
-        tiles = [fit_tile(corners, d, self.buckets.scene_corners, size) for d in dirs]
-        tiles = [fit_tile(corners, d, self.buckets.scene_corners, size,
-                          margin=2 * defaults.SHADOW.normal_offset_texels * t.texel) for d, t in zip(dirs, tiles)]
+        # margin: the receivers move up to normal_offset texels along their normals
+        tiles = fit_tiles(corners, bases, self.buckets.scene_corners, size,
+                          margin_texels=2 * defaults.SHADOW.normal_offset_texels)
         if kind == 0:
-            self.texel_sizes.extend(t.texel for t in tiles)
-        origins = self.atlas.render(tiles, dirs, size)
+            self.texel_sizes.extend(tiles.texel.tolist())
+        origins = self.atlas.render(tiles, lo, hi, size)
         data = pack_tiles(tiles, vectors, weights, colours, origins, size, np.full(len(tiles), kind))
         buf = self.ctx.buffer(data)
         try:
