@@ -80,3 +80,31 @@ def scene_options(command: Callable) -> Callable:
     for option in reversed(SCENE_OPTIONS):
         command = option(command)
     return command
+
+
+def check_memory(ctx: click.Context, param: click.Parameter, value: str | None) -> int | None:
+    """click callback: --memory SIZE (bytes, the default budget when not
+    given) or 'all' (None: every point loaded, no streaming); InputError for
+    anything else."""
+    from skypoint.points.stream import parse_memory
+
+    if value is not None and value.strip().lower() == "all":
+        return None
+    return parse_memory(value)
+
+
+#: The streaming budget, for the commands that draw the database (play, export).
+MEMORY_OPTION = click.option(
+    "--memory", "memory", default=None, metavar="SIZE|all", callback=check_memory,
+    help="Memory for resident points, e.g. 1.5GB or 800MB (default "
+         f"{defaults.STREAM.memory_bytes // 1024**2}MB): only the chunks the current and coming frames need are "
+         "read, the rest streams in; 'all' loads every point (the whole-database renderer).")
+
+
+def say_memory(memory: int | None, given: bool) -> str:
+    """The line play and export print at start about the budget."""
+    from skypoint.points.stream import format_bytes
+
+    if memory is None:
+        return "memory: every point loaded (--memory all)"
+    return f"memory: streaming within {format_bytes(memory)}{'' if given else ' (the default; --memory to change)'}"

@@ -320,6 +320,26 @@ class PlayDefaults:
 
 
 @dataclass(frozen=True)
+class StreamDefaults:
+    """Streaming playback and export (skypoint.points.stream): which chunks stay resident."""
+
+    #: Resident point memory when --memory is not given (bytes): well under a
+    #: laptop's memory, and with the process's own (imports, GL, frame targets)
+    #: under 1.5 GB whatever the database's size.
+    memory_bytes: int = 768 * 1024**2
+    #: Path frames ahead of the current one whose chunks are prefetched: about
+    #: a second at 30 fps, more than one chunk's read takes.
+    lookahead_frames: int = 24
+    #: Free flight: chunks whose box comes within this distance (m) of the eye
+    #: are fetched too, so turning around finds them resident.
+    free_radius_m: float = 60.0
+    #: A chunk's resident prefix per page is the LOD's need rounded up to a
+    #: power of two, at least this many points: small changes of the view then
+    #: need no reload.
+    min_prefix_points: int = 64
+
+
+@dataclass(frozen=True)
 class ToneMapDefaults:
     """The exposure rule shared by export, play and render (skypoint.points.tonemap)."""
 
@@ -342,3 +362,4 @@ STILL = StillDefaults()
 STREET_PATH = StreetPathDefaults()
 PLAY = PlayDefaults()
 TONEMAP = ToneMapDefaults()
+STREAM = StreamDefaults()

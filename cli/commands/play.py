@@ -5,7 +5,7 @@ import json
 
 import click
 
-from skypoint.cli.options import POINT_METHOD_OPTION, check_exposure
+from skypoint.cli.options import MEMORY_OPTION, POINT_METHOD_OPTION, check_exposure, say_memory
 
 
 @click.command(name="play")
@@ -15,19 +15,27 @@ from skypoint.cli.options import POINT_METHOD_OPTION, check_exposure
               help="Exposure change in stops from the path's automatic exposure.")
 @click.option("--colouring", default=None, help="Which colouring of the database (default: the latest).")
 @POINT_METHOD_OPTION
+@MEMORY_OPTION
 @click.option("--screenshots", "shots", default=".", show_default=True, type=click.Path(file_okay=False),
               help="Folder for S screenshots.")
-def command(db: str, benchmark: bool, stops: float, colouring: str | None, method: str, shots: str) -> None:
+def command(db: str, benchmark: bool, stops: float, colouring: str | None, method: str, memory: int | None,
+            shots: str) -> None:
     """Play the stored flythrough at its fps. Keys: space play/pause, left/right
     step, [ ] speed, mouse drag + W/A/D (Z back, Q/E down/up) fly, R back to
     the path, - = exposure, S screenshot, H HUD, Esc quit."""
+    import time
+
     from skypoint.render.export import open_source
 
-    source = open_source(db, colouring)
+    started = time.perf_counter()
+    source = open_source(db, colouring, memory)
+    click.echo(say_memory(memory, click.get_current_context().get_parameter_source("memory").name != "DEFAULT"),
+               err=True)
     if benchmark:
         from skypoint.render.play import benchmark as run_benchmark
 
-        click.echo(json.dumps(run_benchmark(source, method, log=lambda line: click.echo(line, err=True))))
+        click.echo(json.dumps(run_benchmark(source, method, log=lambda line: click.echo(line, err=True),
+                                         started=started)))
         return
     from skypoint.render.play import PlayWindow
 

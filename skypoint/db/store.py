@@ -641,6 +641,30 @@ class PointDatabase:
                     out[f] = cols[f]
             yield out
 
+    def colouring_id(self, colouring: str | None = None) -> int:
+        """Id of the colouring `colouring` (key or id), or of the latest
+        complete one; DatabaseError as for reading its colours."""
+        return int(self._colouring_row(colouring)[0])
+
+    def chunk_index(self, colouring_id: int | None = None) -> np.ndarray:
+        """(c, 9) float64 rows [chunk id, frame, n, min x, y, z, max x, y, z]
+        of the committed chunks (with colouring_id, those it has coloured),
+        by id: rows of the chunk table and the R*Tree, no point data, so a
+        streaming reader opens in the same time whatever the points."""
+        sql = ("SELECT c.id, c.frame, c.n, b.min_x, b.min_y, b.min_z, b.max_x, b.max_y, b.max_z "
+               "FROM chunks c JOIN chunk_bounds b ON b.id = c.id")
+        args: tuple = ()
+        if colouring_id is not None:
+            sql += " WHERE c.id IN (SELECT chunk FROM colour_columns WHERE colouring = ? AND name = 'sky_lux')"
+            args = (colouring_id,)
+        rows = self._q(sql + " ORDER BY c.id", args)
+        return np.asarray(rows, np.float64).reshape(-1, 9)
+
+    def read_chunk_light(self, colouring_id: int, chunk: int, n: int) -> dict[str, np.ndarray]:
+        """One chunk's stored colour columns (sky_lux, sun_lux, rgb,
+        elements_used) in colouring colouring_id."""
+        return self._read_colours(colouring_id, chunk, n)
+
     def _read_colours(self, colouring_id: int, chunk: int, n: int) -> dict[str, np.ndarray]:
         rows = self._q("SELECT name, dtype, width, codec, data FROM colour_columns WHERE colouring = ? AND chunk = ?",
                        (colouring_id, chunk))

@@ -27,25 +27,43 @@ class CpuRasteriser:
     cube: the sky's (6, f, f, 3) float32 faces (sky_cube)."""
 
     def __init__(self, pts: np.ndarray, surf: np.ndarray, has_normal: bool, size: tuple[int, int],
-                 cube: np.ndarray):
+                 cube: np.ndarray, capacity: int | None = None):
         # (9, n) or (4, n) float32: x, y, z, then U, V or the square's half side
         # (filled in blocks: no whole-array temporaries beside it)
-        n, extra = len(pts), 6 if has_normal else 1
+        n, extra = max(len(pts), capacity or 0), 6 if has_normal else 1
         self.soa = np.empty((3 + extra, n), np.float32)
-        self.soa[:3] = pts[:, :3].view(np.float32).T
-        for a in range(0, n, BUILD_BLOCK):
-            halves = np.ascontiguousarray(surf[a:a + BUILD_BLOCK, :3]).view(np.float16)
-            self.soa[3:, a:a + len(halves)] = halves[:, :extra].T
+        self.colour = np.empty(n, np.uint32)
         self.has_normal = has_normal
+        self.write(0, pts, surf)
         self.size = size
-        self.colour = np.ascontiguousarray(pts[:, 3])
         self.cube = cube
         threads = numba.get_num_threads()
         # each thread's frame of keys, then LANES - 1 slack entries (draw_large's rows)
         self._keys = np.zeros((threads, size[0] * size[1] + LANES - 1), np.uint64)
         self._out = np.zeros(size[0] * size[1], np.uint64)
-        self._srgb = np.zeros(len(pts), np.uint32)  # srgb_colours at exposure:
+        self._srgb = np.zeros(n, np.uint32)  # srgb_colours at exposure:
         self._srgb_exposure: float | None = None
+
+    @classmethod
+    def empty(cls, capacity: int, has_normal: bool, size: tuple[int, int], cube: np.ndarray) -> "CpuRasteriser":
+        """A rasteriser with room for `capacity` points, filled later by write
+        (a renderer's PointPool); memory not written stays untouched."""
+        return cls(np.zeros((0, 4), np.uint32), np.zeros((0, 4), np.uint32), has_normal, size, cube,
+                   capacity=capacity)
+
+    def write(self, first: int, pts: np.ndarray, surf: np.ndarray) -> None:
+        """Points pts, surf (pack_points' layout) into slots first .. first + len(pts)
+        (filled in blocks: no whole-array temporaries beside them)."""
+        extra = self.soa.shape[0] - 3
+        for a in range(0, len(pts), BUILD_BLOCK):
+            b = min(a + BUILD_BLOCK, len(pts))
+            self.soa[:3, first + a:first + b] = pts[a:b, :3].view(np.float32).T
+            halves = np.ascontiguousarray(surf[a:b, :3]).view(np.float16)
+            self.soa[3:, first + a:first + b] = halves[:, :extra].T
+            self.colour[first + a:first + b] = pts[a:b, 3]
+        if getattr(self, "_srgb_exposure", None) is not None and len(pts):
+            srgb_colours(self.colour[first:first + len(pts)], float(self._srgb_exposure),
+                         self._srgb[first:first + len(pts)])
 
     def display(self, keys: np.ndarray, blocks: np.ndarray, exposure: float, ray_basis: np.ndarray,
                 depth_scale: float, fill_min: int, depth_tol: float, top_rgb: bool = False) -> np.ndarray:

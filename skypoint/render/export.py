@@ -22,13 +22,22 @@ from skypoint.points.cloud import PointCloud
 
 @dataclass(frozen=True)
 class PlaybackSource:
-    """What play and export draw: the points, the path and the sky (or None)."""
+    """What play and export draw: the points, the path and the sky (or None).
+    cloud None: streamed from database `name` (memory: the budget in bytes,
+    colouring: which colouring; make_source_renderer)."""
 
-    cloud: PointCloud
+    cloud: PointCloud | None
     path: CameraPath
     sky: object | None
     name: str = "<memory>"
     frames_done: int | None = None
+    memory: int | None = None
+    colouring: str | None = None
+    points: int | None = None
+
+    @property
+    def n_points(self) -> int:
+        return self.cloud.n_points if self.cloud is not None else int(self.points or 0)
 
 
 @dataclass(frozen=True)
@@ -40,9 +49,11 @@ class ExportResult:
     seconds: float
 
 
-def open_source(db_path: str | Path, colouring: str | None = None) -> PlaybackSource:
-    """Read a database's committed points, path and sky. DatabaseError when it
-    has no points or no colours (the reader names the file)."""
+def open_source(db_path: str | Path, colouring: str | None = None, memory: int | None = None) -> PlaybackSource:
+    """Read a database's committed points, path and sky, or with `memory`
+    (bytes) only its path, sky and chunk count, for streaming within that
+    budget (make_source_renderer). DatabaseError when it has no points or
+    no colours (the reader names the file)."""
     from skypoint.db import open_database
     from skypoint.points.cloud import cloud_from_database
 
@@ -57,7 +68,9 @@ def open_source(db_path: str | Path, colouring: str | None = None) -> PlaybackSo
         path = db.camera_path()
         try:
             sky = db.sky(colouring)
-            cloud = cloud_from_database(db, colouring)
+            cloud = cloud_from_database(db, colouring) if memory is None else None
+            if memory is not None:
+                db.colouring_id(colouring)  # a colouring to stream (DatabaseError as reading it)
         except DatabaseError as exc:
             if running and colouring is None and not any(c["completed"] for c in info["colourings"]):
                 raise DatabaseError("the database has no colours yet: a preprocess is writing it; try again when "
@@ -67,7 +80,28 @@ def open_source(db_path: str | Path, colouring: str | None = None) -> PlaybackSo
     if done < path.n_frames:
         warnings.warn(f"{db_path}: still being written ({done} of {path.n_frames} frames committed); "
                       "showing the committed points")
-    return PlaybackSource(cloud, path, sky, str(db_path), done)
+    return PlaybackSource(cloud, path, sky, str(db_path), done, memory, colouring, int(info["points"]))
+
+
+def make_source_renderer(ctx, source: PlaybackSource, sky_table: np.ndarray, method: str = "auto", colours=None):
+    """The point renderer of `method` for a source: a whole-cloud renderer
+    (make_point_renderer), or for a streamed source a StreamedRenderer within
+    its memory budget, colours (points.colours.ChunkColours) by default the
+    stored colouring's."""
+    from skypoint.gl.point_renderers import make_point_renderer
+
+    if source.cloud is not None:
+        return make_point_renderer(ctx, source.cloud, source.path.resolution, sky_table, method)
+    from skypoint import defaults
+    from skypoint.db import open_database
+    from skypoint.gl.point_renderers.streamed import make_streamed_renderer
+    from skypoint.points.colours import StoredColours
+
+    with open_database(source.name, mode="r") as db:
+        reach = min(db.max_splat_px, defaults.POINTS.max_splat_px)
+    return make_streamed_renderer(ctx, source.name, source.path, source.path.resolution, sky_table, method,
+                                  source.memory, colours or StoredColours(source.colouring), source.colouring,
+                                  reach)
 
 
 def parse_frames(spec: str | None, n_frames: int, where: str = "--frames") -> range:
@@ -90,14 +124,14 @@ def parse_frames(spec: str | None, n_frames: int, where: str = "--frames") -> ra
     return range(start, stop)
 
 
-def path_exposure(sky, cloud: PointCloud, stops: float = 0.0) -> float:
+def path_exposure(sky, cloud: PointCloud | None, stops: float = 0.0) -> float:
     """The one exposure of the whole path: tonemap.exposure_for_sky, or with no
     sky the rule's fallback on the points' 95th-percentile luminance."""
     from skypoint.points.tonemap import WHITE_POINT, exposure_for_sky
 
     if sky is not None:
         return exposure_for_sky(sky, stops)
-    lum = cloud.rgb @ REC709_LUMA.astype(np.float32) if cloud.n_points else np.ones(1)
+    lum = cloud.rgb @ REC709_LUMA.astype(np.float32) if cloud is not None and cloud.n_points else np.ones(1)
     return float(WHITE_POINT / max(float(np.percentile(lum, 95)), 1e-6) * 2.0**stops)
 
 
@@ -111,7 +145,6 @@ def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", fra
 
     from skypoint.gl.context import shared_context
     from skypoint.render.frames_io import MP4Writer, SequenceWriter, check_format, write_exr, write_png
-    from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.points.cpu import COMPILE_NOTICE
     from skypoint.points.sky import sky_map
     from skypoint.camera.view import View
@@ -123,7 +156,7 @@ def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", fra
     frames = range(path.n_frames) if frames is None else frames
     k_exp = path_exposure(source.sky, source.cloud, stops)
     ctx = ctx or shared_context()
-    renderer = make_point_renderer(ctx, source.cloud, path.resolution, sky_map(source.sky), method)
+    renderer = make_source_renderer(ctx, source, sky_map(source.sky), method)
     writer = MP4Writer(out, path.fps, path.resolution) if fmt == "mp4" else SequenceWriter(out, fmt)
     bar = tqdm(frames, desc=f"export {out.name}", unit="frame", disable=not progress, leave=False)
     if renderer.compiles_first_frame:
@@ -133,6 +166,7 @@ def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", fra
             if i == 1 and renderer.compiles_first_frame:
                 bar.set_postfix_str("")  # the first frame compiled the loops
             view = View.from_path(path, k)
+            renderer.at_frame(k)
             if fmt == "exr":
                 frame = renderer.render(view, k_exp)
                 write_exr(writer.name(k), frame.linear, frame.lux, clean=False)

@@ -23,34 +23,51 @@ from skypoint.render.play_camera import PlayState
 
 
 def benchmark(source: PlaybackSource, method: str = "auto", min_seconds: float = 2.0, ctx=None,
-              log: Callable[[str], None] | None = None) -> dict:
+              log: Callable[[str], None] | None = None, started: float | None = None) -> dict:
     """Render the path offscreen (sRGB frames read back, as a window shows
     them) as fast as possible: {"fps", "points", "points_per_second",
-    "frames", "method", "renderer", "resolution"}. log: told when the
-    warm-up frame compiles the cpu method's loops."""
+    "frames", "method", "renderer", "resolution", "first_frame_s"}, and
+    for a streamed source "stream" (the budget, peak resident bytes, chunks
+    read, evicted, waits). log: told when the warm-up frame compiles the cpu
+    method's loops. started: the time.perf_counter() the database began to
+    be opened, for first_frame_s (default: when the renderer is made)."""
     from skypoint.gl.context import renderer_name, shared_context
-    from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.points.cpu import COMPILE_NOTICE
     from skypoint.points.sky import sky_map
     from skypoint.camera.view import View
+    from skypoint.render.export import make_source_renderer
 
     ctx = ctx or shared_context()
     path = source.path
     k_exp = path_exposure(source.sky, source.cloud)
-    r = make_point_renderer(ctx, source.cloud, path.resolution, sky_map(source.sky), method)
+    t_open = time.perf_counter() if started is None else started
+    r = make_source_renderer(ctx, source, sky_map(source.sky), method)
     views = [View.from_path(path, k) for k in range(path.n_frames)]
     if r.compiles_first_frame and log is not None:
         log(COMPILE_NOTICE)
+    r.at_frame(0)
     r.render_srgb(views[0], k_exp)  # compile and warm up
+    first = time.perf_counter() - t_open
     n, drawn, t0 = 0, 0, time.perf_counter()
     while n < path.n_frames or time.perf_counter() - t0 < min_seconds:
+        r.at_frame(n % len(views))
         r.render_srgb(views[n % len(views)], k_exp)
         drawn += r.points_drawn
         n += 1
     dt = time.perf_counter() - t0
+    out = {"fps": n / dt, "points": source.n_points, "points_per_second": drawn / dt, "frames": n,
+           "method": r.method, "renderer": renderer_name(ctx), "resolution": list(path.resolution),
+           "first_frame_s": first}
+    streamer = getattr(r, "streamer", None)
+    if streamer is not None:
+        st = streamer.stats
+        out["stream"] = {"memory_bytes": source.memory, "capacity_points": streamer.alloc.capacity,
+                         "peak_resident_bytes": st.peak_slots * streamer.bytes_per_point,
+                         "peak_frame_bytes": st.peak_frame_slots * streamer.bytes_per_point,
+                         "chunks": len(streamer.counts), "read": st.read, "evicted": st.evicted,
+                         "waits": st.waits, "wait_seconds": st.wait_seconds}
     r.release()
-    return {"fps": n / dt, "points": source.cloud.n_points, "points_per_second": drawn / dt, "frames": n,
-            "method": r.method, "renderer": renderer_name(ctx), "resolution": list(path.resolution)}
+    return out
 
 
 class PlayWindow:
@@ -72,12 +89,13 @@ class PlayWindow:
         except Exception as exc:  # NoSuchDisplayException, NoSuchConfigException
             raise GLUnavailableError(f"cannot open a window ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__}); "
                                      "set DISPLAY (or run under Xvfb), or use --benchmark offscreen") from None
-        from skypoint.gl.point_renderers import make_point_renderer
         from skypoint.gl.window import window_context
         from skypoint.points.sky import sky_map
+        from skypoint.render.export import make_source_renderer
 
         self.ctx = window_context()
-        self.renderer = make_point_renderer(self.ctx, source.cloud, (w, h), sky_map(source.sky), method)
+        self.renderer = make_source_renderer(self.ctx, source, sky_map(source.sky), method)
+        self.renderer.wait = False  # a streamed path frame draws what is there after the first
         self.base_exposure = path_exposure(source.sky, source.cloud)
         self.keys = pyglet.window.key.KeyStateHandler()
         self.window.push_handlers(self.keys)
@@ -136,6 +154,7 @@ class PlayWindow:
         # off the path the full reach: fewer holes where the camera comes
         # nearer than the path did (on it, the database's own reach)
         self.renderer.max_splat_px = defaults.POINTS.max_splat_px if s.free else self.renderer.cloud.max_splat_px
+        self.renderer.at_frame(None if s.free else s.k)
         self.renderer.draw(s.view(), k_exp, display=True, framebuffer=self.ctx.screen)
         if self._want_shot:
             self._want_shot = False
@@ -168,7 +187,7 @@ class PlayWindow:
             from skypoint.points.cpu import COMPILE_NOTICE
 
             self.log(COMPILE_NOTICE)
-        self.log(f"ready {self.source.cloud.n_points} points, {self.source.path.n_frames} frames, "
+        self.log(f"ready {self.source.n_points} points, {self.source.path.n_frames} frames, "
                  f"method {self.renderer.method}")
         self.report()
         self.pyglet.app.run(interval=0)  # the window's context, and with it the renderer, ends here

@@ -18,6 +18,7 @@ from skypoint.gl.context import park_framebuffer
 from skypoint.gl.programs import load_compute, load_program
 from skypoint.points.cloud import PointCloud
 from skypoint.points.pack import PACKED_DEPTH_STEPS, pack_points, sky_cube
+from skypoint.points.pool import PointPool
 
 #: Splats whose screen box reaches at most this far (px) from the centre are
 #: drawn in the hot pass over their box of at most 4x4 pixels (points_fast.glsl): 1.5 px is
@@ -68,7 +69,7 @@ class PointRenderer:
     #: whether its targets have a depth buffer (GL's depth test)
     depth_buffer = False
 
-    def __init__(self, ctx, cloud: PointCloud, resolution: tuple[int, int], sky_table: np.ndarray):
+    def __init__(self, ctx, cloud: PointCloud | PointPool, resolution: tuple[int, int], sky_table: np.ndarray):
         self.ctx, self.cloud = ctx, cloud
         self.size = (int(resolution[0]), int(resolution[1]))
         self.points_drawn = 0
@@ -83,12 +84,20 @@ class PointRenderer:
         self.stage_ms: dict[str, float] = {}
         #: the first frame compiles the cpu method's loops (points.cpu.needs_compiling)
         self.compiles_first_frame = False
-        pts, surf, lux = pack_points(cloud)
-        # at least 16 bytes: GL buffers may not be empty
-        # from the arrays' memory (a bytes copy of each would double the peak)
-        self._pts = ctx.buffer(pts if len(pts) else bytes(16))
-        self._surf = ctx.buffer(surf if len(surf) else bytes(16))
-        self._lux = ctx.buffer(lux if len(lux) else bytes(16))
+        #: a pool (PointPool): chunks come and go (write_points, set_chunks)
+        self.pooled = isinstance(cloud, PointPool)
+        self.has_normal = cloud.has_normal if self.pooled else cloud.normal is not None
+        if self.pooled:
+            pts = surf = None
+            cap = max(int(cloud.capacity), 1)
+            self._pts, self._surf, self._lux = (ctx.buffer(reserve=k * cap) for k in (16, 16, 4))
+        else:
+            pts, surf, lux = pack_points(cloud)
+            # at least 16 bytes: GL buffers may not be empty
+            # from the arrays' memory (a bytes copy of each would double the peak)
+            self._pts = ctx.buffer(pts if len(pts) else bytes(16))
+            self._surf = ctx.buffer(surf if len(surf) else bytes(16))
+            self._lux = ctx.buffer(lux if len(lux) else bytes(16))
         cube = sky_cube(sky_table)
         self._sky = ctx.texture_cube(cube.shape[1:3][::-1], 3, cube.tobytes(), dtype="f4")
         self._programs: dict[tuple[str, bool], object] = {}
@@ -99,14 +108,48 @@ class PointRenderer:
         #: points drawn per pixel a far chunk can cover (point LOD,
         #: points.view.lod_chunks); None draws every point of the visible chunks
         self.lod: float | None = LOD_POINTS_PER_PIXEL
-        self._chunk_counts = cloud.chunk_counts
-        self._chunk_area, self._chunk_axis_area = cloud.chunk_area()
+        if self.pooled:
+            self.set_chunks(np.zeros(1, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64),
+                            np.zeros((0, 2, 3), np.float32), np.zeros(0), np.zeros((0, 3)))
+        else:
+            self._chunk_start, self._chunk_bounds = cloud.chunk_start, cloud.chunk_bounds
+            self._chunk_counts = cloud.chunk_counts
+            self._chunk_resident: np.ndarray | None = None
+            self._chunk_area, self._chunk_axis_area = cloud.chunk_area()
         self._groups_per_chunk = 1
         self._allocate(pts, surf, cube)
 
-    def _allocate(self, pts: np.ndarray, surf: np.ndarray, cube: np.ndarray) -> None:
-        """The method's own buffers, from the packed points (pack_points) and
-        the sky's cube faces (sky_cube)."""
+    #: bytes of host and GL memory one point slot of a pool takes (the
+    #: streamer's budget divides by it): the three GL buffers
+    bytes_per_point = 36
+
+    def set_chunks(self, start: np.ndarray, counts: np.ndarray, resident: np.ndarray, bounds: np.ndarray,
+                   area: np.ndarray, axis_area: np.ndarray) -> None:
+        """A pool's chunks to draw from now on (c of them): start (c + 1,)
+        int64 whose first c entries are each chunk's first slot, counts (c,)
+        its points in the database (the LOD's and the surfels' growth's
+        count), resident (c,) the prefix of them in the slots (a frame draws
+        at most these), bounds (c, 2, 3), area (c,) and axis_area (c, 3) as
+        PointCloud.chunk_area."""
+        self._chunk_start = np.asarray(start, np.int64)
+        self._chunk_counts = np.asarray(counts, np.int64)
+        self._chunk_resident = np.asarray(resident, np.int64)
+        self._chunk_bounds = np.asarray(bounds, np.float32)
+        self._chunk_area, self._chunk_axis_area = np.asarray(area, np.float64), np.asarray(axis_area, np.float64)
+
+    def write_points(self, first: int, pts: np.ndarray, surf: np.ndarray, lux: np.ndarray) -> None:
+        """Put packed points (pack_points' three arrays) into a pool's slots
+        first .. first + len(pts)."""
+        if not self.pooled:
+            raise ValueError("write_points needs a renderer made on a PointPool")
+        self._pts.write(np.ascontiguousarray(pts, np.uint32), offset=16 * first)
+        self._surf.write(np.ascontiguousarray(surf, np.uint32), offset=16 * first)
+        self._lux.write(np.ascontiguousarray(lux, np.float32), offset=4 * first)
+
+    def _allocate(self, pts: np.ndarray | None, surf: np.ndarray | None, cube: np.ndarray) -> None:
+        """The method's own buffers, from the packed points (pack_points; None
+        for a pool, filled later by write_points) and the sky's cube faces
+        (sky_cube)."""
 
     # --- programs and targets ------------------------------------------------
     def _defines(self, display: bool) -> dict[str, object]:
@@ -163,7 +206,7 @@ class PointRenderer:
                 "max_half": int(self.max_splat_px), "exposure": float(exposure),
                 # mat3 uniform is column-major: columns = our rows, so ray_basis[i] is row i
                 "ray_basis": tuple(view.ray_basis().astype(np.float32).ravel()), "sky_cube": 0,
-                "eye": tuple(np.asarray(view.eye, np.float32)), "has_normal": int(self.cloud.normal is not None),
+                "eye": tuple(np.asarray(view.eye, np.float32)), "has_normal": int(self.has_normal),
                 "min_facing": float(defaults.ACQUIRE.cover_min_facing_cos), "depth_scale": float(scale),
                 "depth_offset": float(-np.log2(view.near) * scale),
                 # not uniforms: the cpu method's float64 projection and eye (far from
@@ -220,6 +263,10 @@ class PointRenderer:
         w, h = self.size
         data = np.frombuffer(self._target(True).read(components=3, alignment=1), np.uint8)
         return np.ascontiguousarray(data.reshape(h, w, 3)[::-1])
+
+    def at_frame(self, k: int | None) -> None:
+        """The path frame the next draw is (None: off the path); a whole
+        cloud needs not know (the streamed renderer does)."""
 
     def render_srgb(self, view: View, exposure: float) -> np.ndarray:
         """(h, w, 3) uint8 sRGB frame, top row first (the window's image)."""

@@ -14,6 +14,7 @@ from skypoint.camera.view import View
 from skypoint.gl.point_renderers import base
 from skypoint.gl.point_renderers.base import PointRenderer, ProgramSpec
 from skypoint.points import pack
+from skypoint.points.cloud import CHUNK_POINTS
 from skypoint.points.pack import BLOCK_POINTS, frame_blocks, growth_bits
 from skypoint.points.view import lod_chunks
 
@@ -40,15 +41,17 @@ class ComputePointRenderer(PointRenderer):
         "cracks_again": ProgramSpec(True, "points_resolve.glsl", {**_PACKED, "FILL_STAGE": 3}, True),
     }
 
-    def _allocate(self, pts: np.ndarray, surf: np.ndarray, cube: np.ndarray) -> None:
+    def _allocate(self, pts: np.ndarray | None, surf: np.ndarray | None, cube: np.ndarray) -> None:
         ctx, cloud = self.ctx, self.cloud
         w, h = self.size
         # per pixel: ~key, RGB9E5 colour, then (linear frames only) lux, depth
         self._pixels = [ctx.buffer(reserve=4 * w * h) for _ in range(4)]
-        self._groups_per_chunk = -(-int(self._chunk_counts.max(initial=1)) // base.group_slots())
+        # a pool's chunks are a PointCloud's (points.cloud.CHUNK_POINTS at most)
+        most = CHUNK_POINTS if self.pooled else int(self._chunk_counts.max(initial=1))
+        self._groups_per_chunk = -(-most // base.group_slots())
         # the frame's blocks (single pass) or visible chunks (two-pass),
         # grown as needed; (0, 0) entries pad the blocks to whole workgroups
-        self._work = ctx.buffer(reserve=8 * max(cloud.n_chunks, 1024))
+        self._work = ctx.buffer(reserve=8 * max(0 if self.pooled else cloud.n_chunks, 1024))
         # the large-point list: indirect dispatch size (3), count, slots
         self._large = ctx.buffer(reserve=16 + 4 * self._large_slots() + 4)
         # the resolve's crack candidates for its fill pass: dispatch size, count, pixels;
@@ -76,9 +79,11 @@ class ComputePointRenderer(PointRenderer):
 
     def _draw_compute(self, view: View, exposure: float, display: bool, top_rgb: bool) -> None:
         t = self._lap("before", time.perf_counter())
-        starts = self.cloud.chunk_start
-        chunks, drawn = lod_chunks(self.cloud.chunk_bounds, self._chunk_counts, self._chunk_area,
+        starts = self._chunk_start
+        chunks, drawn = lod_chunks(self._chunk_bounds, self._chunk_counts, self._chunk_area,
                                    self._chunk_axis_area, view, self.lod, BLOCK_POINTS)
+        if self._chunk_resident is not None:  # a pool: at most the prefix it holds
+            drawn = np.minimum(drawn, self._chunk_resident[chunks])
         blocks = frame_blocks(starts[chunks], self._chunk_counts[chunks], drawn, base.group_slots())
         if len(blocks) * BLOCK_POINTS <= self._slot_limit(display):
             self.points_drawn = int(drawn.sum())

@@ -25,15 +25,26 @@ class CpuPointRenderer(ComputePointRenderer):
 
     method = "cpu"
 
-    def _allocate(self, pts: np.ndarray, surf: np.ndarray, cube: np.ndarray) -> None:
+    #: the GL buffers and the rasteriser's copy: 9 float32 coordinates and
+    #: surfel halves, the RGB9E5 colour and its sRGB (CpuRasteriser)
+    bytes_per_point = base.PointRenderer.bytes_per_point + 36 + 4 + 4
+
+    def _allocate(self, pts: np.ndarray | None, surf: np.ndarray | None, cube: np.ndarray) -> None:
         #: the last display frame, else None: (h, w, 4) bottom row first, or
         #: render_srgb's (h, w, 3) top row first; and whether it waits to go
         #: up into the display target (display_target)
         self._cpu_image: np.ndarray | None = None
         self._cpu_pending = False
-        self._cpu = CpuRasteriser(pts, surf, self.cloud.normal is not None, self.size, cube)
+        if pts is None:  # a pool
+            self._cpu = CpuRasteriser.empty(self.cloud.n_points, self.has_normal, self.size, cube)
+        else:
+            self._cpu = CpuRasteriser(pts, surf, self.has_normal, self.size, cube)
         self.compiles_first_frame = needs_compiling()
         super()._allocate(pts, surf, cube)
+
+    def write_points(self, first: int, pts: np.ndarray, surf: np.ndarray, lux: np.ndarray) -> None:
+        super().write_points(first, pts, surf, lux)
+        self._cpu.write(first, pts, surf)
 
     def _large_slots(self) -> int:
         return 0  # the cpu single pass draws its large points itself

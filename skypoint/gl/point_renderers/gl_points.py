@@ -4,8 +4,24 @@ missing: each point a square around its surfel's ellipse, no crack fill.
 """
 from __future__ import annotations
 
+import numpy as np
+
 from skypoint.camera.view import View
 from skypoint.gl.point_renderers.base import PointRenderer, ProgramSpec
+
+
+def resident_runs(first: np.ndarray, count: np.ndarray) -> list[tuple[int, int]]:
+    """(first slot, points) of the runs the chunks (first (c,), count (c,))
+    make where one ends at the next one's first slot: one draw call each."""
+    runs: list[tuple[int, int]] = []
+    for a, n in zip(first.tolist(), count.tolist()):
+        if n <= 0:
+            continue
+        if runs and runs[-1][0] + runs[-1][1] == a:
+            runs[-1] = (runs[-1][0], runs[-1][1] + n)
+        else:
+            runs.append((a, n))
+    return runs
 
 
 class GLPointsRenderer(PointRenderer):
@@ -38,6 +54,12 @@ class GLPointsRenderer(PointRenderer):
                 layout.append((self._lux, "f", "in_lux"))
             self._point_vaos[display] = ctx.vertex_array(prog, layout)
         ctx.enable(ctx.DEPTH_TEST | ctx.PROGRAM_POINT_SIZE)
-        self._point_vaos[display].render(ctx.POINTS, vertices=self.cloud.n_points)
+        if self.pooled:  # each run of the resident chunks' slots
+            self.points_drawn = 0
+            for first, count in resident_runs(self._chunk_start[:-1], self._chunk_resident):
+                self._point_vaos[display].render(ctx.POINTS, vertices=count, first=first)
+                self.points_drawn += count
+        else:
+            self._point_vaos[display].render(ctx.POINTS, vertices=self.cloud.n_points)
+            self.points_drawn = self.cloud.n_points
         ctx.disable(ctx.DEPTH_TEST | ctx.PROGRAM_POINT_SIZE)
-        self.points_drawn = self.cloud.n_points
