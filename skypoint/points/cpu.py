@@ -65,6 +65,11 @@ class CpuRasteriser:
             srgb_colours(self.colour[first:first + len(pts)], float(self._srgb_exposure),
                          self._srgb[first:first + len(pts)])
 
+    def move(self, src: int, dst: int, n: int) -> None:
+        """Slots src .. src + n to dst (numpy copies overlapping slices safely)."""
+        for arr in (self.soa[:, :], self.colour[None], self._srgb[None]):
+            arr[:, dst:dst + n] = arr[:, src:src + n]
+
     def display(self, keys: np.ndarray, blocks: np.ndarray, exposure: float, ray_basis: np.ndarray,
                 depth_scale: float, fill_min: int, depth_tol: float, top_rgb: bool = False) -> np.ndarray:
         """resolve_srgb's frame of the keys (which it overwrites; depth_tol

@@ -105,6 +105,11 @@ class SlotAllocator:
             del self._free[i]
         self.used -= n
 
+    def reset(self, used: int) -> None:
+        """Slots 0 .. used taken, the rest one free range (after compacting)."""
+        self.used = int(used)
+        self._free = [(self.used, self.capacity - self.used)] if self.capacity > self.used else []
+
 
 @dataclass
 class _Resident:
@@ -126,6 +131,7 @@ class StreamStats:
     wait_seconds: float = 0.0
     peak_slots: int = 0
     peak_frame_slots: int = 0
+    compactions: int = 0
     extra: dict = field(default_factory=dict)
 
 
@@ -169,7 +175,6 @@ class ChunkStreamer:
         self.page_area = np.zeros(n_pages)
         self.page_axis = np.zeros((n_pages, 3))
         self.known = np.zeros(len(self.counts), bool)
-        self._known_version = 0
         # residency: each page's prefix in the pool and its first slot
         self.res_prefix = np.zeros(n_pages, np.int64)
         self.res_start = np.zeros(n_pages, np.int64)
@@ -179,12 +184,14 @@ class ChunkStreamer:
         self.sink = None
         self.stats = StreamStats()
         self._dirty = True
+        self._tight = False  # once a frame did not fit: LOD prefixes only
         self._tick = 0
-        self._need_cache: dict[int, tuple[int, np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._need_cache: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._views: dict[int, View] = {}
         # the prefetch thread: requests (priority, seq, row), results
         self._requests: list[tuple[int, int, int]] = []
         self._pending: dict[int, int] = {}  # row -> its best priority asked for
+        self._inflight: set[int] = set()  # rows being prepared, till _accept
         self._cv = threading.Condition()
         self._results: queue.Queue = queue.Queue(maxsize=READY_QUEUE)
         self._seq = itertools.count()
@@ -222,6 +229,7 @@ class ChunkStreamer:
                     if self._pending.get(row) != prio:
                         continue  # asked for again sooner, or already done
                     del self._pending[row]
+                    self._inflight.add(row)
                 prep = prepare_chunk(db, row, int(self.chunk_ids[row]), int(self.counts[row]),
                                      self.eyes[self.frames[row]], self.colours)
                 while not self._stop:
@@ -239,7 +247,7 @@ class ChunkStreamer:
     def _request(self, row: int, prio: int) -> None:
         with self._cv:
             have = self._pending.get(row)
-            if have is not None and have <= prio:
+            if (have is not None and have <= prio) or row in self._inflight:
                 return
             self._pending[row] = prio
             heapq.heappush(self._requests, (prio, next(self._seq), row))
@@ -264,23 +272,32 @@ class ChunkStreamer:
     def need(self, view: View, frame: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(pages (m,), prefix drawn of each (m,), rows not read yet whose box
         is in view) of a view: the renderer's own LOD selection over the pages
-        read so far. Path frames are cached until more pages are known."""
-        if frame is not None:
-            hit = self._need_cache.get(frame)
-            if hit is not None and hit[0] == self._known_version:
-                return hit[1], hit[2], hit[3]
-        vp = view.view_projection()
+        read so far. Path frames are cached, and extended as rows are read."""
+        if frame is not None and frame in self._need_cache:
+            return self._need_cache[frame]
         pages, drawn = lod_chunks(self.page_bounds, self.page_counts, self.page_area, self.page_axis, view,
                                   self.lod, self.least)
         unknown = np.nonzero(~self.known)[0]
         if len(unknown):
-            unknown = unknown[cull_boxes(self.row_bounds[unknown], vp)[0]]
+            unknown = unknown[cull_boxes(self.row_bounds[unknown], view.view_projection())[0]]
         out = (pages, drawn.astype(np.int64), unknown)
         if frame is not None:
-            self._need_cache[frame] = (self._known_version, *out)
+            self._need_cache[frame] = out
             if len(self._need_cache) > 4 * self.lookahead + 8:
                 self._need_cache.pop(next(iter(self._need_cache)))
         return out
+
+    def _extend_needs(self, row: int) -> None:
+        """Row `row` was just read: the cached frames that saw its box see
+        its pages now (lod_chunks over those pages alone: the rule is per page)."""
+        a, b = self.row_pages[row], self.row_pages[row + 1]
+        for k, (pages, drawn, unknown) in list(self._need_cache.items()):
+            if row not in unknown:
+                continue
+            vis, dr = lod_chunks(self.page_bounds[a:b], self.page_counts[a:b], self.page_area[a:b],
+                                 self.page_axis[a:b], self._view(k), self.lod, self.least)
+            self._need_cache[k] = (np.concatenate([pages, a + vis]), np.concatenate([drawn, dr.astype(np.int64)]),
+                                   unknown[unknown != row])
 
     def _near_rows(self, eye: np.ndarray) -> np.ndarray:
         """Rows whose box comes within free_radius of the eye (the R*Tree)."""
@@ -295,19 +312,24 @@ class ChunkStreamer:
         """Rows of the pages whose resident prefix is shorter than drawn, or
         whose colours are out of date."""
         short = self.page_row[pages[drawn > self.res_prefix[pages]]]
+        version = self.colours.version
+        if all(rec.version == version for rec in self.resident.values()):
+            return np.unique(short)
         stale = [r for r in np.unique(self.page_row[pages]).tolist()
-                 if r in self.resident and self.resident[r].version != self.colours.version]
+                 if r in self.resident and self.resident[r].version != version]
         return np.unique(np.concatenate([short, np.asarray(stale, np.int64)]))
 
     def _accept(self, prep: PreparedChunk) -> None:
         """A prepared chunk from the thread: its pages become known."""
         self.stats.read += 1
         row = prep.row
+        with self._cv:
+            self._inflight.discard(row)
         a, b = self.row_pages[row], self.row_pages[row + 1]
         if not self.known[row]:
             self.page_bounds[a:b], self.page_area[a:b], self.page_axis[a:b] = prep.bounds, prep.area, prep.axis_area
             self.known[row] = True
-            self._known_version += 1
+            self._extend_needs(row)
         if prep.version == self.colours.version:
             self.ready[row] = prep
 
@@ -317,7 +339,7 @@ class ChunkStreamer:
         point while the pool is less than half full (no reading it again
         for a nearer view)."""
         a, b = self.row_pages[row], self.row_pages[row + 1]
-        if self.alloc.used + int(self.counts[row]) <= self.alloc.capacity // 2:
+        if not self._tight and self.alloc.used + int(self.counts[row]) <= self.alloc.capacity // 2:
             return self.page_counts[a:b].copy()
         w = want[a:b]
         keep = np.where(w > 0, np.maximum(w, defaults.STREAM.min_prefix_points), 0)
@@ -352,6 +374,9 @@ class ChunkStreamer:
                 first = self.alloc.alloc(size)
                 if first is not None:
                     break
+        if first is None and self.alloc.capacity - self.alloc.used >= size:
+            self._compact()
+            first = self.alloc.alloc(size)
         if first is None:
             return False
         a, b = self.row_pages[row], self.row_pages[row + 1]
@@ -367,6 +392,21 @@ class ChunkStreamer:
         self._dirty = True
         return True
 
+    def _compact(self) -> None:
+        """Slide every resident chunk down to the pool's start, in order (the
+        free room becomes one range): the sink moves their slots."""
+        dst = 0
+        for row, rec in sorted(self.resident.items(), key=lambda item: item[1].first):
+            if rec.first != dst:
+                self.sink.move_points(rec.first, dst, rec.size)
+                a, b = self.row_pages[row], self.row_pages[row + 1]
+                self.res_start[a:b] -= rec.first - dst
+                rec.first = dst
+            dst += rec.size
+        self.alloc.reset(dst)
+        self.stats.compactions += 1
+        self._dirty = True
+
     def _too_small(self, pages: np.ndarray, drawn: np.ndarray, frame: int | None) -> BudgetError:
         need = int(sum(int(self._want(r, self._scatter(pages, drawn)).sum())
                        for r in np.unique(self.page_row[pages]).tolist()))
@@ -378,7 +418,7 @@ class ChunkStreamer:
 
     def _scatter(self, pages: np.ndarray, drawn: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         out = np.zeros(len(self.page_counts), np.int64) if out is None else out
-        np.maximum.at(out, pages, drawn)
+        out[pages] = np.maximum(out[pages], drawn)  # a need's pages are distinct
         return out
 
     def update(self, view: View, frame: int | None = None, wait: bool = True) -> None:
@@ -393,53 +433,28 @@ class ChunkStreamer:
         self._tick += 1
         self._drain(block=False)
         t0 = None
+        ahead, want_ahead = self._ahead(view, frame)
         while True:
             pages, drawn, unknown = self.need(view, frame)
-            want = self._scatter(pages, drawn)
-            ahead: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
-            if frame is not None:
-                for d in range(1, self.lookahead + 1):
-                    k = frame + d
-                    if k >= self.path.n_frames:
-                        break
-                    ahead.append((d, *self.need(self._view(k), k)))
-                    self._scatter(ahead[-1][1], ahead[-1][2], want)
-            else:
-                near = self._near_rows(view.eye)
-                near_pages = np.concatenate([np.arange(self.row_pages[r], self.row_pages[r + 1]) for r in near]
-                                            + [np.zeros(0, np.int64)]).astype(np.int64)
-                near_known = near_pages[self.known[self.page_row[near_pages]]]
-                ahead.append((1, near_known, np.full(len(near_known), self.least, np.int64),
-                              near[~self.known[near]]))
-                self._scatter(near_known, ahead[-1][2], want)
-            now_rows = self._satisfied(pages, drawn)
+            want = self._scatter(pages, drawn, want_ahead.copy())
             protect = set(np.unique(self.page_row[pages]).tolist())
-            for r in self.resident:
-                if r in protect:
+            for r in protect:
+                if r in self.resident:
                     self.resident[r].last_used = self._tick
-            missing = [int(r) for r in np.concatenate([now_rows, unknown]).tolist()]
-            # what the thread has ready goes in now: first what this frame draws
-            for r in missing:
-                if r in self.ready and self.known[r]:
-                    if not self._upload(r, self._want(r, want), protect, want, True):
-                        raise self._too_small(pages, drawn, frame)
-            for r in list(self.ready):
-                if r in self.resident and self.resident[r].version == self.colours.version:
-                    del self.ready[r]  # already there
+            missing = np.concatenate([self._satisfied(pages, drawn), unknown]).tolist()
+            want_now = self._scatter(pages, drawn)
+            for r in missing:  # what the thread has ready for this frame goes in now
+                if not (r in self.ready and self.known[r]):
                     continue
-                keep = self._want(r, want) if self.known[r] else None
-                if keep is None or not keep.any():
-                    del self.ready[r]  # not wanted any more
-                elif not self._upload(r, keep, protect, want, False):
-                    del self.ready[r]  # no room now: read again later
-                    self._retry_at[r] = self._tick + 8
+                # once tight, this frame's own prefixes only (the window's come later if there is room)
+                if self._upload(r, self._want(r, want_now if self._tight else want), protect, want, True):
+                    continue
+                if self._tight:
+                    raise self._too_small(pages, drawn, frame)
+                self._tighten(want_now)
             still = self._satisfied(pages, drawn).tolist() + [r for r in unknown.tolist() if not self.known[r]]
             for r in still:
                 self._request(int(r), 0)
-            for d, p, dr, unk in ahead:
-                for r in np.concatenate([self._satisfied(p, dr), unk]).tolist():
-                    if self._retry_at.get(r, 0) <= self._tick and r not in self.ready:
-                        self._request(int(r), d)
             if not still or not wait:
                 break
             if t0 is None:
@@ -449,8 +464,52 @@ class ChunkStreamer:
                 self._drain(block=True)
         if t0 is not None:
             self.stats.wait_seconds += time.perf_counter() - t0
+            ahead, want_ahead = self._ahead(view, frame)
+            want = self._scatter(pages, drawn, want_ahead.copy())
+        for r in list(self.ready):  # the rest of what is ready: for the frames ahead
+            if r in self.resident and self.resident[r].version == self.colours.version:
+                del self.ready[r]  # already there
+                continue
+            keep = self._want(r, want) if self.known[r] else None
+            if keep is None or not keep.any():
+                del self.ready[r]  # not wanted any more
+            elif not self._upload(r, keep, protect, want, False):
+                del self.ready[r]  # no room now: read again later
+                self._retry_at[r] = self._tick + 8
+        self._request_ahead(ahead)
         self.stats.peak_frame_slots = max(self.stats.peak_frame_slots, int(self.res_prefix[pages].sum()))
         self._publish()
+
+    def _ahead(self, view: View, frame: int | None) -> tuple[list, np.ndarray]:
+        """The window's needs [(distance, pages, drawn, rows not read)] and
+        the most each page is drawn in it: the next lookahead path frames,
+        or in free flight every page of the chunks around the eye (a least
+        prefix, so turning finds them)."""
+        want = np.zeros(len(self.page_counts), np.int64)
+        ahead: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
+        if frame is not None:
+            for d in range(1, self.lookahead + 1):
+                k = frame + d
+                if k >= self.path.n_frames:
+                    break
+                ahead.append((d, *self.need(self._view(k), k)))
+                self._scatter(ahead[-1][1], ahead[-1][2], want)
+        else:
+            near = self._near_rows(view.eye)
+            near_pages = np.concatenate([np.arange(self.row_pages[r], self.row_pages[r + 1]) for r in near]
+                                        + [np.zeros(0, np.int64)]).astype(np.int64)
+            near_known = near_pages[self.known[self.page_row[near_pages]]]
+            ahead.append((1, near_known, np.full(len(near_known), self.least, np.int64), near[~self.known[near]]))
+            self._scatter(near_known, ahead[-1][2], want)
+        return ahead, want
+
+    def _tighten(self, want: np.ndarray) -> None:
+        """The pool is too full for a frame: from now on keep only the LOD's
+        prefixes, and let go of the chunks held beyond them (read again)."""
+        self._tight = True
+        for r in list(self.resident):
+            if self.resident[r].size > int(self._want(r, want).sum()):
+                self._evict(r)
 
     def _help(self) -> bool:
         """While a frame waits: prepare the most urgent request here too
@@ -461,6 +520,7 @@ class ChunkStreamer:
                 prio, _, row = heapq.heappop(self._requests)
                 if self._pending.get(row) == prio:
                     del self._pending[row]
+                    self._inflight.add(row)
                     break
             else:
                 return False
@@ -468,6 +528,17 @@ class ChunkStreamer:
                                    self.eyes[self.frames[row]], self.colours))
         self._drain(block=False)
         return True
+
+    def _request_ahead(self, ahead: list) -> None:
+        """Ask for the window's rows that are short of what a view ahead
+        draws (or not read yet), each at the distance of the first such view."""
+        first: dict[int, int] = {}
+        for d, p, dr, unk in reversed(ahead):
+            for r in np.concatenate([self._satisfied(p, dr), unk]).tolist():
+                first[r] = d
+        for r, d in first.items():
+            if self._retry_at.get(r, 0) <= self._tick and r not in self.ready and r not in self._inflight:
+                self._request(int(r), d)
 
     def _drain(self, block: bool) -> None:
         """Take what the thread has finished (at least one when `block`)."""

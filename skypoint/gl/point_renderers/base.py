@@ -146,6 +146,15 @@ class PointRenderer:
         self._surf.write(np.ascontiguousarray(surf, np.uint32), offset=16 * first)
         self._lux.write(np.ascontiguousarray(lux, np.float32), offset=4 * first)
 
+    def move_points(self, src: int, dst: int, n: int) -> None:
+        """Move a pool's slots src .. src + n down to dst (< src; the
+        streamer compacting its pool), in steps that never overlap."""
+        step = src - dst
+        for buf, size in ((self._pts, 16), (self._surf, 16), (self._lux, 4)):
+            for a in range(0, n, step):
+                m = min(step, n - a)
+                self.ctx.copy_buffer(buf, buf, m * size, read_offset=(src + a) * size, write_offset=(dst + a) * size)
+
     def _allocate(self, pts: np.ndarray | None, surf: np.ndarray | None, cube: np.ndarray) -> None:
         """The method's own buffers, from the packed points (pack_points; None
         for a pool, filled later by write_points) and the sky's cube faces

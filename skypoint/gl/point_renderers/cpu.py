@@ -46,6 +46,10 @@ class CpuPointRenderer(ComputePointRenderer):
         super().write_points(first, pts, surf, lux)
         self._cpu.write(first, pts, surf)
 
+    def move_points(self, src: int, dst: int, n: int) -> None:
+        super().move_points(src, dst, n)
+        self._cpu.move(src, dst, n)
+
     def _large_slots(self) -> int:
         return 0  # the cpu single pass draws its large points itself
 
