@@ -193,3 +193,10 @@ CONVERGENCE_FORMULA_DEG = 1e-2
 #: within 1 mm (the OBJ's coordinates are written to 1 mm).
 CITY_AREA_REL_TOL: float = 1e-3
 CITY_BOUNDS_TOL_M: float = 1e-3
+
+# --- streaming playback ----------------------------------------------------------
+
+#: Streamed frames against the whole-database renderer's (the same chunks made the same way): each frame
+#: draws the same points of the same pages in the same order, so they should be equal bit for bit; the
+#: issue's bar, 99.9 % of the pixels, leaves room for an llvmpipe thread's rounding and nothing more.
+STREAM_SAME_PIXELS: float = 0.999

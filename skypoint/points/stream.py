@@ -407,14 +407,29 @@ class ChunkStreamer:
         self.stats.compactions += 1
         self._dirty = True
 
-    def _too_small(self, pages: np.ndarray, drawn: np.ndarray, frame: int | None) -> BudgetError:
-        need = int(sum(int(self._want(r, self._scatter(pages, drawn)).sum())
-                       for r in np.unique(self.page_row[pages]).tolist()))
-        need_bytes = need * self.bytes_per_point
+    def frame_need(self, view: View, frame: int | None = None) -> int:
+        """Slots a view's chunks take at their LOD prefixes (rounded as kept):
+        the least a pool must hold to draw it. Reads the rows in view not
+        read yet (here, in this thread) to know their pages."""
+        pages, drawn, unknown = self.need(view, frame)
+        for r in unknown.tolist():
+            if not self.known[r]:
+                self._accept(prepare_chunk(self.db, r, int(self.chunk_ids[r]), int(self.counts[r]),
+                                           self.eyes[self.frames[r]], self.colours))
+        pages, drawn, _ = self.need(view, frame) if frame is not None else self.need(view)
+        want = self._scatter(pages, drawn)
+        tight, self._tight = self._tight, True
+        need = sum(int(self._want(r, want).sum()) for r in np.unique(self.page_row[pages]).tolist())
+        self._tight = tight
+        return need
+
+    def _too_small(self, view: View, frame: int | None) -> BudgetError:
+        need = self.frame_need(view, frame)
         where = f"frame {frame}" if frame is not None else "this view"
+        smallest = -(-need * self.bytes_per_point // 1024**2) * 1024**2 + 1024**2
         return BudgetError(f"{format_bytes(self.budget_bytes)} holds {self.alloc.capacity:,} points for this "
-                           f"renderer; {where} needs {need:,} resident; give --memory "
-                           f"{format_bytes(need_bytes * 1.25 + 64 * 1024**2)} or more", "--memory")
+                           f"renderer; {where} needs {need:,}; the smallest that works: --memory "
+                           f"{smallest // 1024**2}MB", "--memory")
 
     def _scatter(self, pages: np.ndarray, drawn: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         out = np.zeros(len(self.page_counts), np.int64) if out is None else out
@@ -449,9 +464,8 @@ class ChunkStreamer:
                 # once tight, this frame's own prefixes only (the window's come later if there is room)
                 if self._upload(r, self._want(r, want_now if self._tight else want), protect, want, True):
                     continue
-                if self._tight:
-                    raise self._too_small(pages, drawn, frame)
-                self._tighten(want_now)
+                if not self._tighten(want_now):
+                    raise self._too_small(view, frame)
             still = self._satisfied(pages, drawn).tolist() + [r for r in unknown.tolist() if not self.known[r]]
             for r in still:
                 self._request(int(r), 0)
@@ -503,13 +517,15 @@ class ChunkStreamer:
             self._scatter(near_known, ahead[-1][2], want)
         return ahead, want
 
-    def _tighten(self, want: np.ndarray) -> None:
-        """The pool is too full for a frame: from now on keep only the LOD's
-        prefixes, and let go of the chunks held beyond them (read again)."""
+    def _tighten(self, want_now: np.ndarray) -> bool:
+        """A frame does not fit: from now on keep only the LOD's prefixes,
+        and let go of the chunks held beyond this frame's (read again).
+        False when none was."""
         self._tight = True
-        for r in list(self.resident):
-            if self.resident[r].size > int(self._want(r, want).sum()):
-                self._evict(r)
+        over = [r for r in self.resident if self.resident[r].size > int(self._want(r, want_now).sum())]
+        for r in over:
+            self._evict(r)
+        return bool(over)
 
     def _help(self) -> bool:
         """While a frame waits: prepare the most urgent request here too
