@@ -5,7 +5,7 @@ import dataclasses
 from pathlib import Path
 
 
-def make_stream_db(folder: Path, n_points: int = 300_000, frames: int = 40, resolution=(256, 144),
+def make_stream_db(folder: Path, n_points: int = 600_000, frames: int = 40, resolution=(160, 90),
                    name: str = "s.db", only: range | None = None) -> Path:
     """The townscape's first `frames` frames at `resolution` (every second
     one), n_points synthesised on its triangles within 60 m of the path
