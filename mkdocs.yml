@@ -13,6 +13,7 @@ nav:
   - Point database: database.md
   - Reliability: reliability.md
   - Point playback: playback.md
+  - City scale: scale.md
   - Validation: validation.md
   - Benchmarks: benchmarks.md
   - Architecture: architecture.md

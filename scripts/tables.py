@@ -269,6 +269,30 @@ def preprocess_body(r: dict) -> str:
                     rows))
 
 
+def scale_stream_body(r: dict) -> str:
+    """bench/scale.py's "stream" part: play --benchmark and export, streamed
+    (the default budget) against the whole-database renderer (--memory all)."""
+    x = r.get("stream")
+    if x is None:
+        return "(no streaming results yet: run python bench/scale.py)\n"
+    rows = []
+    for label, name in (("play --benchmark, streamed", "play_stream"), ("play --benchmark, whole database",
+                                                                       "play_whole"),
+                        ("export, streamed", "export_stream"), ("export, whole database", "export_whole")):
+        y = x.get(name)
+        if y is None:
+            continue
+        rows.append([label, fmt(y["peak_rss_mb"]), fmt(y.get("fps")), fmt(y.get("first_frame_s")), fmt(y["wall_s"])])
+    st = x.get("play_stream", {}).get("stream", {})
+    head = (f"{x['points']:,} points, {x['frames']} frames at {x['resolution'][0]}x{x['resolution'][1]}, "
+            f"method {x.get('method', '?')}, budget {x['budget_bytes'] / 2**20:,.0f} MiB; export: frames "
+            f"{x.get('export_frames', 'all')}. Streamed / whole fps: {fmt(x.get('fps_ratio'))}; resident points at "
+            f"most {st.get('peak_resident_bytes', 0) / 2**20:,.0f} MiB; {st.get('read', '?')} chunk reads of "
+            f"{st.get('chunks', '?')} chunks, {st.get('evicted', '?')} evicted; `skypoint info` "
+            f"{fmt(x.get('info_s'))} s.\n\n")
+    return head + table(["run", "peak RSS (MB)", "fps", "first frame (s)", "wall (s)"], rows)
+
+
 def summary(results_dir: Path) -> str:
     """The README's accuracy-and-speed table: the headline figures of whichever results files exist."""
     docs, rows = {}, []
@@ -346,7 +370,8 @@ RENDERERS = {"summary": summary, "layers": layers,
              "still": _doc_renderer("still", still_body),
              "playback": _doc_renderer("playback", playback_body),
              "preprocess": _doc_renderer("preprocess", preprocess_body),
-             "preprocess-city": _doc_renderer("preprocess-city", preprocess_body)}
+             "preprocess-city": _doc_renderer("preprocess-city", preprocess_body),
+             "scale-stream": _doc_renderer("scale", scale_stream_body)}
 for _name in ("scene-load", "sky", "lod-points", "fidelity", "point-lod", "lod-pooled", "lod-estimators",
               "open-memory", "city-path", "playback-ab"):
     RENDERERS[_name] = _doc_renderer(_name, generic)

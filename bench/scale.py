@@ -1,0 +1,122 @@
+"""City scale, streaming: `play --benchmark` and `export` of a database far
+larger than its memory budget, against the whole-database renderer
+(`--memory all`, every point loaded) in the same run, on the Den Haag street
+path (`skypoint path`, 300 frames at 1280x720).
+
+A city-sized database by real preprocess is too slow for a small machine,
+so it is synthesised (skypoint.testing.stream_db: points on the triangles
+within 150 m of the path, a chunk per frame, the real writer and codecs).
+Each command runs in a process of its own, its peak resident memory taken
+from the kernel (wait4's ru_maxrss). Printed: fps, time to first frame
+(from opening the database), peak RSS, resident point bytes at most, chunks
+read and evicted.
+
+    python bench/scale.py [--points 20000000] [--quick] [--db DB] [--method auto] [--memory SIZE]
+                          [--export-frames 0:100]
+
+--quick: 2M points. The database is cached under the system temp folder
+(by point count). Writes the "stream" part of bench/results/scale.json
+(other parts of the file are kept).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from _common import RESULTS, denhaag_workload, machine, write_result
+
+
+def make_database(points: int, frames: int, db: Path | None) -> tuple[Path, float | None]:
+    """The synthetic Den Haag database of `points` points (cached); seconds to write it (None if cached)."""
+    from skypoint.testing.stream_db import write_synthetic_database
+
+    db = db or Path(tempfile.gettempdir()) / f"skypoint-scale-{points}-{frames}.db"
+    if db.exists():
+        return db, None
+    scene, path, sky = denhaag_workload(frames, (1280, 720))
+    t = time.perf_counter()
+    tmp = db.with_name(db.name + ".part")
+    tmp.unlink(missing_ok=True)
+    write_synthetic_database(tmp, scene, path, sky, points)
+    tmp.rename(db)
+    return db, time.perf_counter() - t
+
+
+def measure(cmd: list[str], label: str, log: Path) -> dict:
+    """One command in its own process: exit status, wall seconds, peak RSS
+    (MB), its JSON output if any; stdout/stderr to log."""
+    t = time.perf_counter()
+    with open(log, "w") as out:
+        p = subprocess.Popen([sys.executable, "-m", "skypoint", *cmd], stdout=subprocess.PIPE, stderr=out, text=True)
+        _, status, usage = os.wait4(p.pid, 0)
+        stdout = p.stdout.read()
+        p.stdout.close()
+    wall = time.perf_counter() - t
+    rc = os.waitstatus_to_exitcode(status)
+    if rc != 0:
+        raise SystemExit(f"{label}: exit {rc}; see {log}")
+    row = {"wall_s": wall, "peak_rss_mb": usage.ru_maxrss / 1024}
+    line = stdout.strip().splitlines()[-1] if stdout.strip() else ""
+    if line.startswith("{"):
+        row.update(json.loads(line))
+    return row
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--points", type=int, default=20_000_000)
+    ap.add_argument("--quick", action="store_true", help="2M points")
+    ap.add_argument("--frames", type=int, default=300)
+    ap.add_argument("--db", type=Path, default=None)
+    ap.add_argument("--method", default="auto")
+    ap.add_argument("--memory", default=None, help="the budget (default: play's own)")
+    ap.add_argument("--export-frames", default="0:100", help="the frames export writes (A:B)")
+    args = ap.parse_args()
+    points = 2_000_000 if args.quick else args.points
+    info = machine()
+    db, build_s = make_database(points, args.frames, args.db)
+    logs = Path(tempfile.mkdtemp(prefix="skypoint-scale-"))
+    budget = [] if args.memory is None else ["--memory", args.memory]
+    t = time.perf_counter()
+    opened = subprocess.run([sys.executable, "-m", "skypoint", "info", str(db), "--json"], capture_output=True,
+                            text=True, check=True)
+    info_s = time.perf_counter() - t
+    n = json.loads(opened.stdout)["points"]
+    print(f"{db}: {n:,} points, {args.frames} frames at 1280x720"
+          + (f" (written in {build_s:.0f} s)" if build_s else " (cached)") + f"; `skypoint info` {info_s:.2f} s")
+    rows = {}
+    for label, cmd in (
+            ("play_stream", ["play", str(db), "--benchmark", "--method", args.method, *budget]),
+            ("play_whole", ["play", str(db), "--benchmark", "--method", args.method, "--memory", "all"]),
+            ("export_stream", ["export", str(db), "--out", str(logs / "stream.mp4"), "--frames", args.export_frames,
+                               "--method", args.method, "--quiet", *budget]),
+            ("export_whole", ["export", str(db), "--out", str(logs / "whole.mp4"), "--frames", args.export_frames,
+                              "--method", args.method, "--quiet", "--memory", "all"])):
+        rows[label] = measure(cmd, label, logs / f"{label}.log")
+        r = rows[label]
+        extra = f", {r['fps']:.2f} fps, first frame {r['first_frame_s']:.1f} s" if "fps" in r else ""
+        print(f"  {label:14s} peak RSS {r['peak_rss_mb']:7.0f} MB, {r['wall_s']:6.1f} s{extra}")
+    ps, pw = rows["play_stream"], rows["play_whole"]
+    st = ps["stream"]
+    print(f"  fps streamed / whole: {ps['fps'] / pw['fps']:.3f}; resident points at most "
+          f"{st['peak_resident_bytes'] / 1e6:.0f} MB of a {st['memory_bytes'] / 1e6:.0f} MB budget; "
+          f"{st['read']} chunk reads of {st['chunks']}, {st['evicted']} evicted, {st['waits']} frames waited "
+          f"({st['wait_seconds']:.1f} s)")
+    result = {"db": "synthetic Den Haag" if args.db is None else str(args.db), "points": n, "frames": args.frames,
+              "resolution": [1280, 720], "method": ps["method"], "budget_bytes": st["memory_bytes"],
+              "export_frames": args.export_frames, "info_s": info_s, "build_s": build_s,
+              "fps_ratio": ps["fps"] / pw["fps"], **rows}
+    old = RESULTS / "scale.json"
+    results = json.loads(old.read_text())["results"] if old.exists() else {}
+    results["stream"] = result
+    write_result("scale", results, machine_info=info)
+
+
+if __name__ == "__main__":
+    main()
