@@ -14,7 +14,8 @@ read and evicted.
     python bench/scale.py [--points 20000000] [--quick] [--db DB] [--method auto] [--memory SIZE]
                           [--export-frames 0:100]
 
---quick: 2M points. The database is cached under the system temp folder
+Then both renderers in one process, frame about frame (the fps ratio under
+the same load). --quick: 2M points. The database is cached under the system temp folder
 (by point count). Writes the "stream" part of bench/results/scale.json
 (other parts of the file are kept).
 """
@@ -68,6 +69,39 @@ def measure(cmd: list[str], label: str, log: Path) -> dict:
     return row
 
 
+def interleaved_fps(db: Path, method: str, memory: int, count: int) -> dict:
+    """fps of the streamed and the whole-database renderer in one process,
+    frame about frame along the path's first `count` frames: both see the
+    same machine load, which a shared machine's separate runs do not."""
+    from skypoint.camera.view import View
+    from skypoint.gl.context import shared_context
+    from skypoint.points.sky import sky_map
+    from skypoint.render.export import make_source_renderer, open_source, path_exposure
+
+    ctx = shared_context()
+    streamed_src, whole_src = open_source(db, None, memory), open_source(db, None, None)
+    table, k_exp = sky_map(whole_src.sky), path_exposure(whole_src.sky, None)
+    streamed = make_source_renderer(ctx, streamed_src, table, method)
+    whole = make_source_renderer(ctx, whole_src, table, method)
+    times = {"streamed": 0.0, "whole": 0.0}
+    frames = range(min(count, whole_src.path.n_frames))
+    same = []
+    for k in [frames[0], *frames]:  # the first frame twice: a warm-up
+        view = View.from_path(whole_src.path, k)
+        out = {}
+        for name, r in (("streamed", streamed), ("whole", whole)):
+            t = time.perf_counter()
+            r.at_frame(k)
+            out[name] = r.render_srgb(view, k_exp).copy()
+            times[name] += time.perf_counter() - t
+        same.append(float((out["streamed"] == out["whole"]).all(axis=2).mean()))
+    streamed.release()
+    whole.release()
+    return {"frames": len(frames), "streamed_fps": (len(frames) + 1) / times["streamed"],
+            "whole_fps": (len(frames) + 1) / times["whole"], "ratio": times["whole"] / times["streamed"],
+            "same_pixels_min": min(same), "same_pixels_mean": sum(same) / len(same)}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--points", type=int, default=20_000_000)
@@ -76,7 +110,8 @@ def main() -> None:
     ap.add_argument("--db", type=Path, default=None)
     ap.add_argument("--method", default="auto")
     ap.add_argument("--memory", default=None, help="the budget (default: play's own)")
-    ap.add_argument("--export-frames", default="0:100", help="the frames export writes (A:B)")
+    ap.add_argument("--export-frames", default="0:60", help="the frames export writes (A:B)")
+    ap.add_argument("--interleaved", type=int, default=60, help="frames of the interleaved fps")
     args = ap.parse_args()
     points = 2_000_000 if args.quick else args.points
     info = machine()
@@ -103,6 +138,11 @@ def main() -> None:
         extra = f", {r['fps']:.2f} fps, first frame {r['first_frame_s']:.1f} s" if "fps" in r else ""
         print(f"  {label:14s} peak RSS {r['peak_rss_mb']:7.0f} MB, {r['wall_s']:6.1f} s{extra}")
     ps, pw = rows["play_stream"], rows["play_whole"]
+    from skypoint.points.stream import parse_memory
+
+    inter = interleaved_fps(db, args.method, parse_memory(args.memory), args.interleaved)
+    print(f"  interleaved in one process ({inter['frames']} frames): streamed {inter['streamed_fps']:.2f} fps, whole "
+          f"{inter['whole_fps']:.2f} fps ({inter['ratio']:.3f}x); same pixels >= {inter['same_pixels_min']:.4f}")
     st = ps["stream"]
     print(f"  fps streamed / whole: {ps['fps'] / pw['fps']:.3f}; resident points at most "
           f"{st['peak_resident_bytes'] / 1e6:.0f} MB of a {st['memory_bytes'] / 1e6:.0f} MB budget; "
@@ -111,7 +151,7 @@ def main() -> None:
     result = {"db": "synthetic Den Haag" if args.db is None else str(args.db), "points": n, "frames": args.frames,
               "resolution": [1280, 720], "method": ps["method"], "budget_bytes": st["memory_bytes"],
               "export_frames": args.export_frames, "info_s": info_s, "build_s": build_s,
-              "fps_ratio": ps["fps"] / pw["fps"], **rows}
+              "fps_ratio": ps["fps"] / pw["fps"], "interleaved": inter, **rows}
     old = RESULTS / "scale.json"
     results = json.loads(old.read_text())["results"] if old.exists() else {}
     results["stream"] = result

@@ -286,7 +286,8 @@ def scale_stream_body(r: dict) -> str:
     st = x.get("play_stream", {}).get("stream", {})
     head = (f"{x['points']:,} points, {x['frames']} frames at {x['resolution'][0]}x{x['resolution'][1]}, "
             f"method {x.get('method', '?')}, budget {x['budget_bytes'] / 2**20:,.0f} MiB; export: frames "
-            f"{x.get('export_frames', 'all')}. Streamed / whole fps: {fmt(x.get('fps_ratio'))}; resident points at "
+            f"{x.get('export_frames', 'all')}. Streamed / whole fps: {fmt(x.get('fps_ratio'))} in separate runs, "
+            f"{fmt(x.get('interleaved', {}).get('ratio'))} frame about frame in one process; resident points at "
             f"most {st.get('peak_resident_bytes', 0) / 2**20:,.0f} MiB; {st.get('read', '?')} chunk reads of "
             f"{st.get('chunks', '?')} chunks, {st.get('evicted', '?')} evicted; `skypoint info` "
             f"{fmt(x.get('info_s'))} s.\n\n")

@@ -660,6 +660,13 @@ class PointDatabase:
         rows = self._q(sql + " ORDER BY c.id", args)
         return np.asarray(rows, np.float64).reshape(-1, 9)
 
+    def read_chunk_points(self, chunk: int, n: int) -> dict[str, np.ndarray]:
+        """One chunk's position (n, 3) f32, normal (n, 3) f32 unit and
+        footprint (n,) f32 (what a renderer's PointCloud is made of)."""
+        cols = self.read_chunk_columns(chunk, n, ["footprint", "normal_oct", "position"])
+        return {"position": cols["position"], "normal": decode_octahedral(cols["normal_oct"]),
+                "footprint": cols["footprint"]}
+
     def read_chunk_light(self, colouring_id: int, chunk: int, n: int) -> dict[str, np.ndarray]:
         """One chunk's stored colour columns (sky_lux, sun_lux, rgb,
         elements_used) in colouring colouring_id."""

@@ -206,12 +206,52 @@ def make_cloud(position: np.ndarray, rgb: np.ndarray, footprint: np.ndarray, lux
                       int(defaults.POINTS.max_splat_px if max_splat_px is None else max_splat_px))
 
 
-def cloud_from_database(db, colouring: str | None = None, frames=None) -> PointCloud:
-    """Read every committed point of an open skypoint database into a PointCloud.
-    Raises DatabaseError (from the reader) when it has no colours."""
-    data = db.read(list(CLOUD_FIELDS), colouring=colouring, frames=frames)
-    # the eye of each point's frame, float32 as the positions (12 bytes a point, not 24)
-    eyes = db.camera_path().eyes.astype(np.float32)[np.asarray(data.pop("frame"), np.int64)]
-    return make_cloud(data["position"], data["rgb"], data["footprint"], data["lux"], data["normal"], eyes,
+def join_clouds(parts: list[PointCloud]) -> PointCloud:
+    """Clouds one after the other, each keeping its own chunks (their order
+    and LOD order unchanged); a field's parts are let go once joined. The
+    first part's max_splat_px."""
+    if not parts:
+        return make_cloud(np.zeros((0, 3), np.float32), np.zeros((0, 3), np.float32), np.zeros(0, np.float32))
+    offsets = np.cumsum([0] + [p.n_points for p in parts])
+    start = np.concatenate([p.chunk_start[:-1] + o for p, o in zip(parts, offsets[:-1])] + [offsets[-1:]])
+    fields = {f: [getattr(p, f) for p in parts] for f in ("position", "rgb", "footprint", "lux", "normal", "axis_u",
+                                                         "radii", "chunk_bounds")}
+    reach = parts[0].max_splat_px
+    parts.clear()
+    cat = {}
+    for f in list(fields):
+        arrays = fields.pop(f)
+        cat[f] = None if any(a is None for a in arrays) else np.concatenate(arrays)
+        del arrays
+    return PointCloud(cat["position"], cat["rgb"], cat["footprint"], cat["lux"], start.astype(np.int64),
+                      cat["chunk_bounds"], cat["normal"], cat["axis_u"], cat["radii"], reach)
+
+
+def chunk_cloud(db, chunk: int, n: int, eye: np.ndarray, rgb: np.ndarray, lux: np.ndarray) -> PointCloud:
+    """The PointCloud of one database chunk: its n points, acquired from
+    `eye` (float32, as the surfels were at acquisition), coloured rgb, lux."""
+    cols = db.read_chunk_points(chunk, n)
+    eyes = np.broadcast_to(np.asarray(eye, np.float32), (n, 3))
+    return make_cloud(cols["position"], rgb, cols["footprint"], lux, cols["normal"], eyes,
                       max_splat_px=min(db.max_splat_px, defaults.POINTS.max_splat_px),
                       max_elongation=db.surfel_max_elongation)
+
+
+def cloud_from_database(db, colouring: str | None = None, frames=None) -> PointCloud:
+    """Every point of an open skypoint database that the colouring (default:
+    the latest complete one) has coloured, in a PointCloud made chunk by
+    chunk: each database chunk (a frame's points) in Morton and LOD order on
+    its own, joined in chunk order, exactly as streaming playback makes the
+    chunks it keeps (points.stream), so the two draw the same frames.
+    frames: only the chunks of these frames. Raises DatabaseError (from the
+    reader) when it has no colours."""
+    cid = db.colouring_id(colouring)
+    eyes = db.camera_path().eyes.astype(np.float32)
+    parts = []
+    for chunk, frame, n in db.chunk_index(cid)[:, :3].astype(np.int64):
+        if frames is not None and frame not in frames:
+            continue
+        light = db.read_chunk_light(cid, int(chunk), int(n))
+        parts.append(chunk_cloud(db, int(chunk), int(n), eyes[frame], light["rgb"],
+                                 light["sky_lux"] + light["sun_lux"]))
+    return join_clouds(parts)

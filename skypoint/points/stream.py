@@ -138,7 +138,8 @@ class StreamStats:
 class ChunkStreamer:
     """Resident chunks of one database for one renderer.
 
-    db_path: the database; path: its CameraPath (db.camera_path()); capacity:
+    open_db: opens the database read-only (called once here and once in
+    the prefetch thread, each its own connection); path: its CameraPath (db.camera_path()); capacity:
     the pool's slots (budget // bytes_per_point); colours: a
     points.colours.ChunkColours; colouring: whose coloured chunks are played;
     lod, least: the renderer's point LOD (None: every point of each visible
@@ -146,18 +147,16 @@ class ChunkStreamer:
     messages. start() the prefetch thread; update() before each frame;
     close() at the end."""
 
-    def __init__(self, db_path, path: CameraPath, capacity: int, colours, colouring: str | None = None,
+    def __init__(self, open_db, path: CameraPath, capacity: int, colours, colouring: str | None = None,
                  lod: float | None = None, least: int = BLOCK_POINTS, budget_bytes: int | None = None,
                  bytes_per_point: int = 1, lookahead: int = defaults.STREAM.lookahead_frames,
                  free_radius: float = defaults.STREAM.free_radius_m):
-        from skypoint.db import open_database
-
-        self.db_path, self.path, self.colours = db_path, path, colours
+        self.open_db, self.path, self.colours = open_db, path, colours
         self.lod, self.least = lod, int(least)
         self.lookahead, self.free_radius = int(lookahead), float(free_radius)
         self.bytes_per_point = int(bytes_per_point)
         self.budget_bytes = int(budget_bytes if budget_bytes is not None else capacity * bytes_per_point)
-        self.db = open_database(db_path, mode="r")
+        self.db = open_db()
         self.being_written = self.db.being_written
         index = self.db.chunk_index(self.db.colouring_id(colouring))
         self.chunk_ids = index[:, 0].astype(np.int64)
@@ -185,6 +184,8 @@ class ChunkStreamer:
         self.stats = StreamStats()
         self._dirty = True
         self._tight = False  # once a frame did not fit: LOD prefixes only
+        self._stale: set[int] = set()  # resident rows coloured under an earlier light
+        self._colour_version = colours.version
         self._tick = 0
         self._need_cache: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._views: dict[int, View] = {}
@@ -210,10 +211,8 @@ class ChunkStreamer:
         self._thread.start()
 
     def _work(self) -> None:
-        from skypoint.db import open_database
-
         try:
-            db = open_database(self.db_path, mode="r")
+            db = self.open_db()
         except BaseException as exc:
             self._error = exc
             self._results.put(None)
@@ -312,12 +311,11 @@ class ChunkStreamer:
         """Rows of the pages whose resident prefix is shorter than drawn, or
         whose colours are out of date."""
         short = self.page_row[pages[drawn > self.res_prefix[pages]]]
-        version = self.colours.version
-        if all(rec.version == version for rec in self.resident.values()):
+        if not self._stale:
             return np.unique(short)
-        stale = [r for r in np.unique(self.page_row[pages]).tolist()
-                 if r in self.resident and self.resident[r].version != version]
-        return np.unique(np.concatenate([short, np.asarray(stale, np.int64)]))
+        rows = np.unique(self.page_row[pages])
+        stale = rows[np.isin(rows, np.fromiter(self._stale, np.int64))]
+        return np.unique(np.concatenate([short, stale]))
 
     def _accept(self, prep: PreparedChunk) -> None:
         """A prepared chunk from the thread: its pages become known."""
@@ -348,6 +346,7 @@ class ChunkStreamer:
 
     def _evict(self, row: int) -> None:
         rec = self.resident.pop(row)
+        self._stale.discard(row)
         self.alloc.free(rec.first, rec.size)
         a, b = self.row_pages[row], self.row_pages[row + 1]
         self.res_prefix[a:b] = 0
@@ -386,6 +385,7 @@ class ChunkStreamer:
         self.res_prefix[a:b] = keep
         self.res_start[a:b] = first + np.concatenate([[0], np.cumsum(keep)[:-1]])
         self.resident[row] = _Resident(first, size, prep.version, self._tick)
+        self._stale.discard(row)
         del self.ready[row]
         self.stats.uploaded += 1
         self.stats.peak_slots = max(self.stats.peak_slots, self.alloc.used)
@@ -446,6 +446,10 @@ class ChunkStreamer:
         if self._error is not None:
             raise self._error
         self._tick += 1
+        if self.colours.version != self._colour_version:  # the light changed: colour every resident chunk again
+            self._colour_version = self.colours.version
+            self._stale = set(self.resident)
+            self.ready.clear()
         self._drain(block=False)
         t0 = None
         ahead, want_ahead = self._ahead(view, frame)
@@ -592,8 +596,6 @@ class ChunkStreamer:
     def preview_rgb(self, n_chunks: int = 4) -> np.ndarray:
         """(m, 3) linear colours of a few chunks (the first frames'), for an
         exposure when the database has no sky."""
-        from skypoint.points.chunk_prep import chunk_cloud
-
-        parts = [chunk_cloud(self.db, int(self.chunk_ids[r]), int(self.counts[r]), self.eyes[self.frames[r]],
-                             self.colours).rgb for r in range(min(n_chunks, len(self.counts)))]
+        parts = [self.colours.colours(self.db, int(self.chunk_ids[r]), int(self.counts[r]))[0]
+                 for r in range(min(n_chunks, len(self.counts)))]
         return np.concatenate(parts + [np.zeros((0, 3), np.float32)])

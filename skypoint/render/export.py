@@ -101,7 +101,7 @@ def make_source_renderer(ctx, source: PlaybackSource, sky_table: np.ndarray, met
         reach = min(db.max_splat_px, defaults.POINTS.max_splat_px)
     return make_streamed_renderer(ctx, source.name, source.path, source.path.resolution, sky_table, method,
                                   source.memory, colours or StoredColours(source.colouring), source.colouring,
-                                  reach)
+                                  reach, source.n_points)
 
 
 def parse_frames(spec: str | None, n_frames: int, where: str = "--frames") -> range:

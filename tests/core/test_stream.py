@@ -40,7 +40,7 @@ def _streamer(db, capacity):
 
     with open_database(db) as d:
         path = d.camera_path()
-    s = ChunkStreamer(db, path, capacity, StoredColours(), lod=1.0)
+    s = ChunkStreamer(lambda: open_database(db), path, capacity, StoredColours(), lod=1.0)
     s.sink = Sink(capacity)
     return s, path
 

@@ -1,7 +1,7 @@
 """Streamed frames against the whole-database renderer's along the path
 (skypoint.gl.point_renderers.streamed): under a budget that makes chunks
 come and go, every frame has the same pixels as the renderer given every
-chunk made the same way (points.chunk_prep.cloud_by_chunks)."""
+chunk (points.cloud.cloud_from_database, made chunk by chunk as the streamer makes them)."""
 from __future__ import annotations
 
 import numpy as np
@@ -22,11 +22,12 @@ def db(tmp_path_factory):
 def _most_needed(db, path, method: str) -> int:
     """The most slots a frame of the path takes with this method's LOD."""
     from skypoint import defaults
+    from skypoint.db import open_database
     from skypoint.points.colours import StoredColours
     from skypoint.points.stream import ChunkStreamer
 
     lod = None if method == "points" else defaults.POINTS.lod_points_per_pixel
-    s = ChunkStreamer(db, path, 10**8, StoredColours(), lod=lod)
+    s = ChunkStreamer(lambda: open_database(db), path, 10**8, StoredColours(), lod=lod)
     try:
         return max(s.frame_need(View.from_path(path, k), k) for k in range(path.n_frames))
     finally:
@@ -37,8 +38,7 @@ def _most_needed(db, path, method: str) -> int:
 def test_streamed_frames_equal_the_whole_database_renderer(gl_ctx, db, method, step):
     from skypoint.db import open_database
     from skypoint.gl.point_renderers import METHODS, make_point_renderer
-    from skypoint.points.chunk_prep import cloud_by_chunks
-    from skypoint.points.colours import StoredColours
+    from skypoint.points.cloud import cloud_from_database
     from skypoint.points.sky import sky_map
     from skypoint.render.export import make_source_renderer, open_source, path_exposure
 
@@ -51,7 +51,7 @@ def test_streamed_frames_equal_the_whole_database_renderer(gl_ctx, db, method, s
     table, k_exp = sky_map(src.sky), path_exposure(src.sky, None)
     streamed = make_source_renderer(gl_ctx, src, table, method)
     with open_database(db) as d:
-        whole = make_point_renderer(gl_ctx, cloud_by_chunks(d, StoredColours()), src.path.resolution, table, method)
+        whole = make_point_renderer(gl_ctx, cloud_from_database(d), src.path.resolution, table, method)
     try:
         same = []
         for k in range(0, src.path.n_frames, step):

@@ -76,16 +76,21 @@ class StreamedRenderer:
 
 def make_streamed_renderer(ctx, db_path, path, resolution: tuple[int, int], sky_table: np.ndarray,
                            method: str, memory_bytes: int, colours, colouring: str | None = None,
-                           max_splat_px: int = defaults.POINTS.max_splat_px) -> StreamedRenderer:
+                           max_splat_px: int = defaults.POINTS.max_splat_px,
+                           n_points: int | None = None) -> StreamedRenderer:
     """The renderer of `method` (make_point_renderer's names) on a pool of
     memory_bytes // its bytes_per_point slots, streaming db_path's chunks
-    coloured by `colours` (points.colours.ChunkColours). BudgetError when
-    the budget holds less than one chunk page."""
+    coloured by `colours` (points.colours.ChunkColours), at most n_points
+    (the database's) plus a page. BudgetError when the budget holds less
+    than one chunk page."""
+    from skypoint.db import open_database
     from skypoint.gl.point_renderers import METHODS, resolve_method
     from skypoint.points.cloud import CHUNK_POINTS
 
     cls = METHODS[resolve_method(ctx, method)]
     capacity = int(memory_bytes) // cls.bytes_per_point
+    if n_points is not None:  # never more room than the whole database takes
+        capacity = min(capacity, int(n_points) + CHUNK_POINTS)
     if capacity < CHUNK_POINTS:
         raise BudgetError(f"{format_bytes(memory_bytes)} is too small to hold any points; give --memory "
                           f"{format_bytes(64 * 1024**2)} or more", "--memory")
@@ -93,7 +98,7 @@ def make_streamed_renderer(ctx, db_path, path, resolution: tuple[int, int], sky_
     renderer = cls(ctx, PointPool(capacity, True, max_splat_px), resolution, sky_table)
     lod = None if cls.method == "points" else renderer.lod
     try:
-        streamer = ChunkStreamer(db_path, path, capacity, colours, colouring, lod=lod, budget_bytes=memory_bytes,
+        streamer = ChunkStreamer(lambda: open_database(db_path, mode="r"), path, capacity, colours, colouring, lod=lod, budget_bytes=memory_bytes,
                                  bytes_per_point=cls.bytes_per_point)
     except BaseException:
         renderer.release()
