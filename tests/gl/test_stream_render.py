@@ -92,3 +92,52 @@ def test_free_flight_never_waits(gl_ctx, db):
         assert r.points_drawn > 0
     finally:
         r.release()
+
+
+class _Brighter:
+    """The stored colours times (1 + version): a stand-in for a live relighter."""
+
+    def __init__(self):
+        from skypoint.points.colours import StoredColours
+
+        self.stored, self.version = StoredColours(), 0
+
+    def colours(self, db, chunk, n):
+        rgb, lux = self.stored.colours(db, chunk, n)
+        return rgb * (1.0 + self.version), lux
+
+    def invalidate(self):
+        self.version += 1
+
+
+def test_invalidate_colours_every_resident_chunk_again(gl_ctx, db):
+    import dataclasses
+
+    from skypoint.db import open_database
+    from skypoint.gl.point_renderers import make_point_renderer
+    from skypoint.points.cloud import cloud_from_database
+    from skypoint.points.sky import sky_map
+    from skypoint.render.export import make_source_renderer, open_source, path_exposure
+
+    src = open_source(db, None, 256 * 1024**2)
+    table, k_exp = sky_map(src.sky), path_exposure(src.sky, None) / 2.0
+    light = _Brighter()
+    streamed = make_source_renderer(gl_ctx, src, table, "cpu", colours=light)
+    with open_database(db) as d:
+        cloud = cloud_from_database(d)
+    whole = make_point_renderer(gl_ctx, dataclasses.replace(cloud, rgb=cloud.rgb * 2.0), src.path.resolution, table,
+                                "cpu")
+    try:
+        for k in (0, 1):
+            streamed.at_frame(k)
+            before = streamed.render_srgb(View.from_path(src.path, k), k_exp).copy()
+        light.invalidate()
+        streamed.at_frame(2)
+        view = View.from_path(src.path, 2)
+        after = streamed.render_srgb(view, k_exp).copy()
+        want = whole.render_srgb(view, k_exp)
+    finally:
+        streamed.release()
+        whole.release()
+    assert np.mean(np.all(after == want, axis=2)) >= STREAM_SAME_PIXELS
+    assert before.mean() < after.mean()  # the new light is on every chunk drawn
