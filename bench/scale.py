@@ -110,8 +110,10 @@ def main() -> None:
     ap.add_argument("--db", type=Path, default=None)
     ap.add_argument("--method", default="auto")
     ap.add_argument("--memory", default=None, help="the budget (default: play's own)")
+    ap.add_argument("--play-frames", default=None, help="the frames play --benchmark draws (A:B; default all)")
     ap.add_argument("--export-frames", default="0:60", help="the frames export writes (A:B)")
-    ap.add_argument("--interleaved", type=int, default=60, help="frames of the interleaved fps")
+    ap.add_argument("--no-export-whole", action="store_true", help="skip export --memory all (its memory is play's)")
+    ap.add_argument("--interleaved", type=int, default=60, help="frames of the interleaved fps (0: skip)")
     args = ap.parse_args()
     points = 2_000_000 if args.quick else args.points
     info = machine()
@@ -126,23 +128,19 @@ def main() -> None:
     print(f"{db}: {n:,} points, {args.frames} frames at 1280x720"
           + (f" (written in {build_s:.0f} s)" if build_s else " (cached)") + f"; `skypoint info` {info_s:.2f} s")
     rows = {}
-    for label, cmd in (
-            ("play_stream", ["play", str(db), "--benchmark", "--method", args.method, *budget]),
-            ("play_whole", ["play", str(db), "--benchmark", "--method", args.method, "--memory", "all"]),
+    some = [] if args.play_frames is None else ["--frames", args.play_frames]
+    runs = [("play_stream", ["play", str(db), "--benchmark", "--method", args.method, *some, *budget]),
+            ("play_whole", ["play", str(db), "--benchmark", "--method", args.method, *some, "--memory", "all"]),
             ("export_stream", ["export", str(db), "--out", str(logs / "stream.mp4"), "--frames", args.export_frames,
                                "--method", args.method, "--quiet", *budget]),
             ("export_whole", ["export", str(db), "--out", str(logs / "whole.mp4"), "--frames", args.export_frames,
-                              "--method", args.method, "--quiet", "--memory", "all"])):
+                              "--method", args.method, "--quiet", "--memory", "all"])]
+    for label, cmd in runs[:3] if args.no_export_whole else runs:
         rows[label] = measure(cmd, label, logs / f"{label}.log")
         r = rows[label]
         extra = f", {r['fps']:.2f} fps, first frame {r['first_frame_s']:.1f} s" if "fps" in r else ""
         print(f"  {label:14s} peak RSS {r['peak_rss_mb']:7.0f} MB, {r['wall_s']:6.1f} s{extra}")
     ps, pw = rows["play_stream"], rows["play_whole"]
-    from skypoint.points.stream import parse_memory
-
-    inter = interleaved_fps(db, args.method, parse_memory(args.memory), args.interleaved)
-    print(f"  interleaved in one process ({inter['frames']} frames): streamed {inter['streamed_fps']:.2f} fps, whole "
-          f"{inter['whole_fps']:.2f} fps ({inter['ratio']:.3f}x); same pixels >= {inter['same_pixels_min']:.4f}")
     st = ps["stream"]
     print(f"  fps streamed / whole: {ps['fps'] / pw['fps']:.3f}; resident points at most "
           f"{st['peak_resident_bytes'] / 1e6:.0f} MB of a {st['memory_bytes'] / 1e6:.0f} MB budget; "
@@ -150,12 +148,21 @@ def main() -> None:
           f"({st['wait_seconds']:.1f} s)")
     result = {"db": "synthetic Den Haag" if args.db is None else str(args.db), "points": n, "frames": args.frames,
               "resolution": [1280, 720], "method": ps["method"], "budget_bytes": st["memory_bytes"],
-              "export_frames": args.export_frames, "info_s": info_s, "build_s": build_s,
-              "fps_ratio": ps["fps"] / pw["fps"], "interleaved": inter, **rows}
+              "export_frames": args.export_frames, "play_frames": args.play_frames, "info_s": info_s, "build_s": build_s,
+              "fps_ratio": ps["fps"] / pw["fps"], **rows}
     old = RESULTS / "scale.json"
     results = json.loads(old.read_text())["results"] if old.exists() else {}
     results["stream"] = result
-    write_result("scale", results, machine_info=info)
+    write_result("scale", results, machine_info=info)  # now, and again with the interleaved run
+    from skypoint.points.stream import parse_memory
+
+    inter = interleaved_fps(db, args.method, parse_memory(args.memory), args.interleaved) if args.interleaved else {}
+    if inter:
+        print(f"  interleaved in one process ({inter['frames']} frames): streamed {inter['streamed_fps']:.2f} fps, whole "
+                  f"{inter['whole_fps']:.2f} fps ({inter['ratio']:.3f}x); same pixels >= {inter['same_pixels_min']:.4f}")
+    if inter:
+        result["interleaved"] = inter
+        write_result("scale", results, machine_info=info)
 
 
 if __name__ == "__main__":

@@ -16,16 +16,17 @@ from skypoint.cli.options import MEMORY_OPTION, POINT_METHOD_OPTION, check_expos
 @click.option("--colouring", default=None, help="Which colouring of the database (default: the latest).")
 @POINT_METHOD_OPTION
 @MEMORY_OPTION
+@click.option("--frames", "frames", default=None, help="With --benchmark: A:B or K, draw only these path frames.")
 @click.option("--screenshots", "shots", default=".", show_default=True, type=click.Path(file_okay=False),
               help="Folder for S screenshots.")
 def command(db: str, benchmark: bool, stops: float, colouring: str | None, method: str, memory: int | None,
-            shots: str) -> None:
+            frames: str | None, shots: str) -> None:
     """Play the stored flythrough at its fps. Keys: space play/pause, left/right
     step, [ ] speed, mouse drag + W/A/D (Z back, Q/E down/up) fly, R back to
     the path, - = exposure, S screenshot, H HUD, Esc quit."""
     import time
 
-    from skypoint.render.export import open_source
+    from skypoint.render.export import open_source, parse_frames
 
     started = time.perf_counter()
     source = open_source(db, colouring, memory)
@@ -35,7 +36,7 @@ def command(db: str, benchmark: bool, stops: float, colouring: str | None, metho
         from skypoint.render.play import benchmark as run_benchmark
 
         click.echo(json.dumps(run_benchmark(source, method, log=lambda line: click.echo(line, err=True),
-                                         started=started)))
+                                            started=started, frames=parse_frames(frames, source.path.n_frames))))
         return
     from skypoint.render.play import PlayWindow
 

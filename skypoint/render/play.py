@@ -23,14 +23,16 @@ from skypoint.render.play_camera import PlayState
 
 
 def benchmark(source: PlaybackSource, method: str = "auto", min_seconds: float = 2.0, ctx=None,
-              log: Callable[[str], None] | None = None, started: float | None = None) -> dict:
+              log: Callable[[str], None] | None = None, started: float | None = None,
+              frames: range | None = None) -> dict:
     """Render the path offscreen (sRGB frames read back, as a window shows
     them) as fast as possible: {"fps", "points", "points_per_second",
     "frames", "method", "renderer", "resolution", "first_frame_s"}, and
     for a streamed source "stream" (the budget, peak resident bytes, chunks
     read, evicted, waits). log: told when the warm-up frame compiles the cpu
     method's loops. started: the time.perf_counter() the database began to
-    be opened, for first_frame_s (default: when the renderer is made)."""
+    be opened, for first_frame_s (default: when the renderer is made).
+    frames: the path frames drawn, in order (default all)."""
     from skypoint.gl.context import renderer_name, shared_context
     from skypoint.points.cpu import COMPILE_NOTICE
     from skypoint.points.sky import sky_map
@@ -42,15 +44,16 @@ def benchmark(source: PlaybackSource, method: str = "auto", min_seconds: float =
     k_exp = path_exposure(source.sky, source.cloud)
     t_open = time.perf_counter() if started is None else started
     r = make_source_renderer(ctx, source, sky_map(source.sky), method)
-    views = [View.from_path(path, k) for k in range(path.n_frames)]
+    frames = list(range(path.n_frames) if frames is None else frames)
+    views = [View.from_path(path, k) for k in frames]
     if r.compiles_first_frame and log is not None:
         log(COMPILE_NOTICE)
-    r.at_frame(0)
+    r.at_frame(frames[0])
     r.render_srgb(views[0], k_exp)  # compile and warm up
     first = time.perf_counter() - t_open
     n, drawn, t0 = 0, 0, time.perf_counter()
-    while n < path.n_frames or time.perf_counter() - t0 < min_seconds:
-        r.at_frame(n % len(views))
+    while n < len(frames) or time.perf_counter() - t0 < min_seconds:
+        r.at_frame(frames[n % len(views)])
         r.render_srgb(views[n % len(views)], k_exp)
         drawn += r.points_drawn
         n += 1
