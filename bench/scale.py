@@ -5,7 +5,9 @@ path (`skypoint path`, 300 frames at 1280x720).
 
 A city-sized database by real preprocess is too slow for a small machine,
 so it is synthesised (skypoint.testing.stream_db: points on the triangles
-within 150 m of the path, a chunk per frame, the real writer and codecs).
+within 150 m of the path, their density falling as 1/d^2 beyond 30 m from
+the nearest eye as an acquisition's does, a chunk per frame, the real
+writer and codecs).
 Each command runs in a process of its own, its peak resident memory taken
 from the kernel (wait4's ru_maxrss). Printed: fps, time to first frame
 (from opening the database), peak RSS, resident point bytes at most, chunks
@@ -33,18 +35,23 @@ from pathlib import Path
 from _common import RESULTS, denhaag_workload, machine, write_result
 
 
+#: The synthetic points' density falls as 1 / d^2 beyond this distance (m) from the
+#: nearest eye, as an acquisition's pixel footprints grow.
+NEAR_M = 30.0
+
+
 def make_database(points: int, frames: int, db: Path | None) -> tuple[Path, float | None]:
     """The synthetic Den Haag database of `points` points (cached); seconds to write it (None if cached)."""
     from skypoint.testing.stream_db import write_synthetic_database
 
-    db = db or Path(tempfile.gettempdir()) / f"skypoint-scale-{points}-{frames}.db"
+    db = db or Path(tempfile.gettempdir()) / f"skypoint-scale-{points}-{frames}-near{NEAR_M:g}.db"
     if db.exists():
         return db, None
     scene, path, sky = denhaag_workload(frames, (1280, 720))
     t = time.perf_counter()
     tmp = db.with_name(db.name + ".part")
     tmp.unlink(missing_ok=True)
-    write_synthetic_database(tmp, scene, path, sky, points)
+    write_synthetic_database(tmp, scene, path, sky, points, near_m=NEAR_M)
     tmp.rename(db)
     return db, time.perf_counter() - t
 

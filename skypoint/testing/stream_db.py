@@ -32,14 +32,24 @@ def _sample_triangles(scene: Scene, tri: np.ndarray, n: int, rng: np.random.Gene
     return pick, c[:, 0] + u[:, None] * (c[:, 1] - c[:, 0]) + v[:, None] * (c[:, 2] - c[:, 0])
 
 
+def _spread(dist: np.ndarray, near_m: float | None) -> np.ndarray:
+    """The area a point stands for, in units of a point within near_m: (d / near_m)^2 beyond it."""
+    if near_m is None:
+        return np.ones(len(dist))
+    return np.maximum(1.0, (np.asarray(dist, np.float64) / near_m) ** 2)
+
+
 def write_synthetic_database(out: str | Path, scene: Scene, path: CameraPath, sky_toml: str, n_points: int,
                              reach_m: float = 150.0, seed: int = 0, block: int = 2_000_000,
-                             frames: range | None = None) -> int:
-    """Write database `out` (must not exist) of about n_points points on the
+                             frames: range | None = None, near_m: float | None = None) -> int:
+    """Write database `out` (must not exist) of n_points points on the
     triangles within reach_m of the path's eyes, with one complete colouring
-    under the sky sky_toml; returns the points written. `block` points are
-    drawn at a time (memory stays a few hundred MB whatever n_points);
-    frames: only these frames' chunks (the rest as if not acquired yet)."""
+    under the sky sky_toml; returns the points written. near_m: the density
+    falls as 1 / distance^2 from the nearest eye beyond near_m, as pixels'
+    footprints grow in an acquisition (None: uniform), each point's
+    footprint the area it stands for. `block` points are drawn at a time
+    (memory stays a few hundred MB whatever n_points); frames: only these
+    frames' chunks (the rest as if not acquired yet)."""
     import tomllib
 
     from scipy.spatial import cKDTree
@@ -62,20 +72,27 @@ def write_synthetic_database(out: str | Path, scene: Scene, path: CameraPath, sk
     if not len(near):
         raise ValueError("no triangle within reach of the path")
     total_area = float(scene.areas[near].sum())
-    footprint = np.float32(total_area / max(n_points, 1))
     frames = range(path.n_frames) if frames is None else frames
-    # draw every block, keep each frame's points (position, triangle) till all are drawn
-    parts: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {k: [] for k in range(path.n_frames)}
-    for a in range(0, n_points, block):
-        m = min(block, n_points - a)
-        tri, p = _sample_triangles(scene, near, m, rng)
-        k = tree.query(p)[1]
+    # draw blocks until n_points are kept, each frame's points (position, triangle, distance) kept till the end
+    parts: dict[int, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {k: [] for k in range(path.n_frames)}
+    kept, weight = 0, 0.0
+    while kept < n_points:
+        tri, p = _sample_triangles(scene, near, block, rng)
+        dist, k = tree.query(p)
+        if near_m is not None:  # keep with probability (near_m / d)^2 beyond near_m
+            keep = rng.random(block) < np.minimum(1.0, (near_m / np.maximum(dist, 1e-6)) ** 2)
+            tri, p, dist, k = tri[keep], p[keep], dist[keep], k[keep]
+        m = min(len(k), n_points - kept)
+        tri, p, dist, k = tri[:m], p[:m], dist[:m], k[:m]
+        kept += m
+        weight += float(np.sum(_spread(dist, near_m)))
         order = np.argsort(k, kind="stable")
-        k, tri, p = k[order], tri[order].astype(np.int32), p[order].astype(np.float32)
+        k, tri, p, dist = k[order], tri[order].astype(np.int32), p[order].astype(np.float32), dist[order]
         cut = np.searchsorted(k, np.arange(path.n_frames + 1))
         for f in range(path.n_frames):
             if cut[f + 1] > cut[f]:
-                parts[f].append((p[cut[f]:cut[f + 1]], tri[cut[f]:cut[f + 1]]))
+                parts[f].append((p[cut[f]:cut[f + 1]], tri[cut[f]:cut[f + 1]], dist[cut[f]:cut[f + 1]]))
+    footprint = total_area / max(weight, 1e-9)  # m^2 per unit of _spread: the footprints sum to the area
     written = 0
     with open_database(out, mode="w") as db:
         db._conn.execute("PRAGMA synchronous = OFF")  # a synthetic file: no power-loss safety needed
@@ -88,6 +105,7 @@ def write_synthetic_database(out: str | Path, scene: Scene, path: CameraPath, sk
                 continue
             pos = np.concatenate([q[0] for q in parts[f]])
             tri = np.concatenate([q[1] for q in parts[f]])
+            foot = (footprint * _spread(np.concatenate([q[2] for q in parts[f]]), near_m)).astype(np.float32)
             parts[f] = []
             normal = scene.face_normals[tri]
             ray = pos.astype(np.float64) - eyes[f]
@@ -95,7 +113,7 @@ def write_synthetic_database(out: str | Path, scene: Scene, path: CameraPath, sk
             cos = np.abs(np.sum(ray / np.maximum(dist, 1e-9)[:, None] * normal, axis=1))
             n = db.add_frame(f, {"position": pos, "normal_oct": encode_octahedral(normal),
                                  "albedo": scene.albedo[tri].astype(np.float32), "triangle": tri.astype(np.int32),
-                                 "footprint": np.full(len(pos), footprint, np.float32),
+                                 "footprint": foot,
                                  "nearest_distance": dist.astype(np.float32), "cos_view": cos.astype(np.float16)},
                              0.0)
             written += n
