@@ -15,6 +15,7 @@ nav:
   - Reliability: reliability.md
   - Point playback: playback.md
   - Sunlight hours: sunhours.md
+  - City scale: scale.md
   - Validation: validation.md
   - Benchmarks: benchmarks.md
   - Architecture: architecture.md

@@ -248,3 +248,9 @@ STUDY_SHADOW_LEVELS = 20
 #: Share of the frame's pixels that must brighten AND (other pixels) darken by that much: walls that
 #: face east lose the sun by 15:00 and walls that face west gain it; a global dimming does only one.
 STUDY_SHADOW_SHARE = 0.005
+# --- streaming playback ----------------------------------------------------------
+
+#: Streamed frames against the whole-database renderer's (the same chunks made the same way): each frame
+#: draws the same points of the same pages in the same order, so they should be equal bit for bit; the
+#: issue's bar, 99.9 % of the pixels, leaves room for an llvmpipe thread's rounding and nothing more.
+STREAM_SAME_PIXELS: float = 0.999
