@@ -317,6 +317,10 @@ class PlayDefaults:
     #: Free-flight speed (m/s) and mouse sensitivity (deg per pixel dragged).
     fly_speed_m_s: float = 10.0
     mouse_deg_per_px: float = 0.25
+    #: Time keys (, and .): a quarter hour, the step of shadow diagrams; shift: a whole day (same clock time).
+    time_step_min: float = 15.0
+    #: The T day cycle: simulated minutes per second of wall time (a day in 48 s, slow enough to see shadows move).
+    day_cycle_min_per_s: float = 30.0
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,9 @@ point renderer draws straight into the window's framebuffer. Keys: space
 play/pause, left/right step a frame, [ / ] slower/faster, mouse drag + W/A/D
 (Z back, Q/E down/up) fly freely, R back to the path, - / = exposure, S
 screenshot, H HUD, Esc quit. S is the screenshot key, so backwards is Z.
+Time of day (a render.play_time.PlayClock, `play --time`): , and . a quarter
+hour back/on, < and > (shift) a day, T the day cycle; the points relight
+and the sky follows (docs/playback.md#time-of-day).
 Every key's effect is reported through `log` as one `state ...` line.
 """
 from __future__ import annotations
@@ -24,7 +27,7 @@ from skypoint.render.play_camera import PlayState
 
 def benchmark(source: PlaybackSource, method: str = "auto", min_seconds: float = 2.0, ctx=None,
               log: Callable[[str], None] | None = None, started: float | None = None,
-              frames: range | None = None) -> dict:
+              frames: range | None = None, clock=None, colours=None) -> dict:
     """Render the path offscreen (sRGB frames read back, as a window shows
     them) as fast as possible: {"fps", "points", "points_per_second",
     "frames", "method", "renderer", "resolution", "first_frame_s"}, and
@@ -32,7 +35,8 @@ def benchmark(source: PlaybackSource, method: str = "auto", min_seconds: float =
     read, evicted, waits). log: told when the warm-up frame compiles the cpu
     method's loops. started: the time.perf_counter() the database began to
     be opened, for first_frame_s (default: when the renderer is made).
-    frames: the path frames drawn, in order (default all)."""
+    frames: the path frames drawn, in order (default all). clock, colours:
+    render.play_time's, the frames relit at the clock's instant."""
     from skypoint.gl.context import renderer_name, shared_context
     from skypoint.points.cpu import COMPILE_NOTICE
     from skypoint.points.sky import sky_map
@@ -41,9 +45,10 @@ def benchmark(source: PlaybackSource, method: str = "auto", min_seconds: float =
 
     ctx = ctx or shared_context()
     path = source.path
-    k_exp = path_exposure(source.sky, source.cloud)
+    sky = source.sky if clock is None else clock.sky
+    k_exp = path_exposure(sky, source.cloud)
     t_open = time.perf_counter() if started is None else started
-    r = make_source_renderer(ctx, source, sky_map(source.sky), method)
+    r = make_source_renderer(ctx, source, sky_map(sky), method, colours)
     frames = list(range(path.n_frames) if frames is None else frames)
     views = [View.from_path(path, k) for k in frames]
     if r.compiles_first_frame and log is not None:
@@ -77,7 +82,10 @@ class PlayWindow:
     """The window app; `run()` blocks until the window closes."""
 
     def __init__(self, source: PlaybackSource, stops: float = 0.0, method: str = "auto",
-                 screenshot_dir: str | Path = ".", log: Callable[[str], None] | None = None):
+                 screenshot_dir: str | Path = ".", log: Callable[[str], None] | None = None,
+                 clock=None, colours=None, time_note: str | None = None):
+        """clock, colours: a render.play_time PlayClock and its RelightColours
+        (None: the stored colouring, the time keys log time_note once)."""
         import pyglet
 
         pyglet.options["shadow_window"] = False
@@ -97,9 +105,13 @@ class PlayWindow:
         from skypoint.render.export import make_source_renderer
 
         self.ctx = window_context()
-        self.renderer = make_source_renderer(self.ctx, source, sky_map(source.sky), method)
+        self.clock, self.time_note = clock, time_note
+        sky = source.sky if clock is None else clock.sky
+        self.renderer = make_source_renderer(self.ctx, source, sky_map(sky), method, colours)
+        if clock is not None:
+            clock.listeners.append(lambda new: self.renderer.set_sky(sky_map(new)))
         self.renderer.wait = False  # a streamed path frame draws what is there after the first
-        self.base_exposure = path_exposure(source.sky, source.cloud)
+        self.base_exposure = path_exposure(sky, source.cloud)  # with a clock: its first instant's, kept
         self.keys = pyglet.window.key.KeyStateHandler()
         self.window.push_handlers(self.keys)
         self.window.push_handlers(on_draw=self.on_draw, on_key_press=self.on_key_press,
@@ -117,7 +129,10 @@ class PlayWindow:
                    key.BRACKETLEFT: lambda: s.faster(-1), key.BRACKETRIGHT: lambda: s.faster(1),
                    key.MINUS: lambda: s.expose(-1), key.EQUAL: lambda: s.expose(1),
                    key.R: s.back_to_path, key.H: self._toggle_hud}
-        if symbol == key.S:
+        if symbol in (key.COMMA, key.PERIOD, key.LESS, key.GREATER, key.T):
+            if not self._time_key(symbol, modifiers):
+                return
+        elif symbol == key.S:
             self._want_shot = True
             return  # the screenshot line is the report
         elif symbol in (key.W, key.A, key.D, key.Z) or (symbol in (key.Q, key.E) and s.free):
@@ -130,6 +145,25 @@ class PlayWindow:
             return
         self.report()
 
+    def _time_key(self, symbol: int, modifiers: int) -> bool:
+        """Step the clock or toggle its day cycle; False (nothing to report)
+        without a clock, after saying why once."""
+        key, c = self.pyglet.window.key, self.clock
+        if c is None:
+            if self.time_note is not None:
+                self.log(self.time_note)
+                self.time_note = None
+            return False
+        day = symbol in (key.LESS, key.GREATER) or bool(modifiers & key.MOD_SHIFT)
+        sign = -1 if symbol in (key.COMMA, key.LESS) else 1
+        if symbol == key.T:
+            c.toggle_cycle()
+        elif day:
+            c.step_days(sign)
+        else:
+            c.step(sign * defaults.PLAY.time_step_min)
+        return True
+
     def _toggle_hud(self) -> None:
         self.hud = not self.hud
 
@@ -138,8 +172,9 @@ class PlayWindow:
 
     def report(self) -> None:
         s = self.state
+        clock = "" if self.clock is None else " " + self.clock.state()
         self.log(f"state frame={s.k} playing={int(s.playing)} free={int(s.free)} speed={s.speed:g} "
-                 f"stops={s.stops:+g}")
+                 f"stops={s.stops:+g}{clock}")
 
     def tick(self, dt: float) -> None:
         key, s = self.pyglet.window.key, self.state
@@ -149,6 +184,8 @@ class PlayWindow:
         if fwd or right or up:
             s.fly(fwd, right, up, dt)
         s.advance(dt)
+        if self.clock is not None and self.clock.advance(dt):
+            self.report()
 
     def on_draw(self) -> None:
         s = self.state
@@ -167,6 +204,8 @@ class PlayWindow:
         if self.hud:
             self.label.text = (f"{len(self._times)} fps  frame {s.k}/{s.path.n_frames}  "
                                f"{self.renderer.points_drawn:,} points  {s.stops:+g} EV  {self.renderer.method}")
+            if self.clock is not None:
+                self.label.text += "  " + self.clock.hud()
             _ = self.ctx.error  # pyglet checks glGetError after each call: start clean
             self.label.draw()
         _ = self.ctx.error  # moderngl leaves GL errors unread; pyglet would raise them as its own

@@ -119,6 +119,15 @@ class PointRenderer:
         self._groups_per_chunk = 1
         self._allocate(pts, surf, cube)
 
+    def set_sky(self, sky_table: np.ndarray) -> None:
+        """Draw a new sky behind the points (points.sky.sky_map, the same size
+        as the one the renderer was made with): play's time of day."""
+        cube = sky_cube(sky_table)
+        self._sky.write(cube.tobytes())
+        cpu = getattr(self, "_cpu", None)
+        if cpu is not None:  # the cpu method samples its own copy of the faces
+            cpu.cube = cube
+
     #: bytes of host and GL memory one point slot of a pool takes (the
     #: streamer's budget divides by it): the three GL buffers
     bytes_per_point = 36
