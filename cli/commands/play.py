@@ -61,7 +61,18 @@ def command(db: str, benchmark: bool, stops: float, colouring: str | None, metho
         return
     from skypoint.render.play import PlayWindow
 
-    note = None if clock is not None else ("time keys: no time to step; give --time ISO8601 (the points relight "
-                                           "from the stored sky visibility: `skypoint visibility DB` adds it)")
+    note = None if clock is not None else _time_note(db)
     PlayWindow(source, stops, method, shots, log=lambda line: click.echo(line, err=True), clock=clock,
                colours=colours, time_note=note).run()
+
+
+def _time_note(db: str) -> str:
+    """What the time keys log (once) when play runs without a clock."""
+    from skypoint.db import open_database
+    from skypoint.preprocess.visibility import stored_basis
+
+    with open_database(db, mode="r") as d:
+        has = stored_basis(d) is not None
+    if not has:
+        return "time keys: the database has no sky visibility to relight from; run `skypoint visibility DB` first"
+    return "time keys: no time to step; start play with --time ISO8601 (e.g. 2026-03-21T12:00+01:00)"
