@@ -254,3 +254,8 @@ STUDY_SHADOW_SHARE = 0.005
 #: draws the same points of the same pages in the same order, so they should be equal bit for bit; the
 #: issue's bar, 99.9 % of the pixels, leaves room for an llvmpipe thread's rounding and nothing more.
 STREAM_SAME_PIXELS: float = 0.999
+
+#: play's relight provider against `skypoint relight` at the same instant:
+#: the same kernel and the same sun rays, the provider's loop compiled
+#: serial, the stage's parallel (fastmath may fuse the float32 sums apart).
+PLAY_RELIGHT_RTOL = 1e-5

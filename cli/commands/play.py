@@ -3,6 +3,7 @@ window, or its speed offscreen; with --time relit at that instant."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import click
 
@@ -43,13 +44,16 @@ def command(db: str, benchmark: bool, stops: float, colouring: str | None, metho
         raise InputError("--time relights the streamed chunks; leave out --memory all", "--memory")
     if sky_file is not None and instant is None:
         raise InputError("--sky goes with --time (the sky whose sun is moved)", "--sky")
-    source = open_source(db, colouring, memory)
     clock = colours = None
-    if instant is not None:
+    if instant is not None:  # its errors (no visibility: which command adds it) before the points are read
+        from skypoint.errors import DatabaseError
         from skypoint.preprocess.visibility import database_scene, require_visibility
         from skypoint.render.play_time import play_clock
 
+        if not Path(db).is_file():
+            raise DatabaseError("no such database", db)
         clock, colours = play_clock(db, instant, sky_file, colouring, require_visibility, database_scene)
+    source = open_source(db, colouring, memory)
     click.echo(say_memory(memory, click.get_current_context().get_parameter_source("memory").name != "DEFAULT"),
                err=True)
     if benchmark:
