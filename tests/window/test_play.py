@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from helpers import make_tiny_db, skypoint
-from tolerances import F64_TRANSFORM_ABS
+from tolerances import F64_TRANSFORM_ABS, STUDY_SHADOW_LEVELS, STUDY_SHADOW_SHARE
 
 
 @pytest.fixture(scope="module")
@@ -43,10 +43,11 @@ def xvfb():
 class Player:
     """`skypoint play` on a display; reads its `state ...` log lines."""
 
-    def __init__(self, db: Path, display: str, shots: Path):
+    def __init__(self, db: Path, display: str, shots: Path, args: tuple[str, ...] = ()):
         env = dict(os.environ, DISPLAY=display)
         self.env = env
-        self.proc = subprocess.Popen([sys.executable, "-m", "skypoint", "play", str(db), "--screenshots", str(shots)],
+        self.proc = subprocess.Popen([sys.executable, "-m", "skypoint", "play", str(db), "--screenshots", str(shots),
+                                      *args],
                                      stderr=subprocess.PIPE, text=True, env=env)
         self.lines: list[str] = []
         self.wait_for("ready")
@@ -67,9 +68,9 @@ class Player:
                 return line.strip()
         raise AssertionError(f"no '{prefix}' line in {timeout} s: {''.join(self.lines)}")
 
-    def key(self, name: str) -> str:
+    def key(self, name: str, expect: str | None = None) -> str:
         subprocess.run(["xdotool", "key", "--window", self.window, name], env=self.env, timeout=10)
-        return self.wait_for("state" if name.lower() != "s" else "screenshot")
+        return self.wait_for(expect or ("state" if name.lower() != "s" else "screenshot"))
 
     def close(self) -> int:
         subprocess.run(["xdotool", "key", "--window", self.window, "Escape"], env=self.env, timeout=10)
@@ -133,6 +134,76 @@ def test_flying_leaves_the_path_and_r_returns(tiny_db, xvfb, tmp_path):
         assert _state(p.key("h"))["free"] == "1"
         back = _state(p.key("r"))
         assert back["free"] == "0" and back["playing"] == "0"
+    finally:
+        assert p.close() == 0
+
+
+@pytest.fixture(scope="module")
+def relightable_db(tmp_path_factory) -> Path:
+    """The tiny townscape with stored visibility, and beside it a sky placing its sun by time."""
+    db = make_tiny_db(tmp_path_factory.mktemp("tinyplaytime"), extra=("--relightable",))
+    (db.parent / "when.toml").write_text(TIME_SKY)
+    return db
+
+
+#: The townscape's clear sky with its sun given by time at a (CRS-less) stand-in place.
+TIME_SKY = """[sky]
+type = 12
+horizontal_illuminance = 16000.0
+
+[sun]
+latitude = 52.08
+longitude = 4.31
+time = 2026-03-21T12:00:00+01:00
+direct_normal_illuminance = 70000.0
+"""
+
+
+def _shot(p: Player) -> np.ndarray:
+    from PIL import Image
+
+    time.sleep(3.0)  # the streamer recolours the resident chunks over the frames after a change
+    return np.asarray(Image.open(p.key("s").split(" ", 1)[1]).convert("RGB")).astype(np.int16)
+
+
+@pytest.mark.gl
+@pytest.mark.window
+def test_time_keys_step_the_clock_and_move_the_shadows(relightable_db, xvfb, tmp_path):
+    p = Player(relightable_db, xvfb, tmp_path,
+               ("--time", "2026-03-21T09:00+01:00", "--sky", str(relightable_db.parent / "when.toml")))
+    try:
+        s0 = _state(p.key("space"))
+        assert s0["playing"] == "0" and s0["time"] == "2026-03-21T09:00+01:00"
+        before = _shot(p)
+        s1 = _state(p.key("period"))
+        assert s1["time"] == "2026-03-21T09:15+01:00"
+        for _ in range(11):  # on to noon: the shadows swing round by some 40 degrees of azimuth
+            s1 = _state(p.key("period"))
+        assert s1["time"] == "2026-03-21T12:00+01:00"
+        assert float(s1["sun_alt"]) > float(s0["sun_alt"]) and float(s1["sun_az"]) > float(s0["sun_az"])
+        after = _shot(p)
+        assert _state(p.key("greater"))["time"] == "2026-03-22T12:00+01:00"
+        assert _state(p.key("comma"))["time"] == "2026-03-22T11:45+01:00"
+        assert _state(p.key("t"))["cycle"] == "1"
+    finally:
+        assert p.close() == 0
+    diff = after.mean(axis=2) - before.mean(axis=2)
+    # a shadow moved: walls the sun reaches at noon brighten, ones it left darken (not a global change)
+    assert (diff > STUDY_SHADOW_LEVELS).mean() > STUDY_SHADOW_SHARE
+    assert (diff < -STUDY_SHADOW_LEVELS).mean() > STUDY_SHADOW_SHARE
+
+
+@pytest.mark.gl
+@pytest.mark.window
+def test_time_keys_without_visibility_say_so_once(tiny_db, xvfb, tmp_path):
+    p = Player(tiny_db, xvfb, tmp_path)
+    try:
+        note = p.key("period", expect="time keys")
+        assert "skypoint visibility DB" in note
+        subprocess.run(["xdotool", "key", "--window", p.window, "period"], env=p.env, timeout=10)
+        line = p.key("space")  # the next line is the space key's: the time key said nothing more
+        assert line.startswith("state") and "time=" not in line
+        assert sum("time keys" in ln for ln in p.lines) == 1
     finally:
         assert p.close() == 0
 
