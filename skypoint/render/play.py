@@ -129,6 +129,8 @@ class PlayWindow:
                    key.BRACKETLEFT: lambda: s.faster(-1), key.BRACKETRIGHT: lambda: s.faster(1),
                    key.MINUS: lambda: s.expose(-1), key.EQUAL: lambda: s.expose(1),
                    key.R: s.back_to_path, key.H: self._toggle_hud}
+        if symbol in (key.LSHIFT, key.RSHIFT, key.LCTRL, key.RCTRL, key.LALT, key.RALT):
+            return  # a modifier alone does nothing (shift+. is a day on)
         if symbol in (key.COMMA, key.PERIOD, key.LESS, key.GREATER, key.T):
             if not self._time_key(symbol, modifiers):
                 return

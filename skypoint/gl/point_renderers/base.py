@@ -123,7 +123,8 @@ class PointRenderer:
         """Draw a new sky behind the points (points.sky.sky_map, the same size
         as the one the renderer was made with): play's time of day."""
         cube = sky_cube(sky_table)
-        self._sky.write(cube.tobytes())
+        for face in range(6):
+            self._sky.write(face, np.ascontiguousarray(cube[face]).tobytes())
         cpu = getattr(self, "_cpu", None)
         if cpu is not None:  # the cpu method samples its own copy of the faces
             cpu.cube = cube
