@@ -17,6 +17,7 @@ nav:
   - Colouring on a cluster: farm.md
   - Point playback: playback.md
   - Sunlight hours: sunhours.md
+  - City scale: scale.md
   - Validation: validation.md
   - Benchmarks: benchmarks.md
   - Architecture: architecture.md

@@ -375,6 +375,31 @@ def sunhours_body(r: dict) -> str:
                      "points > 5 min"], sweep))
 
 
+def scale_stream_body(r: dict) -> str:
+    """bench/scale.py's "stream" part: play --benchmark and export, streamed
+    (the default budget) against the whole-database renderer (--memory all)."""
+    x = r.get("stream")
+    if x is None:
+        return "(no streaming results yet: run python bench/scale.py)\n"
+    rows = []
+    for label, name in (("play --benchmark, streamed", "play_stream"), ("play --benchmark, whole database",
+                                                                       "play_whole"),
+                        ("export, streamed", "export_stream"), ("export, whole database", "export_whole")):
+        y = x.get(name)
+        if y is None:
+            continue
+        rows.append([label, fmt(y["peak_rss_mb"]), fmt(y.get("fps")), fmt(y.get("first_frame_s")), fmt(y["wall_s"])])
+    st = x.get("play_stream", {}).get("stream", {})
+    head = (f"{x['points']:,} points, {x['frames']} frames at {x['resolution'][0]}x{x['resolution'][1]}, "
+            f"method {x.get('method', '?')}, budget {x['budget_bytes'] / 2**20:,.0f} MiB; export: frames "
+            f"{x.get('export_frames', 'all')}. Streamed / whole fps: {fmt(x.get('fps_ratio'))} in separate runs, "
+            f"{fmt(x.get('interleaved', {}).get('ratio'))} frame about frame in one process; resident points at "
+            f"most {st.get('peak_resident_bytes', 0) / 2**20:,.0f} MiB; {st.get('read', '?')} chunk reads of "
+            f"{st.get('chunks', '?')} chunks, {st.get('evicted', '?')} evicted; `skypoint info` "
+            f"{fmt(x.get('info_s'))} s.\n\n")
+    return head + table(["run", "peak RSS (MB)", "fps", "first frame (s)", "wall (s)"], rows)
+
+
 def scale_workers_body(r: dict) -> str:
     """bench/scale_workers.py: one row per colouring run, per-task seconds as mean / p95."""
     rows = []
@@ -506,7 +531,8 @@ RENDERERS = {"summary": summary, "layers": layers,
              "relight": _doc_renderer("relight", relight_body),
              "sunhours": _doc_renderer("sunhours", sunhours_body),
              "scale_workers": _doc_renderer("scale_workers", scale_workers_body),
-             "bounce": _doc_renderer("bounce", bounce_body)}
+             "bounce": _doc_renderer("bounce", bounce_body),
+             "scale-stream": _doc_renderer("scale", scale_stream_body)}
 for _name in ("scene-load", "sky", "lod-points", "fidelity", "point-lod", "lod-pooled", "lod-estimators",
               "open-memory", "city-path", "playback-ab"):
     RENDERERS[_name] = _doc_renderer(_name, generic)

@@ -342,6 +342,30 @@ class PlayDefaults:
     #: Free-flight speed (m/s) and mouse sensitivity (deg per pixel dragged).
     fly_speed_m_s: float = 10.0
     mouse_deg_per_px: float = 0.25
+    #: Time keys (, and .): a quarter hour, the step of shadow diagrams; shift: a whole day (same clock time).
+    time_step_min: float = 15.0
+    #: The T day cycle: simulated minutes per second of wall time (a day in 48 s, slow enough to see shadows move).
+    day_cycle_min_per_s: float = 30.0
+
+
+@dataclass(frozen=True)
+class StreamDefaults:
+    """Streaming playback and export (skypoint.points.stream): which chunks stay resident."""
+
+    #: Resident point memory when --memory is not given (bytes): well under a
+    #: laptop's memory, and with the process's own (imports, GL, frame targets)
+    #: under 1.5 GB whatever the database's size.
+    memory_bytes: int = 768 * 1024**2
+    #: Path frames ahead of the current one whose chunks are prefetched: about
+    #: a second at 30 fps, more than one chunk's read takes.
+    lookahead_frames: int = 24
+    #: Free flight: chunks whose box comes within this distance (m) of the eye
+    #: are fetched too, so turning around finds them resident.
+    free_radius_m: float = 60.0
+    #: A chunk's resident prefix per page is the LOD's need rounded up to a
+    #: power of two, at least this many points: small changes of the view then
+    #: need no reload.
+    min_prefix_points: int = 64
 
 
 @dataclass(frozen=True)
@@ -483,3 +507,4 @@ SUNHOURS = SunHoursDefaults()
 STUDY = StudyDefaults()
 FARM = FarmDefaults()
 BOUNCE = BounceDefaults()
+STREAM = StreamDefaults()

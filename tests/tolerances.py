@@ -278,3 +278,14 @@ GPU_VS_RADIANCE_P95 = 0.05 + 0.007
 #: The sun's lit/shadow state against the exact sun ray: the issue's 0.5 % of
 #: points (a point within a texel of a shadow edge may go either way).
 GPU_SUN_DISAGREEMENT = 0.005
+# --- streaming playback ----------------------------------------------------------
+
+#: Streamed frames against the whole-database renderer's (the same chunks made the same way): each frame
+#: draws the same points of the same pages in the same order, so they should be equal bit for bit; the
+#: issue's bar, 99.9 % of the pixels, leaves room for an llvmpipe thread's rounding and nothing more.
+STREAM_SAME_PIXELS: float = 0.999
+
+#: play's relight provider against `skypoint relight` at the same instant:
+#: the same kernel and the same sun rays, the provider's loop compiled
+#: serial, the stage's parallel (fastmath may fuse the float32 sums apart).
+PLAY_RELIGHT_RTOL = 1e-5

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from skypoint.cli.options import POINT_METHOD_OPTION, check_exposure
+from skypoint.cli.options import MEMORY_OPTION, POINT_METHOD_OPTION, check_exposure, say_memory
 
 
 @click.command(name="export")
@@ -31,10 +31,12 @@ from skypoint.cli.options import POINT_METHOD_OPTION, check_exposure
               help="With --times: SKY.toml whose [sun] is moved (default: the database's latest colouring's sky).")
 @click.option("--no-clock", "no_clock", is_flag=True, help="With --times: no time and sun in the corner.")
 @POINT_METHOD_OPTION
+@MEMORY_OPTION
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def command(db: str, out: str, fmt: str | None, frames: str | None, stops: float, colouring: str | None,
             by: str, hours_file: str | None, scale_max: float | None, times: str | None, step: str | None,
-            frame: int | None, sky_file: str | None, no_clock: bool, method: str, quiet: bool) -> None:
+            frame: int | None, sky_file: str | None, no_clock: bool, method: str, memory: int | None,
+            quiet: bool) -> None:
     """Render the stored flythrough to an H.264 MP4, PNG frames or linear EXR
     frames (RGB cd/m^2 + lux), with one exposure for the whole path; or, with
     --by sunhours, its points in the false colour of their hours of sun."""
@@ -74,7 +76,9 @@ def command(db: str, out: str, fmt: str | None, frames: str | None, stops: float
     else:
         if hours_file is not None or scale_max is not None:
             raise InputError("--hours and --scale go with --by sunhours", "--hours" if hours_file else "--scale")
-        source, extra = open_source(db, colouring), {}
+        source, extra = open_source(db, colouring, memory), {}
+        click.echo(say_memory(memory, click.get_current_context().get_parameter_source("memory").name != "DEFAULT"),
+                   err=True)
     result = export_frames(source, out, fmt, parse_frames(frames, source.path.n_frames), stops, method,
                            progress=not quiet, **extra)
     click.echo(f"wrote {result.frames} frames to {result.out} in {result.seconds:.1f} s", err=True)

@@ -6,6 +6,9 @@ point renderer draws straight into the window's framebuffer. Keys: space
 play/pause, left/right step a frame, [ / ] slower/faster, mouse drag + W/A/D
 (Z back, Q/E down/up) fly freely, R back to the path, - / = exposure, S
 screenshot, H HUD, Esc quit. S is the screenshot key, so backwards is Z.
+Time of day (a render.play_time.PlayClock, `play --time`): , and . a quarter
+hour back/on, < and > (shift) a day, T the day cycle; the points relight
+and the sky follows (docs/playback.md#time-of-day).
 Every key's effect is reported through `log` as one `state ...` line.
 """
 from __future__ import annotations
@@ -23,41 +26,66 @@ from skypoint.render.play_camera import PlayState
 
 
 def benchmark(source: PlaybackSource, method: str = "auto", min_seconds: float = 2.0, ctx=None,
-              log: Callable[[str], None] | None = None) -> dict:
+              log: Callable[[str], None] | None = None, started: float | None = None,
+              frames: range | None = None, clock=None, colours=None) -> dict:
     """Render the path offscreen (sRGB frames read back, as a window shows
     them) as fast as possible: {"fps", "points", "points_per_second",
-    "frames", "method", "renderer", "resolution"}. log: told when the
-    warm-up frame compiles the cpu method's loops."""
+    "frames", "method", "renderer", "resolution", "first_frame_s"}, and
+    for a streamed source "stream" (the budget, peak resident bytes, chunks
+    read, evicted, waits). log: told when the warm-up frame compiles the cpu
+    method's loops. started: the time.perf_counter() the database began to
+    be opened, for first_frame_s (default: when the renderer is made).
+    frames: the path frames drawn, in order (default all). clock, colours:
+    render.play_time's, the frames relit at the clock's instant."""
     from skypoint.gl.context import renderer_name, shared_context
-    from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.points.cpu import COMPILE_NOTICE
     from skypoint.points.sky import sky_map
     from skypoint.camera.view import View
+    from skypoint.render.export import make_source_renderer
 
     ctx = ctx or shared_context()
     path = source.path
-    k_exp = path_exposure(source.sky, source.cloud)
-    r = make_point_renderer(ctx, source.cloud, path.resolution, sky_map(source.sky), method)
-    views = [View.from_path(path, k) for k in range(path.n_frames)]
+    sky = source.sky if clock is None else clock.sky
+    k_exp = path_exposure(sky, source.cloud)
+    t_open = time.perf_counter() if started is None else started
+    r = make_source_renderer(ctx, source, sky_map(sky), method, colours)
+    frames = list(range(path.n_frames) if frames is None else frames)
+    views = [View.from_path(path, k) for k in frames]
     if r.compiles_first_frame and log is not None:
         log(COMPILE_NOTICE)
+    r.at_frame(frames[0])
     r.render_srgb(views[0], k_exp)  # compile and warm up
+    first = time.perf_counter() - t_open
     n, drawn, t0 = 0, 0, time.perf_counter()
-    while n < path.n_frames or time.perf_counter() - t0 < min_seconds:
+    while n < len(frames) or time.perf_counter() - t0 < min_seconds:
+        r.at_frame(frames[n % len(views)])
         r.render_srgb(views[n % len(views)], k_exp)
         drawn += r.points_drawn
         n += 1
     dt = time.perf_counter() - t0
+    out = {"fps": n / dt, "points": source.n_points, "points_per_second": drawn / dt, "frames": n,
+           "method": r.method, "renderer": renderer_name(ctx), "resolution": list(path.resolution),
+           "first_frame_s": first}
+    streamer = getattr(r, "streamer", None)
+    if streamer is not None:
+        st = streamer.stats
+        out["stream"] = {"memory_bytes": source.memory, "capacity_points": streamer.alloc.capacity,
+                         "peak_resident_bytes": st.peak_slots * streamer.bytes_per_point,
+                         "peak_frame_bytes": st.peak_frame_slots * streamer.bytes_per_point,
+                         "chunks": len(streamer.counts), "read": st.read, "evicted": st.evicted,
+                         "waits": st.waits, "wait_seconds": st.wait_seconds}
     r.release()
-    return {"fps": n / dt, "points": source.cloud.n_points, "points_per_second": drawn / dt, "frames": n,
-            "method": r.method, "renderer": renderer_name(ctx), "resolution": list(path.resolution)}
+    return out
 
 
 class PlayWindow:
     """The window app; `run()` blocks until the window closes."""
 
     def __init__(self, source: PlaybackSource, stops: float = 0.0, method: str = "auto",
-                 screenshot_dir: str | Path = ".", log: Callable[[str], None] | None = None):
+                 screenshot_dir: str | Path = ".", log: Callable[[str], None] | None = None,
+                 clock=None, colours=None, time_note: str | None = None):
+        """clock, colours: a render.play_time PlayClock and its RelightColours
+        (None: the stored colouring, the time keys log time_note once)."""
         import pyglet
 
         pyglet.options["shadow_window"] = False
@@ -72,13 +100,18 @@ class PlayWindow:
         except Exception as exc:  # NoSuchDisplayException, NoSuchConfigException
             raise GLUnavailableError(f"cannot open a window ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__}); "
                                      "set DISPLAY (or run under Xvfb), or use --benchmark offscreen") from None
-        from skypoint.gl.point_renderers import make_point_renderer
         from skypoint.gl.window import window_context
         from skypoint.points.sky import sky_map
+        from skypoint.render.export import make_source_renderer
 
         self.ctx = window_context()
-        self.renderer = make_point_renderer(self.ctx, source.cloud, (w, h), sky_map(source.sky), method)
-        self.base_exposure = path_exposure(source.sky, source.cloud)
+        self.clock, self.time_note = clock, time_note
+        sky = source.sky if clock is None else clock.sky
+        self.renderer = make_source_renderer(self.ctx, source, sky_map(sky), method, colours)
+        if clock is not None:
+            clock.listeners.append(lambda new: self.renderer.set_sky(sky_map(new)))
+        self.renderer.wait = False  # a streamed path frame draws what is there after the first
+        self.base_exposure = path_exposure(sky, source.cloud)  # with a clock: its first instant's, kept
         self.keys = pyglet.window.key.KeyStateHandler()
         self.window.push_handlers(self.keys)
         self.window.push_handlers(on_draw=self.on_draw, on_key_press=self.on_key_press,
@@ -96,7 +129,12 @@ class PlayWindow:
                    key.BRACKETLEFT: lambda: s.faster(-1), key.BRACKETRIGHT: lambda: s.faster(1),
                    key.MINUS: lambda: s.expose(-1), key.EQUAL: lambda: s.expose(1),
                    key.R: s.back_to_path, key.H: self._toggle_hud}
-        if symbol == key.S:
+        if symbol in (key.LSHIFT, key.RSHIFT, key.LCTRL, key.RCTRL, key.LALT, key.RALT):
+            return  # a modifier alone does nothing (shift+. is a day on)
+        if symbol in (key.COMMA, key.PERIOD, key.LESS, key.GREATER, key.T):
+            if not self._time_key(symbol, modifiers):
+                return
+        elif symbol == key.S:
             self._want_shot = True
             return  # the screenshot line is the report
         elif symbol in (key.W, key.A, key.D, key.Z) or (symbol in (key.Q, key.E) and s.free):
@@ -109,6 +147,25 @@ class PlayWindow:
             return
         self.report()
 
+    def _time_key(self, symbol: int, modifiers: int) -> bool:
+        """Step the clock or toggle its day cycle; False (nothing to report)
+        without a clock, after saying why once."""
+        key, c = self.pyglet.window.key, self.clock
+        if c is None:
+            if self.time_note is not None:
+                self.log(self.time_note)
+                self.time_note = None
+            return False
+        day = symbol in (key.LESS, key.GREATER) or bool(modifiers & key.MOD_SHIFT)
+        sign = -1 if symbol in (key.COMMA, key.LESS) else 1
+        if symbol == key.T:
+            c.toggle_cycle()
+        elif day:
+            c.step_days(sign)
+        else:
+            c.step(sign * defaults.PLAY.time_step_min)
+        return True
+
     def _toggle_hud(self) -> None:
         self.hud = not self.hud
 
@@ -117,8 +174,9 @@ class PlayWindow:
 
     def report(self) -> None:
         s = self.state
+        clock = "" if self.clock is None else " " + self.clock.state()
         self.log(f"state frame={s.k} playing={int(s.playing)} free={int(s.free)} speed={s.speed:g} "
-                 f"stops={s.stops:+g}")
+                 f"stops={s.stops:+g}{clock}")
 
     def tick(self, dt: float) -> None:
         key, s = self.pyglet.window.key, self.state
@@ -128,6 +186,8 @@ class PlayWindow:
         if fwd or right or up:
             s.fly(fwd, right, up, dt)
         s.advance(dt)
+        if self.clock is not None and self.clock.advance(dt):
+            self.report()
 
     def on_draw(self) -> None:
         s = self.state
@@ -136,6 +196,7 @@ class PlayWindow:
         # off the path the full reach: fewer holes where the camera comes
         # nearer than the path did (on it, the database's own reach)
         self.renderer.max_splat_px = defaults.POINTS.max_splat_px if s.free else self.renderer.cloud.max_splat_px
+        self.renderer.at_frame(None if s.free else s.k)
         self.renderer.draw(s.view(), k_exp, display=True, framebuffer=self.ctx.screen)
         if self._want_shot:
             self._want_shot = False
@@ -145,6 +206,8 @@ class PlayWindow:
         if self.hud:
             self.label.text = (f"{len(self._times)} fps  frame {s.k}/{s.path.n_frames}  "
                                f"{self.renderer.points_drawn:,} points  {s.stops:+g} EV  {self.renderer.method}")
+            if self.clock is not None:
+                self.label.text += "  " + self.clock.hud()
             _ = self.ctx.error  # pyglet checks glGetError after each call: start clean
             self.label.draw()
         _ = self.ctx.error  # moderngl leaves GL errors unread; pyglet would raise them as its own
@@ -168,7 +231,7 @@ class PlayWindow:
             from skypoint.points.cpu import COMPILE_NOTICE
 
             self.log(COMPILE_NOTICE)
-        self.log(f"ready {self.source.cloud.n_points} points, {self.source.path.n_frames} frames, "
+        self.log(f"ready {self.source.n_points} points, {self.source.path.n_frames} frames, "
                  f"method {self.renderer.method}")
         self.report()
         self.pyglet.app.run(interval=0)  # the window's context, and with it the renderer, ends here
