@@ -9,7 +9,7 @@ within 150 m of the path, their density falling as 1/d^2 beyond 30 m from
 the nearest eye as an acquisition's does, a chunk per frame, the real
 writer and codecs).
 Each command runs in a process of its own, its peak resident memory taken
-from the kernel (wait4's ru_maxrss). Printed: fps, time to first frame
+from the kernel (its VmHWM, read while it runs). Printed: fps, time to first frame
 (from opening the database), peak RSS, resident point bytes at most, chunks
 read and evicted.
 
@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 import tempfile
@@ -56,20 +55,37 @@ def make_database(points: int, frames: int, db: Path | None) -> tuple[Path, floa
     return db, time.perf_counter() - t
 
 
+def _vm_hwm_kb(pid: int) -> int:
+    """A live process's peak resident memory so far (kB), 0 once it is gone."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
 def measure(cmd: list[str], label: str, log: Path) -> dict:
     """One command in its own process: exit status, wall seconds, peak RSS
     (MB), its JSON output if any; stdout/stderr to log."""
     t = time.perf_counter()
-    with open(log, "w") as out:
-        p = subprocess.Popen([sys.executable, "-m", "skypoint", *cmd], stdout=subprocess.PIPE, stderr=out, text=True)
-        _, status, usage = os.wait4(p.pid, 0)
-        stdout = p.stdout.read()
-        p.stdout.close()
+    hwm = 0
+    with open(log, "w") as out, tempfile.TemporaryFile("w+") as so:
+        p = subprocess.Popen([sys.executable, "-m", "skypoint", *cmd], stdout=so, stderr=out, text=True)
+        # the child's own high-water mark (VmHWM: of its address space after exec;
+        # wait4's ru_maxrss would also count this process's memory at the fork)
+        while p.poll() is None:
+            hwm = max(hwm, _vm_hwm_kb(p.pid))
+            time.sleep(0.1)
+        status = p.returncode
+        so.seek(0)
+        stdout = so.read()
     wall = time.perf_counter() - t
-    rc = os.waitstatus_to_exitcode(status)
-    if rc != 0:
-        raise SystemExit(f"{label}: exit {rc}; see {log}")
-    row = {"wall_s": wall, "peak_rss_mb": usage.ru_maxrss / 1024}
+    if status != 0:
+        raise SystemExit(f"{label}: exit {status}; see {log}")
+    row = {"wall_s": wall, "peak_rss_mb": hwm / 1024}
     line = stdout.strip().splitlines()[-1] if stdout.strip() else ""
     if line.startswith("{"):
         row.update(json.loads(line))

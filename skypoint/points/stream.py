@@ -162,6 +162,7 @@ class ChunkStreamer:
         self.chunk_ids = index[:, 0].astype(np.int64)
         self.frames = index[:, 1].astype(np.int64)
         self.counts = index[:, 2].astype(np.int64)
+        self._n_points = int(self.counts.sum())
         self.row_bounds = np.ascontiguousarray(index[:, 3:].reshape(-1, 2, 3), np.float64)
         self.eyes = path.eyes.astype(np.float32)
         # the pages of every chunk, known once it has been read once
@@ -204,7 +205,7 @@ class ChunkStreamer:
     # --- the prefetch thread -------------------------------------------------
     @property
     def n_points(self) -> int:
-        return int(self.counts.sum())
+        return self._n_points
 
     def start(self) -> None:
         self._thread = threading.Thread(target=self._work, name="skypoint-prefetch", daemon=True)
@@ -334,10 +335,11 @@ class ChunkStreamer:
     def _want(self, row: int, want: np.ndarray) -> np.ndarray:
         """The prefix to keep of each page of `row`: the most any view in
         the window draws, rounded up to a power of two (>= least); every
-        point while the pool is less than half full (no reading it again
-        for a nearer view)."""
+        point while the pool is less than half full or holds the whole
+        database (no reading it again for a nearer view)."""
         a, b = self.row_pages[row], self.row_pages[row + 1]
-        if not self._tight and self.alloc.used + int(self.counts[row]) <= self.alloc.capacity // 2:
+        if not self._tight and (self.alloc.capacity >= self.n_points
+                                or self.alloc.used + int(self.counts[row]) <= self.alloc.capacity // 2):
             return self.page_counts[a:b].copy()
         w = want[a:b]
         keep = np.where(w > 0, np.maximum(w, defaults.STREAM.min_prefix_points), 0)
