@@ -92,10 +92,11 @@ def measure(cmd: list[str], label: str, log: Path) -> dict:
     return row
 
 
-def interleaved_fps(db: Path, method: str, memory: int, count: int) -> dict:
+def interleaved_fps(db: Path, method: str, memory: int, count: int, warm: int) -> dict:
     """fps of the streamed and the whole-database renderer in one process,
-    frame about frame along the path's first `count` frames: both see the
-    same machine load, which a shared machine's separate runs do not."""
+    frame about frame along the path: both see the same machine load, which
+    a shared machine's separate runs do not. The first `warm` frames are
+    drawn untimed (the streamer fills its pool), then `count` are timed."""
     from skypoint.camera.view import View
     from skypoint.gl.context import shared_context
     from skypoint.points.sky import sky_map
@@ -107,9 +108,14 @@ def interleaved_fps(db: Path, method: str, memory: int, count: int) -> dict:
     streamed = make_source_renderer(ctx, streamed_src, table, method)
     whole = make_source_renderer(ctx, whole_src, table, method)
     times = {"streamed": 0.0, "whole": 0.0}
-    frames = range(min(count, whole_src.path.n_frames))
+    n = whole_src.path.n_frames
+    frames = range(min(warm, n - 1), min(warm + count, n))
     same = []
-    for k in [frames[0], *frames]:  # the first frame twice: a warm-up
+    for k in range(frames.start):  # untimed
+        for r in (streamed, whole):
+            r.at_frame(k)
+            r.render_srgb(View.from_path(whole_src.path, k), k_exp)
+    for k in [frames[0], *frames]:  # the first timed frame twice: a warm-up
         view = View.from_path(whole_src.path, k)
         out = {}
         for name, r in (("streamed", streamed), ("whole", whole)):
@@ -120,7 +126,7 @@ def interleaved_fps(db: Path, method: str, memory: int, count: int) -> dict:
         same.append(float((out["streamed"] == out["whole"]).all(axis=2).mean()))
     streamed.release()
     whole.release()
-    return {"frames": len(frames), "streamed_fps": (len(frames) + 1) / times["streamed"],
+    return {"frames": len(frames), "from_frame": frames.start, "streamed_fps": (len(frames) + 1) / times["streamed"],
             "whole_fps": (len(frames) + 1) / times["whole"], "ratio": times["whole"] / times["streamed"],
             "same_pixels_min": min(same), "same_pixels_mean": sum(same) / len(same)}
 
@@ -137,6 +143,7 @@ def main() -> None:
     ap.add_argument("--export-frames", default="0:60", help="the frames export writes (A:B)")
     ap.add_argument("--no-export-whole", action="store_true", help="skip export --memory all (its memory is play's)")
     ap.add_argument("--interleaved", type=int, default=60, help="frames of the interleaved fps (0: skip)")
+    ap.add_argument("--warm", type=int, default=30, help="frames drawn untimed before the interleaved ones")
     args = ap.parse_args()
     points = 2_000_000 if args.quick else args.points
     info = machine()
@@ -179,9 +186,9 @@ def main() -> None:
     write_result("scale", results, machine_info=info)  # now, and again with the interleaved run
     from skypoint.points.stream import parse_memory
 
-    inter = interleaved_fps(db, args.method, parse_memory(args.memory), args.interleaved) if args.interleaved else {}
+    inter = interleaved_fps(db, args.method, parse_memory(args.memory), args.interleaved, args.warm) if args.interleaved else {}
     if inter:
-        print(f"  interleaved in one process ({inter['frames']} frames): streamed {inter['streamed_fps']:.2f} fps, whole "
+        print(f"  interleaved in one process (frames {inter['from_frame']}+{inter['frames']}): streamed {inter['streamed_fps']:.2f} fps, whole "
                   f"{inter['whole_fps']:.2f} fps ({inter['ratio']:.3f}x); same pixels >= {inter['same_pixels_min']:.4f}")
     if inter:
         result["interleaved"] = inter
