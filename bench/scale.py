@@ -9,7 +9,7 @@ within 150 m of the path, their density falling as 1/d^2 beyond 30 m from
 the nearest eye as an acquisition's does, a chunk per frame, the real
 writer and codecs).
 Each command runs in a process of its own, its peak resident memory taken
-from the kernel (wait4's ru_maxrss). Printed: fps, time to first frame
+from the kernel (its VmHWM, read while it runs). Printed: fps, time to first frame
 (from opening the database), peak RSS, resident point bytes at most, chunks
 read and evicted.
 
@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 import tempfile
@@ -56,30 +55,48 @@ def make_database(points: int, frames: int, db: Path | None) -> tuple[Path, floa
     return db, time.perf_counter() - t
 
 
+def _vm_hwm_kb(pid: int) -> int:
+    """A live process's peak resident memory so far (kB), 0 once it is gone."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
 def measure(cmd: list[str], label: str, log: Path) -> dict:
     """One command in its own process: exit status, wall seconds, peak RSS
     (MB), its JSON output if any; stdout/stderr to log."""
     t = time.perf_counter()
-    with open(log, "w") as out:
-        p = subprocess.Popen([sys.executable, "-m", "skypoint", *cmd], stdout=subprocess.PIPE, stderr=out, text=True)
-        _, status, usage = os.wait4(p.pid, 0)
-        stdout = p.stdout.read()
-        p.stdout.close()
+    hwm = 0
+    with open(log, "w") as out, tempfile.TemporaryFile("w+") as so:
+        p = subprocess.Popen([sys.executable, "-m", "skypoint", *cmd], stdout=so, stderr=out, text=True)
+        # the child's own high-water mark (VmHWM: of its address space after exec;
+        # wait4's ru_maxrss would also count this process's memory at the fork)
+        while p.poll() is None:
+            hwm = max(hwm, _vm_hwm_kb(p.pid))
+            time.sleep(0.1)
+        status = p.returncode
+        so.seek(0)
+        stdout = so.read()
     wall = time.perf_counter() - t
-    rc = os.waitstatus_to_exitcode(status)
-    if rc != 0:
-        raise SystemExit(f"{label}: exit {rc}; see {log}")
-    row = {"wall_s": wall, "peak_rss_mb": usage.ru_maxrss / 1024}
+    if status != 0:
+        raise SystemExit(f"{label}: exit {status}; see {log}")
+    row = {"wall_s": wall, "peak_rss_mb": hwm / 1024}
     line = stdout.strip().splitlines()[-1] if stdout.strip() else ""
     if line.startswith("{"):
         row.update(json.loads(line))
     return row
 
 
-def interleaved_fps(db: Path, method: str, memory: int, count: int) -> dict:
+def interleaved_fps(db: Path, method: str, memory: int, count: int, warm: int) -> dict:
     """fps of the streamed and the whole-database renderer in one process,
-    frame about frame along the path's first `count` frames: both see the
-    same machine load, which a shared machine's separate runs do not."""
+    frame about frame along the path: both see the same machine load, which
+    a shared machine's separate runs do not. The first `warm` frames are
+    drawn untimed (the streamer fills its pool), then `count` are timed."""
     from skypoint.camera.view import View
     from skypoint.gl.context import shared_context
     from skypoint.points.sky import sky_map
@@ -91,9 +108,14 @@ def interleaved_fps(db: Path, method: str, memory: int, count: int) -> dict:
     streamed = make_source_renderer(ctx, streamed_src, table, method)
     whole = make_source_renderer(ctx, whole_src, table, method)
     times = {"streamed": 0.0, "whole": 0.0}
-    frames = range(min(count, whole_src.path.n_frames))
+    n = whole_src.path.n_frames
+    frames = range(min(warm, n - 1), min(warm + count, n))
     same = []
-    for k in [frames[0], *frames]:  # the first frame twice: a warm-up
+    for k in range(frames.start):  # untimed
+        for r in (streamed, whole):
+            r.at_frame(k)
+            r.render_srgb(View.from_path(whole_src.path, k), k_exp)
+    for k in [frames[0], *frames]:  # the first timed frame twice: a warm-up
         view = View.from_path(whole_src.path, k)
         out = {}
         for name, r in (("streamed", streamed), ("whole", whole)):
@@ -104,7 +126,7 @@ def interleaved_fps(db: Path, method: str, memory: int, count: int) -> dict:
         same.append(float((out["streamed"] == out["whole"]).all(axis=2).mean()))
     streamed.release()
     whole.release()
-    return {"frames": len(frames), "streamed_fps": (len(frames) + 1) / times["streamed"],
+    return {"frames": len(frames), "from_frame": frames.start, "streamed_fps": (len(frames) + 1) / times["streamed"],
             "whole_fps": (len(frames) + 1) / times["whole"], "ratio": times["whole"] / times["streamed"],
             "same_pixels_min": min(same), "same_pixels_mean": sum(same) / len(same)}
 
@@ -121,6 +143,7 @@ def main() -> None:
     ap.add_argument("--export-frames", default="0:60", help="the frames export writes (A:B)")
     ap.add_argument("--no-export-whole", action="store_true", help="skip export --memory all (its memory is play's)")
     ap.add_argument("--interleaved", type=int, default=60, help="frames of the interleaved fps (0: skip)")
+    ap.add_argument("--warm", type=int, default=30, help="frames drawn untimed before the interleaved ones")
     args = ap.parse_args()
     points = 2_000_000 if args.quick else args.points
     info = machine()
@@ -163,9 +186,9 @@ def main() -> None:
     write_result("scale", results, machine_info=info)  # now, and again with the interleaved run
     from skypoint.points.stream import parse_memory
 
-    inter = interleaved_fps(db, args.method, parse_memory(args.memory), args.interleaved) if args.interleaved else {}
+    inter = interleaved_fps(db, args.method, parse_memory(args.memory), args.interleaved, args.warm) if args.interleaved else {}
     if inter:
-        print(f"  interleaved in one process ({inter['frames']} frames): streamed {inter['streamed_fps']:.2f} fps, whole "
+        print(f"  interleaved in one process (frames {inter['from_frame']}+{inter['frames']}): streamed {inter['streamed_fps']:.2f} fps, whole "
                   f"{inter['whole_fps']:.2f} fps ({inter['ratio']:.3f}x); same pixels >= {inter['same_pixels_min']:.4f}")
     if inter:
         result["interleaved"] = inter
