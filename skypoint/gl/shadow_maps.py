@@ -137,6 +137,8 @@ class TriangleBuckets:
         hit = ((hi[..., 0] >= b[..., 0, 0]) & (hi[..., 1] >= b[..., 0, 1]) & (hi[..., 2] >= b[..., 0, 2])
                & (lo[..., 0] <= b[..., 1, 0]) & (lo[..., 1] <= b[..., 1, 1]) & (lo[..., 2] <= b[..., 1, 2]))  # (T, B)
         tile, bucket = np.nonzero(hit)
+        if not len(tile):                      # no tile meets any geometry (an open sky): nothing to draw
+            return np.zeros(len(boxes) + 1, np.int64), np.zeros(0, self.first.dtype), np.zeros(0, self.count.dtype)
         starts, ends = self.first[bucket], self.first[bucket] + self.count[bucket]
         new = np.ones(len(tile), bool)
         new[1:] = (tile[1:] != tile[:-1]) | (starts[1:] != ends[:-1])
