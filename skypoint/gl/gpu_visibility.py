@@ -29,13 +29,19 @@ def map_counts(energy: np.ndarray, samples: int, mean: float) -> np.ndarray:
 
 
 def progressive_strata(strata: int) -> np.ndarray:
-    """Stratum indices of the 4 x 4 grid in Bayer order: any first k of them
-    spread over the element (k = 4: one per quadrant)."""
+    """Stratum indices (row x 4 + column) of the 4 x 4 grid in pairs mirrored
+    through the element's centre, the pairs spread: every even prefix k has
+    its mean at the centre (unbiased; a Bayer order's prefix of 4 sits on one
+    sub-lattice, 1/8 of an element off centre) and k = 4 takes one stratum
+    per quadrant."""
     side = int(round(np.sqrt(strata)))
-    bayer = np.array([[0, 8, 2, 10], [12, 4, 14, 6], [3, 11, 1, 9], [15, 7, 13, 5]])
     if side != 4:
         return np.arange(strata)
-    return np.argsort(bayer.ravel(), kind="stable")
+    pairs = [(0, 0), (0, 3), (1, 1), (1, 2), (0, 1), (1, 3), (0, 2), (1, 0)]
+    order = []
+    for r, c in pairs:
+        order += [r * 4 + c, (3 - r) * 4 + (3 - c)]
+    return np.array(order)
 
 
 def fitted_size(extent: float, texel: float, most: int, least: int = 32) -> int:
@@ -98,7 +104,8 @@ class GpuVisibility:
             dirs = [elements.directions[i:i + 1] for i in range(len(elements))]
         else:
             order = progressive_strata(table.shape[1])
-            dirs = [table[i, order[:k]] for i, k in enumerate(counts)]
+            # one map: the element's centre (a single stratum would sit off it)
+            dirs = [elements.directions[i:i + 1] if k == 1 else table[i, order[:k]] for i, k in enumerate(counts)]
         self.map_dirs = np.concatenate(dirs).astype(np.float64)
         self.map_vectors = np.repeat(vectors, counts, axis=0)
         self.map_weights = np.repeat(1.0 / counts, counts)
