@@ -12,10 +12,13 @@ from skypoint.cli.options import scene_options
 @click.argument("db_file", type=click.Path(dir_okay=False))
 @click.argument("scene", nargs=-1, type=click.Path(dir_okay=False))
 @click.option("--sky", "sky_file", required=True, type=click.Path(dir_okay=False), help="Sky file (TOML).")
+@click.option("--bounces", type=int, default=None,
+              help="Interreflection bounces, lit through the gathers `skypoint visibility` stored "
+                   "(default: the latest colouring's).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @scene_options
-def command(db_file: str, scene: tuple[str, ...], sky_file: str, quiet: bool, scene_lod: str | None = None,
-            materials: str | None = None) -> None:
+def command(db_file: str, scene: tuple[str, ...], sky_file: str, quiet: bool, bounces: int | None = None,
+            scene_lod: str | None = None, materials: str | None = None) -> None:
     """Colour the database under another sky from its stored visibility."""
     import time
 
@@ -39,9 +42,10 @@ def command(db_file: str, scene: tuple[str, ...], sky_file: str, quiet: bool, sc
             click.echo(sky.place.describe())
         report = relight_database(db, sky, text, scene_loader=lambda: database_scene(db, list(scene), scene_lod,
                                                                                        materials),
-                                  progress=progress)
+                                  progress=progress, bounces=bounces)
     finally:
         close()
         db.close()
-    click.echo(f"relight: {report.status} {report.points} points ({report.cells} sky cells) in "
+    click.echo(f"relight: {report.status} {report.points} points ({report.cells} sky cells, {report.bounces} "
+               f"bounce{'' if report.bounces == 1 else 's'}) in "
                f"{time.perf_counter() - t0:.1f} s; colouring {report.key}")

@@ -51,10 +51,13 @@ def progress_bar(quiet: bool, desc: str):
               help="Cast the rays on an embedded Dask cluster of N worker processes (1: in this process).")
 @click.option("--scheduler", default=None, envvar="SKYPOINT_SCHEDULER", show_envvar=True,
               help="Cast the rays on the workers of a running Dask scheduler, e.g. tcp://HOST:8786 (docs/farm.md).")
+@click.option("--bounces", type=int, default=None,
+              help="Store the interreflection gathers relight needs for up to N bounces (0: none; default: the most "
+                   f"of the database's colourings and {defaults.BOUNCE.bounces}).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @scene_options
 def command(db_file: str, scene: tuple[str, ...], cells: int | None, bits: str | None, batch_points: int,
-            workers: int | None, scheduler: str | None, quiet: bool,
+            workers: int | None, scheduler: str | None, quiet: bool, bounces: int | None = None,
             scene_lod: str | None = None, materials: str | None = None) -> None:
     """Store the sky visibility of every point (what relight needs)."""
     import time
@@ -74,6 +77,10 @@ def command(db_file: str, scene: tuple[str, ...], cells: int | None, bits: str |
     from skypoint.preprocess.farm import check_workers, start_farm
 
     check_workers(workers)
+    if bounces is not None:
+        from skypoint.light.bounce import check_bounces
+
+        check_bounces(bounces)
     if not Path(db_file).is_file():
         raise DatabaseError("no such database", db_file)
     farm = start_farm(workers, scheduler)  # a scheduler that does not answer: before the database is opened
@@ -88,11 +95,12 @@ def command(db_file: str, scene: tuple[str, ...], cells: int | None, bits: str |
     try:
         scene_data = database_scene(db, list(scene), scene_lod, materials)
         report = compute_visibility(db, scene_data, cells=cells, bits=None if bits is None else int(bits),
-                                    batch_points=batch_points, progress=progress, farm=farm)
+                                    batch_points=batch_points, progress=progress, farm=farm, bounces=bounces)
     finally:
         close()
         db.close()
         if farm is not None:
             farm.close()
     click.echo(f"visibility: {report.status} for {report.points} points ({report.cells} cells, {report.bits} bits, "
-               f"{report.bytes_per_point} B a point) in {time.perf_counter() - t0:.1f} s")
+               f"{report.bytes_per_point} B a point; bounce gathers for {report.bounces}) in "
+               f"{time.perf_counter() - t0:.1f} s")

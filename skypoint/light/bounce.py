@@ -132,8 +132,10 @@ class Interreflection:
         #: (2 S,) float32 the lux gathered at each patch side's centre (the points' light), NaN until needed
         self._final = np.full(n, np.nan, np.float32)
         self._hit_rows = np.empty((0, self.patch_side ** 2), np.int64)
-        sun = sky.sun if sky.sun is not None and sky.sun.direct_normal_illuminance > 0 else None
-        self._engine = IlluminanceEngine(scene, split_sky(sky, elements=patch_elements), sun, samples=1)
+        # sky None: the gathers only (skypoint/light/bounce_relight.py lights them for any sky)
+        sun = None if sky is None or sky.sun is None or sky.sun.direct_normal_illuminance <= 0 else sky.sun
+        self._engine = None if sky is None else IlluminanceEngine(scene, split_sky(sky, elements=patch_elements),
+                                                                  sun, samples=1)
 
     @property
     def patches_lit(self) -> int:
@@ -148,6 +150,18 @@ class Interreflection:
         kernels.slot_centres(slots, tri, self.patches.level, self.patches.offset, self._corners, pts)
         nrm = self.scene.face_normals[tri] * np.where(ss % 2 == 1, -1.0, 1.0)[:, None]
         return pts, nrm
+
+    def centres(self, ss: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Centroids (M, 3) m and outward unit normals (M, 3) of slot-sides ss (M,)."""
+        return self._centres(np.asarray(ss, np.int64))
+
+    def patch_hits(self, ss: np.ndarray) -> np.ndarray:
+        """(M, patch_rays) int64 the slot-sides each patch side of ss (M,) sees (-1: the sky)."""
+        return self._ensure_hits(np.asarray(ss, np.int64))
+
+    def albedo(self, ss: np.ndarray) -> np.ndarray:
+        """(M,) float32 luminance albedo of slot-sides ss."""
+        return self._rho[np.asarray(ss, np.int64)]
 
     def _ensure_direct(self, ss: np.ndarray) -> None:
         todo = ss[np.isnan(self.direct[ss])]
@@ -231,6 +245,32 @@ class Interreflection:
         seen, not the patch's centre, which a neighbouring building may cover
         (row houses' party walls cut through patches)."""
         points = np.asarray(points, np.float64).reshape(-1, 3)
+        ss = self.slot_sides(points, normals, triangles)
+        need, which = np.unique(ss, return_inverse=True)
+        count = np.bincount(which, minlength=len(need))
+        mean = np.column_stack([np.bincount(which, points[:, a], len(need)) for a in range(3)]) / count[:, None]
+        fresh = np.isnan(self._final[need])
+        todo, origin = need[fresh], mean[fresh]
+        k = self.side ** 2
+        top = self.value[self.bounces - 1]
+        for s in range(0, len(todo), self.chunk):
+            part_ss = todo[s:s + self.chunk]
+            hits = self.receiver_hits(part_ss, origin[s:s + self.chunk])
+            self._ensure(np.unique(hits[hits >= 0]), self.bounces - 1)
+            part = np.zeros(len(part_ss))
+            kernels.gather_mean(hits, top, k, part)
+            self._final[part_ss] = part
+        return self._final[ss].astype(np.float64)
+
+    def receiver_hits(self, ss: np.ndarray, origins: np.ndarray) -> np.ndarray:
+        """(M gather_rays,) int64 the slot-sides hit by the gather rays of
+        receivers ss (M,) (patch sides holding points) from origins (M, 3)."""
+        _, nrm = self._centres(ss)
+        return self._cast(origins, nrm, self.side, np.modf(ss[:, None] * _R2[None, :])[0])
+
+    def slot_sides(self, points: np.ndarray, normals: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+        """(N,) int64 the patch side each point on triangles (N,) lies in (its normal's side)."""
+        points = np.asarray(points, np.float64).reshape(-1, 3)
         tri = np.asarray(triangles, np.int64)
         c = self._corners[tri]
         e1, e2, w = c[:, 1] - c[:, 0], c[:, 2] - c[:, 0], points - c[:, 0]
@@ -243,23 +283,7 @@ class Interreflection:
         ss = np.empty(len(points), np.int64)
         kernels.hit_slots(rays, tri.astype(np.uint32), uv, self.face_normals, self.patches.level,
                           self.patches.offset, ss)
-        need, which = np.unique(ss, return_inverse=True)
-        count = np.bincount(which, minlength=len(need))
-        mean = np.column_stack([np.bincount(which, points[:, a], len(need)) for a in range(3)]) / count[:, None]
-        fresh = np.isnan(self._final[need])
-        todo, origin = need[fresh], mean[fresh]
-        k = self.side ** 2
-        top = self.value[self.bounces - 1]
-        for s in range(0, len(todo), self.chunk):
-            part_ss = todo[s:s + self.chunk]
-            _, nrm = self._centres(part_ss)
-            pts = origin[s:s + self.chunk]
-            hits = self._cast(pts, nrm, self.side, np.modf(part_ss[:, None] * _R2[None, :])[0])
-            self._ensure(np.unique(hits[hits >= 0]), self.bounces - 1)
-            part = np.zeros(len(part_ss))
-            kernels.gather_mean(hits, top, k, part)
-            self._final[part_ss] = part
-        return self._final[ss].astype(np.float64)
+        return ss
 
     def close(self) -> None:
         """Release the ray scenes (idempotent)."""

@@ -11,6 +11,7 @@ one (the rays are keyed on each point's position, not on the batch).
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,6 +40,8 @@ class VisibilityReport:
     cells: int
     bits: int
     bytes_per_point: int
+    #: the most bounces the stored gathers relight (0: none stored)
+    bounces: int = 0
 
 
 def stored_basis(db: PointDatabase) -> SkyBasis | None:
@@ -139,13 +142,16 @@ class VisibilityJob:
 def compute_visibility(db: PointDatabase, scene: Scene, *, cells: int | None = None, bits: int | None = None,
                        batch_points: int = defaults.RELIGHT.batch_points,
                        progress: Callable[[int, int], None] | None = None,
-                       stop_after: int | None = None, farm=None) -> VisibilityReport:
+                       stop_after: int | None = None, farm=None, bounces: int | None = None) -> VisibilityReport:
     """Store the sky-cell visibility of every point of `db` (opened "w"),
     resuming where a previous run stopped. cells, bits: the basis of a first
     run (defaults.RELIGHT); a database that has one keeps it, and another
     asked for is a DatabaseError. stop_after: at most this many batches (tests).
     farm: a skypoint.preprocess.farm.start_farm() whose workers cast the rays
-    (None: in this process); the batches are written here either way."""
+    (None: in this process); the batches are written here either way.
+    bounces: the most bounces relight may take from it (the sky-independent
+    gathers, preprocess/bounce_store.py); None: the most of the database's
+    colourings and defaults.BOUNCE.bounces; 0: no gathers."""
     from skypoint.preprocess.colour import batches
     from skypoint.preprocess.farm import run_batches
 
@@ -195,4 +201,10 @@ def compute_visibility(db: PointDatabase, scene: Scene, *, cells: int | None = N
 
     groups = {i: g for i, g in enumerate(todo)}
     run_batches(farm, VisibilityJob(scene, basis), [(i, (lambda g=g: load(g))) for i, g in groups.items()], write)
-    return report
+    from skypoint.preprocess.bounce_store import database_bounces, store_gathers
+
+    if state["done"] < total:                      # stopped early: the gathers come with the complete pass
+        return report
+    want = database_bounces(db) if bounces is None else int(bounces)
+    depth = store_gathers(db, scene, basis, want)
+    return dataclasses.replace(report, bounces=depth)
