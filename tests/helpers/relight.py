@@ -17,13 +17,14 @@ def street_scene():
     return merge((c.vertices, c.triangles), box((-3.0, -1.5, 0.0), (3.0, 1.5, 6.0)))
 
 
-def surface_points(scene, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def surface_points(scene, n: int, seed: int = 0, triangles: bool = False) -> tuple[np.ndarray, ...]:
     """(positions (n, 3), unit normals (n, 3), albedo (n, 3)) sampled uniformly
-    by area on the scene's triangles within 30 m of the origin (the street's middle)."""
+    by area on the scene's triangles within 30 m of the origin (the street's
+    middle); with triangles, the triangle (n,) of each as a fourth."""
     rng = np.random.default_rng(seed)
     c = scene.corners
     area = 0.5 * np.linalg.norm(np.cross(c[:, 1] - c[:, 0], c[:, 2] - c[:, 0]), axis=1)
-    pos, nrm, alb = [], [], []
+    pos, nrm, alb, tri = [], [], [], []
     while sum(len(p) for p in pos) < n:
         t = rng.choice(len(area), 4 * n, p=area / area.sum())
         u, v = rng.uniform(size=(2, 4 * n))
@@ -32,7 +33,9 @@ def surface_points(scene, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray
         p = c[t, 0] + u[:, None] * (c[t, 1] - c[t, 0]) + v[:, None] * (c[t, 2] - c[t, 0])
         keep = np.all(np.abs(p[:, :2]) < 30.0, axis=1)
         pos.append(p[keep]), nrm.append(scene.face_normals[t[keep]]), alb.append(scene.albedo[t[keep]])
-    return (np.concatenate(pos)[:n], np.concatenate(nrm)[:n], np.concatenate(alb)[:n])
+        tri.append(t[keep])
+    out = (np.concatenate(pos)[:n], np.concatenate(nrm)[:n], np.concatenate(alb)[:n])
+    return out + (np.concatenate(tri)[:n],) if triangles else out
 
 
 def make_relight_db(folder: Path, frames: int = 6, per_frame: int = 400, meta: dict | None = None,
@@ -48,7 +51,7 @@ def make_relight_db(folder: Path, frames: int = 6, per_frame: int = 400, meta: d
     obj = folder / "street.obj"
     write_obj(street_scene(), obj)
     scene = load_scene(obj)
-    pos, nrm, alb = surface_points(scene, frames * per_frame, seed)
+    pos, nrm, alb, tri = surface_points(scene, frames * per_frame, seed, triangles=True)
     path = path_from_dict({"resolution": [64, 48], "fov_y": 60.0, "near": 0.1, "far": 500.0, "fps": 24,
                            "cameras": [{"eye": [float(k), 0.0, 2.0], "target": [float(k) + 1.0, 0.0, 2.0]}
                                        for k in range(frames)]})
@@ -60,7 +63,7 @@ def make_relight_db(folder: Path, frames: int = 6, per_frame: int = 400, meta: d
             s = slice(k * per_frame, (k + 1) * per_frame)
             n = per_frame
             db.add_frame(k, {"position": pos[s].astype(np.float32), "normal_oct": encode_octahedral(nrm[s]),
-                             "albedo": alb[s].astype(np.float32), "triangle": np.zeros(n, np.int32),
+                             "albedo": alb[s].astype(np.float32), "triangle": tri[s].astype(np.int32),
                              "footprint": np.full(n, 1e-3, np.float32),
                              "nearest_distance": np.full(n, 10.0, np.float32),
                              "cos_view": np.ones(n, np.float16)}, 0.0)
