@@ -268,3 +268,14 @@ BOUNCE_POINT_NOISE_REL = 0.15
 #: ~5-10 % noise; the median is held by the bulk.
 BOUNCE_RADIANCE_MEDIAN_REL = 0.02
 BOUNCE_RADIANCE_P95_REL = 0.10
+#: A relit colouring's indirect_lux against a direct colouring's with the
+#: same bounces and sky: both take the same gather rays (the stored hits are
+#: the rays the direct colouring casts, from the same receivers), so they
+#: differ only in the patches' direct sky light: 128 elements of one ray
+#: each there, the relight basis' cells (2^bits - 1 rays each) here, a few
+#: per cent per patch, averaged over the tens of patches a receiver sees.
+#: The mean |dE| over the mean E carries 1/sqrt(points) of that ...
+RELIT_BOUNCE_MEAN_REL = 0.01
+#: ... and single points (receivers seeing a few sunlit patches near a
+#: shadow edge, whose sky light is one of few terms) the per-patch noise.
+RELIT_BOUNCE_P95_REL = 0.08

@@ -130,9 +130,11 @@ def test_relight_writes_a_latest_colouring_keyed_apart(tmp_path):
         assert relight_database(db, skies[0], "", scene=scene).status == "already relit"
         direct = colouring_key(skies[0].fingerprint(), False, None, BASIS.cells, None)
         assert direct != first.key
-        got = db.read(["sky_lux", "sun_lux", "rgb", "albedo", "elements_used"])
+        got = db.read(["sky_lux", "sun_lux", "indirect_lux", "rgb", "albedo", "elements_used"])
         want = (got["albedo"] * (got["sky_lux"][:, None] * skies[0].sky_colour
-                                 + got["sun_lux"][:, None] * skies[0].sun.colour) / np.pi)
+                                 + got["sun_lux"][:, None] * skies[0].sun.colour + got["indirect_lux"][:, None])
+                / np.pi)
+        assert (got["indirect_lux"] > 0).any()
         np.testing.assert_allclose(got["rgb"], want, rtol=1e-5, atol=1e-6)
         assert (got["elements_used"] == BASIS.cells).all() and (got["sun_lux"] > 0).any()
 
