@@ -140,3 +140,21 @@ def test_relight_and_visibility_of_a_missing_database_create_nothing(tmp_path):
     msg = _one_error_line(skypoint("visibility", str(tmp_path / "none.db"), "--cells", "2048"))
     assert "--cells 2048 at --bits 2 takes 512 bytes a point, more than 256" in msg
     assert not (tmp_path / "none.db").exists()
+
+
+def test_relight_with_more_bounces_than_stored_says_which(tmp_path):
+    from skypoint.db import open_database
+
+    db_path, _ = make_relight_db(tmp_path, frames=2, per_frame=50)
+    r = skypoint("visibility", str(db_path), "--bounces", "1", "--quiet")
+    assert r.returncode == 0 and "bounce gathers for 1" in r.stdout, r.stdout + r.stderr
+    sky = tmp_path / "sky.toml"
+    sky.write_text("[sky]\ntype = 1\nhorizontal_illuminance = 10000.0\n")
+    msg = _one_error_line(skypoint("relight", str(db_path), "--sky", str(sky), "--bounces", "3"))
+    assert str(db_path) in msg and "3 bounces" in msg and "gathers for 1" in msg and "--bounces 3" in msg
+    with open_database(db_path) as db:
+        assert db.colourings() == []
+    r = skypoint("relight", str(db_path), "--sky", str(sky), "--bounces", "1", "--quiet")
+    assert r.returncode == 0 and "1 bounce)" in r.stdout, r.stdout + r.stderr
+    with open_database(db_path) as db:
+        assert "1 bounce" in db.colourings()[-1]["backend"]
