@@ -106,7 +106,8 @@ def run_sample(name: str, folder: Path, frames: int, resolution, n_ref: int, n_t
                 t0 = time.perf_counter()
                 ref = direct_light(s.scene, sky, pts, nrm, elements=471, samples=8)
                 ref_s = time.perf_counter() - t0
-                rep = relight_database(db, sky, _sky_toml(t, alt, az), scene=s.scene, rays=rays)
+                rep = relight_database(db, sky, _sky_toml(t, alt, az), scene=s.scene, rays=rays,
+                                       bounces=0)  # the direct light only: bench/relight_bounce.py times the bounce
                 got = db.read(["sky_lux", "sun_lux"])
                 e = errors(got["sky_lux"][idx], ref.sky_lux, 0.01 * sky.horizontal_illuminance)
                 tot = errors(got["sky_lux"][idx] + got["sun_lux"][idx], ref.sky_lux + ref.sun_lux,

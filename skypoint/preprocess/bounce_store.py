@@ -86,16 +86,16 @@ def store_gathers(db: PointDatabase, scene: Scene, basis: SkyBasis, bounces: int
     bounce = Interreflection(scene, None, bounces)
     rays = ray_caster(scene)
     try:
-        per_chunk, sums = [], []
+        per_chunk, positions = [], []
         for c in chunks:
             cols = db.read_chunk_columns(c[0], c[2], ("position", "normal_oct", "triangle"))
             pos = cols["position"].astype(np.float64)
             ss = bounce.slot_sides(pos, decode_octahedral(cols["normal_oct"]).astype(np.float64), cols["triangle"])
             per_chunk.append(ss)
-            sums.append((ss, pos))
+            positions.append(pos)
         all_ss = np.concatenate(per_chunk) if per_chunk else np.empty(0, np.int64)
         receivers, which = np.unique(all_ss, return_inverse=True)
-        pos = np.concatenate([p for _, p in sums]) if sums else np.empty((0, 3))
+        pos = np.concatenate(positions) if positions else np.empty((0, 3))
         count = np.bincount(which, minlength=len(receivers))
         origins = np.column_stack([np.bincount(which, pos[:, a], len(receivers)) for a in range(3)]) \
             / np.maximum(count, 1)[:, None]
@@ -110,9 +110,6 @@ def store_gathers(db: PointDatabase, scene: Scene, basis: SkyBasis, bounces: int
               "entries": int(len(g.hit_node) + len(g.rec_node)), "gather_rays": g.gather_rays,
               "patch_rays": g.patch_rays, "patch_spacing_m": float(bounce.patches.spacing), "basis": basis.fingerprint()}
     meta = {META_KEY: json.dumps(header, sort_keys=True), DATA_KEY: base64.b64encode(g.to_bytes()).decode("ascii")}
-    out, s = {}, 0
-    for c, ss in zip(chunks, per_chunk):
-        out[c[0]] = np.searchsorted(receivers, ss).astype(np.int32)
-        s += c[2]
+    out = {c[0]: np.searchsorted(receivers, ss).astype(np.int32) for c, ss in zip(chunks, per_chunk)}
     db.write_chunk_column(COLUMN, "<i4", 1, out, meta)
     return g.bounces
