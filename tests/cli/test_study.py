@@ -70,7 +70,8 @@ def test_a_study_frame_equals_export_of_the_database_relit_at_that_instant(study
     shutil.copy(study_db, relit)
     sky = tmp_path / "noon.toml"
     sky.write_text(STUDY_SKY.format(time="2026-03-21T12:00:00+01:00"))
-    r = skypoint("relight", str(relit), "--sky", str(sky), "--quiet")
+    # the study draws the direct light only, so the relight it is compared with does too
+    r = skypoint("relight", str(relit), "--sky", str(sky), "--bounces", "0", "--quiet")
     assert r.returncode == 0, r.stderr
     r = skypoint("export", str(relit), "--frames", "2", "--format", "png", "--out", str(tmp_path / "png"), "--quiet")
     assert r.returncode == 0, r.stderr
