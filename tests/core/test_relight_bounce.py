@@ -1,8 +1,8 @@
 """Relighting the interreflection (skypoint/preprocess/bounce_store.py,
 skypoint/light/bounce_relight.py): a relit colouring's indirect_lux against
 a direct colouring's with the same bounces and sky, for an overcast sky
-and a sun at another time of day, and the refusal of bounces the stored
-gathers were not made for."""
+and a sun at two times of day with one bounce, a sun with two, and the
+refusal of bounces the stored gathers were not made for."""
 from __future__ import annotations
 
 import numpy as np
@@ -80,3 +80,25 @@ def test_relight_refuses_bounces_the_gathers_were_not_made_for(street_db):
         with pytest.raises(DatabaseError, match=r"2 bounces.*gathers for 1.*--bounces 2"):
             relight_database(db, SKIES["overcast"], "", bounces=2)
         assert len(db.colourings()) == n                              # nothing begun
+
+
+def test_two_relit_bounces_match_a_direct_colouring(tmp_path):
+    from skypoint.db import open_database
+    from skypoint.preprocess.colour import colour_database
+    from skypoint.preprocess.relight import relight_database
+    from skypoint.preprocess.visibility import compute_visibility, database_scene
+
+    db_path, _ = make_relight_db(tmp_path, frames=2, per_frame=300, seed=1)
+    sky = SKIES["high afternoon sun"]
+    with open_database(db_path, "w") as db:
+        scene = database_scene(db)
+        assert compute_visibility(db, scene, cells=288, bounces=2).bounces == 2
+        one = relight_database(db, sky, "", scene=scene, bounces=1)
+        two = relight_database(db, sky, "", scene=scene, bounces=2)
+        direct = colour_database(db, scene, sky, "", lod=False, bounces=2)
+        want = db.read(["indirect_lux"], colouring=direct.key)["indirect_lux"].astype(np.float64)
+        got = db.read(["indirect_lux"], colouring=two.key)["indirect_lux"].astype(np.float64)
+        first = db.read(["indirect_lux"], colouring=one.key)["indirect_lux"].astype(np.float64)
+    assert np.abs(got - want).mean() / want.mean() < RELIT_BOUNCE_MEAN_REL
+    assert np.percentile(np.abs(got - want) / np.maximum(want, 1e-3 * want.mean()), 95) < RELIT_BOUNCE_P95_REL
+    assert (got >= first - 1e-3).all() and got.mean() > first.mean()   # a second bounce only adds light
