@@ -4,11 +4,15 @@ visibility, so `relight` relights indirect_lux without sky rays
 
 Stored: per point the chunk column bounce_receiver (int32: the receiver,
 the patch side holding the point, whose gather it takes, as a direct
-colouring's points do), and in meta bounce_gathers the gathers themselves
+colouring's points do; its gather is cast from the mean of all the
+database's points in it, where a direct colouring takes the first batch
+holding any: the same rays wherever a receiver's points lie in one batch),
+and in meta bounce_gathers the gathers themselves
 (a JSON header: bounces, sizes, the patch layout's spacing) and
 bounce_gathers_npz (base64 of BounceGathers.to_bytes()). They are written
-in one transaction after the visibility's last batch: a killed pass leaves
-none and the next run makes them.
+in one transaction after the visibility's last batch, in this process
+(not on a farm's workers): a killed pass leaves none and the next run
+makes them.
 """
 from __future__ import annotations
 
