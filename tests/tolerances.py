@@ -289,3 +289,14 @@ STREAM_SAME_PIXELS: float = 0.999
 #: the same kernel and the same sun rays, the provider's loop compiled
 #: serial, the stage's parallel (fastmath may fuse the float32 sums apart).
 PLAY_RELIGHT_RTOL = 1e-5
+#: A relit colouring's indirect_lux against a direct colouring's with the
+#: same bounces and sky: both take the same gather rays (the stored hits are
+#: the rays the direct colouring casts, from the same receivers), so they
+#: differ only in the patches' direct sky light: 128 elements of one ray
+#: each there, the relight basis' cells (2^bits - 1 rays each) here, a few
+#: per cent per patch, averaged over the tens of patches a receiver sees.
+#: The mean |dE| over the mean E carries 1/sqrt(points) of that ...
+RELIT_BOUNCE_MEAN_REL = 0.01
+#: ... and single points (receivers seeing a few sunlit patches near a
+#: shadow edge, whose sky light is one of few terms) the per-patch noise.
+RELIT_BOUNCE_P95_REL = 0.08
