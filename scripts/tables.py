@@ -72,10 +72,12 @@ def machine_text(m: dict) -> str:
 def source_line(*docs: dict, compact: bool = False) -> str:
     """The table's last line: each results file with its command, machine and date
     (compact: the file, its cpu and date only; the command and the rest are in the file)."""
-    if compact:
-        return "from " + "; ".join(
-            f"[{doc['name']}](bench/results/{doc['name']}.json) ({doc.get('machine', {}).get('cpu', '?')}, "
-            f"{str(doc.get('date', '?'))[:10]})" for doc in docs) + "\n"
+    if compact:                                 # files of one cpu and day grouped: "a, b (cpu, day)"
+        groups: dict[tuple[str, str], list[str]] = {}
+        for doc in docs:
+            where = (doc.get("machine", {}).get("cpu", "?"), str(doc.get("date", "?"))[:10])
+            groups.setdefault(where, []).append(f"[{doc['name']}](bench/results/{doc['name']}.json)")
+        return "from " + "; ".join(f"{', '.join(names)} ({cpu}, {day})" for (cpu, day), names in groups.items()) + "\n"
     parts = []
     for doc in docs:
         date = str(doc.get("date", "?"))[:16].replace("T", " ")
