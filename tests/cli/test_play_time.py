@@ -5,32 +5,15 @@ line and a non-zero exit."""
 from __future__ import annotations
 
 import datetime as dt
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from helpers import skypoint
-from helpers.relight import make_relight_db
+from helpers.relight import TIMED_SKY, make_relight_db, one_error_line
 from tolerances import PLAY_RELIGHT_RTOL
 
-SKY = """[sky]
-type = 12
-horizontal_illuminance = 16000.0
-
-[sun]
-latitude = 52.08
-longitude = 4.31
-time = {time}
-direct_normal_illuminance = 70000.0
-"""
-
-
-def _one_error_line(r: subprocess.CompletedProcess) -> str:
-    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("skypoint: error:")]
-    assert r.returncode != 0 and len(lines) == 1, r.stderr
-    return lines[0]
 
 
 @pytest.fixture(scope="module")
@@ -41,8 +24,9 @@ def street(tmp_path_factory) -> tuple[Path, Path]:
     r = skypoint("visibility", str(db), "--quiet")
     assert r.returncode == 0, r.stderr
     sky = folder / "sky.toml"
-    sky.write_text(SKY.format(time="2026-03-21T09:30:00+01:00"))
-    r = skypoint("relight", str(db), "--sky", str(sky), "--quiet")
+    sky.write_text(TIMED_SKY.format(time="2026-03-21T09:30:00+01:00"))
+    # the live provider relights the direct sky and sun (no interreflection): compare with the same
+    r = skypoint("relight", str(db), "--sky", str(sky), "--bounces", "0", "--quiet")
     assert r.returncode == 0, r.stderr
     return db, sky
 
@@ -103,13 +87,13 @@ def test_play_benchmark_at_a_time(street):
 
 def test_play_time_without_zone_is_one_line(street):
     db, sky = street
-    line = _one_error_line(skypoint("play", str(db), "--time", "2026-03-21T09:00", "--sky", str(sky)))
+    line = one_error_line(skypoint("play", str(db), "--time", "2026-03-21T09:00", "--sky", str(sky)))
     assert "--time" in line and "zone" in line
 
 
 def test_play_time_without_visibility_names_the_command(tmp_path):
     db, _ = make_relight_db(tmp_path, frames=1, per_frame=50)
     sky = tmp_path / "sky.toml"
-    sky.write_text(SKY.format(time="2026-03-21T09:30:00+01:00"))
-    line = _one_error_line(skypoint("play", str(db), "--time", "2026-03-21T09:00+01:00", "--sky", str(sky)))
+    sky.write_text(TIMED_SKY.format(time="2026-03-21T09:30:00+01:00"))
+    line = one_error_line(skypoint("play", str(db), "--time", "2026-03-21T09:00+01:00", "--sky", str(sky)))
     assert str(db) in line and "skypoint visibility DB" in line

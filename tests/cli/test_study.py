@@ -5,34 +5,16 @@ the corner, and bad input as one line, a non-zero exit and no output."""
 from __future__ import annotations
 
 import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from helpers import make_tiny_db, skypoint
-from helpers.relight import make_relight_db
+from helpers.relight import TIMED_SKY, make_relight_db, one_error_line
 from tolerances import STUDY_SHADOW_LEVELS, STUDY_SHADOW_SHARE, STUDY_VS_RELIT_EXPORT_MAX_8BIT
 
 DAY = "2026-03-21T09:00+01:00/15:00"
-#: The townscape's clear sky with a sun given by time at its (CRS-less) model's stand-in place.
-STUDY_SKY = """[sky]
-type = 12
-horizontal_illuminance = 16000.0
-
-[sun]
-latitude = 52.08
-longitude = 4.31
-time = {time}
-direct_normal_illuminance = 70000.0
-"""
-
-
-def _one_error_line(r: subprocess.CompletedProcess) -> str:
-    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("skypoint: error:")]
-    assert r.returncode != 0 and len(lines) == 1, r.stderr
-    return lines[0]
 
 
 def _png(path: Path) -> np.ndarray:
@@ -44,7 +26,7 @@ def _png(path: Path) -> np.ndarray:
 @pytest.fixture(scope="module")
 def study_db(tmp_path_factory) -> Path:
     db = make_tiny_db(tmp_path_factory.mktemp("study"), extra=("--relightable",))
-    (db.parent / "study.toml").write_text(STUDY_SKY.format(time="2026-03-21T12:00:00+01:00"))
+    (db.parent / "study.toml").write_text(TIMED_SKY.format(time="2026-03-21T12:00:00+01:00"))
     return db
 
 
@@ -69,7 +51,7 @@ def test_a_study_frame_equals_export_of_the_database_relit_at_that_instant(study
     relit = tmp_path / "relit.db"
     shutil.copy(study_db, relit)
     sky = tmp_path / "noon.toml"
-    sky.write_text(STUDY_SKY.format(time="2026-03-21T12:00:00+01:00"))
+    sky.write_text(TIMED_SKY.format(time="2026-03-21T12:00:00+01:00"))
     # the study draws the direct light only, so the relight it is compared with does too
     r = skypoint("relight", str(relit), "--sky", str(sky), "--bounces", "0", "--quiet")
     assert r.returncode == 0, r.stderr
@@ -147,8 +129,8 @@ def test_clock_text_is_local_time_with_zone_and_the_sun():
 def test_bad_study_input_is_one_line_and_writes_nothing(tmp_path, args, words):
     db, _ = make_relight_db(tmp_path)
     sky = tmp_path / "sky.toml"
-    sky.write_text(STUDY_SKY.format(time="2026-03-21T12:00:00+01:00"))
+    sky.write_text(TIMED_SKY.format(time="2026-03-21T12:00:00+01:00"))
     out = tmp_path / "study.mp4"
-    line = _one_error_line(skypoint("export", str(db), *args, "--sky", str(sky), "--out", str(out), "--quiet"))
+    line = one_error_line(skypoint("export", str(db), *args, "--sky", str(sky), "--out", str(out), "--quiet"))
     assert words in line, line
     assert not out.exists() and not [p for p in tmp_path.iterdir() if p.name.startswith("study")]

@@ -68,3 +68,24 @@ def make_relight_db(folder: Path, frames: int = 6, per_frame: int = 400, meta: d
                              "nearest_distance": np.full(n, 10.0, np.float32),
                              "cos_view": np.ones(n, np.float16)}, 0.0)
     return db_path, obj
+
+
+#: A clear sky (CIE 12) whose sun is given by `time` at Den Haag's latitude and
+#: longitude (the synthetic and sample databases have no CRS): str.format(time=...).
+TIMED_SKY = """[sky]
+type = 12
+horizontal_illuminance = 16000.0
+
+[sun]
+latitude = 52.08
+longitude = 4.31
+time = {time}
+direct_normal_illuminance = 70000.0
+"""
+
+
+def one_error_line(r) -> str:
+    """The one `skypoint: error:` line of a failed command (asserting the exit code and that there is one)."""
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("skypoint: error:")]
+    assert r.returncode != 0 and len(lines) == 1, r.stderr
+    return lines[0]
