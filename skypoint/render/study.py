@@ -180,27 +180,30 @@ def read_study_points(db, require_visibility) -> StudyPoints:
     from skypoint.db.codec import decode_octahedral
     from skypoint.geometry.morton import morton_order
     from skypoint.light.sky_basis import COLUMN
-    from skypoint.points.cloud import CHUNK_POINTS, lod_order, make_cloud
+    from skypoint.points.cloud import CHUNK_POINTS, join_clouds, lod_order, make_cloud
 
     basis = require_visibility(db)
     names = ("position", "normal_oct", "albedo", "footprint", COLUMN)
-    parts, frame = [], []
-    for cid, k, n, _ in db.chunks():      # the order of db.read, as cloud_from_database reads it
-        parts.append(db.read_chunk_columns(cid, n, names))
-        frame.append(np.full(n, k, np.int64))
-    cols = {name: np.concatenate([p[name] for p in parts]) for name in names}
-    del parts
-    normals = decode_octahedral(cols["normal_oct"])
-    eyes = db.camera_path().eyes.astype(np.float32)[np.concatenate(frame)]
-    n = len(cols["position"])
-    cloud = make_cloud(cols["position"], np.zeros((n, 3), np.float32), cols["footprint"], np.zeros(n, np.float32),
-                       normals, eyes, max_splat_px=min(db.max_splat_px, defaults.POINTS.max_splat_px),
-                       max_elongation=db.surfel_max_elongation)
-    order = morton_order(np.asarray(cols["position"], np.float32), quantise="divide")[lod_order(n, CHUNK_POINTS)]
-    if not np.array_equal(cloud.position, np.asarray(cols["position"], np.float32)[order]):
-        raise RuntimeError("the study's point order is not the cloud's (make_cloud changed its sort)")
-    return StudyPoints(cloud, np.ascontiguousarray(cols[COLUMN][order]), normals[order],
-                       np.asarray(cols["albedo"], np.float32)[order], basis)
+    eyes = db.camera_path().eyes.astype(np.float32)
+    clouds, vis, nrm, alb = [], [], [], []
+    # chunk by chunk, each in its own Morton and LOD order, joined in chunk order: the cloud
+    # cloud_from_database and streaming playback make, so the study draws the frames export draws
+    for cid, k, n, _ in db.chunks():
+        cols = db.read_chunk_columns(cid, n, names)
+        normals = decode_octahedral(cols["normal_oct"])
+        cloud = make_cloud(cols["position"], np.zeros((n, 3), np.float32), cols["footprint"], np.zeros(n, np.float32),
+                           normals, np.broadcast_to(eyes[k], (n, 3)),
+                           max_splat_px=min(db.max_splat_px, defaults.POINTS.max_splat_px),
+                           max_elongation=db.surfel_max_elongation)
+        order = morton_order(np.asarray(cols["position"], np.float32), quantise="divide")[lod_order(n, CHUNK_POINTS)]
+        if not np.array_equal(cloud.position, np.asarray(cols["position"], np.float32)[order]):
+            raise RuntimeError("the study's point order is not the cloud's (make_cloud changed its sort)")
+        clouds.append(cloud)
+        vis.append(cols[COLUMN][order])
+        nrm.append(normals[order])
+        alb.append(np.asarray(cols["albedo"], np.float32)[order])
+    return StudyPoints(join_clouds(clouds), np.ascontiguousarray(np.concatenate(vis)), np.concatenate(nrm),
+                       np.concatenate(alb), basis)
 
 
 def drawn_points(cloud, view) -> np.ndarray:
