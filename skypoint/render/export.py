@@ -147,7 +147,7 @@ def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", fra
     from tqdm import tqdm
 
     from skypoint.gl.context import shared_context
-    from skypoint.render.frames_io import MP4Writer, SequenceWriter, check_format, write_exr, write_png
+    from skypoint.render.frames_io import FrameSink, check_format
     from skypoint.points.cpu import COMPILE_NOTICE
     from skypoint.points.sky import sky_map
     from skypoint.camera.view import View
@@ -160,35 +160,25 @@ def export_frames(source: PlaybackSource, out: str | Path, fmt: str = "mp4", fra
     k_exp = path_exposure(source.sky, source.cloud, stops) if exposure is None else exposure
     ctx = ctx or shared_context()
     renderer = make_source_renderer(ctx, source, sky_map(source.sky), method)
-    writer = MP4Writer(out, path.fps, path.resolution) if fmt == "mp4" else SequenceWriter(out, fmt)
+    sink = FrameSink(out, fmt, path.fps, path.resolution)   # before the bar: an unwritable output says so alone
     bar = tqdm(frames, desc=f"export {out.name}", unit="frame", disable=not progress, leave=False)
     if renderer.compiles_first_frame:
         bar.set_postfix_str(COMPILE_NOTICE)
     try:
-        for i, k in enumerate(bar):
-            if i == 1 and renderer.compiles_first_frame:
-                bar.set_postfix_str("")  # the first frame compiled the loops
-            view = View.from_path(path, k)
-            renderer.at_frame(k)
-            if fmt == "exr":
-                frame = renderer.render(view, k_exp)
-                write_exr(writer.name(k), frame.linear, frame.lux, clean=False)
-                continue
-            # the renderer's sRGB target is tonemap.to_8bit done on the GPU (clamp
-            # of k*L, IEC sRGB, round to nearest): one 3-byte readback per frame
-            image = renderer.render_srgb(view, k_exp)
-            if overlay is not None:
-                image = overlay(image)
-            if fmt == "mp4":
-                writer.write(image)
-            else:
-                write_png(writer.name(k), image, clean=False)
-        if fmt == "mp4":
-            writer.close()
-    except BaseException:
-        if fmt == "mp4":
-            writer.abort()
-        raise
+        with sink:
+            for i, k in enumerate(bar):
+                if i == 1 and renderer.compiles_first_frame:
+                    bar.set_postfix_str("")  # the first frame compiled the loops
+                view = View.from_path(path, k)
+                renderer.at_frame(k)
+                if fmt == "exr":
+                    frame = renderer.render(view, k_exp)
+                    sink.linear(k, frame.linear, frame.lux)
+                    continue
+                # the renderer's sRGB target is tonemap.to_8bit done on the GPU (clamp
+                # of k*L, IEC sRGB, round to nearest): one 3-byte readback per frame
+                image = renderer.render_srgb(view, k_exp)
+                sink.srgb(k, image if overlay is None else overlay(image))
     finally:
         renderer.release()
     return ExportResult(out, len(frames), time.perf_counter() - t0)

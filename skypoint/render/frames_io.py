@@ -179,6 +179,40 @@ class SequenceWriter:
         return self.folder / f"frame_{k:05d}.{self.fmt}"
 
 
+class FrameSink:
+    """Where a run of rendered frames goes, whatever the format: one MP4
+    (frames in the order written; aborted, leaving nothing, when the run
+    fails) or a folder of PNG / EXR files named by frame number, each
+    written whole. `with FrameSink(...) as sink:` closes the MP4 at the end
+    and aborts it on an exception."""
+
+    def __init__(self, out: str | Path, fmt: str, fps: float, resolution: tuple[int, int]):
+        self.fmt = fmt
+        self.writer = MP4Writer(out, fps, resolution) if fmt == "mp4" else SequenceWriter(out, fmt)
+
+    def srgb(self, k: int, image: np.ndarray) -> None:
+        """Frame number k as (h, w, 3) uint8 sRGB (an mp4 or png sink)."""
+        if self.fmt == "mp4":
+            self.writer.write(image)
+        else:
+            write_png(self.writer.name(k), image, clean=False)
+
+    def linear(self, k: int, linear: np.ndarray, lux: np.ndarray | None) -> None:
+        """Frame number k as linear cd/m^2 (+ lux) (an exr sink)."""
+        write_exr(self.writer.name(k), linear, lux, clean=False)
+
+    def __enter__(self) -> "FrameSink":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if self.fmt != "mp4":
+            return
+        if exc_type is None:
+            self.writer.close()
+        else:
+            self.writer.abort()
+
+
 def check_format(fmt: str, out: str | Path) -> str:
     """The writer name for --format, or, when None, for the output: mp4 for
     *.mp4, png for a folder (no extension, or an existing folder). Any other

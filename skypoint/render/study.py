@@ -255,7 +255,7 @@ def export_study(db_path: str | Path, out: str | Path, times: str, step: str | N
     from skypoint.gl.point_renderers import make_point_renderer
     from skypoint.points.sky import sky_map
     from skypoint.render.export import parse_frames
-    from skypoint.render.frames_io import MP4Writer, SequenceWriter, check_format, write_exr, write_png
+    from skypoint.render.frames_io import FrameSink, check_format
 
     t0 = time.perf_counter()
     out = Path(out)
@@ -286,9 +286,9 @@ def export_study(db_path: str | Path, out: str | Path, times: str, step: str | N
 
         k_exp = study_exposure(skies, stops)
         ctx = ctx or shared_context()
-        writer = MP4Writer(out, path.fps, path.resolution) if fmt == "mp4" else SequenceWriter(out, fmt)
+        sink = FrameSink(out, fmt, path.fps, path.resolution)
         bar = tqdm(plan.pairs, desc=f"study {out.name}", unit="frame", disable=not progress, leave=False)
-        try:
+        with sink:
             for n_done, (k, i) in enumerate(bar):
                 view = View.from_path(path, k)
                 cloud = relit_cloud(points, skies[i], rays, drawn_points(points.cloud, view))
@@ -296,21 +296,10 @@ def export_study(db_path: str | Path, out: str | Path, times: str, step: str | N
                 try:
                     if fmt == "exr":
                         image = renderer.render(view, k_exp)
-                        write_exr(writer.name(n_done), image.linear, image.lux, clean=False)
+                        sink.linear(n_done, image.linear, image.lux)
                         continue
                     srgb = renderer.render_srgb(view, k_exp)
                 finally:
                     renderer.release()
-                if clock:
-                    srgb = draw_clock(srgb, clock_text(when[i], skies[i]))
-                if fmt == "mp4":
-                    writer.write(srgb)
-                else:
-                    write_png(writer.name(n_done), srgb, clean=False)
-            if fmt == "mp4":
-                writer.close()
-        except BaseException:
-            if fmt == "mp4":
-                writer.abort()
-            raise
+                sink.srgb(n_done, draw_clock(srgb, clock_text(when[i], skies[i])) if clock else srgb)
     return ExportResult(out, len(plan.pairs), time.perf_counter() - t0), plan
