@@ -139,11 +139,6 @@ def _occluded_packets(occluded16, rays, out, scene, per_task):
                 out[first + j] = not lane_visible(pk, j)
 
 
-#: The same loop on the calling thread alone (a thread beside another that
-#: runs parallel loops: numba's work-queue layer takes one parallel caller at a time).
-_occluded_packets_serial = numba.njit(cache=True)(_occluded_packets.py_func)
-
-
 class EmbreeScene:
     """One committed Embree scene of the triangles (vertices (V, 3), triangles (T, 3))."""
 
@@ -182,13 +177,13 @@ class EmbreeScene:
         self.occluded16 = ctypes.CFUNCTYPE(None, u64, u64, u64, u64)(
             ctypes.cast(lib.rtcOccluded16, ctypes.c_void_p).value)
 
-    def occluded(self, rays: np.ndarray, parallel: bool = True) -> np.ndarray:
+    def occluded(self, rays: np.ndarray) -> np.ndarray:
         """(M,) bool: does each ray (M, 6) float32 [origin, unit direction] hit
-        anything? parallel False: on this thread only."""
+        anything?"""
         out = np.empty(len(rays), np.bool_)
         if len(rays):
             # tasks of 64 packets: consecutive rays (one direction) stay in one task
-            (_occluded_packets if parallel else _occluded_packets_serial)(self.occluded16, np.ascontiguousarray(rays, np.float32), out, int(self.scene),
+            _occluded_packets(self.occluded16, np.ascontiguousarray(rays, np.float32), out, int(self.scene),
                               64 * PACKET)
         return out
 

@@ -36,21 +36,15 @@ class _Rays:
             self._rays = np.empty((int(m * 1.25) + 1024, 6), np.float32)
         return self._rays[:m]
 
-    def occluded_here(self, rays: np.ndarray) -> np.ndarray:
-        """occluded() on the calling thread's own (no numba parallel loop)."""
-        return self.occluded(rays)
-
-    def sun(self, origins: np.ndarray, direction: np.ndarray, lit_side: np.ndarray,
-            parallel: bool = True) -> np.ndarray:
-        """(N,) float32 1 where the sun (unit direction (3,)) is visible, else 0
-        (parallel False: occluded_here)."""
+    def sun(self, origins: np.ndarray, direction: np.ndarray, lit_side: np.ndarray) -> np.ndarray:
+        """(N,) float32 1 where the sun (unit direction (3,)) is visible, else 0."""
         h = np.zeros(len(origins), np.float32)
         idx = np.flatnonzero(lit_side)
         if len(idx):
             rays = np.empty((len(idx), 6), np.float32)
             rays[:, :3] = origins[idx]
             rays[:, 3:] = np.asarray(direction, np.float32)
-            h[idx] = ~(self.occluded(rays) if parallel else self.occluded_here(rays))
+            h[idx] = ~self.occluded(rays)
         return h
 
 
@@ -72,9 +66,6 @@ class EmbreeRays(_Rays):
         if len(rays) == 0:
             return np.zeros(0, bool)
         return self.scene.occluded(rays)
-
-    def occluded_here(self, rays: np.ndarray) -> np.ndarray:
-        return self.scene.occluded(rays, parallel=False) if len(rays) else np.zeros(0, bool)
 
     def _counts(self, et: np.ndarray, geometries: Sequence[RayGeometry]) -> np.ndarray:
         count = np.zeros(et.shape, np.uint8)

@@ -83,18 +83,12 @@ def _relight(vis, normals, albedo, table, sky_colour, sun_dir, sun_dni, sun_colo
                 rgb[p, k] = albedo[p, k] * (e * sky_colour[k] + s * sun_colour[k]) * inv_pi
 
 
-#: The same loop on the calling thread alone: for a thread beside another
-#: that runs parallel loops (play's prefetch thread; numba's work-queue layer
-#: takes one parallel caller at a time).
-_relight_serial = numba.njit(cache=True, fastmath=True)(_relight.py_func)
-
-
 def relight_points(vis: np.ndarray, normals: np.ndarray, albedo: np.ndarray, light: SkyLight,
-                   lit: np.ndarray | None = None, parallel: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                   lit: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(sky_lux (N,), sun_lux (N,), rgb (N, 3)) float32 of N points from their
     stored visibility vis (N, bytes_per_point) uint8, unit normals (N, 3),
     linear albedo (N, 3) and sun mask lit (N,) (nonzero: the sun reaches the
-    point; None: no sun). parallel False: on this thread only."""
+    point; None: no sun)."""
     n = len(vis)
     if vis.ndim != 2 or vis.shape[1] != light.table.shape[0]:
         raise ValueError(f"visibility is {vis.shape}, the sky light's basis stores {light.table.shape[0]} bytes a point")
@@ -103,7 +97,7 @@ def relight_points(vis: np.ndarray, normals: np.ndarray, albedo: np.ndarray, lig
     rgb = np.empty((n, 3), np.float32)
     if lit is None or light.sun_dni <= 0:
         lit = np.zeros(n, np.uint8)
-    (_relight if parallel else _relight_serial)(np.ascontiguousarray(vis, np.uint8), np.ascontiguousarray(normals, np.float32),
+    _relight(np.ascontiguousarray(vis, np.uint8), np.ascontiguousarray(normals, np.float32),
              np.ascontiguousarray(albedo, np.float32), light.table, light.sky_colour, light.sun_direction,
              np.float32(light.sun_dni), light.sun_colour, np.ascontiguousarray(lit, np.uint8), sky_lux, sun_lux, rgb)
     return sky_lux, sun_lux, rgb

@@ -146,14 +146,13 @@ def cell_visibility(rays, basis: SkyBasis, points: np.ndarray, normals: np.ndarr
     return out
 
 
-def sun_visible(rays, points: np.ndarray, normals: np.ndarray, sun, parallel: bool = True) -> np.ndarray:
+def sun_visible(rays, points: np.ndarray, normals: np.ndarray, sun) -> np.ndarray:
     """(N,) uint8 1 where the sun (a skypoint.sky Sun) is unshadowed and in
-    front of the point's plane, else 0: the rays of a direct colouring's sun
-    (parallel False: no numba parallel loop, for a second thread)."""
+    front of the point's plane, else 0: the rays of a direct colouring's sun."""
     from skypoint.light.raycast import offset_origins
 
     if sun is None or sun.direct_normal_illuminance <= 0:
         return np.zeros(len(points), np.uint8)
     normals = np.asarray(normals, np.float32)
     lit = normals @ np.asarray(sun.direction, np.float32) > 0
-    return rays.sun(offset_origins(points, normals), sun.direction, lit, parallel).astype(np.uint8)
+    return rays.sun(offset_origins(points, normals), sun.direction, lit).astype(np.uint8)

@@ -52,10 +52,10 @@ class RelightColours:
         lit = None
         if sun is not None:
             with self._ray_lock:
-                lit = sun_visible(self._rays(), cols["position"].astype(np.float64), normals, sun, parallel=False)
-        # serial: the window's thread may be in a parallel loop (the cpu method) meanwhile
+                lit = sun_visible(self._rays(), cols["position"].astype(np.float64), normals, sun)
+        # parallel loops beside the window thread's (the cpu method): numba's OpenMP layer is thread-safe (jit.py)
         sky_lux, sun_lux, rgb = relight_points(cols[COLUMN], normals, np.asarray(cols["albedo"], np.float32),
-                                               light, lit, parallel=False)
+                                               light, lit)
         return rgb, sky_lux + sun_lux
 
     def invalidate(self) -> None:
