@@ -18,14 +18,8 @@ import numpy as np
 import pytest
 
 from helpers import make_tiny_db, skypoint
-from helpers.relight import make_relight_db
+from helpers.relight import make_relight_db, one_error_line
 from tolerances import SUN_LIT_DISAGREEMENT
-
-
-def _one_error_line(r: subprocess.CompletedProcess) -> str:
-    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("skypoint: error:")]
-    assert r.returncode != 0 and len(lines) == 1, r.stderr
-    return lines[0]
 
 
 @pytest.fixture(scope="module")
@@ -101,7 +95,7 @@ def test_relight_without_visibility_says_which_command_adds_it(tmp_path):
     db_path, _ = make_relight_db(tmp_path, frames=2, per_frame=50)
     sky = tmp_path / "sky.toml"
     sky.write_text("[sky]\ntype = 1\nhorizontal_illuminance = 10000.0\n")
-    msg = _one_error_line(skypoint("relight", str(db_path), "--sky", str(sky)))
+    msg = one_error_line(skypoint("relight", str(db_path), "--sky", str(sky)))
     assert str(db_path) in msg and "no sky visibility" in msg and "skypoint visibility DB" in msg
     with open_database(db_path) as db:
         assert db.colourings() == []
@@ -120,7 +114,7 @@ def test_relight_sky_far_from_the_scene_place(tmp_path):
     sky = tmp_path / "sky.toml"
     sky.write_text("[sky]\ntype = 12\nhorizontal_illuminance = 10000.0\n\n[sun]\nlatitude = 48.76\n"
                    "longitude = 11.42\ntime = 2026-03-21T12:00:00+01:00\ndirect_normal_illuminance = 60000.0\n")
-    msg = _one_error_line(skypoint("relight", str(db_path), "--sky", str(sky)))
+    msg = one_error_line(skypoint("relight", str(db_path), "--sky", str(sky)))
     assert "sky.toml:6:" in msg and "more than 1 degree from the scene origin" in msg and "EPSG:28992" in msg
     with open_database(db_path) as db:
         assert db.colourings() == []
@@ -135,9 +129,9 @@ def test_relight_and_visibility_of_a_missing_database_create_nothing(tmp_path):
     sky = tmp_path / "sky.toml"
     sky.write_text("[sky]\ntype = 1\nhorizontal_illuminance = 10000.0\n")
     for args in (("relight", str(tmp_path / "none.db"), "--sky", str(sky)), ("visibility", str(tmp_path / "none.db"))):
-        msg = _one_error_line(skypoint(*args))
+        msg = one_error_line(skypoint(*args))
         assert "none.db: no such database" in msg
-    msg = _one_error_line(skypoint("visibility", str(tmp_path / "none.db"), "--cells", "2048"))
+    msg = one_error_line(skypoint("visibility", str(tmp_path / "none.db"), "--cells", "2048"))
     assert "--cells 2048 at --bits 2 takes 512 bytes a point, more than 256" in msg
     assert not (tmp_path / "none.db").exists()
 
@@ -150,7 +144,7 @@ def test_relight_with_more_bounces_than_stored_says_which(tmp_path):
     assert r.returncode == 0 and "bounce gathers for 1" in r.stdout, r.stdout + r.stderr
     sky = tmp_path / "sky.toml"
     sky.write_text("[sky]\ntype = 1\nhorizontal_illuminance = 10000.0\n")
-    msg = _one_error_line(skypoint("relight", str(db_path), "--sky", str(sky), "--bounces", "3"))
+    msg = one_error_line(skypoint("relight", str(db_path), "--sky", str(sky), "--bounces", "3"))
     assert str(db_path) in msg and "3 bounces" in msg and "gathers for 1" in msg and "--bounces 3" in msg
     with open_database(db_path) as db:
         assert db.colourings() == []
@@ -158,3 +152,23 @@ def test_relight_with_more_bounces_than_stored_says_which(tmp_path):
     assert r.returncode == 0 and "1 bounce)" in r.stdout, r.stdout + r.stderr
     with open_database(db_path) as db:
         assert "1 bounce" in db.colourings()[-1]["backend"]
+
+
+@pytest.mark.parametrize("args", [("--workers", "0"), ("--scheduler", "DEAD")])
+def test_visibility_refuses_no_workers_and_a_dead_scheduler_before_writing(tmp_path, args):
+    """`visibility --workers 0` and a scheduler nobody answers at: one line, a
+    non-zero exit, and the database without any stored visibility."""
+    import socket
+
+    from skypoint.db import open_database
+
+    db_path, _ = make_relight_db(tmp_path, frames=2, per_frame=50)
+    if args[1] == "DEAD":
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]       # closed when the block ends: nobody listens there
+        args = ("--scheduler", f"tcp://127.0.0.1:{port}")
+    msg = one_error_line(skypoint("visibility", str(db_path), *args, "--quiet"))
+    assert ("--workers" in msg) if args[0] == "--workers" else (args[1].removeprefix("tcp://") in msg and "scheduler" in msg)
+    with open_database(db_path) as db:
+        assert db.chunks_with_column("sky_cells") == set() and db.meta("sky_basis") is None
